@@ -1,0 +1,41 @@
+"""The ``flutter-ros`` command line: one sub-command per module in :mod:`flutter_ros.commands`."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+#: sub-command name -> (module under flutter_ros.commands, one-line help)
+COMMANDS: dict[str, tuple[str, str]] = {
+    "flutter": ("flutter", "linear flutter speed/frequency (eigenvalues and V-g) and in-vacuo frequencies"),
+    "simulate": ("simulate", "integrate the nonlinear model at one speed and write a time history"),
+    "figure": ("figure", "the paper's Fig. 5-11 panels (time history, phase diagram, PSD) at one speed"),
+    "sweep": ("sweep", "regime / frequency / Lyapunov sweep over speed or a configuration parameter"),
+    "bag": ("bag", "inspect or repair a recorded rosbag2 MCAP bag"),
+    "analyze": ("analyze", "figures, CSV and a JSON summary from a recorded bag"),
+    "replay": ("replay", "republish a recorded bag on ROS 2 topics"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="flutter-ros", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name, (module_name, help_text) in COMMANDS.items():
+        module = importlib.import_module(f"flutter_ros.commands.{module_name}")
+        p = sub.add_parser(name, help=help_text, description=help_text)
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    return int(args._run(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

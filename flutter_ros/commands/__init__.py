@@ -1,0 +1,1 @@
+"""Sub-commands of ``flutter-ros``: each module has ``add_arguments(parser)`` and ``run(args) -> int``."""

@@ -1,0 +1,82 @@
+"""Piecewise-linear restoring moment on one degree of freedom: dead band, bilinear stiffness, preload.
+
+With e = q − offset and half width δ:
+    |e| ≤ δ : M = k_in e
+    e > δ   : M = k_in δ + p + k_out (e − δ)
+    e < −δ  : M = −k_in δ − p + k_out (e + δ)
+The paper's β freeplay is k_in = 0, k_out = K_β, p = 0. Regions: −1 below, 0 inside, +1 above.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = ["PiecewiseLinearSpring", "Guard", "BELOW", "INSIDE", "ABOVE"]
+
+BELOW, INSIDE, ABOVE = -1, 0, 1
+
+
+@dataclass(frozen=True)
+class Guard:
+    """One boundary of a region: the region holds while h = sign·(q − edge) ≥ 0; leaving it goes to ``target``."""
+
+    sign: float
+    edge: float
+    target: int
+
+
+@dataclass(frozen=True)
+class PiecewiseLinearSpring:
+    """Restoring moment of DOF ``dof`` (index into ξ); stiffness values already in units of K̂."""
+
+    dof: int
+    half_width: float
+    offset: float
+    inner_stiffness: float
+    outer_stiffness: float
+    preload: float = 0.0
+
+    @property
+    def upper_edge(self) -> float:
+        return self.offset + self.half_width
+
+    @property
+    def lower_edge(self) -> float:
+        return self.offset - self.half_width
+
+    def affine(self, region: int) -> tuple[float, float]:
+        """(k, c) with M = k q + c in ``region``."""
+        d, c0, ki, ko, p = self.half_width, self.offset, self.inner_stiffness, self.outer_stiffness, self.preload
+        if region == INSIDE:
+            return ki, -ki * c0
+        if region == ABOVE:
+            return ko, ki * d + p - ko * (c0 + d)
+        return ko, -ki * d - p - ko * (c0 - d)
+
+    def moment(self, q: float, region: int | None = None) -> float:
+        """Restoring moment at q (in ``region`` if given, which matters only on an edge with preload)."""
+        k, c = self.affine(self.region_of(q) if region is None else region)
+        return k * q + c
+
+    def region_of(self, q: float) -> int:
+        """Strict region of q; a point exactly on an edge counts as inside (see :meth:`edge_region`)."""
+        if q > self.upper_edge:
+            return ABOVE
+        if q < self.lower_edge:
+            return BELOW
+        return INSIDE if self.half_width > 0 else (ABOVE if q >= self.offset else BELOW)
+
+    def guards(self, region: int) -> tuple[Guard, ...]:
+        if region == INSIDE:
+            return (Guard(-1.0, self.upper_edge, ABOVE), Guard(1.0, self.lower_edge, BELOW))
+        if region == ABOVE:
+            return (Guard(1.0, self.upper_edge, INSIDE if self.half_width > 0 else BELOW),)
+        return (Guard(-1.0, self.lower_edge, INSIDE if self.half_width > 0 else ABOVE),)
+
+    def on_edge(self, q: float) -> int | None:
+        """+1 / −1 if q is exactly on the upper / lower edge, else None."""
+        if q == self.upper_edge:
+            return ABOVE
+        if q == self.lower_edge:
+            return BELOW
+        return None

@@ -1,0 +1,339 @@
+"""Exact propagation of the piecewise-linear aeroelastic system across freeplay switches.
+
+In each region x' = A x + b is linear, so x(τ) = x_p + W e^{Λτ} W⁻¹ (x0 − x_p) exactly (eigenvector
+form; the augmented matrix exponential where A is defective or singular, e.g. inside the band at
+V = 0). A switch is the first τ at which the freeplay coordinate reaches a band edge: every step is
+cut into pieces shorter than an eighth of the fastest period, a sign change of the edge distance or
+an interior minimum below the edge brackets the crossing, and a safeguarded Newton iteration on
+the analytic solution finds it to round-off. The stepper lands on the edge, switches region and
+continues, any number of times per step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from flutter_ros.config import FinConfig
+from flutter_ros.freeplay import INSIDE, Guard, PiecewiseLinearSpring
+from flutter_ros.system import LINEAR, AeroelasticSystem
+
+__all__ = ["ExactStepper", "RegionPropagator", "StepperError"]
+
+_MAX_SWITCHES_PER_STEP = 100_000
+
+
+class StepperError(RuntimeError):
+    """The stepper cannot continue (for example a sliding motion on a band edge with preload)."""
+
+
+class RegionPropagator:
+    """Closed-form solution of x' = A x + b for one region."""
+
+    def __init__(self, a: np.ndarray, b: np.ndarray) -> None:
+        self.a = a
+        self.b = b
+        lam, w = np.linalg.eig(a)
+        self.rate = float(np.max(np.abs(lam))) if lam.size else 0.0
+        self.modal = False
+        if np.linalg.cond(w) < 1e7 and np.linalg.cond(a) < 1e12:
+            self.lam = lam
+            self.w = w
+            self.winv = np.linalg.inv(w)
+            self.xp = -np.linalg.solve(a, b)
+            self.modal = True
+        else:
+            n = a.shape[0]
+            aug = np.zeros((n + 1, n + 1))
+            aug[:n, :n] = a
+            aug[:n, n] = b
+            self.aug = aug
+        #: piece length: an eighth of the fastest period (or of the fastest time constant)
+        self.max_piece = math.pi / (4.0 * self.rate) if self.rate > 0 else math.inf
+
+    # ---- states ----
+    def propagate(self, x0: np.ndarray, tau: float) -> np.ndarray:
+        if self.modal:
+            z = self.winv @ (x0 - self.xp)
+            return self.xp + (self.w @ (z * np.exp(self.lam * tau))).real
+        n = x0.size
+        return (expm(self.aug * tau) @ np.append(x0, 1.0))[:n]
+
+    def component(self, x0: np.ndarray, i: int, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x_i(τ), x_i'(τ), x_i''(τ) at the times ``taus`` (1-D array)."""
+        if self.modal:
+            z = self.winv @ (x0 - self.xp)
+            c = self.w[i] * z
+            e = np.exp(np.outer(taus, self.lam)) * c
+            return (self.xp[i] + e.sum(axis=1).real, (e @ self.lam).real, (e @ (self.lam * self.lam)).real)
+        xs = np.array([self.propagate(x0, float(t)) for t in taus])
+        xd = xs @ self.a.T + self.b
+        xdd = xd @ self.a.T
+        return xs[:, i], xd[:, i], xdd[:, i]
+
+
+@dataclass
+class _Crossing:
+    tau: float
+    guard: Guard
+
+
+def _first_exit(prop: RegionPropagator, x0: np.ndarray, i: int, guards: tuple[Guard, ...],
+                horizon: float) -> _Crossing | None:
+    """Earliest τ in (0, horizon] at which some guard's h = sign·(x_i − edge) becomes negative."""
+    pieces = max(1, math.ceil(horizon / prop.max_piece))
+    taus = np.linspace(0.0, horizon, pieces + 1)
+    xi, xdi, _ = prop.component(x0, i, taus)
+    best: _Crossing | None = None
+    for g in guards:
+        h = g.sign * (xi - g.edge)
+        hd = g.sign * xdi
+        for k in range(pieces):
+            lo, hi = taus[k], taus[k + 1]
+            if best is not None and lo >= best.tau:
+                break
+            if h[k + 1] < 0:
+                tau = _root(prop, x0, i, g, lo, hi, derivative=False)
+            elif hd[k] < 0 < hd[k + 1] and k + 1 <= pieces:
+                t_min = _root(prop, x0, i, g, lo, hi, derivative=True)
+                hmin = g.sign * (prop.component(x0, i, np.array([t_min]))[0][0] - g.edge)
+                if hmin >= 0:
+                    continue
+                tau = _root(prop, x0, i, g, lo, t_min, derivative=False)
+            else:
+                continue
+            if best is None or tau < best.tau:
+                best = _Crossing(tau, g)
+            break
+    return best
+
+
+def _root(prop: RegionPropagator, x0: np.ndarray, i: int, g: Guard, lo: float, hi: float,
+          derivative: bool) -> float:
+    """Safeguarded Newton on h (or h') in [lo, hi], h(lo) ≥ 0 > h(hi) (h'(lo) < 0 < h'(hi)).
+
+    Returns the last Newton/bisection iterate, never a stale bracket end.
+    """
+    def f(t: float) -> tuple[float, float]:
+        v, vd, vdd = prop.component(x0, i, np.array([t]))
+        if derivative:
+            return g.sign * vd[0], g.sign * vdd[0]
+        return g.sign * (v[0] - g.edge), g.sign * vd[0]
+
+    # h: the bracket's low end is where h > 0 (inside); h': where h' < 0 (still approaching the edge)
+    low_side = -1.0 if derivative else 1.0
+    t = hi
+    ft, dft = f(t)
+    for _ in range(100):
+        if ft == 0.0:
+            return t
+        if low_side * ft > 0:
+            lo = t
+        else:
+            hi = t
+        t_new = t - ft / dft if dft != 0.0 else 0.5 * (lo + hi)
+        if not (lo < t_new < hi):
+            t_new = 0.5 * (lo + hi)
+        if abs(t_new - t) <= 4e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(1.0, hi):
+            return t_new
+        t = t_new
+        ft, dft = f(t)
+    return t
+
+
+class ExactStepper:
+    """Stateful exact stepper (cf. :class:`scipy.integrate.OdeSolver`): ``step(dt)`` any number of switches.
+
+    Parameters
+    ----------
+    config : FinConfig
+        Model configuration; its ``initial`` section gives the initial state.
+    speed : float
+        Non-dimensional flight speed V = U∞/(ω0 L).
+    divergence_bound : float
+        |ξ| [rad] beyond which the response is declared divergent: the state is then held (never
+        inf/NaN) until :meth:`reset` or a lower speed.
+    system : AeroelasticSystem, optional
+        Prebuilt matrices (to share between steppers).
+    """
+
+    def __init__(self, config: FinConfig, speed: float = 0.0, *, divergence_bound: float = math.radians(20.0),
+                 system: AeroelasticSystem | None = None) -> None:
+        self.system = system if system is not None else AeroelasticSystem(config)
+        self.config = config
+        self.divergence_bound = divergence_bound
+        self._speed = float(speed)
+        self._offset = config.freeplay.offset
+        self._half_width = config.freeplay.half_width
+        self._cache: dict[int, RegionPropagator] = {}
+        self.reset()
+
+    # ---- state ----
+    def reset(self) -> None:
+        """Back to the configuration's initial conditions at t = 0."""
+        ic = self.config.initial
+        n = self.system.n_dof
+        q = ([ic.plunge] if n == 3 else []) + [ic.alpha, ic.beta]
+        qd = ([ic.plunge_dot] if n == 3 else []) + [ic.alpha_dot, ic.beta_dot]
+        self._x = np.array(q + qd, dtype=float)
+        self.t = 0.0
+        self.switch_count = 0
+        self.diverged = False
+        self._diverged_speed = math.inf
+        self.region = self._classify(self._x)
+
+    @property
+    def state(self) -> np.ndarray:
+        """[ξ..., ξ'...]: for the paper's modes [α, β, α', β'] (rad, rad per unit ω0 t). A copy."""
+        return self._x.copy()
+
+    def set_state(self, x: np.ndarray, t: float | None = None) -> None:
+        x = np.asarray(x, dtype=float)
+        if x.shape != self._x.shape or not np.all(np.isfinite(x)):
+            raise ValueError(f"state must be {self._x.shape} finite, got {x!r}")
+        self._x = x.copy()
+        if t is not None:
+            self.t = float(t)
+        self.region = self._classify(self._x)
+
+    @property
+    def speed(self) -> float:
+        return self._speed
+
+    @property
+    def offset(self) -> float:
+        return self._offset
+
+    @property
+    def half_width(self) -> float:
+        return self._half_width
+
+    def set_speed(self, speed: float) -> None:
+        """New non-dimensional speed from the next step; a speed below the one that diverged clears divergence."""
+        if not math.isfinite(speed) or speed < 0:
+            raise ValueError(f"speed must be finite and >= 0, got {speed!r}")
+        if speed != self._speed:
+            self._speed = float(speed)
+            self._cache.clear()
+            if self.diverged and speed < self._diverged_speed:
+                self.diverged = False
+
+    def set_offset(self, offset: float) -> None:
+        """Actuator offset [rad] (centre of the band) from the next step."""
+        if not math.isfinite(offset):
+            raise ValueError(f"offset must be finite, got {offset!r}")
+        if offset != self._offset:
+            self._offset = float(offset)
+            self._cache.clear()
+            self.region = self._classify(self._x)
+
+    def set_half_width(self, half_width: float) -> None:
+        """Freeplay half width δ [rad] from the next step."""
+        if not math.isfinite(half_width) or half_width < 0:
+            raise ValueError(f"half width must be finite and >= 0, got {half_width!r}")
+        if half_width != self._half_width:
+            self._half_width = float(half_width)
+            self._cache.clear()
+            self.region = self._classify(self._x)
+
+    @property
+    def spring(self) -> PiecewiseLinearSpring:
+        return self.system.spring(self._offset, self._half_width)
+
+    # ---- region logic ----
+    def propagator(self, region: int) -> RegionPropagator:
+        prop = self._cache.get(region)
+        if prop is None:
+            a, b = self.system.state_space(self._speed, region, self.spring)
+            prop = self._cache[region] = RegionPropagator(a, b)
+        return prop
+
+    def _classify(self, x: np.ndarray) -> int:
+        """Region of x; exactly on an edge: where the velocity, else the acceleration, points (inside on a tie)."""
+        if not self.config.freeplay.enabled:
+            return LINEAR
+        sp = self.spring
+        i = sp.dof
+        q = x[i]
+        edge = sp.on_edge(q)
+        if edge is None:
+            return sp.region_of(q)
+        outward = 1.0 if edge > 0 else -1.0
+        qd = x[self.system.n_dof + i]
+        if qd != 0.0:
+            return edge if outward * qd > 0 else INSIDE
+        acc_out = self._acceleration(x, edge)[i]
+        if outward * acc_out > 0:
+            return edge
+        return INSIDE
+
+    def _acceleration(self, x: np.ndarray, region: int) -> np.ndarray:
+        prop = self.propagator(region)
+        return (prop.a @ x + prop.b)[self.system.n_dof:]
+
+    # ---- stepping ----
+    def step(self, dt: float) -> int:
+        """Advance by dt (non-dimensional, ≥ 0) exactly; returns the number of switches in this step."""
+        if not (dt >= 0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
+        t_end = self.t + dt
+        if self.diverged or dt == 0:
+            self.t = t_end
+            return 0
+        x = self._x
+        remaining = dt
+        switches = 0
+        i = self.system.nonlinear_dof
+        linear = not self.config.freeplay.enabled
+        while remaining > 0:
+            prop = self.propagator(self.region)
+            crossing = None if linear else _first_exit(prop, x, i, self.spring.guards(self.region), remaining)
+            if crossing is None:
+                x = prop.propagate(x, remaining)
+                break
+            x = prop.propagate(x, crossing.tau)
+            x[i] = crossing.guard.edge
+            remaining -= crossing.tau
+            self.region = self._after_switch(x, crossing.guard)
+            switches += 1
+            if switches > _MAX_SWITCHES_PER_STEP:
+                raise StepperError(f"more than {_MAX_SWITCHES_PER_STEP} switches in one step at t = {self.t}: "
+                                   "sliding on a band edge (preload?)")
+        if not np.all(np.isfinite(x)) or np.max(np.abs(x[: self.system.n_dof])) > self.divergence_bound:
+            self.diverged = True
+            self._diverged_speed = self._speed
+            if np.all(np.isfinite(x)):
+                self._x = x
+        else:
+            self._x = x
+        self.t = t_end
+        self.switch_count += switches
+        return switches
+
+    def _after_switch(self, x: np.ndarray, guard: Guard) -> int:
+        """Region after landing on ``guard``'s edge: the target, unless the flow points straight back."""
+        return self._classify(x)
+
+    # ---- outputs (non-dimensional, units m0 L^3 omega0^2) ----
+    def hinge_moment(self) -> float:
+        """Structural moment through the actuator on the freeplay DOF (the spring's restoring moment)."""
+        i = self.system.nonlinear_dof
+        if not self.config.freeplay.enabled:
+            return float(self.system.support[i, i] * self._x[i])
+        return float(self.spring.moment(self._x[i], self.region))
+
+    def pitch_moment(self) -> float:
+        """Structural pitch-support moment K̂_α α."""
+        i = self.system.mode_names.index("alpha")
+        return float(self.system.support[i, i] * self._x[i])
+
+    def acceleration(self) -> np.ndarray:
+        return self._acceleration(self._x, self.region)
+
+    def aero_hinge_moment(self) -> float:
+        """Aerodynamic generalized force on the freeplay DOF, Q/(m0 L³ ω0²)."""
+        q = self.system.aero_generalized_force(self._speed, self._x, self.acceleration())
+        return float(q[self.system.nonlinear_dof])

@@ -1,0 +1,99 @@
+"""Lagrange's equations (eq. 25–26, corrected) as piecewise-affine first-order systems, one per region.
+
+Non-dimensional (t̂ = ω0 t, V = U∞/(ω0 L)):
+    (Ĵ − A_ddot/(2πμ)) ξ'' − V A_dot/(2πμ) ξ' + (K̂ − V² A/(2πμ)) ξ = −c_r e_k
+where the freeplay DOF k carries the region's spring k_r ξ_k + c_r in place of its support spring.
+State x = [ξ, ξ'].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from flutter_ros.aero import AeroMatrices, aero_matrices_for_config
+from flutter_ros.config import FinConfig
+from flutter_ros.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
+from flutter_ros.structure import inertia_matrix, support_stiffness
+
+__all__ = ["AeroelasticSystem", "SecondOrderMatrices", "LINEAR"]
+
+#: region key of the linear system (freeplay disabled)
+LINEAR = 2
+
+
+@dataclass(frozen=True)
+class SecondOrderMatrices:
+    """M ξ'' + C ξ' + K ξ = f of one region at one speed."""
+
+    mass: np.ndarray
+    damping: np.ndarray
+    stiffness: np.ndarray
+    force: np.ndarray
+
+
+class AeroelasticSystem:
+    """The model's matrices; cheap to query per speed, offset and region once built."""
+
+    def __init__(self, cfg: FinConfig, aero: AeroMatrices | None = None) -> None:
+        self.config = cfg
+        self.aero = aero if aero is not None else aero_matrices_for_config(cfg)
+        self.inertia = inertia_matrix(cfg)
+        self.support = support_stiffness(cfg)
+        self.mode_names = self.aero.mode_names
+        self.n_dof = len(self.mode_names)
+        self.nonlinear_dof = self.mode_names.index(cfg.freeplay.dof)
+        self.two_pi_mu = 2.0 * math.pi * cfg.structure.mu
+        self.mass_eff = self.inertia - self.aero.mass / self.two_pi_mu
+
+    def spring(self, offset: float | None = None, half_width: float | None = None) -> PiecewiseLinearSpring:
+        fp = self.config.freeplay
+        k = self.support[self.nonlinear_dof, self.nonlinear_dof]
+        return PiecewiseLinearSpring(
+            dof=self.nonlinear_dof,
+            half_width=fp.half_width if half_width is None else half_width,
+            offset=fp.offset if offset is None else offset,
+            inner_stiffness=fp.inner_stiffness_ratio * k,
+            outer_stiffness=fp.outer_stiffness_ratio * k,
+            preload=fp.preload,
+        )
+
+    def second_order(self, speed: float, region: int, spring: PiecewiseLinearSpring | None = None,
+                     ) -> SecondOrderMatrices:
+        """M, C, K, f of ``region`` (BELOW, INSIDE, ABOVE or LINEAR) at non-dimensional speed V."""
+        c = -speed * self.aero.damping / self.two_pi_mu
+        k = self.support - speed * speed * self.aero.stiffness / self.two_pi_mu
+        f = np.zeros(self.n_dof)
+        if region != LINEAR:
+            spring = spring or self.spring()
+            i = self.nonlinear_dof
+            ks, cs = spring.affine(region)
+            k = k.copy()
+            k[i, i] += ks - self.support[i, i]
+            f[i] = -cs
+        return SecondOrderMatrices(self.mass_eff, c, k, f)
+
+    def state_space(self, speed: float, region: int, spring: PiecewiseLinearSpring | None = None,
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """(A, b) of x' = A x + b for the region."""
+        m = self.second_order(speed, region, spring)
+        n = self.n_dof
+        minv = np.linalg.inv(m.mass)
+        a = np.zeros((2 * n, 2 * n))
+        a[:n, n:] = np.eye(n)
+        a[n:, :n] = -minv @ m.stiffness
+        a[n:, n:] = -minv @ m.damping
+        b = np.concatenate([np.zeros(n), minv @ m.force])
+        return a, b
+
+    def regions(self) -> tuple[int, ...]:
+        return (BELOW, INSIDE, ABOVE) if self.config.freeplay.enabled else (LINEAR,)
+
+    def aero_generalized_force(self, speed: float, x: np.ndarray, xddot: np.ndarray) -> np.ndarray:
+        """Q/(m0 L³ ω0²) = (V² A ξ + V A_dot ξ' + A_ddot ξ'')/(2πμ) (derivatives in t̂)."""
+        n = self.n_dof
+        q, qd = x[:n], x[n:]
+        return (speed * speed * self.aero.stiffness @ q + speed * self.aero.damping @ qd
+                + self.aero.mass @ xddot) / self.two_pi_mu

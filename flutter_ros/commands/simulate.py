@@ -1,0 +1,33 @@
+"""``flutter-ros simulate``: a time history (t, α, α̇, β, β̇, hinge moment, region) at one speed."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+from flutter_ros.commands._config_arg import add_config_argument, load_config
+from flutter_ros.simulate import simulate
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_config_argument(parser)
+    parser.add_argument("--speed", type=float, required=True, help="non-dimensional speed U/(omega0 L)")
+    parser.add_argument("--duration", type=float, required=True, help="duration in units of omega0*t")
+    parser.add_argument("--dt", type=float, default=0.01, help="output step in units of omega0*t")
+    parser.add_argument("--csv", metavar="FILE", help="write the time history here (default: stdout)")
+
+
+def run(args: argparse.Namespace) -> int:
+    if not (args.speed >= 0 and math.isfinite(args.speed)):
+        raise SystemExit(f"--speed must be finite and >= 0, got {args.speed}")
+    if not (args.duration > 0 and args.dt > 0):
+        raise SystemExit("--duration and --dt must be > 0")
+    resp = simulate(load_config(args), args.speed, args.duration, args.dt)
+    if args.csv:
+        resp.to_csv(args.csv)
+        print(f"wrote {len(resp.t)} samples to {args.csv} ({resp.switch_count} freeplay switches"
+              f"{', DIVERGED' if resp.diverged else ''})")
+    else:
+        resp.write_csv(sys.stdout)
+    return 0

@@ -1,0 +1,53 @@
+# flutter_ros sim node parameters (a standard ROS 2 parameter file).
+# Model sections: the paper's Table 1 (non-dimensional: lengths in L, time in 1/omega0, angles in rad).
+# Use with: ros2 run flutter_ros sim --ros-args --params-file msg_config/sim.yaml
+flutter_sim:
+  ros__parameters:
+    body:
+      radius_law: paper_ogive  # [-] body radius law: paper_ogive (Table 1), cylinder (R = tau/2), cone (R = tau/2 * x)
+      tau: 0.1  # [L] thickness parameter tau of the radius law (max radius tau/2)
+      pitch_axis: 0.5  # [L] x_alpha, centre of the rigid pitching mode
+    wing:
+      x_leading: 0.75  # [L] x0, wing root leading edge station
+      x_trailing: 0.95  # [L] xf, wing trailing edge station (maximum span)
+      sweep_deg: 30.0  # [deg] leading-edge sweep angle
+      sweep_reference: body_axis  # [-] what the sweep is measured from: body_axis (leading edge at sweep_deg to the body axis: ds/dx = tan(sweep)) or span_normal (classical sweep from the spanwise normal: ds/dx = cot(sweep))
+      hinge_fraction: 0.75  # [-] hinge position as a fraction of the root chord: x_beta = x0 + f (xf - x0) (Table 1: 3/4)
+    structure:
+      omega_h_ratio: 1.0  # [-] omega_h/omega0, plunge support (used only with modes.plunge)
+      omega_alpha_ratio: 1.0  # [-] omega_alpha/omega0, pitch support
+      omega_beta_ratio: 2.0  # [-] omega_beta/omega0, fin root (actuator) spring
+      mu: 1.0  # [-] mass parameter mu = m0/(pi rho L^2)
+      stiffness_convention: stiffness_parameter  # [-] how the frequency ratios set K: stiffness_parameter (K^ = diag((omega_i/omega0)^2) in m0 L^3 omega0^2; default, see docs/model.md) or inertia_times_frequency (K_ii = J_ii omega_i^2)
+      plunge: false  # [-] include the rigid plunge mode psi = 1 (not in the paper's results)
+    mass:
+      model: in_vacuo_frequencies  # [-] mass model: in_vacuo_frequencies or explicit
+      pitch_frequency: 0.42  # [cycles per unit omega0 t] in-vacuo pitch natural frequency f_alpha (paper: 0.42)
+      fin_frequency: 13.25  # [cycles per unit omega0 t] in-vacuo fin natural frequency (paper Fig. 5: 13.25)
+      fin_static_unbalance: 0.0  # [m0 L^2] fin static moment about the hinge S_beta = int m_w (x - x_beta) dx, + when the fin cg is aft of the hinge (0: mass-balanced fin)
+      j_alpha: 0.1436  # [m0 L^3] explicit J_alpha_alpha
+      j_alpha_beta: 0.000579  # [m0 L^3] explicit J_alpha_beta
+      j_beta: 0.000579  # [m0 L^3] explicit J_beta_beta
+      j_plunge: 1.0  # [m0 L] plunge generalized mass (total mass)
+      plunge_alpha_coupling: 0.0  # [m0 L^2] int m (x - x_alpha) dx over body and wing (static moment about the pitch axis)
+    freeplay:
+      dof: beta  # [-] degree of freedom carrying the nonlinearity
+      half_width: 0.0017453292519943296  # [rad] dead-band half width delta (Table 1: 0.1 deg)
+      offset: 0.0  # [rad] actuator offset: centre of the band
+      inner_stiffness_ratio: 0.0  # [-] stiffness inside the band / support stiffness
+      outer_stiffness_ratio: 1.0  # [-] stiffness outside the band / support stiffness
+      preload: 0.0  # [m0 L^3 omega0^2] moment step at the band edge (contact preload)
+      enabled: true  # [-] false: the linear system (no band, support stiffness everywhere)
+    initial:
+      alpha: 0.0  # [rad] alpha(0)
+      alpha_dot: 0.0  # [rad per unit omega0 t] d alpha/d(omega0 t) at 0
+      beta: 0.0017453292519943296  # [rad] beta(0)
+      beta_dot: 0.0  # [rad per unit omega0 t] d beta/d(omega0 t) at 0
+      plunge: 0.0  # [L] h(0)/L (modes.plunge only)
+      plunge_dot: 0.0  # [L per unit omega0 t] dh/d(omega0 t)/L at 0
+    aero:
+      quadrature_order: 64  # [-] Gauss-Legendre points per smooth region
+    reference:
+      length: 1.0  # [m] reference length L (body length)
+      omega0: 10.0  # [rad/s] reference frequency omega0 (in-vacuo pitch scale)
+      air_density: 1.225  # [kg/m^3] air density rho at flight level

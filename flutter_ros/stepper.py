@@ -64,15 +64,66 @@ class RegionPropagator:
 
     def component(self, x0: np.ndarray, i: int, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x_i(τ), x_i'(τ), x_i''(τ) at the times ``taus`` (1-D array)."""
+        return self.segment(x0, i).evaluate(taus)
+
+    def segment(self, x0: np.ndarray, i: int) -> _Segment:
+        """The trajectory from x0 in this region, with component i ready for fast evaluation."""
         if self.modal:
             z = self.winv @ (x0 - self.xp)
-            c = self.w[i] * z
-            e = np.exp(np.outer(taus, self.lam)) * c
-            return (self.xp[i] + e.sum(axis=1).real, (e @ self.lam).real, (e @ (self.lam * self.lam)).real)
-        xs = np.array([self.propagate(x0, float(t)) for t in taus])
-        xd = xs @ self.a.T + self.b
-        xdd = xd @ self.a.T
-        return xs[:, i], xd[:, i], xdd[:, i]
+            return _ModalSegment(self, z, i)
+        return _ExpmSegment(self, x0, i)
+
+
+class _Segment:
+    prop: RegionPropagator
+
+    def evaluate(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        raise NotImplementedError
+
+    def state(self, tau: float) -> np.ndarray:
+        raise NotImplementedError
+
+
+class _ModalSegment(_Segment):
+    """x(τ) = x_p + Re(W (z ∘ e^{λτ})); component i as Σ c_k e^{λ_k τ}."""
+
+    __slots__ = ("prop", "z", "c", "cd", "cdd", "xpi")
+
+    def __init__(self, prop: RegionPropagator, z: np.ndarray, i: int) -> None:
+        self.prop = prop
+        self.z = z
+        self.c = prop.w[i] * z
+        self.cd = self.c * prop.lam
+        self.cdd = self.cd * prop.lam
+        self.xpi = prop.xp[i]
+
+    def evaluate(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        e = np.exp(np.multiply.outer(taus, self.prop.lam))
+        return self.xpi + (e @ self.c).real, (e @ self.cd).real, (e @ self.cdd).real
+
+    def state(self, tau: float) -> np.ndarray:
+        p = self.prop
+        return p.xp + (p.w @ (self.z * np.exp(p.lam * tau))).real
+
+
+class _ExpmSegment(_Segment):
+    """Augmented matrix exponential, for defective or singular A (e.g. V = 0 inside the band)."""
+
+    __slots__ = ("prop", "x0", "i")
+
+    def __init__(self, prop: RegionPropagator, x0: np.ndarray, i: int) -> None:
+        self.prop = prop
+        self.x0 = x0
+        self.i = i
+
+    def evaluate(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        xs = np.array([self.state(float(t)) for t in taus])
+        xd = xs @ self.prop.a.T + self.prop.b
+        xdd = xd @ self.prop.a.T
+        return xs[:, self.i], xd[:, self.i], xdd[:, self.i]
+
+    def state(self, tau: float) -> np.ndarray:
+        return self.prop.propagate(self.x0, tau)
 
 
 @dataclass
@@ -81,12 +132,12 @@ class _Crossing:
     guard: Guard
 
 
-def _first_exit(prop: RegionPropagator, x0: np.ndarray, i: int, guards: tuple[Guard, ...],
-                horizon: float) -> _Crossing | None:
+def _first_exit(seg: _Segment, guards: tuple[Guard, ...], horizon: float) -> _Crossing | None:
     """Earliest τ in (0, horizon] at which some guard's h = sign·(x_i − edge) becomes negative."""
-    pieces = max(1, math.ceil(horizon / prop.max_piece))
-    taus = np.linspace(0.0, horizon, pieces + 1)
-    xi, xdi, _ = prop.component(x0, i, taus)
+    pieces = max(1, math.ceil(horizon / seg.prop.max_piece))
+    taus = np.arange(pieces + 1) * (horizon / pieces)
+    taus[-1] = horizon
+    xi, xdi, _ = seg.evaluate(taus)
     best: _Crossing | None = None
     for g in guards:
         h = g.sign * (xi - g.edge)
@@ -96,13 +147,12 @@ def _first_exit(prop: RegionPropagator, x0: np.ndarray, i: int, guards: tuple[Gu
             if best is not None and lo >= best.tau:
                 break
             if h[k + 1] < 0:
-                tau = _root(prop, x0, i, g, lo, hi, derivative=False)
-            elif hd[k] < 0 < hd[k + 1] and k + 1 <= pieces:
-                t_min = _root(prop, x0, i, g, lo, hi, derivative=True)
-                hmin = g.sign * (prop.component(x0, i, np.array([t_min]))[0][0] - g.edge)
-                if hmin >= 0:
+                tau = _root(seg, g, lo, hi, derivative=False)
+            elif hd[k] < 0 < hd[k + 1]:
+                t_min = _root(seg, g, lo, hi, derivative=True)
+                if g.sign * (seg.evaluate(np.array([t_min]))[0][0] - g.edge) >= 0:
                     continue
-                tau = _root(prop, x0, i, g, lo, t_min, derivative=False)
+                tau = _root(seg, g, lo, t_min, derivative=False)
             else:
                 continue
             if best is None or tau < best.tau:
@@ -111,14 +161,13 @@ def _first_exit(prop: RegionPropagator, x0: np.ndarray, i: int, guards: tuple[Gu
     return best
 
 
-def _root(prop: RegionPropagator, x0: np.ndarray, i: int, g: Guard, lo: float, hi: float,
-          derivative: bool) -> float:
+def _root(seg: _Segment, g: Guard, lo: float, hi: float, derivative: bool) -> float:
     """Safeguarded Newton on h (or h') in [lo, hi], h(lo) ≥ 0 > h(hi) (h'(lo) < 0 < h'(hi)).
 
     Returns the last Newton/bisection iterate, never a stale bracket end.
     """
     def f(t: float) -> tuple[float, float]:
-        v, vd, vdd = prop.component(x0, i, np.array([t]))
+        v, vd, vdd = seg.evaluate(np.array([t]))
         if derivative:
             return g.sign * vd[0], g.sign * vdd[0]
         return g.sign * (v[0] - g.edge), g.sign * vd[0]
@@ -169,6 +218,7 @@ class ExactStepper:
         self._offset = config.freeplay.offset
         self._half_width = config.freeplay.half_width
         self._cache: dict[int, RegionPropagator] = {}
+        self._invalidate()
         self.reset()
 
     # ---- state ----
@@ -217,7 +267,7 @@ class ExactStepper:
             raise ValueError(f"speed must be finite and >= 0, got {speed!r}")
         if speed != self._speed:
             self._speed = float(speed)
-            self._cache.clear()
+            self._invalidate()
             if self.diverged and speed < self._diverged_speed:
                 self.diverged = False
 
@@ -227,7 +277,7 @@ class ExactStepper:
             raise ValueError(f"offset must be finite, got {offset!r}")
         if offset != self._offset:
             self._offset = float(offset)
-            self._cache.clear()
+            self._invalidate()
             self.region = self._classify(self._x)
 
     def set_half_width(self, half_width: float) -> None:
@@ -236,12 +286,18 @@ class ExactStepper:
             raise ValueError(f"half width must be finite and >= 0, got {half_width!r}")
         if half_width != self._half_width:
             self._half_width = float(half_width)
-            self._cache.clear()
+            self._invalidate()
             self.region = self._classify(self._x)
 
     @property
     def spring(self) -> PiecewiseLinearSpring:
-        return self.system.spring(self._offset, self._half_width)
+        return self._spring
+
+    def _invalidate(self) -> None:
+        """Speed, offset or band changed: rebuild the spring, its guards and the region propagators."""
+        self._cache.clear()
+        self._spring = self.system.spring(self._offset, self._half_width)
+        self._guards = {r: self._spring.guards(r) for r in self.system.regions() if r != LINEAR}
 
     # ---- region logic ----
     def propagator(self, region: int) -> RegionPropagator:
@@ -290,11 +346,12 @@ class ExactStepper:
         linear = not self.config.freeplay.enabled
         while remaining > 0:
             prop = self.propagator(self.region)
-            crossing = None if linear else _first_exit(prop, x, i, self.spring.guards(self.region), remaining)
+            seg = prop.segment(x, i)
+            crossing = None if linear else _first_exit(seg, self._guards[self.region], remaining)
             if crossing is None:
-                x = prop.propagate(x, remaining)
+                x = seg.state(remaining)
                 break
-            x = prop.propagate(x, crossing.tau)
+            x = seg.state(crossing.tau)
             x[i] = crossing.guard.edge
             remaining -= crossing.tau
             self.region = self._after_switch(x, crossing.guard)

@@ -1,0 +1,552 @@
+"""Read rosbag2 MCAP bags (ours or ``ros2 bag record``'s): bag summaries, decoded messages and the
+fin's time series.
+
+Messages are decoded with rclpy when the type is installed with the same RIHS01 hash as recorded,
+otherwise with ``mcap_ros2``'s dynamic decoder from the schema embedded in the file. Channels that
+neither can decode (e.g. service-event schemas made of ``.srv`` text) are skipped with a warning.
+"""
+
+from __future__ import annotations
+
+import importlib
+import io
+import json
+import re
+import warnings
+from collections.abc import Callable, Collection, Iterator, Mapping
+from contextlib import ExitStack
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import yaml
+from mcap.exceptions import McapError
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Schema
+from mcap.stream_reader import StreamReader
+from mcap.summary import Summary
+from mcap_ros2._dynamic import generate_dynamic
+from mcap_ros2._vendor.rosidl_adapter.parser import InvalidSpecification
+from mcap_ros2.decoder import McapROS2DecodeError
+
+from flutter_ros.bag.errors import BagError, BagReaderError, SchemaError
+from flutter_ros.bag.metadata import METADATA_FILE
+from flutter_ros.bag.qos import QosProfile, parse_qos_profiles
+from flutter_ros.bag.schema import split_type_name, type_hash
+from flutter_ros.bag.writer import CUSTOM_PARAMETERS_KEY, PARAMETERS_RECORD
+
+__all__ = [
+    "BagInfo",
+    "BagMessage",
+    "BagReader",
+    "FinSeries",
+    "FinTopicNames",
+    "RawMessage",
+    "TopicInfo",
+    "bag_info",
+    "iter_messages",
+    "read_fin_series",
+]
+
+_MAGIC = b"\x89MCAP0\r\n"
+_SPLIT_FILE = re.compile(r".+_(\d+)\.mcap$")
+_SERVICE_SEPARATOR = re.compile(r"^---\s*$", re.MULTILINE)
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One recorded topic (an MCAP channel; topics split over several files are merged)."""
+
+    name: str
+    type: str
+    message_count: int
+    offered_qos_profiles: tuple[QosProfile, ...]
+    type_hash: str
+    schema_encoding: str
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    """What :func:`bag_info` reports; times are MCAP log times [ns since the epoch]."""
+
+    path: Path
+    files: tuple[Path, ...]
+    profile: str
+    library: str
+    message_count: int
+    start_ns: int | None
+    end_ns: int | None
+    topics: tuple[TopicInfo, ...]
+    metadata_records: tuple[str, ...]
+    custom_data: Mapping[str, str] = field(default_factory=dict)
+
+    @property
+    def duration_s(self) -> float:
+        """Last minus first log time [s]; 0 for an empty bag."""
+        return 0.0 if self.start_ns is None or self.end_ns is None else (self.end_ns - self.start_ns) * 1e-9
+
+    def format(self) -> str:
+        """A ``ros2 bag info``-like text block."""
+        lines = [
+            f"Bag:          {self.path}",
+            f"Files:        {', '.join(p.name for p in self.files)}",
+            f"Writer:       {self.library} (profile {self.profile})",
+            f"Messages:     {self.message_count}",
+            f"Duration:     {self.duration_s:.6f} s",
+        ]
+        if self.start_ns is not None and self.end_ns is not None:
+            lines.append(f"Log time:     {_ns_text(self.start_ns)} .. {_ns_text(self.end_ns)} s")
+        lines.append(f"Topics ({len(self.topics)}):")
+        width = max((len(t.name) for t in self.topics), default=0)
+        for topic in self.topics:
+            qos = topic.offered_qos_profiles[0] if topic.offered_qos_profiles else None
+            qos_text = f" | {qos.reliability}/{qos.durability}/depth {qos.depth}" if qos else ""
+            lines.append(f"  {topic.name:<{width}} | {topic.type} | {topic.message_count} msgs{qos_text}")
+        if self.metadata_records:
+            lines.append(f"Metadata:     {', '.join(self.metadata_records)}")
+        return "\n".join(lines)
+
+
+def _ns_text(ns: int) -> str:
+    seconds, fraction = divmod(ns, 1_000_000_000)
+    return f"{seconds}.{fraction:09d}"
+
+
+class RawMessage(NamedTuple):
+    """A message as stored: CDR bytes and its two timestamps [ns]."""
+
+    topic: str
+    type: str
+    log_time: int
+    publish_time: int
+    data: bytes
+
+
+class BagMessage(NamedTuple):
+    """A decoded message (an rclpy message object, or an ``mcap_ros2`` dynamic one)."""
+
+    topic: str
+    type: str
+    log_time: int
+    publish_time: int
+    msg: Any
+
+
+@dataclass(frozen=True)
+class FinTopicNames:
+    """The node's topic names (defaults of docs/INTERFACES.md)."""
+
+    joint_states: str = "/fin/joint_states"
+    hinge_moment: str = "/fin/hinge_moment"
+    flight_condition: str = "/fin/flight_condition"
+    speed_cmd: str = "/fin/speed_cmd"
+    offset_cmd: str = "/fin/offset_cmd"
+    controller_commands: str = "/fin_controller/commands"
+
+
+@dataclass(frozen=True)
+class FinSeries:
+    """The fin's recorded time series, SI units and radians (docs/INTERFACES.md, "Bag reader").
+
+    ``t`` are the /fin/joint_states stamps [s]; ``alpha``, ``beta`` [rad] and ``alpha_dot``,
+    ``beta_dot`` [rad/s] are sampled there. ``hinge_moment`` [N·m] is sampled at ``t`` too: the
+    /fin/hinge_moment ``torque.y`` (linearly interpolated if its stamps ``hinge_moment_t`` differ
+    from ``t``), or the beta joint effort when that topic was not recorded. ``speed`` [m/s] and
+    ``offset`` [rad] come from /fin/flight_condition (header stamps), the commands from
+    /fin/speed_cmd, /fin/offset_cmd and /fin_controller/commands ``data[0]`` (log times, since
+    Float64 has no stamp). ``parameters`` are the run's recorded parameters (may be empty),
+    ``topics`` every topic found in the bag.
+    """
+
+    t: np.ndarray
+    alpha: np.ndarray
+    alpha_dot: np.ndarray
+    beta: np.ndarray
+    beta_dot: np.ndarray
+    hinge_moment: np.ndarray
+    hinge_moment_t: np.ndarray
+    speed_t: np.ndarray
+    speed: np.ndarray
+    offset_t: np.ndarray
+    offset: np.ndarray
+    speed_cmd_t: np.ndarray
+    speed_cmd: np.ndarray
+    offset_cmd_t: np.ndarray
+    offset_cmd: np.ndarray
+    parameters: Mapping[str, Any]
+    topics: tuple[TopicInfo, ...]
+
+
+def _truncated_error(path: Path, bag: Path, detail: str) -> BagReaderError:
+    return BagReaderError(
+        f"{path} is unfinished or truncated ({detail}): the recorder probably died before closing it. "
+        f"Run `flutter-ros bag repair {bag}` to recover its complete chunks."
+    )
+
+
+def _split_index(path: Path) -> tuple[int, str]:
+    match = _SPLIT_FILE.match(path.name)
+    return (int(match.group(1)) if match else -1, path.name)
+
+
+def _bag_files(path: Path) -> list[Path]:
+    if path.is_file():
+        return [path]
+    if not path.is_dir():
+        raise BagReaderError(f"no bag at {path}")
+    metadata = path / METADATA_FILE
+    if metadata.is_file():
+        info = _load_metadata_yaml(metadata)
+        files = [path / Path(name).name for name in info.get("relative_file_paths", [])]
+        if missing := [str(p) for p in files if not p.exists()]:
+            raise BagReaderError(f"{metadata} names files that are missing: {missing}")
+        if files:
+            return files
+    files = sorted(path.glob("*.mcap"), key=_split_index)
+    if not files:
+        raise BagReaderError(f"no .mcap file in {path}")
+    return files
+
+
+def _load_metadata_yaml(path: Path) -> dict[str, Any]:
+    try:
+        document = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as err:
+        raise BagReaderError(f"{path} is not valid YAML: {err}") from None
+    if not isinstance(document, dict) or not isinstance(document.get("rosbag2_bagfile_information"), dict):
+        raise BagReaderError(f"{path} has no rosbag2_bagfile_information mapping")
+    return document["rosbag2_bagfile_information"]
+
+
+def _has_end_magic(path: Path) -> bool:
+    with open(path, "rb") as stream:
+        size = stream.seek(0, io.SEEK_END)
+        if size < 2 * len(_MAGIC):
+            return False
+        stream.seek(-len(_MAGIC), io.SEEK_END)
+        return stream.read(len(_MAGIC)) == _MAGIC
+
+
+def _scan_summary(stream: io.BufferedReader) -> Summary:
+    """A summary for a complete file that has no summary section, by reading it through."""
+    summary = Summary()
+    stream.seek(0)
+    for record in StreamReader(stream).records:
+        if isinstance(record, Schema):
+            summary.schemas[record.id] = record
+        elif isinstance(record, Channel):
+            summary.channels[record.id] = record
+    return summary
+
+
+class _Decoder:
+    """Decodes the messages of one channel, or knows why it cannot."""
+
+    def __init__(self, schema: Schema | None, channel: Channel) -> None:
+        self.reason = ""
+        self.function: Callable[[bytes], Any] | None = None
+        if schema is None or channel.message_encoding != "cdr" or schema.encoding not in ("ros2msg", "ros2idl"):
+            encoding = schema.encoding if schema else "no schema"
+            self.reason = f"message encoding {channel.message_encoding!r} with schema {encoding!r}"
+            return
+        self.function = self._rclpy(schema.name, channel.metadata.get("topic_type_hash", ""))
+        if self.function is None:
+            self.function = self._dynamic(schema)
+
+    @staticmethod
+    def _rclpy(type_name: str, recorded_hash: str) -> Callable[[bytes], Any] | None:
+        try:
+            package, namespace, name = split_type_name(type_name)
+            installed_hash = type_hash(type_name)
+        except SchemaError:
+            return None
+        if recorded_hash and installed_hash and recorded_hash != installed_hash:
+            return None  # the installed type differs from the recorded one: trust the embedded schema
+        try:
+            from rclpy.serialization import deserialize_message
+
+            message_class = getattr(importlib.import_module(f"{package}.{namespace}"), name)
+        except (ImportError, AttributeError):
+            return None
+        return lambda data: deserialize_message(data, message_class)
+
+    def _dynamic(self, schema: Schema) -> Callable[[bytes], Any] | None:
+        text = schema.data.decode("utf-8", errors="replace")
+        if schema.encoding != "ros2msg":
+            self.reason = f"{schema.encoding} schema for {schema.name} and the type is not installed"
+            return None
+        if _SERVICE_SEPARATOR.search(text):
+            self.reason = f"schema of {schema.name} is service/action text ('---'), not a message definition"
+            return None
+        try:
+            functions = generate_dynamic(schema.name, text)
+        except (InvalidSpecification, McapROS2DecodeError, ValueError, KeyError, IndexError) as err:
+            self.reason = f"schema of {schema.name} does not parse: {err}"
+            return None
+        if schema.name not in functions:
+            self.reason = f"schema text does not define {schema.name}"
+            return None
+        return functions[schema.name]
+
+
+class BagReader:
+    """An open bag: a bag directory (metadata.yaml + .mcap files) or a bare ``.mcap`` file.
+
+    Raises :class:`BagReaderError` on open when a file is unfinished (no footer), suggesting
+    ``flutter-ros bag repair``.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.files = tuple(_bag_files(self.path))
+        self._stack = ExitStack()
+        self._readers: list[tuple[SeekingReader, Summary]] = []
+        self._decoders: dict[tuple[int, int], _Decoder] = {}
+        self._warned: set[tuple[str, str]] = set()
+        self.metadata_yaml: dict[str, Any] = {}
+        if self.path.is_dir() and (self.path / METADATA_FILE).is_file():
+            self.metadata_yaml = _load_metadata_yaml(self.path / METADATA_FILE)
+        try:
+            for file in self.files:
+                self._readers.append(self._open(file))
+        except BaseException:
+            self._stack.close()
+            raise
+
+    def _open(self, file: Path) -> tuple[SeekingReader, Summary]:
+        if not _has_end_magic(file):
+            raise _truncated_error(file, self.path, "no MCAP footer magic at the end")
+        stream = self._stack.enter_context(open(file, "rb"))
+        try:
+            reader = SeekingReader(stream)
+            summary = reader.get_summary()
+            if summary is None:
+                summary = _scan_summary(stream)
+        except McapError as err:
+            raise _truncated_error(file, self.path, str(err)) from None
+        return reader, summary
+
+    def __enter__(self) -> BagReader:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._stack.close()
+
+    def info(self) -> BagInfo:
+        """Topics, counts and the log-time range of the whole bag."""
+        topics: dict[str, dict[str, Any]] = {}
+        start: int | None = None
+        end: int | None = None
+        total = 0
+        records: list[str] = []
+        header = self._readers[0][0].get_header()
+        for _reader, summary in self._readers:
+            counts = summary.statistics.channel_message_counts if summary.statistics else {}
+            for channel_id, channel in sorted(summary.channels.items()):
+                schema = summary.schemas.get(channel.schema_id)
+                entry = topics.setdefault(channel.topic, {
+                    "type": schema.name if schema else "",
+                    "count": 0,
+                    "qos": self._qos(channel),
+                    "hash": channel.metadata.get("topic_type_hash", ""),
+                    "encoding": schema.encoding if schema else "",
+                })
+                entry["count"] += counts.get(channel_id, 0)
+            if summary.statistics and summary.statistics.message_count:
+                total += summary.statistics.message_count
+                first, last = summary.statistics.message_start_time, summary.statistics.message_end_time
+                start = first if start is None else min(start, first)
+                end = last if end is None else max(end, last)
+            records.extend(index.name for index in summary.metadata_indexes)
+        return BagInfo(
+            path=self.path,
+            files=self.files,
+            profile=header.profile,
+            library=header.library,
+            message_count=total,
+            start_ns=start,
+            end_ns=end,
+            topics=tuple(
+                TopicInfo(name, e["type"], e["count"], e["qos"], e["hash"], e["encoding"]) for name, e in topics.items()
+            ),
+            metadata_records=tuple(dict.fromkeys(records)),
+            custom_data=dict(self.metadata_yaml.get("custom_data") or {}),
+        )
+
+    def _qos(self, channel: Channel) -> tuple[QosProfile, ...]:
+        try:
+            return parse_qos_profiles(channel.metadata.get("offered_qos_profiles", ""))
+        except BagError as err:
+            self._warn(channel.topic, f"unreadable offered_qos_profiles ({err}); QoS ignored")
+            return ()
+
+    def metadata(self, name: str) -> dict[str, str] | None:
+        """The last MCAP metadata record called ``name``, or ``None``."""
+        found = None
+        for reader, _ in self._readers:
+            for record in reader.iter_metadata():
+                if record.name == name:
+                    found = dict(record.metadata)
+        return found
+
+    def parameters(self) -> dict[str, Any]:
+        """The run's parameters: the ``flutter_ros/parameters`` record, else metadata.yaml custom_data."""
+        record = self.metadata(PARAMETERS_RECORD)
+        if record is not None:
+            return {key: _json_or_text(value) for key, value in record.items()}
+        text = (self.metadata_yaml.get("custom_data") or {}).get(CUSTOM_PARAMETERS_KEY)
+        value = _json_or_text(text) if text else {}
+        return dict(value) if isinstance(value, dict) else {}
+
+    def raw_messages(self, topics: Collection[str] | None = None) -> Iterator[RawMessage]:
+        """Messages as stored, in log-time order (file after file, as rosbag2 splits them)."""
+        for reader, _summary in self._readers:
+            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+                yield RawMessage(
+                    channel.topic, schema.name if schema else "", message.log_time, message.publish_time, message.data
+                )
+
+    def messages(self, topics: Collection[str] | None = None) -> Iterator[BagMessage]:
+        """Decoded messages in log-time order; undecodable channels are skipped with a warning."""
+        for index, (reader, _summary) in enumerate(self._readers):
+            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+                decoder = self._decoders.get((index, channel.id))
+                if decoder is None:
+                    decoder = self._decoders[(index, channel.id)] = _Decoder(schema, channel)
+                if decoder.function is None:
+                    self._warn(channel.topic, f"cannot decode ({decoder.reason}); skipping its messages")
+                    continue
+                yield BagMessage(
+                    channel.topic,
+                    schema.name if schema else "",
+                    message.log_time,
+                    message.publish_time,
+                    decoder.function(message.data),
+                )
+
+    def _warn(self, topic: str, text: str) -> None:
+        if (topic, text) not in self._warned:
+            self._warned.add((topic, text))
+            warnings.warn(f"{self.path}: topic {topic}: {text}", stacklevel=3)
+
+
+def _json_or_text(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except (json.JSONDecodeError, TypeError):
+        return text
+
+
+def bag_info(path: str | Path) -> BagInfo:
+    """Summary of a bag directory or ``.mcap`` file: topics, counts, time range."""
+    with BagReader(path) as reader:
+        return reader.info()
+
+
+def iter_messages(path: str | Path, topics: Collection[str] | None = None) -> Iterator[BagMessage]:
+    """Yield ``(topic, type, log_time, publish_time, msg)`` for every decodable message."""
+    with BagReader(path) as reader:
+        yield from reader.messages(topics)
+
+
+def _stamp_s(msg: Any) -> float:
+    return (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) / 1e9  # one rounding
+
+
+def _array(values: list[float]) -> np.ndarray:
+    return np.asarray(values, dtype=float)
+
+
+def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> FinSeries:
+    """The fin's time series from a bag (ours or any rosbag2 MCAP bag holding the fin's topics).
+
+    Raises:
+        BagReaderError: the bag is unreadable or unfinished, or it has no JointState topic
+            ``names.joint_states`` (the message names the topics it has).
+    """
+    names = names or FinTopicNames()
+    with BagReader(path) as reader:
+        info = reader.info()
+        found = {topic.name: topic for topic in info.topics}
+        joint_topic = found.get(names.joint_states)
+        if joint_topic is None or joint_topic.type != "sensor_msgs/msg/JointState":
+            listing = ", ".join(f"{t.name} ({t.type})" for t in info.topics) or "none"
+            raise BagReaderError(
+                f"{path} holds none of the fin's topics (no {names.joint_states} of type "
+                f"sensor_msgs/msg/JointState); topics found: {listing}"
+            )
+        wanted = [
+            names.joint_states, names.hinge_moment, names.flight_condition,
+            names.speed_cmd, names.offset_cmd, names.controller_commands,
+        ]
+        series: dict[str, list[float]] = {key: [] for key in (
+            "t", "alpha", "alpha_dot", "beta", "beta_dot", "effort_beta", "hinge_t", "hinge",
+            "speed_t", "speed", "offset_t", "offset", "speed_cmd_t", "speed_cmd", "offset_cmd_t", "offset_cmd",
+        )}
+        for message in reader.messages([topic for topic in wanted if topic in found]):
+            msg = message.msg
+            if message.topic == names.joint_states:
+                joints = list(msg.name)
+                try:
+                    a, b = joints.index("alpha"), joints.index("beta")
+                except ValueError:
+                    raise BagReaderError(
+                        f"{names.joint_states} message without joints 'alpha' and 'beta': {joints}"
+                    ) from None
+                series["t"].append(_stamp_s(msg))
+                series["alpha"].append(msg.position[a])
+                series["beta"].append(msg.position[b])
+                series["alpha_dot"].append(msg.velocity[a])
+                series["beta_dot"].append(msg.velocity[b])
+                series["effort_beta"].append(msg.effort[b] if len(msg.effort) > b else np.nan)
+            elif message.topic == names.hinge_moment:
+                series["hinge_t"].append(_stamp_s(msg))
+                series["hinge"].append(msg.wrench.torque.y)
+            elif message.topic == names.flight_condition:
+                stamp = _stamp_s(msg)
+                series["speed_t"].append(stamp)
+                series["speed"].append(msg.vector.x)
+                series["offset_t"].append(stamp)
+                series["offset"].append(msg.vector.z)
+            elif message.topic == names.speed_cmd:
+                series["speed_cmd_t"].append(message.log_time / 1e9)
+                series["speed_cmd"].append(msg.data)
+            elif message.topic == names.offset_cmd or (message.topic == names.controller_commands and len(msg.data)):
+                series["offset_cmd_t"].append(message.log_time / 1e9)
+                series["offset_cmd"].append(msg.data if message.topic == names.offset_cmd else msg.data[0])
+        parameters = reader.parameters()
+
+    t = _array(series["t"])
+    hinge_t = _array(series["hinge_t"])
+    hinge = _array(series["hinge"])
+    if hinge_t.size == 0:
+        hinge_t, hinge_at_t = t, _array(series["effort_beta"])
+    elif hinge_t.shape == t.shape and np.array_equal(hinge_t, t):
+        hinge_at_t = hinge
+    else:
+        hinge_at_t = np.interp(t, hinge_t, hinge)
+    offset_cmd_t = _array(series["offset_cmd_t"])
+    order = np.argsort(offset_cmd_t, kind="stable")  # two command topics, merged by receive time
+    return FinSeries(
+        t=t,
+        alpha=_array(series["alpha"]),
+        alpha_dot=_array(series["alpha_dot"]),
+        beta=_array(series["beta"]),
+        beta_dot=_array(series["beta_dot"]),
+        hinge_moment=hinge_at_t,
+        hinge_moment_t=hinge_t,
+        speed_t=_array(series["speed_t"]),
+        speed=_array(series["speed"]),
+        offset_t=_array(series["offset_t"]),
+        offset=_array(series["offset"]),
+        speed_cmd_t=_array(series["speed_cmd_t"]),
+        speed_cmd=_array(series["speed_cmd"]),
+        offset_cmd_t=offset_cmd_t[order],
+        offset_cmd=_array(series["offset_cmd"])[order],
+        parameters=parameters,
+        topics=info.topics,
+    )

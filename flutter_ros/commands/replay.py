@@ -1,0 +1,20 @@
+"""``flutter-ros replay BAG``: the ``replay`` node, from the ``flutter-ros`` command line."""
+
+from __future__ import annotations
+
+import argparse
+
+from flutter_ros.ros import replay_node
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    replay_node.add_arguments(parser)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        options = replay_node.options_from_args(args)
+    except ValueError as err:
+        print(f"flutter-ros replay: {err}")
+        return 2
+    return replay_node.replay(options)

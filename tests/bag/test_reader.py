@@ -1,0 +1,117 @@
+"""reader.py: the fin's series, summaries, decoding fallbacks, rosbag2's own bags, truncated files."""
+
+from __future__ import annotations
+
+import shutil
+import warnings
+
+import numpy as np
+import pytest
+
+from flutter_ros.bag import reader as reader_module
+from flutter_ros.bag.errors import BagReaderError
+from flutter_ros.bag.reader import BagReader, bag_info, iter_messages, read_fin_series
+
+
+def test_fin_series_holds_what_was_recorded(sample_bag):
+    bag, written = sample_bag
+    series = read_fin_series(bag)
+    joints = [m for t, _ty, m, _l in written if t == "/fin/joint_states"]
+    n = len(joints)
+    np.testing.assert_array_equal(series.t, np.arange(n) * 1_000_000 / 1e9)
+    np.testing.assert_array_equal(series.alpha, [m.position[0] for m in joints])
+    np.testing.assert_array_equal(series.beta_dot, [m.velocity[1] for m in joints])
+    np.testing.assert_array_equal(series.hinge_moment, 0.1 * np.arange(n) - 2.0)  # /fin/hinge_moment torque.y
+    np.testing.assert_array_equal(series.hinge_moment_t, series.t)
+    np.testing.assert_array_equal(series.speed, 300.0 + np.arange(0, n, 10))
+    np.testing.assert_array_equal(series.offset, 0.001 * np.arange(0, n, 10))
+    np.testing.assert_array_equal(series.speed_cmd, 250.0 + np.arange(0, n, 25))
+    np.testing.assert_array_equal(series.offset_cmd, 0.002 * np.arange(0, n, 25))
+    assert np.all(np.diff(series.offset_cmd_t) > 0)
+    assert series.parameters == {"speed": 13.0, "freeplay_half_width": 0.001745, "name": "t"}
+    assert {t.name for t in series.topics} >= {"/fin/joint_states", "/diagnostics"}
+
+
+def test_hinge_moment_falls_back_to_the_beta_effort(tmp_path):
+    from conftest import write_sample_bag
+
+    bag = tmp_path / "no_wrench"
+    written = write_sample_bag(bag, n=30)
+    series = read_fin_series(bag, names=reader_module.FinTopicNames(hinge_moment="/not/recorded"))
+    np.testing.assert_array_equal(series.hinge_moment, [m.effort[1] for t, _ty, m, _l in written
+                                                         if t == "/fin/joint_states"])
+
+
+def test_dynamic_decoding_from_the_embedded_schema(sample_bag, monkeypatch):
+    """Without rclpy types, mcap_ros2 decodes from the schema text the writer embedded."""
+    bag, written = sample_bag
+    monkeypatch.setattr(reader_module._Decoder, "_rclpy", staticmethod(lambda *args: None))
+    series = read_fin_series(bag)
+    np.testing.assert_array_equal(series.alpha, [m.position[0] for t, _ty, m, _l in written
+                                                 if t == "/fin/joint_states"])
+    diagnostics = [m.msg for m in iter_messages(bag, ["/diagnostics"])]
+    assert type(diagnostics[0]).__module__ != "diagnostic_msgs.msg._diagnostic_array"
+    assert diagnostics[1].status[0].values[0].value == "50"
+
+
+def test_bag_info_and_bare_mcap(sample_bag):
+    bag, written = sample_bag
+    info = bag_info(bag)
+    bare = bag_info(bag / "sample_0.mcap")
+    assert info.message_count == bare.message_count == len(written)
+    assert info.start_ns == written[0][3] and info.end_ns == max(log for *_, log in written)
+    assert {t.name: t.message_count for t in info.topics}["/fin/speed_cmd"] == 8
+    assert "sensor_msgs/msg/JointState" in info.format()
+    assert info.custom_data and not bare.custom_data
+    assert read_fin_series(bag / "sample_0.mcap").parameters["speed"] == 13.0
+
+
+@pytest.mark.parametrize("name", ["only_topics.mcap", "talker", "bag_with_topics_and_service_events"])
+def test_rosbag2_bags_without_fin_topics_fail_clearly(fixtures_dir, name):
+    with pytest.raises(BagReaderError, match="none of the fin's topics") as error:
+        read_fin_series(fixtures_dir / name)
+    for topic in bag_info(fixtures_dir / name).topics:
+        assert topic.name in str(error.value)
+
+
+def test_rosbag2_talker_bag_decodes(fixtures_dir):
+    info = bag_info(fixtures_dir / "talker")
+    assert info.message_count == 20
+    data = [m.msg.data for m in iter_messages(fixtures_dir / "talker", ["/topic"])]
+    assert data[0] == "Hello, world! 0" and len(data) == 10
+
+
+def test_rosbag2_bare_mcap_decodes(fixtures_dir):
+    events = list(iter_messages(fixtures_dir / "only_topics.mcap"))
+    assert len(events) == 7 and events[0].msg.node == "/introspection_client"
+
+
+def test_service_event_channels_are_skipped_with_a_warning(fixtures_dir):
+    bag = fixtures_dir / "bag_with_topics_and_service_events"
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        messages = list(iter_messages(bag))
+    skipped = [str(w.message) for w in caught if "cannot decode" in str(w.message)]
+    assert {m.topic for m in messages} == {"/test_topic1", "/test_topic2"}
+    assert len(skipped) == 2 and all("_service_event" in text and "'---'" in text for text in skipped)
+    assert messages[0].msg.string_value_default1 == "Hello world!"
+
+
+def test_truncated_file_suggests_repair(sample_bag, tmp_path):
+    bag, _ = sample_bag
+    broken = tmp_path / "broken"
+    shutil.copytree(bag, broken)
+    mcap = broken / "sample_0.mcap"
+    mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
+    with pytest.raises(BagReaderError, match="flutter-ros bag repair"):
+        read_fin_series(broken)
+    with pytest.raises(BagReaderError, match="unfinished"):
+        BagReader(mcap)
+
+
+def test_missing_bag(tmp_path):
+    with pytest.raises(BagReaderError, match="no bag"):
+        bag_info(tmp_path / "nothing")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(BagReaderError, match="no .mcap"):
+        bag_info(tmp_path / "empty")

@@ -1,0 +1,112 @@
+"""replay: the pacing (no ROS needed) and the node republishing to a real rclpy subscriber over DDS."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import joint_state, python, ros_domain, subprocess_env
+from rclpy.serialization import serialize_message
+
+from flutter_ros.bag.writer import BagWriter
+from flutter_ros.ros.replay_node import BagPlayer, ReplayOptions
+
+N = 50
+STEP_NS = 10_000_000  # 100 Hz
+T0 = 1_700_000_000_000_000_000
+
+
+def _write(bag: Path, topic: str) -> list[bytes]:
+    data = [serialize_message(joint_state(i)) for i in range(N)]
+    with BagWriter(bag) as writer:
+        writer.add_topic(topic, "sensor_msgs/msg/JointState")
+        for i, payload in enumerate(data):
+            writer.write(topic, payload, T0 + i * STEP_NS)
+    return data
+
+
+def test_player_paces_by_log_time_rate_and_offset(tmp_path):
+    data = _write(tmp_path / "paced", "/fin/joint_states")
+    sent: list[tuple[float, bytes]] = []
+    options = ReplayOptions(bag=tmp_path / "paced", rate=2.0, start_offset=0.2)
+    player = BagPlayer(options, ["/fin/joint_states"], lambda _t, d: sent.append((time.monotonic(), d)),
+                       threading.Event())
+    player.run()
+    assert [d for _t, d in sent] == data[20:]  # 0.2 s of 10 ms steps skipped
+    gaps = np.diff([t for t, _d in sent])
+    assert abs(np.median(gaps) - 0.005) < 0.001  # 10 ms recorded, twice as fast
+    assert 0.12 < sent[-1][0] - sent[0][0] < 0.3  # 29 steps * 5 ms = 0.145 s
+
+
+def test_player_loops_until_stopped(tmp_path):
+    _write(tmp_path / "looped", "/fin/joint_states")
+    stop = threading.Event()
+    count = []
+
+    def publish(_topic, _data):
+        count.append(1)
+        if len(count) == 2 * N + 5:
+            stop.set()
+
+    BagPlayer(ReplayOptions(bag=tmp_path / "looped", rate=20.0, loop=True), ["/fin/joint_states"], publish,
+              stop).run()
+    assert len(count) == 2 * N + 5
+
+
+def test_options_are_validated():
+    with pytest.raises(ValueError):
+        ReplayOptions(bag=Path("x"), rate=0.0)
+
+
+def test_replay_node_republishes_over_dds(tmp_path):
+    """The replay node (a subprocess) -> DDS -> an rclpy subscriber here; SIGINT ends it with 0."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+
+    domain = ros_domain()
+    topic = f"/bagtest{os.getpid()}/joint_states"
+    _write(tmp_path / "replayed", topic)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain)
+    node = rclpy.create_node("bag_replay_test", context=context)
+    received: list[JointState] = []
+    clocks: list[int] = []
+    node.create_subscription(JointState, topic, received.append, 100)
+    node.create_subscription(Clock, "/clock", lambda m: clocks.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                             QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    process = subprocess.Popen(
+        [python(), "-m", "flutter_ros.ros.replay_node", str(tmp_path / "replayed"), "--loop", "--rate", "2",
+         "--clock", "--delay", "1.0"],
+        env=subprocess_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )
+    try:
+        deadline = time.monotonic() + 20
+        while len(received) < N + N // 2 and time.monotonic() < deadline and process.poll() is None:
+            executor.spin_once(timeout_sec=0.05)
+        process.send_signal(signal.SIGINT)
+        code = process.wait(timeout=15)
+    finally:
+        if process.poll() is None:
+            process.kill()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    output = process.stdout.read()
+    assert code == 0, output
+    assert len(received) >= N + N // 2, output
+    # discovery may cost the first few messages of the first pass; the rest is the bag, in order, looping
+    expected = [joint_state(i) for i in range(N)]
+    start = expected.index(received[0])
+    assert received == [expected[(start + k) % N] for k in range(len(received))]
+    assert clocks and all(T0 <= c <= T0 + N * STEP_NS for c in clocks)

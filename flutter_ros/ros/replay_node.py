@@ -12,9 +12,10 @@ import importlib
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from flutter_ros.bag.errors import BagError
 from flutter_ros.bag.reader import BagReader, TopicInfo
@@ -57,16 +58,23 @@ class BagPlayer:
     """Paces a bag's raw messages in wall time; ROS-free, so the timing is testable on its own.
 
     ``publish(topic, data)`` is called for each message; ``bag_time_ns()`` is the bag's log time
-    that corresponds to now (what ``/clock`` shows).
+    that corresponds to now (what ``/clock`` shows), held at the last message's time at the end.
     """
 
-    def __init__(self, options: ReplayOptions, topics: Sequence[str], publish, stop: threading.Event) -> None:
+    def __init__(
+        self,
+        options: ReplayOptions,
+        topics: Sequence[str],
+        publish: Callable[[str, bytes], None],
+        stop: threading.Event,
+    ) -> None:
         self._options = options
         self._topics = list(topics)
         self._publish = publish
         self._stop = stop
         self._lock = threading.Lock()
-        self._origin: tuple[int, float] | None = None  # (bag log time [ns], wall monotonic [s])
+        # (bag log time [ns], wall monotonic [s] at that bag time, last log time [ns]) of the current pass
+        self._origin: tuple[int, float, int] | None = None
         self.published = 0
         self.loops = 0
 
@@ -75,8 +83,8 @@ class BagPlayer:
             origin = self._origin
         if origin is None:
             return None
-        bag_ns, wall_s = origin
-        return bag_ns + int((time.monotonic() - wall_s) * self._options.rate * 1e9)
+        bag_ns, wall_s, end_ns = origin
+        return min(end_ns, bag_ns + int((time.monotonic() - wall_s) * self._options.rate * 1e9))
 
     def run(self) -> None:
         """Play once, or until ``stop`` is set when looping."""
@@ -97,7 +105,7 @@ class BagPlayer:
             first_ns = info.start_ns + int(self._options.start_offset * 1e9)
             wall_origin = time.monotonic()
             with self._lock:
-                self._origin = (first_ns, wall_origin)
+                self._origin = (first_ns, wall_origin, info.end_ns if info.end_ns is not None else first_ns)
             for message in reader.raw_messages(self._topics):
                 if message.log_time < first_ns:
                     continue
@@ -110,12 +118,12 @@ class BagPlayer:
                 self.published += 1
 
 
-def _message_class(type_name: str):
+def _message_class(type_name: str) -> type:
     package, namespace, name = type_name.split("/")
     return getattr(importlib.import_module(f"{package}.{namespace}"), name)
 
 
-def _publishable(info: Sequence[TopicInfo], options: ReplayOptions, logger) -> list[tuple[TopicInfo, type]]:
+def _publishable(info: Sequence[TopicInfo], options: ReplayOptions, logger: Any) -> list[tuple[TopicInfo, type]]:
     chosen = []
     for topic in info:
         if options.topics and topic.name not in options.topics:

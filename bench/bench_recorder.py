@@ -1,0 +1,133 @@
+"""Recorder benchmark: BagWriter throughput for JointState-sized messages, and what recording costs a
+1 kHz caller loop (tick lateness with recording on versus off, interleaved in the same run).
+
+    .venv/bin/python bench/bench_recorder.py [--quick] [--compression zstd|lz4|none]
+
+Finishes in well under 60 s by default (about 15 s); ``--quick`` takes about 3 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("ROS_DOMAIN_ID", "58")  # no DDS traffic here; set anyway, in our 40-59 range
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from rclpy.serialization import serialize_message  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from flutter_ros.bag.writer import BagWriter  # noqa: E402
+
+TOPIC = "/fin/joint_states"
+
+
+def _payloads(count: int) -> list[bytes]:
+    out = []
+    for i in range(count):
+        msg = JointState(name=["alpha", "beta"], position=[1e-3 * i, -2e-3 * i], velocity=[0.1 * i, 0.2],
+                         effort=[3.0, -4.0 * i])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 1_000_000, 1_000_000_000)
+        out.append(serialize_message(msg))
+    return out
+
+
+def throughput(folder: Path, messages: int, compression: str) -> dict[str, float]:
+    payloads = _payloads(1000)
+    size = sum(len(p) for p in payloads) / len(payloads)
+    writer = BagWriter(folder / f"throughput_{compression}", compression=compression, queue_size=2 * messages)
+    writer.add_topic(TOPIC, "sensor_msgs/msg/JointState")
+    start = time.perf_counter()
+    for i in range(messages):
+        writer.write(TOPIC, payloads[i % 1000], 1_000_000_000 + i * 1000)
+    enqueued = time.perf_counter()
+    writer.close()
+    done = time.perf_counter()
+    if any(writer.dropped.values()):
+        raise SystemExit(f"throughput run dropped messages: {writer.dropped}")
+    file_size = writer.mcap_path.stat().st_size
+    return {
+        "message_bytes": size,
+        "write_call_us": (enqueued - start) / messages * 1e6,
+        "messages_per_s": messages / (done - start),
+        "mb_per_s": messages * size / (done - start) / 1e6,
+        "file_bytes_per_message": file_size / messages,
+    }
+
+
+def _loop(seconds: float, writer: BagWriter | None, payloads: list[bytes], period: float = 1e-3) -> list[float]:
+    """A 1 kHz loop on absolute deadlines; returns each tick's lateness [s]. Writes 3 messages a tick."""
+    late = []
+    ticks = int(seconds / period)
+    next_tick = time.perf_counter() + period
+    for i in range(ticks):
+        remaining = next_tick - time.perf_counter()
+        if remaining > 0:
+            time.sleep(remaining)
+        now = time.perf_counter()
+        late.append(now - next_tick)
+        if writer is not None:
+            stamp = time.time_ns()
+            for k in range(3):
+                writer.write(TOPIC, payloads[(3 * i + k) % len(payloads)], stamp, stamp)
+        next_tick += period
+    return late
+
+
+def _stats(late: list[float]) -> dict[str, float]:
+    ordered = sorted(late)
+    return {
+        "mean_us": statistics.fmean(late) * 1e6,
+        "p50_us": ordered[len(ordered) // 2] * 1e6,
+        "p99_us": ordered[int(len(ordered) * 0.99)] * 1e6,
+        "max_us": ordered[-1] * 1e6,
+    }
+
+
+def jitter(folder: Path, seconds: float, rounds: int, compression: str) -> tuple[dict, dict]:
+    payloads = _payloads(300)
+    off: list[float] = []
+    on: list[float] = []
+    with BagWriter(folder / f"jitter_{compression}", compression=compression) as writer:
+        writer.add_topic(TOPIC, "sensor_msgs/msg/JointState")
+        for _ in range(rounds):  # interleaved so drift of the machine hits both alike
+            off += _loop(seconds, None, payloads)
+            on += _loop(seconds, writer, payloads)
+    if any(writer.dropped.values()):
+        raise SystemExit(f"jitter run dropped messages: {writer.dropped}")
+    return _stats(off), _stats(on)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="short run (about 3 s)")
+    parser.add_argument("--compression", default="zstd", choices=["zstd", "lz4", "none"])
+    args = parser.parse_args(argv)
+    messages, seconds, rounds = (20_000, 0.5, 2) if args.quick else (200_000, 2.0, 3)
+
+    with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp:
+        folder = Path(tmp)
+        result = throughput(folder, messages, args.compression)
+        print(f"throughput ({messages} JointState messages of {result['message_bytes']:.0f} B, "
+              f"{args.compression} chunks):")
+        print(f"  write() call          {result['write_call_us']:8.2f} us")
+        print(f"  recorded              {result['messages_per_s']:8.0f} messages/s"
+              f"  {result['mb_per_s']:6.2f} MB/s  ({result['file_bytes_per_message']:.1f} file bytes/message)")
+        off, on = jitter(folder, seconds, rounds, args.compression)
+        print(f"1 kHz loop tick lateness, {rounds} x {seconds:g} s off / on, 3 messages a tick while on:")
+        print(f"  {'':6} {'mean':>9} {'p50':>9} {'p99':>9} {'max':>9}  [us]")
+        for name, values in (("off", off), ("on", on)):
+            print(f"  {name:6} " + " ".join(f"{values[k]:9.1f}" for k in ("mean_us", "p50_us", "p99_us", "max_us")))
+        print("  on/off " + " ".join(f"{on[k] / off[k]:9.2f}" for k in ("mean_us", "p50_us", "p99_us", "max_us")))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

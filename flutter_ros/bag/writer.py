@@ -259,11 +259,12 @@ class BagWriter:
             )
         channel_id = len(self._topics) + 1
         metadata = {"offered_qos_profiles": qos_yaml(profiles), "topic_type_hash": definition.type_hash}
+        self._queue.append(_Registration("channel", channel_id, (name, "cdr", schema_id, metadata)))
+        # published to write() only now, so no message of this topic can precede its channel record
         self._dropped[name] = 0
         state = _TopicState(name, definition.name, profiles, definition.type_hash, channel_id)
         self._by_channel.append(state)
         self._topics[name] = state
-        self._queue.append(_Registration("channel", channel_id, (name, "cdr", schema_id, metadata)))
 
     def write(self, topic: str, cdr_bytes: bytes, log_time_ns: int, publish_time_ns: int | None = None) -> bool:
         """Queue one serialized message; never blocks.

@@ -1,10 +1,44 @@
 """ament_python package definition for flutter_ros (colcon build, or pip install into a venv)."""
 
+import os
 from glob import glob
 
 from setuptools import find_packages, setup
+from setuptools.command.develop import develop
+from setuptools.command.install import install
 
 package_name = "flutter_ros"
+
+#: Where ``ros2 run`` looks for a package's executables, relative to the install prefix.
+EXECUTABLE_DIR = f"lib/{package_name}"
+
+
+def _keep_console_scripts(distribution, scripts_dir, data_dir):
+    """Drop the ``ros_wrappers/`` data files where the console scripts themselves go to lib/flutter_ros.
+
+    The wrappers stand in for the console scripts that pip puts in ``bin/`` only. colcon runs
+    ``setup.py install`` (or ``develop``) with setup.cfg's script dirs, so console scripts and data
+    files both land in lib/flutter_ros there, and a wrapper must not replace the real script.
+    """
+    if os.path.realpath(scripts_dir) == os.path.realpath(os.path.join(data_dir, EXECUTABLE_DIR)):
+        distribution.data_files[:] = [entry for entry in distribution.data_files if entry[0] != EXECUTABLE_DIR]
+
+
+class InstallKeepingConsoleScripts(install):
+    """``setup.py install`` (colcon build) whose console scripts are not overwritten by the wrappers."""
+
+    def run(self):
+        _keep_console_scripts(self.distribution, self.install_scripts, self.install_data)
+        super().run()
+
+
+class DevelopKeepingConsoleScripts(develop):
+    """``setup.py develop`` (colcon build --symlink-install), the same for colcon's ``symlink_data``."""
+
+    def run(self):
+        _keep_console_scripts(self.distribution, self.script_dir, self.get_finalized_command("install").install_data)
+        super().run()
+
 
 setup(
     name=package_name,
@@ -14,7 +48,9 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{package_name}"]),
         (f"share/{package_name}", ["package.xml"]),
         (f"share/{package_name}/msg_config", glob("msg_config/*.yaml")),
+        (EXECUTABLE_DIR, sorted(glob("ros_wrappers/*"))),
     ],
+    cmdclass={"install": InstallKeepingConsoleScripts, "develop": DevelopKeepingConsoleScripts},
     install_requires=["setuptools", "numpy", "scipy", "pyyaml", "mcap", "zstandard"],
     zip_safe=False,
     maintainer="flutter_ros developers",

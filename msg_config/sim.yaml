@@ -51,3 +51,39 @@ flutter_sim:
       length: 1.0  # [m] reference length L (body length)
       omega0: 10.0  # [rad/s] reference frequency omega0 (in-vacuo pitch scale)
       air_density: 1.225  # [kg/m^3] air density rho at flight level
+    # ---- node sections (flutter_ros.ros; docs/node.md). SI units, radians. ----
+    topics:
+      joint_states: /fin/joint_states  # sensor_msgs/JointState: joints alpha, beta (rad, rad/s, N m)
+      hinge_moment: /fin/hinge_moment  # geometry_msgs/WrenchStamped: torque.y = structural hinge moment [N m]
+      flight_condition: /fin/flight_condition  # geometry_msgs/Vector3Stamped: x = U [m/s], y = U/(omega0 L), z = offset [rad]
+      speed_cmd: /fin/speed_cmd  # std_msgs/Float64 (subscribed): flight speed [m/s]
+      offset_cmd: /fin/offset_cmd  # std_msgs/Float64 (subscribed): actuator offset = centre of the band [rad]
+      commands: /fin_controller/commands  # std_msgs/Float64MultiArray (subscribed): ros2_control, data = [offset rad]
+    qos:
+      state:
+        reliability: best_effort  # best_effort (sensor data) or reliable; state, hinge moment, flight condition
+        depth: 10  # keep-last depth
+      commands:
+        reliability: reliable  # what the command subscriptions request
+        depth: 10
+    time:
+      mode: real_time  # real_time | sim_time (publishes /clock) | lockstep (one period per command or ~/step)
+      physics_rate: 1000.0  # [Hz] physics ticks (real_time); sim_time steps 1/physics_rate of sim time
+      publish_rate: 200.0  # [Hz] state publish rate (every round(physics_rate/publish_rate)-th tick)
+      real_time_factor: 1.0  # sim_time: sim seconds per wall second; 0 = as fast as possible
+      lockstep_period: 0.01  # [s] lockstep: sim time per command or ~/step call
+      overrun_tolerance: 0.5  # [periods] a tick later than (1 + this) periods is an overrun
+    diagnostics:
+      period: 1.0  # [s] /diagnostics period
+    flight:
+      speed: 130.0  # [m/s] flight speed U at start-up (V = U/(omega0 L) = 13, the paper's first LCO)
+    limits:
+      max_speed: 3000.0  # [m/s] speed commands above this are refused
+      max_offset: 0.1  # [rad] |offset| commands above this are refused
+      divergence_bound: 0.35  # [rad] |alpha| or |beta| past this: diverged, state held, diagnostics ERROR
+    record:
+      enabled: true  # record all published and received topics to bags/<run_name>/ (MCAP)
+      folder: bags  # bag folder (relative to the working directory)
+      run_name: ""  # empty: sim_<UTC date>_<time>
+      compression: zstd  # zstd | lz4 | none
+      queue_size: 10000  # [messages] recorder lag before it drops (counted in /diagnostics)

@@ -1,0 +1,72 @@
+"""Checks on what controllers send (speed, offset, ros2_control arrays) and the throttle of the warnings
+about what was refused. A refused command changes nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+__all__ = ["CommandGate", "CommandRejected", "WarningThrottle"]
+
+
+class CommandRejected(ValueError):
+    """A command that is not applied; ``kind`` groups the warnings, the message names the value."""
+
+    def __init__(self, kind: str, message: str) -> None:
+        super().__init__(message)
+        self.kind = kind
+
+
+@dataclass
+class CommandGate:
+    """Limits for commands [m/s, rad]; updated live from the ``limits.*`` parameters."""
+
+    max_speed: float
+    max_offset: float
+
+    def speed(self, value: float) -> float:
+        """A flight speed U∞ [m/s]: finite, ≥ 0, ≤ ``max_speed``."""
+        if not math.isfinite(value):
+            raise CommandRejected("speed not finite", f"speed command {value!r} m/s is not finite")
+        if value < 0:
+            raise CommandRejected("speed negative", f"speed command {value!r} m/s is negative")
+        if value > self.max_speed:
+            raise CommandRejected("speed above limit",
+                                  f"speed command {value!r} m/s is above limits.max_speed = {self.max_speed} m/s")
+        return value
+
+    def offset(self, value: float) -> float:
+        """An actuator offset [rad]: finite and |value| ≤ ``max_offset``."""
+        if not math.isfinite(value):
+            raise CommandRejected("offset not finite", f"offset command {value!r} rad is not finite")
+        if abs(value) > self.max_offset:
+            raise CommandRejected("offset beyond limit",
+                                  f"offset command {value!r} rad is beyond limits.max_offset = ±{self.max_offset} rad")
+        return value
+
+    def forward_command(self, data: Sequence[float]) -> float:
+        """forward_command_controller's ``data`` for our one joint: ``[offset rad]``."""
+        if len(data) != 1:
+            raise CommandRejected("commands wrong length",
+                                  f"commands array {list(data)!r} has {len(data)} values; expected 1: [offset rad]")
+        return self.offset(float(data[0]))
+
+
+class WarningThrottle:
+    """At most one warning per ``period_s`` for each kind; counts the ones held back."""
+
+    def __init__(self, period_s: float) -> None:
+        self.period_s = period_s
+        self._last: dict[str, float] = {}
+        self._held: dict[str, int] = {}
+
+    def take(self, kind: str, now_s: float) -> int | None:
+        """``None`` to stay silent, else how many of this kind were held back since the last warning."""
+        last = self._last.get(kind)
+        if last is not None and now_s - last < self.period_s:
+            self._held[kind] = self._held.get(kind, 0) + 1
+            return None
+        self._last[kind] = now_s
+        return self._held.pop(kind, 0)

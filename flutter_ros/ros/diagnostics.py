@@ -1,0 +1,99 @@
+"""The sim node's /diagnostics: what one window of running looked like, as ``DiagnosticStatus`` entries.
+
+Keys (values are strings, as diagnostic_msgs requires): achieved physics step and publish rates [Hz],
+tick period p50/p99/max [ms] (real-time mode), overruns (total and in the window), sim-wall drift [ms],
+freeplay switches per second, diverged, rejected commands, incompatible-QoS peers, recording.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+__all__ = ["SimDiagnostics", "WindowStats"]
+
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+
+
+@dataclass
+class WindowStats:
+    """Counters the node adds to between two diagnostics messages (and totals that never reset)."""
+
+    rejected: dict[str, int] = field(default_factory=dict)  #: rejected commands per reason, total
+    incompatible_qos: dict[str, str] = field(default_factory=dict)  #: topic → last incompatible policy
+    recording: str = "off"  #: recorder state: "off", "<bag dir>", or "failed: <why>"
+    recording_ok: bool = True
+
+
+class SimDiagnostics:
+    """Builds one ``DiagnosticArray`` per window from counters sampled at the window's ends."""
+
+    def __init__(self, node_name: str, mode: str) -> None:
+        self.name = node_name
+        self.mode = mode
+        self.stats = WindowStats()
+        self._last: tuple[int, int, int, int, int] | None = None  # wall ns, steps, publishes, switches, overruns
+
+    def message(self, *, stamp_ns: int, wall_ns: int, steps: int, publishes: int, switches: int, overruns: int,
+                periods_ns: list[int], drift_s: float, speed: float, speed_nd: float, offset: float,
+                diverged: bool, paused: bool, dropped: int) -> DiagnosticArray:
+        """The array for the window since the previous call (the first call only starts the window)."""
+        last = self._last or (wall_ns, steps, publishes, switches, overruns)
+        self._last = (wall_ns, steps, publishes, switches, overruns)
+        span = max((wall_ns - last[0]) * 1e-9, 1e-9)
+        new_overruns = overruns - last[4]
+
+        timing = [
+            ("mode", self.mode),
+            ("paused", str(paused).lower()),
+            ("physics step rate [Hz]", f"{(steps - last[1]) / span:.1f}"),
+            ("publish rate [Hz]", f"{(publishes - last[2]) / span:.1f}"),
+            ("overruns", str(overruns)),
+            ("overruns in window", str(new_overruns)),
+            ("sim-wall drift [ms]", f"{drift_s * 1e3:.4f}"),
+        ]
+        if periods_ns:
+            p = np.asarray(periods_ns, dtype=float) * 1e-6
+            p50, p99 = np.percentile(p, (50, 99))
+            timing += [("tick period p50 [ms]", f"{p50:.4f}"), ("tick period p99 [ms]", f"{p99:.4f}"),
+                       ("tick period max [ms]", f"{p.max():.4f}"), ("ticks in window", str(p.size))]
+        level = WARN if new_overruns else OK
+        msg_timing = "overruns in the last window" if new_overruns else "on time"
+
+        model = [
+            ("flight speed [m/s]", f"{speed:.6g}"),
+            ("speed U/(omega0 L)", f"{speed_nd:.6g}"),
+            ("actuator offset [rad]", f"{offset:.6g}"),
+            ("freeplay switches per second", f"{(switches - last[3]) / span:.1f}"),
+            ("diverged", str(diverged).lower()),
+        ]
+        model_level = ERROR if diverged else OK
+        model_msg = "diverged: state held until reset or a lower speed" if diverged else "running"
+
+        st = self.stats
+        inputs = [("rejected commands", str(sum(st.rejected.values())))]
+        inputs += [(f"rejected: {reason}", str(n)) for reason, n in sorted(st.rejected.items())]
+        inputs += [(f"incompatible QoS peer on {topic}", policy)
+                   for topic, policy in sorted(st.incompatible_qos.items())]
+        inputs_level = WARN if st.incompatible_qos else OK
+        inputs_msg = "incompatible QoS peer(s): their messages never arrive" if st.incompatible_qos else "ok"
+
+        recording = [("bag", st.recording), ("dropped messages", str(dropped))]
+        rec_level = OK if st.recording_ok and not dropped else WARN
+        rec_msg = st.recording if not st.recording_ok else ("dropping messages" if dropped else "ok")
+
+        array = DiagnosticArray()
+        array.header.stamp.sec, array.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        array.status = [
+            self._status("timing", level, msg_timing, timing),
+            self._status("model", model_level, model_msg, model),
+            self._status("commands", inputs_level, inputs_msg, inputs),
+            self._status("recording", rec_level, rec_msg, recording),
+        ]
+        return array
+
+    def _status(self, part: str, level: bytes, message: str, values: list[tuple[str, str]]) -> DiagnosticStatus:
+        return DiagnosticStatus(level=level, name=f"{self.name}: {part}", message=message, hardware_id=self.name,
+                                values=[KeyValue(key=k, value=v) for k, v in values])

@@ -1,0 +1,194 @@
+"""The sim node's parameters: the model's (``flutter_ros.config.FIELD_SPECS``) and the node's own, with
+ROS descriptors (description with units, range, read-only) and one validation used at start-up and on
+every ``ros2 param set``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+
+from flutter_ros.config import FIELD_SPECS, ConfigError, FieldSpec, FinConfig
+
+__all__ = [
+    "LIVE_PARAMETERS",
+    "NODE_PARAMETERS",
+    "NodeParameter",
+    "NodeSettings",
+    "TIME_MODES",
+    "all_parameter_defaults",
+    "descriptor",
+    "model_defaults",
+    "validate_change",
+]
+
+TIME_MODES = ("real_time", "sim_time", "lockstep")
+_RELIABILITY = ("best_effort", "reliable")
+
+
+@dataclass(frozen=True)
+class NodeParameter:
+    """One node parameter: its default (which fixes its ROS type), what it means, whether it is live."""
+
+    default: Any
+    spec: FieldSpec
+    read_only: bool = True
+
+
+def _p(default: Any, description: str, units: str = "-", minimum: float | None = None,
+       maximum: float | None = None, *, min_exclusive: bool = False, choices: tuple[str, ...] | None = None,
+       live: bool = False) -> NodeParameter:
+    spec = FieldSpec(description, units, minimum, maximum, min_exclusive, choices)
+    return NodeParameter(default, spec, read_only=not live)
+
+
+#: The node's own parameters (the model's come from FinConfig). Defaults are also in msg_config/sim.yaml.
+NODE_PARAMETERS: dict[str, NodeParameter] = {
+    "topics.joint_states": _p("/fin/joint_states", "state topic (sensor_msgs/JointState: joints alpha, beta)"),
+    "topics.hinge_moment": _p("/fin/hinge_moment", "hinge moment topic (geometry_msgs/WrenchStamped, torque.y)"),
+    "topics.flight_condition": _p("/fin/flight_condition",
+                                  "flight condition topic (geometry_msgs/Vector3Stamped: U m/s, V, offset rad)"),
+    "topics.speed_cmd": _p("/fin/speed_cmd", "speed command topic (std_msgs/Float64, m/s)"),
+    "topics.offset_cmd": _p("/fin/offset_cmd", "actuator offset command topic (std_msgs/Float64, rad)"),
+    "topics.commands": _p("/fin_controller/commands",
+                          "ros2_control forward_command_controller topic (std_msgs/Float64MultiArray, [offset rad])"),
+    "qos.state.reliability": _p("best_effort", "reliability of the state, hinge moment and flight condition "
+                                "publishers", choices=_RELIABILITY),
+    "qos.state.depth": _p(10, "keep-last depth of the state publishers", "messages", 1, 10000),
+    "qos.commands.reliability": _p("reliable", "reliability the command subscriptions request",
+                                   choices=_RELIABILITY),
+    "qos.commands.depth": _p(10, "keep-last depth of the command subscriptions", "messages", 1, 10000),
+    "time.mode": _p("real_time", "clock mode: real_time (node clock), sim_time (publishes /clock), lockstep "
+                    "(one control period per command or ~/step call)", choices=TIME_MODES),
+    "time.physics_rate": _p(1000.0, "physics ticks per second (real_time; the sim-time step is 1/rate)", "Hz",
+                            0.0, 20000.0, min_exclusive=True),
+    "time.publish_rate": _p(200.0, "state publish rate (at most physics_rate; every k-th tick)", "Hz",
+                            0.0, 20000.0, min_exclusive=True),
+    "time.real_time_factor": _p(1.0, "sim_time mode: sim seconds per wall second; 0 = as fast as possible", "-",
+                                0.0, 1000.0),
+    "time.lockstep_period": _p(0.01, "lockstep mode: sim time advanced per command or ~/step call", "s",
+                               0.0, 10.0, min_exclusive=True),
+    "time.overrun_tolerance": _p(0.5, "a tick later than (1 + this) periods after the previous one is an overrun",
+                                 "periods", 0.0, 100.0, min_exclusive=True),
+    "diagnostics.period": _p(1.0, "/diagnostics period", "s", 0.05, 60.0),
+    "flight.speed": _p(130.0, "flight speed U at start-up; a set changes it from the next step (as a speed "
+                       "command does)", "m/s", 0.0, None, live=True),
+    "limits.max_speed": _p(3000.0, "speed commands above this are refused", "m/s", 0.0, None, live=True),
+    "limits.max_offset": _p(0.1, "offset commands with |offset| above this are refused", "rad", 0.0, 0.5,
+                            live=True),
+    "limits.divergence_bound": _p(0.35, "|alpha| or |beta| past this is divergence: state held, diagnostics "
+                                  "ERROR", "rad", 0.0, None, min_exclusive=True, live=True),
+    "record.enabled": _p(True, "record every published and received topic to an MCAP bag"),
+    "record.folder": _p("bags", "folder of the bags: one <folder>/<run_name>/ per run"),
+    "record.run_name": _p("", "bag directory name; empty: sim_<UTC date>_<time>"),
+    "record.compression": _p("zstd", "MCAP chunk compression", choices=("zstd", "lz4", "none")),
+    "record.queue_size": _p(10000, "messages the recorder may lag behind before it drops (counted)", "messages",
+                            1, 10_000_000),
+}
+
+#: Model fields that a ``ros2 param set`` changes from the next step; the others need a restart.
+_LIVE_MODEL_FIELDS = ("freeplay.offset", "freeplay.half_width")
+LIVE_PARAMETERS = frozenset(_LIVE_MODEL_FIELDS) | {k for k, p in NODE_PARAMETERS.items() if not p.read_only}
+
+
+def model_defaults() -> dict[str, Any]:
+    """Dotted model field → Table 1 default (the ROS type of each parameter follows from it)."""
+    return FinConfig().to_flat_dict()
+
+
+def all_parameter_defaults() -> dict[str, Any]:
+    """Every parameter the node declares, with its default."""
+    return {**model_defaults(), **{name: p.default for name, p in NODE_PARAMETERS.items()}}
+
+
+def _spec(name: str) -> FieldSpec:
+    return NODE_PARAMETERS[name].spec if name in NODE_PARAMETERS else FIELD_SPECS[name]
+
+
+def _check(name: str, value: Any) -> None:
+    """Raise :class:`ConfigError` unless ``value`` is allowed for ``name`` (free strings: topic names, folders)."""
+    spec = _spec(name)
+    if isinstance(value, str) and spec.choices is None:
+        return
+    spec.check(name, value)
+
+
+_ROS_TYPES = ((bool, ParameterType.PARAMETER_BOOL), (int, ParameterType.PARAMETER_INTEGER),
+              (float, ParameterType.PARAMETER_DOUBLE), (str, ParameterType.PARAMETER_STRING))
+
+
+def descriptor(name: str, default: Any) -> ParameterDescriptor:
+    """The ROS descriptor of parameter ``name``: type, description with units and range, read-only flag."""
+    spec = _spec(name)
+    ros_type = next(t for py_type, t in _ROS_TYPES if isinstance(default, py_type))
+    live = name in LIVE_PARAMETERS
+    text = spec.description if spec.units == "-" else f"{spec.description} [{spec.units}]"
+    if not isinstance(default, bool):
+        text += f"; allowed: {spec.range_text()}"
+    text += "; live (from the next step)" if live else "; read-only (restart the node to change)"
+    d = ParameterDescriptor(name=name, type=ros_type, description=text, read_only=not live,
+                            additional_constraints=spec.range_text() if not isinstance(default, bool) else "")
+    bounded = spec.minimum is not None and spec.maximum is not None and not spec.min_exclusive
+    if bounded and ros_type == ParameterType.PARAMETER_DOUBLE:
+        d.floating_point_range = [FloatingPointRange(from_value=float(spec.minimum), to_value=float(spec.maximum))]
+    elif bounded and ros_type == ParameterType.PARAMETER_INTEGER:
+        d.integer_range = [IntegerRange(from_value=int(spec.minimum), to_value=int(spec.maximum), step=1)]
+    return d
+
+
+@dataclass(frozen=True)
+class NodeSettings:
+    """The node's own parameter values, checked together (see :data:`NODE_PARAMETERS` for meanings)."""
+
+    values: Mapping[str, Any]
+
+    @classmethod
+    def from_values(cls, values: Mapping[str, Any]) -> NodeSettings:
+        """Validate the node parameters in ``values``; raises :class:`ConfigError` naming the first bad one."""
+        node_values = {name: values[name] for name in NODE_PARAMETERS}
+        for name, value in node_values.items():
+            _check(name, value)
+        if node_values["time.publish_rate"] > node_values["time.physics_rate"]:
+            raise ConfigError(f"time.publish_rate = {node_values['time.publish_rate']} Hz must not exceed "
+                              f"time.physics_rate = {node_values['time.physics_rate']} Hz")
+        if abs(values["freeplay.offset"]) > node_values["limits.max_offset"]:
+            raise ConfigError(f"freeplay.offset = {values['freeplay.offset']} rad is beyond limits.max_offset = "
+                              f"{node_values['limits.max_offset']} rad")
+        if node_values["flight.speed"] > node_values["limits.max_speed"]:
+            raise ConfigError(f"flight.speed = {node_values['flight.speed']} m/s is above limits.max_speed = "
+                              f"{node_values['limits.max_speed']} m/s")
+        return cls(node_values)
+
+    def __getitem__(self, name: str) -> Any:
+        return self.values[name]
+
+    @property
+    def physics_period_ns(self) -> int:
+        return round(1e9 / self["time.physics_rate"])
+
+    @property
+    def publish_every(self) -> int:
+        """Publish the state every k-th physics tick (k ≥ 1)."""
+        return max(1, round(self["time.physics_rate"] / self["time.publish_rate"]))
+
+
+def validate_change(name: str, value: Any, current: Mapping[str, Any]) -> str | None:
+    """Why setting ``name`` to ``value`` is refused (``None``: accepted), given the ``current`` values."""
+    try:
+        _check(name, value)
+        if name in ("freeplay.offset", "limits.max_offset"):
+            offset = value if name == "freeplay.offset" else current["freeplay.offset"]
+            limit = value if name == "limits.max_offset" else current["limits.max_offset"]
+            if abs(offset) > limit:
+                raise ConfigError(f"freeplay.offset = {offset} rad would be beyond limits.max_offset = {limit} rad")
+        if name in ("flight.speed", "limits.max_speed"):
+            speed = value if name == "flight.speed" else current["flight.speed"]
+            limit = value if name == "limits.max_speed" else current["limits.max_speed"]
+            if speed > limit:
+                raise ConfigError(f"flight.speed = {speed} m/s would be above limits.max_speed = {limit} m/s")
+    except ConfigError as err:
+        return str(err)
+    return None

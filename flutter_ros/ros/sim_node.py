@@ -1,0 +1,372 @@
+"""``ros2 run flutter_ros sim``: the fin model on ROS 2 topics in real time, sim time or lockstep.
+
+The node only wires publishers, subscriptions, services, parameters and one timer (diagnostics) to
+plain objects: :class:`FinSimulation` (the model in SI), the schedules of :mod:`.timing`,
+:class:`CommandGate`, :class:`StateEncoder`, :class:`SimDiagnostics` and the :class:`Recorder`.
+Topics, QoS, parameters and time modes: docs/node.md.
+"""
+
+# ruff: noqa: E402  (OPENBLAS_NUM_THREADS must be set before numpy is first imported)
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: one BLAS thread per node
+
+import signal
+import sys
+import time
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
+from std_srvs.srv import SetBool, Trigger
+
+from flutter_ros.bag.errors import BagWriterError
+from flutter_ros.bag.repair import find_unfinished_bags
+from flutter_ros.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
+from flutter_ros.ros.commands import CommandGate, CommandRejected, WarningThrottle
+from flutter_ros.ros.diagnostics import SimDiagnostics
+from flutter_ros.ros.messages import StateEncoder
+from flutter_ros.ros.parameters import (
+    NodeSettings,
+    all_parameter_defaults,
+    descriptor,
+    model_defaults,
+    validate_change,
+)
+from flutter_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, describe_incompatible, keep_last, policy_name
+from flutter_ros.ros.recording import Recorder
+from flutter_ros.ros.simulation import FinSimulation
+from flutter_ros.ros.timing import PacedThread, RealTimeSchedule, SimTimeSchedule
+
+__all__ = ["FinSimNode", "main"]
+
+_TYPES = {JointState: "sensor_msgs/msg/JointState", WrenchStamped: "geometry_msgs/msg/WrenchStamped",
+          Vector3Stamped: "geometry_msgs/msg/Vector3Stamped", Float64: "std_msgs/msg/Float64",
+          Float64MultiArray: "std_msgs/msg/Float64MultiArray", DiagnosticArray: "diagnostic_msgs/msg/DiagnosticArray",
+          Clock: "rosgraph_msgs/msg/Clock"}
+
+
+class FinSimNode(Node):
+    """The ``flutter_sim`` node. ``close()`` stops the physics thread and finishes the bag."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(DEFAULT_NODE_NAME, **kwargs)
+        defaults = all_parameter_defaults()
+        for name, default in defaults.items():
+            self.declare_parameter(name, default, descriptor(name, default))
+        self._values = {name: self.get_parameter(name).value for name in defaults}
+        config = FinConfig.from_flat_dict({name: self._values[name] for name in model_defaults()})
+        s = self.settings = NodeSettings.from_values(self._values)
+        self.mode = s["time.mode"]
+
+        self.sim = FinSimulation(config, s["flight.speed"], s["limits.divergence_bound"])
+        self.gate = CommandGate(s["limits.max_speed"], s["limits.max_offset"])
+        self.diagnostics = SimDiagnostics(self.get_fully_qualified_name(), self.mode)
+        self._throttle = WarningThrottle(1.0)
+        self._encoder = StateEncoder()
+        self._paused = False
+        self._ticks = 0
+        self._publishes = 0
+        self._publish_every = s.publish_every if self.mode != "lockstep" else 1
+        self._start_wall_ns = time.monotonic_ns()
+
+        state_qos = keep_last(s["qos.state.reliability"], s["qos.state.depth"])
+        command_qos = keep_last(s["qos.commands.reliability"], s["qos.commands.depth"])
+        self._joint_pub = self._publisher(JointState, s["topics.joint_states"], state_qos)
+        self._hinge_pub = self._publisher(WrenchStamped, s["topics.hinge_moment"], state_qos)
+        self._flight_pub = self._publisher(Vector3Stamped, s["topics.flight_condition"], state_qos)
+        self._diag_pub = self._publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self._clock_pub = self._publisher(Clock, "/clock", CLOCK_QOS) if self.mode != "real_time" else None
+        self._subs = [
+            self._subscription(Float64, s["topics.speed_cmd"], command_qos, self._on_speed),
+            self._subscription(Float64, s["topics.offset_cmd"], command_qos, self._on_offset),
+            self._subscription(Float64MultiArray, s["topics.commands"], command_qos, self._on_forward_command),
+        ]
+        self.recorder = self._open_recorder(state_qos, command_qos)
+
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(SetBool, "~/pause", self._on_pause)
+        self.create_service(Trigger, "~/step", self._on_step)
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.create_timer(s["diagnostics.period"], self._publish_diagnostics)
+
+        period_ns = s.physics_period_ns
+        self._thread: PacedThread | None = None
+        self._schedule: RealTimeSchedule | SimTimeSchedule | None = None
+        if self.mode == "real_time":
+            self._schedule = RealTimeSchedule(period_ns, s["time.overrun_tolerance"])
+            self._thread = PacedThread(period_ns, self._real_time_tick, "flutter_sim physics")
+        elif self.mode == "sim_time":
+            factor = s["time.real_time_factor"]
+            self._schedule = SimTimeSchedule(period_ns, factor, budget_ns=period_ns)
+            self._schedule.restart(time.monotonic_ns(), 0)
+            self._thread = PacedThread(period_ns if factor > 0 else 0, self._sim_time_tick, "flutter_sim physics")
+        self.get_logger().info(
+            f"{self.mode} mode, U = {self.sim.speed:.6g} m/s (V = {self.sim.sample(0).speed_nd:.4g}), "
+            f"physics {s['time.physics_rate']} Hz, state every {self._publish_every} tick(s), recording: "
+            f"{self.recorder.path if self.recorder else 'off'}")
+        if self._thread is not None:
+            self._thread.start()
+
+    # ---- wiring helpers ----
+    def _publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> Any:
+        def incompatible(event: Any) -> None:
+            self._incompatible(topic, qos, "subscription", event)
+        return self.create_publisher(msg_type, topic, qos,
+                                     event_callbacks=PublisherEventCallbacks(incompatible_qos=incompatible))
+
+    def _subscription(self, msg_type: type, topic: str, qos: QoSProfile, callback: Any) -> Any:
+        def incompatible(event: Any) -> None:
+            self._incompatible(topic, qos, "publisher", event)
+        return self.create_subscription(msg_type, topic, callback, qos, raw=True,
+                                        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
+
+    def _open_recorder(self, state_qos: QoSProfile, command_qos: QoSProfile) -> Recorder | None:
+        s = self.settings
+        if not s["record.enabled"]:
+            return None
+        for bag in find_unfinished_bags(s["record.folder"]):
+            self.get_logger().warning(f"unfinished bag {bag} (a killed run): repair it with "
+                                      f"'flutter-ros bag repair {bag}'")
+        topics = [(p.topic_name, _TYPES[p.msg_type], state_qos)
+                  for p in (self._joint_pub, self._hinge_pub, self._flight_pub)]
+        topics += [(sub.topic_name, _TYPES[sub.msg_type], command_qos) for sub in self._subs]
+        topics.append((self._diag_pub.topic_name, _TYPES[DiagnosticArray], DIAGNOSTICS_QOS))
+        if self._clock_pub is not None:
+            topics.append((self._clock_pub.topic_name, _TYPES[Clock], CLOCK_QOS))
+        try:
+            return Recorder.open(s["record.folder"], s["record.run_name"], topics, parameters=self._values,
+                                 compression=s["record.compression"], queue_size=s["record.queue_size"])
+        except BagWriterError as err:
+            self.get_logger().error(f"recording is off for this run: {err}")
+            self.diagnostics.stats.recording = f"failed: {err}"
+            self.diagnostics.stats.recording_ok = False
+            return None
+
+    # ---- time ----
+    def _clock_ns(self) -> int:
+        """Now on the sim clock: the node clock in real-time mode, else the sim time."""
+        return self.get_clock().now().nanoseconds if self.mode == "real_time" else self.sim.sim_ns
+
+    def _real_time_tick(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        if self._paused:
+            self._schedule.skip(now)
+            return
+        self._advance(self._schedule.elapsed(now), now)
+
+    def _sim_time_tick(self) -> None:
+        schedule, step_ns = self._schedule, self._schedule.step_ns
+        wall = time.monotonic_ns()
+        if self._paused:
+            schedule.restart(wall, self.sim.sim_ns)
+            return
+        if schedule.real_time_factor == 0:
+            deadline = wall + schedule.budget_ns
+            while time.monotonic_ns() < deadline and not self._paused:
+                self._advance(step_ns, None)
+            return
+        for _ in range(schedule.steps_due(wall, self.sim.sim_ns)):
+            self._advance(step_ns, None)
+
+    def _advance(self, dt_ns: int, stamp_ns: int | None) -> None:
+        """One physics step, then /clock (sim time) and, every k-th step, the state."""
+        if self.sim.advance(dt_ns):
+            bound = self._values["limits.divergence_bound"]
+            self.get_logger().error(f"diverged: |alpha| or |beta| passed limits.divergence_bound = {bound} rad at "
+                                    f"U = {self.sim.speed:.6g} m/s; state held until ~/reset or a lower speed")
+        stamp = self.sim.sim_ns if stamp_ns is None else stamp_ns
+        if self._clock_pub is not None:
+            self._emit(self._clock_pub, self._encoder.clock(stamp), stamp)
+        self._ticks += 1
+        if self._ticks % self._publish_every == 0:
+            self._publish_state(stamp)
+
+    def _publish_state(self, stamp: int) -> None:
+        sample = self.sim.sample(stamp)
+        enc = self._encoder
+        self._emit(self._joint_pub, enc.joint_state(sample), stamp)
+        self._emit(self._hinge_pub, enc.hinge_moment(sample), stamp)
+        self._emit(self._flight_pub, enc.flight_condition(sample), stamp)
+        self._publishes += 1
+
+    def _emit(self, publisher: Any, data: bytes, stamp: int) -> None:
+        publisher.publish(data)
+        if self.recorder is not None:
+            self.recorder.write(publisher.topic_name, data, stamp, stamp)
+
+    def _lockstep_step(self) -> str | None:
+        """Lockstep: one control period; the reason if it cannot."""
+        if self.mode != "lockstep":
+            return "~/step is for lockstep mode (time.mode = lockstep)"
+        if self._paused:
+            return "paused"
+        self._advance(round(self.settings["time.lockstep_period"] * 1e9), None)
+        return None
+
+    # ---- commands ----
+    def _received(self, sub_index: int, data: bytes, msg_type: type) -> Any:
+        if self.recorder is not None:
+            self.recorder.write(self._subs[sub_index].topic_name, data, self._clock_ns())
+        return deserialize_message(data, msg_type)
+
+    def _on_speed(self, data: bytes) -> None:
+        msg = self._received(0, data, Float64)
+        self._command(lambda: self.sim.set_speed(self.gate.speed(msg.data)), self._subs[0].topic_name)
+
+    def _on_offset(self, data: bytes) -> None:
+        msg = self._received(1, data, Float64)
+        self._command(lambda: self.sim.set_offset(self.gate.offset(msg.data)), self._subs[1].topic_name)
+
+    def _on_forward_command(self, data: bytes) -> None:
+        msg = self._received(2, data, Float64MultiArray)
+        self._command(lambda: self.sim.set_offset(self.gate.forward_command(msg.data)), self._subs[2].topic_name)
+
+    def _command(self, apply: Any, topic: str) -> None:
+        try:
+            apply()
+        except CommandRejected as err:
+            stats = self.diagnostics.stats
+            stats.rejected[err.kind] = stats.rejected.get(err.kind, 0) + 1
+            held = self._throttle.take(err.kind, time.monotonic())
+            if held is not None:
+                more = f" ({held} more like it since the last warning)" if held else ""
+                self.get_logger().warning(f"{topic}: refused: {err}; state unchanged{more}")
+            return
+        if self.mode == "lockstep":
+            self._lockstep_step()
+
+    def _incompatible(self, topic: str, qos: QoSProfile, peer: str, event: Any) -> None:
+        policy = policy_name(event.last_policy_kind)
+        self.diagnostics.stats.incompatible_qos[topic] = policy
+        if self._throttle.take(f"qos {topic}", time.monotonic()) is not None:
+            self.get_logger().warning(describe_incompatible(topic, qos, peer, policy))
+
+    # ---- services ----
+    def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.sim.reset()
+        response.success = True
+        response.message = f"model back to its initial conditions at sim time {self.sim.sim_ns * 1e-9:.6f} s"
+        self.get_logger().info(response.message)
+        return response
+
+    def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
+        self._paused = bool(request.data)
+        response.success = True
+        response.message = "paused" if self._paused else "running"
+        return response
+
+    def _on_step(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        reason = self._lockstep_step()
+        response.success = reason is None
+        response.message = reason or f"sim time {self.sim.sim_ns * 1e-9:.6f} s"
+        return response
+
+    # ---- parameters ----
+    def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        current = dict(self._values)
+        current.update({p.name: p.value for p in params})
+        for p in params:
+            if p.name in self._values:
+                reason = validate_change(p.name, p.value, current)
+                if reason is not None:
+                    return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params: list[Parameter]) -> None:
+        for p in params:
+            if p.name not in self._values:
+                continue
+            self._values[p.name] = p.value
+            if p.name == "flight.speed":
+                self.sim.set_speed(p.value)
+            elif p.name == "freeplay.offset":
+                self.sim.set_offset(p.value)
+            elif p.name == "freeplay.half_width":
+                self.sim.set_half_width(p.value)
+            elif p.name == "limits.max_speed":
+                self.gate.max_speed = p.value
+            elif p.name == "limits.max_offset":
+                self.gate.max_offset = p.value
+            elif p.name == "limits.divergence_bound":
+                self.sim.set_divergence_bound(p.value)
+
+    # ---- diagnostics ----
+    def _publish_diagnostics(self) -> None:
+        wall = time.monotonic_ns()
+        schedule = self._schedule
+        if isinstance(schedule, SimTimeSchedule):
+            drift = schedule.lag_s(wall, self.sim.sim_ns)
+        else:
+            drift = self.sim.sim_ns * 1e-9 - self.sim.model_elapsed
+        stats = self.diagnostics.stats
+        if self.recorder is not None:
+            stats.recording = self.recorder.failure or str(self.recorder.path)
+            stats.recording_ok = self.recorder.failure is None
+        sample = self.sim.sample(0)
+        stamp = self._clock_ns()
+        array = self.diagnostics.message(
+            stamp_ns=stamp, wall_ns=wall, steps=self.sim.steps, publishes=self._publishes,
+            switches=self.sim.switch_count, overruns=schedule.overruns if schedule else 0,
+            periods_ns=schedule.take_periods() if isinstance(schedule, RealTimeSchedule) else [],
+            drift_s=drift, speed=sample.speed, speed_nd=sample.speed_nd, offset=sample.offset,
+            diverged=self.sim.diverged, paused=self._paused,
+            dropped=self.recorder.dropped if self.recorder else 0)
+        self._emit(self._diag_pub, serialize_message(array), stamp)
+
+    def close(self) -> None:
+        """Stop the physics thread and finish the bag (idempotent)."""
+        if self._thread is not None:
+            self._thread.stop()
+        if self.recorder is not None:
+            self.recorder.close()
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the node until SIGINT/SIGTERM (exit code 0); 2 for an invalid configuration."""
+    # rclpy's own handler would shut the context down under the physics thread; ours only interrupts spin.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node: FinSimNode | None = None
+    try:
+        node = FinSimNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ConfigError, ParameterException) as err:
+        print(f"sim: invalid configuration: {err}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,131 @@
+"""The fin model in SI units for the node: the exact stepper driven in nanoseconds of sim time, commands
+in m/s and rad, outputs in rad, rad/s and N·m, and the divergence hold.
+
+Thread-safe: the node's stepping thread and its executor (commands, parameters, services) share it.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import NamedTuple
+
+from flutter_ros.config import FinConfig, ReferenceScales
+from flutter_ros.stepper import ExactStepper
+
+__all__ = ["FinSample", "FinSimulation"]
+
+
+class FinSample(NamedTuple):
+    """One state on the wire (REP-103 units): what the node publishes at one sim time."""
+
+    stamp_ns: int
+    alpha: float  #: body pitch α [rad], positive nose up
+    beta: float  #: fin rotation β relative to the body [rad], positive leading edge up
+    alpha_rate: float  #: dα/dt [rad/s]
+    beta_rate: float  #: dβ/dt [rad/s]
+    hinge_moment: float  #: structural moment through the actuator (freeplay spring) [N·m]
+    pitch_moment: float  #: structural pitch-support moment K_α α [N·m]
+    speed: float  #: flight speed U∞ [m/s]
+    speed_nd: float  #: non-dimensional speed V = U∞/(ω0 L)
+    offset: float  #: actuator offset, the centre of the freeplay band [rad]
+
+
+class FinSimulation:
+    """:class:`ExactStepper` behind SI units, with sim time kept as an exact integer of nanoseconds.
+
+    Divergence: the stepper declares it past ``divergence_bound`` [rad] on |α| or |β| (or on inf/NaN)
+    and stops moving. The state shown is then the last one inside the bound, so a lower speed (which
+    clears the divergence in the stepper) resumes from a state the bound does not refuse at once.
+    """
+
+    def __init__(self, config: FinConfig, speed: float, divergence_bound: float) -> None:
+        self.config = config
+        self.scales: ReferenceScales = config.reference
+        self._moment_scale = self.scales.moment_scale(config.structure.mu)
+        self._omega0 = self.scales.omega0
+        self._stepper = ExactStepper(config, self.scales.speed_from_si(speed), divergence_bound=divergence_bound)
+        system = self._stepper.system
+        # state indices of α, β and their rates ([h,] α, β, [h',] α', β')
+        self._index = tuple(system.mode_names.index(n) + k * system.n_dof for k in (0, 1) for n in ("alpha", "beta"))
+        self._lock = threading.Lock()
+        self.sim_ns = 0  #: sim time advanced since start [ns], never reset (stamps stay monotonic)
+        self.steps = 0  #: stepper calls since start
+        self._model_time_before_reset = 0.0
+
+    # ---- commands (validated by the caller; these only convert) ----
+    def set_speed(self, speed: float) -> None:
+        """Flight speed U∞ [m/s] from the next step; a speed below the one that diverged resumes."""
+        with self._lock:
+            self._stepper.set_speed(self.scales.speed_from_si(speed))
+
+    def set_offset(self, offset: float) -> None:
+        """Actuator offset [rad] from the next step."""
+        with self._lock:
+            self._stepper.set_offset(offset)
+
+    def set_half_width(self, half_width: float) -> None:
+        """Freeplay half width δ [rad] from the next step."""
+        with self._lock:
+            self._stepper.set_half_width(half_width)
+
+    def set_divergence_bound(self, bound: float) -> None:
+        with self._lock:
+            self._stepper.divergence_bound = bound
+
+    def reset(self) -> None:
+        """The model back to its initial conditions; sim time goes on (stamps never go back)."""
+        with self._lock:
+            self._model_time_before_reset += self._stepper.t / self._omega0
+            self._stepper.reset()
+
+    # ---- stepping ----
+    def advance(self, dt_ns: int) -> bool:
+        """Advance the model by ``dt_ns`` of sim time, exactly across any freeplay switches.
+
+        Returns ``True`` when this step made the response diverge (the caller reports it once).
+        """
+        with self._lock:
+            st = self._stepper
+            was_diverged = st.diverged
+            before = None if was_diverged else st.state
+            st.step(dt_ns * 1e-9 * self._omega0)
+            self.sim_ns += dt_ns
+            self.steps += 1
+            if st.diverged and not was_diverged:
+                st.set_state(before)
+                return True
+            return False
+
+    # ---- outputs ----
+    @property
+    def diverged(self) -> bool:
+        return self._stepper.diverged
+
+    @property
+    def switch_count(self) -> int:
+        """Freeplay switches since start (or the last reset)."""
+        return self._stepper.switch_count
+
+    @property
+    def model_elapsed(self) -> float:
+        """The stepper's own time t = t̂/ω0 summed since start [s] (``sim_ns`` in floating point)."""
+        return self._model_time_before_reset + self._stepper.t / self._omega0
+
+    @property
+    def speed(self) -> float:
+        return self.scales.speed_to_si(self._stepper.speed)
+
+    @property
+    def offset(self) -> float:
+        return self._stepper.offset
+
+    def sample(self, stamp_ns: int) -> FinSample:
+        """The current state in SI units, stamped ``stamp_ns``."""
+        with self._lock:
+            st = self._stepper
+            x = st.state
+            alpha, beta, alpha_dot, beta_dot = (float(x[i]) for i in self._index)
+            w0, m = self._omega0, self._moment_scale
+            v = st.speed
+            return FinSample(stamp_ns, alpha, beta, alpha_dot * w0, beta_dot * w0, st.hinge_moment() * m,
+                             st.pitch_moment() * m, self.scales.speed_to_si(v), v, st.offset)

@@ -1,0 +1,114 @@
+"""A small rclpy test harness: a context on its own domain, an executor thread, a probe node, and the
+sim node in-process; helpers to collect messages, call services and set parameters over DDS.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import Log, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.srv import DescribeParameters, SetParameters
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from flutter_ros.ros.sim_node import FinSimNode
+
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+BEST_EFFORT = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float, what: str = "condition") -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.01)
+
+
+class RosHarness:
+    """Everything on one context; ``close()`` stops the executor thread before anything is destroyed."""
+
+    def __init__(self, domain_id: int) -> None:
+        self.domain_id = domain_id
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.probe = Node("probe", context=self.context)
+        self.executor.add_node(self.probe)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+        self._sims: list[FinSimNode] = []
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.02)
+
+    # ---- the sim ----
+    def sim(self, **params: Any) -> FinSimNode:
+        """A new sim node (recording off unless ``record.enabled`` is given), spun by the executor."""
+        params.setdefault("record.enabled", False)
+        overrides = [Parameter(name, value=value) for name, value in params.items()]
+        node = FinSimNode(context=self.context, parameter_overrides=overrides)
+        self._sims.append(node)
+        self.executor.add_node(node)
+        return node
+
+    def stop_sim(self, node: FinSimNode) -> None:
+        node.close()
+        self.executor.remove_node(node)
+        node.destroy_node()
+        self._sims.remove(node)
+
+    # ---- probes ----
+    def collect(self, msg_type: type, topic: str, qos: QoSProfile = RELIABLE) -> list[Any]:
+        """Every message on ``topic`` from now on, appended as it arrives."""
+        received: list[Any] = []
+        self.probe.create_subscription(msg_type, topic, received.append, qos)
+        return received
+
+    def publisher(self, msg_type: type, topic: str, qos: QoSProfile = RELIABLE, subscribers: int = 1) -> Any:
+        """A publisher that has matched ``subscribers`` subscriptions."""
+        pub = self.probe.create_publisher(msg_type, topic, qos)
+        wait_until(lambda: pub.get_subscription_count() >= subscribers, 10.0, f"a subscriber on {topic}")
+        return pub
+
+    def call(self, srv_type: type, name: str, request: Any, timeout: float = 10.0) -> Any:
+        client = self.probe.create_client(srv_type, name)
+        try:
+            assert client.wait_for_service(timeout_sec=timeout), f"service {name} not available"
+            future = client.call_async(request)
+            wait_until(future.done, timeout, f"the response of {name}")
+            return future.result()
+        finally:
+            self.probe.destroy_client(client)
+
+    def set_parameters(self, node_name: str, **values: Any) -> list[SetParametersResult]:
+        request = SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg() for name, value in values.items()])
+        return list(self.call(SetParameters, f"/{node_name}/set_parameters", request).results)
+
+    def describe(self, node_name: str, *names: str) -> list[ParameterDescriptor]:
+        response = self.call(DescribeParameters, f"/{node_name}/describe_parameters",
+                             DescribeParameters.Request(names=list(names)))
+        return list(response.descriptors)
+
+    def rosout(self) -> list[Log]:
+        return self.collect(Log, "/rosout", QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        for node in list(self._sims):
+            node.close()
+            node.destroy_node()
+        self.probe.destroy_node()
+        self.executor.shutdown()
+        self.context.try_shutdown()

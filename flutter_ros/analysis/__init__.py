@@ -1,0 +1,91 @@
+"""Response analysis (numpy/scipy only): resampling, PSD and characteristic frequencies, phase portraits
+and Poincaré sections, the 0-1 test for chaos, regime classification, and bag reports.
+
+See ``docs/analysis.md`` for the methods, windows, thresholds and the transient rule.
+"""
+
+from flutter_ros.analysis.bag_report import (
+    BagReport,
+    ChannelReport,
+    FrequencySpeedCurve,
+    analyze_fin_arrays,
+    analyze_fin_series,
+    frequency_vs_speed,
+    write_report,
+)
+from flutter_ros.analysis.chaos import (
+    LyapunovFit,
+    ZeroOneResult,
+    lyapunov_from_separation,
+    zero_one_stride,
+    zero_one_test,
+)
+from flutter_ros.analysis.portrait import (
+    Amplitude,
+    PhasePortrait,
+    PoincareSection,
+    lco_amplitude,
+    level_crossing_section,
+    period_multiple,
+    phase_portrait,
+    poincare_section,
+    stroboscopic_section,
+)
+from flutter_ros.analysis.regime import EnvelopeFit, RegimeCriteria, RegimeResult, classify_response, envelope_fit
+from flutter_ros.analysis.resample import (
+    ResampledSeries,
+    TransientRule,
+    discard_transient,
+    interpolation_error_bound,
+    resample_uniform,
+)
+from flutter_ros.analysis.response import ResponseAnalysis
+from flutter_ros.analysis.spectral import (
+    CharacteristicFrequencies,
+    PowerSpectrum,
+    characteristic_frequencies,
+    dominant_frequency,
+    power_spectral_density,
+    slowest_period,
+)
+
+__all__ = [
+    "Amplitude",
+    "BagReport",
+    "ChannelReport",
+    "CharacteristicFrequencies",
+    "EnvelopeFit",
+    "FrequencySpeedCurve",
+    "LyapunovFit",
+    "PhasePortrait",
+    "PoincareSection",
+    "PowerSpectrum",
+    "RegimeCriteria",
+    "RegimeResult",
+    "ResampledSeries",
+    "ResponseAnalysis",
+    "TransientRule",
+    "ZeroOneResult",
+    "analyze_fin_arrays",
+    "analyze_fin_series",
+    "characteristic_frequencies",
+    "classify_response",
+    "discard_transient",
+    "dominant_frequency",
+    "envelope_fit",
+    "frequency_vs_speed",
+    "interpolation_error_bound",
+    "lco_amplitude",
+    "level_crossing_section",
+    "lyapunov_from_separation",
+    "period_multiple",
+    "phase_portrait",
+    "poincare_section",
+    "power_spectral_density",
+    "resample_uniform",
+    "slowest_period",
+    "stroboscopic_section",
+    "write_report",
+    "zero_one_stride",
+    "zero_one_test",
+]

@@ -1,0 +1,575 @@
+"""Report of a recorded fin run: regime, frequencies and amplitudes of β, α and the hinge moment, and
+the dominant frequency against flight speed for speed ramps (the paper's Fig. 4).
+
+:func:`analyze_fin_arrays` computes from plain arrays (testable without a bag),
+:func:`analyze_fin_series` takes a :class:`flutter_ros.bag.reader.FinSeries`, and
+:func:`write_report` writes the PNGs, CSVs and JSON summary.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal, Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from flutter_ros.analysis._util import as_1d, get_axes, json_number, readonly, same_length, uniform_step
+from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult, classify_response
+from flutter_ros.analysis.resample import ResampledSeries, TransientRule, resample_uniform
+from flutter_ros.analysis.response import ResponseAnalysis
+from flutter_ros.analysis.spectral import CharacteristicFrequencies, dominant_frequency, power_spectral_density
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+__all__ = [
+    "AngleUnit",
+    "FinSeriesLike",
+    "FrequencySpeedCurve",
+    "ChannelReport",
+    "BagReport",
+    "frequency_vs_speed",
+    "analyze_fin_arrays",
+    "analyze_fin_series",
+    "write_report",
+]
+
+AngleUnit = Literal["deg", "rad"]
+
+#: the speed counts as ramped when its range exceeds this fraction of its largest magnitude
+SPEED_RAMP_TOLERANCE = 0.01
+
+_REGIME_COLORS = {"damped": "C0", "limit_cycle": "C2", "chaotic": "C3", "divergent": "C1"}
+
+#: channels analysed: name -> (symbol, is an angle, name of the recorded derivative)
+_CHANNELS: dict[str, tuple[str, bool, str | None]] = {
+    "beta": ("β", True, "beta_dot"),
+    "alpha": ("α", True, "alpha_dot"),
+    "hinge_moment": ("M_h", False, None),
+}
+
+
+class FinSeriesLike(Protocol):
+    """What :func:`analyze_fin_series` reads from a ``FinSeries`` (docs/INTERFACES.md)."""
+
+    t: npt.ArrayLike
+    alpha: npt.ArrayLike
+    alpha_dot: npt.ArrayLike
+    beta: npt.ArrayLike
+    beta_dot: npt.ArrayLike
+    hinge_moment: npt.ArrayLike
+    speed_t: npt.ArrayLike
+    speed: npt.ArrayLike
+
+
+@dataclass(frozen=True, eq=False)
+class FrequencySpeedCurve:
+    """Dominant frequency of a response in sliding windows, against the mean speed of each window.
+
+    Attributes
+    ----------
+    t : ndarray, shape (w,)
+        Window centres [s].
+    speed : ndarray, shape (w,)
+        Mean flight speed over each window [m/s].
+    frequency : ndarray, shape (w,)
+        Dominant frequency in each window [Hz]: Hann periodogram of the linearly detrended window,
+        zero padded to 4x the next power of two, peak refined by parabolic interpolation,
+        searched above 2 / window.
+    regime : tuple of str, length w
+        :func:`~flutter_ros.analysis.regime.classify_response` of each window (whole window
+        analysed, no transient dropped).
+    window_duration : float
+        Window length [s].
+    resolution : float
+        Frequency resolution 1 / window_duration [Hz].
+    """
+
+    t: np.ndarray
+    speed: np.ndarray
+    frequency: np.ndarray
+    regime: tuple[str, ...]
+    window_duration: float
+    resolution: float
+
+    def bands(self) -> list[dict[str, Any]]:
+        """Runs of consecutive windows with one regime: ``{"regime", "speed_from", "speed_to"}`` [m/s]."""
+        out: list[dict[str, Any]] = []
+        for k, regime in enumerate(self.regime):
+            if out and out[-1]["regime"] == regime:
+                out[-1]["speed_to"] = json_number(self.speed[k])
+            else:
+                out.append({"regime": regime, "speed_from": json_number(self.speed[k]),
+                            "speed_to": json_number(self.speed[k])})
+        return out
+
+    def plot(
+        self, ax: Axes | None = None, *, speed_label: str = "U∞ [m/s]", frequency_label: str = "f [Hz]"
+    ) -> Axes:
+        """Dominant frequency against speed (the paper's Fig. 4), markers coloured by regime,
+        error bars of half the resolution.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Default: the current pyplot axes.
+        speed_label, frequency_label : str
+            Axis labels with units.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
+        ax = get_axes(ax)
+        ax.plot(self.speed, self.frequency, "-", color="0.6", lw=0.8, zorder=1)
+        kinds = np.array(self.regime)
+        for regime, color in _REGIME_COLORS.items():
+            sel = kinds == regime
+            if sel.any():
+                ax.errorbar(
+                    self.speed[sel], self.frequency[sel], yerr=0.5 * self.resolution, fmt="o", ms=4,
+                    capsize=2, color=color, label=regime.replace("_", " "), zorder=2,
+                )
+        ax.set_xlabel(speed_label)
+        ax.set_ylabel(frequency_label)
+        ax.set_title(f"dominant frequency in {self.window_duration:.3g} s windows", fontsize=10)
+        ax.legend(loc="best", fontsize=8)
+        ax.grid(True, alpha=0.3)
+        return ax
+
+
+@dataclass(frozen=True, eq=False)
+class ChannelReport:
+    """Analysis of one recorded channel.
+
+    Attributes
+    ----------
+    name : str
+        ``"beta"``, ``"alpha"`` or ``"hinge_moment"``.
+    label : str
+        Axis label with unit, e.g. ``"β [deg]"``.
+    unit : str
+        Unit of the values, ``"deg"``, ``"rad"`` or ``"N·m"``.
+    regime : RegimeResult
+    characteristic : CharacteristicFrequencies or None
+        Peaks of the spectrum the regime was decided on (steady part, or the whole record for
+        damped and divergent responses; None if the channel is not finite).
+    analysis : ResponseAnalysis or None
+        Resampled record with its figure (None if the channel is not finite).
+    """
+
+    name: str
+    label: str
+    unit: str
+    regime: RegimeResult
+    characteristic: CharacteristicFrequencies | None
+    analysis: ResponseAnalysis | None
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary: the regime summary plus label and unit."""
+        out: dict[str, Any] = {"label": self.label, "unit": self.unit}
+        out.update(self.regime.as_dict())
+        if self.characteristic is not None:
+            out["characteristic_frequencies"] = self.characteristic.as_dict()
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class BagReport:
+    """Everything :func:`write_report` writes.
+
+    Attributes
+    ----------
+    channels : tuple of ChannelReport
+    frequency_vs_speed : FrequencySpeedCurve or None
+        Present when the recorded speed is ramped (range above 1 % of its magnitude).
+    series : dict of str to ndarray
+        CSV columns at the recorded state stamps, keyed by header (``"t [s]"``, ``"beta [deg]"``, ...).
+    unit : {"deg", "rad"}
+        Unit of the angles.
+    t0 : float
+        Stamp of the first state sample [s]; figure time axes start there.
+    resampled : ResampledSeries
+        Uniform grid the analyses ran on (cubic spline, step = median stamp spacing).
+    speed_range : (float, float) or None
+        Minimum and maximum recorded speed [m/s].
+    source : str or None
+        Where the data came from (bag path).
+    notes : tuple of str
+        Channels skipped and why.
+    """
+
+    channels: tuple[ChannelReport, ...]
+    frequency_vs_speed: FrequencySpeedCurve | None
+    series: Mapping[str, np.ndarray]
+    unit: AngleUnit
+    t0: float
+    resampled: ResampledSeries
+    speed_range: tuple[float, float] | None = None
+    source: str | None = None
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary (frequencies in Hz, angles in :attr:`unit`, moments in N·m)."""
+        curve = self.frequency_vs_speed
+        return {
+            "source": self.source,
+            "angle_unit": self.unit,
+            "frequency_unit": "Hz",
+            "t0_s": json_number(self.t0),
+            "duration_s": json_number(float(self.resampled.t[-1] - self.resampled.t[0])),
+            "n_samples": int(self.resampled.n_source),
+            "sample_interval_s": {
+                "median": json_number(self.resampled.median_interval),
+                "max_gap": json_number(self.resampled.max_gap),
+            },
+            "channels": {c.name: c.as_dict() for c in self.channels},
+            "speed_m_s": None if self.speed_range is None else {
+                "min": json_number(self.speed_range[0]),
+                "max": json_number(self.speed_range[1]),
+                "ramp": curve is not None,
+            },
+            "frequency_vs_speed": None if curve is None else {
+                "window_s": json_number(curve.window_duration),
+                "resolution_hz": json_number(curve.resolution),
+                "n_windows": int(curve.t.size),
+                "regime_bands": curve.bands(),
+            },
+            "notes": list(self.notes),
+        }
+
+
+def frequency_vs_speed(
+    t: npt.ArrayLike,
+    x: npt.ArrayLike,
+    speed_t: npt.ArrayLike,
+    speed: npt.ArrayLike,
+    *,
+    window_duration: float | None = None,
+    overlap: float = 0.5,
+    criteria: RegimeCriteria | None = None,
+) -> FrequencySpeedCurve:
+    """Dominant frequency of ``x`` in sliding windows against the window-mean speed.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Uniform sample times [s].
+    x : array_like, shape (n,)
+        Response (any unit).
+    speed_t, speed : array_like, shape (m,)
+        Speed samples [s], [m/s]; linearly interpolated onto ``t`` (held constant beyond its ends).
+    window_duration : float, optional
+        Window length [s]; default 1/20 of the record (39 half-overlapping windows).
+    overlap : float
+        Fraction of a window shared with the next, in [0, 1); default 0.5.
+    criteria : RegimeCriteria, optional
+        Thresholds of the per-window classification (windows of fewer than 64 samples get
+        ``"unknown"``).
+
+    Returns
+    -------
+    FrequencySpeedCurve
+    """
+    tt = as_1d("t", t, min_size=32)
+    xx = as_1d("x", x)
+    same_length(t=tt, x=xx)
+    dt = uniform_step(tt)
+    st, sv = as_1d("speed_t", speed_t, min_size=1), as_1d("speed", speed)
+    same_length(speed_t=st, speed=sv)
+    order = np.argsort(st, kind="stable")
+    v = np.interp(tt, st[order], sv[order])
+    width = (tt[-1] - tt[0]) / 20.0 if window_duration is None else float(window_duration)
+    n_win = int(round(width / dt))
+    if not 16 <= n_win <= tt.size:
+        raise ValueError(f"window of {width:g} s holds {n_win} samples; it needs 16 to {tt.size}")
+    if not 0.0 <= overlap < 1.0:
+        raise ValueError(f"overlap must be in [0, 1), got {overlap!r}")
+    hop = max(1, int(round(n_win * (1.0 - overlap))))
+    n_fft = 4 * (1 << int(np.ceil(np.log2(n_win))))
+    starts = np.arange(0, tt.size - n_win + 1, hop)
+    centre, mean_speed, freq = (np.empty(starts.size) for _ in range(3))
+    regimes: list[str] = []
+    whole_window = TransientRule(0.0, 0.0, 0.0)
+    for k, i in enumerate(starts):
+        seg = slice(i, i + n_win)
+        spectrum = power_spectral_density(xx[seg], dt, method="periodogram", n_fft=n_fft, detrend="linear")
+        freq[k] = dominant_frequency(spectrum)
+        centre[k] = 0.5 * (tt[i] + tt[i + n_win - 1])
+        mean_speed[k] = float(np.mean(v[seg]))
+        if n_win >= 64:
+            regimes.append(classify_response(tt[seg], xx[seg], criteria=criteria, transient=whole_window).regime)
+        else:
+            regimes.append("unknown")
+    return FrequencySpeedCurve(
+        t=readonly(centre),
+        speed=readonly(mean_speed),
+        frequency=readonly(freq),
+        regime=tuple(regimes),
+        window_duration=n_win * dt,
+        resolution=1.0 / (n_win * dt),
+    )
+
+
+def _optional(name: str, values: npt.ArrayLike | None, n: int, notes: list[str]) -> np.ndarray | None:
+    """``values`` as a float array if it has ``n`` samples; None (with a note if non-empty) otherwise."""
+    if values is None:
+        return None
+    a = np.asarray(values, dtype=float).ravel()
+    if a.size == 0:
+        return None
+    if a.size != n:
+        notes.append(f"{name}: {a.size} samples for {n} state stamps, not used")
+        return None
+    return a
+
+
+def analyze_fin_arrays(
+    t: npt.ArrayLike,
+    *,
+    beta: npt.ArrayLike,
+    alpha: npt.ArrayLike | None = None,
+    hinge_moment: npt.ArrayLike | None = None,
+    beta_dot: npt.ArrayLike | None = None,
+    alpha_dot: npt.ArrayLike | None = None,
+    speed_t: npt.ArrayLike | None = None,
+    speed: npt.ArrayLike | None = None,
+    unit: AngleUnit = "deg",
+    window_duration: float | None = None,
+    criteria: RegimeCriteria | None = None,
+    transient: TransientRule | None = None,
+    seed: int = 0,
+    source: str | None = None,
+) -> BagReport:
+    """Analyse recorded fin signals given as arrays (the core of ``flutter-ros analyze``).
+
+    The channels are resampled together onto a uniform grid (not-a-knot cubic spline, step = median
+    stamp spacing, see :func:`~flutter_ros.analysis.resample.resample_uniform`), converted to
+    ``unit``, and each is classified (:func:`~flutter_ros.analysis.regime.classify_response`) and
+    given its three-panel figure. When the speed is ramped, β's dominant frequency is tracked
+    against speed (:func:`frequency_vs_speed`).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        State stamps [s], n >= 64.
+    beta, alpha : array_like, shape (n,)
+        Fin rotation β and body pitch α at ``t`` [rad]; ``alpha`` optional.
+    hinge_moment : array_like, shape (n,), optional
+        Structural hinge moment at ``t`` [N·m].
+    beta_dot, alpha_dot : array_like, shape (n,), optional
+        Recorded rates [rad/s]; used for the phase diagrams and Poincaré points.
+    speed_t, speed : array_like, shape (m,), optional
+        Flight-speed stamps [s] and values [m/s].
+    unit : {"deg", "rad"}
+        Unit of the angles in the outputs.
+    window_duration : float, optional
+        Sliding window of the frequency-vs-speed curve [s].
+    criteria : RegimeCriteria, optional
+    transient : TransientRule, optional
+    seed : int
+        Seed of the 0-1 test.
+    source : str, optional
+        Recorded in the summary.
+
+    Returns
+    -------
+    BagReport
+    """
+    if unit not in ("deg", "rad"):
+        raise ValueError(f"unit must be 'deg' or 'rad', got {unit!r}")
+    rule = transient or TransientRule()
+    tt = as_1d("t", t, min_size=64)
+    n = tt.size
+    notes: list[str] = []
+    scale = 180.0 / math.pi if unit == "deg" else 1.0
+    given = {"beta": beta, "alpha": alpha, "hinge_moment": hinge_moment}
+    rates = {"beta_dot": beta_dot, "alpha_dot": alpha_dot}
+    values: dict[str, np.ndarray] = {}
+    derivs: dict[str, np.ndarray] = {}
+    for name, (_, is_angle, rate_name) in _CHANNELS.items():
+        a = _optional(name, given[name], n, notes)
+        if a is None:
+            continue
+        values[name] = a * (scale if is_angle else 1.0)
+        r = _optional(rate_name, rates[rate_name], n, notes) if rate_name else None
+        if r is not None:
+            derivs[name] = r * scale
+    if "beta" not in values:
+        raise ValueError("beta is required (n samples at the state stamps)")
+
+    columns: dict[str, np.ndarray] = {"t [s]": tt}
+    for name, (_, is_angle, rate_name) in _CHANNELS.items():
+        if name in values:
+            u = unit if is_angle else "N·m"
+            columns[f"{name} [{u}]"] = values[name]
+            if name in derivs and rate_name is not None:
+                columns[f"{rate_name} [{unit}/s]"] = derivs[name]
+
+    names = [k for k in values if np.all(np.isfinite(values[k]))]
+    rate_names = [k for k in derivs if k in names and np.all(np.isfinite(derivs[k]))]
+    stack = np.column_stack([values[k] for k in names] + [derivs[k] for k in rate_names]) if names else np.zeros(n)
+    grid = resample_uniform(tt, stack, method="cubic")
+    t0 = float(grid.t[0])
+    tg = grid.t - t0
+    col = {k: grid.x[:, i] for i, k in enumerate(names)}
+    rate_col = {k: grid.x[:, len(names) + i] for i, k in enumerate(rate_names)}
+
+    channels: list[ChannelReport] = []
+    for name, (symbol, is_angle, _) in _CHANNELS.items():
+        if name not in values:
+            continue
+        u = unit if is_angle else "N·m"
+        label = f"{symbol} [{u}]"
+        if name not in col:
+            order = np.argsort(tt, kind="stable")
+            raw = np.interp(grid.t, tt[order], values[name][order])
+            result = classify_response(tg, raw, criteria=criteria, transient=rule, seed=seed)
+            notes.append(f"{name}: non-finite samples; no figure")
+            channels.append(ChannelReport(name, label, u, result, None, None))
+            continue
+        analysis = ResponseAnalysis(
+            t=tg, x=col[name], xdot=rate_col.get(name), x_label=label, time_label="t [s]", transient=rule
+        )
+        result = analysis.regime(criteria=criteria, seed=seed)
+        channels.append(ChannelReport(name, label, u, result, result.characteristic, analysis))
+
+    curve: FrequencySpeedCurve | None = None
+    speed_range: tuple[float, float] | None = None
+    st = None if speed_t is None else np.asarray(speed_t, dtype=float).ravel()
+    sv = None if speed is None else np.asarray(speed, dtype=float).ravel()
+    if st is not None and sv is not None and st.size and st.size == sv.size:
+        ok = np.isfinite(st) & np.isfinite(sv)
+        st, sv = st[ok], sv[ok]
+        if st.size:
+            order = np.argsort(st, kind="stable")
+            st, sv = st[order], sv[order]
+            speed_range = (float(sv.min()), float(sv.max()))
+            columns["speed [m/s]"] = np.interp(tt, st, sv, left=np.nan, right=np.nan)
+            magnitude = max(abs(speed_range[0]), abs(speed_range[1]))
+            if st.size >= 2 and speed_range[1] - speed_range[0] > SPEED_RAMP_TOLERANCE * magnitude and "beta" in col:
+                curve = frequency_vs_speed(
+                    tg, col["beta"], st - t0, sv, window_duration=window_duration, criteria=criteria
+                )
+                notes.append(
+                    "speed ramp: whole-record regimes mix speeds; frequency_vs_speed.csv has the regime per window"
+                )
+    elif st is not None and sv is not None and st.size != sv.size:
+        notes.append(f"speed: {sv.size} values for {st.size} stamps, not used")
+
+    return BagReport(
+        channels=tuple(channels),
+        frequency_vs_speed=curve,
+        series={k: readonly(v) for k, v in columns.items()},
+        unit=unit,
+        t0=t0,
+        resampled=grid,
+        speed_range=speed_range,
+        source=source,
+        notes=tuple(notes),
+    )
+
+
+def analyze_fin_series(series: FinSeriesLike, **options: Any) -> BagReport:
+    """:func:`analyze_fin_arrays` on the fields of a ``FinSeries`` (empty arrays count as absent).
+
+    Parameters
+    ----------
+    series : FinSeriesLike
+        Output of :func:`flutter_ros.bag.reader.read_fin_series` or any object with its fields.
+    **options
+        Keyword options of :func:`analyze_fin_arrays` (``unit``, ``window_duration``, ...).
+
+    Returns
+    -------
+    BagReport
+    """
+    return analyze_fin_arrays(
+        series.t,
+        beta=series.beta,
+        alpha=series.alpha,
+        hinge_moment=series.hinge_moment,
+        beta_dot=series.beta_dot,
+        alpha_dot=series.alpha_dot,
+        speed_t=series.speed_t,
+        speed=series.speed,
+        **options,
+    )
+
+
+def _channel_title(c: ChannelReport) -> str:
+    r = c.regime
+    parts = [f"{c.label.split(' [')[0]}: {r.label}"]
+    if np.isfinite(r.dominant_frequency):
+        parts.append(f"dominant frequency {r.dominant_frequency:.4g} Hz")
+    if r.amplitude is not None:
+        parts.append(f"amplitude {r.amplitude.half_peak_to_peak:.4g} {c.unit}")
+    return ", ".join(parts)
+
+
+def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> tuple[Path, ...]:
+    """Write a :class:`BagReport`: one PNG per channel, the frequency-vs-speed PNG and CSV, the
+    series CSV and ``summary.json``.
+
+    Parameters
+    ----------
+    report : BagReport
+    out_dir : str or Path
+        Output folder, created if missing; existing files of the same names are replaced.
+    dpi : int
+        Resolution of the PNGs.
+
+    Returns
+    -------
+    tuple of Path
+        Files written.
+    """
+    from matplotlib.figure import Figure
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    for c in report.channels:
+        if c.analysis is None:
+            continue
+        fig = Figure(figsize=(15.0, 5.2))
+        axes = fig.subplots(1, 3)
+        fig.subplots_adjust(left=0.07, right=0.99, bottom=0.11, top=0.78, wspace=0.32)
+        c.analysis.plot(list(axes), regime=c.regime, peaks=c.characteristic, title=_channel_title(c))
+        path = out / f"{c.name}.png"
+        fig.savefig(path, dpi=dpi)
+        written.append(path)
+    curve = report.frequency_vs_speed
+    if curve is not None:
+        fig = Figure(figsize=(7.5, 5.0), layout="constrained")
+        ax = fig.subplots()
+        curve.plot(ax)
+        fig.suptitle("dominant frequency of β against flight speed")
+        path = out / "frequency_vs_speed.png"
+        fig.savefig(path, dpi=dpi)
+        written.append(path)
+        path = out / "frequency_vs_speed.csv"
+        np.savetxt(
+            path,
+            np.column_stack([curve.t + report.t0, curve.speed, curve.frequency, np.array(curve.regime)]),
+            delimiter=",", header="t_center [s],speed [m/s],dominant_frequency [Hz],regime", comments="", fmt="%s",
+        )
+        written.append(path)
+    path = out / "series.csv"
+    names = list(report.series)
+    np.savetxt(
+        path, np.column_stack([report.series[k] for k in names]), delimiter=",",
+        header=",".join(names), comments="", fmt="%.10g",
+    )
+    written.append(path)
+    path = out / "summary.json"
+    summary = report.summary()
+    summary["files"] = [p.name for p in written] + [path.name]
+    path.write_text(json.dumps(summary, indent=2, ensure_ascii=False, allow_nan=False) + "\n", encoding="utf-8")
+    written.append(path)
+    return tuple(written)

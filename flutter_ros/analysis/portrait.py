@@ -1,0 +1,554 @@
+"""Phase portraits, Poincaré sections (x at ẋ = 0, ẋ at a level of x, stroboscopic) and limit-cycle amplitude."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+import numpy.typing as npt
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
+
+from flutter_ros.analysis._util import as_1d, derivative_label, get_axes, readonly, same_length
+from flutter_ros.analysis.resample import InterpolationMethod, TransientRule
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
+__all__ = [
+    "SectionDirection",
+    "PhasePortrait",
+    "PoincareSection",
+    "Amplitude",
+    "phase_portrait",
+    "poincare_section",
+    "level_crossing_section",
+    "stroboscopic_section",
+    "lco_amplitude",
+    "period_multiple",
+]
+
+#: direction in which ẋ crosses zero: "decreasing" (+ to -) picks the maxima of x,
+#: "increasing" (- to +) the minima, "both" all extrema
+SectionDirection = Literal["decreasing", "increasing", "both"]
+
+
+def _increasing_t(t: npt.ArrayLike) -> np.ndarray:
+    tt = as_1d("t", t, min_size=4)
+    if not np.all(np.diff(tt) > 0.0):
+        raise ValueError("t must be strictly increasing")
+    return tt
+
+
+def _interpolant(t: np.ndarray, x: np.ndarray, xdot: np.ndarray | None) -> PPoly:
+    """C2 not-a-knot cubic spline of x, or the C1 cubic Hermite interpolant of (x, ẋ) if ẋ is known."""
+    if xdot is None:
+        return CubicSpline(t, x, bc_type="not-a-knot")
+    return CubicHermiteSpline(t, x, xdot)
+
+
+@dataclass(frozen=True, eq=False)
+class PhasePortrait:
+    """Trajectory in the (x, ẋ) plane.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        Sample times [time units].
+    x : ndarray, shape (n,)
+        Signal [x units].
+    xdot : ndarray, shape (n,)
+        Its time derivative [x units per time unit], recorded or estimated.
+    xdot_estimated : bool
+        True if ẋ was estimated as the derivative of the not-a-knot cubic spline of x.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    xdot: np.ndarray
+    xdot_estimated: bool
+
+    def plot(
+        self,
+        ax: Axes | None = None,
+        *,
+        x_label: str = "x",
+        xdot_label: str | None = None,
+        time_label: str = "t",
+        transient_time: float | None = None,
+        color: str = "C0",
+    ) -> Axes:
+        """Plot ẋ against x; samples before ``transient_time`` are drawn thin and grey.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Default: the current pyplot axes.
+        x_label : str
+            x-axis label with unit, e.g. ``"β [deg]"``.
+        xdot_label : str, optional
+            y-axis label; default built from ``x_label`` and ``time_label``.
+        time_label : str
+            Label of the time axis, used for the default ``xdot_label``.
+        transient_time : float, optional
+            Start of the steady part [time units].
+        color : str
+            Colour of the steady part.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
+        from matplotlib.ticker import MaxNLocator
+
+        ax = get_axes(ax)
+        i0 = 0 if transient_time is None else int(np.searchsorted(self.t, transient_time))
+        if i0 > 0:
+            ax.plot(self.x[: i0 + 1], self.xdot[: i0 + 1], color="0.7", lw=0.6, label="transient")
+        ax.plot(self.x[i0:], self.xdot[i0:], color=color, lw=0.8, label="steady" if i0 > 0 else None)
+        if i0 > 0:
+            ax.legend(loc="upper right", fontsize=8)
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=6))
+        ax.xaxis.get_major_formatter().set_useOffset(False)
+        ax.set_xlabel(x_label)
+        ax.set_ylabel(xdot_label or derivative_label(x_label, time_label))
+        ax.grid(True, alpha=0.3)
+        return ax
+
+
+def phase_portrait(t: npt.ArrayLike, x: npt.ArrayLike, xdot: npt.ArrayLike | None = None) -> PhasePortrait:
+    """Phase-portrait data (x, ẋ).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing sample times [time units], n >= 4.
+    x : array_like, shape (n,)
+        Signal [x units].
+    xdot : array_like, shape (n,), optional
+        Recorded derivative [x units per time unit]; if omitted it is the derivative of the
+        not-a-knot cubic spline of x (error O(h**3) for smooth x).
+
+    Returns
+    -------
+    PhasePortrait
+    """
+    tt = _increasing_t(t)
+    xx = as_1d("x", x)
+    xd = None if xdot is None else as_1d("xdot", xdot)
+    same_length(t=tt, x=xx, xdot=xd)
+    estimated = xd is None
+    if xd is None:
+        xd = CubicSpline(tt, xx, bc_type="not-a-knot").derivative()(tt)
+    return PhasePortrait(t=readonly(tt), x=readonly(xx), xdot=readonly(xd), xdot_estimated=estimated)
+
+
+@dataclass(frozen=True, eq=False)
+class PoincareSection:
+    """Points of a Poincaré section of a scalar record.
+
+    Attributes
+    ----------
+    t : ndarray, shape (k,)
+        Section times [time units].
+    x : ndarray, shape (k,)
+        x at the section [x units].
+    xdot : ndarray, shape (k,)
+        ẋ at the section [x units per time unit] (zero for the ẋ = 0 section).
+    kind : {"xdot=0", "level", "stroboscopic"}
+        ẋ = 0 crossings (extrema of x), crossings of x through :attr:`level`, or samples at
+        ``t0 + j * period``.
+    direction : {"decreasing", "increasing", "both"} or None
+        Crossing direction of ẋ through 0 ("xdot=0") or of x through the level ("level"); None
+        for stroboscopic sections.
+    method : {"linear", "cubic"}
+        Interpolation of the crossing points.
+    period : float or None
+        Strobe period [time units] (stroboscopic sections only).
+    level : float or None
+        Crossing level [x units] ("level" sections only).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    xdot: np.ndarray
+    kind: Literal["xdot=0", "level", "stroboscopic"]
+    direction: SectionDirection | None
+    method: InterpolationMethod
+    period: float | None = None
+    level: float | None = None
+
+    @property
+    def n_points(self) -> int:
+        """Number of section points."""
+        return int(self.t.size)
+
+    def period_multiple(self, tolerance: float, *, max_period: int = 16, min_repeats: int = 2) -> int | None:
+        """:func:`period_multiple` of the transverse coordinate: ẋ for "level" sections, x otherwise.
+
+        Parameters
+        ----------
+        tolerance : float
+            Absolute clustering tolerance [units of the coordinate].
+        max_period, min_repeats : int
+            As in :func:`period_multiple`.
+
+        Returns
+        -------
+        int or None
+        """
+        points = self.xdot if self.kind == "level" else self.x
+        return period_multiple(points, tolerance=tolerance, max_period=max_period, min_repeats=min_repeats)
+
+    def plot(self, ax: Axes | None = None, *, label: str = "x", color: str = "C3") -> Axes:
+        """Plot the first-return map p_{k+1} against p_k of the transverse coordinate p.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Default: the current pyplot axes.
+        label : str
+            Label of the transverse coordinate with unit: x (e.g. ``"β [deg]"``), or ẋ for a
+            "level" section.
+        color : str
+            Marker colour.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
+        ax = get_axes(ax)
+        p = self.xdot if self.kind == "level" else self.x
+        ax.plot(p[:-1], p[1:], ".", color=color, ms=3)
+        ax.set_xlabel(f"{label}, point k")
+        ax.set_ylabel(f"{label}, point k+1")
+        ax.grid(True, alpha=0.3)
+        return ax
+
+
+def _unique_sorted(r: np.ndarray, scale: float) -> np.ndarray:
+    r = np.sort(r[np.isfinite(r)])
+    if r.size < 2:
+        return r
+    return r[np.concatenate(([True], np.diff(r) > 1e-9 * scale))]
+
+
+def poincare_section(
+    t: npt.ArrayLike,
+    x: npt.ArrayLike,
+    xdot: npt.ArrayLike | None = None,
+    *,
+    direction: SectionDirection = "decreasing",
+    method: InterpolationMethod = "cubic",
+) -> PoincareSection:
+    """Values of x where ẋ crosses zero in ``direction`` (the local maxima and/or minima of x).
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing sample times [time units], n >= 4.
+    x : array_like, shape (n,)
+        Signal [x units].
+    xdot : array_like, shape (n,), optional
+        Recorded derivative [x units per time unit].
+    direction : {"decreasing", "increasing", "both"}
+        ``"decreasing"`` (default): ẋ from + to -, the maxima of x; ``"increasing"``: minima.
+    method : {"cubic", "linear"}
+        ``"cubic"`` (default): crossings are the roots of the derivative of the C1 cubic Hermite
+        interpolant of (x, ẋ) when ẋ is given, of the not-a-knot cubic spline of x otherwise, and
+        x is that interpolant at the root; the error in x is bounded by the interpolation error,
+        h**4 / 384 * max|x''''| (Hermite) or 5 h**4 / 384 * max|x''''| (spline, interior).
+        ``"linear"``: the crossing time interpolates ẋ (given, or ``numpy.gradient``) linearly
+        between the two samples around the sign change and x is interpolated linearly there; O(h**2).
+
+    Returns
+    -------
+    PoincareSection
+    """
+    tt = _increasing_t(t)
+    xx = as_1d("x", x)
+    xd = None if xdot is None else as_1d("xdot", xdot)
+    same_length(t=tt, x=xx, xdot=xd)
+    if direction not in ("decreasing", "increasing", "both"):
+        raise ValueError(f"direction must be 'decreasing', 'increasing' or 'both', got {direction!r}")
+    if method == "cubic":
+        pp = _interpolant(tt, xx, xd)
+        roots = _unique_sorted(pp.derivative().roots(discontinuity=False, extrapolate=False), tt[-1] - tt[0])
+        roots = roots[(roots >= tt[0]) & (roots <= tt[-1])]
+        curvature = pp.derivative(2)(roots)
+        if direction == "decreasing":
+            sel = curvature < 0.0
+        elif direction == "increasing":
+            sel = curvature > 0.0
+        else:
+            sel = curvature != 0.0
+        tc = roots[sel]
+        xc = pp(tc)
+    elif method == "linear":
+        v = np.gradient(xx, tt) if xd is None else xd
+        a, b = v[:-1], v[1:]
+        down = (a > 0.0) & (b <= 0.0)
+        up = (a < 0.0) & (b >= 0.0)
+        sel = down if direction == "decreasing" else up if direction == "increasing" else down | up
+        i = np.flatnonzero(sel)
+        frac = a[i] / (a[i] - b[i])
+        tc = tt[i] + frac * (tt[i + 1] - tt[i])
+        xc = xx[i] + frac * (xx[i + 1] - xx[i])
+    else:
+        raise ValueError(f"method must be 'linear' or 'cubic', got {method!r}")
+    return PoincareSection(
+        t=readonly(tc),
+        x=readonly(xc),
+        xdot=readonly(np.zeros_like(tc)),
+        kind="xdot=0",
+        direction=direction,
+        method=method,
+    )
+
+
+def level_crossing_section(
+    t: npt.ArrayLike,
+    x: npt.ArrayLike,
+    xdot: npt.ArrayLike | None = None,
+    *,
+    level: float | None = None,
+    direction: SectionDirection = "increasing",
+    method: InterpolationMethod = "cubic",
+) -> PoincareSection:
+    """Poincaré section {x = level}: times and ẋ where x crosses ``level`` in ``direction``.
+
+    Unlike the ẋ = 0 section, which a period-1 orbit with several local maxima crosses several
+    times per period, a level through the middle of the orbit (default: the mean of x) is crossed
+    upward once per loop by a simple oscillation; the ẋ values at the crossings then separate
+    period-m orbits into m clusters.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing sample times [time units], n >= 4.
+    x : array_like, shape (n,)
+        Signal [x units].
+    xdot : array_like, shape (n,), optional
+        Recorded derivative [x units per time unit].
+    level : float, optional
+        Section level [x units]; default ``mean(x)``.
+    direction : {"increasing", "decreasing", "both"}
+        Crossing direction of x; default upward.
+    method : {"cubic", "linear"}
+        ``"cubic"``: roots of the interpolant of :func:`poincare_section` minus the level, with ẋ
+        its derivative there; ``"linear"``: linear interpolation of x and ẋ (``numpy.gradient``
+        when not recorded) between the two samples around the crossing.
+
+    Returns
+    -------
+    PoincareSection
+    """
+    tt = _increasing_t(t)
+    xx = as_1d("x", x)
+    xd = None if xdot is None else as_1d("xdot", xdot)
+    same_length(t=tt, x=xx, xdot=xd)
+    if direction not in ("decreasing", "increasing", "both"):
+        raise ValueError(f"direction must be 'decreasing', 'increasing' or 'both', got {direction!r}")
+    y = float(np.mean(xx)) if level is None else float(level)
+    if method == "cubic":
+        pp = _interpolant(tt, xx, xd)
+        roots = _unique_sorted(pp.solve(y, discontinuity=False, extrapolate=False), tt[-1] - tt[0])
+        tc = roots[(roots >= tt[0]) & (roots <= tt[-1])]
+        vc = pp.derivative()(tc)
+    elif method == "linear":
+        v = np.gradient(xx, tt) if xd is None else xd
+        a, b = xx[:-1] - y, xx[1:] - y
+        i = np.flatnonzero(((a < 0.0) & (b >= 0.0)) | ((a > 0.0) & (b <= 0.0)))
+        frac = a[i] / (a[i] - b[i])
+        tc = tt[i] + frac * (tt[i + 1] - tt[i])
+        vc = v[i] + frac * (v[i + 1] - v[i])
+    else:
+        raise ValueError(f"method must be 'linear' or 'cubic', got {method!r}")
+    sel = vc > 0.0 if direction == "increasing" else vc < 0.0 if direction == "decreasing" else vc != 0.0
+    return PoincareSection(
+        t=readonly(tc[sel]),
+        x=readonly(np.full(int(np.count_nonzero(sel)), y)),
+        xdot=readonly(vc[sel]),
+        kind="level",
+        direction=direction,
+        method=method,
+        level=y,
+    )
+
+
+def stroboscopic_section(
+    t: npt.ArrayLike,
+    x: npt.ArrayLike,
+    period: float,
+    *,
+    t0: float | None = None,
+    xdot: npt.ArrayLike | None = None,
+    method: InterpolationMethod = "cubic",
+) -> PoincareSection:
+    """Stroboscopic section: (x, ẋ) sampled at ``t0 + j * period`` within the record.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing sample times [time units], n >= 4.
+    x : array_like, shape (n,)
+        Signal [x units].
+    period : float
+        Strobe period [time units], e.g. the forcing or fundamental period.
+    t0 : float, optional
+        First strobe time [time units]; default ``t[0]``.
+    xdot : array_like, shape (n,), optional
+        Recorded derivative [x units per time unit].
+    method : {"cubic", "linear"}
+        ``"cubic"``: values of the interpolant of :func:`poincare_section` (ẋ from its
+        derivative when not recorded); ``"linear"``: linear interpolation of x and ẋ (ẋ from
+        ``numpy.gradient`` when not recorded).
+
+    Returns
+    -------
+    PoincareSection
+    """
+    tt = _increasing_t(t)
+    xx = as_1d("x", x)
+    xd = None if xdot is None else as_1d("xdot", xdot)
+    same_length(t=tt, x=xx, xdot=xd)
+    if not (np.isfinite(period) and period > 0.0):
+        raise ValueError(f"period must be positive and finite, got {period!r}")
+    start = tt[0] if t0 is None else float(t0)
+    j0 = int(np.ceil((tt[0] - start) / period - 1e-12))
+    j1 = int(np.floor((tt[-1] - start) / period + 1e-12))
+    ts = start + period * np.arange(j0, j1 + 1)
+    ts = ts[(ts >= tt[0]) & (ts <= tt[-1])]
+    if method == "cubic":
+        pp = _interpolant(tt, xx, xd)
+        xs, vs = pp(ts), pp.derivative()(ts)
+    elif method == "linear":
+        v = np.gradient(xx, tt) if xd is None else xd
+        xs, vs = np.interp(ts, tt, xx), np.interp(ts, tt, v)
+    else:
+        raise ValueError(f"method must be 'linear' or 'cubic', got {method!r}")
+    return PoincareSection(
+        t=readonly(ts),
+        x=readonly(xs),
+        xdot=readonly(vs),
+        kind="stroboscopic",
+        direction=None,
+        method=method,
+        period=float(period),
+    )
+
+
+def period_multiple(
+    points: npt.ArrayLike, *, tolerance: float, max_period: int = 16, min_repeats: int = 2
+) -> int | None:
+    """Number of distinct clusters of Poincaré points: m for a period-m orbit, None if aperiodic.
+
+    The sorted points are split wherever consecutive values differ by more than ``tolerance``
+    (single linkage). The record is period-m if that gives m <= ``max_period`` clusters, each no
+    wider than ``tolerance`` and holding at least ``min_repeats`` points; otherwise (a continuum of
+    points, as for chaos or quasi-periodicity, or too few points) the result is None.
+
+    Parameters
+    ----------
+    points : array_like, shape (k,)
+        Section values (e.g. :attr:`PoincareSection.x`, or the iterates of a map) [x units].
+    tolerance : float
+        Absolute clustering tolerance [x units], e.g. 1 % of the signal's peak-to-peak range.
+    max_period : int
+        Largest period multiple reported; default 16.
+    min_repeats : int
+        Points needed in every cluster; default 2.
+
+    Returns
+    -------
+    int or None
+    """
+    p = np.sort(as_1d("points", points, min_size=0, finite=False))
+    p = p[np.isfinite(p)]
+    if p.size == 0 or not tolerance >= 0.0:
+        return None
+    breaks = np.flatnonzero(np.diff(p) > tolerance) + 1
+    clusters = np.split(p, breaks)
+    if len(clusters) > max_period:
+        return None
+    for c in clusters:
+        if c[-1] - c[0] > tolerance or c.size < min_repeats:
+            return None
+    return len(clusters)
+
+
+@dataclass(frozen=True)
+class Amplitude:
+    """Oscillation amplitude of the steady part of a record.
+
+    Attributes
+    ----------
+    half_peak_to_peak : float
+        ``(maximum - minimum) / 2`` [x units]: the LCO amplitude.
+    rms : float
+        Root mean square of ``x - mean`` over the steady samples [x units] (A / sqrt(2) for a
+        sinusoid of amplitude A).
+    mean : float
+        Mean of x over the steady samples [x units].
+    maximum, minimum : float
+        Extreme values, including the cubic-interpolated extrema between samples [x units].
+    t_start : float
+        Start of the steady part [time units].
+    """
+
+    half_peak_to_peak: float
+    rms: float
+    mean: float
+    maximum: float
+    minimum: float
+    t_start: float
+
+
+def lco_amplitude(
+    t: npt.ArrayLike,
+    x: npt.ArrayLike,
+    *,
+    xdot: npt.ArrayLike | None = None,
+    transient: TransientRule | None = None,
+    slowest_period: float | None = None,
+) -> Amplitude:
+    """LCO amplitude after the transient: half peak-to-peak (with interpolated extrema) and RMS.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing sample times [time units], n >= 4.
+    x : array_like, shape (n,)
+        Signal [x units].
+    xdot : array_like, shape (n,), optional
+        Recorded derivative, used by the extremum interpolation.
+    transient : TransientRule, optional
+        Part dropped first; default ``TransientRule()``. Pass ``TransientRule(0, 0, 0)`` to keep
+        the whole record.
+    slowest_period : float, optional
+        Slowest period present [time units], for the transient rule.
+
+    Returns
+    -------
+    Amplitude
+    """
+    tt = _increasing_t(t)
+    xx = as_1d("x", x)
+    xd = None if xdot is None else as_1d("xdot", xdot)
+    same_length(t=tt, x=xx, xdot=xd)
+    i0 = (transient or TransientRule()).start_index(tt, slowest_period)
+    i0 = min(i0, tt.size - 4)
+    ts, xs = tt[i0:], xx[i0:]
+    hi, lo = float(xs.max()), float(xs.min())
+    ext = poincare_section(ts, xs, None if xd is None else xd[i0:], direction="both")
+    if ext.n_points:
+        hi, lo = max(hi, float(ext.x.max())), min(lo, float(ext.x.min()))
+    mean = float(xs.mean())
+    return Amplitude(
+        half_peak_to_peak=0.5 * (hi - lo),
+        rms=float(np.sqrt(np.mean((xs - mean) ** 2))),
+        mean=mean,
+        maximum=hi,
+        minimum=lo,
+        t_start=float(ts[0]),
+    )

@@ -1,0 +1,433 @@
+"""Classification of a response as damped, limit cycle (period-m), chaotic or divergent."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from flutter_ros.analysis._util import as_1d, json_number, readonly, same_length, uniform_step
+from flutter_ros.analysis.chaos import ZeroOneResult, zero_one_stride, zero_one_test
+from flutter_ros.analysis.portrait import (
+    Amplitude,
+    PoincareSection,
+    lco_amplitude,
+    level_crossing_section,
+    phase_portrait,
+    poincare_section,
+)
+from flutter_ros.analysis.resample import TransientRule
+from flutter_ros.analysis.spectral import (
+    CharacteristicFrequencies,
+    characteristic_frequencies,
+    power_spectral_density,
+)
+
+__all__ = ["Regime", "RegimeCriteria", "EnvelopeFit", "RegimeResult", "classify_response", "envelope_fit"]
+
+Regime = Literal["damped", "limit_cycle", "chaotic", "divergent"]
+
+#: amplitudes are floored at this fraction of the largest one before taking logarithms
+_LOG_FLOOR = 1e-300
+
+
+@dataclass(frozen=True)
+class RegimeCriteria:
+    """Thresholds of :func:`classify_response` (defaults in brackets).
+
+    Attributes
+    ----------
+    growth_ratio : float
+        [2] The fitted envelope must grow (decay) by at least this factor across the analysed
+        span for "divergent" ("damped").
+    significance : float
+        [3] ... and the fitted log-envelope slope must exceed this many standard errors.
+    settled_ratio : float
+        [1e-3] "damped" also when the last envelope window is below this fraction of the first
+        window of the whole record.
+    divergence_bound : float
+        [inf] "divergent" when |x| exceeds this [x units] anywhere (non-finite values always are).
+    n_windows : int
+        [10] Envelope windows over the analysed span (at least 6 are used).
+    min_window_periods : float
+        [2] Each envelope window spans at least this many dominant periods when the span allows.
+    k_threshold : float
+        [0.5] 0-1 test K above which an aperiodic response is "chaotic".
+    cluster_tolerance : float
+        [0.01] Poincaré clustering tolerance as a fraction of the steady peak-to-peak range.
+    max_period : int
+        [16] Largest period multiple recognised; beyond it the response counts as aperiodic.
+    samples_per_oscillation : float
+        [8] Target samples per oscillation for the 0-1 test (see :func:`~flutter_ros.analysis.chaos.zero_one_stride`).
+    zero_one_min_samples : int
+        [500] Minimum 0-1 test length kept when subsampling; below 100 samples the test is skipped.
+    zero_one_n_c : int
+        [100] Random frequencies of the 0-1 test.
+    """
+
+    growth_ratio: float = 2.0
+    significance: float = 3.0
+    settled_ratio: float = 1e-3
+    divergence_bound: float = math.inf
+    n_windows: int = 10
+    min_window_periods: float = 2.0
+    k_threshold: float = 0.5
+    cluster_tolerance: float = 0.01
+    max_period: int = 16
+    samples_per_oscillation: float = 8.0
+    zero_one_min_samples: int = 500
+    zero_one_n_c: int = 100
+
+
+@dataclass(frozen=True, eq=False)
+class EnvelopeFit:
+    """Envelope of the analysed span: half peak-to-peak per window and log-linear fits.
+
+    Attributes
+    ----------
+    t : ndarray, shape (w,)
+        Window centres [time units].
+    amplitude : ndarray, shape (w,)
+        Half peak-to-peak of x in each window [x units].
+    growth_rate, growth_rate_stderr : float
+        Slope of log(amplitude) against t over all windows and its standard error [1/time unit]
+        (negative: decay; ζω for a linear oscillator with damping ratio ζ).
+    final_growth_rate, final_growth_rate_stderr : float
+        The same over the last half of the windows (at least 3).
+    initial_amplitude : float
+        Half peak-to-peak of the first window-length of the whole record, transient included [x units].
+    """
+
+    t: np.ndarray
+    amplitude: np.ndarray
+    growth_rate: float
+    growth_rate_stderr: float
+    final_growth_rate: float
+    final_growth_rate_stderr: float
+    initial_amplitude: float
+
+    @property
+    def span(self) -> float:
+        """Time between the first and last window centres [time units]."""
+        return float(self.t[-1] - self.t[0])
+
+
+@dataclass(frozen=True, eq=False)
+class RegimeResult:
+    """What :func:`classify_response` decided, and the evidence.
+
+    Attributes
+    ----------
+    regime : {"damped", "limit_cycle", "chaotic", "divergent"}
+    reason : str
+        One sentence explaining the decision.
+    period_multiple : int or None
+        m of a period-m limit cycle: the number of clusters of ẋ in the Poincaré section
+        {x = mean, ẋ > 0} (:attr:`poincare`), which a simple loop crosses once per period. None
+        when the response is not a limit cycle or the points form no finite set of clusters
+        (quasi-periodic or period above ``max_period``).
+    maxima_clusters : int or None
+        Number of distinct values of the maxima of x (:attr:`maxima`): the branches a
+        bifurcation diagram of maxima would show (a period-1 orbit with two local maxima per
+        period has 2). None when not a finite set.
+    dominant_frequency : float
+        Strongest spectral peak [cycles per time unit]: of the steady part for sustained
+        responses, of the whole record for damped and divergent ones (NaN if non-finite).
+    characteristic : CharacteristicFrequencies or None
+        Peaks of the same spectrum (None if the record is non-finite).
+    amplitude : Amplitude or None
+        Steady-part amplitude (None if the record is non-finite).
+    k_01 : float
+        0-1 test K of the steady part (NaN when not computed: damped, divergent, or too short).
+    zero_one : ZeroOneResult or None
+        Full 0-1 test output.
+    zero_one_stride : int
+        Subsampling stride used for the 0-1 test (0 when not run).
+    envelope : EnvelopeFit or None
+        Envelope fits (None if the record is non-finite).
+    poincare : PoincareSection or None
+        Upward crossings of the steady mean (sustained responses only).
+    maxima : PoincareSection or None
+        ẋ = 0 section (maxima) of the steady part (sustained responses only).
+    transient_time : float
+        Start of the analysed (steady) part [time units].
+    criteria : RegimeCriteria
+    transient : TransientRule
+    """
+
+    regime: Regime
+    reason: str
+    period_multiple: int | None
+    dominant_frequency: float
+    characteristic: CharacteristicFrequencies | None
+    amplitude: Amplitude | None
+    k_01: float
+    zero_one: ZeroOneResult | None
+    zero_one_stride: int
+    envelope: EnvelopeFit | None
+    poincare: PoincareSection | None
+    maxima: PoincareSection | None
+    maxima_clusters: int | None
+    transient_time: float
+    criteria: RegimeCriteria = field(default_factory=RegimeCriteria)
+    transient: TransientRule = field(default_factory=TransientRule)
+
+    @property
+    def label(self) -> str:
+        """Short text such as ``"limit cycle (period-2)"`` or ``"chaotic"``."""
+        if self.regime == "limit_cycle":
+            return "limit cycle" + (f" (period-{self.period_multiple})" if self.period_multiple else "")
+        return self.regime
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (NaN as None)."""
+        amp = None if self.amplitude is None else {k: json_number(v) for k, v in asdict(self.amplitude).items()}
+        env = self.envelope
+        return {
+            "regime": self.regime,
+            "reason": self.reason,
+            "period_multiple": self.period_multiple,
+            "maxima_clusters": self.maxima_clusters,
+            "dominant_frequency": json_number(self.dominant_frequency),
+            "characteristic_frequencies": None if self.characteristic is None else self.characteristic.as_dict(),
+            "amplitude": amp,
+            "k_01": json_number(self.k_01),
+            "growth_rate": None if env is None else json_number(env.growth_rate),
+            "growth_rate_stderr": None if env is None else json_number(env.growth_rate_stderr),
+            "transient_time": json_number(self.transient_time),
+        }
+
+
+def _line_fit(t: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """Least-squares slope of y(t) and its standard error (NaN with fewer than 3 points)."""
+    tc = t - t.mean()
+    sxx = float(np.sum(tc**2))
+    slope = float(np.sum(tc * (y - y.mean())) / sxx)
+    if t.size < 3:
+        return slope, float("nan")
+    resid = y - y.mean() - slope * tc
+    return slope, float(np.sqrt(np.sum(resid**2) / (t.size - 2) / sxx))
+
+
+def envelope_fit(
+    t: npt.ArrayLike,
+    x: npt.ArrayLike,
+    *,
+    start_index: int = 0,
+    n_windows: int = 10,
+    min_window_samples: int = 1,
+) -> EnvelopeFit:
+    """Half peak-to-peak of x in consecutive equal windows of ``t[start_index:]`` and log-linear fits.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Increasing sample times [time units].
+    x : array_like, shape (n,)
+        Finite signal [x units].
+    start_index : int
+        First sample of the analysed span (end of the transient).
+    n_windows : int
+        Number of windows wanted (at least 6 are used); fewer if ``min_window_samples`` demands.
+    min_window_samples : int
+        Minimum window length [samples], e.g. two dominant periods.
+
+    Returns
+    -------
+    EnvelopeFit
+    """
+    tt = as_1d("t", t, min_size=12)
+    xx = as_1d("x", x)
+    same_length(t=tt, x=xx)
+    n_span = tt.size - start_index
+    if n_span < 12:
+        raise ValueError(f"the analysed span holds {n_span} samples; at least 12 are needed")
+    length = max(n_span // max(int(n_windows), 6), int(min_window_samples))
+    count = max(n_span // length, 6)
+    length = n_span // count
+    idx = start_index + length * np.arange(count)
+    blocks = np.stack([xx[i : i + length] for i in idx])
+    amp = 0.5 * (blocks.max(axis=1) - blocks.min(axis=1))
+    centres = np.array([0.5 * (tt[i] + tt[i + length - 1]) for i in idx])
+    top = float(amp.max())
+    logs = np.log(np.maximum(amp, _LOG_FLOOR * top)) if top > 0.0 else np.zeros_like(amp)
+    s, se = _line_fit(centres, logs)
+    half = max(3, count // 2)
+    s2, se2 = _line_fit(centres[-half:], logs[-half:])
+    first = xx[:length]
+    return EnvelopeFit(
+        t=readonly(centres),
+        amplitude=readonly(amp),
+        growth_rate=s,
+        growth_rate_stderr=se,
+        final_growth_rate=s2,
+        final_growth_rate_stderr=se2,
+        initial_amplitude=0.5 * float(first.max() - first.min()),
+    )
+
+
+def _significant(slope: float, stderr: float, n_sigma: float) -> bool:
+    return bool(abs(slope) > n_sigma * stderr) if np.isfinite(stderr) else True
+
+
+def classify_response(
+    t: npt.ArrayLike,
+    x: npt.ArrayLike,
+    xdot: npt.ArrayLike | None = None,
+    *,
+    criteria: RegimeCriteria | None = None,
+    transient: TransientRule | None = None,
+    seed: int = 0,
+) -> RegimeResult:
+    """Classify a uniformly sampled response as damped, limit cycle, chaotic or divergent.
+
+    Steps (thresholds in :class:`RegimeCriteria`):
+
+    1. Non-finite samples, or |x| above ``divergence_bound``: **divergent**.
+    2. The transient (:class:`TransientRule`, with the slowest period from the whole-record
+       spectrum) is set aside; the rest is cut into windows of at least ``min_window_periods``
+       dominant periods and log(half peak-to-peak) is fitted against time (:func:`envelope_fit`).
+    3. **divergent** if the envelope grows by ``growth_ratio`` or more across the span, the slope
+       is significant and growth continues (last-half slope >= half the overall one, significant).
+       **damped** if it decays likewise, or the last window is below ``settled_ratio`` of the
+       record's first window, or the signal is constant.
+    4. Otherwise the response is sustained. The Poincaré section {x = mean, ẋ > 0}
+       (:func:`~flutter_ros.analysis.portrait.level_crossing_section`) is clustered in ẋ
+       (:func:`~flutter_ros.analysis.portrait.period_multiple`, tolerance ``cluster_tolerance``
+       of the peak-to-peak range of ẋ). m clusters: **limit_cycle**, period-m. No finite cluster
+       set: **chaotic** if the 0-1 test K (on the subsampled steady part) exceeds ``k_threshold``
+       or could not be computed, else **limit_cycle** with ``period_multiple`` None
+       (quasi-periodic or long period). The maxima of x (section ẋ = 0) are clustered likewise
+       in x for ``maxima_clusters``.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Uniform sample times [time units], n >= 64 (resample with
+        :func:`~flutter_ros.analysis.resample.resample_uniform` first if needed).
+    x : array_like, shape (n,)
+        Response [x units].
+    xdot : array_like, shape (n,), optional
+        Recorded derivative (improves the Poincaré points).
+    criteria : RegimeCriteria, optional
+    transient : TransientRule, optional
+    seed : int
+        Seed of the 0-1 test frequencies.
+
+    Returns
+    -------
+    RegimeResult
+    """
+    crit = criteria or RegimeCriteria()
+    rule = transient or TransientRule()
+    tt = as_1d("t", t, min_size=64)
+    xx = as_1d("x", x, finite=False)
+    xd = None if xdot is None else as_1d("xdot", xdot, finite=False)
+    same_length(t=tt, x=xx, xdot=xd)
+    dt = uniform_step(tt)
+    nan = float("nan")
+
+    def result(regime: Regime, reason: str, **kw: Any) -> RegimeResult:
+        base: dict[str, Any] = {
+            "period_multiple": None, "dominant_frequency": nan, "characteristic": None, "amplitude": None,
+            "k_01": nan, "zero_one": None, "zero_one_stride": 0, "envelope": None, "poincare": None,
+            "maxima": None, "maxima_clusters": None, "transient_time": nan,
+        }
+        base.update(kw)
+        return RegimeResult(regime=regime, reason=reason, criteria=crit, transient=rule, **base)
+
+    finite = np.isfinite(xx) & (np.ones_like(xx, dtype=bool) if xd is None else np.isfinite(xd))
+    if not finite.all():
+        first_bad = float(tt[np.argmin(finite)])
+        return result("divergent", f"non-finite samples from t = {first_bad:g}")
+
+    whole = characteristic_frequencies(power_spectral_density(xx, dt))
+    p_slow = whole.slowest_period
+    i0 = min(rule.start_index(tt, p_slow), tt.size - 32)
+    t_start = float(tt[i0])
+    p_dom = 1.0 / whole.dominant_frequency if whole.dominant_frequency > 0.0 else nan
+    min_len = int(np.ceil(crit.min_window_periods * p_dom / dt)) if np.isfinite(p_dom) else 1
+    env = envelope_fit(tt, xx, start_index=i0, n_windows=crit.n_windows, min_window_samples=min_len)
+    amp = lco_amplitude(tt[i0:], xx[i0:], xdot=None if xd is None else xd[i0:], transient=TransientRule(0, 0, 0))
+    common: dict[str, Any] = {"envelope": env, "amplitude": amp, "transient_time": t_start}
+
+    peak = float(np.max(np.abs(xx)))
+    if peak > crit.divergence_bound:
+        return result(
+            "divergent", f"|x| reaches {peak:g} > bound {crit.divergence_bound:g}",
+            dominant_frequency=whole.dominant_frequency, characteristic=whole, **common,
+        )
+    ln_ratio = math.log(crit.growth_ratio)
+    s, se = env.growth_rate, env.growth_rate_stderr
+    s2, se2 = env.final_growth_rate, env.final_growth_rate_stderr
+    span = env.span
+    sig = crit.significance
+    if s * span >= ln_ratio and _significant(s, se, sig) and s2 >= 0.5 * s and _significant(s2, se2, sig):
+        return result(
+            "divergent",
+            f"envelope grows at {s:.4g} per time unit (x{math.exp(s * span):.3g} across the analysed span)",
+            dominant_frequency=whole.dominant_frequency, characteristic=whole, **common,
+        )
+    if env.initial_amplitude == 0.0 and float(env.amplitude.max()) == 0.0:
+        return result(
+            "damped", "the signal is constant", dominant_frequency=whole.dominant_frequency,
+            characteristic=whole, **common,
+        )
+    if s * span <= -ln_ratio and _significant(s, se, sig) and s2 <= 0.5 * s and _significant(s2, se2, sig):
+        return result(
+            "damped",
+            f"envelope decays at {-s:.4g} per time unit (x{math.exp(s * span):.3g} across the analysed span)",
+            dominant_frequency=whole.dominant_frequency, characteristic=whole, **common,
+        )
+    if env.amplitude[-1] <= crit.settled_ratio * env.initial_amplitude:
+        return result(
+            "damped",
+            f"final amplitude {env.amplitude[-1]:.3g} is below {crit.settled_ratio:g} of the initial "
+            f"{env.initial_amplitude:.3g}",
+            dominant_frequency=whole.dominant_frequency, characteristic=whole, **common,
+        )
+
+    ts, xs = tt[i0:], xx[i0:]
+    steady = characteristic_frequencies(power_spectral_density(xs, dt))
+    xds = None if xd is None else xd[i0:]
+    section = level_crossing_section(ts, xs, xds, direction="increasing")
+    maxima = poincare_section(ts, xs, xds, direction="decreasing")
+    common.update(
+        dominant_frequency=steady.dominant_frequency, characteristic=steady, poincare=section, maxima=maxima
+    )
+    if section.n_points < 2:
+        return result("damped", "no sustained oscillation after the transient", **common)
+    rate = phase_portrait(ts, xs, xds).xdot
+    tolerance = crit.cluster_tolerance * float(np.ptp(rate))
+    m = section.period_multiple(tolerance, max_period=crit.max_period)
+    common["maxima_clusters"] = maxima.period_multiple(
+        crit.cluster_tolerance * float(np.ptp(xs)), max_period=crit.max_period
+    )
+    stride = zero_one_stride(
+        xs, samples_per_oscillation=crit.samples_per_oscillation, min_samples=crit.zero_one_min_samples
+    )
+    sub = xs[::stride]
+    z01 = zero_one_test(sub, n_c=crit.zero_one_n_c, seed=seed) if sub.size >= 100 else None
+    k = nan if z01 is None else z01.k
+    common.update(k_01=k, zero_one=z01, zero_one_stride=stride if z01 is not None else 0)
+    k_text = "not computed (record too short)" if z01 is None else f"{k:.3f}"
+    if m is not None:
+        return result(
+            "limit_cycle",
+            f"mean-level crossings form {m} cluster(s) in ẋ ({section.n_points} points, tolerance "
+            f"{tolerance:.3g}); 0-1 test K = {k_text}",
+            period_multiple=m, **common,
+        )
+    if z01 is None or k > crit.k_threshold:
+        return result(
+            "chaotic", f"mean-level crossings form no finite set of clusters; 0-1 test K = {k_text}", **common
+        )
+    return result(
+        "limit_cycle",
+        f"mean-level crossings form no finite set of clusters (quasi-periodic or period > {crit.max_period}); "
+        f"0-1 test K = {k_text}",
+        **common,
+    )

@@ -1,0 +1,59 @@
+"""``flutter-ros analyze BAG``: figures, CSV and a JSON summary from a recorded bag."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["add_arguments", "run", "default_output_dir"]
+
+
+def default_output_dir(bag: Path) -> Path:
+    """``<bag>_analysis`` next to the bag (``run.mcap`` -> ``run_analysis``)."""
+    stem = bag.stem if bag.suffix == ".mcap" else bag.name
+    return bag.parent / f"{stem}_analysis"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Arguments of ``flutter-ros analyze``."""
+    parser.add_argument("bag", type=Path, help="recorded bag (rosbag2 directory or .mcap file)")
+    parser.add_argument(
+        "-o", "--output-dir", type=Path, default=None, metavar="DIR",
+        help="output folder (default: <bag>_analysis next to the bag)",
+    )
+    parser.add_argument(
+        "--unit", choices=("deg", "rad"), default="deg", help="unit of the angles α, β in outputs (default: deg)"
+    )
+    parser.add_argument(
+        "--window", type=float, default=None, metavar="SECONDS",
+        help="sliding window of the frequency-vs-speed curve for speed ramps (default: 1/20 of the record)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Read the bag, analyse β, α and the hinge moment, write PNGs, CSVs and summary.json; 0 on success."""
+    from flutter_ros.analysis.bag_report import analyze_fin_series, write_report
+    from flutter_ros.bag.errors import BagError
+    from flutter_ros.bag.reader import read_fin_series
+
+    try:
+        series = read_fin_series(args.bag)
+    except (BagError, OSError) as exc:
+        print(f"flutter-ros analyze: cannot read {args.bag}: {exc}", file=sys.stderr)
+        return 1
+    try:
+        report = analyze_fin_series(series, unit=args.unit, window_duration=args.window, source=str(args.bag))
+    except ValueError as exc:
+        print(f"flutter-ros analyze: cannot analyse {args.bag}: {exc}", file=sys.stderr)
+        return 1
+    out = args.output_dir if args.output_dir is not None else default_output_dir(args.bag)
+    written = write_report(report, out)
+    for c in report.channels:
+        r = c.regime
+        amp = "" if r.amplitude is None else f", amplitude {r.amplitude.half_peak_to_peak:.4g} {c.unit}"
+        print(f"{c.name}: {r.label}, dominant frequency {r.dominant_frequency:.4g} Hz{amp}")
+    for note in report.notes:
+        print(f"note: {note}")
+    print(f"wrote {len(written)} files to {out}")
+    return 0

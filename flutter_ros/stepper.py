@@ -70,7 +70,7 @@ class RegionPropagator:
         """The trajectory from x0 in this region, with component i ready for fast evaluation."""
         if self.modal:
             z = self.winv @ (x0 - self.xp)
-            return _ModalSegment(self, z, i)
+            return _ModalSegment(self, z, x0, i)
         return _ExpmSegment(self, x0, i)
 
 
@@ -85,21 +85,29 @@ class _Segment:
 
 
 class _ModalSegment(_Segment):
-    """x(τ) = x_p + Re(W (z ∘ e^{λτ})); component i as Σ c_k e^{λ_k τ}."""
+    """x(τ) = x_p + Re(W (z ∘ e^{λτ})); component i as x_i(0) + Σ c_k (e^{λ_k τ} − 1).
 
-    __slots__ = ("prop", "z", "c", "cd", "cdd", "xpi")
+    Written with expm1 around the exact initial values, so that x_i and x_i' are exact at τ = 0 and
+    accurate near it: a trajectory that starts on a band edge, tangent to it, must not see a
+    round-off excursion beyond the edge as a crossing.
+    """
 
-    def __init__(self, prop: RegionPropagator, z: np.ndarray, i: int) -> None:
+    __slots__ = ("prop", "z", "c", "cd", "cdd", "x0i", "xd0i")
+
+    def __init__(self, prop: RegionPropagator, z: np.ndarray, x0: np.ndarray, i: int) -> None:
         self.prop = prop
         self.z = z
         self.c = prop.w[i] * z
         self.cd = self.c * prop.lam
         self.cdd = self.cd * prop.lam
-        self.xpi = prop.xp[i]
+        n = x0.size // 2
+        self.x0i = x0[i]
+        self.xd0i = x0[n + i]
 
     def evaluate(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        e = np.exp(np.multiply.outer(taus, self.prop.lam))
-        return self.xpi + (e @ self.c).real, (e @ self.cd).real, (e @ self.cdd).real
+        em1 = np.expm1(np.multiply.outer(taus, self.prop.lam))
+        return (self.x0i + (em1 @ self.c).real, self.xd0i + (em1 @ self.cd).real,
+                ((em1 + 1.0) @ self.cdd).real)
 
     def state(self, tau: float) -> np.ndarray:
         p = self.prop

@@ -1,0 +1,137 @@
+"""Fin control laws as plain objects (numpy only): a measured fin state in, an actuator offset out.
+
+Everything is in the units of the wire (REP-103): time [s], angles [rad], rates [rad/s], moments
+[N·m]. The only actuator is the offset, the centre of the freeplay band ``/fin/offset_cmd`` [rad]:
+the fin is pushed only while it touches a band edge, which is what makes the laws below non-trivial.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol, runtime_checkable
+
+__all__ = [
+    "FinMeasurement",
+    "ControlLaw",
+    "ZeroOffset",
+    "PdHold",
+    "LcoSuppressor",
+    "clip",
+]
+
+
+class FinMeasurement(NamedTuple):
+    """One state sample as the sim publishes it on ``/fin/joint_states``."""
+
+    t: float  #: stamp, sim time [s]
+    alpha: float  #: body pitch α [rad]
+    beta: float  #: fin rotation β relative to the body [rad]
+    alpha_rate: float  #: dα/dt [rad/s]
+    beta_rate: float  #: dβ/dt [rad/s]
+    hinge_moment: float  #: structural moment through the actuator [N·m]
+
+
+@runtime_checkable
+class ControlLaw(Protocol):
+    """Anything callable as ``law(measurement) -> offset [rad]``; ``reset()`` is optional."""
+
+    def __call__(self, m: FinMeasurement) -> float: ...
+
+
+def clip(value: float, limit: float) -> float:
+    """``value`` saturated to ``[-limit, limit]``."""
+    return max(-limit, min(limit, value))
+
+
+@dataclass
+class ZeroOffset:
+    """The do-nothing controller: the actuator holds ``offset`` [rad] whatever the fin does."""
+
+    offset: float = 0.0
+
+    def __call__(self, m: FinMeasurement) -> float:
+        return self.offset
+
+    def reset(self) -> None:
+        """Stateless."""
+
+
+@dataclass
+class PdHold:
+    """Fin-position hold through the actuator offset: PD on β.
+
+    ``offset = target + kp (target − β) − kd β̇``, saturated to ±``offset_limit``. While the fin touches
+    a band edge it follows the band, so ``offset = target`` alone holds it only to within the half
+    width δ; the proportional term cuts the static error to δ/(1 + kp). The derivative term is not
+    optional: the fin's own mode (13.25 cycles per unit ω0 t, 132 Hz at ω0 = 10 rad/s) is lightly
+    damped, and a sampled position feedback without rate feedback destabilizes it at a 1 kHz loop
+    (kd = 0.3 ms or less with kp = 1 diverges; kd = 3 ms with kp = 1 limit-cycles).
+
+    Parameters
+    ----------
+    target : float
+        Fin angle to hold [rad].
+    kp : float
+        Proportional gain [-].
+    kd : float
+        Derivative gain [s].
+    offset_limit : float
+        Actuator saturation |offset| ≤ this [rad].
+    """
+
+    target: float = 0.0
+    kp: float = 1.0
+    kd: float = 0.001
+    offset_limit: float = math.radians(5.0)
+
+    def __call__(self, m: FinMeasurement) -> float:
+        u = self.target + self.kp * (self.target - m.beta) - self.kd * m.beta_rate
+        return clip(u, self.offset_limit)
+
+    def reset(self) -> None:
+        """Stateless."""
+
+
+@dataclass
+class LcoSuppressor:
+    """Freeplay compensation with phase-lead switching: keeps the fin on a band edge, so no LCO.
+
+    ``offset = target − δ tanh((β − target + T_lead β̇) / w)``, saturated to ±``offset_limit``.
+
+    When β is above the target the band is moved down by δ, so its upper edge sits at the target and
+    the fin rests on it; below the target the band moves up. The fin then sees the actuator spring
+    about the target without the dead band: the piecewise-linear system becomes the linear one,
+    which is stable below the linear flutter speed (V_F = 89.4), and the freeplay limit cycle has
+    nothing left to live on. The switch uses β predicted ``lead_time`` ahead, which compensates the
+    sample-and-hold of the loop; ``switch_width`` smooths the switch. The law needs δ (the sim's
+    ``freeplay.half_width``) and a fast loop: with the sim's 1 kHz control period it tolerates one
+    period of extra command delay and is destroyed by two (docs/controller-testing.md).
+
+    Parameters
+    ----------
+    half_width : float
+        Freeplay half width δ the law compensates [rad] (Table 1: 0.1°).
+    lead_time : float
+        Prediction horizon T_lead of the switch [s].
+    switch_width : float
+        Width w of the smoothed switch, in predicted β [rad].
+    target : float
+        Fin angle held [rad].
+    offset_limit : float
+        Actuator saturation |offset| ≤ this [rad].
+    """
+
+    half_width: float = math.radians(0.1)
+    lead_time: float = 0.004
+    switch_width: float = 2.5e-5
+    target: float = 0.0
+    offset_limit: float = math.radians(1.0)
+
+    def __call__(self, m: FinMeasurement) -> float:
+        predicted = m.beta - self.target + self.lead_time * m.beta_rate
+        u = self.target - self.half_width * math.tanh(predicted / self.switch_width)
+        return clip(u, self.offset_limit)
+
+    def reset(self) -> None:
+        """Stateless."""

@@ -1,0 +1,101 @@
+"""Closed loop on the physics core directly (no ROS): the same laws, profiles, link and response record.
+
+Fast and exact, for designing a law and for tests that need no middleware. One control period per
+step: the law sees the state at t_k, its command (through the link) acts over [t_k, t_k + period].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from flutter_ros.config import FinConfig
+from flutter_ros.controllers.laws import FinMeasurement
+from flutter_ros.stepper import ExactStepper
+from flutter_ros.testing.link import CommandLink
+from flutter_ros.testing.profiles import BetaKick, Disturbance, PitchImpulse, Profile
+from flutter_ros.testing.response import ClosedLoopResponse
+
+__all__ = ["run_core_loop"]
+
+
+def run_core_loop(
+    law: Callable[[FinMeasurement], float] | None,
+    *,
+    speed: Profile | float,
+    duration: float,
+    period: float = 0.001,
+    config: FinConfig | None = None,
+    offset: Profile | float | None = None,
+    disturbances: Sequence[Disturbance] = (),
+    delay: float = 0.0,
+    drop_rate: float = 0.0,
+    seed: int = 0,
+) -> ClosedLoopResponse:
+    """Run ``law`` (None: the ``offset`` profile alone) against the exact stepper.
+
+    Parameters
+    ----------
+    law : callable or None
+        ``law(FinMeasurement) -> offset [rad]``, called once per ``period``.
+    speed : Profile or float
+        Flight speed U∞ [m/s] against sim time.
+    duration : float
+        Sim time [s].
+    period : float
+        Control period [s] (the sim's lockstep period).
+    config : FinConfig
+        Model (default Table 1); its ``reference`` scales convert SI to the core's units.
+    offset : Profile or float, optional
+        Offset [rad] when ``law`` is None, or added to the law's output.
+    disturbances : sequence
+        :class:`BetaKick` (initial β) and :class:`PitchImpulse` (Δα̇ at a time).
+    delay, drop_rate, seed
+        Injected command delay [s] and drop share (:class:`CommandLink`).
+    """
+    cfg = config or FinConfig()
+    scales = cfg.reference
+    w0 = scales.omega0
+    moment = scales.moment_scale(cfg.structure.mu)
+    speed_p = speed if isinstance(speed, Profile) else Profile.hold(speed)
+    offset_p = offset if isinstance(offset, Profile) else Profile.hold(offset or 0.0)
+    stepper = ExactStepper(cfg, scales.speed_from_si(speed_p(0.0)))
+    names = stepper.system.mode_names
+    n_dof = stepper.system.n_dof
+    ia, ib = names.index("alpha"), names.index("beta")
+    x0 = stepper.state
+    impulses = sorted((d for d in disturbances if isinstance(d, PitchImpulse)), key=lambda d: d.at)
+    for d in disturbances:
+        if isinstance(d, BetaKick):
+            x0[ib] = d.beta
+    stepper.set_state(x0, 0.0)
+    link = CommandLink(delay, drop_rate, initial=offset_p(0.0), seed=seed)
+    n = int(round(duration / period))
+    out = np.empty((n + 1, 8))
+
+    def sample(k: int, t: float, u: float) -> None:
+        x = stepper.state
+        out[k] = (t, x[ia], x[ib], x[n_dof + ia] * w0, x[n_dof + ib] * w0, stepper.hinge_moment() * moment, u,
+                  scales.speed_to_si(stepper.speed))
+
+    sample(0, 0.0, link.output(0.0))
+    for k in range(n):
+        t = k * period
+        while impulses and impulses[0].at <= t + 1e-12:
+            x = stepper.state
+            x[n_dof + ia] += impulses.pop(0).alpha_rate / w0
+            stepper.set_state(x)
+        if law is not None:
+            x = stepper.state
+            m = FinMeasurement(t, x[ia], x[ib], x[n_dof + ia] * w0, x[n_dof + ib] * w0, stepper.hinge_moment() * moment)
+            link.send(t, law(m) + (offset_p(t) if offset is not None else 0.0))
+        else:
+            link.send(t, offset_p(t))
+        u = link.output(t)
+        stepper.set_speed(scales.speed_from_si(speed_p(t)))
+        stepper.set_offset(u)
+        stepper.step(period * w0)
+        sample(k + 1, (k + 1) * period, u)
+    cols = out.T
+    return ClosedLoopResponse(*cols, commands_sent=link.sent, commands_dropped=link.dropped)

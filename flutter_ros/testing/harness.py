@@ -1,0 +1,417 @@
+"""Closed loop through ROS 2: the sim node (in-process or the installed executable) on an isolated domain,
+a controller (callable law, rclpy node, or external process), profiles, disturbances, delay and drops.
+
+Every controller command reaches the fin through the harness, which applies the :class:`CommandLink`
+(delay, drops) in sim time: a callable law is called by the harness; a node or a process publishes on
+``/fin/offset_cmd`` as usual and the harness relays to the sim's own input topic. In lockstep mode each
+relayed command advances the sim by one period (``time.lockstep_period``), so the loop is
+deterministic; a dropped command still steps the sim, with the held offset.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Vector3Stamped
+from rcl_interfaces.srv import SetParameters
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import SetBool, Trigger
+
+from flutter_ros.config import DEFAULT_NODE_NAME
+from flutter_ros.controllers.node import measurement_from_joint_state
+from flutter_ros.testing.link import CommandLink
+from flutter_ros.testing.profiles import BetaKick, Disturbance, PitchImpulse, Profile
+from flutter_ros.testing.response import ClosedLoopResponse
+
+__all__ = ["ClosedLoopError", "ExternalController", "FinSim", "NodeController", "SimOptions"]
+
+#: Topic the controllers publish on (the sim's default offset input, see docs/INTERFACES.md).
+CONTROLLER_TOPIC = "/fin/offset_cmd"
+#: The sim's offset input when it runs under the harness; only the harness publishes there.
+FIN_INPUT_TOPIC = "/fin/offset_cmd_relayed"
+STATE_TOPIC = "/fin/joint_states"
+FLIGHT_TOPIC = "/fin/flight_condition"
+
+Mode = Literal["lockstep", "sim_time"]
+Launch = Literal["in_process", "executable"]
+
+
+class ClosedLoopError(RuntimeError):
+    """The closed loop could not run (no discovery, a stalled loop, a sim that exited)."""
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """How the sim is started.
+
+    Attributes
+    ----------
+    mode : {"lockstep", "sim_time"}
+        Lockstep: one ``period`` per command (deterministic). Sim time: the sim steps on its own at
+        ``real_time_factor`` (0 = as fast as possible) and the controller keeps up or not.
+    period : float
+        Lockstep period, and the physics step in sim-time mode [s].
+    launch : {"in_process", "executable"}
+        :class:`~flutter_ros.ros.sim_node.FinSimNode` in this process, or the installed ``sim``
+        executable (``$PATH``; else ``python -m flutter_ros.ros.sim_node``) as a child process.
+    real_time_factor : float
+        Sim-time mode only.
+    record : bool
+        Record the run's MCAP bag (kept when the test fails).
+    parameters : mapping
+        Any other sim parameter (``"freeplay.half_width": 0.002``, ...).
+    """
+
+    mode: Mode = "lockstep"
+    period: float = 0.001
+    launch: Launch = "in_process"
+    real_time_factor: float = 1.0
+    record: bool = True
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ExternalController:
+    """A controller in its own OS process that only speaks the topics (any language).
+
+    It must subscribe ``/fin/joint_states`` (JointState, best effort or reliable) and publish
+    ``std_msgs/Float64`` on ``/fin/offset_cmd``, one command per state. ``ROS_DOMAIN_ID`` and
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE`` are passed in its environment.
+    """
+
+    argv: Sequence[str]
+    env: Mapping[str, str] = field(default_factory=dict)
+    name: str = "external controller"
+
+
+@dataclass(frozen=True)
+class NodeController:
+    """An rclpy node controller, built by ``make(context)`` in the run's own context and spun by the harness.
+
+    Like an external process it subscribes ``/fin/joint_states`` and publishes ``/fin/offset_cmd``.
+    """
+
+    make: Callable[[rclpy.Context], Node]
+
+
+Controller = Callable[[Any], float] | NodeController | ExternalController | None
+
+
+def sim_command() -> list[str]:
+    """argv of the installed ``sim`` executable (or the module fallback), without ``--ros-args``."""
+    exe = shutil.which("sim", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
+    return [exe] if exe else [sys.executable, "-m", "flutter_ros.ros.sim_node"]
+
+
+class FinSim:
+    """Runs closed loops against the sim on one ROS domain; one bag per run under ``bag_folder``.
+
+    Made by the ``fin_sim`` fixture; usable directly: ``FinSim(domain_id=101, bag_folder=tmp)``.
+    """
+
+    def __init__(self, domain_id: int, bag_folder: Path, options: SimOptions | None = None,
+                 *, timeout: float = 20.0) -> None:
+        self.domain_id = domain_id
+        self.bag_folder = Path(bag_folder)
+        self.options = options or SimOptions()
+        self.timeout = timeout
+        self.bags: list[Path] = []
+        self._runs = 0
+
+    # ---- public ----
+    def run(self, controller: Controller, *, speed: Profile | float, duration: float,
+            offset: Profile | float | None = None, disturbances: Sequence[Disturbance] = (),
+            delay: float = 0.0, drop_rate: float = 0.0, seed: int = 0,
+            options: SimOptions | None = None) -> ClosedLoopResponse:
+        """One closed-loop run of ``duration`` [s] sim time; returns the sampled response.
+
+        Parameters
+        ----------
+        controller : callable, NodeController, ExternalController or None
+            A law ``f(FinMeasurement) -> offset [rad]`` called by the harness; a node (spun here)
+            or a process publishing on ``/fin/offset_cmd``; None: only the ``offset`` profile.
+        speed : Profile or float
+            Flight speed [m/s] against sim time (set through the ``flight.speed`` parameter).
+        offset : Profile or float, optional
+            Offset [rad] with no controller, or added to a callable law's output.
+        disturbances : sequence
+            :class:`BetaKick` (initial β) and :class:`PitchImpulse` at t = 0 (initial α̇); the node has
+            no interface for a mid-run impulse, so ``PitchImpulse.at`` must be 0.
+        delay, drop_rate, seed
+            Injected between controller and fin (:class:`CommandLink`), in sim time.
+        """
+        opts = options or self.options
+        self._runs += 1
+        run_name = f"run{self._runs}"
+        params = self._sim_parameters(opts, speed, offset, disturbances, run_name)
+        ctx = rclpy.Context()
+        rclpy.init(context=ctx, domain_id=self.domain_id)
+        executor = SingleThreadedExecutor(context=ctx)
+        process: subprocess.Popen[bytes] | None = None
+        sim_node = None
+        controller_node: Node | None = None
+        loop: _Loop | None = None
+        try:
+            if opts.launch == "in_process":
+                from flutter_ros.ros.sim_node import FinSimNode
+
+                overrides = [Parameter(k, value=v) for k, v in params.items()]
+                sim_node = FinSimNode(context=ctx, parameter_overrides=overrides)
+                executor.add_node(sim_node)
+            else:
+                process = self._spawn(sim_command() + ["--ros-args", "--log-level", "warn"]
+                                      + [a for k, v in params.items() for a in ("-p", f"{k}:={_ros_arg(v)}")])
+            loop = _Loop(ctx, opts, controller, speed, offset, delay, drop_rate, seed, duration)
+            executor.add_node(loop.node)
+            controller_node = controller.make(ctx) if isinstance(controller, NodeController) else None
+            if controller_node is not None:
+                executor.add_node(controller_node)
+            spinner = threading.Thread(target=_spin, args=(executor, loop), daemon=True)
+            spinner.start()
+            ext = None
+            if isinstance(controller, ExternalController):
+                ext = self._spawn(list(controller.argv), controller.env)
+            try:
+                loop.wait_ready(self.timeout, process, needs_controller=loop.law is None and controller is not None)
+                loop.start()
+                loop.wait_done(self.timeout, process, ext)
+            finally:
+                loop.stop()
+                spinner.join(timeout=5.0)
+                if ext is not None:
+                    _stop_process(ext)
+        finally:
+            if controller_node is not None:
+                executor.remove_node(controller_node)
+                controller_node.destroy_node()
+            if sim_node is not None:
+                sim_node.close()
+                sim_node.destroy_node()
+            if loop is not None:
+                loop.node.destroy_node()
+            executor.shutdown()
+            rclpy.try_shutdown(context=ctx)
+            if process is not None:
+                _stop_process(process)
+        bag = self.bag_folder / run_name if opts.record else None
+        if bag is not None:
+            self.bags.append(bag)
+        return loop.response(bag)
+
+    # ---- helpers ----
+    def _sim_parameters(self, opts: SimOptions, speed: Profile | float, offset: Profile | float | None,
+                        disturbances: Sequence[Disturbance], run_name: str) -> dict[str, Any]:
+        speed_p = speed if isinstance(speed, Profile) else Profile.hold(speed)
+        offset0 = offset(0.0) if isinstance(offset, Profile) else float(offset or 0.0)
+        params: dict[str, Any] = {
+            "time.mode": opts.mode,
+            "time.lockstep_period": opts.period,
+            "time.physics_rate": 1.0 / opts.period,
+            "time.publish_rate": 1.0 / opts.period,
+            "time.real_time_factor": opts.real_time_factor,
+            "qos.state.reliability": "reliable",
+            "topics.offset_cmd": FIN_INPUT_TOPIC,
+            "flight.speed": float(speed_p(0.0)),
+            "freeplay.offset": offset0,
+            "record.enabled": opts.record,
+            "record.folder": str(self.bag_folder),
+            "record.run_name": run_name,
+        }
+        omega0 = float(opts.parameters.get("reference.omega0", 10.0))
+        for d in disturbances:
+            if isinstance(d, BetaKick):
+                params["initial.beta"] = float(d.beta)
+            elif isinstance(d, PitchImpulse):
+                if d.at != 0.0:
+                    raise ValueError("the sim node has no mid-run disturbance input: PitchImpulse.at must be 0 "
+                                     "(use run_core_loop for impulses later in a run)")
+                params["initial.alpha_dot"] = float(d.alpha_rate) / omega0  # rad per unit ω0 t
+        params.update(opts.parameters)
+        return params
+
+    def _spawn(self, argv: list[str], env: Mapping[str, str] | None = None) -> subprocess.Popen[bytes]:
+        full_env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                        OPENBLAS_NUM_THREADS="1")
+        full_env.update(env or {})
+        return subprocess.Popen(argv, env=full_env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+
+
+def _ros_arg(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _spin(executor: SingleThreadedExecutor, loop: _Loop) -> None:
+    while not loop.finished.is_set():
+        executor.spin_once(timeout_sec=0.05)
+
+
+def _stop_process(p: subprocess.Popen[bytes]) -> None:
+    if p.poll() is None:
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+class _Loop:
+    """The harness node: collects states, calls or relays the controller, drives speed and lockstep."""
+
+    def __init__(self, ctx: rclpy.Context, opts: SimOptions, controller: Controller, speed: Profile | float,
+                 offset: Profile | float | None, delay: float, drop_rate: float, seed: int, duration: float) -> None:
+        self.opts = opts
+        self.controller = controller
+        self.law = None if isinstance(controller, (NodeController, ExternalController)) else controller
+        self.speed = speed if isinstance(speed, Profile) else Profile.hold(speed)
+        self.offset = offset if isinstance(offset, Profile) else None if offset is None else Profile.hold(offset)
+        self.duration = duration
+        self.link = CommandLink(delay, drop_rate, initial=self.offset(0.0) if self.offset else 0.0, seed=seed)
+        self.node = Node("flutter_ros_harness", context=ctx)
+        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(JointState, STATE_TOPIC, self._on_state, reliable)
+        self.node.create_subscription(Vector3Stamped, FLIGHT_TOPIC, self._on_flight, reliable)
+        self.pub = self.node.create_publisher(Float64, FIN_INPUT_TOPIC, 10)
+        if self.law is None and controller is not None:
+            self.relay = self.node.create_subscription(Float64, CONTROLLER_TOPIC, self._on_controller, 10)
+        self.step = self.node.create_client(Trigger, f"/{DEFAULT_NODE_NAME}/step")
+        self.pause = self.node.create_client(SetBool, f"/{DEFAULT_NODE_NAME}/pause")
+        self.params = self.node.create_client(SetParameters, f"/{DEFAULT_NODE_NAME}/set_parameters")
+        self.rows: list[tuple[float, ...]] = []
+        self.flight: dict[int, tuple[float, float]] = {}
+        self.t_now = 0.0
+        self.current_speed = float(self.speed(0.0))
+        self.finished = threading.Event()
+        self.last_state_wall = self._kicked = time.monotonic()
+        self._out = Float64()
+        self._lock = threading.Lock()
+
+    # ---- set-up ----
+    def wait_ready(self, timeout: float, process: subprocess.Popen[bytes] | None, needs_controller: bool) -> None:
+        deadline = time.monotonic() + timeout
+        node = self.node
+        while time.monotonic() < deadline:
+            _check_alive(process, "sim")
+            ready = (self.pub.get_subscription_count() >= 1 and node.count_publishers(STATE_TOPIC) >= 1
+                     and node.count_publishers(FLIGHT_TOPIC) >= 1 and self.step.service_is_ready()
+                     and self.params.service_is_ready())
+            if needs_controller:
+                ready = (ready and node.count_publishers(CONTROLLER_TOPIC) >= 1
+                         and node.count_subscribers(STATE_TOPIC) >= 2)
+            if ready:
+                time.sleep(0.2)  # let the matched readers and writers finish their handshake
+                return
+            time.sleep(0.02)
+        raise ClosedLoopError(f"no discovery within {timeout} s on ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID')}: "
+                              f"sim input subscribers {self.pub.get_subscription_count()}, state publishers "
+                              f"{node.count_publishers(STATE_TOPIC)}, controller publishers "
+                              f"{node.count_publishers(CONTROLLER_TOPIC)}")
+
+    def start(self) -> None:
+        self.last_state_wall = self._kicked = time.monotonic()
+        if self.opts.mode == "lockstep":
+            self.step.call_async(Trigger.Request())  # the first state; every later step is a command
+        elif self.law is None and self.controller is None and self.offset is not None:
+            self._command(0.0, self.offset(0.0))
+
+    def wait_done(self, timeout: float, process: subprocess.Popen[bytes] | None,
+                  ext: subprocess.Popen[bytes] | None) -> None:
+        stall = min(timeout, 10.0)
+        while not self.finished.wait(0.1):
+            _check_alive(process, "sim")
+            _check_alive(ext, "controller")
+            if (self.opts.mode == "lockstep" and self.law is None and self.controller is not None
+                    and self.link.sent == 0 and time.monotonic() - self._kicked > 1.0):
+                # the controller missed the first state (its reader matched the sim's writer late): once more
+                self._kicked = time.monotonic()
+                self.step.call_async(Trigger.Request())
+            if time.monotonic() - self.last_state_wall > stall:
+                raise ClosedLoopError(f"the loop stalled: no state for {stall} s at sim time {self.t_now:.4f} s "
+                                      "(in lockstep, a controller must publish one command per state)")
+
+    def stop(self) -> None:
+        self.finished.set()
+
+    # ---- callbacks (executor thread) ----
+    def _on_state(self, msg: JointState) -> None:
+        if self.finished.is_set():
+            return
+        self.last_state_wall = time.monotonic()
+        m = measurement_from_joint_state(msg)
+        self.t_now = m.t
+        self.rows.append((m.t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment,
+                          msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec))
+        if m.t >= self.duration - 1e-9:
+            if self.opts.mode == "sim_time":
+                self.pause.call_async(SetBool.Request(data=True))
+            self.finished.set()
+            return
+        if self.law is not None:
+            u = float(self.law(m)) + (self.offset(m.t) if self.offset is not None else 0.0)
+            self._command(m.t, u)
+        elif self.controller is None and self.opts.mode == "lockstep":
+            self._command(m.t, self.offset(m.t) if self.offset is not None else 0.0)
+
+    def _on_controller(self, msg: Float64) -> None:
+        if not self.finished.is_set():
+            self._command(self.t_now, msg.data)
+
+    def _on_flight(self, msg: Vector3Stamped) -> None:
+        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        self.flight[ns] = (msg.vector.x, msg.vector.z)
+
+    def _command(self, t: float, u: float) -> None:
+        """Through the link to the fin; a speed change first goes to the ``flight.speed`` parameter."""
+        self.link.send(t, u)
+        self._out.data = self.link.output(t)
+        target = float(self.speed(t))
+        if target != self.current_speed:
+            self.current_speed = target
+            req = SetParameters.Request(parameters=[Parameter("flight.speed", value=target).to_parameter_msg()])
+            out = Float64(data=self._out.data)
+            self.params.call_async(req).add_done_callback(lambda _f: self.pub.publish(out))
+            return
+        self.pub.publish(self._out)
+
+    # ---- result ----
+    def response(self, bag: Path | None) -> ClosedLoopResponse:
+        if len(self.rows) < 2:
+            raise ClosedLoopError(f"only {len(self.rows)} states received")
+        a = np.array(self.rows)
+        stamps = a[:, 6].astype(np.int64)
+        flight = np.array([self.flight.get(int(ns), (np.nan, np.nan)) for ns in stamps])
+        cols = np.column_stack([a[:, :6], flight[:, 1], flight[:, 0]])  # ..., offset, speed
+        if self.opts.mode == "sim_time":
+            # a free-running sim may publish faster than this process takes states: back onto a uniform grid
+            cols = cols[np.all(np.isfinite(cols), axis=1)]
+            t = cols[0, 0] + self.opts.period * np.arange(int(round((cols[-1, 0] - cols[0, 0]) / self.opts.period)) + 1)
+            cols = np.column_stack([t] + [np.interp(t, cols[:, 0], cols[:, k]) for k in range(1, 8)])
+        return ClosedLoopResponse(*cols.T, commands_sent=self.link.sent, commands_dropped=self.link.dropped, bag=bag)
+
+
+def _check_alive(p: subprocess.Popen[bytes] | None, what: str) -> None:
+    if p is not None and p.poll() is not None:
+        err = p.stderr.read().decode(errors="replace")[-2000:] if p.stderr else ""
+        raise ClosedLoopError(f"the {what} process exited with code {p.returncode}:\n{err}")
+

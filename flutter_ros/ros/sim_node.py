@@ -80,9 +80,9 @@ class FinSimNode(Node):
         self._throttle = WarningThrottle(1.0)
         self._encoder = StateEncoder()
         self._paused = False
-        self._ticks = 0
         self._publishes = 0
         self._publish_every = s.publish_every if self.mode != "lockstep" else 1
+        self._ticks_to_publish = 1  # the state goes out when this reaches 0; a command sets it to 1
         self._start_wall_ns = time.monotonic_ns()
 
         state_qos = keep_last(s["qos.state.reliability"], s["qos.state.depth"])
@@ -186,7 +186,8 @@ class FinSimNode(Node):
             self._advance(step_ns, None)
 
     def _advance(self, dt_ns: int, stamp_ns: int | None) -> None:
-        """One physics step, then /clock (sim time) and, every k-th step, the state."""
+        """One physics step, then /clock (sim time) and the state every k-th step, or at the first step
+        after a command (the decimation restarts there), so a command shows within one tick."""
         if self.sim.advance(dt_ns):
             bound = self._values["limits.divergence_bound"]
             self.get_logger().error(f"diverged: |alpha| or |beta| passed limits.divergence_bound = {bound} rad at "
@@ -194,9 +195,10 @@ class FinSimNode(Node):
         stamp = self.sim.sim_ns if stamp_ns is None else stamp_ns
         if self._clock_pub is not None:
             self._emit(self._clock_pub, self._encoder.clock(stamp), stamp)
-        self._ticks += 1
-        if self._ticks % self._publish_every == 0:
+        self._ticks_to_publish -= 1
+        if self._ticks_to_publish <= 0:
             self._publish_state(stamp)
+            self._ticks_to_publish = self._publish_every
 
     def _publish_state(self, stamp: int) -> None:
         sample = self.sim.sample(stamp)
@@ -249,6 +251,7 @@ class FinSimNode(Node):
                 more = f" ({held} more like it since the last warning)" if held else ""
                 self.get_logger().warning(f"{topic}: refused: {err}; state unchanged{more}")
             return
+        self._ticks_to_publish = 1
         if self.mode == "lockstep":
             self._lockstep_step()
 
@@ -306,6 +309,7 @@ class FinSimNode(Node):
                 self.gate.max_offset = p.value
             elif p.name == "limits.divergence_bound":
                 self.sim.set_divergence_bound(p.value)
+        self._ticks_to_publish = 1
 
     # ---- diagnostics ----
     def _publish_diagnostics(self) -> None:
@@ -346,6 +350,8 @@ def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT/SIGTERM (exit code 0); 2 for an invalid configuration."""
     # rclpy's own handler would shut the context down under the physics thread; ours only interrupts spin.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    # a waiting physics tick gets the GIL within 0.2 ms of a busy thread (recorder, executor), not 5 ms
+    sys.setswitchinterval(2e-4)
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     node: FinSimNode | None = None

@@ -1,0 +1,56 @@
+"""Recording: on by default, every topic the node publishes and the commands it receives, the full
+parameter set; an unwritable bag folder is one clear error and the sim runs on without a bag."""
+
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rosharness import BEST_EFFORT, RELIABLE, RosHarness, wait_until
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from flutter_ros.bag import bag_info, read_fin_series
+from flutter_ros.ros.parameters import all_parameter_defaults, descriptor
+
+
+def test_default_is_on() -> None:
+    d = descriptor("record.enabled", all_parameter_defaults()["record.enabled"])
+    assert all_parameter_defaults()["record.enabled"] is True and d.read_only
+
+
+def test_records_every_topic_commands_and_parameters(ros: RosHarness, tmp_path) -> None:
+    diags = ros.collect(DiagnosticArray, "/diagnostics", RELIABLE)
+    node = ros.sim(**{"record.enabled": True, "record.folder": str(tmp_path), "record.run_name": "run1"})
+    speed = ros.publisher(Float64, "/fin/speed_cmd")
+    speed.publish(Float64(data=200.0))
+    speed.publish(Float64(data=float("nan")))  # refused, but recorded as received
+    wait_until(lambda: len(diags) >= 2, 10.0, "two diagnostics")
+    ros.stop_sim(node)
+    ros.probe.destroy_publisher(speed)
+
+    info = bag_info(tmp_path / "run1")
+    counts = {t.name: t.message_count for t in info.topics}
+    for topic in ("/fin/joint_states", "/fin/hinge_moment", "/fin/flight_condition", "/diagnostics"):
+        assert counts[topic] > 0, topic
+    assert counts["/fin/speed_cmd"] == 2
+    assert {"/fin/offset_cmd", "/fin_controller/commands"} <= set(counts)
+    series = read_fin_series(tmp_path / "run1")
+    assert list(series.speed_cmd[:1]) == [200.0]
+    assert series.speed[-1] == 200.0
+    assert series.parameters["flight.speed"] == 130.0
+    assert set(series.parameters) == set(all_parameter_defaults())
+
+
+def test_unwritable_bag_folder_is_one_error_and_the_sim_runs_on(ros: RosHarness, tmp_path) -> None:
+    blocker = tmp_path / "not_a_folder"
+    blocker.write_text("a file where the bag folder should be")
+    log = ros.rosout()
+    joints = ros.collect(JointState, "/fin/joint_states", BEST_EFFORT)
+    diags = ros.collect(DiagnosticArray, "/diagnostics", RELIABLE)
+    node = ros.sim(**{"record.enabled": True, "record.folder": str(blocker / "bags")})
+    wait_until(lambda: len(joints) > 100 and len(diags) >= 1, 10.0, "the sim running")
+    errors = [m.msg for m in log if m.name == "flutter_sim" and m.level == 40]
+    assert len(errors) == 1 and "recording is off" in errors[0] and "not_a_folder" in errors[0]
+    recording = next(s for s in diags[-1].status if s.name.endswith("recording"))
+    assert recording.level == b"\x01" and "failed" in recording.message
+    assert node.recorder is None
+    ros.stop_sim(node)

@@ -1,0 +1,74 @@
+"""~/reset, ~/pause and ~/step over DDS."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from rosharness import RELIABLE, RosHarness, wait_until
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+LOCKSTEP = {"time.mode": "lockstep", "qos.state.reliability": "reliable"}
+
+
+def stamp_ns(m: JointState) -> int:
+    return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+
+
+def state(m: JointState) -> tuple[float, ...]:
+    return (*m.position, *m.velocity, *m.effort)
+
+
+def test_reset_returns_to_the_initial_conditions(ros: RosHarness) -> None:
+    """The first control period after a reset is the first control period after start, bit for bit."""
+    joints = ros.collect(JointState, "/fin/joint_states", RELIABLE)
+    node = ros.sim(**LOCKSTEP)
+
+    def step() -> JointState:
+        n = len(joints)
+        assert ros.call(Trigger, "/flutter_sim/step", Trigger.Request()).success
+        wait_until(lambda: len(joints) > n, 5.0, "the state of the step")
+        return joints[-1]
+
+    first = step()
+    for _ in range(20):
+        later = step()
+    assert state(later) != state(first)
+    assert ros.call(Trigger, "/flutter_sim/reset", Trigger.Request()).success
+    again = step()
+    assert state(again) == state(first)
+    assert stamp_ns(again) > stamp_ns(later)  # sim time goes on: stamps never go back
+
+    # paused: ~/step is refused and nothing moves
+    assert ros.call(SetBool, "/flutter_sim/pause", SetBool.Request(data=True)).success
+    response = ros.call(Trigger, "/flutter_sim/step", Trigger.Request())
+    assert not response.success and response.message == "paused"
+    assert ros.call(SetBool, "/flutter_sim/pause", SetBool.Request(data=False)).success
+    ros.stop_sim(node)
+
+
+def test_pause_in_real_time_skips_the_paused_time(ros: RosHarness) -> None:
+    joints = ros.collect(JointState, "/fin/joint_states", RELIABLE)
+    node = ros.sim(**{"qos.state.reliability": "reliable"})
+    wait_until(lambda: len(joints) > 20, 10.0, "states")
+    assert ros.call(SetBool, "/flutter_sim/pause", SetBool.Request(data=True)).success
+    time.sleep(0.1)
+    n = len(joints)
+    paused_model_time = node.sim.model_elapsed
+    time.sleep(0.5)
+    assert len(joints) == n
+    assert node.sim.model_elapsed == paused_model_time
+    paused_at = stamp_ns(joints[-1])
+    assert ros.call(SetBool, "/flutter_sim/pause", SetBool.Request(data=False)).success
+    wait_until(lambda: len(joints) > n + 10, 5.0, "states after resume")
+    resumed = [stamp_ns(m) for m in joints[n:]]
+    # stamps are the node clock again (the pause shows as a gap) while the model did not advance over it
+    assert resumed[0] - paused_at > 0.4e9
+    assert np.all(np.diff(resumed) > 0)
+    assert node.sim.model_elapsed - paused_model_time < (resumed[-1] - paused_at) * 1e-9 - 0.4
+
+    # ~/step is only for lockstep mode
+    response = ros.call(Trigger, "/flutter_sim/step", Trigger.Request())
+    assert not response.success and "lockstep" in response.message
+    ros.stop_sim(node)

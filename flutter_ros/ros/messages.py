@@ -13,10 +13,11 @@ from sensor_msgs.msg import JointState
 
 from flutter_ros.ros.simulation import FinSample
 
-__all__ = ["JOINT_NAMES", "HINGE_FRAME", "StateEncoder", "stamp"]
+__all__ = ["BODY_FRAME", "HINGE_FRAME", "JOINT_NAMES", "StateEncoder", "stamp"]
 
 JOINT_NAMES = ("alpha", "beta")
-#: Frame of the hinge moment: x forward, y along the hinge axis such that +y rotation is leading edge up.
+#: Frames (docs/node.md): x forward, y to starboard along the hinge axis (+y rotation: nose / leading edge
+#: up), z down.
 HINGE_FRAME = "fin_hinge"
 BODY_FRAME = "fin_body"
 

@@ -72,10 +72,6 @@ class Recorder:
         writer = self._writer
         return sum(writer.dropped.values()) if writer is not None else self._dropped_at_close
 
-    @property
-    def recording(self) -> bool:
-        return self._writer is not None
-
     def close(self) -> None:
         """Finish the bag (idempotent)."""
         writer, self._writer = self._writer, None

@@ -13,9 +13,11 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: one BLAS thread per node
 
+import gc
 import signal
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import rclpy
@@ -40,7 +42,6 @@ from flutter_ros.bag.repair import find_unfinished_bags
 from flutter_ros.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
 from flutter_ros.ros.commands import CommandGate, CommandRejected, WarningThrottle
 from flutter_ros.ros.diagnostics import SimDiagnostics
-from flutter_ros.ros.messages import StateEncoder
 from flutter_ros.ros.parameters import (
     NodeSettings,
     all_parameter_defaults,
@@ -50,8 +51,9 @@ from flutter_ros.ros.parameters import (
 )
 from flutter_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, describe_incompatible, keep_last, policy_name
 from flutter_ros.ros.recording import Recorder
+from flutter_ros.ros.runner import SimRunner
 from flutter_ros.ros.simulation import FinSimulation
-from flutter_ros.ros.timing import PacedThread, RealTimeSchedule, SimTimeSchedule
+from flutter_ros.ros.timing import RealTimeSchedule
 
 __all__ = ["FinSimNode", "main"]
 
@@ -78,26 +80,25 @@ class FinSimNode(Node):
         self.gate = CommandGate(s["limits.max_speed"], s["limits.max_offset"])
         self.diagnostics = SimDiagnostics(self.get_fully_qualified_name(), self.mode)
         self._throttle = WarningThrottle(1.0)
-        self._encoder = StateEncoder()
-        self._paused = False
-        self._publishes = 0
-        self._publish_every = s.publish_every if self.mode != "lockstep" else 1
-        self._ticks_to_publish = 1  # the state goes out when this reaches 0; a command sets it to 1
-        self._start_wall_ns = time.monotonic_ns()
 
         state_qos = keep_last(s["qos.state.reliability"], s["qos.state.depth"])
         command_qos = keep_last(s["qos.commands.reliability"], s["qos.commands.depth"])
-        self._joint_pub = self._publisher(JointState, s["topics.joint_states"], state_qos)
-        self._hinge_pub = self._publisher(WrenchStamped, s["topics.hinge_moment"], state_qos)
-        self._flight_pub = self._publisher(Vector3Stamped, s["topics.flight_condition"], state_qos)
-        self._diag_pub = self._publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self._clock_pub = self._publisher(Clock, "/clock", CLOCK_QOS) if self.mode != "real_time" else None
+        self._pubs = {
+            "joint_states": self._publisher(JointState, s["topics.joint_states"], state_qos),
+            "hinge_moment": self._publisher(WrenchStamped, s["topics.hinge_moment"], state_qos),
+            "flight_condition": self._publisher(Vector3Stamped, s["topics.flight_condition"], state_qos),
+            "diagnostics": self._publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS),
+        }
+        if self.mode != "real_time":
+            self._pubs["clock"] = self._publisher(Clock, "/clock", CLOCK_QOS)
         self._subs = [
             self._subscription(Float64, s["topics.speed_cmd"], command_qos, self._on_speed),
             self._subscription(Float64, s["topics.offset_cmd"], command_qos, self._on_offset),
             self._subscription(Float64MultiArray, s["topics.commands"], command_qos, self._on_forward_command),
         ]
         self.recorder = self._open_recorder(state_qos, command_qos)
+        self.runner = SimRunner(self.sim, s, lambda: self.get_clock().now().nanoseconds, self._emit,
+                                self._report_divergence)
 
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(SetBool, "~/pause", self._on_pause)
@@ -105,24 +106,11 @@ class FinSimNode(Node):
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.create_timer(s["diagnostics.period"], self._publish_diagnostics)
-
-        period_ns = s.physics_period_ns
-        self._thread: PacedThread | None = None
-        self._schedule: RealTimeSchedule | SimTimeSchedule | None = None
-        if self.mode == "real_time":
-            self._schedule = RealTimeSchedule(period_ns, s["time.overrun_tolerance"])
-            self._thread = PacedThread(period_ns, self._real_time_tick, "flutter_sim physics")
-        elif self.mode == "sim_time":
-            factor = s["time.real_time_factor"]
-            self._schedule = SimTimeSchedule(period_ns, factor, budget_ns=period_ns)
-            self._schedule.restart(time.monotonic_ns(), 0)
-            self._thread = PacedThread(period_ns if factor > 0 else 0, self._sim_time_tick, "flutter_sim physics")
         self.get_logger().info(
             f"{self.mode} mode, U = {self.sim.speed:.6g} m/s (V = {self.sim.sample(0).speed_nd:.4g}), "
-            f"physics {s['time.physics_rate']} Hz, state every {self._publish_every} tick(s), recording: "
+            f"physics {s['time.physics_rate']} Hz, state every {self.runner.publish_every} tick(s), recording: "
             f"{self.recorder.path if self.recorder else 'off'}")
-        if self._thread is not None:
-            self._thread.start()
+        self.runner.start()
 
     # ---- wiring helpers ----
     def _publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> Any:
@@ -144,12 +132,9 @@ class FinSimNode(Node):
         for bag in find_unfinished_bags(s["record.folder"]):
             self.get_logger().warning(f"unfinished bag {bag} (a killed run): repair it with "
                                       f"'flutter-ros bag repair {bag}'")
-        topics = [(p.topic_name, _TYPES[p.msg_type], state_qos)
-                  for p in (self._joint_pub, self._hinge_pub, self._flight_pub)]
+        qos = {"diagnostics": DIAGNOSTICS_QOS, "clock": CLOCK_QOS}
+        topics = [(p.topic_name, _TYPES[p.msg_type], qos.get(key, state_qos)) for key, p in self._pubs.items()]
         topics += [(sub.topic_name, _TYPES[sub.msg_type], command_qos) for sub in self._subs]
-        topics.append((self._diag_pub.topic_name, _TYPES[DiagnosticArray], DIAGNOSTICS_QOS))
-        if self._clock_pub is not None:
-            topics.append((self._clock_pub.topic_name, _TYPES[Clock], CLOCK_QOS))
         try:
             return Recorder.open(s["record.folder"], s["record.run_name"], topics, parameters=self._values,
                                  compression=s["record.compression"], queue_size=s["record.queue_size"])
@@ -159,73 +144,22 @@ class FinSimNode(Node):
             self.diagnostics.stats.recording_ok = False
             return None
 
-    # ---- time ----
-    def _clock_ns(self) -> int:
-        """Now on the sim clock: the node clock in real-time mode, else the sim time."""
-        return self.get_clock().now().nanoseconds if self.mode == "real_time" else self.sim.sim_ns
-
-    def _real_time_tick(self) -> None:
-        now = self.get_clock().now().nanoseconds
-        if self._paused:
-            self._schedule.skip(now)
-            return
-        self._advance(self._schedule.elapsed(now), now)
-
-    def _sim_time_tick(self) -> None:
-        schedule, step_ns = self._schedule, self._schedule.step_ns
-        wall = time.monotonic_ns()
-        if self._paused:
-            schedule.restart(wall, self.sim.sim_ns)
-            return
-        if schedule.real_time_factor == 0:
-            deadline = wall + schedule.budget_ns
-            while time.monotonic_ns() < deadline and not self._paused:
-                self._advance(step_ns, None)
-            return
-        for _ in range(schedule.steps_due(wall, self.sim.sim_ns)):
-            self._advance(step_ns, None)
-
-    def _advance(self, dt_ns: int, stamp_ns: int | None) -> None:
-        """One physics step, then /clock (sim time) and the state every k-th step, or at the first step
-        after a command (the decimation restarts there), so a command shows within one tick."""
-        if self.sim.advance(dt_ns):
-            bound = self._values["limits.divergence_bound"]
-            self.get_logger().error(f"diverged: |alpha| or |beta| passed limits.divergence_bound = {bound} rad at "
-                                    f"U = {self.sim.speed:.6g} m/s; state held until ~/reset or a lower speed")
-        stamp = self.sim.sim_ns if stamp_ns is None else stamp_ns
-        if self._clock_pub is not None:
-            self._emit(self._clock_pub, self._encoder.clock(stamp), stamp)
-        self._ticks_to_publish -= 1
-        if self._ticks_to_publish <= 0:
-            self._publish_state(stamp)
-            self._ticks_to_publish = self._publish_every
-
-    def _publish_state(self, stamp: int) -> None:
-        sample = self.sim.sample(stamp)
-        enc = self._encoder
-        self._emit(self._joint_pub, enc.joint_state(sample), stamp)
-        self._emit(self._hinge_pub, enc.hinge_moment(sample), stamp)
-        self._emit(self._flight_pub, enc.flight_condition(sample), stamp)
-        self._publishes += 1
-
-    def _emit(self, publisher: Any, data: bytes, stamp: int) -> None:
+    # ---- output ----
+    def _emit(self, key: str, data: bytes, stamp: int) -> None:
+        publisher = self._pubs[key]
         publisher.publish(data)
         if self.recorder is not None:
             self.recorder.write(publisher.topic_name, data, stamp, stamp)
 
-    def _lockstep_step(self) -> str | None:
-        """Lockstep: one control period; the reason if it cannot."""
-        if self.mode != "lockstep":
-            return "~/step is for lockstep mode (time.mode = lockstep)"
-        if self._paused:
-            return "paused"
-        self._advance(round(self.settings["time.lockstep_period"] * 1e9), None)
-        return None
+    def _report_divergence(self) -> None:
+        self.get_logger().error(f"diverged: |alpha| or |beta| passed limits.divergence_bound = "
+                                f"{self._values['limits.divergence_bound']} rad at U = {self.sim.speed:.6g} m/s; "
+                                "state held until ~/reset or a lower speed")
 
     # ---- commands ----
     def _received(self, sub_index: int, data: bytes, msg_type: type) -> Any:
         if self.recorder is not None:
-            self.recorder.write(self._subs[sub_index].topic_name, data, self._clock_ns())
+            self.recorder.write(self._subs[sub_index].topic_name, data, self.runner.clock_ns())
         return deserialize_message(data, msg_type)
 
     def _on_speed(self, data: bytes) -> None:
@@ -240,7 +174,7 @@ class FinSimNode(Node):
         msg = self._received(2, data, Float64MultiArray)
         self._command(lambda: self.sim.set_offset(self.gate.forward_command(msg.data)), self._subs[2].topic_name)
 
-    def _command(self, apply: Any, topic: str) -> None:
+    def _command(self, apply: Callable[[], None], topic: str) -> None:
         try:
             apply()
         except CommandRejected as err:
@@ -251,9 +185,7 @@ class FinSimNode(Node):
                 more = f" ({held} more like it since the last warning)" if held else ""
                 self.get_logger().warning(f"{topic}: refused: {err}; state unchanged{more}")
             return
-        self._ticks_to_publish = 1
-        if self.mode == "lockstep":
-            self._lockstep_step()
+        self.runner.command_applied()
 
     def _incompatible(self, topic: str, qos: QoSProfile, peer: str, event: Any) -> None:
         policy = policy_name(event.last_policy_kind)
@@ -264,19 +196,20 @@ class FinSimNode(Node):
     # ---- services ----
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.sim.reset()
+        self.runner.publish_next()
         response.success = True
         response.message = f"model back to its initial conditions at sim time {self.sim.sim_ns * 1e-9:.6f} s"
         self.get_logger().info(response.message)
         return response
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        self._paused = bool(request.data)
+        self.runner.paused = bool(request.data)
         response.success = True
-        response.message = "paused" if self._paused else "running"
+        response.message = "paused" if self.runner.paused else "running"
         return response
 
     def _on_step(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        reason = self._lockstep_step()
+        reason = self.runner.lockstep_step()
         response.success = reason is None
         response.message = reason or f"sim time {self.sim.sim_ns * 1e-9:.6f} s"
         return response
@@ -309,35 +242,27 @@ class FinSimNode(Node):
                 self.gate.max_offset = p.value
             elif p.name == "limits.divergence_bound":
                 self.sim.set_divergence_bound(p.value)
-        self._ticks_to_publish = 1
+        self.runner.publish_next()
 
     # ---- diagnostics ----
     def _publish_diagnostics(self) -> None:
-        wall = time.monotonic_ns()
-        schedule = self._schedule
-        if isinstance(schedule, SimTimeSchedule):
-            drift = schedule.lag_s(wall, self.sim.sim_ns)
-        else:
-            drift = self.sim.sim_ns * 1e-9 - self.sim.model_elapsed
-        stats = self.diagnostics.stats
+        stats, runner, schedule = self.diagnostics.stats, self.runner, self.runner.schedule
         if self.recorder is not None:
             stats.recording = self.recorder.failure or str(self.recorder.path)
             stats.recording_ok = self.recorder.failure is None
         sample = self.sim.sample(0)
-        stamp = self._clock_ns()
+        stamp = runner.clock_ns()
         array = self.diagnostics.message(
-            stamp_ns=stamp, wall_ns=wall, steps=self.sim.steps, publishes=self._publishes,
+            stamp_ns=stamp, wall_ns=time.monotonic_ns(), steps=self.sim.steps, publishes=runner.publishes,
             switches=self.sim.switch_count, overruns=schedule.overruns if schedule else 0,
             periods_ns=schedule.take_periods() if isinstance(schedule, RealTimeSchedule) else [],
-            drift_s=drift, speed=sample.speed, speed_nd=sample.speed_nd, offset=sample.offset,
-            diverged=self.sim.diverged, paused=self._paused,
-            dropped=self.recorder.dropped if self.recorder else 0)
-        self._emit(self._diag_pub, serialize_message(array), stamp)
+            drift_s=runner.drift_s(), speed=sample.speed, speed_nd=sample.speed_nd, offset=sample.offset,
+            diverged=self.sim.diverged, paused=runner.paused, dropped=self.recorder.dropped if self.recorder else 0)
+        self._emit("diagnostics", serialize_message(array), stamp)
 
     def close(self) -> None:
         """Stop the physics thread and finish the bag (idempotent)."""
-        if self._thread is not None:
-            self._thread.stop()
+        self.runner.stop()
         if self.recorder is not None:
             self.recorder.close()
 
@@ -357,6 +282,7 @@ def main(args: list[str] | None = None) -> int:
     node: FinSimNode | None = None
     try:
         node = FinSimNode()
+        gc.freeze()  # the start-up heap (numpy, scipy, rclpy) out of every later collection: shorter GC pauses
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok():

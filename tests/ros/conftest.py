@@ -16,8 +16,8 @@ from rosharness import RosHarness  # noqa: E402
 
 #: One domain per test module (a test module's nodes never see another's leftovers).
 _DOMAINS = {
-    "test_topics": 61, "test_physics": 62, "test_parameters": 63, "test_services": 64, "test_time_modes": 65,
-    "test_bad_input": 66, "test_recording": 67, "test_process": 68,
+    "test_node_topics": 61, "test_node_physics": 62, "test_node_parameters": 63, "test_node_services": 64,
+    "test_node_time_modes": 65, "test_node_bad_input": 66, "test_node_recording": 67, "test_node_process": 68,
 }
 
 

@@ -11,7 +11,7 @@ import sys
 import sysconfig
 from pathlib import Path
 
-from conftest import run_and_watch
+from packaging_helpers import run_and_watch
 
 EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "flutter-ros")
 

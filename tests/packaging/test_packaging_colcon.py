@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from conftest import run_and_watch
+from packaging_helpers import run_and_watch
 
 COLCON = Path(sys.executable).parent / "colcon"
 EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "flutter-ros")

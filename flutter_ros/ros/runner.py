@@ -1,0 +1,132 @@
+"""The sim node's work loop: steps :class:`FinSimulation` in the configured clock mode and hands each
+/clock and state message out, serialized, to the node's publishers.
+
+real_time and sim_time run on a :class:`PacedThread`; lockstep steps only when the node says so
+(a command or a ``~/step`` call). See docs/node.md for the three modes.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+from flutter_ros.ros.messages import StateEncoder
+from flutter_ros.ros.parameters import NodeSettings
+from flutter_ros.ros.simulation import FinSimulation
+from flutter_ros.ros.timing import PacedThread, RealTimeSchedule, SimTimeSchedule
+
+__all__ = ["Emit", "SimRunner"]
+
+#: ``emit(topic key, CDR bytes, stamp ns)``; keys: clock, joint_states, hinge_moment, flight_condition.
+Emit = Callable[[str, bytes, int], None]
+
+
+class SimRunner:
+    """Advances the model and publishes through ``emit``; ``now_ns`` is the node clock [ns]."""
+
+    def __init__(self, sim: FinSimulation, settings: NodeSettings, now_ns: Callable[[], int], emit: Emit,
+                 on_diverged: Callable[[], None]) -> None:
+        self.sim = sim
+        self.mode: str = settings["time.mode"]
+        self._now_ns = now_ns
+        self._emit = emit
+        self._on_diverged = on_diverged
+        self._encoder = StateEncoder()
+        self._lockstep_ns = round(settings["time.lockstep_period"] * 1e9)
+        self._publish_every = settings.publish_every if self.mode != "lockstep" else 1
+        self._ticks_to_publish = 1  # the state goes out when this reaches 0; a command sets it to 1
+        self.paused = False
+        self.publishes = 0  #: state publications since start
+        period_ns = settings.physics_period_ns
+        self.schedule: RealTimeSchedule | SimTimeSchedule | None = None
+        self._thread: PacedThread | None = None
+        if self.mode == "real_time":
+            self.schedule = RealTimeSchedule(period_ns, settings["time.overrun_tolerance"])
+            self._thread = PacedThread(period_ns, self._real_time_tick, "flutter_sim physics")
+        elif self.mode == "sim_time":
+            factor = settings["time.real_time_factor"]
+            self.schedule = SimTimeSchedule(period_ns, factor, budget_ns=period_ns)
+            self.schedule.restart(time.monotonic_ns(), 0)
+            self._thread = PacedThread(period_ns if factor > 0 else 0, self._sim_time_tick, "flutter_sim physics")
+
+    @property
+    def publish_every(self) -> int:
+        return self._publish_every
+
+    def start(self) -> None:
+        if self._thread is not None:
+            self._thread.start()
+
+    def stop(self) -> None:
+        if self._thread is not None:
+            self._thread.stop()
+
+    def clock_ns(self) -> int:
+        """Now on the sim clock: the node clock in real-time mode, else the sim time."""
+        return self._now_ns() if self.mode == "real_time" else self.sim.sim_ns
+
+    def publish_next(self) -> None:
+        """Publish the state at the next step (something it shows was changed)."""
+        self._ticks_to_publish = 1
+
+    def command_applied(self) -> None:
+        """A controller's command was applied: it shows at the next step; in lockstep that step is now."""
+        self._ticks_to_publish = 1
+        if self.mode == "lockstep":
+            self.lockstep_step()
+
+    def lockstep_step(self) -> str | None:
+        """Lockstep: advance one control period; the reason if it cannot."""
+        if self.mode != "lockstep":
+            return "~/step is for lockstep mode (time.mode = lockstep)"
+        if self.paused:
+            return "paused"
+        self._advance(self._lockstep_ns, None)
+        return None
+
+    def drift_s(self) -> float:
+        """Sim-wall drift [s]: real time (and lockstep), node-clock time simulated minus the stepper's own
+        accumulated time; sim time, requested minus achieved sim time at the real-time factor."""
+        if isinstance(self.schedule, SimTimeSchedule):
+            return self.schedule.lag_s(time.monotonic_ns(), self.sim.sim_ns)
+        return self.sim.sim_ns * 1e-9 - self.sim.model_elapsed
+
+    # ---- the thread's ticks ----
+    def _real_time_tick(self) -> None:
+        now = self._now_ns()
+        if self.paused:
+            self.schedule.skip(now)
+            return
+        self._advance(self.schedule.elapsed(now), now)
+
+    def _sim_time_tick(self) -> None:
+        schedule, step_ns = self.schedule, self.schedule.step_ns
+        wall = time.monotonic_ns()
+        if self.paused:
+            schedule.restart(wall, self.sim.sim_ns)
+            return
+        if schedule.real_time_factor == 0:
+            deadline = wall + schedule.budget_ns
+            while time.monotonic_ns() < deadline and not self.paused:
+                self._advance(step_ns, None)
+            return
+        for _ in range(schedule.steps_due(wall, self.sim.sim_ns)):
+            self._advance(step_ns, None)
+
+    def _advance(self, dt_ns: int, stamp_ns: int | None) -> None:
+        """One physics step, then /clock (sim time) and the state every k-th step, or at the first step
+        after a command or parameter change (the decimation restarts there), so a command shows within one tick."""
+        if self.sim.advance(dt_ns):
+            self._on_diverged()
+        stamp = self.sim.sim_ns if stamp_ns is None else stamp_ns
+        if self.mode != "real_time":
+            self._emit("clock", self._encoder.clock(stamp), stamp)
+        self._ticks_to_publish -= 1
+        if self._ticks_to_publish <= 0:
+            self._ticks_to_publish = self._publish_every
+            sample = self.sim.sample(stamp)
+            enc = self._encoder
+            self._emit("joint_states", enc.joint_state(sample), stamp)
+            self._emit("hinge_moment", enc.hinge_moment(sample), stamp)
+            self._emit("flight_condition", enc.flight_condition(sample), stamp)
+            self.publishes += 1

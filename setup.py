@@ -3,7 +3,7 @@
 import os
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Distribution, find_packages, setup
 from setuptools.command.develop import develop
 from setuptools.command.install import install
 
@@ -18,7 +18,9 @@ def _keep_console_scripts(distribution, scripts_dir, data_dir):
 
     The wrappers stand in for the console scripts that pip puts in ``bin/`` only. colcon runs
     ``setup.py install`` (or ``develop``) with setup.cfg's script dirs, so console scripts and data
-    files both land in lib/flutter_ros there, and a wrapper must not replace the real script.
+    files both land in lib/flutter_ros there, and a wrapper must not replace the real script. (Today's
+    setuptools happens to run install_scripts after install_data, so the script would win anyway; this
+    does not depend on that order, and the install record lists each file once.)
     """
     if os.path.realpath(scripts_dir) == os.path.realpath(os.path.join(data_dir, EXECUTABLE_DIR)):
         distribution.data_files[:] = [entry for entry in distribution.data_files if entry[0] != EXECUTABLE_DIR]
@@ -40,8 +42,18 @@ class DevelopKeepingConsoleScripts(develop):
         super().run()
 
 
+class DistributionWithEditableData(Distribution):
+    """setuptools' editable_wheel installs data files only if the distribution ``has_data()``, a method
+    that does not exist (``has_data_files()`` does; pypa/setuptools#3399), so ``pip install -e .``
+    would leave out the ament marker, package.xml, msg_config and the wrappers."""
+
+    def has_data(self):
+        return self.has_data_files()
+
+
 setup(
     name=package_name,
+    distclass=DistributionWithEditableData,
     version="0.1.0",
     packages=find_packages(include=[package_name, f"{package_name}.*"]),
     data_files=[

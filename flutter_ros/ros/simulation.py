@@ -34,8 +34,8 @@ class FinSimulation:
     """:class:`ExactStepper` behind SI units, with sim time kept as an exact integer of nanoseconds.
 
     Divergence: the stepper declares it past ``divergence_bound`` [rad] on |α| or |β| (or on inf/NaN)
-    and stops moving. The state shown is then the last one inside the bound, so a lower speed (which
-    clears the divergence in the stepper) resumes from a state the bound does not refuse at once.
+    and stops moving. The state held is then put back to the last one inside the bound (the stepper
+    keeps the first one past it), never inf/NaN; a lower speed or a reset resumes from there.
     """
 
     def __init__(self, config: FinConfig, speed: float, divergence_bound: float) -> None:

@@ -10,14 +10,15 @@ import sys
 from pathlib import Path
 
 import pytest
-from packaging_helpers import run_and_watch
+from packaging_helpers import copy_package, run_and_watch
 
 COLCON = Path(sys.executable).parent / "colcon"
 EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "flutter-ros")
 
 
 @pytest.mark.skipif(not COLCON.exists(), reason="colcon-common-extensions is not installed in this venv")
-def test_colcon_build_layout_and_run(package_copy: Path) -> None:
+def test_colcon_build_layout_and_run(tmp_path: Path) -> None:
+    package_copy = copy_package(tmp_path)
     ws = package_copy.parents[1]
     env = {k: v for k, v in os.environ.items() if k not in ("AMENT_PREFIX_PATH", "COLCON_PREFIX_PATH", "PYTHONPATH")}
     build = subprocess.run([str(COLCON), "build", "--event-handlers", "console_cohesion-"], cwd=ws, env=env,

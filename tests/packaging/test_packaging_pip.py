@@ -1,6 +1,7 @@
-"""The pip route: pip puts console scripts in ``bin/`` only, so the package also installs executable
-wrappers at ``lib/flutter_ros/<name>``; with ``AMENT_PREFIX_PATH=<venv>`` ament finds the package and
-``lib/flutter_ros/sim`` (what ``ros2 run flutter_ros sim`` executes) runs the node."""
+"""The pip route (plain and editable, as scripts/install.sh does): pip puts console scripts in ``bin/``
+only, so the package also installs executable wrappers at ``lib/flutter_ros/<name>``; with
+``AMENT_PREFIX_PATH=<venv>`` ament finds the package and ``lib/flutter_ros/sim`` (what
+``ros2 run flutter_ros sim`` executes) runs the node."""
 
 from __future__ import annotations
 
@@ -11,7 +12,8 @@ import sys
 import sysconfig
 from pathlib import Path
 
-from packaging_helpers import run_and_watch
+import pytest
+from packaging_helpers import copy_package, run_and_watch
 
 EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "flutter-ros")
 
@@ -35,11 +37,14 @@ def _can_build_wheels_here() -> bool:
     return (major, minor) >= (70, 1) or importlib.util.find_spec("wheel") is not None
 
 
-def test_pip_install_wrappers_and_ament_index(package_copy: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("editable", [False, True], ids=["pip-install", "pip-install-e"])
+def test_pip_install_wrappers_and_ament_index(tmp_path: Path, editable: bool) -> None:
+    package_copy = copy_package(tmp_path)
     venv = _venv_on_top_of_this_one(tmp_path / "venv")
     python = venv / "bin" / "python"
     isolation = ["--no-build-isolation"] if _can_build_wheels_here() else []
-    install = subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-deps", *isolation, str(package_copy)],
+    target = ["-e", str(package_copy)] if editable else [str(package_copy)]
+    install = subprocess.run([str(python), "-m", "pip", "install", "-q", "--no-deps", *isolation, *target],
                              capture_output=True, text=True, timeout=300)
     assert install.returncode == 0, install.stdout + install.stderr
 
@@ -55,7 +60,10 @@ def test_pip_install_wrappers_and_ament_index(package_copy: Path, tmp_path: Path
     assert found.returncode == 0, found.stderr
     prefix, module = found.stdout.split()
     assert Path(prefix) == venv
-    assert Path(module).is_relative_to(venv)  # the installed copy, not the source tree
+    # the installed copy (editable: the copied sources), not this repository
+    assert Path(module).is_relative_to(package_copy if editable else venv)
+    assert (venv / "share" / "flutter_ros" / "package.xml").is_file()
+    assert (venv / "share" / "flutter_ros" / "msg_config" / "sim.yaml").is_file()
 
     sim = venv / "lib" / "flutter_ros" / "sim"
     seen, code, err = run_and_watch([str(sim), "--ros-args", "-p", "record.enabled:=false"], env, tmp_path,

@@ -1,24 +1,34 @@
-"""A small rclpy test harness: a context on its own domain, an executor thread, a probe node, and the
-sim node in-process; helpers to collect messages, call services and set parameters over DDS.
+"""A small rclpy test harness for the sim node's integration tests: real rclpy nodes over Fast DDS,
+loopback only, each test module on a ROS domain of its own (60-79), the sim in-process on an executor
+thread; helpers to collect messages, call services and set parameters over DDS.
+
+A test module takes its harness with ``ros = harness_fixture(<domain id>)`` (no conftest.py: the other
+test folders' ``from conftest import ...`` must not find this folder's).
 """
 
 from __future__ import annotations
 
-import threading
-import time
-from collections.abc import Callable
-from typing import Any
+import os
 
-import rclpy
-from rcl_interfaces.msg import Log, ParameterDescriptor, SetParametersResult
-from rcl_interfaces.srv import DescribeParameters, SetParameters
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
-from flutter_ros.ros.sim_node import FinSimNode
+import threading  # noqa: E402
+import time  # noqa: E402
+from collections.abc import Callable, Iterator  # noqa: E402
+from typing import Any  # noqa: E402
+
+import pytest  # noqa: E402
+import rclpy  # noqa: E402
+from rcl_interfaces.msg import Log, ParameterDescriptor, SetParametersResult  # noqa: E402
+from rcl_interfaces.srv import DescribeParameters, SetParameters  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
+
+from flutter_ros.ros.sim_node import FinSimNode  # noqa: E402
 
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -112,3 +122,15 @@ class RosHarness:
         self.probe.destroy_node()
         self.executor.shutdown()
         self.context.try_shutdown()
+
+
+def harness_fixture(domain_id: int) -> Callable[[], Iterator[RosHarness]]:
+    """A module-scoped ``ros`` fixture on ``domain_id``."""
+
+    @pytest.fixture(scope="module")
+    def ros() -> Iterator[RosHarness]:
+        harness = RosHarness(domain_id)
+        yield harness
+        harness.close()
+
+    return ros

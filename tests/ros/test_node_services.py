@@ -5,9 +5,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from rosharness import RELIABLE, RosHarness, wait_until
+from rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+
+ros = harness_fixture(64)
 
 LOCKSTEP = {"time.mode": "lockstep", "qos.state.reliability": "reliable"}
 

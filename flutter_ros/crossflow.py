@@ -18,7 +18,8 @@ __all__ = [
     "apparent_mass_fourier",
 ]
 
-_TAU_ONE = 1.0 - 1e-9
+#: above this a/s the closed forms lose digits to cancellation ((1 − τ)² denominators); use their series
+_TAU_ONE = 1.0 - 4e-3
 
 
 def interference_factors(a_over_s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -46,7 +47,11 @@ def interference_factors(a_over_s: np.ndarray | float) -> tuple[np.ndarray, np.n
         (np.pi**2 / 4) * (lam + 1) ** 2 / lam**2 + np.pi * c * big_a - 2 * np.pi * d + c * big_a**2
         - 4 * d * big_a + 8 / (lam - 1) ** 2 * np.log((lam**2 + 1) / (2 * lam))
     )
-    kw_big[tau >= _TAU_ONE] = 2.0
+    near = tau >= _TAU_ONE
+    e = 1.0 - tau[near]
+    kw_big[near] = 2 + (8 / (3 * np.pi) - 2) * e + (3 * np.pi - 8) / (6 * np.pi) * e**2 + 2 / (15 * np.pi) * e**3
+    kw_small[near] = (1 + (8 / (3 * np.pi) - 1) * e + (0.25 + 2 / np.pi**2 - 4 / (3 * np.pi)) * e**2
+                      + 2 / (15 * np.pi) * e**3)
     k_body = (1 + tau) ** 2 - kw_big
     kb_small = kw_big - kw_small
     shape = np.shape(a_over_s)

@@ -1,0 +1,106 @@
+"""The stepper's contract: any dt across any number of switches, speed/offset changes between steps."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from flutter_ros.config import DEG, FinConfig
+from flutter_ros.freeplay import ABOVE, BELOW
+from flutter_ros.henon import HenonRK4Stepper
+from flutter_ros.stepper import ExactStepper
+
+OMEGA_FIN = 2 * math.pi * 13.25
+
+
+def _norm(x: np.ndarray) -> float:
+    n = x.size // 2
+    return float(np.max(np.abs(np.r_[x[:n], x[n:] / OMEGA_FIN])))
+
+
+@pytest.mark.parametrize("speed", (25.0, 40.0))
+def test_one_big_step_equals_many_small_steps(speed: float) -> None:
+    big = ExactStepper(FinConfig(), speed=speed)
+    small = ExactStepper(FinConfig(), speed=speed, system=big.system)
+    n = 20 * 1024
+    switches = big.step(20.0)
+    size = 0.0
+    for _ in range(n):
+        small.step(1.0 / 1024)  # exactly representable: both end at t = 20 exactly
+        size = max(size, _norm(small.state))
+    assert big.t == small.t == 20.0
+    assert switches == big.switch_count == small.switch_count > 150
+    # round-off only (observed 6e-13 at V = 25, 4e-12 at V = 40 after ~800 switches)
+    assert _norm(big.state - small.state) < 1e-11 * size
+
+
+def test_zero_and_invalid_steps() -> None:
+    st = ExactStepper(FinConfig(), speed=10.0)
+    x0 = st.state
+    assert st.step(0.0) == 0 and st.t == 0.0
+    np.testing.assert_array_equal(st.state, x0)
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ValueError):
+            st.step(bad)
+    with pytest.raises(ValueError):
+        st.set_speed(-1.0)
+
+
+def test_speed_change_between_steps_takes_effect() -> None:
+    st = ExactStepper(FinConfig(), speed=20.0)
+    st.step(5.0)
+    x_mid, t_mid, r_mid = st.state, st.t, st.region
+    st.set_speed(30.0)
+    st.step(5.0)
+    fresh = ExactStepper(FinConfig(), speed=30.0)
+    fresh.set_state(x_mid, t_mid)
+    assert fresh.region == r_mid
+    fresh.step(5.0)
+    assert fresh.t == st.t
+    assert _norm(fresh.state - st.state) < 1e-13 * _norm(st.state)
+    stay = ExactStepper(FinConfig(), speed=20.0)
+    stay.step(10.0)
+    assert _norm(stay.state - st.state) > 1e-3 * _norm(st.state)
+
+
+def test_henon_speed_change_between_steps_takes_effect() -> None:
+    hn = HenonRK4Stepper(FinConfig(), speed=20.0, step_size=2e-4)
+    hn.step(2.0)
+    x_mid = hn.state
+    hn.set_speed(30.0)
+    hn.step(2.0)
+    fresh = HenonRK4Stepper(FinConfig(), speed=30.0, step_size=2e-4)
+    fresh.set_state(x_mid, 2.0)
+    fresh.step(2.0)
+    np.testing.assert_array_equal(fresh.state, hn.state)
+
+
+@pytest.mark.parametrize(("offset", "side"), [(0.5 * DEG, ABOVE), (-0.5 * DEG, BELOW)])
+def test_offset_moves_the_equilibrium_onto_the_shifted_band_edge(offset: float, side: int) -> None:
+    """V = 2 is damped outside the band; inside, the free fin is statically divergent (real eigenvalue
+    ≈ +1.1), so the fin comes to rest on a band edge. The aerodynamic hinge moment acts on the absolute
+    β and pushes it away from zero: with the band centred on c > δ it rests just outside the upper
+    edge c + δ (the equilibrium below the lower edge would lie inside the band), and symmetrically for
+    c < −δ. The rest point is the region's x_eq = −A⁻¹ b, within 0.1 % of c ± δ (aerodynamic softening)."""
+    speed = 2.0
+    st = ExactStepper(FinConfig(), speed=speed)
+    st.step(5.0)
+    st.set_offset(offset)
+    assert st.offset == offset
+    for _ in range(300):
+        st.step(1.0)
+    assert st.region == side
+    a, b = st.system.state_space(speed, side, st.spring)
+    x_eq = -np.linalg.solve(a, b)
+    delta = st.spring.half_width
+    assert abs(st.state[1] - x_eq[1]) < 1e-5 * delta
+    edge = offset + (delta if side == ABOVE else -delta)
+    assert abs(x_eq[1] - edge) < 1e-3 * abs(edge)
+    assert np.sign(x_eq[1] - edge) == np.sign(edge)  # pushed outward by the flow
+    # the other edge's equilibrium is not admissible (it lies inside the band)
+    other = BELOW if side == ABOVE else ABOVE
+    a2, b2 = st.system.state_space(speed, other, st.spring)
+    beta_other = -np.linalg.solve(a2, b2)[1]
+    assert st.spring.lower_edge < beta_other < st.spring.upper_edge

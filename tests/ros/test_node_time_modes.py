@@ -29,7 +29,9 @@ def test_sim_time_publishes_clock_and_stamps_on_it(ros: RosHarness) -> None:
     wall0, sim0 = time.monotonic(), ns(clock[-1].clock)
     time.sleep(1.0)
     wall1, sim1 = time.monotonic(), ns(clock[-1].clock)
+    wait_until(lambda: len(diags) >= 2, 5.0, "diagnostics")
     ros.stop_sim(node)
+    end_ns = node.sim.sim_ns
 
     # the clock QoS a use_sim_time subscriber requests (best effort, keep last) is what is offered
     ticks = np.array([ns(c.clock) for c in clock])
@@ -41,8 +43,8 @@ def test_sim_time_publishes_clock_and_stamps_on_it(ros: RosHarness) -> None:
     assert stamps[0] < 60e9
     # real-time factor 2: sim time runs twice as fast as the wall (loose: the machine is shared)
     assert (sim1 - sim0) * 1e-9 / (wall1 - wall0) == pytest.approx(2.0, rel=0.25)
-    # diagnostics stamped on sim time as well
-    assert ns(diags[-1].header.stamp) <= ticks[-1]
+    # diagnostics stamped on sim time as well (not the wall clock's ~1.8e18 ns)
+    assert 0 < ns(diags[-1].header.stamp) <= end_ns
 
 
 def _lockstep_run(ros: RosHarness, commands: list[tuple[str, float]]) -> list[tuple]:

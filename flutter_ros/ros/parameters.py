@@ -126,11 +126,13 @@ def descriptor(name: str, default: Any) -> ParameterDescriptor:
     ros_type = next(t for py_type, t in _ROS_TYPES if isinstance(default, py_type))
     live = name in LIVE_PARAMETERS
     text = spec.description if spec.units == "-" else f"{spec.description} [{spec.units}]"
-    if not isinstance(default, bool):
-        text += f"; allowed: {spec.range_text()}"
+    constrained = not isinstance(default, bool) and not (isinstance(default, str) and spec.choices is None)
+    allowed = spec.range_text() if constrained else ""
+    if allowed:
+        text += f"; allowed: {allowed}"
     text += "; live (from the next step)" if live else "; read-only (restart the node to change)"
     d = ParameterDescriptor(name=name, type=ros_type, description=text, read_only=not live,
-                            additional_constraints=spec.range_text() if not isinstance(default, bool) else "")
+                            additional_constraints=allowed)
     bounded = spec.minimum is not None and spec.maximum is not None and not spec.min_exclusive
     if bounded and ros_type == ParameterType.PARAMETER_DOUBLE:
         d.floating_point_range = [FloatingPointRange(from_value=float(spec.minimum), to_value=float(spec.maximum))]

@@ -1,8 +1,8 @@
 """``ros2 run flutter_ros sim``: the fin model on ROS 2 topics in real time, sim time or lockstep.
 
 The node only wires publishers, subscriptions, services, parameters and one timer (diagnostics) to
-plain objects: :class:`FinSimulation` (the model in SI), the schedules of :mod:`.timing`,
-:class:`CommandGate`, :class:`StateEncoder`, :class:`SimDiagnostics` and the :class:`Recorder`.
+plain objects: :class:`FinSimulation` (the model in SI), :class:`SimRunner` (the stepping loop of the
+clock modes), :class:`CommandGate`, :class:`SimDiagnostics` and the :class:`Recorder`.
 Topics, QoS, parameters and time modes: docs/node.md.
 """
 

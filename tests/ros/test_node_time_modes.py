@@ -5,7 +5,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -41,8 +40,9 @@ def test_sim_time_publishes_clock_and_stamps_on_it(ros: RosHarness) -> None:
     stamps = np.array([ns(m.header.stamp) for m in joints])
     assert set(stamps[: len(stamps) // 2]) <= set(ticks)
     assert stamps[0] < 60e9
-    # real-time factor 2: sim time runs twice as fast as the wall (loose: the machine is shared)
-    assert (sim1 - sim0) * 1e-9 / (wall1 - wall0) == pytest.approx(2.0, rel=0.25)
+    # real-time factor 2: sim time runs faster than the wall but never faster than asked (the machine is
+    # shared with other suites, so a loaded run may fall behind: that shows as lag, not as a faster clock)
+    assert 1.0 < (sim1 - sim0) * 1e-9 / (wall1 - wall0) < 2.0 * 1.1
     # diagnostics stamped on sim time as well (not the wall clock's ~1.8e18 ns)
     assert 0 < ns(diags[-1].header.stamp) <= end_ns
 

@@ -211,8 +211,9 @@ class ExactStepper:
     speed : float
         Non-dimensional flight speed V = U∞/(ω0 L).
     divergence_bound : float
-        |ξ| [rad] beyond which the response is declared divergent: the state is then held (never
-        inf/NaN) until :meth:`reset` or a lower speed.
+        |ξ| [rad] beyond which the response is declared divergent: the last state inside the bound
+        (the start of the step that crossed it) is then held, never inf/NaN, until :meth:`reset` or
+        a lower speed.
     system : AeroelasticSystem, optional
         Prebuilt matrices (to share between steppers).
     """
@@ -368,10 +369,10 @@ class ExactStepper:
                 raise StepperError(f"more than {_MAX_SWITCHES_PER_STEP} switches in one step at t = {self.t}: "
                                    "sliding on a band edge (preload?)")
         if not np.all(np.isfinite(x)) or np.max(np.abs(x[: self.system.n_dof])) > self.divergence_bound:
+            # hold the last state inside the bound (the one this step started from), never inf/NaN
             self.diverged = True
             self._diverged_speed = self._speed
-            if np.all(np.isfinite(x)):
-                self._x = x
+            self.region = self._classify(self._x)
         else:
             self._x = x
         self.t = t_end

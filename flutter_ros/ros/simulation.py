@@ -87,14 +87,10 @@ class FinSimulation:
         with self._lock:
             st = self._stepper
             was_diverged = st.diverged
-            before = None if was_diverged else st.state
             st.step(dt_ns * 1e-9 * self._omega0)
             self.sim_ns += dt_ns
             self.steps += 1
-            if st.diverged and not was_diverged:
-                st.set_state(before)
-                return True
-            return False
+            return st.diverged and not was_diverged
 
     # ---- outputs ----
     @property

@@ -122,9 +122,11 @@ def test_speed_command_decay_lco_divergence_and_recovery(ros: RosHarness, run) -
     r.speed.publish(Float64(data=20.0))
     wait_until(lambda: _model(r.diags[-1])["diverged"] == "false", 10.0, "divergence cleared by a lower speed")
     assert _model(r.diags[-1])["flight speed [m/s]"] == "20"
-    ros.call(SetBool, "/flutter_sim/pause", SetBool.Request(data=False))
-    # and reset starts over from the initial conditions (beta(0) = 0.1 deg)
+    # and reset starts over from the initial conditions (beta(0) = 0.1 deg); reset while still paused,
+    # so that no state of the resumed held motion is in flight when the window below starts
     ros.call(Trigger, "/flutter_sim/reset", Trigger.Request())
+    ros.call(SetBool, "/flutter_sim/pause", SetBool.Request(data=False))
+    r.run_for(0.2)
     after = r.run_for(1.0)
     assert not np.all(beta(after) == beta(after)[0])
     assert np.max(np.abs(beta(after))) < 2 * DELTA

@@ -34,8 +34,7 @@ class FinSimulation:
     """:class:`ExactStepper` behind SI units, with sim time kept as an exact integer of nanoseconds.
 
     Divergence: the stepper declares it past ``divergence_bound`` [rad] on |α| or |β| (or on inf/NaN)
-    and stops moving. The state held is then put back to the last one inside the bound (the stepper
-    keeps the first one past it), never inf/NaN; a lower speed or a reset resumes from there.
+    and holds the last state inside the bound, never inf/NaN; a lower speed or a reset resumes.
     """
 
     def __init__(self, config: FinConfig, speed: float, divergence_bound: float) -> None:

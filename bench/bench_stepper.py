@@ -1,0 +1,220 @@
+"""Benchmark of the exact steppers against scipy ``solve_ivp`` with event location, in one run.
+
+Measured, each at a fixed output step dt = 0.01 (ω0·t; the node's 1 kHz tick at ω0 = 10 rad/s):
+
+(a) one trajectory, :class:`flutter_ros.stepper.ExactStepper` (the node's stepper) and a
+    one-trajectory :class:`flutter_ros.batch.BatchStepper`: output steps per second, and the share
+    of one core a 1 kHz node would spend in it;
+(b) the batch stepper over B trajectories (speeds spread over the limit-cycle range): trajectory
+    steps per second of ``run`` (event by event, the sweeps' path) and ``step`` (all trajectories
+    step by step, the node-like path), with the freeplay switches, and of ``step`` without them
+    (freeplay disabled: the fast path alone);
+(c) the baseline: ``solve_ivp`` (DOP853, rtol 1e-12) on the same region equations, restarted at
+    each switch found by its event location, evaluated on the same output grid. Its accuracy is
+    measured against the exact stepper on the same run ("matched accuracy": the most accurate
+    setting DOP853 sustains; the exact steppers are at round-off).
+
+Ratios are against (c) measured in the same run. ``--quick`` shortens every run (~20 s); the
+default takes about a minute. Figures go to stdout and bench/results/bench_stepper.json.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/bench_stepper.py [--quick]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from flutter_ros.batch import BatchStepper  # noqa: E402
+from flutter_ros.config import FinConfig  # noqa: E402
+from flutter_ros.freeplay import ABOVE, BELOW, INSIDE  # noqa: E402
+from flutter_ros.stepper import ExactStepper  # noqa: E402
+from flutter_ros.system import AeroelasticSystem  # noqa: E402
+
+DT = 0.01
+NODE_RATE_HZ = 1000.0
+
+
+def solve_ivp_route(system: AeroelasticSystem, speed: float, duration: float, dt: float, x0: np.ndarray,
+                    region: int, *, rtol: float = 1e-12, atol: float = 1e-15,
+                    divergence_bound: float = math.radians(20.0)) -> tuple[np.ndarray, np.ndarray, int]:
+    """The piecewise-linear model the way a user would integrate it without this project.
+
+    ``solve_ivp`` (DOP853) integrates x' = A_r x + b_r of the current region; a terminal event on
+    each of the region's band edges stops it, the state is put on the edge, the next region is
+    chosen by the sign of β' there (inside on a tie, as the exact stepper does) and the
+    integration restarts. Returns the output times, the states on them (rows), and the number
+    of switches. Stops early (rows shorter) if |ξ| exceeds ``divergence_bound``.
+    """
+    spring = system.spring()
+    i, n = system.nonlinear_dof, system.n_dof
+    mats = {r: system.state_space(speed, r, spring) for r in system.regions()}
+    n_out = int(round(duration / dt))
+    t_eval = np.arange(n_out + 1) * dt
+    out = [x0.copy()]
+    t, x, switches = 0.0, x0.astype(float).copy(), 0
+    k_next = 1
+
+    def make_event(sign: float, edge: float):
+        def event(_t: float, y: np.ndarray) -> float:
+            return sign * (y[i] - edge)
+        event.terminal = True
+        event.direction = -1.0
+        return event
+
+    def too_big(_t: float, y: np.ndarray) -> float:
+        return divergence_bound - float(np.max(np.abs(y[:n])))
+    too_big.terminal = True
+
+    while t < t_eval[-1] and k_next <= n_out:
+        a, b = mats[region]
+        guards = spring.guards(region)
+        events = [make_event(g.sign, g.edge) for g in guards] + [too_big]
+        sol = solve_ivp(lambda _t, y, a=a, b=b: a @ y + b, (t, t_eval[-1]), x, method="DOP853", rtol=rtol,
+                        atol=atol, t_eval=t_eval[k_next:], events=events)
+        if sol.status == -1:
+            raise RuntimeError(f"solve_ivp failed at t = {t}: {sol.message}")
+        y = np.asarray(sol.y)
+        if y.ndim == 2 and y.shape[1]:
+            out.extend(y.T)
+            k_next += y.shape[1]
+        if sol.status != 1:
+            break
+        hit = next(j for j, te in enumerate(sol.t_events) if te.size)
+        if hit == len(guards):
+            break
+        t = float(sol.t_events[hit][0])
+        x = sol.y_events[hit][0].copy()
+        x[i] = guards[hit].edge
+        # the region the velocity points into from the edge (inside on a tie, as the exact stepper)
+        upper = guards[hit].edge == spring.upper_edge
+        edge_region, outward = (ABOVE, 1.0) if upper else (BELOW, -1.0)
+        region = edge_region if outward * x[n + i] > 0 else INSIDE
+        switches += 1
+    return t_eval[: len(out)], np.array(out), switches
+
+
+def _time(fn, repeat: int = 3) -> float:
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="shorter runs (about 20 s in all)")
+    parser.add_argument("--speed", type=float, default=60.0, help="speed of the single-trajectory runs [60]")
+    args = parser.parse_args()
+    quick = args.quick
+    cfg = FinConfig()
+    system = AeroelasticSystem(cfg)
+    speed = args.speed
+    results: dict = {"dt": DT, "speed_single": speed, "quick": quick}
+
+    # (c) solve_ivp baseline, and its accuracy against the exact stepper on the same grid
+    ivp_duration = 10.0 if quick else 40.0
+    st = ExactStepper(cfg, speed, system=system)
+    x0, r0 = st.state, st.region
+    ivp_time = _time(lambda: solve_ivp_route(system, speed, ivp_duration, DT, x0, r0), repeat=1 if quick else 2)
+    t_ivp, x_ivp, sw_ivp = solve_ivp_route(system, speed, ivp_duration, DT, x0, r0)
+    exact = [st.state]
+    for _ in range(len(t_ivp) - 1):
+        st.step(DT)
+        exact.append(st.state)
+    ivp_err = float(np.max(np.abs(np.array(exact)[:, :2] - x_ivp[:, :2])))
+    ivp_rate = (len(t_ivp) - 1) / ivp_time
+    results["solve_ivp"] = {"steps_per_s": ivp_rate, "switches": sw_ivp, "exact_switches": st.switch_count,
+                            "max_abs_error_rad_vs_exact": ivp_err, "rtol": 1e-12, "atol": 1e-15,
+                            "duration": ivp_duration}
+
+    # (a) one trajectory
+    n_single = 4000 if quick else 20000
+
+    def exact_run() -> None:
+        s = ExactStepper(cfg, speed, system=system)
+        for _ in range(n_single):
+            s.step(DT)
+
+    def batch1_run() -> None:
+        b = BatchStepper(cfg, [speed], systems=[system])
+        for _ in range(n_single):
+            b.step(DT)
+
+    t_exact = _time(exact_run, repeat=2)
+    t_b1 = _time(batch1_run, repeat=2)
+    exact_rate = n_single / t_exact
+    results["exact_single"] = {"steps_per_s": exact_rate, "us_per_step": 1e6 / exact_rate,
+                               "core_share_at_1kHz": NODE_RATE_HZ / exact_rate, "steps": n_single}
+    results["batch_single"] = {"steps_per_s": n_single / t_b1}
+
+    # (b) batch throughput: with switches (limit-cycle speeds) and the fast path alone
+    sizes = (1024, 4096) if quick else (240, 4096, 16384)
+    n_batch = 200 if quick else 1000
+    batch_results = []
+    for size in sizes:
+        speeds = np.linspace(10.0, 88.0, size)
+        bs = BatchStepper(cfg, speeds, systems=[system] * size)
+        for _ in range(20):
+            bs.step(DT)
+        sw0 = bs.switch_count.sum()
+        n_step = max(20, n_batch // 5)
+        t0 = time.perf_counter()
+        for _ in range(n_step):
+            bs.step(DT)
+        el_step = time.perf_counter() - t0
+        rate_switch = float(bs.switch_count.sum() - sw0) / (size * n_step)
+        t0 = time.perf_counter()
+        bs.run(n_batch, DT)
+        el_run = time.perf_counter() - t0
+        lin = BatchStepper(cfg.replace_dotted(**{"freeplay.enabled": False}), np.linspace(10.0, 80.0, size))
+        lin.step(DT)
+        el_lin = _time(lambda lin=lin, n_step=n_step: [lin.step(DT) for _ in range(n_step)], repeat=1)
+        batch_results.append({"trajectories": size,
+                              "run_trajectory_steps_per_s": size * n_batch / el_run,
+                              "step_trajectory_steps_per_s": size * n_step / el_step,
+                              "switches_per_trajectory_step": rate_switch,
+                              "no_freeplay_step_trajectory_steps_per_s": size * n_step / el_lin})
+    results["batch"] = batch_results
+    best = max(batch_results, key=lambda r: r["run_trajectory_steps_per_s"])
+
+    print(f"solve_ivp route (DOP853 rtol 1e-12, events, restarts), V = {speed:g}, dt = {DT}: "
+          f"{ivp_rate:,.0f} steps/s; {sw_ivp} switches in {ivp_duration:g} (exact stepper: {st.switch_count}); "
+          f"max |error| vs exact = {ivp_err:.1e} rad")
+    print(f"(a) ExactStepper, one trajectory: {exact_rate:,.0f} steps/s = {1e6 / exact_rate:.1f} us/step -> "
+          f"{100 * NODE_RATE_HZ / exact_rate:.1f} % of a core at 1 kHz (target < 5 %); "
+          f"{exact_rate / ivp_rate:,.0f}x solve_ivp")
+    print(f"    BatchStepper, one trajectory: {n_single / t_b1:,.0f} steps/s; "
+          f"{n_single / t_b1 / ivp_rate:,.0f}x solve_ivp")
+    for r in batch_results:
+        print(f"(b) BatchStepper, B = {r['trajectories']:>5d} ({r['switches_per_trajectory_step']:.3f} switches per "
+              f"trajectory-step): run() {r['run_trajectory_steps_per_s']:,.0f} trajectory-steps/s "
+              f"({r['run_trajectory_steps_per_s'] / ivp_rate:,.0f}x solve_ivp); step() "
+              f"{r['step_trajectory_steps_per_s']:,.0f}/s; without freeplay (step) "
+              f"{r['no_freeplay_step_trajectory_steps_per_s']:,.0f}/s")
+    print(f"best batch: {best['run_trajectory_steps_per_s']:,.0f} trajectory-steps/s with freeplay switches "
+          f"(target >= 1e7); {best['run_trajectory_steps_per_s'] / ivp_rate:,.0f}x solve_ivp (target >= 100x)")
+    out = REPO / "bench" / "results"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench_stepper.json").write_text(json.dumps(results, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

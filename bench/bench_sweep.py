@@ -1,0 +1,121 @@
+"""Benchmark of the paper's Fig. 4 sweep: regime, frequencies, amplitudes and Lyapunov exponent at
+each speed, with this project's sweep against the solve_ivp route, and its scaling with workers.
+
+- The sweep: :func:`flutter_ros.sweep.sweep` over ``--speeds`` speeds in [1, 120], each integrated
+  for ``--duration`` units of ω0·t from Table 1's initial conditions at output step ``--dt``,
+  with the tangent vector (Lyapunov exponent), then classified by
+  :func:`flutter_ros.analysis.classify_response`; timed on 2 workers and on 1.
+- The baseline, "the way a user would without this project": ``solve_ivp`` (DOP853, rtol 1e-12,
+  event location on the band edges, restart at each switch; see bench_stepper.solve_ivp_route)
+  on the same region equations and output grid, then the same classification. It is timed on a
+  subset of speeds spread over the range and **extrapolated** to the full sweep (per-point time
+  × number of points / 2 workers, i.e. assuming perfect parallel scaling of the baseline).
+
+``--quick``: 60 speeds × 200 units and a 3-speed baseline subset (~30 s). The default (240 × 400)
+takes about 2 minutes. Figures go to stdout and bench/results/bench_sweep.json.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/bench_sweep.py [--quick]
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "bench"))
+
+from bench_stepper import solve_ivp_route  # noqa: E402
+
+from flutter_ros.analysis import RegimeCriteria, classify_response  # noqa: E402
+from flutter_ros.config import FinConfig  # noqa: E402
+from flutter_ros.stepper import ExactStepper  # noqa: E402
+from flutter_ros.sweep import SweepSettings, sweep  # noqa: E402
+from flutter_ros.system import AeroelasticSystem  # noqa: E402
+
+
+def _ivp_point(cfg: FinConfig, system: AeroelasticSystem, speed: float, settings: SweepSettings) -> str:
+    st = ExactStepper(cfg, speed, system=system)
+    t, x, _ = solve_ivp_route(system, speed, settings.duration, settings.dt, st.state, st.region)
+    criteria = RegimeCriteria(divergence_bound=settings.divergence_bound_deg, zero_one_n_c=settings.zero_one_n_c)
+    beta, beta_dot = np.degrees(x[:, 1]), np.degrees(x[:, 3])
+    if t.size < 128:
+        return "divergent"
+    return classify_response(t, beta, beta_dot, criteria=criteria).regime
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="60 speeds x 200 units, 3 baseline points")
+    parser.add_argument("--speeds", type=int, default=None, help="number of speeds [240; quick 60]")
+    parser.add_argument("--duration", type=float, default=None, help="units of omega0*t per point [400; quick 200]")
+    parser.add_argument("--dt", type=float, default=0.025, help="output step [0.025: Nyquist 20 cycles/unit]")
+    parser.add_argument("--baseline-points", type=int, default=None, help="solve_ivp subset size [4; quick 3]")
+    args = parser.parse_args()
+    n_speeds = args.speeds or (60 if args.quick else 240)
+    duration = args.duration or (200.0 if args.quick else 400.0)
+    n_base = args.baseline_points or (3 if args.quick else 4)
+    cfg = FinConfig()
+    speeds = np.linspace(1.0, 120.0, n_speeds)
+    settings = SweepSettings(duration=duration, dt=args.dt)
+    results: dict = {"speeds": n_speeds, "duration": duration, "dt": args.dt, "cores": os.cpu_count()}
+
+    timings = {}
+    tables = {}
+    for workers in (2, 1):
+        t0 = time.perf_counter()
+        tables[workers] = sweep(cfg, speeds, settings=settings, workers=workers)
+        timings[workers] = time.perf_counter() - t0
+    same = all(a["regime"] == b["regime"] for a, b in zip(tables[1].rows, tables[2].rows))
+    counts: dict[str, int] = {}
+    for r in tables[2].rows:
+        counts[r["regime"]] = counts.get(r["regime"], 0) + 1
+    results["sweep_seconds"] = {"workers_2": timings[2], "workers_1": timings[1]}
+    results["speedup_2_workers"] = timings[1] / timings[2]
+    results["regime_counts"] = counts
+    results["regimes_equal_1_vs_2_workers"] = same
+
+    system = AeroelasticSystem(cfg)
+    subset = speeds[np.linspace(0, n_speeds - 1, n_base + 2).astype(int)[1:-1]]
+    base_times, base_regimes = [], []
+    for v in subset:
+        t0 = time.perf_counter()
+        base_regimes.append(_ivp_point(cfg, system, float(v), settings))
+        base_times.append(time.perf_counter() - t0)
+    per_point = float(np.mean(base_times))
+    ivp_full = per_point * n_speeds / 2.0
+    ours = {float(r["speed"]): r["regime"] for r in tables[2].rows}
+    agree = sum(ours[float(v)] == g for v, g in zip(subset, base_regimes))
+    results["solve_ivp"] = {"subset_speeds": subset.tolist(), "seconds_per_point": base_times,
+                            "regimes": base_regimes, "agree_with_sweep": agree,
+                            "extrapolated_seconds_2_workers": ivp_full}
+    results["ratio_vs_solve_ivp"] = ivp_full / timings[2]
+
+    print(f"Fig. 4 sweep: {n_speeds} speeds x {duration:g} units of omega0*t at dt = {args.dt} "
+          f"(integration + Lyapunov tangent + classification), Table 1 configuration")
+    print(f"  2 workers: {timings[2]:.1f} s (target < 10 s for 240 x 400); 1 worker: {timings[1]:.1f} s; "
+          f"speed-up {timings[1] / timings[2]:.2f}x; regimes identical: {same}")
+    print("  regimes: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    print(f"  solve_ivp route on {n_base} speeds ({', '.join(f'{v:.1f}' for v in subset)}): "
+          f"{per_point:.1f} s per point (integration + the same classification); regimes agree on {agree}/{n_base}")
+    print(f"  extrapolated to {n_speeds} points on 2 workers (perfect scaling assumed): {ivp_full:.0f} s -> "
+          f"this sweep is {ivp_full / timings[2]:.0f}x faster (target >= 100x)")
+    out = REPO / "bench" / "results"
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "bench_sweep.json").write_text(json.dumps(results, indent=1))
+    return 0 if math.isfinite(timings[2]) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,44 @@
+"""``flutter-ros figure``: the paper's Figs. 5-11 panels (β time history, phase diagram, PSD) at one speed."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from flutter_ros.commands._config_arg import add_config_argument, load_config
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_config_argument(parser)
+    parser.add_argument("--speed", type=float, required=True, help="non-dimensional speed U/(omega0 L)")
+    parser.add_argument("--duration", type=float, default=400.0, help="duration in units of omega0*t [400]")
+    parser.add_argument("--dt", type=float, default=0.01, help="output step in units of omega0*t [0.01]")
+    parser.add_argument("--f-max", type=float, default=None,
+                        help="upper frequency of the PSD panel, cycles per unit omega0*t (default: Nyquist)")
+    parser.add_argument("-o", "--output", metavar="DIR", default=".", help="output directory [.]")
+
+
+def run(args: argparse.Namespace) -> int:
+    from flutter_ros.figures import response_figure, save, simulate_response
+
+    if not (args.speed >= 0 and math.isfinite(args.speed)):
+        raise SystemExit(f"--speed must be finite and >= 0, got {args.speed}")
+    if not (args.duration > 0 and args.dt > 0 and args.duration / args.dt >= 64):
+        raise SystemExit("--duration and --dt must be > 0 with at least 64 samples")
+    out = Path(args.output)
+    out.mkdir(parents=True, exist_ok=True)
+    record = simulate_response(load_config(args), args.speed, duration=args.duration, dt=args.dt)
+    stem = f"response_V{args.speed:g}"
+    png = save(response_figure(record, f_max=args.f_max), out / f"{stem}.png")
+    summary = record.summary()
+    summary.update({"duration": args.duration, "dt": args.dt, "frequency_unit": "cycles per unit omega0*t",
+                    "angle_unit": "deg"})
+    js = out / f"{stem}.json"
+    js.write_text(json.dumps(summary, indent=1, allow_nan=False, default=float))
+    ch = summary["characteristic_frequencies"]
+    freqs = ", ".join(f"{f:.4g}" for f in (ch["frequencies"] if ch else []))
+    print(f"V = {args.speed:g}: {record.label}; characteristic frequencies: {freqs or 'none'}")
+    print(f"wrote {png} and {js}")
+    return 0

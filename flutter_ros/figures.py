@@ -1,0 +1,229 @@
+"""The paper's figures from this model: Fig. 4 (dominant frequency against speed), a bifurcation diagram,
+and the three panels of Figs. 5-11 at one speed. matplotlib is imported only when a figure is drawn.
+
+Frequencies are in cycles per unit of ω0·t, speeds V = U∞/(ω0 L), angles in degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from flutter_ros.analysis import RegimeCriteria, RegimeResult, ResponseAnalysis
+from flutter_ros.batch import BatchStepper
+from flutter_ros.config import FinConfig
+from flutter_ros.structure import in_vacuo_frequencies
+from flutter_ros.sweep import SweepTable, _hold_start
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+__all__ = [
+    "REGIME_COLORS",
+    "ResponseRecord",
+    "simulate_response",
+    "frequency_speed_figure",
+    "bifurcation_figure",
+    "response_figure",
+    "save",
+]
+
+DEG = 180.0 / math.pi
+
+#: shading of the regimes in the sweep figures
+REGIME_COLORS: dict[str, str] = {
+    "damped": "#d9ead3",
+    "limit_cycle": "#cfe2f3",
+    "chaotic": "#f4cccc",
+    "divergent": "#d9d9d9",
+}
+_DIRECTION_MARKERS = {"independent": ("o", "C0"), "up": ("^", "C3"), "down": ("v", "C2")}
+
+
+def _new_figure(width: float, height: float) -> Figure:
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=(width, height), layout="constrained")
+
+
+def _regime_spans(speeds: np.ndarray, regimes: Sequence[str]) -> list[tuple[float, float, str]]:
+    """Contiguous speed intervals of one regime, split half-way between neighbouring points."""
+    order = np.argsort(speeds)
+    s = speeds[order]
+    r = [regimes[i] for i in order]
+    edges = np.concatenate([[s[0]], 0.5 * (s[1:] + s[:-1]), [s[-1]]])
+    spans: list[tuple[float, float, str]] = []
+    start = 0
+    for k in range(1, len(s) + 1):
+        if k == len(s) or r[k] != r[start]:
+            spans.append((float(edges[start]), float(edges[k]), r[start]))
+            start = k
+    return spans
+
+
+def frequency_speed_figure(table: SweepTable, *, pitch_frequency: float | None = None, config: FinConfig | None = None,
+                           max_multiple: int = 30, title: str | None = None) -> Figure:
+    """Dominant frequency of β against speed (paper Fig. 4), regimes shaded, multiples n·f_α drawn.
+
+    Parameters
+    ----------
+    table : SweepTable
+        A speed sweep; with several directions each gets its own marker and the shading follows
+        the first direction in the table.
+    pitch_frequency : float, optional
+        f_α [cycles per unit ω0·t]; default the in-vacuo pitch frequency of ``config`` (or of the
+        table's configuration).
+    max_multiple : int
+        Highest multiple of f_α drawn.
+    """
+    rows = table.rows
+    if not rows:
+        raise ValueError("empty sweep table")
+    if pitch_frequency is None:
+        cfg = config or FinConfig.from_flat_dict(table.metadata.get("config", {}))
+        pitch_frequency = float(in_vacuo_frequencies(cfg)[0])
+    fig = _new_figure(10.0, 6.0)
+    ax = fig.add_subplot()
+    directions = list(dict.fromkeys(r["direction"] for r in rows))
+    shade = [r for r in rows if r["direction"] == directions[0]]
+    speeds = np.array([r["speed"] for r in shade])
+    for lo, hi, regime in _regime_spans(speeds, [r["regime"] for r in shade]):
+        ax.axvspan(lo, hi, color=REGIME_COLORS.get(regime, "white"), zorder=0, lw=0)
+    f_all = np.array([np.nan if r["dominant_frequency"] is None else r["dominant_frequency"] for r in rows])
+    f_top = np.nanmax(f_all) if np.isfinite(f_all).any() else 1.0
+    for n in range(1, max_multiple + 1):
+        f = n * pitch_frequency
+        if f > 1.15 * f_top:
+            break
+        ax.axhline(f, color="0.5", lw=0.6, ls="--", zorder=1)
+        ax.text(speeds.max(), f, f" {n}f\u03b1", va="center", ha="left", fontsize=7, color="0.35")
+    for d in directions:
+        sel = [r for r in rows if r["direction"] == d]
+        marker, color = _DIRECTION_MARKERS.get(d, ("o", "k"))
+        ax.plot([r["speed"] for r in sel],
+                [np.nan if r["dominant_frequency"] is None else r["dominant_frequency"] for r in sel],
+                marker=marker, ms=3, lw=0.6, color=color, label=f"{d} (dominant frequency of \u03b2)", zorder=3)
+    from matplotlib.patches import Patch
+
+    handles, _ = ax.get_legend_handles_labels()
+    present = dict.fromkeys(r["regime"] for r in shade)
+    handles += [Patch(color=REGIME_COLORS.get(k, "white"), label=k.replace("_", " ")) for k in present]
+    ax.legend(handles=handles, loc="upper left", fontsize=8)
+    ax.set_xlabel("non-dimensional speed U\u221e/(\u03c90 L)")
+    ax.set_ylabel("dominant frequency of \u03b2 [cycles per unit \u03c90 t]")
+    ax.set_ylim(0.0, 1.15 * f_top)
+    ax.set_xlim(float(speeds.min()), float(speeds.max()))
+    ax.set_title(title or f"Dominant frequency of \u03b2 against speed (f\u03b1 = {pitch_frequency:.3g})")
+    ax.grid(True, alpha=0.2)
+    return fig
+
+
+def bifurcation_figure(table: SweepTable, *, title: str | None = None, linthresh_deg: float = 0.3) -> Figure:
+    """Poincaré points of β (its maxima, deg) against speed, regimes shaded as in Fig. 4.
+
+    The β axis is linear within ±``linthresh_deg`` (the freeplay band and its limit cycles) and
+    logarithmic beyond (the growing limit cycles near flutter).
+    """
+    rows = table.rows
+    if not rows:
+        raise ValueError("empty sweep table")
+    fig = _new_figure(10.0, 6.0)
+    ax = fig.add_subplot()
+    directions = list(dict.fromkeys(r["direction"] for r in rows))
+    shade = [r for r in rows if r["direction"] == directions[0]]
+    for lo, hi, regime in _regime_spans(np.array([r["speed"] for r in shade]), [r["regime"] for r in shade]):
+        ax.axvspan(lo, hi, color=REGIME_COLORS.get(regime, "white"), zorder=0, lw=0)
+    for d in directions:
+        xs, ys = [], []
+        for r in rows:
+            if r["direction"] == d:
+                pts = r.get("poincare_beta_deg") or []
+                xs.extend([r["speed"]] * len(pts))
+                ys.extend(pts)
+        _, color = _DIRECTION_MARKERS.get(d, ("o", "k"))
+        ax.scatter(xs, ys, s=1.5, color=color, lw=0, alpha=0.7, zorder=3, label=f"{d}: maxima of \u03b2")
+    # linear across the freeplay band, logarithmic for the large limit cycles near flutter
+    ax.set_yscale("symlog", linthresh=linthresh_deg, linscale=2.0)
+    ax.set_xlabel("non-dimensional speed U\u221e/(\u03c90 L)")
+    ax.set_ylabel("\u03b2 at its maxima (Poincar\u00e9 section d\u03b2/dt = 0) [deg]")
+    ax.set_title(title or "Bifurcation diagram of the fin deflection \u03b2")
+    ax.legend(loc="upper left", fontsize=8, markerscale=4)
+    ax.grid(True, alpha=0.2)
+    return fig
+
+
+@dataclass(frozen=True)
+class ResponseRecord:
+    """β (and α) of one exact integration in degrees, its analysis and its regime."""
+
+    speed: float
+    t: np.ndarray
+    alpha_deg: np.ndarray
+    beta_deg: np.ndarray
+    beta_dot_deg: np.ndarray
+    diverged: bool
+    switch_count: int
+    analysis: ResponseAnalysis
+    regime: RegimeResult
+
+    @property
+    def label(self) -> str:
+        """The regime label; "divergent" whenever the stepper declared divergence."""
+        return "divergent" if self.diverged else self.regime.label
+
+    def summary(self) -> dict[str, Any]:
+        """Regime and characteristic frequencies, JSON-ready (regime "divergent" if the run diverged)."""
+        out = {"speed": self.speed, "diverged": self.diverged, "switch_count": self.switch_count}
+        out.update(self.regime.as_dict())
+        if self.diverged:
+            out["regime"] = "divergent"
+        return out
+
+
+def simulate_response(config: FinConfig, speed: float, *, duration: float = 400.0, dt: float = 0.01,
+                      divergence_bound_deg: float = 20.0) -> ResponseRecord:
+    """Integrate exactly from the configuration's initial conditions and analyse β.
+
+    A divergent run is analysed up to the sample from which the stepper held it (the last state
+    inside the divergence bound).
+    """
+    stepper = BatchStepper(config, [speed], divergence_bound=math.radians(divergence_bound_deg))
+    run = stepper.run(int(round(duration / dt)), dt)
+    names = stepper.mode_names
+    n = stepper.n_dof
+    ia, ib = names.index("alpha"), names.index("beta")
+    alpha = run.states[:, 0, ia] * DEG
+    beta = run.states[:, 0, ib] * DEG
+    beta_dot = run.states[:, 0, n + ib] * DEG
+    t = run.t
+    diverged = bool(run.diverged[0])
+    if diverged:
+        k = max(64, _hold_start(alpha, beta))
+        t, alpha, beta, beta_dot = t[:k], alpha[:k], beta[:k], beta_dot[:k]
+    analysis = ResponseAnalysis(t, beta, beta_dot, x_label="\u03b2 [deg]", time_label="t \u03c90")
+    regime = analysis.regime(criteria=RegimeCriteria(divergence_bound=divergence_bound_deg))
+    return ResponseRecord(speed=float(speed), t=t, alpha_deg=alpha, beta_deg=beta, beta_dot_deg=beta_dot,
+                          diverged=diverged, switch_count=int(run.switch_count[0]), analysis=analysis, regime=regime)
+
+
+def response_figure(record: ResponseRecord, *, f_max: float | None = None, title: str | None = None) -> Figure:
+    """The three panels of the paper's Figs. 5-11 at one speed: β time history, phase diagram, PSD
+    with its characteristic frequencies listed."""
+    fig = _new_figure(15.0, 5.4)
+    axes = fig.subplots(1, 3)
+    head = title or (f"Non-dimensional velocity {record.speed:.2f}: " + record.label
+                     + (" (record up to the divergence hold)" if record.diverged else ""))
+    record.analysis.plot(list(axes), regime=record.regime, f_max=f_max, title=head)
+    return fig
+
+
+def save(fig: Figure, path: str | Path, dpi: int = 130) -> Path:
+    """Write a figure (PNG, PDF or SVG by the suffix)."""
+    path = Path(path)
+    fig.savefig(path, dpi=dpi)
+    return path

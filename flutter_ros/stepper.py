@@ -327,13 +327,15 @@ class ExactStepper:
         if edge is None:
             return sp.region_of(q)
         outward = 1.0 if edge > 0 else -1.0
+        # with a zero-width band the two edges coincide and "inward" is the other outer region
+        inward = INSIDE if sp.half_width > 0 else -edge
         qd = x[self.system.n_dof + i]
         if qd != 0.0:
-            return edge if outward * qd > 0 else INSIDE
+            return edge if outward * qd > 0 else inward
         acc_out = self._acceleration(x, edge)[i]
         if outward * acc_out > 0:
             return edge
-        return INSIDE
+        return inward
 
     def _acceleration(self, x: np.ndarray, region: int) -> np.ndarray:
         prop = self.propagator(region)

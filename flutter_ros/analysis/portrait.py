@@ -350,7 +350,9 @@ def level_crossing_section(
     if direction not in ("decreasing", "increasing", "both"):
         raise ValueError(f"direction must be 'decreasing', 'increasing' or 'both', got {direction!r}")
     y = float(np.mean(xx)) if level is None else float(level)
-    if method == "cubic":
+    if method == "cubic" and xd is not None:
+        tc, vc = _hermite_level_crossings(tt, xx, xd, y)
+    elif method == "cubic":
         pp = _interpolant(tt, xx, xd)
         roots = _unique_sorted(pp.solve(y, discontinuity=False, extrapolate=False), tt[-1] - tt[0])
         tc = roots[(roots >= tt[0]) & (roots <= tt[-1])]
@@ -374,6 +376,42 @@ def level_crossing_section(
         method=method,
         level=y,
     )
+
+
+def _hermite_level_crossings(t: np.ndarray, x: np.ndarray, xd: np.ndarray, y: float
+                             ) -> tuple[np.ndarray, np.ndarray]:
+    """Roots of the cubic Hermite interpolant of (x, ẋ) minus ``y`` in the sample intervals whose ends
+    straddle ``y`` (the same roots as the global interpolant's there, found interval by interval with a
+    vectorized safeguarded Newton iteration, so a long record costs O(crossings), not O(samples));
+    a double root inside one interval (a graze of the level) is not a crossing."""
+    a, b = x[:-1] - y, x[1:] - y
+    i = np.flatnonzero(((a < 0.0) & (b >= 0.0)) | ((a > 0.0) & (b <= 0.0)))
+    h = t[i + 1] - t[i]
+    f0, f1, m0, m1 = a[i], b[i], xd[i] * h, xd[i + 1] * h
+    # p(s) = c0 + c1 s + c2 s² + c3 s³ on s ∈ [0, 1]
+    c0, c1 = f0, m0
+    c2 = -3 * f0 + 3 * f1 - 2 * m0 - m1
+    c3 = 2 * f0 - 2 * f1 + m0 + m1
+    lo, hi = np.zeros_like(h), np.ones_like(h)
+    s = np.where(f0 != f1, f0 / np.where(f0 != f1, f0 - f1, 1.0), 0.5)
+    sign0 = np.sign(f0)
+    for _ in range(60):
+        ps = ((c3 * s + c2) * s + c1) * s + c0
+        dps = (3 * c3 * s + 2 * c2) * s + c1
+        same = np.sign(ps) == sign0
+        lo = np.where(same & (ps != 0), s, lo)
+        hi = np.where(~same | (ps == 0), s, hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = s - ps / dps
+        s_new = np.where((newton > lo) & (newton < hi), newton, 0.5 * (lo + hi))
+        s_new = np.where(ps == 0, s, s_new)
+        if np.all(np.abs(s_new - s) <= 4e-16):
+            s = s_new
+            break
+        s = s_new
+    tc = t[i] + s * h
+    vc = ((3 * c3 * s + 2 * c2) * s + c1) / h
+    return tc, vc
 
 
 def stroboscopic_section(

@@ -1,6 +1,7 @@
 """A failing closed-loop test keeps its bag and names it, with the analyze command, in the failure message."""
 
 import os
+from importlib.metadata import entry_points
 from pathlib import Path
 
 import pytest
@@ -25,7 +26,9 @@ def test_failed_test_keeps_its_bag(pytester, ros_domain):
     pytester.makepyfile(test_user=FAILING_TEST)
     root = Path(__file__).resolve().parents[2]
     os.environ["PYTHONPATH"] = os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])
-    result = pytester.runpytest_subprocess("-p", "flutter_ros.testing.plugin", "-p", "no:cacheprovider")
+    installed = any(ep.value == "flutter_ros.testing.plugin" for ep in entry_points(group="pytest11"))
+    plugin = [] if installed else ["-p", "flutter_ros.testing.plugin"]  # installed: the entry point loads it
+    result = pytester.runpytest_subprocess(*plugin, "-p", "no:cacheprovider")
     result.assert_outcomes(failed=1, passed=1)
     kept = [line[line.index("kept bag: "):] for line in result.outlines if "kept bag: " in line]
     assert kept, result.stdout.str()

@@ -33,9 +33,9 @@ import numpy as np
 from flutter_ros.config import FinConfig
 from flutter_ros.freeplay import ABOVE, BELOW, INSIDE
 from flutter_ros.stepper import ExactStepper, StepperError
-from flutter_ros.system import LINEAR, AeroelasticSystem
+from flutter_ros.system import LINEAR, AeroelasticSystem, initial_state
 
-__all__ = ["BatchStepper", "BatchRun", "initial_state"]
+__all__ = ["BatchStepper", "BatchRun"]
 
 #: region of each table slot; slot = region + 1
 _SLOT_REGIONS = (BELOW, INSIDE, ABOVE)
@@ -55,14 +55,6 @@ _MAX_PIECE_CAP = 1.0
 # same acceptance as RegionPropagator: a well-conditioned eigenbasis and a regular A
 _MAX_COND_W = 1e7
 _MAX_COND_A = 1e12
-
-
-def initial_state(config: FinConfig, n_dof: int) -> np.ndarray:
-    """[ξ..., ξ'...] of the configuration's ``initial`` section (the order ExactStepper uses)."""
-    ic = config.initial
-    q = ([ic.plunge] if n_dof == 3 else []) + [ic.alpha, ic.beta]
-    qd = ([ic.plunge_dot] if n_dof == 3 else []) + [ic.alpha_dot, ic.beta_dot]
-    return np.array(q + qd, dtype=float)
 
 
 @dataclass(frozen=True)

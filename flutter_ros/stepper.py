@@ -233,11 +233,7 @@ class ExactStepper:
     # ---- state ----
     def reset(self) -> None:
         """Back to the configuration's initial conditions at t = 0."""
-        ic = self.config.initial
-        n = self.system.n_dof
-        q = ([ic.plunge] if n == 3 else []) + [ic.alpha, ic.beta]
-        qd = ([ic.plunge_dot] if n == 3 else []) + [ic.alpha_dot, ic.beta_dot]
-        self._x = np.array(q + qd, dtype=float)
+        self._x = self.system.initial_state()
         self.t = 0.0
         self.switch_count = 0
         self.diverged = False

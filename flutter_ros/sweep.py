@@ -24,10 +24,10 @@ from typing import Any
 import numpy as np
 
 from flutter_ros.analysis import RegimeCriteria, classify_response
-from flutter_ros.batch import BatchStepper, initial_state
+from flutter_ros.batch import BatchStepper
 from flutter_ros.config import FIELD_SPECS, ConfigError, FinConfig
 from flutter_ros.lyapunov import run_with_lyapunov
-from flutter_ros.system import AeroelasticSystem
+from flutter_ros.system import AeroelasticSystem, initial_state
 
 __all__ = [
     "SweepSettings",

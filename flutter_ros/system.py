@@ -18,7 +18,7 @@ from flutter_ros.config import FinConfig
 from flutter_ros.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
 from flutter_ros.structure import inertia_matrix, support_stiffness
 
-__all__ = ["AeroelasticSystem", "SecondOrderMatrices", "LINEAR"]
+__all__ = ["LINEAR", "AeroelasticSystem", "SecondOrderMatrices", "initial_state"]
 
 #: region key of the linear system (freeplay disabled)
 LINEAR = 2
@@ -32,6 +32,15 @@ class SecondOrderMatrices:
     damping: np.ndarray
     stiffness: np.ndarray
     force: np.ndarray
+
+
+def initial_state(config: FinConfig, n_dof: int) -> np.ndarray:
+    """[ξ..., ξ'...] of ``config.initial``: [[h,] α, β, [h',] α', β'] (plunge first when n_dof = 3)."""
+    ic = config.initial
+    plunge = n_dof == 3
+    q = ([ic.plunge] if plunge else []) + [ic.alpha, ic.beta]
+    qd = ([ic.plunge_dot] if plunge else []) + [ic.alpha_dot, ic.beta_dot]
+    return np.array(q + qd, dtype=float)
 
 
 class AeroelasticSystem:
@@ -87,6 +96,10 @@ class AeroelasticSystem:
         a[n:, n:] = -minv @ m.damping
         b = np.concatenate([np.zeros(n), minv @ m.force])
         return a, b
+
+    def initial_state(self) -> np.ndarray:
+        """[ξ..., ξ'...] of the configuration's ``initial`` section (see :func:`initial_state`)."""
+        return initial_state(self.config, self.n_dof)
 
     def regions(self) -> tuple[int, ...]:
         return (BELOW, INSIDE, ABOVE) if self.config.freeplay.enabled else (LINEAR,)

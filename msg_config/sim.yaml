@@ -59,6 +59,7 @@ flutter_sim:
       speed_cmd: /fin/speed_cmd  # std_msgs/Float64 (subscribed): flight speed [m/s]
       offset_cmd: /fin/offset_cmd  # std_msgs/Float64 (subscribed): actuator offset = centre of the band [rad]
       commands: /fin_controller/commands  # std_msgs/Float64MultiArray (subscribed): ros2_control, data = [offset rad]
+      disturbance: ~/disturbance  # std_msgs/Float64MultiArray (subscribed): [delta alpha_dot, delta beta_dot] rad/s, now
     qos:
       state:
         reliability: best_effort  # best_effort (sensor data) or reliable; state, hinge moment, flight condition
@@ -67,11 +68,12 @@ flutter_sim:
         reliability: reliable  # what the command subscriptions request
         depth: 10
     time:
-      mode: real_time  # real_time | sim_time (publishes /clock) | lockstep (one period per command or ~/step)
+      mode: real_time  # real_time | sim_time (publishes /clock) | lockstep (one period per offset command or ~/step)
       physics_rate: 1000.0  # [Hz] physics ticks (real_time); sim_time steps 1/physics_rate of sim time
       publish_rate: 200.0  # [Hz] state publish rate (every round(physics_rate/publish_rate)-th tick)
       real_time_factor: 1.0  # sim_time: sim seconds per wall second; 0 = as fast as possible
-      lockstep_period: 0.01  # [s] lockstep: sim time per command or ~/step call
+      lockstep_period: 0.01  # [s] lockstep: sim time per offset command or ~/step call
+      lockstep_wait_matching_subscriptions: 0  # lockstep: the t = 0 state goes out once the state topic has this many subscriptions
       overrun_tolerance: 0.5  # [periods] a tick later than (1 + this) periods is an overrun
     diagnostics:
       period: 1.0  # [s] /diagnostics period
@@ -80,6 +82,7 @@ flutter_sim:
     limits:
       max_speed: 3000.0  # [m/s] speed commands above this are refused
       max_offset: 0.1  # [rad] |offset| commands above this are refused
+      max_disturbance: 10.0  # [rad/s] disturbances with a |rate jump| above this are refused
       divergence_bound: 0.35  # [rad] |alpha| or |beta| past this: diverged, state held, diagnostics ERROR
     record:
       enabled: true  # record all published and received topics to bags/<run_name>/ (MCAP)

@@ -1,5 +1,5 @@
-"""Checks on what controllers send (speed, offset, ros2_control arrays) and the throttle of the warnings
-about what was refused. A refused command changes nothing.
+"""Checks on what controllers and operators send (speed, offset, ros2_control arrays, disturbances) and the
+throttle of the warnings about what was refused. A refused command changes nothing.
 """
 
 from __future__ import annotations
@@ -21,10 +21,11 @@ class CommandRejected(ValueError):
 
 @dataclass
 class CommandGate:
-    """Limits for commands [m/s, rad]; updated live from the ``limits.*`` parameters."""
+    """Limits for commands [m/s, rad, rad/s]; updated live from the ``limits.*`` parameters."""
 
     max_speed: float
     max_offset: float
+    max_disturbance: float
 
     def speed(self, value: float) -> float:
         """A flight speed U∞ [m/s]: finite, ≥ 0, ≤ ``max_speed``."""
@@ -52,6 +53,20 @@ class CommandGate:
             raise CommandRejected("commands wrong length",
                                   f"commands array {list(data)!r} has {len(data)} values; expected 1: [offset rad]")
         return self.offset(float(data[0]))
+
+    def disturbance(self, data: Sequence[float]) -> tuple[float, float]:
+        """A disturbance ``[Δα̇, Δβ̇]`` [rad/s]: two finite rate jumps."""
+        if len(data) != 2:
+            raise CommandRejected("disturbance wrong length",
+                                  f"disturbance {list(data)!r} has {len(data)} values; expected 2: "
+                                  "[delta alpha_dot, delta beta_dot] rad/s")
+        alpha_rate, beta_rate = (float(v) for v in data)
+        if not (math.isfinite(alpha_rate) and math.isfinite(beta_rate)):
+            raise CommandRejected("disturbance not finite", f"disturbance {list(data)!r} rad/s is not finite")
+        if max(abs(alpha_rate), abs(beta_rate)) > self.max_disturbance:
+            raise CommandRejected("disturbance beyond limit", f"disturbance {list(data)!r} rad/s is beyond "
+                                  f"limits.max_disturbance = ±{self.max_disturbance} rad/s")
+        return alpha_rate, beta_rate
 
 
 class WarningThrottle:

@@ -55,6 +55,8 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "topics.offset_cmd": _p("/fin/offset_cmd", "actuator offset command topic (std_msgs/Float64, rad)"),
     "topics.commands": _p("/fin_controller/commands",
                           "ros2_control forward_command_controller topic (std_msgs/Float64MultiArray, [offset rad])"),
+    "topics.disturbance": _p("~/disturbance", "disturbance topic (std_msgs/Float64MultiArray, subscribed): "
+                             "[delta alpha_dot, delta beta_dot] rad/s, rate jumps applied at the current sim time"),
     "qos.state.reliability": _p("best_effort", "reliability of the state, hinge moment and flight condition "
                                 "publishers", choices=_RELIABILITY),
     "qos.state.depth": _p(10, "keep-last depth of the state publishers", "messages", 1, 10000),
@@ -62,15 +64,18 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
                                    choices=_RELIABILITY),
     "qos.commands.depth": _p(10, "keep-last depth of the command subscriptions", "messages", 1, 10000),
     "time.mode": _p("real_time", "clock mode: real_time (node clock), sim_time (publishes /clock), lockstep "
-                    "(one control period per command or ~/step call)", choices=TIME_MODES),
+                    "(one control period per offset command or ~/step call)", choices=TIME_MODES),
     "time.physics_rate": _p(1000.0, "physics ticks per second (real_time; the sim-time step is 1/rate)", "Hz",
                             0.0, 20000.0, min_exclusive=True),
     "time.publish_rate": _p(200.0, "state publish rate (at most physics_rate; every k-th tick)", "Hz",
                             0.0, 20000.0, min_exclusive=True),
     "time.real_time_factor": _p(1.0, "sim_time mode: sim seconds per wall second; 0 = as fast as possible", "-",
                                 0.0, 1000.0),
-    "time.lockstep_period": _p(0.01, "lockstep mode: sim time advanced per command or ~/step call", "s",
+    "time.lockstep_period": _p(0.01, "lockstep mode: sim time advanced per offset command or ~/step call", "s",
                                0.0, 10.0, min_exclusive=True),
+    "time.lockstep_wait_matching_subscriptions": _p(
+        0, "lockstep mode: the t = 0 state is published once the state topic has this many matched subscriptions "
+        "(0: as soon as the node is up)", "subscriptions", 0, 1000),
     "time.overrun_tolerance": _p(0.5, "a tick later than (1 + this) periods after the previous one is an overrun",
                                  "periods", 0.0, 100.0, min_exclusive=True),
     "diagnostics.period": _p(1.0, "/diagnostics period", "s", 0.05, 60.0),
@@ -79,6 +84,8 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "limits.max_speed": _p(3000.0, "speed commands above this are refused", "m/s", 0.0, None, live=True),
     "limits.max_offset": _p(0.1, "offset commands with |offset| above this are refused", "rad", 0.0, 0.5,
                             live=True),
+    "limits.max_disturbance": _p(10.0, "disturbance rate jumps with |delta| above this are refused", "rad/s", 0.0,
+                                 None, live=True),
     "limits.divergence_bound": _p(0.35, "|alpha| or |beta| past this is divergence: state held, diagnostics "
                                   "ERROR", "rad", 0.0, None, min_exclusive=True, live=True),
     "record.enabled": _p(True, "record every published and received topic to an MCAP bag"),

@@ -2,7 +2,8 @@
 /clock and state message out, serialized, to the node's publishers.
 
 real_time and sim_time run on a :class:`PacedThread`; lockstep steps only when the node says so
-(a command or a ``~/step`` call). See docs/node.md for the three modes.
+(an offset command or a ``~/step`` call) and publishes a state that changed without a step (start,
+reset, disturbance) at once. See docs/node.md for the three modes.
 """
 
 from __future__ import annotations
@@ -35,7 +36,8 @@ class SimRunner:
         self._lockstep_ns = round(settings["time.lockstep_period"] * 1e9)
         self._publish_every = settings.publish_every if self.mode != "lockstep" else 1
         self._ticks_to_publish = 1  # the state goes out when this reaches 0; a command sets it to 1
-        self.paused = False
+        self._paused = False
+        self._unpublished_change = False  # lockstep: the state changed while paused; published on resume
         self.publishes = 0  #: state publications since start
         period_ns = settings.physics_period_ns
         self.schedule: RealTimeSchedule | SimTimeSchedule | None = None
@@ -65,21 +67,49 @@ class SimRunner:
         """Now on the sim clock: the node clock in real-time mode, else the sim time."""
         return self._now_ns() if self.mode == "real_time" else self.sim.sim_ns
 
+    @property
+    def paused(self) -> bool:
+        return self._paused
+
+    def set_paused(self, paused: bool) -> None:
+        """Stop or resume stepping and publishing; in lockstep a state changed while paused goes out on resume."""
+        self._paused = paused
+        if not paused and self._unpublished_change:
+            self.state_changed()
+
     def publish_next(self) -> None:
-        """Publish the state at the next step (something it shows was changed)."""
+        """Publish the state at the next step: a condition it shows (speed, offset, band) changed.
+
+        In lockstep that is the next offset command's step: a change of conditions does not advance the sim.
+        """
         self._ticks_to_publish = 1
 
     def command_applied(self) -> None:
-        """A controller's command was applied: it shows at the next step; in lockstep that step is now."""
+        """A controller's (offset) command was applied: it shows at the next step; in lockstep that step is now."""
         self._ticks_to_publish = 1
         if self.mode == "lockstep":
             self.lockstep_step()
+
+    def state_changed(self) -> None:
+        """The state changed without a step (reset, disturbance): in lockstep it is published at once, at the
+        current sim time, and waits for its command (on resume, if paused); otherwise the next tick shows it."""
+        if self.mode != "lockstep":
+            self._ticks_to_publish = 1
+        elif self._paused:
+            self._unpublished_change = True
+        else:
+            self._publish_state(self.sim.sim_ns)
+
+    def offer_initial_state(self) -> None:
+        """Lockstep: publish the t = 0 state for the controller to answer, unless a state went out already."""
+        if self.mode == "lockstep" and self.publishes == 0:
+            self.state_changed()
 
     def lockstep_step(self) -> str | None:
         """Lockstep: advance one control period; the reason if it cannot."""
         if self.mode != "lockstep":
             return "~/step is for lockstep mode (time.mode = lockstep)"
-        if self.paused:
+        if self._paused:
             return "paused"
         self._advance(self._lockstep_ns, None)
         return None
@@ -94,7 +124,7 @@ class SimRunner:
     # ---- the thread's ticks ----
     def _real_time_tick(self) -> None:
         now = self._now_ns()
-        if self.paused:
+        if self._paused:
             self.schedule.skip(now)
             return
         self._advance(self.schedule.elapsed(now), now)
@@ -102,12 +132,12 @@ class SimRunner:
     def _sim_time_tick(self) -> None:
         schedule, step_ns = self.schedule, self.schedule.step_ns
         wall = time.monotonic_ns()
-        if self.paused:
+        if self._paused:
             schedule.restart(wall, self.sim.sim_ns)
             return
         if schedule.real_time_factor == 0:
             deadline = wall + schedule.budget_ns
-            while time.monotonic_ns() < deadline and not self.paused:
+            while time.monotonic_ns() < deadline and not self._paused:
                 self._advance(step_ns, None)
             return
         for _ in range(schedule.steps_due(wall, self.sim.sim_ns)):
@@ -123,10 +153,15 @@ class SimRunner:
             self._emit("clock", self._encoder.clock(stamp), stamp)
         self._ticks_to_publish -= 1
         if self._ticks_to_publish <= 0:
-            self._ticks_to_publish = self._publish_every
-            sample = self.sim.sample(stamp)
-            enc = self._encoder
-            self._emit("joint_states", enc.joint_state(sample), stamp)
-            self._emit("hinge_moment", enc.hinge_moment(sample), stamp)
-            self._emit("flight_condition", enc.flight_condition(sample), stamp)
-            self.publishes += 1
+            self._publish_state(stamp)
+
+    def _publish_state(self, stamp: int) -> None:
+        """The three state topics, one stamp; the decimation restarts here."""
+        self._ticks_to_publish = self._publish_every
+        self._unpublished_change = False
+        sample = self.sim.sample(stamp)
+        enc = self._encoder
+        self._emit("joint_states", enc.joint_state(sample), stamp)
+        self._emit("hinge_moment", enc.hinge_moment(sample), stamp)
+        self._emit("flight_condition", enc.flight_condition(sample), stamp)
+        self.publishes += 1

@@ -77,14 +77,14 @@ class FinSimNode(Node):
         self.mode = s["time.mode"]
 
         self.sim = FinSimulation(config, s["flight.speed"], s["limits.divergence_bound"])
-        self.gate = CommandGate(s["limits.max_speed"], s["limits.max_offset"])
+        self.gate = CommandGate(s["limits.max_speed"], s["limits.max_offset"], s["limits.max_disturbance"])
         self.diagnostics = SimDiagnostics(self.get_fully_qualified_name(), self.mode)
         self._throttle = WarningThrottle(1.0)
 
         state_qos = keep_last(s["qos.state.reliability"], s["qos.state.depth"])
         command_qos = keep_last(s["qos.commands.reliability"], s["qos.commands.depth"])
         self._pubs = {
-            "joint_states": self._publisher(JointState, s["topics.joint_states"], state_qos),
+            "joint_states": self._publisher(JointState, s["topics.joint_states"], state_qos, self._on_state_matched),
             "hinge_moment": self._publisher(WrenchStamped, s["topics.hinge_moment"], state_qos),
             "flight_condition": self._publisher(Vector3Stamped, s["topics.flight_condition"], state_qos),
             "diagnostics": self._publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS),
@@ -95,6 +95,7 @@ class FinSimNode(Node):
             self._subscription(Float64, s["topics.speed_cmd"], command_qos, self._on_speed),
             self._subscription(Float64, s["topics.offset_cmd"], command_qos, self._on_offset),
             self._subscription(Float64MultiArray, s["topics.commands"], command_qos, self._on_forward_command),
+            self._subscription(Float64MultiArray, s["topics.disturbance"], command_qos, self._on_disturbance),
         ]
         self.recorder = self._open_recorder(state_qos, command_qos)
         self.runner = SimRunner(self.sim, s, lambda: self.get_clock().now().nanoseconds, self._emit,
@@ -111,15 +112,19 @@ class FinSimNode(Node):
             f"physics {s['time.physics_rate']} Hz, state every {self.runner.publish_every} tick(s), recording: "
             f"{self.recorder.path if self.recorder else 'off'}")
         self.runner.start()
+        self._offer_initial_state(self._pubs["joint_states"].get_subscription_count())
 
     # ---- wiring helpers ----
-    def _publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> Any:
+    def _publisher(self, msg_type: type, topic: str, qos: QoSProfile,
+                   matched: Callable[[Any], None] | None = None) -> Any:
         def incompatible(event: Any) -> None:
             self._incompatible(topic, qos, "subscription", event)
-        return self.create_publisher(msg_type, topic, qos,
-                                     event_callbacks=PublisherEventCallbacks(incompatible_qos=incompatible))
+        callbacks = PublisherEventCallbacks(incompatible_qos=incompatible, matched=matched)
+        return self.create_publisher(msg_type, topic, qos, event_callbacks=callbacks)
 
     def _subscription(self, msg_type: type, topic: str, qos: QoSProfile, callback: Any) -> Any:
+        topic = self.resolve_topic_name(topic)  # ~/disturbance: named in full in warnings and diagnostics
+
         def incompatible(event: Any) -> None:
             self._incompatible(topic, qos, "publisher", event)
         return self.create_subscription(msg_type, topic, callback, qos, raw=True,
@@ -162,19 +167,26 @@ class FinSimNode(Node):
             self.recorder.write(self._subs[sub_index].topic_name, data, self.runner.clock_ns())
         return deserialize_message(data, msg_type)
 
+    # The speed is a condition of the next step (it never advances a lockstep sim); the offset is the
+    # controller's command (in lockstep it advances one period); a disturbance changes the state now.
     def _on_speed(self, data: bytes) -> None:
         msg = self._received(0, data, Float64)
-        self._command(lambda: self.sim.set_speed(self.gate.speed(msg.data)), self._subs[0].topic_name)
+        self._command(lambda: self.sim.set_speed(self.gate.speed(msg.data)), 0, self.runner.publish_next)
 
     def _on_offset(self, data: bytes) -> None:
         msg = self._received(1, data, Float64)
-        self._command(lambda: self.sim.set_offset(self.gate.offset(msg.data)), self._subs[1].topic_name)
+        self._command(lambda: self.sim.set_offset(self.gate.offset(msg.data)), 1, self.runner.command_applied)
 
     def _on_forward_command(self, data: bytes) -> None:
         msg = self._received(2, data, Float64MultiArray)
-        self._command(lambda: self.sim.set_offset(self.gate.forward_command(msg.data)), self._subs[2].topic_name)
+        self._command(lambda: self.sim.set_offset(self.gate.forward_command(msg.data)), 2,
+                      self.runner.command_applied)
 
-    def _command(self, apply: Callable[[], None], topic: str) -> None:
+    def _on_disturbance(self, data: bytes) -> None:
+        msg = self._received(3, data, Float64MultiArray)
+        self._command(lambda: self.sim.disturb(*self.gate.disturbance(msg.data)), 3, self.runner.state_changed)
+
+    def _command(self, apply: Callable[[], None], sub_index: int, then: Callable[[], None]) -> None:
         try:
             apply()
         except CommandRejected as err:
@@ -183,9 +195,17 @@ class FinSimNode(Node):
             held = self._throttle.take(err.kind, time.monotonic())
             if held is not None:
                 more = f" ({held} more like it since the last warning)" if held else ""
-                self.get_logger().warning(f"{topic}: refused: {err}; state unchanged{more}")
+                self.get_logger().warning(f"{self._subs[sub_index].topic_name}: refused: {err}; state unchanged{more}")
             return
-        self.runner.command_applied()
+        then()
+
+    def _on_state_matched(self, event: Any) -> None:
+        self._offer_initial_state(event.current_count)
+
+    def _offer_initial_state(self, matched: int) -> None:
+        """Lockstep: the t = 0 state goes out once ``matched`` reaches time.lockstep_wait_matching_subscriptions."""
+        if matched >= self.settings["time.lockstep_wait_matching_subscriptions"]:
+            self.runner.offer_initial_state()
 
     def _incompatible(self, topic: str, qos: QoSProfile, peer: str, event: Any) -> None:
         policy = policy_name(event.last_policy_kind)
@@ -196,14 +216,14 @@ class FinSimNode(Node):
     # ---- services ----
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.sim.reset()
-        self.runner.publish_next()
+        self.runner.state_changed()
         response.success = True
         response.message = f"model back to its initial conditions at sim time {self.sim.sim_ns * 1e-9:.6f} s"
         self.get_logger().info(response.message)
         return response
 
     def _on_pause(self, request: SetBool.Request, response: SetBool.Response) -> SetBool.Response:
-        self.runner.paused = bool(request.data)
+        self.runner.set_paused(bool(request.data))
         response.success = True
         response.message = "paused" if self.runner.paused else "running"
         return response
@@ -240,6 +260,8 @@ class FinSimNode(Node):
                 self.gate.max_speed = p.value
             elif p.name == "limits.max_offset":
                 self.gate.max_offset = p.value
+            elif p.name == "limits.max_disturbance":
+                self.gate.max_disturbance = p.value
             elif p.name == "limits.divergence_bound":
                 self.sim.set_divergence_bound(p.value)
         self.runner.publish_next()

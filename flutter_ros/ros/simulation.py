@@ -1,5 +1,5 @@
 """The fin model in SI units for the node: the exact stepper driven in nanoseconds of sim time, commands
-in m/s and rad, outputs in rad, rad/s and N·m, and the divergence hold.
+in m/s and rad, disturbances in rad/s, outputs in rad, rad/s and N·m, and the divergence hold.
 
 Thread-safe: the node's stepping thread and its executor (commands, parameters, services) share it.
 """
@@ -12,7 +12,7 @@ from typing import NamedTuple
 from flutter_ros.config import FinConfig, ReferenceScales
 from flutter_ros.stepper import ExactStepper
 
-__all__ = ["FinSample", "FinSimulation"]
+__all__ = ["FinSample", "FinSimulation", "support_moments"]
 
 
 class FinSample(NamedTuple):
@@ -23,11 +23,31 @@ class FinSample(NamedTuple):
     beta: float  #: fin rotation β relative to the body [rad], positive leading edge up
     alpha_rate: float  #: dα/dt [rad/s]
     beta_rate: float  #: dβ/dt [rad/s]
-    hinge_moment: float  #: structural moment through the actuator (freeplay spring) [N·m]
-    pitch_moment: float  #: structural pitch-support moment K_α α [N·m]
+    hinge_moment: float  #: moment of the fin's root spring, through the actuator [N·m] (:func:`support_moments`)
+    pitch_moment: float  #: moment of the pitch support [N·m] (:func:`support_moments`)
     speed: float  #: flight speed U∞ [m/s]
     speed_nd: float  #: non-dimensional speed V = U∞/(ω0 L)
     offset: float  #: actuator offset, the centre of the freeplay band [rad]
+
+
+def support_moments(stepper: ExactStepper) -> tuple[float, float]:
+    """The structural moments (α, β) of the supports, in units of m0 L³ ω0², each DOF's own spring.
+
+    The DOF that carries the freeplay (``freeplay.dof``) has the piecewise-linear spring with its dead band
+    (:class:`~flutter_ros.freeplay.PiecewiseLinearSpring`, in the stepper's current region); the other has
+    its linear support K̂_ii ξ_i (eq. 25). With the paper's β freeplay: (K̂_α α, M̂_h of the band).
+    """
+    system = stepper.system
+    x = stepper.state
+    freeplay_dof = system.nonlinear_dof if stepper.config.freeplay.enabled else None
+    moments = []
+    for name in ("alpha", "beta"):
+        i = system.mode_names.index(name)
+        if i == freeplay_dof:
+            moments.append(float(stepper.spring.moment(x[i], stepper.region)))
+        else:
+            moments.append(float(system.support[i, i] * x[i]))
+    return moments[0], moments[1]
 
 
 class FinSimulation:
@@ -70,6 +90,15 @@ class FinSimulation:
     def set_divergence_bound(self, bound: float) -> None:
         with self._lock:
             self._stepper.divergence_bound = bound
+
+    def disturb(self, alpha_rate: float, beta_rate: float) -> None:
+        """Add Δα̇, Δβ̇ [rad/s] to the rates at the current sim time (what an impulse leaves); positions unchanged."""
+        with self._lock:
+            st = self._stepper
+            x = st.state
+            x[self._index[2]] += alpha_rate / self._omega0
+            x[self._index[3]] += beta_rate / self._omega0
+            st.set_state(x)
 
     def reset(self) -> None:
         """The model back to its initial conditions; sim time goes on (stamps never go back)."""
@@ -122,5 +151,6 @@ class FinSimulation:
             alpha, beta, alpha_dot, beta_dot = (float(x[i]) for i in self._index)
             w0, m = self._omega0, self._moment_scale
             v = st.speed
-            return FinSample(stamp_ns, alpha, beta, alpha_dot * w0, beta_dot * w0, st.hinge_moment() * m,
-                             st.pitch_moment() * m, self.scales.speed_to_si(v), v, st.offset)
+            pitch_moment, hinge_moment = support_moments(st)
+            return FinSample(stamp_ns, alpha, beta, alpha_dot * w0, beta_dot * w0, hinge_moment * m,
+                             pitch_moment * m, self.scales.speed_to_si(v), v, st.offset)

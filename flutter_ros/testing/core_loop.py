@@ -1,7 +1,8 @@
 """Closed loop on the physics core directly (no ROS): the same laws, profiles, link and response record.
 
 Fast and exact, for designing a law and for tests that need no middleware. One control period per
-step: the law sees the state at t_k, its command (through the link) acts over [t_k, t_k + period].
+step: the law sees the state at t_k, its command (through the link) acts over [t_k, t_k + period]. A
+kick at t_k is in the state at t_k (the law sees it), as in the lockstep run over ROS.
 """
 
 from __future__ import annotations
@@ -12,9 +13,10 @@ import numpy as np
 
 from flutter_ros.config import FinConfig
 from flutter_ros.controllers.laws import FinMeasurement
+from flutter_ros.ros.simulation import support_moments
 from flutter_ros.stepper import ExactStepper
 from flutter_ros.testing.link import CommandLink
-from flutter_ros.testing.profiles import BetaKick, Disturbance, PitchImpulse, Profile
+from flutter_ros.testing.profiles import Disturbance, Profile, initial_kick, rate_jumps
 from flutter_ros.testing.response import ClosedLoopResponse
 
 __all__ = ["run_core_loop"]
@@ -50,7 +52,7 @@ def run_core_loop(
     offset : Profile or float, optional
         Offset [rad] when ``law`` is None, or added to the law's output.
     disturbances : sequence
-        :class:`BetaKick` (initial β) and :class:`PitchImpulse` (Δα̇ at a time).
+        :class:`BetaKick` (β(0), or a β̇ jump at any time) and :class:`PitchImpulse` (an α̇ jump at any time).
     delay, drop_rate, seed
         Injected command delay [s] and drop share (:class:`CommandLink`).
     """
@@ -65,37 +67,47 @@ def run_core_loop(
     n_dof = stepper.system.n_dof
     ia, ib = names.index("alpha"), names.index("beta")
     x0 = stepper.state
-    impulses = sorted((d for d in disturbances if isinstance(d, PitchImpulse)), key=lambda d: d.at)
-    for d in disturbances:
-        if isinstance(d, BetaKick):
-            x0[ib] = d.beta
+    beta0, alpha_rate0, beta_rate0 = initial_kick(disturbances)
+    if beta0 is not None:
+        x0[ib] = beta0
+    x0[n_dof + ia] += alpha_rate0 / w0
+    x0[n_dof + ib] += beta_rate0 / w0
     stepper.set_state(x0, 0.0)
+    jumps = rate_jumps(disturbances)
     link = CommandLink(delay, drop_rate, initial=offset_p(0.0), seed=seed)
     n = int(round(duration / period))
     out = np.empty((n + 1, 8))
 
-    def sample(k: int, t: float, u: float) -> None:
+    def kick(t: float) -> None:
+        while jumps and jumps[0].at <= t + 1e-12:
+            jump = jumps.pop(0)
+            x = stepper.state
+            x[n_dof + ia] += jump.alpha_rate / w0
+            x[n_dof + ib] += jump.beta_rate / w0
+            stepper.set_state(x)
+
+    def measure(t: float) -> FinMeasurement:
         x = stepper.state
-        out[k] = (t, x[ia], x[ib], x[n_dof + ia] * w0, x[n_dof + ib] * w0, stepper.hinge_moment() * moment, u,
-                  scales.speed_to_si(stepper.speed))
+        return FinMeasurement(t, x[ia], x[ib], x[n_dof + ia] * w0, x[n_dof + ib] * w0,
+                              support_moments(stepper)[1] * moment)
+
+    def sample(k: int, t: float, u: float) -> None:
+        m = measure(t)
+        out[k] = (t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment, u, scales.speed_to_si(stepper.speed))
 
     sample(0, 0.0, link.output(0.0))
     for k in range(n):
         t = k * period
-        while impulses and impulses[0].at <= t + 1e-12:
-            x = stepper.state
-            x[n_dof + ia] += impulses.pop(0).alpha_rate / w0
-            stepper.set_state(x)
         if law is not None:
-            x = stepper.state
-            m = FinMeasurement(t, x[ia], x[ib], x[n_dof + ia] * w0, x[n_dof + ib] * w0, stepper.hinge_moment() * moment)
-            link.send(t, law(m) + (offset_p(t) if offset is not None else 0.0))
+            link.send(t, law(measure(t)) + (offset_p(t) if offset is not None else 0.0))
         else:
             link.send(t, offset_p(t))
         u = link.output(t)
         stepper.set_speed(scales.speed_from_si(speed_p(t)))
         stepper.set_offset(u)
         stepper.step(period * w0)
-        sample(k + 1, (k + 1) * period, u)
+        t_next = (k + 1) * period
+        kick(t_next)
+        sample(k + 1, t_next, u)
     cols = out.T
     return ClosedLoopResponse(*cols, commands_sent=link.sent, commands_dropped=link.dropped)

@@ -5,7 +5,10 @@ Every controller command reaches the fin through the harness, which applies the 
 (delay, drops) in sim time: a callable law is called by the harness; a node or a process publishes on
 ``/fin/offset_cmd`` as usual and the harness relays to the sim's own input topic. In lockstep mode each
 relayed command advances the sim by one period (``time.lockstep_period``), so the loop is
-deterministic; a dropped command still steps the sim, with the held offset.
+deterministic; a dropped command still steps the sim, with the held offset. The sim starts last and
+publishes its t = 0 state once the harness (and the controller) subscribe: that state starts the loop.
+Kicks after t = 0 go to the sim's disturbance topic at the state of their time; in lockstep the sim
+answers with the kicked state at that same time, which is the one the controller answers.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,13 +35,13 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
-from std_srvs.srv import SetBool, Trigger
+from std_msgs.msg import Float64, Float64MultiArray
+from std_srvs.srv import SetBool
 
-from flutter_ros.config import DEFAULT_NODE_NAME
+from flutter_ros.config import DEFAULT_NODE_NAME, FinConfig
 from flutter_ros.controllers.node import measurement_from_joint_state
 from flutter_ros.testing.link import CommandLink
-from flutter_ros.testing.profiles import BetaKick, Disturbance, PitchImpulse, Profile
+from flutter_ros.testing.profiles import Disturbance, Profile, RateJump, initial_kick, rate_jumps
 from flutter_ros.testing.response import ClosedLoopResponse
 
 __all__ = ["ClosedLoopError", "ExternalController", "FinSim", "NodeController", "SimOptions"]
@@ -48,6 +52,12 @@ CONTROLLER_TOPIC = "/fin/offset_cmd"
 FIN_INPUT_TOPIC = "/fin/offset_cmd_relayed"
 STATE_TOPIC = "/fin/joint_states"
 FLIGHT_TOPIC = "/fin/flight_condition"
+#: The sim's disturbance input (its ``topics.disturbance`` default, ``~/disturbance``).
+DISTURBANCE_TOPIC = f"/{DEFAULT_NODE_NAME}/disturbance"
+#: Keep-last depth of the state topics between sim and harness, writer and reader. Lockstep has one state
+#: in flight; a free-running sim-time sim gets this far (10 s at 1 kHz) ahead of a harness slowed by a
+#: loaded machine before a reliable keep-last writer overwrites states the harness has not taken.
+STATE_DEPTH = 10_000
 
 Mode = Literal["lockstep", "sim_time"]
 Launch = Literal["in_process", "executable"]
@@ -91,8 +101,8 @@ class SimOptions:
 class ExternalController:
     """A controller in its own OS process that only speaks the topics (any language).
 
-    It must subscribe ``/fin/joint_states`` (JointState, best effort or reliable) and publish
-    ``std_msgs/Float64`` on ``/fin/offset_cmd``, one command per state. ``ROS_DOMAIN_ID`` and
+    It must subscribe ``/fin/joint_states`` (JointState; reliable, as lockstep cannot lose a state) and
+    publish ``std_msgs/Float64`` on ``/fin/offset_cmd``, one command per state. ``ROS_DOMAIN_ID`` and
     ``ROS_AUTOMATIC_DISCOVERY_RANGE`` are passed in its environment.
     """
 
@@ -152,49 +162,55 @@ class FinSim:
         offset : Profile or float, optional
             Offset [rad] with no controller, or added to a callable law's output.
         disturbances : sequence
-            :class:`BetaKick` (initial β) and :class:`PitchImpulse` at t = 0 (initial α̇); the node has
-            no interface for a mid-run impulse, so ``PitchImpulse.at`` must be 0.
+            :class:`BetaKick` and :class:`PitchImpulse`: at t = 0 they set the initial conditions, later
+            they go to the sim's disturbance topic at the state of their time (exact in lockstep; in
+            sim-time mode when the harness sees that state).
         delay, drop_rate, seed
             Injected between controller and fin (:class:`CommandLink`), in sim time.
         """
         opts = options or self.options
         self._runs += 1
         run_name = f"run{self._runs}"
-        params = self._sim_parameters(opts, speed, offset, disturbances, run_name)
+        relayed = isinstance(controller, (NodeController, ExternalController))
+        params = self._sim_parameters(opts, speed, offset, disturbances, run_name, state_readers=2 if relayed else 1)
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=self.domain_id)
         executor = SingleThreadedExecutor(context=ctx)
         process: subprocess.Popen[bytes] | None = None
+        ext: subprocess.Popen[bytes] | None = None
         sim_node = None
         controller_node: Node | None = None
         loop: _Loop | None = None
         try:
-            if opts.launch == "in_process":
-                from flutter_ros.ros.sim_node import FinSimNode
-
-                overrides = [Parameter(k, value=v) for k, v in params.items()]
-                sim_node = FinSimNode(context=ctx, parameter_overrides=overrides)
-                executor.add_node(sim_node)
-            else:
-                process = self._spawn(sim_command() + ["--ros-args", "--log-level", "warn"]
-                                      + [a for k, v in params.items() for a in ("-p", f"{k}:={_ros_arg(v)}")])
-            loop = _Loop(ctx, opts, controller, speed, offset, delay, drop_rate, seed, duration)
+            loop = _Loop(ctx, opts, controller, speed, offset, rate_jumps(disturbances), delay, drop_rate, seed,
+                         duration)
             executor.add_node(loop.node)
-            controller_node = controller.make(ctx) if isinstance(controller, NodeController) else None
-            if controller_node is not None:
-                executor.add_node(controller_node)
             spinner = threading.Thread(target=_spin, args=(executor, loop), daemon=True)
             spinner.start()
-            ext = None
-            if isinstance(controller, ExternalController):
-                ext = self._spawn(list(controller.argv), controller.env)
             try:
-                loop.wait_ready(self.timeout, process, needs_controller=loop.law is None and controller is not None)
+                # the controller first and the sim last, so the sim's t = 0 state finds everyone subscribed
+                if isinstance(controller, NodeController):
+                    controller_node = controller.make(ctx)
+                    executor.add_node(controller_node)
+                elif isinstance(controller, ExternalController):
+                    ext = self._spawn(list(controller.argv), controller.env)
+                if relayed:
+                    loop.wait_for_controller(self.timeout, ext)
+                if opts.launch == "in_process":
+                    from flutter_ros.ros.sim_node import FinSimNode
+
+                    overrides = [Parameter(k, value=v) for k, v in params.items()]
+                    sim_node = FinSimNode(context=ctx, parameter_overrides=overrides)
+                    executor.add_node(sim_node)
+                else:
+                    process = self._spawn(sim_command() + ["--ros-args", "--log-level", "warn"]
+                                          + [a for k, v in params.items() for a in ("-p", f"{k}:={_ros_arg(v)}")])
+                loop.wait_ready(self.timeout, process)
                 loop.start()
                 loop.wait_done(self.timeout, process, ext)
             finally:
                 loop.stop()
-                spinner.join(timeout=5.0)
+                spinner.join()  # nothing is destroyed while it spins (rclpy fails on that)
                 if ext is not None:
                     _stop_process(ext)
         finally:
@@ -217,16 +233,18 @@ class FinSim:
 
     # ---- helpers ----
     def _sim_parameters(self, opts: SimOptions, speed: Profile | float, offset: Profile | float | None,
-                        disturbances: Sequence[Disturbance], run_name: str) -> dict[str, Any]:
+                        disturbances: Sequence[Disturbance], run_name: str, state_readers: int) -> dict[str, Any]:
         speed_p = speed if isinstance(speed, Profile) else Profile.hold(speed)
         offset0 = offset(0.0) if isinstance(offset, Profile) else float(offset or 0.0)
         params: dict[str, Any] = {
             "time.mode": opts.mode,
             "time.lockstep_period": opts.period,
+            "time.lockstep_wait_matching_subscriptions": state_readers,
             "time.physics_rate": 1.0 / opts.period,
             "time.publish_rate": 1.0 / opts.period,
             "time.real_time_factor": opts.real_time_factor,
             "qos.state.reliability": "reliable",
+            "qos.state.depth": STATE_DEPTH,
             "topics.offset_cmd": FIN_INPUT_TOPIC,
             "flight.speed": float(speed_p(0.0)),
             "freeplay.offset": offset0,
@@ -234,16 +252,16 @@ class FinSim:
             "record.folder": str(self.bag_folder),
             "record.run_name": run_name,
         }
-        omega0 = float(opts.parameters.get("reference.omega0", 10.0))
-        for d in disturbances:
-            if isinstance(d, BetaKick):
-                params["initial.beta"] = float(d.beta)
-            elif isinstance(d, PitchImpulse):
-                if d.at != 0.0:
-                    raise ValueError("the sim node has no mid-run disturbance input: PitchImpulse.at must be 0 "
-                                     "(use run_core_loop for impulses later in a run)")
-                params["initial.alpha_dot"] = float(d.alpha_rate) / omega0  # rad per unit ω0 t
         params.update(opts.parameters)
+        beta0, alpha_rate0, beta_rate0 = initial_kick(disturbances)
+        if beta0 is not None:
+            params["initial.beta"] = float(beta0)
+        if alpha_rate0 or beta_rate0:
+            # kicks at t = 0 add to the configured initial rates, which are in rad per unit ω0 t
+            value = {**FinConfig().to_flat_dict(), **params}
+            omega0 = float(value["reference.omega0"])
+            params["initial.alpha_dot"] = float(value["initial.alpha_dot"]) + alpha_rate0 / omega0
+            params["initial.beta_dot"] = float(value["initial.beta_dot"]) + beta_rate0 / omega0
         return params
 
     def _spawn(self, argv: list[str], env: Mapping[str, str] | None = None) -> subprocess.Popen[bytes]:
@@ -277,25 +295,35 @@ def _stop_process(p: subprocess.Popen[bytes]) -> None:
 
 
 class _Loop:
-    """The harness node: collects states, calls or relays the controller, drives speed and lockstep."""
+    """The harness node: collects states, calls or relays the controller, sends kicks, drives the speed.
+
+    In lockstep every state gets exactly one command. A relayed controller's commands are paired with
+    the states in order (the n-th command answers the n-th state); the answer to a state that a kick
+    superseded (the sim republishes the kicked state at the same time) is dropped, so the controller's
+    command that steps the sim is its answer to the kicked state.
+    """
 
     def __init__(self, ctx: rclpy.Context, opts: SimOptions, controller: Controller, speed: Profile | float,
-                 offset: Profile | float | None, delay: float, drop_rate: float, seed: int, duration: float) -> None:
+                 offset: Profile | float | None, jumps: list[RateJump], delay: float, drop_rate: float, seed: int,
+                 duration: float) -> None:
         self.opts = opts
+        self.lockstep = opts.mode == "lockstep"
         self.controller = controller
-        self.law = None if isinstance(controller, (NodeController, ExternalController)) else controller
+        self.relayed = isinstance(controller, (NodeController, ExternalController))
+        self.law = None if self.relayed else controller
         self.speed = speed if isinstance(speed, Profile) else Profile.hold(speed)
         self.offset = offset if isinstance(offset, Profile) else None if offset is None else Profile.hold(offset)
+        self.jumps = deque(jumps)
         self.duration = duration
         self.link = CommandLink(delay, drop_rate, initial=self.offset(0.0) if self.offset else 0.0, seed=seed)
         self.node = Node("flutter_ros_harness", context=ctx)
-        reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+        reliable = QoSProfile(depth=STATE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self.node.create_subscription(JointState, STATE_TOPIC, self._on_state, reliable)
         self.node.create_subscription(Vector3Stamped, FLIGHT_TOPIC, self._on_flight, reliable)
         self.pub = self.node.create_publisher(Float64, FIN_INPUT_TOPIC, 10)
-        if self.law is None and controller is not None:
-            self.relay = self.node.create_subscription(Float64, CONTROLLER_TOPIC, self._on_controller, 10)
-        self.step = self.node.create_client(Trigger, f"/{DEFAULT_NODE_NAME}/step")
+        self.kicks = self.node.create_publisher(Float64MultiArray, DISTURBANCE_TOPIC, 10) if jumps else None
+        self.relay = (self.node.create_subscription(Float64, CONTROLLER_TOPIC, self._on_controller, 10)
+                      if self.relayed else None)
         self.pause = self.node.create_client(SetBool, f"/{DEFAULT_NODE_NAME}/pause")
         self.params = self.node.create_client(SetParameters, f"/{DEFAULT_NODE_NAME}/set_parameters")
         self.rows: list[tuple[float, ...]] = []
@@ -303,37 +331,56 @@ class _Loop:
         self.t_now = 0.0
         self.current_speed = float(self.speed(0.0))
         self.finished = threading.Event()
-        self.last_state_wall = self._kicked = time.monotonic()
+        self.last_state_wall = time.monotonic()
         self._out = Float64()
+        # one lock for the callbacks (executor thread) and start() (caller's thread)
         self._lock = threading.Lock()
+        self._started = False
+        self._early: list[JointState] = []  # states that came before start(): handled by start()
+        self._states: deque[tuple[float, bool]] = deque()  # relayed lockstep: (t, superseded) awaiting answers
+        self._answers: deque[float] = deque()  # relayed lockstep: commands awaiting their state
+        self._final_stamp: int | None = None  # the state at the end: done once its flight condition is in too
 
     # ---- set-up ----
-    def wait_ready(self, timeout: float, process: subprocess.Popen[bytes] | None, needs_controller: bool) -> None:
-        deadline = time.monotonic() + timeout
+    def wait_for_controller(self, timeout: float, ext: subprocess.Popen[bytes] | None) -> None:
+        """Until the controller's command publisher reaches the relay and its state subscription is on the graph."""
         node = self.node
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            _check_alive(ext, "controller")
+            if self.relay.get_publisher_count() >= 1 and node.count_subscribers(STATE_TOPIC) >= 2:
+                return
+            time.sleep(0.02)
+        raise ClosedLoopError(f"the controller did not come up within {timeout} s on ROS_DOMAIN_ID "
+                              f"{os.environ.get('ROS_DOMAIN_ID')}: publishers on {CONTROLLER_TOPIC}: "
+                              f"{self.relay.get_publisher_count()}, subscriptions on {STATE_TOPIC} (with the "
+                              f"harness's): {node.count_subscribers(STATE_TOPIC)}")
+
+    def wait_ready(self, timeout: float, process: subprocess.Popen[bytes] | None) -> None:
+        """Until the sim's inputs have matched the harness's writers (so no command or kick is lost)."""
+        deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             _check_alive(process, "sim")
-            ready = (self.pub.get_subscription_count() >= 1 and node.count_publishers(STATE_TOPIC) >= 1
-                     and node.count_publishers(FLIGHT_TOPIC) >= 1 and self.step.service_is_ready()
-                     and self.params.service_is_ready())
-            if needs_controller:
-                ready = (ready and node.count_publishers(CONTROLLER_TOPIC) >= 1
-                         and node.count_subscribers(STATE_TOPIC) >= 2)
-            if ready:
-                time.sleep(0.2)  # let the matched readers and writers finish their handshake
+            if (self.pub.get_subscription_count() >= 1 and self.params.service_is_ready()
+                    and (self.kicks is None or self.kicks.get_subscription_count() >= 1)
+                    and (self.lockstep or self.pause.service_is_ready())):
                 return
             time.sleep(0.02)
         raise ClosedLoopError(f"no discovery within {timeout} s on ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID')}: "
-                              f"sim input subscribers {self.pub.get_subscription_count()}, state publishers "
-                              f"{node.count_publishers(STATE_TOPIC)}, controller publishers "
-                              f"{node.count_publishers(CONTROLLER_TOPIC)}")
+                              f"sim input subscriptions {self.pub.get_subscription_count()}, state publishers "
+                              f"{self.node.count_publishers(STATE_TOPIC)}, parameter service "
+                              f"{self.params.service_is_ready()}")
 
     def start(self) -> None:
-        self.last_state_wall = self._kicked = time.monotonic()
-        if self.opts.mode == "lockstep":
-            self.step.call_async(Trigger.Request())  # the first state; every later step is a command
-        elif self.law is None and self.controller is None and self.offset is not None:
-            self._command(0.0, self.offset(0.0))
+        with self._lock:
+            self._started = True
+            self.last_state_wall = time.monotonic()
+            if not self.lockstep and self.law is None and self.controller is None and self.offset is not None:
+                self._command(0.0, self.offset(0.0))
+            for msg in self._early:
+                self._handle_state(msg)
+            self._early.clear()
+            self._pair()
 
     def wait_done(self, timeout: float, process: subprocess.Popen[bytes] | None,
                   ext: subprocess.Popen[bytes] | None) -> None:
@@ -341,48 +388,104 @@ class _Loop:
         while not self.finished.wait(0.1):
             _check_alive(process, "sim")
             _check_alive(ext, "controller")
-            if (self.opts.mode == "lockstep" and self.law is None and self.controller is not None
-                    and self.link.sent == 0 and time.monotonic() - self._kicked > 1.0):
-                # the controller missed the first state (its reader matched the sim's writer late): once more
-                self._kicked = time.monotonic()
-                self.step.call_async(Trigger.Request())
             if time.monotonic() - self.last_state_wall > stall:
-                raise ClosedLoopError(f"the loop stalled: no state for {stall} s at sim time {self.t_now:.4f} s "
-                                      "(in lockstep, a controller must publish one command per state)")
+                first = "no state" if not self.rows else f"no state after sim time {self.t_now:.4f} s"
+                raise ClosedLoopError(f"the loop stalled: {first} for {stall} s (in lockstep, the sim publishes "
+                                      "its t = 0 state once the harness and the controller subscribe, and a "
+                                      "controller must answer every state with one command)")
 
     def stop(self) -> None:
         self.finished.set()
 
     # ---- callbacks (executor thread) ----
     def _on_state(self, msg: JointState) -> None:
-        if self.finished.is_set():
-            return
+        with self._lock:
+            if self._final_stamp is not None:
+                return
+            if not self._started:
+                self._early.append(msg)
+                return
+            self._handle_state(msg)
+
+    def _handle_state(self, msg: JointState) -> None:
         self.last_state_wall = time.monotonic()
         m = measurement_from_joint_state(msg)
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        row = (m.t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment, stamp)
+        if self.rows and self.rows[-1][6] == stamp:
+            self.rows[-1] = row  # the kicked state replaces the one it superseded, at the same sim time
+        else:
+            self.rows.append(row)
         self.t_now = m.t
-        self.rows.append((m.t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment,
-                          msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec))
-        if m.t >= self.duration - 1e-9:
+        kicked = self._kick(m.t)
+        superseded = kicked and self.lockstep  # the sim answers a kick with the kicked state at this time
+        if m.t >= self.duration - 1e-9 and not superseded:
             if self.opts.mode == "sim_time":
                 self.pause.call_async(SetBool.Request(data=True))
-            self.finished.set()
+            self._final_stamp = stamp
+            self._finish_if_complete()
             return
-        if self.law is not None:
+        if self.relayed:
+            if self.lockstep:
+                self._states.append((m.t, superseded))
+                self._pair()
+        elif superseded:
+            return
+        elif self.law is not None:
             u = float(self.law(m)) + (self.offset(m.t) if self.offset is not None else 0.0)
             self._command(m.t, u)
-        elif self.controller is None and self.opts.mode == "lockstep":
+        elif self.lockstep:
             self._command(m.t, self.offset(m.t) if self.offset is not None else 0.0)
 
+    def _kick(self, t: float) -> bool:
+        """Send the kicks due by sim time ``t`` [s] (summed) to the sim; whether there were any."""
+        alpha_rate = beta_rate = 0.0
+        due = False
+        while self.jumps and self.jumps[0].at <= t + 1e-9:
+            jump = self.jumps.popleft()
+            alpha_rate += jump.alpha_rate
+            beta_rate += jump.beta_rate
+            due = True
+        if due:
+            self.kicks.publish(Float64MultiArray(data=[alpha_rate, beta_rate]))
+        return due
+
     def _on_controller(self, msg: Float64) -> None:
-        if not self.finished.is_set():
-            self._command(self.t_now, msg.data)
+        with self._lock:
+            if self._final_stamp is not None:
+                return
+            if self.lockstep:
+                self._answers.append(msg.data)
+                if self._started:
+                    self._pair()
+            elif self._started:
+                self._command(self.t_now, msg.data)
+
+    def _pair(self) -> None:
+        """Relayed lockstep: the n-th command answers the n-th state; a superseded state's answer is dropped."""
+        while self._states and self._answers:
+            t, superseded = self._states.popleft()
+            u = self._answers.popleft()
+            if not superseded:
+                self._command(t, u)
 
     def _on_flight(self, msg: Vector3Stamped) -> None:
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        self.flight[ns] = (msg.vector.x, msg.vector.z)
+        with self._lock:
+            self.flight[ns] = (msg.vector.x, msg.vector.z)
+            self._finish_if_complete()
+
+    def _finish_if_complete(self) -> None:
+        """Done when the last state and its flight condition (speed, offset) are both in."""
+        if self._final_stamp is not None and self._final_stamp in self.flight:
+            self.finished.set()
 
     def _command(self, t: float, u: float) -> None:
-        """Through the link to the fin; a speed change first goes to the ``flight.speed`` parameter."""
+        """Through the link to the fin; a speed change first goes to the ``flight.speed`` parameter.
+
+        The parameter service answers once the speed is set, so the command that steps the sim is sent
+        after it; a speed command on its topic has no answer, and nothing orders it with the offset's.
+        """
         self.link.send(t, u)
         self._out.data = self.link.output(t)
         target = float(self.speed(t))
@@ -414,4 +517,3 @@ def _check_alive(p: subprocess.Popen[bytes] | None, what: str) -> None:
     if p is not None and p.poll() is not None:
         err = p.stderr.read().decode(errors="replace")[-2000:] if p.stderr else ""
         raise ClosedLoopError(f"the {what} process exited with code {p.returncode}:\n{err}")
-

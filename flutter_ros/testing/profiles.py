@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import bisect
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
-__all__ = ["Profile", "BetaKick", "PitchImpulse", "Disturbance"]
+__all__ = ["BetaKick", "Disturbance", "PitchImpulse", "Profile", "RateJump", "initial_kick", "rate_jumps"]
 
 
 @dataclass(frozen=True)
@@ -71,22 +73,79 @@ class Profile:
         return sorted({p[0] for p in self.points})
 
 
+def _check_time(what: str, at: float) -> None:
+    if not (math.isfinite(at) and at >= 0.0):
+        raise ValueError(f"{what}: at must be a finite sim time >= 0 s, got {at!r}")
+
+
 @dataclass(frozen=True)
 class BetaKick:
-    """An initial fin deflection β(0) [rad] (the paper's Table 1 case is 0.1° = δ)."""
+    """A kick of the fin: the initial deflection β(0) = ``beta`` [rad] and/or a jump of dβ/dt by
+    ``beta_rate`` [rad/s] at sim time ``at`` [s] (the paper's Table 1 case is β(0) = 0.1° = δ).
 
-    beta: float
+    A deflection can only be an initial condition (``at = 0``): a finite moment changes the rate, not the
+    angle, at an instant, so a kick later in the run is a rate jump (what an impulsive hinge moment leaves).
+    ``beta = None`` keeps the configured β(0).
+    """
+
+    beta: float | None = None
+    beta_rate: float = 0.0
+    at: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check_time("BetaKick", self.at)
+        if self.at > 0.0 and self.beta is not None:
+            raise ValueError(f"BetaKick at {self.at} s: a deflection is an initial condition (at = 0); "
+                             "mid-run, kick the rate (beta_rate)")
 
 
 @dataclass(frozen=True)
 class PitchImpulse:
     """A gust-like pitch impulse: dα/dt jumps by ``alpha_rate`` [rad/s] at sim time ``at`` [s].
 
-    An impulsive pitch moment ∫M dt = J_α Δα̇ changes the pitch rate and nothing else.
+    The state a short gust leaves behind: the angles are unchanged and the pitch rate has jumped.
     """
 
     at: float
     alpha_rate: float
 
+    def __post_init__(self) -> None:
+        _check_time("PitchImpulse", self.at)
+
 
 Disturbance = BetaKick | PitchImpulse
+
+
+class RateJump(NamedTuple):
+    """Δα̇, Δβ̇ [rad/s] at sim time ``at`` [s]: what the sim's disturbance input takes."""
+
+    at: float
+    alpha_rate: float
+    beta_rate: float
+
+
+def initial_kick(disturbances: Sequence[Disturbance]) -> tuple[float | None, float, float]:
+    """What the kicks at t = 0 do to the initial conditions: (β(0) [rad] or None, Δα̇(0), Δβ̇(0) [rad/s])."""
+    beta0, alpha_rate, beta_rate = None, 0.0, 0.0
+    for d in disturbances:
+        if d.at == 0.0:
+            if isinstance(d, BetaKick):
+                beta0 = d.beta if d.beta is not None else beta0
+                beta_rate += d.beta_rate
+            else:
+                alpha_rate += d.alpha_rate
+    return beta0, alpha_rate, beta_rate
+
+
+def rate_jumps(disturbances: Sequence[Disturbance]) -> list[RateJump]:
+    """The kicks after t = 0 as rate jumps, in time order (simultaneous ones summed)."""
+    jumps: dict[float, tuple[float, float]] = {}
+    for d in disturbances:
+        if d.at > 0.0:
+            da, db = jumps.get(d.at, (0.0, 0.0))
+            if isinstance(d, BetaKick):
+                db += d.beta_rate
+            else:
+                da += d.alpha_rate
+            jumps[d.at] = (da, db)
+    return [RateJump(at, da, db) for at, (da, db) in sorted(jumps.items())]

@@ -77,6 +77,24 @@ def test_beta_kick_sets_the_initial_fin_angle():
     assert r.beta[0] == 3 * DELTA
 
 
+def test_a_mid_run_kick_jumps_the_rate_at_its_own_state():
+    """A kick at t is in the state at t (as the lockstep run over ROS has it): the rate jumps, the angles not."""
+    calm = run_core_loop(None, speed=QUIET_SPEED, duration=0.1)
+    r = run_core_loop(None, speed=QUIET_SPEED, duration=0.1,
+                      disturbances=[BetaKick(beta_rate=0.05, at=0.05), PitchImpulse(0.05, 0.01)])
+    k = 50
+    assert (r.beta[: k + 1] == calm.beta[: k + 1]).all() and (r.beta_rate[:k] == calm.beta_rate[:k]).all()
+    assert r.beta_rate[k] - calm.beta_rate[k] == pytest.approx(0.05, rel=1e-9)
+    assert r.alpha_rate[k] - calm.alpha_rate[k] == pytest.approx(0.01, rel=1e-9)
+
+
+def test_a_deflection_is_only_an_initial_condition():
+    with pytest.raises(ValueError, match="initial condition"):
+        BetaKick(DELTA, at=1.0)
+    with pytest.raises(ValueError, match="at must be"):
+        PitchImpulse(-1.0, 0.01)
+
+
 def test_profiles():
     ramp = Profile.ramp_up_down(50.0, 200.0, start=1.0, ramp=2.0, dwell=1.0)
     assert [ramp(t) for t in (0.0, 2.0, 3.5, 5.0, 9.0)] == [50.0, 125.0, 200.0, 125.0, 50.0]

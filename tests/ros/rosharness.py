@@ -16,6 +16,7 @@ os.environ["OPENBLAS_NUM_THREADS"] = "1"
 import threading  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable, Iterator  # noqa: E402
+from contextlib import contextmanager  # noqa: E402
 from typing import Any  # noqa: E402
 
 import pytest  # noqa: E402
@@ -43,7 +44,12 @@ def wait_until(predicate: Callable[[], bool], timeout: float, what: str = "condi
 
 
 class RosHarness:
-    """Everything on one context; ``close()`` stops the executor thread before anything is destroyed."""
+    """Everything on one context, spun by one executor thread.
+
+    Nodes and publishers are destroyed only while that thread is held between two ``spin_once`` calls
+    (:meth:`_held`): rclpy's executor fails for good (``InvalidHandle``) when an entity with QoS event
+    handlers is destroyed while it builds its wait set, and every later test of the module would starve.
+    """
 
     def __init__(self, domain_id: int) -> None:
         self.domain_id = domain_id
@@ -53,13 +59,29 @@ class RosHarness:
         self.probe = Node("probe", context=self.context)
         self.executor.add_node(self.probe)
         self._stop = threading.Event()
+        self._hold = threading.Event()
+        self._spinning = threading.Lock()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
         self._sims: list[FinSimNode] = []
 
     def _spin(self) -> None:
         while not self._stop.is_set():
-            self.executor.spin_once(timeout_sec=0.02)
+            if self._hold.is_set():
+                time.sleep(0.001)
+                continue
+            with self._spinning:
+                self.executor.spin_once(timeout_sec=0.02)
+
+    @contextmanager
+    def _held(self) -> Iterator[None]:
+        """The executor thread parked between two ``spin_once`` calls."""
+        self._hold.set()
+        try:
+            with self._spinning:
+                yield
+        finally:
+            self._hold.clear()
 
     # ---- the sim ----
     def sim(self, **params: Any) -> FinSimNode:
@@ -72,9 +94,10 @@ class RosHarness:
         return node
 
     def stop_sim(self, node: FinSimNode) -> None:
-        node.close()
-        self.executor.remove_node(node)
-        node.destroy_node()
+        with self._held():
+            node.close()
+            self.executor.remove_node(node)
+            node.destroy_node()
         self._sims.remove(node)
 
     # ---- probes ----
@@ -90,6 +113,10 @@ class RosHarness:
         wait_until(lambda: pub.get_subscription_count() >= subscribers, 10.0, f"a subscriber on {topic}")
         return pub
 
+    def destroy_publisher(self, pub: Any) -> None:
+        with self._held():
+            self.probe.destroy_publisher(pub)
+
     def call(self, srv_type: type, name: str, request: Any, timeout: float = 10.0) -> Any:
         client = self.probe.create_client(srv_type, name)
         try:
@@ -98,7 +125,8 @@ class RosHarness:
             wait_until(future.done, timeout, f"the response of {name}")
             return future.result()
         finally:
-            self.probe.destroy_client(client)
+            with self._held():
+                self.probe.destroy_client(client)
 
     def set_parameters(self, node_name: str, **values: Any) -> list[SetParametersResult]:
         request = SetParameters.Request(

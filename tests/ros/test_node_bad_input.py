@@ -23,6 +23,7 @@ def sim(ros: RosHarness):
         "/fin/speed_cmd": ros.publisher(Float64, "/fin/speed_cmd"),
         "/fin/offset_cmd": ros.publisher(Float64, "/fin/offset_cmd"),
         "/fin_controller/commands": ros.publisher(Float64MultiArray, "/fin_controller/commands"),
+        "/flutter_sim/disturbance": ros.publisher(Float64MultiArray, "/flutter_sim/disturbance"),
     }
     yield node, log, diags, pubs
     ros.stop_sim(node)
@@ -42,6 +43,10 @@ def _warnings(log, topic: str) -> list[str]:
     ("/fin_controller/commands", Float64MultiArray(data=[0.01, 0.02]), "[0.01, 0.02]"),
     ("/fin_controller/commands", Float64MultiArray(data=[]), "[]"),
     ("/fin_controller/commands", Float64MultiArray(data=[0.5]), "0.5"),
+    ("/flutter_sim/disturbance", Float64MultiArray(data=[float("nan"), 0.0]), "nan"),
+    ("/flutter_sim/disturbance", Float64MultiArray(data=[0.0, float("-inf")]), "-inf"),
+    ("/flutter_sim/disturbance", Float64MultiArray(data=[0.01]), "[0.01]"),
+    ("/flutter_sim/disturbance", Float64MultiArray(data=[0.0, 50.0]), "50.0"),
 ])
 def test_bad_command_is_refused_and_named(sim, topic, message, named) -> None:
     node, log, _, pubs = sim
@@ -90,4 +95,4 @@ def test_command_on_the_wrong_qos_is_reported(ros: RosHarness, sim) -> None:
     wait_until(lambda: any(s.name.endswith("commands") and s.level == b"\x01" for s in diags[-1].status), 5.0,
                "a WARN in /diagnostics")
     assert node.sim.speed == before
-    ros.probe.destroy_publisher(pub)
+    ros.destroy_publisher(pub)

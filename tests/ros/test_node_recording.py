@@ -27,7 +27,7 @@ def test_records_every_topic_commands_and_parameters(ros: RosHarness, tmp_path) 
     speed.publish(Float64(data=float("nan")))  # refused, but recorded as received
     wait_until(lambda: len(diags) >= 2, 10.0, "two diagnostics")
     ros.stop_sim(node)
-    ros.probe.destroy_publisher(speed)
+    ros.destroy_publisher(speed)
 
     info = bag_info(tmp_path / "run1")
     counts = {t.name: t.message_count for t in info.topics}

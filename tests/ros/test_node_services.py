@@ -22,10 +22,13 @@ def state(m: JointState) -> tuple[float, ...]:
     return (*m.position, *m.velocity, *m.effort)
 
 
-def test_reset_returns_to_the_initial_conditions(ros: RosHarness) -> None:
-    """The first control period after a reset is the first control period after start, bit for bit."""
+def test_step_and_reset_in_lockstep(ros: RosHarness) -> None:
+    """~/step advances one period; after ~/reset the initial state is published at once (at the reset's
+    sim time) and the first period after it is the first period after start, bit for bit."""
     joints = ros.collect(JointState, "/fin/joint_states", RELIABLE)
     node = ros.sim(**LOCKSTEP)
+    wait_until(lambda: len(joints) == 1, 5.0, "the t = 0 state")
+    initial = joints[0]
 
     def step() -> JointState:
         n = len(joints)
@@ -34,19 +37,28 @@ def test_reset_returns_to_the_initial_conditions(ros: RosHarness) -> None:
         return joints[-1]
 
     first = step()
+    assert stamp_ns(first) == stamp_ns(initial) + 10_000_000
     for _ in range(20):
         later = step()
     assert state(later) != state(first)
+    n = len(joints)
     assert ros.call(Trigger, "/flutter_sim/reset", Trigger.Request()).success
+    wait_until(lambda: len(joints) > n, 5.0, "the state after the reset")
+    assert state(joints[-1]) == state(initial) and stamp_ns(joints[-1]) == stamp_ns(later)
     again = step()
     assert state(again) == state(first)
     assert stamp_ns(again) > stamp_ns(later)  # sim time goes on: stamps never go back
 
-    # paused: ~/step is refused and nothing moves
+    # paused: ~/step is refused and nothing moves; a reset while paused is published on resume
     assert ros.call(SetBool, "/flutter_sim/pause", SetBool.Request(data=True)).success
     response = ros.call(Trigger, "/flutter_sim/step", Trigger.Request())
     assert not response.success and response.message == "paused"
+    n, published = len(joints), node.runner.publishes
+    assert ros.call(Trigger, "/flutter_sim/reset", Trigger.Request()).success
+    assert node.runner.publishes == published  # the reset was handled before its response: nothing sent
     assert ros.call(SetBool, "/flutter_sim/pause", SetBool.Request(data=False)).success
+    wait_until(lambda: len(joints) > n, 5.0, "the reset state on resume")
+    assert state(joints[-1]) == state(initial) and len(joints) == n + 1
     ros.stop_sim(node)
 
 

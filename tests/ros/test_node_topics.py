@@ -43,12 +43,13 @@ def test_topic_types_and_qos(ros: RosHarness, running) -> None:
     assert names["/fin/speed_cmd"] == ["std_msgs/msg/Float64"]
     assert names["/fin/offset_cmd"] == ["std_msgs/msg/Float64"]
     assert names["/fin_controller/commands"] == ["std_msgs/msg/Float64MultiArray"]
+    assert names["/flutter_sim/disturbance"] == ["std_msgs/msg/Float64MultiArray"]
     assert names["/diagnostics"] == ["diagnostic_msgs/msg/DiagnosticArray"]
     assert "/clock" not in names  # real-time mode publishes no clock
     for topic in ("/fin/joint_states", "/fin/hinge_moment", "/fin/flight_condition"):
         (info,) = [i for i in ros.probe.get_publishers_info_by_topic(topic) if i.node_name == "flutter_sim"]
         assert info.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT, topic  # sensor data
-    for topic in ("/fin/speed_cmd", "/fin/offset_cmd", "/fin_controller/commands"):
+    for topic in ("/fin/speed_cmd", "/fin/offset_cmd", "/fin_controller/commands", "/flutter_sim/disturbance"):
         (info,) = ros.probe.get_subscriptions_info_by_topic(topic)
         assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE, topic
 

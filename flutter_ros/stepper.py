@@ -382,17 +382,21 @@ class ExactStepper:
         return self._classify(x)
 
     # ---- outputs (non-dimensional, units m0 L^3 omega0^2) ----
+    def support_moment(self, name: str) -> float:
+        """Structural moment of DOF ``name``'s own support: the piecewise-linear spring (in the current
+        region) on the freeplay DOF, the linear K̂_ii ξ_i on the others."""
+        i = self.system.mode_names.index(name)
+        if self.config.freeplay.enabled and i == self.system.nonlinear_dof:
+            return float(self.spring.moment(self._x[i], self.region))
+        return float(self.system.support[i, i] * self._x[i])
+
     def hinge_moment(self) -> float:
-        """Structural moment through the actuator on the freeplay DOF (the spring's restoring moment)."""
-        i = self.system.nonlinear_dof
-        if not self.config.freeplay.enabled:
-            return float(self.system.support[i, i] * self._x[i])
-        return float(self.spring.moment(self._x[i], self.region))
+        """Structural moment through the actuator: the fin root spring's moment on β."""
+        return self.support_moment("beta")
 
     def pitch_moment(self) -> float:
-        """Structural pitch-support moment K̂_α α."""
-        i = self.system.mode_names.index("alpha")
-        return float(self.system.support[i, i] * self._x[i])
+        """Structural pitch-support moment (K̂_α α, or the band's spring if the freeplay is on α)."""
+        return self.support_moment("alpha")
 
     def acceleration(self) -> np.ndarray:
         return self._acceleration(self._x, self.region)

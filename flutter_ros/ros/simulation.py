@@ -37,17 +37,7 @@ def support_moments(stepper: ExactStepper) -> tuple[float, float]:
     (:class:`~flutter_ros.freeplay.PiecewiseLinearSpring`, in the stepper's current region); the other has
     its linear support K̂_ii ξ_i (eq. 25). With the paper's β freeplay: (K̂_α α, M̂_h of the band).
     """
-    system = stepper.system
-    x = stepper.state
-    freeplay_dof = system.nonlinear_dof if stepper.config.freeplay.enabled else None
-    moments = []
-    for name in ("alpha", "beta"):
-        i = system.mode_names.index(name)
-        if i == freeplay_dof:
-            moments.append(float(stepper.spring.moment(x[i], stepper.region)))
-        else:
-            moments.append(float(system.support[i, i] * x[i]))
-    return moments[0], moments[1]
+    return stepper.support_moment("alpha"), stepper.support_moment("beta")
 
 
 class FinSimulation:

@@ -9,6 +9,7 @@ The paper's β freeplay is k_in = 0, k_out = K_β, p = 0. Regions: −1 below, 0
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 __all__ = ["PiecewiseLinearSpring", "Guard", "BELOW", "INSIDE", "ABOVE"]
@@ -80,3 +81,20 @@ class PiecewiseLinearSpring:
         if q == self.lower_edge:
             return BELOW
         return None
+
+    def start_region(self, q: float, qdot: float, outer_acceleration: Callable[[int], float]) -> int:
+        """Region of a state at coordinate q with rate q'; the one rule for a state exactly on an edge.
+
+        Off the edges: :meth:`region_of`. On an edge: the region the velocity points into; at q' = 0, the
+        outer region if the acceleration there (``outer_acceleration(region)`` gives q'' in that region)
+        points outward, else inside (a tie counts as inside). With a zero-width band the two edges
+        coincide and "inside" is the other outer region.
+        """
+        edge = self.on_edge(q)
+        if edge is None:
+            return self.region_of(q)
+        outward = 1.0 if edge > 0 else -1.0
+        inward = INSIDE if self.half_width > 0 else -edge
+        if qdot != 0.0:
+            return edge if outward * qdot > 0 else inward
+        return edge if outward * outer_acceleration(edge) > 0 else inward

@@ -123,21 +123,8 @@ class HenonRK4Stepper:
         if not self.config.freeplay.enabled:
             return LINEAR
         sp = self.spring
-        i = sp.dof
-        beta = x[i]
-        if beta > sp.upper_edge:
-            return ABOVE
-        if beta < sp.lower_edge:
-            return BELOW
-        if sp.half_width == 0 or beta not in (sp.upper_edge, sp.lower_edge):
-            return INSIDE if sp.half_width > 0 else (ABOVE if beta >= sp.offset else BELOW)
-        outside = ABOVE if beta == sp.upper_edge else BELOW
-        outward = 1.0 if outside == ABOVE else -1.0
-        beta_dot = x[self.system.n_dof + i]
-        if beta_dot != 0.0:
-            return outside if outward * beta_dot > 0 else INSIDE
-        beta_ddot = self._rhs(outside, x)[self.system.n_dof + i]
-        return outside if outward * beta_ddot > 0 else INSIDE
+        i, n = sp.dof, self.system.n_dof
+        return sp.start_region(x[i], x[n + i], lambda region: self._rhs(region, x)[n + i])
 
     def _edges(self, region: int) -> tuple[float, ...]:
         """Band edges that bound ``region``."""

@@ -18,7 +18,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from flutter_ros.config import FinConfig
-from flutter_ros.freeplay import INSIDE, Guard, PiecewiseLinearSpring
+from flutter_ros.freeplay import Guard, PiecewiseLinearSpring
 from flutter_ros.system import LINEAR, AeroelasticSystem
 
 __all__ = ["ExactStepper", "RegionPropagator", "StepperError"]
@@ -316,22 +316,8 @@ class ExactStepper:
         """Region of x; exactly on an edge: where the velocity, else the acceleration, points (inside on a tie)."""
         if not self.config.freeplay.enabled:
             return LINEAR
-        sp = self.spring
-        i = sp.dof
-        q = x[i]
-        edge = sp.on_edge(q)
-        if edge is None:
-            return sp.region_of(q)
-        outward = 1.0 if edge > 0 else -1.0
-        # with a zero-width band the two edges coincide and "inward" is the other outer region
-        inward = INSIDE if sp.half_width > 0 else -edge
-        qd = x[self.system.n_dof + i]
-        if qd != 0.0:
-            return edge if outward * qd > 0 else inward
-        acc_out = self._acceleration(x, edge)[i]
-        if outward * acc_out > 0:
-            return edge
-        return inward
+        i, n = self._spring.dof, self.system.n_dof
+        return self._spring.start_region(x[i], x[n + i], lambda region: self._acceleration(x, region)[i])
 
     def _acceleration(self, x: np.ndarray, region: int) -> np.ndarray:
         prop = self.propagator(region)

@@ -108,6 +108,37 @@ def solve_ivp_route(system: AeroelasticSystem, speed: float, duration: float, dt
     return t_eval[: len(out)], np.array(out), switches
 
 
+def _timed_run_worker(speeds: np.ndarray, n_steps: int, dt: float, barrier, results) -> None:
+    """One of the worker processes of the two-core measurement: build, wait for the others, time run()."""
+    cfg = FinConfig()
+    system = AeroelasticSystem(cfg)
+    bs = BatchStepper(cfg, speeds, systems=[system] * speeds.size)
+    for _ in range(20):
+        bs.step(dt)
+    barrier.wait()
+    t0 = time.monotonic()
+    bs.run(n_steps, dt)
+    results.put((t0, time.monotonic(), speeds.size))
+
+
+def two_core_run_rate(speeds: np.ndarray, n_steps: int, dt: float, workers: int = 2) -> float:
+    """Trajectory-steps per second of BatchStepper.run over ``speeds`` split across ``workers``
+    processes (as the sweeps split their points), from the common start to the last finish."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    barrier, results = ctx.Barrier(workers), ctx.Queue()
+    procs = [ctx.Process(target=_timed_run_worker, args=(part, n_steps, dt, barrier, results))
+             for part in np.array_split(speeds, workers)]
+    for p in procs:
+        p.start()
+    out = [results.get(timeout=600) for _ in procs]
+    for p in procs:
+        p.join()
+    start, end = min(o[0] for o in out), max(o[1] for o in out)
+    return sum(o[2] for o in out) * n_steps / (end - start)
+
+
 def _time(fn, repeat: int = 3) -> float:
     best = math.inf
     for _ in range(repeat):
@@ -193,6 +224,9 @@ def main() -> int:
                               "no_freeplay_step_trajectory_steps_per_s": size * n_step / el_lin})
     results["batch"] = batch_results
     best = max(batch_results, key=lambda r: r["run_trajectory_steps_per_s"])
+    # both cores: the largest batch split over two processes
+    two_core = two_core_run_rate(np.linspace(10.0, 88.0, sizes[-1]), n_batch, DT)
+    results["batch_two_processes"] = {"trajectories": sizes[-1], "run_trajectory_steps_per_s": two_core}
 
     print(f"solve_ivp route (DOP853 rtol 1e-12, events, restarts), V = {speed:g}, dt = {DT}: "
           f"{ivp_rate:,.0f} steps/s; {sw_ivp} switches in {ivp_duration:g} (exact stepper: {st.switch_count}); "
@@ -208,8 +242,11 @@ def main() -> int:
               f"({r['run_trajectory_steps_per_s'] / ivp_rate:,.0f}x solve_ivp); step() "
               f"{r['step_trajectory_steps_per_s']:,.0f}/s; without freeplay (step) "
               f"{r['no_freeplay_step_trajectory_steps_per_s']:,.0f}/s")
-    print(f"best batch: {best['run_trajectory_steps_per_s']:,.0f} trajectory-steps/s with freeplay switches "
-          f"(target >= 1e7); {best['run_trajectory_steps_per_s'] / ivp_rate:,.0f}x solve_ivp (target >= 100x)")
+    print(f"    two processes, B = {sizes[-1]} split in halves: run() {two_core:,.0f} trajectory-steps/s "
+          f"({two_core / ivp_rate:,.0f}x solve_ivp)")
+    best_rate = max(best["run_trajectory_steps_per_s"], two_core)
+    print(f"best batch: {best_rate:,.0f} trajectory-steps/s with freeplay switches "
+          f"(target >= 1e7); {best_rate / ivp_rate:,.0f}x solve_ivp (target >= 100x)")
     out = REPO / "bench" / "results"
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench_stepper.json").write_text(json.dumps(results, indent=1))

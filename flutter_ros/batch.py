@@ -212,13 +212,14 @@ class BatchStepper:
         if ok.size:
             self._winv[ok] = np.linalg.inv(w[modal])
             self._xp[ok] = -np.linalg.solve(a[modal], self._bv[ok][..., None])[..., 0]
-        self._wi = self._w[:, self.dof, :]
-        self._xpi = self._xp[:, self.dof]
+        # contiguous copies: take() on a strided view first copies the whole table
+        self._wi = np.ascontiguousarray(self._w[:, self.dof, :])
+        self._xpi = np.ascontiguousarray(self._xp[:, self.dof])
         self._lam_abs2 = np.abs(self._lam) ** 2
         self._lampow = np.stack([np.ones_like(self._lam), self._lam, self._lam ** 2], axis=2)  # (S, 2n, 3)
         n = self.n_dof
-        self._acc_row = self._a[:, n + self.dof, :]
-        self._acc_const = self._bv[:, n + self.dof]
+        self._acc_row = np.ascontiguousarray(self._a[:, n + self.dof, :])
+        self._acc_const = np.ascontiguousarray(self._bv[:, n + self.dof])
         self._build_window_tables(slots)
         slot_ok = self._slot_modal.reshape(b, _N_SLOTS)
         # linear trajectories use slot 1 only
@@ -245,7 +246,8 @@ class BatchStepper:
         self._win_len[slots] = taus[:, -1]
 
     def _build_step_tables(self, dt: float) -> None:
-        """Real transition matrix Φ(dt) and the β, β' rows of Φ on the piece grid of a full step, per slot."""
+        """Real transition matrix Φ(dt) and the β, β' rows of Φ at the interior points of the piece grid
+        of a full step, per slot (the grid's ends are the start state and Φ's own rows)."""
         i, n = self.dof, self.n_dof
         pieces = np.maximum(np.ceil(dt / self._max_piece), 1).astype(int)
         pmax = int(pieces.max())
@@ -253,14 +255,13 @@ class BatchStepper:
         taus = np.where(k[None, :] >= pieces[:, None], dt, dt * k[None, :] / pieces[:, None])
         e = np.exp(self._lam[:, None, :] * taus[:, :, None])                           # (S, P+1, 2n)
         rows = np.stack([self._w[:, i, :], self._w[:, n + i, :]], axis=1)               # (S, 2, 2n)
-        grid = np.einsum("srm,skm,smc->skrc", rows, e, self._winv).real                 # (S, P+1, 2, 2n)
+        grid = np.einsum("srm,skm,smc->skrc", rows, e[:, 1:-1], self._winv).real        # (S, P-1, 2, 2n)
         phi = np.einsum("sam,sm,smc->sac", self._w, e[:, -1, :], self._winv).real       # (S, 2n, 2n)
-        self._step_matrix = np.concatenate(
-            [phi, grid[:, :, 0, :], grid[:, :, 1, :]], axis=1)                          # (S, 2n + 2(P+1), 2n)
+        # one contiguous (rows, 2n) block per slot: copying a trajectory's block is one short memcpy
+        self._step_matrix = np.ascontiguousarray(np.concatenate(
+            [phi, grid[:, :, 0, :], grid[:, :, 1, :]], axis=1))                         # (S, 2n + 2(P-1), 2n)
         self._step_taus = taus
         self._pmax = pmax
-        # structure-of-arrays copy for the fast path (rows, columns, slot)
-        self._step_soa = np.ascontiguousarray(self._step_matrix.transpose(1, 2, 0))
         self._dt = dt
         self._refresh_current(np.arange(self.size))
 
@@ -268,13 +269,13 @@ class BatchStepper:
         """Copy the current region's step data of ``traj`` into the per-trajectory fast-path arrays."""
         if self._dt is None:
             return
-        if not hasattr(self, "_cur_m") or self._cur_m.shape[0] != self._step_soa.shape[0]:
-            self._cur_m = np.zeros(self._step_soa.shape[:2] + (self.size,))
+        if not hasattr(self, "_cur_m") or self._cur_m.shape[1:] != self._step_matrix.shape[1:]:
+            self._cur_m = np.zeros((self.size,) + self._step_matrix.shape[1:])
             self._cur_xp = np.zeros((2 * self.n_dof, self.size))
             self._cur_gs = np.zeros((2, self.size))
             self._cur_gc = np.zeros((2, self.size))
         slots = self._slot.take(traj)
-        self._cur_m[:, :, traj] = self._step_soa[:, :, slots]
+        self._cur_m[traj] = self._step_matrix.take(slots, axis=0)
         self._cur_xp[:, traj] = self._xp.take(slots, axis=0).T
         gs = self._gs.take(slots, axis=0)
         self._cur_gs[:, traj] = gs.T
@@ -467,18 +468,22 @@ class BatchStepper:
 
     def _step_active(self, active: np.ndarray, dt: float, switches: np.ndarray) -> None:
         """One step of the trajectories ``active`` (a boolean mask over the batch)."""
-        n2, p1 = 2 * self.n_dof, self._pmax + 1
+        n, n2, inner = self.n_dof, 2 * self.n_dof, self._pmax - 1
+        i = self.dof
         x0 = self._x
         d = x0 - self._cur_xp.T
-        out = np.einsum("rcb,bc->rb", self._cur_m, d)                                   # (rows, B)
-        h = self._cur_gs[:, None, :] * out[None, n2: n2 + p1] - self._cur_gc[:, None, :]  # (2, P+1, B)
-        hd = self._cur_gs[:, None, :] * out[None, n2 + p1:]
+        out = np.einsum("brc,bc->rb", self._cur_m, d)                                   # (rows, B)
+        # β − x_p and β' on the piece grid: the start, the interior rows, the end (rows of Φ)
+        beta = np.concatenate([d[:, i][None], out[n2: n2 + inner], out[i][None]])
+        betad = np.concatenate([d[:, n + i][None], out[n2 + inner:], out[n + i][None]])
+        h = self._cur_gs[:, None, :] * beta[None] - self._cur_gc[:, None, :]             # (2, P+1, B)
+        hd = self._cur_gs[:, None, :] * betad[None]
         x_new = self._cur_xp.T + out[:n2].T
         all_active = active.all()
         self._x = x_new if all_active else np.where(active[:, None], x_new, x0)
         if self.track_tangent:
             v0 = self._v
-            v_new = np.einsum("rcb,bc->br", self._cur_m[:n2], v0)
+            v_new = np.einsum("brc,bc->br", self._cur_m[:, :n2], v0)
             self._v = v_new if all_active else np.where(active[:, None], v_new, v0)
         flag = ((h[:, 1:] < 0) | ((hd[:, :-1] < 0) & (hd[:, 1:] > 0))).any(axis=(0, 1))
         if not all_active:

@@ -36,6 +36,7 @@ class RegionPropagator:
     def __init__(self, a: np.ndarray, b: np.ndarray) -> None:
         self.a = a
         self.b = b
+        self._rows: dict[int, np.ndarray] = {}
         lam, w = np.linalg.eig(a)
         self.rate = float(np.max(np.abs(lam))) if lam.size else 0.0
         self.modal = False
@@ -69,9 +70,19 @@ class RegionPropagator:
     def segment(self, x0: np.ndarray, i: int) -> _Segment:
         """The trajectory from x0 in this region, with component i ready for fast evaluation."""
         if self.modal:
-            z = self.winv @ (x0 - self.xp)
-            return _ModalSegment(self, z, x0, i)
+            return _ModalSegment(self, x0, i)
         return _ExpmSegment(self, x0, i)
+
+    def component_rows(self, i: int) -> np.ndarray:
+        """Real (6·2n, 2n) matrix R with R (x0 − x_p) = [Re c, Im c, Re c', Im c', Re c'', Im c''] per
+        mode, where c_k = W_ik (W⁻¹ (x0 − x_p))_k, c' = λ c, c'' = λ² c (cached per component)."""
+        rows = self._rows.get(i)
+        if rows is None:
+            c = self.w[i][:, None] * self.winv
+            cd = self.lam[:, None] * c
+            cdd = self.lam[:, None] * cd
+            rows = self._rows[i] = np.vstack([c.real, c.imag, cd.real, cd.imag, cdd.real, cdd.imag])
+        return rows
 
 
 class _Segment:
@@ -79,6 +90,10 @@ class _Segment:
 
     def evaluate(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise NotImplementedError
+
+    def evaluate1(self, tau: float) -> tuple[float, float, float]:
+        v, vd, vdd = self.evaluate(np.array([tau]))
+        return float(v[0]), float(vd[0]), float(vdd[0])
 
     def state(self, tau: float) -> np.ndarray:
         raise NotImplementedError
@@ -89,29 +104,47 @@ class _ModalSegment(_Segment):
 
     Written with expm1 around the exact initial values, so that x_i and x_i' are exact at τ = 0 and
     accurate near it: a trajectory that starts on a band edge, tangent to it, must not see a
-    round-off excursion beyond the edge as a crossing.
+    round-off excursion beyond the edge as a crossing. Component i is evaluated in scalar
+    arithmetic (a handful of modes: cheaper than numpy calls on arrays of four).
     """
 
-    __slots__ = ("prop", "z", "c", "cd", "cdd", "x0i", "xd0i")
+    __slots__ = ("prop", "d", "x0i", "xd0i", "modes")
 
-    def __init__(self, prop: RegionPropagator, z: np.ndarray, x0: np.ndarray, i: int) -> None:
+    def __init__(self, prop: RegionPropagator, x0: np.ndarray, i: int) -> None:
         self.prop = prop
-        self.z = z
-        self.c = prop.w[i] * z
-        self.cd = self.c * prop.lam
-        self.cdd = self.cd * prop.lam
+        self.d = x0 - prop.xp
         n = x0.size // 2
-        self.x0i = x0[i]
-        self.xd0i = x0[n + i]
+        self.x0i = float(x0[i])
+        self.xd0i = float(x0[n + i])
+        coef = (prop.component_rows(i) @ self.d).reshape(6, -1)
+        lam = prop.lam
+        #: per mode (Re λ, Im λ, Re c, Im c, Re c', Im c', Re c'', Im c'')
+        self.modes = list(zip(lam.real.tolist(), lam.imag.tolist(), *coef.tolist()))
 
     def evaluate(self, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        em1 = np.expm1(np.multiply.outer(taus, self.prop.lam))
-        return (self.x0i + (em1 @ self.c).real, self.xd0i + (em1 @ self.cd).real,
-                ((em1 + 1.0) @ self.cdd).real)
+        out = np.array([self.evaluate1(float(t)) for t in np.atleast_1d(taus)]).reshape(-1, 3)
+        return out[:, 0], out[:, 1], out[:, 2]
+
+    def evaluate1(self, tau: float) -> tuple[float, float, float]:
+        """x_i, x_i', x_i'' at one time: e^{λτ} − 1 = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ,
+        with cos ωτ − 1 = −2 sin²(ωτ/2)."""
+        v = vd = vdd = 0.0
+        for sr, si, cr, ci, cdr, cdi, cddr, cddi in self.modes:
+            em = math.expm1(sr * tau)
+            half = 0.5 * si * tau
+            sh = math.sin(half)
+            cm1 = -2.0 * sh * sh
+            sn = 2.0 * sh * math.cos(half)
+            re = em * (1.0 + cm1) + cm1
+            im = (em + 1.0) * sn
+            v += cr * re - ci * im
+            vd += cdr * re - cdi * im
+            vdd += cddr * (re + 1.0) - cddi * im
+        return self.x0i + v, self.xd0i + vd, vdd
 
     def state(self, tau: float) -> np.ndarray:
         p = self.prop
-        return p.xp + (p.w @ (self.z * np.exp(p.lam * tau))).real
+        return p.xp + (p.w @ ((p.winv @ self.d) * np.exp(p.lam * tau))).real
 
 
 class _ExpmSegment(_Segment):
@@ -134,6 +167,55 @@ class _ExpmSegment(_Segment):
         return self.prop.propagate(self.x0, tau)
 
 
+class _StepTable:
+    """One whole step dt in one region, for the steps without a switch (most of them).
+
+    The real matrix E with [x(τ); 1] = E(τ) [x0; 1] (the augmented matrix exponential) on the grid of
+    :func:`_first_exit` (pieces of at most an eighth of the fastest period): all of x(dt), and the
+    freeplay coordinate and its rate at the interior grid points. :meth:`advance` returns x(dt) when
+    no guard can be crossed on the grid — no edge distance below zero at a grid point and no
+    approach-then-recede of the edge distance between two (the same tests that make
+    :func:`_first_exit` look for a root) — and None otherwise, when the step is left to the exact
+    switch-by-switch path.
+    """
+
+    __slots__ = ("matrix", "xa", "n2", "rows", "guards")
+
+    def __init__(self, prop: RegionPropagator, guards: tuple[Guard, ...], i: int, dt: float) -> None:
+        n2 = prop.a.shape[0]
+        n = n2 // 2
+        pieces = max(1, math.ceil(dt / prop.max_piece))
+        taus = np.arange(pieces + 1) * (dt / pieces)
+        taus[-1] = dt
+        aug = np.zeros((n2 + 1, n2 + 1))
+        aug[:n2, :n2] = prop.a
+        aug[:n2, n2] = prop.b
+        rows = [expm(aug * dt)[:n2]]
+        rows += [expm(aug * float(t))[[i, n + i]] for t in taus[1:-1]]
+        self.matrix = np.vstack(rows)
+        self.xa = np.ones(n2 + 1)
+        self.n2 = n2
+        # (q, q') row pairs of each grid point k = 1..pieces in the output of matrix @ [x; 1]
+        self.rows = [(n2 + 2 * (k - 1), n2 + 2 * (k - 1) + 1) for k in range(1, pieces)] + [(i, n + i)]
+        self.guards = [(g.sign, g.edge) for g in guards]
+
+    def advance(self, x: np.ndarray) -> np.ndarray | None:
+        xa = self.xa
+        xa[: self.n2] = x
+        out = self.matrix @ xa
+        if self.guards:
+            vals = out.tolist()
+            qd0 = float(x[self.rows[-1][1]])
+            for sign, edge in self.guards:
+                hd_prev = sign * qd0
+                for r_q, r_qd in self.rows:
+                    hd = sign * vals[r_qd]
+                    if sign * (vals[r_q] - edge) < 0 or (hd_prev < 0 < hd):
+                        return None
+                    hd_prev = hd
+        return out[: self.n2]
+
+
 @dataclass
 class _Crossing:
     tau: float
@@ -145,11 +227,13 @@ def _first_exit(seg: _Segment, guards: tuple[Guard, ...], horizon: float) -> _Cr
     pieces = max(1, math.ceil(horizon / seg.prop.max_piece))
     taus = np.arange(pieces + 1) * (horizon / pieces)
     taus[-1] = horizon
-    xi, xdi, _ = seg.evaluate(taus)
+    grid = [seg.evaluate1(t) for t in taus.tolist()]
+    xi = [v[0] for v in grid]
+    xdi = [v[1] for v in grid]
     best: _Crossing | None = None
     for g in guards:
-        h = g.sign * (xi - g.edge)
-        hd = g.sign * xdi
+        h = [g.sign * (v - g.edge) for v in xi]
+        hd = [g.sign * v for v in xdi]
         for k in range(pieces):
             lo, hi = taus[k], taus[k + 1]
             if best is not None and lo >= best.tau:
@@ -158,7 +242,7 @@ def _first_exit(seg: _Segment, guards: tuple[Guard, ...], horizon: float) -> _Cr
                 tau = _root(seg, g, lo, hi, derivative=False)
             elif hd[k] < 0 < hd[k + 1]:
                 t_min = _root(seg, g, lo, hi, derivative=True)
-                if g.sign * (seg.evaluate(np.array([t_min]))[0][0] - g.edge) >= 0:
+                if g.sign * (seg.evaluate1(t_min)[0] - g.edge) >= 0:
                     continue
                 tau = _root(seg, g, lo, t_min, derivative=False)
             else:
@@ -174,11 +258,13 @@ def _root(seg: _Segment, g: Guard, lo: float, hi: float, derivative: bool) -> fl
 
     Returns the last Newton/bisection iterate, never a stale bracket end.
     """
+    sign, edge = g.sign, g.edge
+
     def f(t: float) -> tuple[float, float]:
-        v, vd, vdd = seg.evaluate(np.array([t]))
+        v, vd, vdd = seg.evaluate1(t)
         if derivative:
-            return g.sign * vd[0], g.sign * vdd[0]
-        return g.sign * (v[0] - g.edge), g.sign * vd[0]
+            return sign * vd, sign * vdd
+        return sign * (v - edge), sign * vd
 
     # h: the bracket's low end is where h > 0 (inside); h': where h' < 0 (still approaching the edge)
     low_side = -1.0 if derivative else 1.0
@@ -227,6 +313,9 @@ class ExactStepper:
         self._offset = config.freeplay.offset
         self._half_width = config.freeplay.half_width
         self._cache: dict[int, RegionPropagator] = {}
+        self._step_tables: dict[tuple[int, float], _StepTable] = {}
+        #: the fast path for steps without a switch (see :class:`_StepTable`); off only in tests
+        self.fast_path = True
         self._invalidate()
         self.reset()
 
@@ -301,6 +390,7 @@ class ExactStepper:
     def _invalidate(self) -> None:
         """Speed, offset or band changed: rebuild the spring, its guards and the region propagators."""
         self._cache.clear()
+        self._step_tables.clear()
         self._spring = self.system.spring(self._offset, self._half_width)
         self._guards = {r: self._spring.guards(r) for r in self.system.regions() if r != LINEAR}
 
@@ -337,6 +427,11 @@ class ExactStepper:
         switches = 0
         i = self.system.nonlinear_dof
         linear = not self.config.freeplay.enabled
+        if self.fast_path:
+            x_fast = self._step_table(self.region, dt).advance(x)
+            if x_fast is not None:
+                x = x_fast
+                remaining = 0.0
         while remaining > 0:
             prop = self.propagator(self.region)
             seg = prop.segment(x, i)
@@ -352,7 +447,7 @@ class ExactStepper:
             if switches > _MAX_SWITCHES_PER_STEP:
                 raise StepperError(f"more than {_MAX_SWITCHES_PER_STEP} switches in one step at t = {self.t}: "
                                    "sliding on a band edge (preload?)")
-        if not np.all(np.isfinite(x)) or np.max(np.abs(x[: self.system.n_dof])) > self.divergence_bound:
+        if self._out_of_bounds(x):
             # hold the last state inside the bound (the one this step started from), never inf/NaN
             self.diverged = True
             self._diverged_speed = self._speed
@@ -362,6 +457,23 @@ class ExactStepper:
         self.t = t_end
         self.switch_count += switches
         return switches
+
+    def _out_of_bounds(self, x: np.ndarray) -> bool:
+        """A non-finite state, or |ξ| beyond the divergence bound (scalar code: this runs every step)."""
+        vals = x.tolist()
+        n, bound = self.system.n_dof, self.divergence_bound
+        return (not all(abs(v) <= bound for v in vals[:n])) or not all(math.isfinite(v) for v in vals[n:])
+
+    def _step_table(self, region: int, dt: float) -> _StepTable:
+        key = (region, dt)
+        table = self._step_tables.get(key)
+        if table is None:
+            if len(self._step_tables) >= 16:
+                self._step_tables.clear()
+            guards = () if not self.config.freeplay.enabled else self._guards[region]
+            table = self._step_tables[key] = _StepTable(self.propagator(region), guards,
+                                                        self.system.nonlinear_dof, dt)
+        return table
 
     def _after_switch(self, x: np.ndarray, guard: Guard) -> int:
         """Region after landing on ``guard``'s edge: the target, unless the flow points straight back."""

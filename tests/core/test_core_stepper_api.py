@@ -36,6 +36,36 @@ def test_one_big_step_equals_many_small_steps(speed: float) -> None:
     assert _norm(big.state - small.state) < 1e-11 * size
 
 
+@pytest.mark.parametrize("speed", (25.0, 60.0))
+def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Steps without a switch go through one precomputed transition matrix (stepper._StepTable); the
+    result must be the exact path's to round-off, with the same switches, and the fast path must
+    really carry the steps between switches."""
+    from flutter_ros import stepper as stepper_module
+
+    taken = []
+    advance = stepper_module._StepTable.advance
+
+    def counting(self, x):
+        out = advance(self, x)
+        taken.append(out is not None)
+        return out
+
+    monkeypatch.setattr(stepper_module._StepTable, "advance", counting)
+    fast = ExactStepper(FinConfig(), speed=speed)
+    exact = ExactStepper(FinConfig(), speed=speed, system=fast.system)
+    exact.fast_path = False
+    size = 0.0
+    for _ in range(3000):
+        assert fast.step(0.01) == exact.step(0.01)
+        size = max(size, _norm(exact.state))
+        assert _norm(fast.state - exact.state) < 1e-11 * size
+    assert fast.switch_count == exact.switch_count > 300
+    # a switch every few steps: most steps have none and take the fast path
+    assert sum(taken) > 0.6 * len(taken)
+    assert len(taken) == 3000
+
+
 def test_zero_and_invalid_steps() -> None:
     st = ExactStepper(FinConfig(), speed=10.0)
     x0 = st.state

@@ -239,7 +239,12 @@ def _first_exit(seg: _Segment, guards: tuple[Guard, ...], horizon: float) -> _Cr
             if best is not None and lo >= best.tau:
                 break
             if h[k + 1] < 0:
-                tau = _root(seg, g, lo, hi, derivative=False)
+                start = None
+                if h[k] > 1e-9 * (abs(h[k + 1]) + abs(hd[k]) * (hi - lo)):
+                    # off an edge: Newton from the root of the cubic Hermite interpolant (two to three
+                    # iterations to round-off instead of four to six from the bracket end)
+                    start = lo + (hi - lo) * _hermite_start(h[k], h[k + 1], hd[k] * (hi - lo), hd[k + 1] * (hi - lo))
+                tau = _root(seg, g, lo, hi, derivative=False, start=start)
             elif hd[k] < 0 < hd[k + 1]:
                 t_min = _root(seg, g, lo, hi, derivative=True)
                 if g.sign * (seg.evaluate1(t_min)[0] - g.edge) >= 0:
@@ -253,10 +258,25 @@ def _first_exit(seg: _Segment, guards: tuple[Guard, ...], horizon: float) -> _Cr
     return best
 
 
-def _root(seg: _Segment, g: Guard, lo: float, hi: float, derivative: bool) -> float:
+def _hermite_start(h0: float, h1: float, d0: float, d1: float) -> float:
+    """Root u in (0, 1) of the cubic Hermite interpolant with p(0) = h0 > 0 > p(1) = h1 and slopes
+    d0, d1 per unit u (Newton from the secant point, clipped to the bracket)."""
+    a = 2.0 * h0 + d0 - 2.0 * h1 + d1
+    b = -3.0 * h0 - 2.0 * d0 + 3.0 * h1 - d1
+    u = h0 / (h0 - h1)
+    for _ in range(4):
+        slope = (3.0 * a * u + 2.0 * b) * u + d0
+        if slope == 0.0:
+            break
+        u = min(1.0, max(0.0, u - (((a * u + b) * u + d0) * u + h0) / slope))
+    return u if math.isfinite(u) else 1.0
+
+
+def _root(seg: _Segment, g: Guard, lo: float, hi: float, derivative: bool, start: float | None = None) -> float:
     """Safeguarded Newton on h (or h') in [lo, hi], h(lo) ≥ 0 > h(hi) (h'(lo) < 0 < h'(hi)).
 
-    Returns the last Newton/bisection iterate, never a stale bracket end.
+    Started at ``start`` when given and strictly inside the bracket, else at ``hi``. Returns the
+    last Newton/bisection iterate, never a stale bracket end.
     """
     sign, edge = g.sign, g.edge
 
@@ -268,7 +288,7 @@ def _root(seg: _Segment, g: Guard, lo: float, hi: float, derivative: bool) -> fl
 
     # h: the bracket's low end is where h > 0 (inside); h': where h' < 0 (still approaching the edge)
     low_side = -1.0 if derivative else 1.0
-    t = hi
+    t = start if start is not None and lo < start < hi else hi
     ft, dft = f(t)
     for _ in range(100):
         if ft == 0.0:

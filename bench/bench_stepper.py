@@ -8,7 +8,9 @@ Measured, each at a fixed output step dt = 0.01 (ω0·t; the node's 1 kHz tick a
 (b) the batch stepper over B trajectories (speeds spread over the limit-cycle range): trajectory
     steps per second of ``run`` (event by event, the sweeps' path) and ``step`` (all trajectories
     step by step, the node-like path), with the freeplay switches, and of ``step`` without them
-    (freeplay disabled: the fast path alone);
+    (freeplay disabled: the fast path alone); and ``run`` of the largest batch split over two
+    worker processes (both cores, the way the sweeps use them), from their common start to the
+    last one's finish;
 (c) the baseline: ``solve_ivp`` (DOP853, rtol 1e-12) on the same region equations, restarted at
     each switch found by its event location, evaluated on the same output grid. Its accuracy is
     measured against the exact stepper on the same run ("matched accuracy": the most accurate

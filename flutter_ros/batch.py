@@ -895,7 +895,7 @@ class BatchStepper:
                 if lyap is not None:
                     zv = np.matmul(self._winv.take(slots, axis=0), self._v.take(act, axis=0)[:, :, None])[:, :, 0]
                     vs = np.matmul(self._w.take(sr, axis=0), (zv.take(rep, axis=0) * ek)[:, :, None])[:, :, 0].real
-                    lyap.sample(act.take(rep), kk * h_out, np.log(np.linalg.norm(vs, axis=1)))
+                    lyap.sample(act.take(rep), kk * h_out, 0.5 * np.log(_row_norm2(vs)))
             else:
                 sample_over = rep = np.zeros(0, dtype=np.int64)
             k_next[act] = np.maximum(k_last + 1, k_first)
@@ -926,7 +926,7 @@ class BatchStepper:
             if self.track_tangent:
                 self._v[act] = v_new
                 if lyap is not None:
-                    norm = np.linalg.norm(v_new, axis=1)
+                    norm = np.sqrt(_row_norm2(v_new))
                     self._v[act] = v_new / np.where(norm > 0, norm, 1.0)[:, None]
                     lyap.renormalized(act, np.log(norm))
             big = ~(np.abs(x_new[:, :n]).max(axis=1) <= self.divergence_bound)
@@ -979,15 +979,25 @@ class BatchStepper:
         return np.matmul(self._w.take(slots, axis=0), (zv * e)[:, :, None])[:, :, 0].real
 
 
+def _clip01(u: np.ndarray) -> np.ndarray:
+    """np.clip(u, 0, 1) (NaN kept) without np.clip's per-call overhead (tens of µs: it is called per pass)."""
+    return np.minimum(np.maximum(u, 0.0), 1.0)
+
+
+def _row_norm2(v: np.ndarray) -> np.ndarray:
+    """Squared Euclidean norm of each row (np.linalg.norm's per-call overhead is ~30 µs)."""
+    return np.einsum("ij,ij->i", v, v)
+
+
 def _hermite_root(h0: np.ndarray, h1: np.ndarray, d0: np.ndarray, d1: np.ndarray) -> np.ndarray:
     """First root u in (0, 1] of the cubic Hermite interpolant p with p(0) = h0 ≥ 0 > p(1) = h1 and
     slopes d0, d1 (per unit u): Newton on p from the secant point; for a bracket that starts on an
     edge (h0 at round-off) the smaller root in (0, 1] of p(u)/u, so that the start is not returned."""
     a = 2.0 * h0 + d0 - 2.0 * h1 + d1
     b = -3.0 * h0 - 2.0 * d0 + 3.0 * h1 - d1
-    u = np.clip(h0 / (h0 - h1), 0.0, 1.0)
+    u = _clip01(h0 / (h0 - h1))
     for _ in range(3):
-        u = np.clip(u - (((a * u + b) * u + d0) * u + h0) / ((3.0 * a * u + 2.0 * b) * u + d0), 0.0, 1.0)
+        u = _clip01(u - (((a * u + b) * u + d0) * u + h0) / ((3.0 * a * u + 2.0 * b) * u + d0))
     edge = np.abs(h0) <= 1e-9 * (np.abs(h1) + np.abs(d0) + np.abs(d1))
     if edge.any():
         sq = np.sqrt(np.maximum(b * b - 4.0 * a * d0, 0.0))

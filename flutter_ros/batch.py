@@ -493,7 +493,7 @@ class BatchStepper:
             return
         slots = self._slot.take(traj)
         d = d.take(traj, axis=0)
-        z = np.matmul(self._winv.take(slots, axis=0), d[:, :, None])[:, :, 0]
+        z = _matvec(self._winv.take(slots, axis=0), d)
         found, tau, guard = self._first_crossing(slots, d, z, self._step_taus.take(slots, axis=0),
                                                  h.take(traj, axis=2).transpose(2, 0, 1),
                                                  hd.take(traj, axis=2).transpose(2, 0, 1))
@@ -606,7 +606,7 @@ class BatchStepper:
         converged = np.zeros(lo.size, dtype=bool)
         slope = np.zeros(lo.size)
         for _ in range(_PLAIN_NEWTON_ITERATIONS):
-            s = np.matmul(np.exp(lam * t[:, None])[:, None, :], coef)[:, 0, :].real
+            s = np.einsum("nm,nmk->nk", np.exp(lam * t[:, None]), coef).real
             f, slope = s[:, 0] + shift, s[:, 1]
             step = f / slope
             t = t - step
@@ -651,7 +651,7 @@ class BatchStepper:
         powers = np.stack([np.ones_like(lam), lam, lam * lam], axis=2)                  # (n, 2n, 3)
         low_side = -1.0 if derivative else 1.0
         for _ in range(_NEWTON_ITERATIONS):
-            s = np.matmul((c * np.exp(lam * t[:, None]))[:, None, :], powers)[:, 0, :].real   # β − x_p, β', β''
+            s = np.einsum("nm,nmk->nk", c * np.exp(lam * t[:, None]), powers).real   # β − x_p, β', β''
             hv = gs * (xpi + s[:, 0]) - gc
             if derivative:
                 f, df = gs * s[:, 1], gs * s[:, 2]
@@ -712,10 +712,11 @@ class BatchStepper:
         k = np.arange(int(pieces.max()) + 1)
         taus = np.where(k >= pieces[:, None], remaining[:, None], k * (remaining / pieces)[:, None])
         d = x - self._xp.take(slots, axis=0)
-        z = np.matmul(self._winv.take(slots, axis=0), d[:, :, None])[:, :, 0]
+        z = _matvec(self._winv.take(slots, axis=0), d)
         c = self._wi.take(slots, axis=0) * z
         e = np.exp(lam[:, None, :] * taus[:, :, None])                                  # (m, K+1, 2n)
-        bb = np.matmul(e, c[:, :, None] * self._lampow.take(slots, axis=0)[:, :, :2]).real  # β − x_p, β'
+        # β − x_p, β'
+        bb = np.einsum("nkm,nmj->nkj", e, c[:, :, None] * self._lampow.take(slots, axis=0)[:, :, :2]).real
         gs = self._gs.take(slots, axis=0)
         gc = self._gc.take(slots, axis=0) - gs * self._xpi.take(slots)[:, None]
         h = gs[:, :, None] * bb[:, None, :, 0] - gc[:, :, None]
@@ -734,11 +735,10 @@ class BatchStepper:
         if free.size:
             tf, sf = traj.take(free), slots.take(free)
             ef = e_end.take(free, axis=0)
-            self._x[tf] = self._xp.take(sf, axis=0) + np.matmul(
-                self._w.take(sf, axis=0), (z.take(free, axis=0) * ef)[:, :, None])[:, :, 0].real
+            self._x[tf] = self._xp.take(sf, axis=0) + _matvec(self._w.take(sf, axis=0), z.take(free, axis=0) * ef).real
             if self.track_tangent:
-                zv = np.matmul(self._winv.take(sf, axis=0), v.take(free, axis=0)[:, :, None])[:, :, 0]
-                self._v[tf] = np.matmul(self._w.take(sf, axis=0), (zv * ef)[:, :, None])[:, :, 0].real
+                zv = _matvec(self._winv.take(sf, axis=0), v.take(free, axis=0))
+                self._v[tf] = _matvec(self._w.take(sf, axis=0), zv * ef).real
         if free.size == traj.size:
             return (traj[:0],) * 6
         cont = found.nonzero()[0]
@@ -752,8 +752,8 @@ class BatchStepper:
     def _saltation(self, old: np.ndarray, new: np.ndarray, x: np.ndarray, v: np.ndarray) -> np.ndarray:
         """v ← S v, S = I + (f⁺ − f⁻) nᵀ/(nᵀ f⁻) with n = ±e_β the edge normal (its sign cancels)."""
         i = self.dof
-        f_minus = np.matmul(self._a.take(old, axis=0), x[:, :, None])[:, :, 0] + self._bv.take(old, axis=0)
-        f_plus = np.matmul(self._a.take(new, axis=0), x[:, :, None])[:, :, 0] + self._bv.take(new, axis=0)
+        f_minus = _matvec(self._a.take(old, axis=0), x) + self._bv.take(old, axis=0)
+        f_plus = _matvec(self._a.take(new, axis=0), x) + self._bv.take(new, axis=0)
         rate = f_minus[:, i]
         scale = np.where(rate != 0.0, v[:, i] / np.where(rate != 0.0, rate, 1.0), 0.0)
         return v + (f_plus - f_minus) * scale[:, None]
@@ -832,13 +832,13 @@ class BatchStepper:
             rem = total - s0
             xp = self._xp.take(slots, axis=0)
             d = x0 - xp
-            z = np.matmul(self._winv.take(slots, axis=0), d[:, :, None])[:, :, 0]
+            z = _matvec(self._winv.take(slots, axis=0), d)
             lam = self._lam.take(slots, axis=0)
             full = self._win_len.take(slots) <= rem
             # β, β' on the piece grid: real window tables where a whole window fits, else the closed form
             if full.all():
                 m = self._win_matrix.take(slots, axis=0)
-                out = np.matmul(m, d[:, :, None])[:, :, 0]
+                out = _matvec(m, d)
                 beta, betad = out[:, n2: n2 + w1], out[:, n2 + w1:]
                 taus = self._win_taus.take(slots, axis=0)
                 x_free = xp + out[:, :n2]
@@ -852,10 +852,10 @@ class BatchStepper:
                 taus = np.where(k >= pieces[:, None], horizon[:, None], k * (horizon / pieces)[:, None])
                 c = self._wi.take(slots, axis=0) * z
                 e = np.exp(lam[:, None, :] * taus[:, :, None])
-                bb = np.matmul(e, c[:, :, None] * self._lampow.take(slots, axis=0)[:, :, :2]).real
+                bb = np.einsum("nkm,nmj->nkj", e, c[:, :, None] * self._lampow.take(slots, axis=0)[:, :, :2]).real
                 beta, betad = bb[:, :, 0], bb[:, :, 1]
                 e_end = e[:, -1, :]
-                x_free = xp + np.matmul(self._w.take(slots, axis=0), (z * e_end)[:, :, None])[:, :, 0].real
+                x_free = xp + _matvec(self._w.take(slots, axis=0), z * e_end).real
                 adv_free = horizon
                 gc_shift = self._xpi.take(slots)
                 m = None
@@ -888,13 +888,12 @@ class BatchStepper:
                 offset = kk * h_out - s0.take(rep)
                 sr = slots.take(rep)
                 ek = np.exp(lam.take(rep, axis=0) * offset[:, None])
-                xs = self._xp.take(sr, axis=0) + np.matmul(
-                    self._w.take(sr, axis=0), (z.take(rep, axis=0) * ek)[:, :, None])[:, :, 0].real
+                xs = self._xp.take(sr, axis=0) + _matvec(self._w.take(sr, axis=0), z.take(rep, axis=0) * ek).real
                 states[kk, act.take(rep)] = xs
                 sample_over = rep[~(np.abs(xs[:, :n]).max(axis=1) <= self.divergence_bound)]
                 if lyap is not None:
-                    zv = np.matmul(self._winv.take(slots, axis=0), self._v.take(act, axis=0)[:, :, None])[:, :, 0]
-                    vs = np.matmul(self._w.take(sr, axis=0), (zv.take(rep, axis=0) * ek)[:, :, None])[:, :, 0].real
+                    zv = _matvec(self._winv.take(slots, axis=0), self._v.take(act, axis=0))
+                    vs = _matvec(self._w.take(sr, axis=0), zv.take(rep, axis=0) * ek).real
                     lyap.sample(act.take(rep), kk * h_out, 0.5 * np.log(_row_norm2(vs)))
             else:
                 sample_over = rep = np.zeros(0, dtype=np.int64)
@@ -904,10 +903,10 @@ class BatchStepper:
             if self.track_tangent:
                 v0 = self._v.take(act, axis=0)
                 if m is not None:
-                    v_new = np.matmul(m[:, :n2, :], v0[:, :, None])[:, :, 0]
+                    v_new = _matvec(m[:, :n2, :], v0)
                 else:
-                    zv = np.matmul(self._winv.take(slots, axis=0), v0[:, :, None])[:, :, 0]
-                    v_new = np.matmul(self._w.take(slots, axis=0), (zv * e_end)[:, :, None])[:, :, 0].real
+                    zv = _matvec(self._winv.take(slots, axis=0), v0)
+                    v_new = _matvec(self._w.take(slots, axis=0), zv * e_end).real
             sw = found.nonzero()[0]
             if sw.size:
                 x_sw, e_sw, new_slots, region = self._land(act.take(sw), slots.take(sw), z.take(sw, axis=0),
@@ -962,7 +961,7 @@ class BatchStepper:
         Returns (x, e^{λτ}, new slots, new regions)."""
         n, i = self.n_dof, self.dof
         e = np.exp(self._lam.take(slots, axis=0) * tau[:, None])
-        x = self._xp.take(slots, axis=0) + np.matmul(self._w.take(slots, axis=0), (z * e)[:, :, None])[:, :, 0].real
+        x = self._xp.take(slots, axis=0) + _matvec(self._w.take(slots, axis=0), z * e).real
         sg = slots * 2 + guard
         x[:, i] = self._gedge.take(sg)
         land_edge = self._land_edge.take(sg)
@@ -975,8 +974,13 @@ class BatchStepper:
         return x, e, base + region + 1, region
 
     def _propagate_tangent(self, slots: np.ndarray, v: np.ndarray, e: np.ndarray) -> np.ndarray:
-        zv = np.matmul(self._winv.take(slots, axis=0), v[:, :, None])[:, :, 0]
-        return np.matmul(self._w.take(slots, axis=0), (zv * e)[:, :, None])[:, :, 0].real
+        zv = _matvec(self._winv.take(slots, axis=0), v)
+        return _matvec(self._w.take(slots, axis=0), zv * e).real
+
+
+def _matvec(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise a[k] @ v[k] for stacks (n, r, c) and (n, c): einsum is up to 2x faster than a stacked matmul."""
+    return np.einsum("nij,nj->ni", a, v)
 
 
 def _clip01(u: np.ndarray) -> np.ndarray:

@@ -472,7 +472,7 @@ class BatchStepper:
         i = self.dof
         x0 = self._x
         d = x0 - self._cur_xp.T
-        out = np.einsum("brc,bc->rb", self._cur_m, d)                                   # (rows, B)
+        out = np.einsum("brc,bc->rb", self._cur_m, d, order="C")                        # (rows, B), C order
         # β − x_p and β' on the piece grid: the start, the interior rows, the end (rows of Φ)
         beta = np.concatenate([d[:, i][None], out[n2: n2 + inner], out[i][None]])
         betad = np.concatenate([d[:, n + i][None], out[n2 + inner:], out[n + i][None]])

@@ -168,18 +168,22 @@ class _ExpmSegment(_Segment):
 
 
 class _StepTable:
-    """One whole step dt in one region, for the steps without a switch (most of them).
+    """A step of about ``dt`` in one region, for the steps without a switch (most of them).
 
     The real matrix E with [x(τ); 1] = E(τ) [x0; 1] (the augmented matrix exponential) on the grid of
-    :func:`_first_exit` (pieces of at most an eighth of the fastest period): all of x(dt), and the
-    freeplay coordinate and its rate at the interior grid points. :meth:`advance` returns x(dt) when
-    no guard can be crossed on the grid — no edge distance below zero at a grid point and no
-    approach-then-recede of the edge distance between two (the same tests that make
-    :func:`_first_exit` look for a root) — and None otherwise, when the step is left to the exact
-    switch-by-switch path.
+    :func:`_first_exit` for the table's own ``dt`` (pieces of at most an eighth of the fastest
+    period): all of x(dt), and the freeplay coordinate and its rate at the interior grid points.
+    :meth:`advance` returns the state after a step ``h`` when no guard can be crossed — no edge
+    distance below zero at a grid point and no approach-then-recede of the edge distance between two
+    (the tests that make :func:`_first_exit` look for a root) — and None otherwise, when the step is
+    left to the exact switch-by-switch path.
+
+    A step ``h`` that differs from ``dt`` by at most one piece (a real-time tick's jitter) goes on from
+    x(dt) by the closed form over h − dt: backwards if shorter (the grid then covers more than the
+    step: conservative), forwards if longer, with the same two tests on that extra piece.
     """
 
-    __slots__ = ("matrix", "xa", "n2", "rows", "guards")
+    __slots__ = ("prop", "dt", "max_residual", "matrix", "xa", "n2", "i", "rows", "guards")
 
     def __init__(self, prop: RegionPropagator, guards: tuple[Guard, ...], i: int, dt: float) -> None:
         n2 = prop.a.shape[0]
@@ -192,19 +196,27 @@ class _StepTable:
         aug[:n2, n2] = prop.b
         rows = [expm(aug * dt)[:n2]]
         rows += [expm(aug * float(t))[[i, n + i]] for t in taus[1:-1]]
+        self.prop = prop
+        self.dt = dt
+        self.max_residual = min(prop.max_piece, dt)
         self.matrix = np.vstack(rows)
         self.xa = np.ones(n2 + 1)
         self.n2 = n2
+        self.i = i
         # (q, q') row pairs of each grid point k = 1..pieces in the output of matrix @ [x; 1]
         self.rows = [(n2 + 2 * (k - 1), n2 + 2 * (k - 1) + 1) for k in range(1, pieces)] + [(i, n + i)]
         self.guards = [(g.sign, g.edge) for g in guards]
 
-    def advance(self, x: np.ndarray) -> np.ndarray | None:
+    def covers(self, h: float) -> bool:
+        """Whether a step h can go through this table (|h − dt| at most one piece)."""
+        return abs(h - self.dt) <= self.max_residual
+
+    def advance(self, x: np.ndarray, h: float) -> np.ndarray | None:
         xa = self.xa
         xa[: self.n2] = x
         out = self.matrix @ xa
-        if self.guards:
-            vals = out.tolist()
+        vals = out.tolist() if self.guards else None
+        if vals is not None:
             qd0 = float(x[self.rows[-1][1]])
             for sign, edge in self.guards:
                 hd_prev = sign * qd0
@@ -213,7 +225,18 @@ class _StepTable:
                     if sign * (vals[r_q] - edge) < 0 or (hd_prev < 0 < hd):
                         return None
                     hd_prev = hd
-        return out[: self.n2]
+        x_end = out[: self.n2]
+        extra = h - self.dt
+        if extra == 0.0:
+            return x_end
+        x_end = self.prop.propagate(x_end, extra)
+        if extra > 0.0 and vals is not None:
+            i, n = self.i, self.n2 // 2
+            q, qd = float(x_end[i]), float(x_end[n + i])
+            for sign, edge in self.guards:
+                if sign * (q - edge) < 0 or (sign * vals[n + i] < 0 < sign * qd):
+                    return None
+        return x_end
 
 
 @dataclass
@@ -333,7 +356,7 @@ class ExactStepper:
         self._offset = config.freeplay.offset
         self._half_width = config.freeplay.half_width
         self._cache: dict[int, RegionPropagator] = {}
-        self._step_tables: dict[tuple[int, float], _StepTable] = {}
+        self._step_tables: dict[int, list[_StepTable]] = {}
         #: the fast path for steps without a switch (see :class:`_StepTable`); off only in tests
         self.fast_path = True
         self._invalidate()
@@ -448,7 +471,7 @@ class ExactStepper:
         i = self.system.nonlinear_dof
         linear = not self.config.freeplay.enabled
         if self.fast_path:
-            x_fast = self._step_table(self.region, dt).advance(x)
+            x_fast = self._step_table(self.region, dt).advance(x, dt)
             if x_fast is not None:
                 x = x_fast
                 remaining = 0.0
@@ -485,14 +508,17 @@ class ExactStepper:
         return (not all(abs(v) <= bound for v in vals[:n])) or not all(math.isfinite(v) for v in vals[n:])
 
     def _step_table(self, region: int, dt: float) -> _StepTable:
-        key = (region, dt)
-        table = self._step_tables.get(key)
-        if table is None:
-            if len(self._step_tables) >= 16:
-                self._step_tables.clear()
-            guards = () if not self.config.freeplay.enabled else self._guards[region]
-            table = self._step_tables[key] = _StepTable(self.propagator(region), guards,
-                                                        self.system.nonlinear_dof, dt)
+        """A table of the region that covers dt (within one piece of its own dt, so a real-time node's
+        jittering ticks share one); the last three built per region are kept (an overrun tick then
+        does not evict the nominal one)."""
+        tables = self._step_tables.setdefault(region, [])
+        for table in tables:
+            if table.covers(dt):
+                return table
+        guards = () if not self.config.freeplay.enabled else self._guards[region]
+        table = _StepTable(self.propagator(region), guards, self.system.nonlinear_dof, dt)
+        tables.insert(0, table)
+        del tables[3:]
         return table
 
     def _after_switch(self, x: np.ndarray, guard: Guard) -> int:

@@ -36,18 +36,21 @@ def test_one_big_step_equals_many_small_steps(speed: float) -> None:
     assert _norm(big.state - small.state) < 1e-11 * size
 
 
-@pytest.mark.parametrize("speed", (25.0, 60.0))
-def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize(("speed", "jitter"), ((25.0, False), (60.0, False), (60.0, True)))
+def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, jitter: bool,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
     """Steps without a switch go through one precomputed transition matrix (stepper._StepTable); the
     result must be the exact path's to round-off, with the same switches, and the fast path must
-    really carry the steps between switches."""
+    really carry the steps between switches. With ``jitter`` the steps vary as a real-time node's
+    ticks do (±30 %, and every 97th a five-fold overrun): the table's dt is then corrected by the
+    closed form over the difference."""
     from flutter_ros import stepper as stepper_module
 
     taken = []
     advance = stepper_module._StepTable.advance
 
-    def counting(self, x):
-        out = advance(self, x)
+    def counting(self, x, h):
+        out = advance(self, x, h)
         taken.append(out is not None)
         return out
 
@@ -55,9 +58,13 @@ def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, monkeypat
     fast = ExactStepper(FinConfig(), speed=speed)
     exact = ExactStepper(FinConfig(), speed=speed, system=fast.system)
     exact.fast_path = False
+    rng = np.random.default_rng(7)
+    steps = rng.uniform(0.007, 0.013, 3000) if jitter else np.full(3000, 0.01)
+    if jitter:
+        steps[::97] = 0.05
     size = 0.0
-    for _ in range(3000):
-        assert fast.step(0.01) == exact.step(0.01)
+    for dt in steps:
+        assert fast.step(dt) == exact.step(dt)
         size = max(size, _norm(exact.state))
         assert _norm(fast.state - exact.state) < 1e-11 * size
     assert fast.switch_count == exact.switch_count > 300

@@ -357,6 +357,7 @@ class ExactStepper:
         self._half_width = config.freeplay.half_width
         self._cache: dict[int, RegionPropagator] = {}
         self._step_tables: dict[int, list[_StepTable]] = {}
+        self._last_dt: float | None = None
         #: the fast path for steps without a switch (see :class:`_StepTable`); off only in tests
         self.fast_path = True
         self._invalidate()
@@ -471,10 +472,12 @@ class ExactStepper:
         i = self.system.nonlinear_dof
         linear = not self.config.freeplay.enabled
         if self.fast_path:
-            x_fast = self._step_table(self.region, dt).advance(x, dt)
+            table = self._step_table(self.region, dt)
+            x_fast = None if table is None else table.advance(x, dt)
             if x_fast is not None:
                 x = x_fast
                 remaining = 0.0
+            self._last_dt = dt
         while remaining > 0:
             prop = self.propagator(self.region)
             seg = prop.segment(x, i)
@@ -507,14 +510,18 @@ class ExactStepper:
         n, bound = self.system.n_dof, self.divergence_bound
         return (not all(abs(v) <= bound for v in vals[:n])) or not all(math.isfinite(v) for v in vals[n:])
 
-    def _step_table(self, region: int, dt: float) -> _StepTable:
+    def _step_table(self, region: int, dt: float) -> _StepTable | None:
         """A table of the region that covers dt (within one piece of its own dt, so a real-time node's
-        jittering ticks share one); the last three built per region are kept (an overrun tick then
-        does not evict the nominal one)."""
+        jittering ticks share one), or None for a one-off dt (an overrun tick): a new table is built
+        only for the region's first step or a dt that the previous step had too, so that a late tick
+        does not pay for a table it will not use again. At most three are kept per region."""
         tables = self._step_tables.setdefault(region, [])
         for table in tables:
             if table.covers(dt):
                 return table
+        last = self._last_dt
+        if tables and not (last is not None and abs(dt - last) <= min(self.propagator(region).max_piece, dt)):
+            return None
         guards = () if not self.config.freeplay.enabled else self._guards[region]
         table = _StepTable(self.propagator(region), guards, self.system.nonlinear_dof, dt)
         tables.insert(0, table)

@@ -54,14 +54,22 @@ def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, jitter: b
         taken.append(out is not None)
         return out
 
+    built = []
+    init = stepper_module._StepTable.__init__
+
+    def counting_init(self, *args):
+        built.append(args[-1])
+        init(self, *args)
+
     monkeypatch.setattr(stepper_module._StepTable, "advance", counting)
+    monkeypatch.setattr(stepper_module._StepTable, "__init__", counting_init)
     fast = ExactStepper(FinConfig(), speed=speed)
     exact = ExactStepper(FinConfig(), speed=speed, system=fast.system)
     exact.fast_path = False
     rng = np.random.default_rng(7)
     steps = rng.uniform(0.007, 0.013, 3000) if jitter else np.full(3000, 0.01)
     if jitter:
-        steps[::97] = 0.05
+        steps[50::97] = 0.05
     size = 0.0
     for dt in steps:
         assert fast.step(dt) == exact.step(dt)
@@ -70,7 +78,10 @@ def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, jitter: b
     assert fast.switch_count == exact.switch_count > 300
     # a switch every few steps: most steps have none and take the fast path
     assert sum(taken) > 0.6 * len(taken)
-    assert len(taken) == 3000
+    # one table per region visited (three regions), none for the one-off overrun steps, which take the
+    # switch-by-switch path
+    assert len(built) <= 3
+    assert len(taken) == 3000 - (int(np.sum(steps == 0.05)) if jitter else 0)
 
 
 def test_zero_and_invalid_steps() -> None:

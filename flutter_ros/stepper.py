@@ -173,13 +173,13 @@ class _StepTable:
     The real matrix E with [x(τ); 1] = E(τ) [x0; 1] (the augmented matrix exponential) on the grid of
     :func:`_first_exit` for the table's own ``dt`` (pieces of at most an eighth of the fastest
     period): all of x(dt), and the freeplay coordinate and its rate at the interior grid points.
-    :meth:`advance` returns the state after a step ``h`` when no guard can be crossed — no edge
+    :meth:`advance` returns the state after a step of length ``step`` when no guard can be crossed — no edge
     distance below zero at a grid point and no approach-then-recede of the edge distance between two
     (the tests that make :func:`_first_exit` look for a root) — and None otherwise, when the step is
     left to the exact switch-by-switch path.
 
-    A step ``h`` that differs from ``dt`` by at most one piece (a real-time tick's jitter) goes on from
-    x(dt) by the closed form over h − dt: backwards if shorter (the grid then covers more than the
+    A step that differs from ``dt`` by at most one piece (a real-time tick's jitter) goes on from
+    x(dt) by the closed form over step − dt: backwards if shorter (the grid then covers more than the
     step: conservative), forwards if longer, with the same two tests on that extra piece.
     """
 
@@ -207,11 +207,11 @@ class _StepTable:
         self.rows = [(n2 + 2 * (k - 1), n2 + 2 * (k - 1) + 1) for k in range(1, pieces)] + [(i, n + i)]
         self.guards = [(g.sign, g.edge) for g in guards]
 
-    def covers(self, h: float) -> bool:
-        """Whether a step h can go through this table (|h − dt| at most one piece)."""
-        return abs(h - self.dt) <= self.max_residual
+    def covers(self, step: float) -> bool:
+        """Whether a step of this length can go through this table (|step − dt| at most one piece)."""
+        return abs(step - self.dt) <= self.max_residual
 
-    def advance(self, x: np.ndarray, h: float) -> np.ndarray | None:
+    def advance(self, x: np.ndarray, step: float) -> np.ndarray | None:
         xa = self.xa
         xa[: self.n2] = x
         out = self.matrix @ xa
@@ -226,7 +226,7 @@ class _StepTable:
                         return None
                     hd_prev = hd
         x_end = out[: self.n2]
-        extra = h - self.dt
+        extra = step - self.dt
         if extra == 0.0:
             return x_end
         x_end = self.prop.propagate(x_end, extra)
@@ -283,7 +283,9 @@ def _first_exit(seg: _Segment, guards: tuple[Guard, ...], horizon: float) -> _Cr
 
 def _hermite_start(h0: float, h1: float, d0: float, d1: float) -> float:
     """Root u in (0, 1) of the cubic Hermite interpolant with p(0) = h0 > 0 > p(1) = h1 and slopes
-    d0, d1 per unit u (Newton from the secant point, clipped to the bracket)."""
+    d0, d1 per unit u (Newton from the secant point, clipped to the bracket). The scalar twin of
+    :func:`flutter_ros.batch._hermite_root` for brackets off an edge (numpy calls on one element
+    would cost more than the Newton evaluations this saves)."""
     a = 2.0 * h0 + d0 - 2.0 * h1 + d1
     b = -3.0 * h0 - 2.0 * d0 + 3.0 * h1 - d1
     u = h0 / (h0 - h1)

@@ -49,8 +49,8 @@ def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, jitter: b
     taken = []
     advance = stepper_module._StepTable.advance
 
-    def counting(self, x, h):
-        out = advance(self, x, h)
+    def counting(self, x, step):
+        out = advance(self, x, step)
         taken.append(out is not None)
         return out
 

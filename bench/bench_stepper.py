@@ -2,9 +2,10 @@
 
 Measured, each at a fixed output step dt = 0.01 (ω0·t; the node's 1 kHz tick at ω0 = 10 rad/s):
 
-(a) one trajectory, :class:`flutter_ros.stepper.ExactStepper` (the node's stepper) and a
-    one-trajectory :class:`flutter_ros.batch.BatchStepper`: output steps per second, and the share
-    of one core a 1 kHz node would spend in it;
+(a) one trajectory, :class:`flutter_ros.stepper.ExactStepper` (the node's stepper), also with dt
+    jittering by ±5 % as a real-time node's ticks do, and a one-trajectory
+    :class:`flutter_ros.batch.BatchStepper`: output steps per second, and the share of one core a
+    1 kHz node would spend in it;
 (b) the batch stepper over B trajectories (speeds spread over the limit-cycle range): trajectory
     steps per second of ``run`` (event by event, the sweeps' path) and ``step`` (all trajectories
     step by step, the node-like path), with the freeplay switches, and of ``step`` without them
@@ -185,6 +186,14 @@ def main() -> int:
         for _ in range(n_single):
             s.step(DT)
 
+    # a real-time node steps by the exact elapsed time of each tick: dt jitters around its nominal value
+    jittered = DT * (1.0 + np.random.default_rng(0).uniform(-0.05, 0.05, n_single))
+
+    def exact_jitter_run() -> None:
+        s = ExactStepper(cfg, speed, system=system)
+        for dt in jittered.tolist():
+            s.step(dt)
+
     def batch1_run() -> None:
         b = BatchStepper(cfg, [speed], systems=[system])
         for _ in range(n_single):
@@ -192,7 +201,10 @@ def main() -> int:
 
     t_exact = _time(exact_run, repeat=2)
     t_b1 = _time(batch1_run, repeat=2)
+    t_jitter = _time(exact_jitter_run, repeat=2)
     exact_rate = n_single / t_exact
+    jitter_rate = n_single / t_jitter
+    results["exact_single_jittered_dt"] = {"steps_per_s": jitter_rate, "core_share_at_1kHz": NODE_RATE_HZ / jitter_rate}
     results["exact_single"] = {"steps_per_s": exact_rate, "us_per_step": 1e6 / exact_rate,
                                "core_share_at_1kHz": NODE_RATE_HZ / exact_rate, "steps": n_single}
     results["batch_single"] = {"steps_per_s": n_single / t_b1}
@@ -236,6 +248,8 @@ def main() -> int:
     print(f"(a) ExactStepper, one trajectory: {exact_rate:,.0f} steps/s = {1e6 / exact_rate:.1f} us/step -> "
           f"{100 * NODE_RATE_HZ / exact_rate:.1f} % of a core at 1 kHz (target < 5 %); "
           f"{exact_rate / ivp_rate:,.0f}x solve_ivp")
+    print(f"    the same with dt jittering by +-5 % as a real-time node's ticks: {jitter_rate:,.0f} steps/s = "
+          f"{100 * NODE_RATE_HZ / jitter_rate:.1f} % of a core at 1 kHz")
     print(f"    BatchStepper, one trajectory: {n_single / t_b1:,.0f} steps/s; "
           f"{n_single / t_b1 / ivp_rate:,.0f}x solve_ivp")
     for r in batch_results:

@@ -2,9 +2,9 @@
 
 Measured, each at a fixed output step dt = 0.01 (ω0·t; the node's 1 kHz tick at ω0 = 10 rad/s):
 
-(a) one trajectory, :class:`flutter_ros.stepper.ExactStepper` (the node's stepper), also with dt
+(a) one trajectory, :class:`flutter_ros.integrate.exact.ExactStepper` (the node's stepper), also with dt
     jittering by ±5 % as a real-time node's ticks do, and a one-trajectory
-    :class:`flutter_ros.batch.BatchStepper`: output steps per second, and the share of one core a
+    :class:`flutter_ros.integrate.batch.BatchStepper`: output steps per second, and the share of one core a
     1 kHz node would spend in it;
 (b) the batch stepper over B trajectories (speeds spread over the limit-cycle range): trajectory
     steps per second of ``run`` (event by event, the sweeps' path) and ``step`` (all trajectories
@@ -42,11 +42,11 @@ from scipy.integrate import solve_ivp  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from flutter_ros.batch import BatchStepper  # noqa: E402
-from flutter_ros.config import FinConfig  # noqa: E402
-from flutter_ros.freeplay import ABOVE, BELOW, INSIDE  # noqa: E402
-from flutter_ros.stepper import ExactStepper  # noqa: E402
-from flutter_ros.system import AeroelasticSystem  # noqa: E402
+from flutter_ros.integrate.batch import BatchStepper  # noqa: E402
+from flutter_ros.model.config import FinConfig  # noqa: E402
+from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE  # noqa: E402
+from flutter_ros.integrate.exact import ExactStepper  # noqa: E402
+from flutter_ros.model.system import AeroelasticSystem  # noqa: E402
 
 DT = 0.01
 NODE_RATE_HZ = 1000.0

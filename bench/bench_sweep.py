@@ -1,7 +1,7 @@
 """Benchmark of the paper's Fig. 4 sweep: regime, frequencies, amplitudes and Lyapunov exponent at
 each speed, with this project's sweep against the solve_ivp route, and its scaling with workers.
 
-- The sweep: :func:`flutter_ros.sweep.sweep` over ``--speeds`` speeds in [1, 120], each integrated
+- The sweep: :func:`flutter_ros.studies.sweep.sweep` over ``--speeds`` speeds in [1, 120], each integrated
   for ``--duration`` units of ω0·t from Table 1's initial conditions at output step ``--dt``,
   with the tangent vector (Lyapunov exponent), then classified by
   :func:`flutter_ros.analysis.classify_response`; timed on 2 workers and on 1.
@@ -39,10 +39,10 @@ sys.path.insert(0, str(REPO / "bench"))
 from bench_stepper import solve_ivp_route  # noqa: E402
 
 from flutter_ros.analysis import RegimeCriteria, classify_response  # noqa: E402
-from flutter_ros.config import FinConfig  # noqa: E402
-from flutter_ros.stepper import ExactStepper  # noqa: E402
-from flutter_ros.sweep import SweepSettings, sweep  # noqa: E402
-from flutter_ros.system import AeroelasticSystem  # noqa: E402
+from flutter_ros.model.config import FinConfig  # noqa: E402
+from flutter_ros.integrate.exact import ExactStepper  # noqa: E402
+from flutter_ros.studies.sweep import SweepSettings, sweep  # noqa: E402
+from flutter_ros.model.system import AeroelasticSystem  # noqa: E402
 
 
 def _ivp_point(cfg: FinConfig, system: AeroelasticSystem, speed: float, settings: SweepSettings) -> str:

@@ -27,19 +27,19 @@ import numpy as np  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from flutter_ros.config import FinConfig  # noqa: E402
-from flutter_ros.figures import (  # noqa: E402
+from flutter_ros.model.config import FinConfig  # noqa: E402
+from flutter_ros.studies.figures import (  # noqa: E402
     bifurcation_figure,
     frequency_speed_figure,
     response_figure,
     save,
     simulate_response,
 )
-from flutter_ros.flutter import flutter_point  # noqa: E402
-from flutter_ros.lyapunov import largest_lyapunov  # noqa: E402
-from flutter_ros.structure import in_vacuo_frequencies  # noqa: E402
-from flutter_ros.sweep import SweepSettings, SweepTable, sweep  # noqa: E402
-from flutter_ros.system import AeroelasticSystem  # noqa: E402
+from flutter_ros.studies.flutter import flutter_point  # noqa: E402
+from flutter_ros.studies.lyapunov import largest_lyapunov  # noqa: E402
+from flutter_ros.model.structure import in_vacuo_frequencies  # noqa: E402
+from flutter_ros.studies.sweep import SweepSettings, SweepTable, sweep  # noqa: E402
+from flutter_ros.model.system import AeroelasticSystem  # noqa: E402
 
 #: the paper's Figs. 5-11: speed -> (regime as described in the text, characteristic frequencies)
 PAPER_POINTS: dict[float, tuple[str, list[float]]] = {
@@ -184,7 +184,7 @@ def _markdown(cfg, f_vac, fp, scale, point_rows, fig4, cont, differ, sens, alpha
     w("Methods: exact piecewise-linear integration (`BatchStepper`, identical to `ExactStepper` to 1e-10);")
     w("regime and characteristic frequencies from `flutter_ros.analysis.classify_response` on β (transient")
     w("rule, PSD peaks ≥ 10 dB prominent within 40 dB of the strongest, Poincaré clustering, 0–1 test); the")
-    w("largest Lyapunov exponent λ from the tangent flow with the switching saltation (`flutter_ros.lyapunov`,")
+    w("largest Lyapunov exponent λ from the tangent flow with the switching saltation (`flutter_ros.studies.lyapunov`,")
     w("least-squares slope of the log growth after t = 100). The runs start from Table 1's initial")
     w("conditions α(0) = α̇(0) = β̇(0) = 0, β(0) = 0.1° unless stated.")
     w("")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from flutter_ros.config import ConfigError, FinConfig
+from flutter_ros.model.config import ConfigError, FinConfig
 
 
 def add_config_argument(parser: argparse.ArgumentParser) -> None:

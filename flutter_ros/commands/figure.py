@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from flutter_ros.figures import response_figure, save, simulate_response
+    from flutter_ros.studies.figures import response_figure, save, simulate_response
 
     if not (args.speed >= 0 and math.isfinite(args.speed)):
         raise SystemExit(f"--speed must be finite and >= 0, got {args.speed}")

@@ -7,7 +7,7 @@ import math
 import sys
 
 from flutter_ros.commands._config_arg import add_config_argument, load_config
-from flutter_ros.simulate import simulate
+from flutter_ros.studies.simulate import simulate
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

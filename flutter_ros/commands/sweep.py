@@ -39,7 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from flutter_ros.sweep import SweepError, SweepSettings, parse_values, sweep
+    from flutter_ros.studies.sweep import SweepError, SweepSettings, parse_values, sweep
 
     try:
         speeds = parse_values(args.speeds)
@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     table.to_json(out / "sweep.json")
     written = ["sweep.csv", "sweep.json"]
     if not args.no_figures and speeds.size > 1:
-        from flutter_ros.figures import bifurcation_figure, frequency_speed_figure, save
+        from flutter_ros.studies.figures import bifurcation_figure, frequency_speed_figure, save
 
         groups = [None] if args.param is None else sorted({r["value"] for r in table.rows})
         for value in groups:

@@ -1,4 +1,4 @@
-"""The sim node's parameters: the model's (``flutter_ros.config.FIELD_SPECS``) and the node's own, with
+"""The sim node's parameters: the model's (``flutter_ros.model.config.FIELD_SPECS``) and the node's own, with
 ROS descriptors (description with units, range, read-only) and one validation used at start-up and on
 every ``ros2 param set``.
 """
@@ -11,7 +11,7 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
-from flutter_ros.config import FIELD_SPECS, ConfigError, FieldSpec, FinConfig
+from flutter_ros.model.config import FIELD_SPECS, ConfigError, FieldSpec, FinConfig
 
 __all__ = [
     "LIVE_PARAMETERS",

@@ -11,10 +11,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from flutter_ros.config import FinConfig
+from flutter_ros.model.config import FinConfig
 from flutter_ros.controllers.laws import FinMeasurement
-from flutter_ros.ros.simulation import support_moments
-from flutter_ros.stepper import ExactStepper
+from flutter_ros.fin.simulation import support_moments
+from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.testing.link import CommandLink
 from flutter_ros.testing.profiles import Disturbance, Profile, initial_kick, rate_jumps
 from flutter_ros.testing.response import ClosedLoopResponse

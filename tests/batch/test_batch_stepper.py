@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from flutter_ros.batch import BatchStepper
-from flutter_ros.config import FinConfig
-from flutter_ros.stepper import ExactStepper
-from flutter_ros.system import LINEAR
+from flutter_ros.integrate.batch import BatchStepper
+from flutter_ros.model.config import FinConfig
+from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.model.system import LINEAR
 
 DT = 0.01
 

@@ -15,8 +15,8 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import brentq, minimize_scalar
 
-from flutter_ros.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
-from flutter_ros.system import AeroelasticSystem
+from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
+from flutter_ros.model.system import AeroelasticSystem
 
 #: brentq's smallest admissible relative tolerance (4 eps)
 _RTOL = 4.0 * np.finfo(float).eps

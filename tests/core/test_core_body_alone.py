@@ -21,9 +21,9 @@ import math
 import numpy as np
 import pytest
 
-from flutter_ros.aero import generalized_matrices, pitch_mode, plunge_mode
-from flutter_ros.config import FinConfig
-from flutter_ros.geometry import Geometry, geometry_from_config
+from flutter_ros.model.aero import generalized_matrices, pitch_mode, plunge_mode
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.geometry import Geometry, geometry_from_config
 
 
 def _moments(tau: float) -> tuple[float, float, float]:

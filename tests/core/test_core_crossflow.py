@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from flutter_ros.crossflow import (
+from flutter_ros.model.crossflow import (
     apparent_mass_fourier,
     interference_factors,
     sectional_apparent_mass,

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from flutter_ros.cli import main as cli_main
-from flutter_ros.config import FinConfig
-from flutter_ros.flutter import FlutterError, eigen_sweep, flutter_point, state_matrix, vg_flutter_point, vg_sweep
-from flutter_ros.freeplay import INSIDE
-from flutter_ros.stepper import ExactStepper
-from flutter_ros.system import AeroelasticSystem
+from flutter_ros.model.config import FinConfig
+from flutter_ros.studies.flutter import FlutterError, eigen_sweep, flutter_point, state_matrix, vg_flutter_point, vg_sweep
+from flutter_ros.model.freeplay import INSIDE
+from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.model.system import AeroelasticSystem
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +93,11 @@ def test_eigen_sweep_tracks_branches_continuously(system: AeroelasticSystem) -> 
     # in-vacuo 0.42 and 13.25 from below (added mass)
     assert f[0].min() == pytest.approx(0.4194, abs=5e-4) and f[0].max() == pytest.approx(13.236, abs=5e-3)
     assert np.max(np.abs(np.diff(f, axis=0))) < 0.5  # no branch swaps on a 0.5-speed grid
-    assert np.all(sw.growth_rate < 0)  # all damped below flutter
+    # At V = 0 there is no aerodynamic damping: Re λ = 0 exactly, and a backward-stable eigensolver
+    # returns it to within a few ε·‖A‖ (‖A‖ ≈ |λ_max|² here, ~7e3, so a bound of 1e-10 is ~100 ε‖A‖).
+    # Every speed above 0 and below flutter is strictly damped.
+    assert np.max(np.abs(sw.growth_rate[0])) < 1e-10
+    assert np.all(sw.growth_rate[1:] < 0)
 
 
 def test_dead_band_system_eigenvalues_work_where_vg_fails(system: AeroelasticSystem) -> None:

@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 from core_reference import ivp_reference, mechanical_energy
 
-from flutter_ros.config import FinConfig
-from flutter_ros.henon import HenonRK4Stepper
-from flutter_ros.stepper import ExactStepper
+from flutter_ros.model.config import FinConfig
+from flutter_ros.integrate.henon import HenonRK4Stepper
+from flutter_ros.integrate.exact import ExactStepper
 
 CONFIG = FinConfig().replace_dotted(**{
     "freeplay.dof": "alpha", "freeplay.inner_stiffness_ratio": 0.3, "freeplay.preload": 3e-4,

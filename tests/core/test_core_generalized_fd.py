@@ -20,10 +20,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import simpson
 
-from flutter_ros.aero import aero_matrices_for_config, paper_modes
-from flutter_ros.config import FinConfig
-from flutter_ros.crossflow import sectional_apparent_mass
-from flutter_ros.geometry import geometry_from_config
+from flutter_ros.model.aero import aero_matrices_for_config, paper_modes
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.crossflow import sectional_apparent_mass
+from flutter_ros.model.geometry import geometry_from_config
 
 AMP = np.array([0.03, -0.05])
 OMEGA = np.array([1.7, 3.1])

@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from core_reference import ivp_reference
 
-from flutter_ros.config import FinConfig
-from flutter_ros.henon import HenonRK4Stepper
-from flutter_ros.stepper import ExactStepper
+from flutter_ros.model.config import FinConfig
+from flutter_ros.integrate.henon import HenonRK4Stepper
+from flutter_ros.integrate.exact import ExactStepper
 
 OMEGA_FIN = 2 * math.pi * 13.25
 RUNS = {2.0: 10.0, 25.0: 20.0}

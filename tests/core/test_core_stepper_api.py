@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from flutter_ros.config import DEG, FinConfig
-from flutter_ros.freeplay import ABOVE, BELOW
-from flutter_ros.henon import HenonRK4Stepper
-from flutter_ros.stepper import ExactStepper
+from flutter_ros.model.config import DEG, FinConfig
+from flutter_ros.model.freeplay import ABOVE, BELOW
+from flutter_ros.integrate.henon import HenonRK4Stepper
+from flutter_ros.integrate.exact import ExactStepper
 
 OMEGA_FIN = 2 * math.pi * 13.25
 
@@ -44,7 +44,7 @@ def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, jitter: b
     really carry the steps between switches. With ``jitter`` the steps vary as a real-time node's
     ticks do (±30 %, and every 97th a five-fold overrun): the table's dt is then corrected by the
     closed form over the difference."""
-    from flutter_ros import stepper as stepper_module
+    from flutter_ros.integrate import exact as stepper_module
 
     taken = []
     advance = stepper_module._StepTable.advance

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 import yaml
 
-from flutter_ros.config import DEG, ConfigError, FinConfig
-from flutter_ros.structure import in_vacuo_frequencies, inertia_matrix, support_stiffness
+from flutter_ros.model.config import DEG, ConfigError, FinConfig
+from flutter_ros.model.structure import in_vacuo_frequencies, inertia_matrix, support_stiffness
 
 
 def _frequencies_closed_form(j: np.ndarray, k: np.ndarray) -> np.ndarray:

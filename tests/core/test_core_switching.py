@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from core_reference import AugmentedFlow, classify, mechanical_energy
 
-from flutter_ros.config import FinConfig
-from flutter_ros.freeplay import ABOVE, INSIDE
-from flutter_ros.stepper import ExactStepper
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import ABOVE, INSIDE
+from flutter_ros.integrate.exact import ExactStepper
 
 EPS = np.finfo(float).eps
 

@@ -36,8 +36,8 @@ import math
 import numpy as np
 import pytest
 
-from flutter_ros.aero import generalized_matrices, pitch_mode, plunge_mode, theta
-from flutter_ros.geometry import conical_geometry
+from flutter_ros.model.aero import generalized_matrices, pitch_mode, plunge_mode, theta
+from flutter_ros.model.geometry import conical_geometry
 
 SIGMAS = (0.0, 0.2, 0.4, 1 / math.sqrt(2), 0.8, 0.9, 1.0)
 S0 = 0.1

@@ -17,9 +17,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 
-from flutter_ros.config import FinConfig
-from flutter_ros.stepper import ExactStepper
-from flutter_ros.structure import support_stiffness
+from flutter_ros.model.config import FinConfig
+from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.model.structure import support_stiffness
 
 ros = harness_fixture(69)
 

@@ -13,7 +13,7 @@ from rclpy.qos import ReliabilityPolicy
 from rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 
-from flutter_ros.config import FinConfig
+from flutter_ros.model.config import FinConfig
 
 ros = harness_fixture(61)
 

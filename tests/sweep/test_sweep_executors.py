@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from flutter_ros.config import FinConfig
-from flutter_ros.sweep import SweepSettings, sweep
+from flutter_ros.model.config import FinConfig
+from flutter_ros.studies.sweep import SweepSettings, sweep
 
 SPEEDS = np.linspace(5.0, 95.0, 6)
 QUICK = SweepSettings(duration=40.0, dt=0.05)

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from flutter_ros.config import FinConfig
-from flutter_ros.sweep import COLUMNS, SweepError, SweepSettings, SweepTable, parse_values, sweep
+from flutter_ros.model.config import FinConfig
+from flutter_ros.studies.sweep import COLUMNS, SweepError, SweepSettings, SweepTable, parse_values, sweep
 
 QUICK = SweepSettings(duration=40.0, dt=0.05)
 

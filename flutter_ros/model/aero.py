@@ -16,9 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_ros.config import FinConfig
-from flutter_ros.crossflow import sectional_apparent_mass, total_apparent_mass
-from flutter_ros.geometry import Geometry, Region, geometry_from_config
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.crossflow import sectional_apparent_mass, total_apparent_mass
+from flutter_ros.model.geometry import Geometry, Region, geometry_from_config
 
 __all__ = [
     "Mode",
@@ -35,7 +35,7 @@ __all__ = [
     "section_matrix",
 ]
 
-from flutter_ros.crossflow import interference_factors  # noqa: E402  (re-exported public API)
+from flutter_ros.model.crossflow import interference_factors  # noqa: E402  (re-exported public API)
 
 ShapeFn = Callable[[np.ndarray], np.ndarray]
 

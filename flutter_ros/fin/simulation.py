@@ -9,8 +9,8 @@ from __future__ import annotations
 import threading
 from typing import NamedTuple
 
-from flutter_ros.config import FinConfig, ReferenceScales
-from flutter_ros.stepper import ExactStepper
+from flutter_ros.model.config import FinConfig, ReferenceScales
+from flutter_ros.integrate.exact import ExactStepper
 
 __all__ = ["FinSample", "FinSimulation", "support_moments"]
 
@@ -34,7 +34,7 @@ def support_moments(stepper: ExactStepper) -> tuple[float, float]:
     """The structural moments (α, β) of the supports, in units of m0 L³ ω0², each DOF's own spring.
 
     The DOF that carries the freeplay (``freeplay.dof``) has the piecewise-linear spring with its dead band
-    (:class:`~flutter_ros.freeplay.PiecewiseLinearSpring`, in the stepper's current region); the other has
+    (:class:`~flutter_ros.model.freeplay.PiecewiseLinearSpring`, in the stepper's current region); the other has
     its linear support K̂_ii ξ_i (eq. 25). With the paper's β freeplay: (K̂_α α, M̂_h of the band).
     """
     return stepper.support_moment("alpha"), stepper.support_moment("beta")

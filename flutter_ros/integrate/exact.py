@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from flutter_ros.config import FinConfig
-from flutter_ros.freeplay import Guard, PiecewiseLinearSpring
-from flutter_ros.system import LINEAR, AeroelasticSystem
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import Guard, PiecewiseLinearSpring
+from flutter_ros.model.system import LINEAR, AeroelasticSystem
 
 __all__ = ["ExactStepper", "RegionPropagator", "StepperError"]
 
@@ -284,7 +284,7 @@ def _first_exit(seg: _Segment, guards: tuple[Guard, ...], horizon: float) -> _Cr
 def _hermite_start(h0: float, h1: float, d0: float, d1: float) -> float:
     """Root u in (0, 1) of the cubic Hermite interpolant with p(0) = h0 > 0 > p(1) = h1 and slopes
     d0, d1 per unit u (Newton from the secant point, clipped to the bracket). The scalar twin of
-    :func:`flutter_ros.batch._hermite_root` for brackets off an edge (numpy calls on one element
+    :func:`flutter_ros.integrate.batch._hermite_root` for brackets off an edge (numpy calls on one element
     would cost more than the Newton evaluations this saves)."""
     a = 2.0 * h0 + d0 - 2.0 * h1 + d1
     b = -3.0 * h0 - 2.0 * d0 + 3.0 * h1 - d1

@@ -4,7 +4,7 @@ Hénon (1982, Physica D 5:412) and Conner, Tang, Dowell & Virgin (1997, J. Fluid
 an RK4 step in t changes the sign of the edge distance, go back to x(t_n), take the freeplay
 coordinate β as the independent variable (dx/dβ = f/f_β, dt/dβ = 1/f_β) and make one RK4 step of
 Δβ = edge − β(t_n); that lands on β = edge and gives the switching time. Then switch region and finish
-the step in t. An independent check of :class:`flutter_ros.stepper.ExactStepper`, accurate to O(h⁴).
+the step in t. An independent check of :class:`flutter_ros.integrate.exact.ExactStepper`, accurate to O(h⁴).
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import math
 
 import numpy as np
 
-from flutter_ros.config import FinConfig
-from flutter_ros.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
-from flutter_ros.system import LINEAR, AeroelasticSystem
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
+from flutter_ros.model.system import LINEAR, AeroelasticSystem
 
 __all__ = ["HenonRK4Stepper", "HenonError"]
 

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from flutter_ros.freeplay import INSIDE
-from flutter_ros.system import LINEAR, AeroelasticSystem
+from flutter_ros.model.freeplay import INSIDE
+from flutter_ros.model.system import LINEAR, AeroelasticSystem
 
 __all__ = [
     "EigenSweep",

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_ros.aero import AeroMatrices, aero_matrices_for_config
-from flutter_ros.config import FinConfig
-from flutter_ros.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
-from flutter_ros.structure import inertia_matrix, support_stiffness
+from flutter_ros.model.aero import AeroMatrices, aero_matrices_for_config
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
+from flutter_ros.model.structure import inertia_matrix, support_stiffness
 
 __all__ = ["LINEAR", "AeroelasticSystem", "SecondOrderMatrices", "initial_state"]
 

@@ -1,10 +1,10 @@
 """Exact propagation of many trajectories of the piecewise-linear aeroelastic system at once.
 
-The same physics and switching logic as :class:`flutter_ros.stepper.ExactStepper`, vectorized over
+The same physics and switching logic as :class:`flutter_ros.integrate.exact.ExactStepper`, vectorized over
 B trajectories (each with its own speed V, actuator offset, band half width δ and initial state):
 in each region x' = A x + b is solved in modal form x(τ) = x_p + W e^{Λτ} W⁻¹ (x0 − x_p), with the
 eigen-decomposition computed once per (trajectory, region) from the same
-:class:`~flutter_ros.system.AeroelasticSystem` matrices. Time is cut into pieces shorter than an
+:class:`~flutter_ros.model.system.AeroelasticSystem` matrices. Time is cut into pieces shorter than an
 eighth of the fastest period; a sign change of the edge distance, or an interior minimum below
 the edge, brackets a crossing, and a vectorized safeguarded Newton iteration (started at the
 root of the cubic Hermite interpolant of the bracket) finds the switching time to round-off.
@@ -30,10 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_ros.config import FinConfig
-from flutter_ros.freeplay import ABOVE, BELOW, INSIDE
-from flutter_ros.stepper import ExactStepper, StepperError
-from flutter_ros.system import LINEAR, AeroelasticSystem, initial_state
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE
+from flutter_ros.integrate.exact import ExactStepper, StepperError
+from flutter_ros.model.system import LINEAR, AeroelasticSystem, initial_state
 
 __all__ = ["BatchStepper", "BatchRun"]
 

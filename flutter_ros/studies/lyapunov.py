@@ -1,6 +1,6 @@
 """Largest Lyapunov exponent of the piecewise-linear aeroelastic flow, exactly integrated.
 
-The tangent vector δx is carried by :class:`~flutter_ros.batch.BatchStepper` alongside the state: in
+The tangent vector δx is carried by :class:`~flutter_ros.integrate.batch.BatchStepper` alongside the state: in
 a region its map over τ is the region's transition matrix e^{Aτ}, and at a switch it is multiplied
 by the saltation matrix S = I + (f⁺ − f⁻) nᵀ/(nᵀ f⁻) (n the normal of the band edge, f∓ the vector
 fields before and after; for the paper's continuous freeplay moment f⁺ = f⁻ and S = I). Benettin's
@@ -17,9 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_ros.batch import BatchRun, BatchStepper
-from flutter_ros.config import FinConfig
-from flutter_ros.system import AeroelasticSystem
+from flutter_ros.integrate.batch import BatchRun, BatchStepper
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = [
     "LyapunovResult",

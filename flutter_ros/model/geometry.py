@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_ros.config import FinConfig
+from flutter_ros.model.config import FinConfig
 
 __all__ = ["Geometry", "Region", "geometry_from_config", "conical_geometry"]
 

@@ -10,8 +10,8 @@ from typing import TextIO
 
 import numpy as np
 
-from flutter_ros.config import FinConfig
-from flutter_ros.stepper import ExactStepper
+from flutter_ros.model.config import FinConfig
+from flutter_ros.integrate.exact import ExactStepper
 
 __all__ = ["Response", "simulate"]
 

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from scipy.linalg import eigh
 
-from flutter_ros.config import ConfigError, FinConfig
+from flutter_ros.model.config import ConfigError, FinConfig
 
 __all__ = ["inertia_matrix", "support_stiffness", "in_vacuo_frequencies", "solve_inertia_from_frequencies"]
 

@@ -15,10 +15,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from flutter_ros.analysis import RegimeCriteria, RegimeResult, ResponseAnalysis
-from flutter_ros.batch import BatchStepper
-from flutter_ros.config import FinConfig
-from flutter_ros.structure import in_vacuo_frequencies
-from flutter_ros.sweep import SweepTable, _hold_start
+from flutter_ros.integrate.batch import BatchStepper
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.structure import in_vacuo_frequencies
+from flutter_ros.studies.sweep import SweepTable, _hold_start
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -1,6 +1,6 @@
 """Response maps: regime, frequencies, amplitudes and Lyapunov exponent over speed or any parameter.
 
-Points are integrated in batches by :class:`~flutter_ros.batch.BatchStepper` (tangent carried for
+Points are integrated in batches by :class:`~flutter_ros.integrate.batch.BatchStepper` (tangent carried for
 the Lyapunov exponent) and classified by :func:`flutter_ros.analysis.classify_response` on β in
 degrees. Independent points (each from the configuration's initial conditions, as the paper's
 Fig. 4) run in chunks on a local process pool or, given a scheduler address, on a Dask
@@ -24,10 +24,10 @@ from typing import Any
 import numpy as np
 
 from flutter_ros.analysis import RegimeCriteria, classify_response
-from flutter_ros.batch import BatchStepper
-from flutter_ros.config import FIELD_SPECS, ConfigError, FinConfig
-from flutter_ros.lyapunov import run_with_lyapunov
-from flutter_ros.system import AeroelasticSystem, initial_state
+from flutter_ros.integrate.batch import BatchStepper
+from flutter_ros.model.config import FIELD_SPECS, ConfigError, FinConfig
+from flutter_ros.studies.lyapunov import run_with_lyapunov
+from flutter_ros.model.system import AeroelasticSystem, initial_state
 
 __all__ = [
     "SweepSettings",

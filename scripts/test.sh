@@ -5,6 +5,6 @@ cd "$(dirname "$0")/.."
 bash scripts/install.sh
 export OPENBLAS_NUM_THREADS=1
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
-export ROS_DOMAIN_ID=${ROS_DOMAIN_ID:-37}
+# ROS_DOMAIN_ID: each test leases its own domain host-wide (flutter_ros/testing/domains.py)
 export AMENT_PREFIX_PATH="$PWD/.venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
 exec .venv/bin/python -m pytest tests -q "$@"

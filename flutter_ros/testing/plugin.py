@@ -4,8 +4,8 @@ and the bag of a failed test kept and named in the failure message.
 Fixtures
 --------
 ``ros_domain``
-    A ROS_DOMAIN_ID for this test (``@pytest.mark.ros_domain(N)``, else the next one from
-    ``--flutter-ros-domain-base``, default 100, over 20 ids), exported with
+    A ROS_DOMAIN_ID for this test, leased host-wide (:mod:`flutter_ros.testing.domains`) so that no
+    other test run on the machine uses it at the same time, exported with
     ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` for the test and its child processes.
 ``fin_sim``
     A :class:`~flutter_ros.testing.harness.FinSim` on that domain (options from
@@ -15,45 +15,36 @@ Fixtures
 
 from __future__ import annotations
 
-import itertools
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 
+from flutter_ros.testing.domains import lease_domain
 from flutter_ros.testing.harness import FinSim, SimOptions
 
 __all__ = ["pytest_addoption", "pytest_configure", "ros_domain", "fin_sim"]
 
-_DOMAIN_SPAN = 20
 _BAGS_KEY = pytest.StashKey[list]()
-_counter = itertools.count()
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
     group = parser.getgroup("flutter_ros")
-    group.addoption("--flutter-ros-domain-base", type=int, default=100,
-                    help="first ROS_DOMAIN_ID handed to tests without a ros_domain marker (default 100; 20 ids)")
     group.addoption("--flutter-ros-keep-bags", action="store_true",
                     help="keep the MCAP bags of passing tests too")
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    config.addinivalue_line("markers", "ros_domain(id): ROS_DOMAIN_ID of this test (0-101, 215-232)")
     config.addinivalue_line("markers", "fin_sim(**options): SimOptions of the fin_sim fixture")
 
 
 @pytest.fixture
-def ros_domain(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> int:
-    marker = request.node.get_closest_marker("ros_domain")
-    if marker is not None:
-        domain = int(marker.args[0])
-    else:
-        domain = request.config.getoption("--flutter-ros-domain-base") + next(_counter) % _DOMAIN_SPAN
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    return domain
+def ros_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
+    with lease_domain() as lease:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(lease.domain_id))
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        yield lease.domain_id
 
 
 @pytest.fixture

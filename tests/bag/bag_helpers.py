@@ -13,19 +13,23 @@ from pathlib import Path
 
 import pytest
 
+from flutter_ros.testing.domains import DomainLease, lease_domain
+
 # Every test and every subprocess stays on this host, single-threaded BLAS.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 REPO = Path(__file__).resolve().parents[2]
-FIXTURES = REPO.parent / "shared" / "fixtures" / "rosbag2"
+FIXTURES = Path(__file__).resolve().parent / "fixtures" / "rosbag2"
 JS_DIR = Path(__file__).resolve().parent / "js"
-#: ROS domains of this folder's tests (40-59 are ours); the replay test picks one from its pid.
-DOMAINS = range(40, 60)
+_LEASE: list[DomainLease] = []
 
 
 def ros_domain() -> int:
-    return DOMAINS[os.getpid() % len(DOMAINS)]
+    """A domain leased host-wide for this test process (held until it exits)."""
+    if not _LEASE:
+        _LEASE.append(lease_domain())
+    return _LEASE[0].domain_id
 
 
 def subprocess_env(domain: int | None = None) -> dict[str, str]:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bag_helpers import python, subprocess_env, write_sample_bag
+from tests.bag.bag_helpers import python, subprocess_env, write_sample_bag
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from bag_helpers import joint_state, python, ros_domain, subprocess_env
+from tests.bag.bag_helpers import joint_state, python, ros_domain, subprocess_env
 from rclpy.serialization import serialize_message
 
 from flutter_ros.bag.writer import BagWriter

@@ -13,7 +13,7 @@ import time
 
 import pytest
 import yaml
-from bag_helpers import joint_state, python, subprocess_env, write_sample_bag
+from tests.bag.bag_helpers import joint_state, python, subprocess_env, write_sample_bag
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import serialize_message

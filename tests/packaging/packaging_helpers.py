@@ -21,6 +21,8 @@ from rclpy.qos import qos_profile_sensor_data  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
+from flutter_ros.testing.domains import lease_domain  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[2]
 #: What makes up the package (the rest of the repository is not installed).
 PACKAGE_PATHS = ("setup.py", "setup.cfg", "package.xml", "resource", "msg_config", "ros_wrappers", "flutter_ros")
@@ -40,12 +42,15 @@ def copy_package(tmp_path: Path) -> Path:
     return dest
 
 
-def run_and_watch(command: list[str], env: dict[str, str], cwd: Path, domain_id: int,
+def run_and_watch(command: list[str], env: dict[str, str], cwd: Path, domain_id: int | None = None,
                   seconds: float = 4.0, timeout: float = 30.0) -> tuple[int, int, str]:
     """Start ``command``, count /fin/joint_states messages for ``seconds`` after the first, SIGINT it.
 
-    Returns (messages seen, exit code, stderr).
+    ``domain_id`` None leases one host-wide for the call. Returns (messages seen, exit code, stderr).
     """
+    if domain_id is None:
+        with lease_domain() as lease:
+            return run_and_watch(command, env, cwd, lease.domain_id, seconds, timeout)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     node = Node("packaging_probe", context=context)

@@ -10,7 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from packaging_helpers import copy_package, run_and_watch
+from tests.packaging.packaging_helpers import copy_package, run_and_watch
 
 COLCON = Path(sys.executable).parent / "colcon"
 EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "flutter-ros")
@@ -40,6 +40,6 @@ def test_colcon_build_layout_and_run(tmp_path: Path) -> None:
     seen, code, err = run_and_watch([str(prefix / "lib" / "flutter_ros" / "sim"), "--ros-args", "--params-file",
                                      str(prefix / "share" / "flutter_ros" / "msg_config" / "sim.yaml"),
                                      "-p", "record.enabled:=false"],
-                                    run_env, ws, domain_id=80)
+                                    run_env, ws)
     assert seen > 100, err
     assert code == 0, err

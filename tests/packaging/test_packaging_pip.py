@@ -13,7 +13,7 @@ import sysconfig
 from pathlib import Path
 
 import pytest
-from packaging_helpers import copy_package, run_and_watch
+from tests.packaging.packaging_helpers import copy_package, run_and_watch
 
 EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "flutter-ros")
 
@@ -66,7 +66,6 @@ def test_pip_install_wrappers_and_ament_index(tmp_path: Path, editable: bool) ->
     assert (venv / "share" / "flutter_ros" / "msg_config" / "sim.yaml").is_file()
 
     sim = venv / "lib" / "flutter_ros" / "sim"
-    seen, code, err = run_and_watch([str(sim), "--ros-args", "-p", "record.enabled:=false"], env, tmp_path,
-                                    domain_id=81)
+    seen, code, err = run_and_watch([str(sim), "--ros-args", "-p", "record.enabled:=false"], env, tmp_path)
     assert seen > 100, err
     assert code == 0, err

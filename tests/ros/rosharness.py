@@ -2,7 +2,7 @@
 loopback only, each test module on a ROS domain of its own (60-79), the sim in-process on an executor
 thread; helpers to collect messages, call services and set parameters over DDS.
 
-A test module takes its harness with ``ros = harness_fixture(<domain id>)`` (no conftest.py: the other
+A test module takes its harness with ``ros = harness_fixture()`` (no conftest.py: the other
 test folders' ``from conftest import ...`` must not find this folder's).
 """
 
@@ -30,6 +30,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 from flutter_ros.ros.sim_node import FinSimNode  # noqa: E402
+from flutter_ros.testing.domains import lease_domain  # noqa: E402
 
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
@@ -152,13 +153,14 @@ class RosHarness:
         self.context.try_shutdown()
 
 
-def harness_fixture(domain_id: int) -> Callable[[], Iterator[RosHarness]]:
-    """A module-scoped ``ros`` fixture on ``domain_id``."""
+def harness_fixture() -> Callable[[], Iterator[RosHarness]]:
+    """A module-scoped ``ros`` fixture on a domain leased host-wide for the module."""
 
     @pytest.fixture(scope="module")
     def ros() -> Iterator[RosHarness]:
-        harness = RosHarness(domain_id)
-        yield harness
-        harness.close()
+        with lease_domain() as lease:
+            harness = RosHarness(lease.domain_id)
+            yield harness
+            harness.close()
 
     return ros

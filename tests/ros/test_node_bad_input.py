@@ -8,10 +8,10 @@ import time
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
+from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 from std_msgs.msg import Float64, Float64MultiArray
 
-ros = harness_fixture(66)
+ros = harness_fixture()
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
+from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
@@ -21,7 +21,7 @@ from flutter_ros.model.config import FinConfig
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.structure import support_stiffness
 
-ros = harness_fixture(69)
+ros = harness_fixture()
 
 DELTA = math.radians(0.1)  #: Table 1 freeplay half width [rad]
 OMEGA0 = 10.0  #: [rad/s]

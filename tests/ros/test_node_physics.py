@@ -13,12 +13,12 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
-from rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
+from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
-ros = harness_fixture(62)
+ros = harness_fixture()
 
 DELTA = math.radians(0.1)  # Table 1 freeplay half width [rad]
 OMEGA0 = 10.0  # reference frequency [rad/s] (msg_config default)

@@ -12,10 +12,10 @@ from pathlib import Path
 import pytest
 import yaml
 from geometry_msgs.msg import Vector3Stamped
-from rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
+from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 
-ros = harness_fixture(68)
+ros = harness_fixture()
 
 REPO = Path(__file__).resolve().parents[2]
 SIM_YAML = REPO / "msg_config" / "sim.yaml"

@@ -4,14 +4,14 @@ parameter set; an unwritable bag folder is one clear error and the sim runs on w
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
+from tests.ros.rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from flutter_ros.bag import bag_info, read_fin_series
 from flutter_ros.ros.parameters import all_parameter_defaults, descriptor
 
-ros = harness_fixture(67)
+ros = harness_fixture()
 
 
 def test_default_is_on() -> None:

@@ -5,11 +5,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
+from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
-ros = harness_fixture(64)
+ros = harness_fixture()
 
 LOCKSTEP = {"time.mode": "lockstep", "qos.state.reliability": "reliable"}
 

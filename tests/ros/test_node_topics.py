@@ -10,12 +10,12 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.qos import ReliabilityPolicy
-from rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
+from tests.ros.rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 
 from flutter_ros.model.config import FinConfig
 
-ros = harness_fixture(61)
+ros = harness_fixture()
 
 
 def ns(stamp) -> int:

@@ -10,18 +10,15 @@ FAILING_TEST = '''
 import pytest
 from flutter_ros.controllers.laws import ZeroOffset
 
-@pytest.mark.ros_domain(108)
 def test_fails(fin_sim):
     r = fin_sim.run(ZeroOffset(), speed=200.0, duration=0.2)
     assert r.lco_amplitude() < 0.0, "deliberately failing"
 
-@pytest.mark.ros_domain(109)
 def test_passes(fin_sim):
     fin_sim.run(ZeroOffset(), speed=200.0, duration=0.1)
 '''
 
 
-@pytest.mark.ros_domain(107)
 def test_failed_test_keeps_its_bag(pytester, ros_domain):
     pytester.makepyfile(test_user=FAILING_TEST)
     root = Path(__file__).resolve().parents[2]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from core_reference import AugmentedFlow, classify, mechanical_energy
+from tests.integrate.reference_solutions import AugmentedFlow, classify, mechanical_energy
 
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE, INSIDE

@@ -37,7 +37,6 @@ def assert_same_run(ros, core) -> None:
         assert np.array_equal(getattr(ros, name), getattr(core, name)), name
 
 
-@pytest.mark.ros_domain(100)
 def test_suppressor_cuts_the_lco_over_dds(fin_sim, open_loop_amplitude):
     r = fin_sim.run(LcoSuppressor(), speed=LCO_SPEED, duration=DURATION)
     assert r.t.size == round(DURATION / 0.001) + 1 and r.t[0] == 0.0  # from the t = 0 state, no kick needed
@@ -46,7 +45,6 @@ def test_suppressor_cuts_the_lco_over_dds(fin_sim, open_loop_amplitude):
     assert ratio <= SUPPRESSION_RATIO, f"amplitude ratio {ratio:.3g}"
 
 
-@pytest.mark.ros_domain(101)
 def test_command_delay_beyond_one_period_destroys_the_suppression(fin_sim, open_loop_amplitude):
     tolerated = fin_sim.run(LcoSuppressor(), speed=LCO_SPEED, duration=DURATION, delay=0.001)
     harmful = fin_sim.run(LcoSuppressor(), speed=LCO_SPEED, duration=DURATION, delay=0.003)
@@ -55,7 +53,6 @@ def test_command_delay_beyond_one_period_destroys_the_suppression(fin_sim, open_
     assert harmful.lco_amplitude() > 10 * tolerated.lco_amplitude()
 
 
-@pytest.mark.ros_domain(102)
 def test_lockstep_runs_are_byte_identical(fin_sim):
     first = fin_sim.run(LcoSuppressor(), speed=LCO_SPEED, duration=1.0, drop_rate=0.1, seed=7)
     second = fin_sim.run(LcoSuppressor(), speed=LCO_SPEED, duration=1.0, drop_rate=0.1, seed=7)
@@ -63,7 +60,6 @@ def test_lockstep_runs_are_byte_identical(fin_sim):
     assert first.state_bytes() == second.state_bytes()
 
 
-@pytest.mark.ros_domain(110)
 def test_lockstep_run_is_the_core_loop_bit_for_bit(fin_sim):
     """A speed step, kicks mid-run and drops: the run over DDS is the core loop's, value for value, so
     each kick acted at its own time and each speed change from its own step."""
@@ -74,7 +70,6 @@ def test_lockstep_run_is_the_core_loop_bit_for_bit(fin_sim):
     assert r.beta[0] == 2 * DELTA and r.speed[400] == LCO_SPEED
 
 
-@pytest.mark.ros_domain(103)
 @pytest.mark.fin_sim(launch="executable")
 def test_controller_in_another_process_closes_the_loop(fin_sim, open_loop_amplitude):
     """Sim executable and controller are both child processes: the loop exists only through DDS."""
@@ -86,14 +81,12 @@ def test_controller_in_another_process_closes_the_loop(fin_sim, open_loop_amplit
     assert_same_run(r, run_core_loop(LcoSuppressor(), speed=LCO_SPEED, duration=2.0))
 
 
-@pytest.mark.ros_domain(104)
 def test_below_onset_a_do_nothing_controller_leaves_it_decaying(fin_sim):
     r = fin_sim.run(ZeroOffset(), speed=QUIET_SPEED, duration=DURATION)
     assert r.regime().regime == "damped"
     assert r.window(2.0).lco_amplitude() < 1e-3 * DELTA
 
 
-@pytest.mark.ros_domain(111)
 def test_below_onset_a_mid_run_pitch_impulse_decays(fin_sim):
     """50 m/s (V = 5), a 0.01 rad/s gust at t = 1 s: the pitch rate jumps by it at that very state, then the
     motion dies away window after window, and the fin stays where it rests on its band's edge (no rattle
@@ -112,7 +105,6 @@ def test_below_onset_a_mid_run_pitch_impulse_decays(fin_sim):
     assert np.ptp(after.beta) < 0.01 * DELTA and after.regime().regime == "damped"  # 0.0023 δ measured
 
 
-@pytest.mark.ros_domain(112)
 def test_at_lco_speed_the_response_returns_to_the_lco_after_a_pitch_impulse(fin_sim):
     """200 m/s (V = 20), a 0.03 rad/s gust at t = 1.5 s (a third of the cycle's pitch-rate swing): the cycle
     is thrown off (pitch-rate swing +28 %), then the same limit cycle comes back within 2 s. (Gusts of
@@ -132,7 +124,6 @@ def test_at_lco_speed_the_response_returns_to_the_lco_after_a_pitch_impulse(fin_
     assert late.lco_amplitude() > DELTA  # still across the band: the cycle, not a decay
 
 
-@pytest.mark.ros_domain(105)
 def test_pd_hold_node_tracks_a_step_target(fin_sim):
     """An rclpy node controller, relayed by the harness; with a mid-run gust it gives exactly the states
     of the same law called directly."""
@@ -149,7 +140,6 @@ def test_pd_hold_node_tracks_a_step_target(fin_sim):
     assert_same_run(r, run_core_loop(law, speed=QUIET_SPEED, duration=1.0, disturbances=gust))
 
 
-@pytest.mark.ros_domain(106)
 @pytest.mark.fin_sim(mode="sim_time", real_time_factor=1.0)
 def test_sim_time_mode_free_running_below_onset_decays(fin_sim):
     """Sim time: the sim steps on its own clock; the loop is not synchronous (so not for the suppressor)."""

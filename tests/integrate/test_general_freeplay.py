@@ -8,7 +8,7 @@ paper's continuous freeplay) and a switching-time error would show at first orde
 from __future__ import annotations
 
 import numpy as np
-from core_reference import ivp_reference, mechanical_energy
+from tests.integrate.reference_solutions import ivp_reference, mechanical_energy
 
 from flutter_ros.model.config import FinConfig
 from flutter_ros.integrate.henon import HenonRK4Stepper

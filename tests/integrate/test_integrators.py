@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from core_reference import ivp_reference
+from tests.integrate.reference_solutions import ivp_reference
 
 from flutter_ros.model.config import FinConfig
 from flutter_ros.integrate.henon import HenonRK4Stepper

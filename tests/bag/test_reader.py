@@ -33,7 +33,7 @@ def test_fin_series_holds_what_was_recorded(sample_bag):
 
 
 def test_hinge_moment_falls_back_to_the_beta_effort(tmp_path):
-    from bag_helpers import write_sample_bag
+    from tests.bag.bag_helpers import write_sample_bag
 
     bag = tmp_path / "no_wrench"
     written = write_sample_bag(bag, n=30)

@@ -38,7 +38,13 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     command = argv[0] if argv and argv[0] in COMMANDS else None
     args = build_parser(command or "").parse_args(argv)
-    return int(args._run(args) or 0)
+    from flutter_ros.model.config import ConfigError
+
+    try:
+        return int(args._run(args) or 0)
+    except ConfigError as exc:  # a model that cannot be built (e.g. an unreachable mass.flutter_speed)
+        print(f"flutter-ros {args.command}: invalid configuration: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

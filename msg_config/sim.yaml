@@ -21,10 +21,11 @@ flutter_sim:
       stiffness_convention: stiffness_parameter  # [-] how the frequency ratios set K: stiffness_parameter (K^ = diag((omega_i/omega0)^2) in m0 L^3 omega0^2; default, see docs/model.md) or inertia_times_frequency (K_ii = J_ii omega_i^2)
       plunge: false  # [-] include the rigid plunge mode psi = 1 (not in the paper's results)
     mass:
-      model: in_vacuo_frequencies  # [-] mass model: in_vacuo_frequencies or explicit
+      model: flutter_speed  # [-] mass model: flutter_speed (S_beta identified from mass.flutter_speed), in_vacuo_frequencies (S_beta = mass.fin_static_unbalance) or explicit (mass.j_*)
+      flutter_speed: 115.0  # [-] mass.model = flutter_speed: the linear flutter speed U/(omega0 L) that identifies S_beta (paper Fig. 4 and 11: 115; or one measured on a real fin)
       pitch_frequency: 0.42  # [cycles per unit omega0 t] in-vacuo pitch natural frequency f_alpha (paper: 0.42)
       fin_frequency: 13.25  # [cycles per unit omega0 t] in-vacuo fin natural frequency (paper Fig. 5: 13.25)
-      fin_static_unbalance: 0.0  # [m0 L^2] fin static moment about the hinge S_beta = int m_w (x - x_beta) dx, + when the fin cg is aft of the hinge (0: mass-balanced fin)
+      fin_static_unbalance: 0.0  # [m0 L^2] mass.model = in_vacuo_frequencies (and the plunge coupling of explicit): fin static moment about the hinge S_beta = int m_w (x - x_beta) dx, + when the fin cg is aft of the hinge (0: mass-balanced)
       j_alpha: 0.1436  # [m0 L^3] explicit J_alpha_alpha
       j_alpha_beta: 0.000579  # [m0 L^3] explicit J_alpha_beta
       j_beta: 0.000579  # [m0 L^3] explicit J_beta_beta
@@ -78,7 +79,7 @@ flutter_sim:
     diagnostics:
       period: 1.0  # [s] /diagnostics period
     flight:
-      speed: 130.0  # [m/s] flight speed U at start-up (V = U/(omega0 L) = 13, the paper's first LCO)
+      speed: 250.0  # [m/s] flight speed U at start-up (V = U/(omega0 L) = 25: the paper's Fig. 8, an LCO1 limit cycle at 1.30 cycles per unit omega0 t = 13 Hz)
     limits:
       max_speed: 3000.0  # [m/s] speed commands above this are refused
       max_offset: 0.1  # [rad] |offset| commands above this are refused

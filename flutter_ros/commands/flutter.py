@@ -1,4 +1,5 @@
-"""``flutter-ros flutter``: linear flutter speed and frequency by eigenvalues and by V-g, in-vacuo frequencies."""
+"""``flutter-ros flutter``: linear flutter speed and frequency by eigenvalues and by V-g, in-vacuo frequencies,
+and the mass model in effect (Ĵ and the fin's static unbalance S_β, identified or given)."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import numpy as np
 from flutter_ros.commands._config_arg import add_config_argument, load_config
 from flutter_ros.studies.flutter import FlutterError, eigen_sweep, flutter_point, vg_flutter_point
 from flutter_ros.model.freeplay import INSIDE
+from flutter_ros.model.mass_models import identify_static_unbalance, static_unbalance
 from flutter_ros.model.structure import in_vacuo_frequencies
 from flutter_ros.model.system import AeroelasticSystem
 
@@ -24,7 +26,8 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_config(args)
     system = AeroelasticSystem(cfg)
     out: dict = {"in_vacuo_frequencies": in_vacuo_frequencies(cfg).tolist(),
-                 "frequency_unit": "cycles per unit omega0*t", "speed_unit": "U/(omega0*L)"}
+                 "frequency_unit": "cycles per unit omega0*t", "speed_unit": "U/(omega0*L)",
+                 "mass": _mass_summary(cfg, system)}
     for key, fn in (("eigenvalue", flutter_point), ("vg", vg_flutter_point)):
         try:
             p = fn(system, v_max=args.v_max) if key == "eigenvalue" else fn(system)
@@ -41,6 +44,12 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(out, indent=2))
         return 0
+    mass = out["mass"]
+    j = mass["inertia"]
+    print(f"mass model {mass['model']}: fin static unbalance S_beta = {mass['fin_static_unbalance']:.9g} m0 L^2"
+          + (f" (identified from mass.flutter_speed = {mass['target_flutter_speed']:g})"
+             if mass["model"] == "flutter_speed" else ""))
+    print("inertia J^ [m0 L^3] = [" + "; ".join(", ".join(f"{v:.9g}" for v in row) for row in j) + "]")
     f = out["in_vacuo_frequencies"]
     print("in-vacuo natural frequencies: " + ", ".join(f"{v:.4f}" for v in f) + " cycles per unit omega0*t")
     for key, label in (("eigenvalue", "state-matrix eigenvalues"), ("vg", "V-g method")):
@@ -53,3 +62,13 @@ def run(args: argparse.Namespace) -> int:
     print("dead band (K_beta = 0), max Re(lambda) at V = "
           + ", ".join(f"{v:g}: {g:+.4g}" for v, g in zip(speeds, out["dead_band"]["max_growth_rate"])))
     return 0
+
+
+def _mass_summary(cfg, system: AeroelasticSystem) -> dict:
+    out = {"model": cfg.mass.model, "inertia": system.inertia.tolist(), "inertia_unit": "m0 L^3",
+           "fin_static_unbalance": static_unbalance(cfg), "fin_static_unbalance_unit": "m0 L^2"}
+    if cfg.mass.model == "flutter_speed":
+        ident = identify_static_unbalance(cfg)
+        out["target_flutter_speed"] = cfg.mass.flutter_speed
+        out["admissible_fin_static_unbalance"] = list(ident.admissible_unbalance)
+    return out

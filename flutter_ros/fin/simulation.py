@@ -11,6 +11,7 @@ from typing import NamedTuple
 
 from flutter_ros.model.config import FinConfig, ReferenceScales
 from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = ["FinSample", "FinSimulation", "support_moments"]
 
@@ -111,6 +112,11 @@ class FinSimulation:
             return st.diverged and not was_diverged
 
     # ---- outputs ----
+    @property
+    def system(self) -> AeroelasticSystem:
+        """The model's matrices (immutable; shared with the stepper)."""
+        return self._stepper.system
+
     @property
     def diverged(self) -> bool:
         return self._stepper.diverged

@@ -154,16 +154,23 @@ class StructureConfig:
 
 @dataclass(frozen=True)
 class MassConfig:
-    """The inertia matrix J^ (in m0 L^3), which the paper does not give.
+    """The inertia matrix J^ (in m0 L^3), which the paper does not give (flutter_ros.model.mass_models).
 
-    ``in_vacuo_frequencies`` (default): J_alpha and J_beta are solved so that the in-vacuo natural
-    frequencies are the paper's 0.42 and 13.25 cycles per unit of omega0 t, with the coupling fixed by
-    the fin's static unbalance about its hinge, J_alpha_beta = J_beta + (x_beta - x_alpha) S_beta.
+    ``flutter_speed`` (default): J_alpha and J_beta are solved so that the in-vacuo natural frequencies
+    are the paper's 0.42 and 13.25 cycles per unit of omega0 t, and the coupling, fixed by the fin's
+    static unbalance about its hinge (J_alpha_beta = J_beta + (x_beta - x_alpha) S_beta), is identified
+    so that the linear (eigenvalue) flutter speed is ``flutter_speed`` (the paper's 115).
+    ``in_vacuo_frequencies``: the same two frequencies with the given ``fin_static_unbalance``.
     ``explicit``: J_alpha, J_alpha_beta, J_beta as given.
     """
 
-    model: str = _f("in_vacuo_frequencies", FieldSpec(
-        "mass model: in_vacuo_frequencies or explicit", choices=("in_vacuo_frequencies", "explicit")))
+    model: str = _f("flutter_speed", FieldSpec(
+        "mass model: flutter_speed (S_beta identified from mass.flutter_speed), in_vacuo_frequencies "
+        "(S_beta = mass.fin_static_unbalance) or explicit (mass.j_*)",
+        choices=("flutter_speed", "in_vacuo_frequencies", "explicit")))
+    flutter_speed: float = _f(115.0, FieldSpec(
+        "mass.model = flutter_speed: the linear flutter speed U/(omega0 L) that identifies S_beta "
+        "(paper Fig. 4 and 11: 115; or one measured on a real fin)", "-", 0.0, None, min_exclusive=True))
     pitch_frequency: float = _f(0.42, FieldSpec(
         "in-vacuo pitch natural frequency f_alpha (paper: 0.42)", "cycles per unit omega0 t", 0.0, None,
         min_exclusive=True))
@@ -171,8 +178,9 @@ class MassConfig:
         "in-vacuo fin natural frequency (paper Fig. 5: 13.25)", "cycles per unit omega0 t", 0.0, None,
         min_exclusive=True))
     fin_static_unbalance: float = _f(0.0, FieldSpec(
-        "fin static moment about the hinge S_beta = int m_w (x - x_beta) dx, + when the fin cg is aft "
-        "of the hinge (0: mass-balanced fin)", "m0 L^2", None, None))
+        "mass.model = in_vacuo_frequencies (and the plunge coupling of explicit): fin static moment about "
+        "the hinge S_beta = int m_w (x - x_beta) dx, + when the fin cg is aft of the hinge (0: mass-balanced)",
+        "m0 L^2", None, None))
     j_alpha: float = _f(0.1436, FieldSpec("explicit J_alpha_alpha", "m0 L^3", 0.0, None, min_exclusive=True))
     j_alpha_beta: float = _f(5.79e-4, FieldSpec("explicit J_alpha_beta", "m0 L^3", None, None))
     j_beta: float = _f(5.79e-4, FieldSpec("explicit J_beta_beta", "m0 L^3", 0.0, None, min_exclusive=True))

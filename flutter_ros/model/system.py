@@ -16,6 +16,7 @@ import numpy as np
 from flutter_ros.model.aero import AeroMatrices, aero_matrices_for_config
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
+from flutter_ros.model.stability import aeroelastic_damping_stiffness, state_matrix_of
 from flutter_ros.model.structure import inertia_matrix, support_stiffness
 
 __all__ = ["LINEAR", "AeroelasticSystem", "SecondOrderMatrices", "initial_state"]
@@ -72,8 +73,8 @@ class AeroelasticSystem:
     def second_order(self, speed: float, region: int, spring: PiecewiseLinearSpring | None = None,
                      ) -> SecondOrderMatrices:
         """M, C, K, f of ``region`` (BELOW, INSIDE, ABOVE or LINEAR) at non-dimensional speed V."""
-        c = -speed * self.aero.damping / self.two_pi_mu
-        k = self.support - speed * speed * self.aero.stiffness / self.two_pi_mu
+        c, k = aeroelastic_damping_stiffness(self.aero.damping, self.aero.stiffness, self.support,
+                                             self.two_pi_mu, speed)
         f = np.zeros(self.n_dof)
         if region != LINEAR:
             spring = spring or self.spring()
@@ -88,14 +89,8 @@ class AeroelasticSystem:
                     ) -> tuple[np.ndarray, np.ndarray]:
         """(A, b) of x' = A x + b for the region."""
         m = self.second_order(speed, region, spring)
-        n = self.n_dof
-        minv = np.linalg.inv(m.mass)
-        a = np.zeros((2 * n, 2 * n))
-        a[:n, n:] = np.eye(n)
-        a[n:, :n] = -minv @ m.stiffness
-        a[n:, n:] = -minv @ m.damping
-        b = np.concatenate([np.zeros(n), minv @ m.force])
-        return a, b
+        b = np.concatenate([np.zeros(self.n_dof), np.linalg.solve(m.mass, m.force)])
+        return state_matrix_of(m.mass, m.damping, m.stiffness), b
 
     def initial_state(self) -> np.ndarray:
         """[ξ..., ξ'...] of the configuration's ``initial`` section (see :func:`initial_state`)."""

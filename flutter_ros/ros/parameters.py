@@ -79,8 +79,9 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "time.overrun_tolerance": _p(0.5, "a tick later than (1 + this) periods after the previous one is an overrun",
                                  "periods", 0.0, 100.0, min_exclusive=True),
     "diagnostics.period": _p(1.0, "/diagnostics period", "s", 0.05, 60.0),
-    "flight.speed": _p(130.0, "flight speed U at start-up; a set changes it from the next step (as a speed "
-                       "command does)", "m/s", 0.0, None, live=True),
+    "flight.speed": _p(250.0, "flight speed U at start-up (default: V = U/(omega0 L) = 25, the paper's Fig. 8 "
+                       "limit cycle); a set changes it from the next step (as a speed command does)", "m/s", 0.0,
+                       None, live=True),
     "limits.max_speed": _p(3000.0, "speed commands above this are refused", "m/s", 0.0, None, live=True),
     "limits.max_offset": _p(0.1, "offset commands with |offset| above this are refused", "rad", 0.0, 0.5,
                             live=True),

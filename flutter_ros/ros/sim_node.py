@@ -23,7 +23,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -52,6 +52,7 @@ from flutter_ros.ros.parameters import (
 from flutter_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, describe_incompatible, keep_last, policy_name
 from flutter_ros.ros.recording import Recorder
 from flutter_ros.ros.runner import SimRunner
+from flutter_ros.fin.derived import derived_quantities
 from flutter_ros.fin.simulation import FinSimulation
 from flutter_ros.fin.pacing import RealTimeSchedule
 
@@ -77,6 +78,7 @@ class FinSimNode(Node):
         self.mode = s["time.mode"]
 
         self.sim = FinSimulation(config, s["flight.speed"], s["limits.divergence_bound"])
+        self._declare_derived(config)
         self.gate = CommandGate(s["limits.max_speed"], s["limits.max_offset"], s["limits.max_disturbance"])
         self.diagnostics = SimDiagnostics(self.get_fully_qualified_name(), self.mode)
         self._throttle = WarningThrottle(1.0)
@@ -110,11 +112,21 @@ class FinSimNode(Node):
         self.get_logger().info(
             f"{self.mode} mode, U = {self.sim.speed:.6g} m/s (V = {self.sim.sample(0).speed_nd:.4g}), "
             f"physics {s['time.physics_rate']} Hz, state every {self.runner.publish_every} tick(s), recording: "
-            f"{self.recorder.path if self.recorder else 'off'}")
+            f"{self.recorder.path if self.recorder else 'off'}; model: {config.mass.model} mass, S_beta = "
+            f"{self._values['derived.fin_static_unbalance']:.6g} m0 L^2, linear flutter at V = "
+            f"{self._values['derived.flutter_speed']:.6g} ({self._values['derived.flutter_airspeed']:.6g} m/s)")
         self.runner.start()
         self._offer_initial_state(self._pubs["joint_states"].get_subscription_count())
 
     # ---- wiring helpers ----
+    def _declare_derived(self, config: FinConfig) -> None:
+        """The identified / derived model quantities as read-only parameters, recorded with the others."""
+        for name, q in derived_quantities(config, self.sim.system).items():
+            text = f"{q.description} [{q.units}]; read-only (derived from the model parameters)"
+            self.declare_parameter(name, q.value, ParameterDescriptor(
+                name=name, type=ParameterType.PARAMETER_DOUBLE, description=text, read_only=True))
+            self._values[name] = q.value
+
     def _publisher(self, msg_type: type, topic: str, qos: QoSProfile,
                    matched: Callable[[Any], None] | None = None) -> Any:
         def incompatible(event: Any) -> None:

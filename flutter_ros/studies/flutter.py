@@ -16,6 +16,12 @@ import numpy as np
 from scipy.optimize import brentq
 
 from flutter_ros.model.freeplay import INSIDE
+from flutter_ros.model.stability import (
+    InstabilityNotFound,
+    critical_frequency,
+    lowest_instability_speed,
+    max_growth_rate,
+)
 from flutter_ros.model.system import LINEAR, AeroelasticSystem
 
 __all__ = [
@@ -120,24 +126,17 @@ def eigen_sweep(system: AeroelasticSystem, speeds: np.ndarray, region: int = LIN
 
 
 def _max_growth(system: AeroelasticSystem, v: float, region: int) -> float:
-    return float(np.max(np.linalg.eigvals(state_matrix(system, v, region)).real))
+    return max_growth_rate(state_matrix(system, v, region))
 
 
 def flutter_point(system: AeroelasticSystem, v_max: float = 1000.0, n_grid: int = 2000,
                   region: int = LINEAR) -> FlutterPoint:
     """Lowest speed where max Re λ crosses zero, bracketed on a grid and refined by Brent's method."""
-    grid = np.linspace(0.0, v_max, n_grid + 1)[1:]
-    g = np.array([_max_growth(system, v, region) for v in grid])
-    idx = np.nonzero(g > 0)[0]
-    if idx.size == 0:
-        raise FlutterError(f"no instability up to V = {v_max}")
-    k = idx[0]
-    if k == 0:
-        raise FlutterError(f"unstable already at V = {grid[0]}")
-    v = brentq(lambda s: _max_growth(system, s, region), grid[k - 1], grid[k], xtol=1e-12, rtol=1e-14)
-    lam = np.linalg.eigvals(state_matrix(system, v, region))
-    crit = lam[np.argmax(lam.real)]
-    return FlutterPoint(float(v), abs(crit.imag) / (2 * math.pi), "eigenvalue")
+    try:
+        v = lowest_instability_speed(lambda s: _max_growth(system, s, region), v_max, n_grid)
+    except InstabilityNotFound as exc:
+        raise FlutterError(str(exc)) from None
+    return FlutterPoint(v, critical_frequency(state_matrix(system, v, region)), "eigenvalue")
 
 
 def _vg_eigs(system: AeroelasticSystem, k: float, kinv: np.ndarray) -> np.ndarray:

@@ -67,11 +67,11 @@ def test_per_trajectory_offsets_and_initial_states():
 
 def test_speed_change_and_divergence_follow_exact_stepper():
     cfg = FinConfig()
-    batch = BatchStepper(cfg, [40.0, 95.0])
-    scalar = [ExactStepper(cfg, v, system=batch.systems[0]) for v in (40.0, 95.0)]
+    batch = BatchStepper(cfg, [40.0, 130.0])
+    scalar = [ExactStepper(cfg, v, system=batch.systems[0]) for v in (40.0, 130.0)]
     for k in range(4000):
         if k == 2000:
-            batch.set_speeds([70.0, 95.0])
+            batch.set_speeds([70.0, 130.0])
             scalar[0].set_speed(70.0)
         batch.step(DT)
         for st in scalar:
@@ -115,9 +115,9 @@ def test_states_unchanged_by_tangent_tracking():
 
 def test_run_output_every_and_time_bookkeeping():
     cfg = FinConfig()
-    a = BatchStepper(cfg, [30.0, 95.0])
+    a = BatchStepper(cfg, [30.0, 130.0])
     full = a.run(1000, DT)
-    b = BatchStepper(cfg, [30.0, 95.0])
+    b = BatchStepper(cfg, [30.0, 130.0])
     sparse = b.run(1000, DT, every=10)
     np.testing.assert_allclose(sparse.states[:, 0], full.states[::10, 0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(sparse.t, full.t[::10])
@@ -125,7 +125,7 @@ def test_run_output_every_and_time_bookkeeping():
     assert full.diverged.tolist() == sparse.diverged.tolist() == [False, True]
     # a divergent trajectory is held at its last sample inside the bound: with every = 1 the state its
     # step started from, exactly as ExactStepper holds it
-    xs, st = _scalar_history(cfg, 95.0, 1000, a.systems[0])
+    xs, st = _scalar_history(cfg, 130.0, 1000, a.systems[0])
     assert st.diverged
     np.testing.assert_allclose(full.states[:, 1], xs, rtol=0, atol=1e-10)
     for run in (full, sparse):

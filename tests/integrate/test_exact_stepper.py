@@ -20,7 +20,7 @@ def _norm(x: np.ndarray) -> float:
     return float(np.max(np.abs(np.r_[x[:n], x[n:] / OMEGA_FIN])))
 
 
-@pytest.mark.parametrize("speed", (25.0, 40.0))
+@pytest.mark.parametrize("speed", (25.0, 60.0))
 def test_one_big_step_equals_many_small_steps(speed: float) -> None:
     big = ExactStepper(FinConfig(), speed=speed)
     small = ExactStepper(FinConfig(), speed=speed, system=big.system)

@@ -80,15 +80,16 @@ def test_every_switch_lands_on_the_band_edge_in_flow(speed: float) -> None:
 
 
 def test_poincare_points_of_a_periodic_lco_coincide() -> None:
-    """V = 40: a period-1 LCO (one upward crossing of β = +δ per cycle) after a transient of ~40 time
-    units; its Poincaré points on β = +δ (β' > 0) coincide to round-off. Wrong switching times would
+    """V = 25, the paper's Fig. 8: an LCO₁ with "two closed orbits (two fixed points)" — per period β
+    crosses the edge +δ upwards twice, at two distinct states. After the transient the Poincaré points
+    on β = +δ (β' > 0) fall on exactly two points, each to round-off; wrong switching times would
     scatter them by ~1e-4 (fake chaos)."""
-    speed, dt = 40.0, 0.01
+    speed, dt = 25.0, 0.01
     st = ExactStepper(FinConfig(), speed=speed)
     flow = AugmentedFlow(st.system, speed, st.spring)
     edge = st.spring.upper_edge
     points = []
-    for _ in range(7000):
+    for _ in range(12000):
         x0, r0 = st.state, st.region
         t0 = st.t
         if st.step(dt) == 1 and r0 == INSIDE and st.region == ABOVE:
@@ -96,12 +97,17 @@ def test_poincare_points_of_a_periodic_lco_coincide() -> None:
             points.append(np.r_[t0 + tau, flow.propagate(INSIDE, x0, tau)])
     points = np.array(points)
     late = points[points[:, 0] > 60.0]
-    assert len(late) >= 25
+    assert len(late) >= 50
     # component scales: positions in δ, velocities in their own amplitude on the section
     scale = np.array([edge, edge, np.max(np.abs(late[:, 3])), np.max(np.abs(late[:, 4]))])
-    scatter = np.max(np.abs(late[:, 1:] - late[-1, 1:]) / scale, axis=0)
-    assert np.all(scatter < 1e-11), scatter
-    periods = np.diff(late[:, 0])
+    section = late[:, 1:] / scale
+    assert np.max(np.abs(section[:, 1] - 1.0)) < 1e-14  # every point lies on β = +δ
+    # two fixed points: the crossings alternate between them, each repeating to round-off
+    for phase in (0, 1):
+        own = section[phase::2]
+        assert np.all(np.max(np.abs(own - own[-1]), axis=0) < 1e-11)
+    assert np.max(np.abs(section[0] - section[1])) > 1e-3  # and the two are distinct
+    periods = np.diff(late[::2, 0])
     assert np.ptp(periods) < 1e-11 * periods.mean()
-    # the section really is transversal and the orbit period-1: one point per cycle, same β' sign
+    # the section really is transversal: β' > 0 at every point
     assert np.all(late[:, 4] > 0)

@@ -36,7 +36,7 @@ def test_default_in_vacuo_frequencies_are_the_papers() -> None:
 @pytest.mark.parametrize("unbalance", (0.0, 1e-3, -1e-3, 1e-2))
 def test_inertia_is_positive_definite_with_the_hinge_coupling(unbalance: float) -> None:
     """J_αβ = J_ββ + (x_β − x_α) S_β, since ψ1 = ψ2 + (x_β − x_α) on the fin."""
-    cfg = FinConfig().replace_dotted(**{"mass.fin_static_unbalance": unbalance})
+    cfg = FinConfig().replace_dotted(**{"mass.model": "in_vacuo_frequencies", "mass.fin_static_unbalance": unbalance})
     j = inertia_matrix(cfg)
     assert np.all(np.linalg.eigvalsh(j) > 0)
     assert j[0, 1] == j[1, 0]
@@ -54,9 +54,11 @@ def test_explicit_uncoupled_inertia_with_textbook_stiffness() -> None:
 
 @pytest.mark.parametrize(("values", "field"), [
     ({"mass.pitch_frequency": 20.0}, "mass.pitch_frequency"),
-    ({"mass.fin_static_unbalance": 0.1}, "mass.fin_static_unbalance"),
+    ({"mass.model": "in_vacuo_frequencies", "mass.fin_static_unbalance": 0.1}, "mass.fin_static_unbalance"),
     ({"mass.model": "explicit", "mass.j_alpha_beta": 1.0}, "mass.j_alpha_beta"),
     ({"structure.stiffness_convention": "inertia_times_frequency"}, "structure.stiffness_convention"),
+    ({"mass.model": "in_vacuo_frequencies", "structure.stiffness_convention": "inertia_times_frequency"},
+     "structure.stiffness_convention"),
 ])
 def test_impossible_mass_models_are_refused(values: dict, field: str) -> None:
     cfg = FinConfig().replace_dotted(**values)

@@ -3,6 +3,7 @@ parameter set; an unwritable bag folder is one clear error and the sim runs on w
 
 from __future__ import annotations
 
+import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from tests.ros.rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
@@ -38,7 +39,10 @@ def test_records_every_topic_commands_and_parameters(ros: RosHarness, tmp_path) 
     series = read_fin_series(tmp_path / "run1")
     assert list(series.speed_cmd[:1]) == [200.0]
     assert series.speed[-1] == 200.0
-    assert series.parameters["flight.speed"] == 130.0
+    assert series.parameters["flight.speed"] == 250.0  # the default: V = 25 (paper Fig. 8)
+    # the identified mass model travels with the bag: the paper's flutter speed it was identified from
+    assert series.parameters["derived.flutter_speed"] == pytest.approx(115.0, rel=1e-6)
+    assert series.parameters["derived.fin_static_unbalance"] < 0.0  # centre of mass ahead of the hinge
     assert set(series.parameters) == set(all_parameter_defaults())
 
 

@@ -74,10 +74,10 @@ def test_joint_state_content_and_units(running) -> None:
     assert len(common) > 100
     assert all(m.effort[1] == by_stamp[ns(m.header.stamp)] for m in common)
     assert any(m.effort[1] != 0.0 for m in common)
-    # speed mapping U = V omega0 L (Table 1 scales: omega0 = 10 rad/s, L = 1 m; default U = 130 m/s)
+    # speed mapping U = V omega0 L (Table 1 scales: omega0 = 10 rad/s, L = 1 m; default U = 250 m/s, V = 25)
     ref = FinConfig().reference
     f = flight[-1].vector
-    assert f.x == pytest.approx(130.0)
+    assert f.x == pytest.approx(250.0)
     assert f.y == pytest.approx(f.x / (ref.omega0 * ref.length))
     assert f.z == 0.0
 

@@ -16,7 +16,14 @@ import pytest
 
 from flutter_ros.cli import main as cli_main
 from flutter_ros.model.config import FinConfig
-from flutter_ros.studies.flutter import FlutterError, eigen_sweep, flutter_point, state_matrix, vg_flutter_point, vg_sweep
+from flutter_ros.studies.flutter import (
+    FlutterError,
+    eigen_sweep,
+    flutter_point,
+    state_matrix,
+    vg_flutter_point,
+    vg_sweep,
+)
 from flutter_ros.model.freeplay import INSIDE
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.system import AeroelasticSystem
@@ -108,9 +115,15 @@ def test_dead_band_system_eigenvalues_work_where_vg_fails(system: AeroelasticSys
     lam = np.linalg.eigvals(state_matrix(system, 13.0, INSIDE))
     real_pos = lam[(np.abs(lam.imag) < 1e-9) & (lam.real > 0)]
     assert real_pos.size == 1
-    # its size from the β-β equation alone: λ² ≈ V² A_ββ/(2πμ) / M_eff,ββ for the fast fin mode
-    approx = math.sqrt(13.0**2 * system.aero.stiffness[1, 1] / system.two_pi_mu / system.mass_eff[1, 1])
-    assert real_pos[0] == pytest.approx(approx, rel=0.3)
+    # the same root from the characteristic quartic det(λ² M + λ C + K) = 0 of the 2×2 second-order
+    # system, expanded by hand (an independent route: no state matrix, no eigensolver)
+    m = system.second_order(13.0, INSIDE)
+    entry = [[np.poly1d([m.mass[i, j], m.damping[i, j], m.stiffness[i, j]]) for j in range(2)] for i in range(2)]
+    quartic = entry[0][0] * entry[1][1] - entry[0][1] * entry[1][0]
+    roots = quartic.roots
+    positive = roots[(np.abs(roots.imag) < 1e-9) & (roots.real > 0)].real
+    assert positive.size == 1
+    assert real_pos[0].real == pytest.approx(positive[0], rel=1e-9)
 
 
 def test_flutter_command_prints_both_methods(capsys: pytest.CaptureFixture[str]) -> None:

@@ -47,5 +47,5 @@ def test_tangent_and_two_trajectory_estimates_agree(speed):
 
 
 def test_divergent_trajectory_has_no_exponent():
-    lam = largest_lyapunov(FinConfig(), [95.0], duration=20.0, transient_time=5.0)
+    lam = largest_lyapunov(FinConfig(), [130.0], duration=20.0, transient_time=5.0)
     assert np.isnan(lam[0])

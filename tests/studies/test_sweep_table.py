@@ -20,8 +20,8 @@ def test_parse_values():
 
 
 def test_table_has_every_column_and_round_trips(tmp_path):
-    table = sweep(FinConfig(), [2.0, 25.0, 95.0], settings=QUICK, workers=1)
-    assert [r["speed"] for r in table.rows] == [2.0, 25.0, 95.0]
+    table = sweep(FinConfig(), [2.0, 25.0, 130.0], settings=QUICK, workers=1)
+    assert [r["speed"] for r in table.rows] == [2.0, 25.0, 130.0]
     for r in table.rows:
         assert set(COLUMNS) <= set(r)
         assert r["direction"] == "independent"
@@ -56,9 +56,9 @@ def test_up_and_down_paths_carry_the_state_over():
 
 
 def test_divergent_point_restarts_the_path_from_the_initial_conditions():
-    table = sweep(FinConfig(), [95.0, 30.0], directions=("down",), settings=QUICK, workers=1)
+    table = sweep(FinConfig(), [130.0, 30.0], directions=("down",), settings=QUICK, workers=1)
     first, second = table.rows
-    assert first["speed"] == 95.0 and first["diverged"]
+    assert first["speed"] == 130.0 and first["diverged"]
     assert second["initial_state"] == pytest.approx([0.0, math.radians(0.1), 0.0, 0.0])
 
 

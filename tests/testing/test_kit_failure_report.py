@@ -4,8 +4,6 @@ import os
 from importlib.metadata import entry_points
 from pathlib import Path
 
-import pytest
-
 FAILING_TEST = '''
 import pytest
 from flutter_ros.controllers.laws import ZeroOffset

@@ -106,15 +106,16 @@ def test_below_onset_a_mid_run_pitch_impulse_decays(fin_sim):
 
 
 def test_at_lco_speed_the_response_returns_to_the_lco_after_a_pitch_impulse(fin_sim):
-    """200 m/s (V = 20), a 0.03 rad/s gust at t = 1.5 s (a third of the cycle's pitch-rate swing): the cycle
-    is thrown off (pitch-rate swing +28 %), then the same limit cycle comes back within 2 s. (Gusts of
-    0.1 rad/s and more land on a second, larger cycle that coexists at this speed.)"""
-    kick = PitchImpulse(1.5, 0.03)
-    r = fin_sim.run(ZeroOffset(), speed=LCO_SPEED, duration=4.0, disturbances=[kick])
+    """200 m/s (V = 20, in the LCO₁ band), a gust at t = 1.5 s of a third of the cycle's own pitch-rate
+    swing: the cycle is thrown off (pitch-rate swing up by more than 20 %), then the same limit cycle comes
+    back within 2 s."""
     lco = run_core_loop(ZeroOffset(), speed=LCO_SPEED, duration=4.0)  # undisturbed
 
     def swing(resp, a, b):
         return float(np.ptp(resp.window(a, b).alpha_rate))
+
+    kick = PitchImpulse(1.5, swing(lco, 1.0, 1.5) / 3)
+    r = fin_sim.run(ZeroOffset(), speed=LCO_SPEED, duration=4.0, disturbances=[kick])
 
     assert swing(r, 1.5, 2.0) > 1.2 * swing(lco, 1.5, 2.0)  # thrown off
     late = r.window(3.5, 4.0)

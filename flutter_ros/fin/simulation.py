@@ -66,17 +66,17 @@ class FinSimulation:
     def set_speed(self, speed: float) -> None:
         """Flight speed U∞ [m/s] from the next step; a speed below the one that diverged resumes."""
         with self._lock:
-            self._stepper.set_speed(self.scales.speed_from_si(speed))
+            self._stepper.set_conditions(speed_nd=self.scales.speed_from_si(speed))
 
     def set_offset(self, offset: float) -> None:
         """Actuator offset [rad] from the next step."""
         with self._lock:
-            self._stepper.set_offset(offset)
+            self._stepper.set_conditions(offset=offset)
 
     def set_half_width(self, half_width: float) -> None:
         """Freeplay half width δ [rad] from the next step."""
         with self._lock:
-            self._stepper.set_half_width(half_width)
+            self._stepper.set_conditions(half_width=half_width)
 
     def set_divergence_bound(self, bound: float) -> None:
         with self._lock:
@@ -133,11 +133,11 @@ class FinSimulation:
 
     @property
     def speed(self) -> float:
-        return self.scales.speed_to_si(self._stepper.speed)
+        return self.scales.speed_to_si(self._stepper.conditions.speed_nd)
 
     @property
     def offset(self) -> float:
-        return self._stepper.offset
+        return self._stepper.conditions.offset
 
     def sample(self, stamp_ns: int) -> FinSample:
         """The current state in SI units, stamped ``stamp_ns``."""
@@ -146,7 +146,7 @@ class FinSimulation:
             x = st.state
             alpha, beta, alpha_dot, beta_dot = (float(x[i]) for i in self._index)
             w0, m = self._omega0, self._moment_scale
-            v = st.speed
+            v = st.conditions.speed_nd
             pitch_moment, hinge_moment = support_moments(st)
             return FinSample(stamp_ns, alpha, beta, alpha_dot * w0, beta_dot * w0, hinge_moment * m,
-                             pitch_moment * m, self.scales.speed_to_si(v), v, st.offset)
+                             pitch_moment * m, self.scales.speed_to_si(v), v, st.conditions.offset)

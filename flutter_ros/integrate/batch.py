@@ -32,6 +32,7 @@ import numpy as np
 
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE
+from flutter_ros.integrate.contract import StepperStatus
 from flutter_ros.integrate.exact import ExactStepper, StepperError
 from flutter_ros.model.system import LINEAR, AeroelasticSystem, initial_state
 
@@ -313,11 +314,10 @@ class BatchStepper:
                 st = ExactStepper(sysj.config, float(self.speeds[j]), divergence_bound=self.divergence_bound,
                                   system=sysj)
                 self._fallback[j] = st
-            st.set_speed(float(self.speeds[j]))
-            st.set_offset(float(self.offsets[j]))
-            st.set_half_width(float(self.half_widths[j]))
+            st.set_conditions(speed_nd=float(self.speeds[j]), offset=float(self.offsets[j]),
+                              half_width=float(self.half_widths[j]))
             st.set_state(self._x[j], self.t)
-            st.diverged = bool(self.diverged[j])
+            st.set_status(StepperStatus.DIVERGED if self.diverged[j] else StepperStatus.RUNNING)
             self._region[j] = st.region
             self._slot[j] = j * _N_SLOTS + st.region + 1
         for j in list(self._fallback):

@@ -10,12 +10,14 @@ the step in t. An independent check of :class:`flutter_ros.integrate.exact.Exact
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
+from flutter_ros.integrate.contract import Conditions, PiecewiseDenseOutput, StepperStatus
 from flutter_ros.model.config import FinConfig
-from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
-from flutter_ros.model.system import LINEAR, AeroelasticSystem
+from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring, Region
+from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = ["HenonRK4Stepper", "HenonError"]
 
@@ -28,13 +30,15 @@ class HenonError(RuntimeError):
 
 
 class HenonRK4Stepper:
-    """Fixed-step RK4 with Hénon's switching-point step; same surface as ``ExactStepper`` where sensible.
+    """Fixed-step RK4 with Hénon's switching-point step, on the stepper contract of
+    :class:`~flutter_ros.integrate.contract.Stepper` (no divergence hold: ``status`` stays RUNNING).
 
     Parameters
     ----------
     config : FinConfig
-        Model configuration; its ``initial`` section gives the initial state.
-    speed : float
+        Model configuration; its ``freeplay`` section gives the initial offset and half width, and
+        (through ``system``) its ``initial`` section the initial state.
+    speed_nd : float
         Non-dimensional flight speed V = U∞/(ω0 L).
     step_size : float
         RK4 substep h in units of ω0 t; ``step(dt)`` takes ceil(dt/h) equal substeps.
@@ -42,24 +46,27 @@ class HenonRK4Stepper:
         Prebuilt matrices (to share between steppers).
     """
 
-    def __init__(self, config: FinConfig, speed: float = 0.0, *, step_size: float = 1e-3,
+    def __init__(self, config: FinConfig, speed_nd: float = 0.0, *, step_size: float = 1e-3,
                  system: AeroelasticSystem | None = None) -> None:
         if not (step_size > 0 and math.isfinite(step_size)):
             raise ValueError(f"step_size must be finite and > 0, got {step_size!r}")
         self.system = system if system is not None else AeroelasticSystem(config)
-        self.config = config
+        self._freeplay_enabled = config.freeplay.enabled
         self.step_size = float(step_size)
-        self._speed = float(speed)
-        self._offset = config.freeplay.offset
-        self._half_width = config.freeplay.half_width
-        self._matrices: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._conditions = Conditions(float(speed_nd), config.freeplay.offset, config.freeplay.half_width)
+        self._spring = self.system.spring(self._conditions.offset, self._conditions.half_width)
+        self._matrices: dict[Region, tuple[np.ndarray, np.ndarray]] = {}
         self.reset()
 
     # ---- state ----
     def reset(self) -> None:
-        """Back to the configuration's initial conditions at t = 0."""
+        """Back to the configuration's initial conditions at t = 0 (the live conditions stay)."""
         self._x = self.system.initial_state()
         self.t = 0.0
+        self.t_old = 0.0
+        self._clock = 0.0
+        #: the last step's substeps (t0, t1, x0, x1, region) for the dense output
+        self._substeps: list[tuple[float, float, np.ndarray, np.ndarray, Region]] = []
         self.switch_count = 0
         self._switches_this_step = 0
         self.region = self._classify(self._x)
@@ -70,74 +77,78 @@ class HenonRK4Stepper:
         return self._x.copy()
 
     def set_state(self, x: np.ndarray, t: float | None = None) -> None:
+        """Replace the state (and the time, if given); the last step's dense output is dropped."""
         x = np.asarray(x, dtype=float)
         if x.shape != self._x.shape or not np.all(np.isfinite(x)):
             raise ValueError(f"state must be {self._x.shape} finite, got {x!r}")
         self._x = x.copy()
         if t is not None:
             self.t = float(t)
+        self.t_old = self.t
+        self._substeps = []
         self.region = self._classify(self._x)
 
     @property
-    def speed(self) -> float:
-        return self._speed
+    def status(self) -> StepperStatus:
+        """Always RUNNING: this reference integrator has no divergence hold."""
+        return StepperStatus.RUNNING
 
     @property
-    def offset(self) -> float:
-        return self._offset
+    def conditions(self) -> Conditions:
+        """The live speed, offset and half width (the only copy: change them with :meth:`set_conditions`)."""
+        return self._conditions
 
-    def set_speed(self, speed: float) -> None:
-        """New non-dimensional speed from the next step."""
-        if not math.isfinite(speed) or speed < 0:
-            raise ValueError(f"speed must be finite and >= 0, got {speed!r}")
-        self._speed = float(speed)
-        self._matrices.clear()
-
-    def set_offset(self, offset: float) -> None:
-        """Actuator offset [rad] (centre of the band) from the next step."""
-        if not math.isfinite(offset):
-            raise ValueError(f"offset must be finite, got {offset!r}")
-        self._offset = float(offset)
-        self._matrices.clear()
-        self.region = self._classify(self._x)
+    def set_conditions(self, *, speed_nd: float | None = None, offset: float | None = None,
+                       half_width: float | None = None) -> Conditions:
+        """New conditions from the next step (None keeps one); returns them. Invalid values raise
+        ValueError and change nothing."""
+        new = self._conditions.updated(speed_nd=speed_nd, offset=offset, half_width=half_width)
+        old, self._conditions = self._conditions, new
+        if new != old:
+            self._matrices.clear()
+            self._spring = self.system.spring(new.offset, new.half_width)
+            if (new.offset, new.half_width) != (old.offset, old.half_width):
+                self.region = self._classify(self._x)
+        return new
 
     @property
     def spring(self) -> PiecewiseLinearSpring:
-        return self.system.spring(self._offset, self._half_width)
+        """The freeplay spring at the live offset and half width."""
+        return self._spring
 
     # ---- regions ----
-    def matrices(self, region: int) -> tuple[np.ndarray, np.ndarray]:
+    def matrices(self, region: Region) -> tuple[np.ndarray, np.ndarray]:
         """(A_r, b_r) of x' = A_r x + b_r in ``region``."""
         ab = self._matrices.get(region)
         if ab is None:
-            ab = self._matrices[region] = self.system.state_space(self._speed, region, self.spring)
+            ab = self._matrices[region] = self.system.state_space(self._conditions.speed_nd, region, self.spring)
         return ab
 
-    def _rhs(self, region: int, x: np.ndarray) -> np.ndarray:
+    def _rhs(self, region: Region, x: np.ndarray) -> np.ndarray:
         a, b = self.matrices(region)
         return a @ x + b
 
-    def _classify(self, x: np.ndarray) -> int:
+    def _classify(self, x: np.ndarray) -> Region:
         """Region of x. Exactly on an edge: where β' points; at β' = 0 where the outside region's
         acceleration points; inside on a tie (the rule of ``ExactStepper``)."""
-        if not self.config.freeplay.enabled:
-            return LINEAR
-        sp = self.spring
-        i, n = sp.dof, self.system.n_dof
-        return sp.start_region(x[i], x[n + i], lambda region: self._rhs(region, x)[n + i])
+        if not self._freeplay_enabled:
+            return Region.LINEAR
+        spring = self.spring
+        index, n_dof = spring.dof, self.system.n_dof
+        return spring.start_region(x[index], x[n_dof + index], lambda region: self._rhs(region, x)[n_dof + index])
 
-    def _edges(self, region: int) -> tuple[float, ...]:
+    def _edges(self, region: Region) -> tuple[float, ...]:
         """Band edges that bound ``region``."""
-        sp = self.spring
+        spring = self.spring
         if region == INSIDE:
-            return (sp.upper_edge, sp.lower_edge)
+            return (spring.upper_edge, spring.lower_edge)
         if region == ABOVE:
-            return (sp.upper_edge,)
+            return (spring.upper_edge,)
         if region == BELOW:
-            return (sp.lower_edge,)
+            return (spring.lower_edge,)
         return ()
 
-    def _crossed_edge(self, region: int, x_old: np.ndarray, x_new: np.ndarray) -> float | None:
+    def _crossed_edge(self, region: Region, x_old: np.ndarray, x_new: np.ndarray) -> float | None:
         """The edge whose distance changed sign between x_old and x_new (region's side → other side)."""
         i = self.system.nonlinear_dof
         for edge in self._edges(region):
@@ -146,22 +157,21 @@ class HenonRK4Stepper:
                 return edge
         return None
 
-    def _leaves(self, region: int, edge: float, d_new: float) -> bool:
+    def _leaves(self, region: Region, edge: float, d_new: float) -> bool:
         """Whether ending at signed distance ``d_new`` from ``edge`` is outside ``region``."""
-        sp = self.spring
         if region == INSIDE:
-            return d_new > 0 if edge == sp.upper_edge else d_new < 0
+            return d_new > 0 if edge == self.spring.upper_edge else d_new < 0
         return d_new < 0 if region == ABOVE else d_new > 0
 
     # ---- integration ----
-    def _rk4_t(self, region: int, x: np.ndarray, h: float) -> np.ndarray:
+    def _rk4_t(self, region: Region, x: np.ndarray, h: float) -> np.ndarray:
         k1 = self._rhs(region, x)
         k2 = self._rhs(region, x + 0.5 * h * k1)
         k3 = self._rhs(region, x + 0.5 * h * k2)
         k4 = self._rhs(region, x + h * k3)
         return x + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
-    def _rk4_beta(self, region: int, x: np.ndarray, d_beta: float, travel: float,
+    def _rk4_beta(self, region: Region, x: np.ndarray, d_beta: float, travel: float,
                   ) -> tuple[np.ndarray, float] | None:
         """Hénon's step: one RK4 step of size Δβ on dX/dβ = f/f_β, dt/dβ = 1/f_β. Returns (x*, Δt).
 
@@ -189,7 +199,7 @@ class HenonRK4Stepper:
             return None
         return z[:-1], float(z[-1])
 
-    def _landing(self, region: int, x: np.ndarray, x_new: np.ndarray, edge: float, h: float,
+    def _landing(self, region: Region, x: np.ndarray, x_new: np.ndarray, edge: float, h: float,
                  ) -> tuple[np.ndarray, float] | None:
         """State on the edge and time after x of the crossing found inside the step x → x_new of size h.
 
@@ -217,8 +227,9 @@ class HenonRK4Stepper:
         while remaining > 0:
             region = self.region
             x_new = self._rk4_t(region, x, remaining)
-            edge = None if region == LINEAR else self._crossed_edge(region, x, x_new)
+            edge = None if region == Region.LINEAR else self._crossed_edge(region, x, x_new)
             if edge is None:
+                self._record(x, x_new, remaining, region)
                 return x_new
             landing = self._landing(region, x, x_new, edge, remaining)
             if landing is None:
@@ -227,19 +238,29 @@ class HenonRK4Stepper:
                     raise HenonError(f"cannot resolve the switching point near t = {self.t} (grazing contact)")
                 x = self._substep(x, 0.5 * remaining, depth + 1)
                 return self._substep(x, 0.5 * remaining, depth + 1)
-            x, dt_hit = landing
-            x[i] = edge
+            x_hit, dt_hit = landing
+            x_hit[i] = edge
+            self._record(x, x_hit, dt_hit, region)
+            x = x_hit
             self.region = self._classify(x)
             self.switch_count += 1
             self._switches_this_step += 1
             remaining = remaining - dt_hit
         return x
 
+    def _record(self, x0: np.ndarray, x1: np.ndarray, duration: float, region: Region) -> None:
+        """One completed substep, for the dense output."""
+        self._substeps.append((self._clock, self._clock + duration, x0, x1, region))
+        self._clock += duration
+
     def step(self, dt: float) -> int:
         """Advance by dt (non-dimensional, ≥ 0) in ceil(dt/h) equal RK4 substeps; returns the switches taken."""
         if not (dt >= 0 and math.isfinite(dt)):
             raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
         self._switches_this_step = 0
+        self.t_old = self.t
+        self._substeps = []
+        self._clock = self.t
         if dt == 0:
             return 0
         n_sub = max(1, math.ceil(dt / self.step_size * (1 - 1e-12)))
@@ -250,3 +271,35 @@ class HenonRK4Stepper:
         self._x = x
         self.t += dt
         return self._switches_this_step
+
+    def dense_output(self) -> PiecewiseDenseOutput:
+        """The state within the last step [``t_old``, ``t``]: on each RK4 substep (and each piece of one
+        cut at a switch) the cubic Hermite interpolant of its end states and their rates x' = A_r x + b_r
+        in the substep's region (third order, as RK4's own interpolant); a zero step gives the constant
+        current state."""
+        if not self._substeps:
+            held = self._x.copy()
+            return PiecewiseDenseOutput([self.t_old, self.t], [lambda t: held.copy()])
+        # the substeps' own clock sums their lengths; the last one ends at t exactly
+        breaks = [sub[0] for sub in self._substeps] + [self.t]
+        pieces = [_hermite_piece(t0, t1, x0, x1, self._rhs(region, x0), self._rhs(region, x1))
+                  for (t0, _, x0, x1, region), t1 in zip(self._substeps, breaks[1:])]
+        return PiecewiseDenseOutput(breaks, pieces)
+
+
+def _hermite_piece(t0: float, t1: float, x0: np.ndarray, x1: np.ndarray, rate0: np.ndarray, rate1: np.ndarray,
+                   ) -> Callable[[float], np.ndarray]:
+    """The cubic Hermite interpolant on [t0, t1] of the end states and rates."""
+    length = t1 - t0
+
+    def state(t: float) -> np.ndarray:
+        if length <= 0.0:
+            return x1.copy()
+        u = (t - t0) / length
+        h00 = (1 + 2 * u) * (1 - u) ** 2
+        h10 = u * (1 - u) ** 2
+        h01 = u * u * (3 - 2 * u)
+        h11 = u * u * (u - 1)
+        return h00 * x0 + h10 * length * rate0 + h01 * x1 + h11 * length * rate1
+
+    return state

@@ -15,14 +15,14 @@ import numpy as np
 
 from flutter_ros.model.aero import AeroMatrices, aero_matrices_for_config
 from flutter_ros.model.config import FinConfig
-from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
+from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring, Region
 from flutter_ros.model.stability import aeroelastic_damping_stiffness, state_matrix_of
 from flutter_ros.model.structure import inertia_matrix, support_stiffness
 
 __all__ = ["LINEAR", "AeroelasticSystem", "SecondOrderMatrices", "initial_state"]
 
 #: region key of the linear system (freeplay disabled)
-LINEAR = 2
+LINEAR = Region.LINEAR
 
 
 @dataclass(frozen=True)
@@ -70,11 +70,11 @@ class AeroelasticSystem:
             preload=fp.preload,
         )
 
-    def second_order(self, speed: float, region: int, spring: PiecewiseLinearSpring | None = None,
+    def second_order(self, speed_nd: float, region: Region, spring: PiecewiseLinearSpring | None = None,
                      ) -> SecondOrderMatrices:
         """M, C, K, f of ``region`` (BELOW, INSIDE, ABOVE or LINEAR) at non-dimensional speed V."""
         c, k = aeroelastic_damping_stiffness(self.aero.damping, self.aero.stiffness, self.support,
-                                             self.two_pi_mu, speed)
+                                             self.two_pi_mu, speed_nd)
         f = np.zeros(self.n_dof)
         if region != LINEAR:
             spring = spring or self.spring()
@@ -85,10 +85,10 @@ class AeroelasticSystem:
             f[i] = -cs
         return SecondOrderMatrices(self.mass_eff, c, k, f)
 
-    def state_space(self, speed: float, region: int, spring: PiecewiseLinearSpring | None = None,
+    def state_space(self, speed_nd: float, region: Region, spring: PiecewiseLinearSpring | None = None,
                     ) -> tuple[np.ndarray, np.ndarray]:
         """(A, b) of x' = A x + b for the region."""
-        m = self.second_order(speed, region, spring)
+        m = self.second_order(speed_nd, region, spring)
         b = np.concatenate([np.zeros(self.n_dof), np.linalg.solve(m.mass, m.force)])
         return state_matrix_of(m.mass, m.damping, m.stiffness), b
 
@@ -96,12 +96,12 @@ class AeroelasticSystem:
         """[ξ..., ξ'...] of the configuration's ``initial`` section (see :func:`initial_state`)."""
         return initial_state(self.config, self.n_dof)
 
-    def regions(self) -> tuple[int, ...]:
+    def regions(self) -> tuple[Region, ...]:
         return (BELOW, INSIDE, ABOVE) if self.config.freeplay.enabled else (LINEAR,)
 
-    def aero_generalized_force(self, speed: float, x: np.ndarray, xddot: np.ndarray) -> np.ndarray:
+    def aero_generalized_force(self, speed_nd: float, x: np.ndarray, xddot: np.ndarray) -> np.ndarray:
         """Q/(m0 L³ ω0²) = (V² A ξ + V A_dot ξ' + A_ddot ξ'')/(2πμ) (derivatives in t̂)."""
         n = self.n_dof
         q, qd = x[:n], x[n:]
-        return (speed * speed * self.aero.stiffness @ q + speed * self.aero.damping @ qd
+        return (speed_nd * speed_nd * self.aero.stiffness @ q + speed_nd * self.aero.damping @ qd
                 + self.aero.mass @ xddot) / self.two_pi_mu

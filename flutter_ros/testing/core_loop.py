@@ -93,7 +93,7 @@ def run_core_loop(
 
     def sample(k: int, t: float, u: float) -> None:
         m = measure(t)
-        out[k] = (t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment, u, scales.speed_to_si(stepper.speed))
+        out[k] = (t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment, u, scales.speed_to_si(stepper.conditions.speed_nd))
 
     sample(0, 0.0, link.output(0.0))
     for k in range(n):
@@ -103,8 +103,7 @@ def run_core_loop(
         else:
             link.send(t, offset_p(t))
         u = link.output(t)
-        stepper.set_speed(scales.speed_from_si(speed_p(t)))
-        stepper.set_offset(u)
+        stepper.set_conditions(speed_nd=scales.speed_from_si(speed_p(t)), offset=u)
         stepper.step(period * w0)
         t_next = (k + 1) * period
         kick(t_next)

@@ -16,7 +16,7 @@ DT = 0.01
 def _scalar_history(cfg, speed, n_steps, system, offset=None, state=None):
     st = ExactStepper(cfg, speed, system=system)
     if offset is not None:
-        st.set_offset(offset)
+        st.set_conditions(offset=offset)
     if state is not None:
         st.set_state(state)
     xs = [st.state]
@@ -72,7 +72,7 @@ def test_speed_change_and_divergence_follow_exact_stepper():
     for k in range(4000):
         if k == 2000:
             batch.set_speeds([70.0, 130.0])
-            scalar[0].set_speed(70.0)
+            scalar[0].set_conditions(speed_nd=70.0)
         batch.step(DT)
         for st in scalar:
             st.step(DT)

@@ -22,8 +22,8 @@ def _norm(x: np.ndarray) -> float:
 
 @pytest.mark.parametrize("speed", (25.0, 60.0))
 def test_one_big_step_equals_many_small_steps(speed: float) -> None:
-    big = ExactStepper(FinConfig(), speed=speed)
-    small = ExactStepper(FinConfig(), speed=speed, system=big.system)
+    big = ExactStepper(FinConfig(), speed_nd=speed)
+    small = ExactStepper(FinConfig(), speed_nd=speed, system=big.system)
     n = 20 * 1024
     switches = big.step(20.0)
     size = 0.0
@@ -39,15 +39,15 @@ def test_one_big_step_equals_many_small_steps(speed: float) -> None:
 @pytest.mark.parametrize(("speed", "jitter"), ((25.0, False), (60.0, False), (60.0, True)))
 def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, jitter: bool,
                                                          monkeypatch: pytest.MonkeyPatch) -> None:
-    """Steps without a switch go through one precomputed transition matrix (stepper._StepTable); the
+    """Steps without a switch go through one precomputed transition matrix (flutter_ros.integrate.step_table.StepTable); the
     result must be the exact path's to round-off, with the same switches, and the fast path must
     really carry the steps between switches. With ``jitter`` the steps vary as a real-time node's
     ticks do (±30 %, and every 97th a five-fold overrun): the table's dt is then corrected by the
     closed form over the difference."""
-    from flutter_ros.integrate import exact as stepper_module
+    from flutter_ros.integrate import step_table as stepper_module
 
     taken = []
-    advance = stepper_module._StepTable.advance
+    advance = stepper_module.StepTable.advance
 
     def counting(self, x, step):
         out = advance(self, x, step)
@@ -55,16 +55,16 @@ def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, jitter: b
         return out
 
     built = []
-    init = stepper_module._StepTable.__init__
+    init = stepper_module.StepTable.__init__
 
     def counting_init(self, *args):
         built.append(args[-1])
         init(self, *args)
 
-    monkeypatch.setattr(stepper_module._StepTable, "advance", counting)
-    monkeypatch.setattr(stepper_module._StepTable, "__init__", counting_init)
-    fast = ExactStepper(FinConfig(), speed=speed)
-    exact = ExactStepper(FinConfig(), speed=speed, system=fast.system)
+    monkeypatch.setattr(stepper_module.StepTable, "advance", counting)
+    monkeypatch.setattr(stepper_module.StepTable, "__init__", counting_init)
+    fast = ExactStepper(FinConfig(), speed_nd=speed)
+    exact = ExactStepper(FinConfig(), speed_nd=speed, system=fast.system)
     exact.fast_path = False
     rng = np.random.default_rng(7)
     steps = rng.uniform(0.007, 0.013, 3000) if jitter else np.full(3000, 0.01)
@@ -85,7 +85,7 @@ def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, jitter: b
 
 
 def test_zero_and_invalid_steps() -> None:
-    st = ExactStepper(FinConfig(), speed=10.0)
+    st = ExactStepper(FinConfig(), speed_nd=10.0)
     x0 = st.state
     assert st.step(0.0) == 0 and st.t == 0.0
     np.testing.assert_array_equal(st.state, x0)
@@ -93,33 +93,33 @@ def test_zero_and_invalid_steps() -> None:
         with pytest.raises(ValueError):
             st.step(bad)
     with pytest.raises(ValueError):
-        st.set_speed(-1.0)
+        st.set_conditions(speed_nd=-1.0)
 
 
 def test_speed_change_between_steps_takes_effect() -> None:
-    st = ExactStepper(FinConfig(), speed=20.0)
+    st = ExactStepper(FinConfig(), speed_nd=20.0)
     st.step(5.0)
     x_mid, t_mid, r_mid = st.state, st.t, st.region
-    st.set_speed(30.0)
+    st.set_conditions(speed_nd=30.0)
     st.step(5.0)
-    fresh = ExactStepper(FinConfig(), speed=30.0)
+    fresh = ExactStepper(FinConfig(), speed_nd=30.0)
     fresh.set_state(x_mid, t_mid)
     assert fresh.region == r_mid
     fresh.step(5.0)
     assert fresh.t == st.t
     assert _norm(fresh.state - st.state) < 1e-13 * _norm(st.state)
-    stay = ExactStepper(FinConfig(), speed=20.0)
+    stay = ExactStepper(FinConfig(), speed_nd=20.0)
     stay.step(10.0)
     assert _norm(stay.state - st.state) > 1e-3 * _norm(st.state)
 
 
 def test_henon_speed_change_between_steps_takes_effect() -> None:
-    hn = HenonRK4Stepper(FinConfig(), speed=20.0, step_size=2e-4)
+    hn = HenonRK4Stepper(FinConfig(), speed_nd=20.0, step_size=2e-4)
     hn.step(2.0)
     x_mid = hn.state
-    hn.set_speed(30.0)
+    hn.set_conditions(speed_nd=30.0)
     hn.step(2.0)
-    fresh = HenonRK4Stepper(FinConfig(), speed=30.0, step_size=2e-4)
+    fresh = HenonRK4Stepper(FinConfig(), speed_nd=30.0, step_size=2e-4)
     fresh.set_state(x_mid, 2.0)
     fresh.step(2.0)
     np.testing.assert_array_equal(fresh.state, hn.state)
@@ -133,10 +133,10 @@ def test_offset_moves_the_equilibrium_onto_the_shifted_band_edge(offset: float, 
     edge c + δ (the equilibrium below the lower edge would lie inside the band), and symmetrically for
     c < −δ. The rest point is the region's x_eq = −A⁻¹ b, within 0.1 % of c ± δ (aerodynamic softening)."""
     speed = 2.0
-    st = ExactStepper(FinConfig(), speed=speed)
+    st = ExactStepper(FinConfig(), speed_nd=speed)
     st.step(5.0)
-    st.set_offset(offset)
-    assert st.offset == offset
+    st.set_conditions(offset=offset)
+    assert st.conditions.offset == offset
     for _ in range(300):
         st.step(1.0)
     assert st.region == side

@@ -21,7 +21,7 @@ CONFIG = FinConfig().replace_dotted(**{
 
 
 def test_pitch_freeplay_with_preload_conserves_energy_at_zero_speed() -> None:
-    st = ExactStepper(CONFIG, speed=0.0)
+    st = ExactStepper(CONFIG, speed_nd=0.0)
     assert st.system.nonlinear_dof == 0
     e0 = mechanical_energy(st.system, st.spring, st.state)
     worst = 0.0
@@ -34,7 +34,7 @@ def test_pitch_freeplay_with_preload_conserves_energy_at_zero_speed() -> None:
 
 def test_pitch_freeplay_with_preload_agrees_with_dop853_and_henon() -> None:
     speed = 5.0
-    st = ExactStepper(CONFIG, speed=speed)
+    st = ExactStepper(CONFIG, speed_nd=speed)
     x0 = st.state
     times = np.array([2.5, 5.0])
     exact = []
@@ -46,7 +46,7 @@ def test_pitch_freeplay_with_preload_agrees_with_dop853_and_henon() -> None:
     assert len(events) == st.switch_count > 5
     size = np.max(np.abs(exact), axis=0)
     assert np.max(np.abs(ref - exact) / size) < 1e-9
-    hn = HenonRK4Stepper(CONFIG, speed=speed, step_size=1e-4, system=st.system)
+    hn = HenonRK4Stepper(CONFIG, speed_nd=speed, step_size=1e-4, system=st.system)
     hn.step(5.0)
     assert hn.switch_count == st.switch_count
     assert np.max(np.abs(hn.state - exact[-1]) / size) < 1e-7

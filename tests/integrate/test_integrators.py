@@ -35,7 +35,7 @@ def _norm(x: np.ndarray) -> np.ndarray:
 def exact_runs() -> dict[float, tuple[ExactStepper, np.ndarray, np.ndarray]]:
     out = {}
     for speed, duration in RUNS.items():
-        st = ExactStepper(FinConfig(), speed=speed)
+        st = ExactStepper(FinConfig(), speed_nd=speed)
         times = np.arange(1.0, duration + 0.5)
         states = []
         for _ in times:
@@ -48,7 +48,7 @@ def exact_runs() -> dict[float, tuple[ExactStepper, np.ndarray, np.ndarray]]:
 @pytest.mark.parametrize("speed", sorted(RUNS))
 def test_exact_stepper_matches_restarted_dop853(speed: float, exact_runs) -> None:
     st, times, exact = exact_runs[speed]
-    ref, events = ivp_reference(st.system, speed, ExactStepper(FinConfig(), speed=speed).state, times)
+    ref, events = ivp_reference(st.system, speed, ExactStepper(FinConfig(), speed_nd=speed).state, times)
     size = np.max(_norm(exact))
     err = np.max(_norm(exact - ref)) / size
     assert err < 2e-9, err
@@ -59,7 +59,7 @@ def test_dop853_converges_towards_the_exact_stepper(exact_runs) -> None:
     """The residual difference above is solve_ivp's own error: it shrinks with solve_ivp's tolerance
     (V = 25, where the band's unstable real eigenvalue ≈ +13 amplifies integration errors most)."""
     st, times, exact = exact_runs[25.0]
-    x0 = ExactStepper(FinConfig(), speed=25.0).state
+    x0 = ExactStepper(FinConfig(), speed_nd=25.0).state
     size = np.max(_norm(exact))
     errors = []
     for rtol, atol in ((1e-10, 1e-13), (1e-13, 1e-16)):
@@ -71,7 +71,7 @@ def test_dop853_converges_towards_the_exact_stepper(exact_runs) -> None:
 @pytest.mark.parametrize("speed", sorted(RUNS))
 def test_henon_rk4_matches_exact_stepper(speed: float, exact_runs) -> None:
     st, times, exact = exact_runs[speed]
-    hn = HenonRK4Stepper(FinConfig(), speed=speed, step_size=2e-4, system=st.system)
+    hn = HenonRK4Stepper(FinConfig(), speed_nd=speed, step_size=2e-4, system=st.system)
     states = []
     for _ in times:
         hn.step(1.0)
@@ -84,7 +84,7 @@ def test_henon_rk4_matches_exact_stepper(speed: float, exact_runs) -> None:
 def test_henon_rk4_error_is_fourth_order() -> None:
     """V = 25 over the first 2 time units (~25 transversal switches): halving h divides the error by ~16."""
     cfg = FinConfig()
-    st = ExactStepper(cfg, speed=25.0)
+    st = ExactStepper(cfg, speed_nd=25.0)
     dt, n = 0.05, 40
     exact = []
     for _ in range(n):
@@ -93,7 +93,7 @@ def test_henon_rk4_error_is_fourth_order() -> None:
     exact = np.array(exact)
     errors = []
     for h in (2e-4, 1e-4, 5e-5):
-        hn = HenonRK4Stepper(cfg, speed=25.0, step_size=h, system=st.system)
+        hn = HenonRK4Stepper(cfg, speed_nd=25.0, step_size=h, system=st.system)
         traj = []
         for _ in range(n):
             hn.step(dt)

@@ -26,7 +26,7 @@ RATTLE = {"initial.beta": 0.0, "initial.beta_dot": 0.3, "initial.alpha": 0.001}
 
 def test_energy_conserved_over_thousands_of_switches_at_zero_speed() -> None:
     """V = 0: no aerodynamic stiffness or damping, only the apparent mass; the fin rattles in the band."""
-    st = ExactStepper(FinConfig().replace_dotted(**RATTLE), speed=0.0)
+    st = ExactStepper(FinConfig().replace_dotted(**RATTLE), speed_nd=0.0)
     e0 = mechanical_energy(st.system, st.spring, st.state)
     n_steps, worst = 10_000, 0.0
     for _ in range(n_steps):
@@ -40,7 +40,7 @@ def test_energy_conserved_over_thousands_of_switches_at_zero_speed() -> None:
 
 def _check_single_switch_steps(config: FinConfig, speed: float, dt: float, n_steps: int,
                                min_checked: int) -> int:
-    st = ExactStepper(config, speed=speed)
+    st = ExactStepper(config, speed_nd=speed)
     flow = AugmentedFlow(st.system, speed, st.spring)
     sp, i = st.spring, st.system.nonlinear_dof
     delta = sp.half_width
@@ -85,7 +85,7 @@ def test_poincare_points_of_a_periodic_lco_coincide() -> None:
     on β = +δ (β' > 0) fall on exactly two points, each to round-off; wrong switching times would
     scatter them by ~1e-4 (fake chaos)."""
     speed, dt = 25.0, 0.01
-    st = ExactStepper(FinConfig(), speed=speed)
+    st = ExactStepper(FinConfig(), speed_nd=speed)
     flow = AugmentedFlow(st.system, speed, st.spring)
     edge = st.spring.upper_edge
     points = []

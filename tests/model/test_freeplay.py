@@ -56,7 +56,7 @@ def test_regions_and_guards() -> None:
 
 def _start(beta: float, beta_dot: float, speed: float, **extra) -> tuple[ExactStepper, FinConfig]:
     cfg = FinConfig().replace_dotted(**{"initial.beta": beta, "initial.beta_dot": beta_dot, **extra})
-    return ExactStepper(cfg, speed=speed), cfg
+    return ExactStepper(cfg, speed_nd=speed), cfg
 
 
 def test_edge_start_at_rest_without_flow_is_an_equilibrium() -> None:
@@ -85,7 +85,7 @@ def test_edge_start_at_rest_in_flow_follows_the_aerodynamic_moment(speed: float)
     assert sys_.aero.stiffness[1, 1] > 0 and acc[1] > 0
     st, cfg = _start(d, 0.0, speed)
     assert st.region == ABOVE
-    assert HenonRK4Stepper(cfg, speed=speed).region == ABOVE
+    assert HenonRK4Stepper(cfg, speed_nd=speed).region == ABOVE
     # deterministic: a second stepper gives the same trajectory bit for bit
     twin, _ = _start(d, 0.0, speed)
     st.step(3.0)
@@ -99,7 +99,7 @@ def test_edge_start_with_velocity_follows_the_velocity(edge_sign: int, beta_dot:
     d = FinConfig().freeplay.half_width
     st, cfg = _start(edge_sign * d, beta_dot, 2.0)
     assert st.region == expected
-    assert HenonRK4Stepper(cfg, speed=2.0).region == expected
+    assert HenonRK4Stepper(cfg, speed_nd=2.0).region == expected
 
 
 def test_edge_start_with_preload_at_rest_goes_inside() -> None:
@@ -111,6 +111,6 @@ def test_edge_start_with_preload_at_rest_goes_inside() -> None:
 
 def test_linear_system_ignores_the_band() -> None:
     cfg = FinConfig().replace_dotted(**{"freeplay.enabled": False})
-    st = ExactStepper(cfg, speed=5.0)
+    st = ExactStepper(cfg, speed_nd=5.0)
     st.step(2.0)
     assert st.switch_count == 0

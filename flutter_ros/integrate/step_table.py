@@ -1,0 +1,95 @@
+"""The exact stepper's fast path: one precomputed transition matrix per region for steps without a switch."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.linalg import expm
+
+from flutter_ros.integrate.propagator import RegionPropagator
+from flutter_ros.model.freeplay import Guard
+
+__all__ = ["StepTable"]
+
+
+class StepTable:
+    """A step of about ``dt`` in one region, for the steps without a switch (most of them).
+
+    The real matrix E with [x(τ); 1] = E(τ) [x0; 1] (the augmented matrix exponential) on the grid of
+    :func:`~flutter_ros.integrate.switching.first_exit` for the table's own ``dt`` (pieces of at most an
+    eighth of the fastest period): all of x(dt), and the freeplay coordinate and its rate at the interior
+    grid points. :meth:`advance` returns the state after a step of length ``step`` when no guard can be
+    crossed — no edge distance below zero at a grid point and no approach-then-recede of the edge
+    distance between two (the tests that make ``first_exit`` look for a root) — and None otherwise, when
+    the step is left to the exact switch-by-switch path.
+
+    A step that differs from ``dt`` by at most one piece (a real-time tick's jitter) goes on from
+    x(dt) by the closed form over step − dt: backwards if shorter (the grid then covers more than the
+    step: conservative), forwards if longer, with the same two tests on that extra piece.
+
+    Parameters
+    ----------
+    prop : RegionPropagator
+        The region's closed form.
+    guards : tuple of Guard
+        The region's band edges (empty for the linear system).
+    index : int
+        State index of the freeplay coordinate.
+    dt : float
+        The table's step length (t̂).
+    """
+
+    __slots__ = ("prop", "dt", "max_residual", "matrix", "augmented_state", "n_state", "index", "rows", "guards")
+
+    def __init__(self, prop: RegionPropagator, guards: tuple[Guard, ...], index: int, dt: float) -> None:
+        n_state = prop.a.shape[0]
+        n_dof = n_state // 2
+        pieces = max(1, math.ceil(dt / prop.max_piece))
+        taus = np.arange(pieces + 1) * (dt / pieces)
+        taus[-1] = dt
+        rows = [expm(prop.augmented * dt)[:n_state]]
+        rows += [expm(prop.augmented * float(t))[[index, n_dof + index]] for t in taus[1:-1]]
+        self.prop = prop
+        self.dt = dt
+        self.max_residual = min(prop.max_piece, dt)
+        self.matrix = np.vstack(rows)
+        self.augmented_state = np.ones(n_state + 1)
+        self.n_state = n_state
+        self.index = index
+        # (q, q') row pairs of each grid point k = 1..pieces in the output of matrix @ [x; 1]
+        self.rows = ([(n_state + 2 * (k - 1), n_state + 2 * (k - 1) + 1) for k in range(1, pieces)]
+                     + [(index, n_dof + index)])
+        self.guards = [(g.sign, g.edge) for g in guards]
+
+    def covers(self, step: float) -> bool:
+        """Whether a step of this length can go through this table (|step − dt| at most one piece)."""
+        return abs(step - self.dt) <= self.max_residual
+
+    def advance(self, x: np.ndarray, step: float) -> np.ndarray | None:
+        """The state ``step`` after ``x`` if no guard can be crossed on the way, else None."""
+        augmented = self.augmented_state
+        augmented[: self.n_state] = x
+        out = self.matrix @ augmented
+        values = out.tolist() if self.guards else None
+        if values is not None:
+            rate0 = float(x[self.rows[-1][1]])
+            for sign, edge in self.guards:
+                approach_prev = sign * rate0
+                for row_q, row_rate in self.rows:
+                    approach = sign * values[row_rate]
+                    if sign * (values[row_q] - edge) < 0 or (approach_prev < 0 < approach):
+                        return None
+                    approach_prev = approach
+        x_end = out[: self.n_state]
+        extra = step - self.dt
+        if extra == 0.0:
+            return x_end
+        x_end = self.prop.propagate(x_end, extra)
+        if extra > 0.0 and values is not None:
+            index, n_dof = self.index, self.n_state // 2
+            coordinate, rate = float(x_end[index]), float(x_end[n_dof + index])
+            for sign, edge in self.guards:
+                if sign * (coordinate - edge) < 0 or (sign * values[n_dof + index] < 0 < sign * rate):
+                    return None
+        return x_end

@@ -52,7 +52,7 @@ def test_live_set_takes_effect(ros: RosHarness, sim) -> None:
     wait_until(lambda: flight[-1].vector.z == 0.01, 5.0, "the offset")
     (result,) = ros.set_parameters("flutter_sim", **{"freeplay.half_width": math.radians(0.2)})
     assert result.successful
-    assert node.sim._stepper.half_width == math.radians(0.2)
+    assert node.sim._stepper.conditions.half_width == math.radians(0.2)
 
 
 @pytest.mark.parametrize(("name", "value", "why"), [
@@ -69,9 +69,9 @@ def test_live_set_takes_effect(ros: RosHarness, sim) -> None:
 def test_invalid_set_is_refused_with_a_reason_and_changes_nothing(ros: RosHarness, sim, name, value, why) -> None:
     node, flight = sim
     before = node.get_parameter(name).value
-    state_before = (node.sim.speed, node.sim.offset, node.sim._stepper.half_width)
+    state_before = (node.sim.speed, node.sim.offset, node.sim._stepper.conditions.half_width)
     (result,) = ros.set_parameters("flutter_sim", **{name: value})
     assert not result.successful
     assert why in result.reason
     assert node.get_parameter(name).value == before
-    assert (node.sim.speed, node.sim.offset, node.sim._stepper.half_width) == state_before
+    assert (node.sim.speed, node.sim.offset, node.sim._stepper.conditions.half_width) == state_before

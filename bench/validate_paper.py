@@ -20,6 +20,7 @@ import argparse  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from typing import NamedTuple  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -27,11 +28,15 @@ import numpy as np  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from flutter_ros.analysis.regime import RegimeResult  # noqa: E402
+from flutter_ros.analysis.trajectory import Trajectory  # noqa: E402
 from flutter_ros.model.config import FinConfig  # noqa: E402
 from flutter_ros.studies.figures import (  # noqa: E402
     bifurcation_figure,
     frequency_speed_figure,
+    regime_label,
     response_figure,
+    response_regime,
     save,
     simulate_response,
 )
@@ -64,6 +69,19 @@ PAPER_BANDS = [
 PAPER_FLUTTER_SPEED = 115.0
 PAPER_FLUTTER_FREQUENCY = 8.8
 PAPER_F_ALPHA = 0.42
+
+
+class _Studied(NamedTuple):
+    """One response with its regime (β in degrees) and label."""
+
+    trajectory: Trajectory
+    regime: RegimeResult
+    label: str
+
+
+def _studied(trajectory: Trajectory) -> _Studied:
+    regime = response_regime(trajectory)
+    return _Studied(trajectory, regime, regime_label(trajectory, regime))
 
 
 def _fmt_freqs(values: list[float], limit: int = 8) -> str:
@@ -106,13 +124,13 @@ def main() -> int:
     # 1. the paper's speeds, at the same speed and at the same fraction of the flutter speed
     point_rows = []
     for v, (paper_regime, paper_freqs) in PAPER_POINTS.items():
-        rec = simulate_response(cfg, v, duration=400.0, dt=0.01)
+        rec = _studied(simulate_response(cfg, v, duration=400.0, dt=0.01))
         v_scaled = v * scale
-        rec_s = simulate_response(cfg, v_scaled, duration=400.0, dt=0.01)
+        rec_s = _studied(simulate_response(cfg, v_scaled, duration=400.0, dt=0.01))
         lam = largest_lyapunov(cfg, [v, v_scaled], duration=400.0, dt=0.02, transient_time=100.0)
         point_rows.append((v, paper_regime, paper_freqs, rec, lam[0], v_scaled, rec_s, lam[1]))
         if fig_dir:
-            save(response_figure(rec), fig_dir / f"response_V{v:g}.png")
+            save(response_figure(rec.trajectory, regime=rec.regime), fig_dir / f"response_V{v:g}.png")
 
     # 2. the Fig. 4 sweep (independent points from Table 1's initial conditions)
     n_speeds = 120 if args.quick else 240

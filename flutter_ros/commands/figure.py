@@ -21,7 +21,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from flutter_ros.studies.figures import response_figure, save, simulate_response
+    from flutter_ros.studies.figures import (
+        regime_label,
+        response_figure,
+        response_regime,
+        response_summary,
+        save,
+        simulate_response,
+    )
 
     if not (args.speed >= 0 and math.isfinite(args.speed)):
         raise SystemExit(f"--speed must be finite and >= 0, got {args.speed}")
@@ -31,14 +38,15 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     record = simulate_response(load_config(args), args.speed, duration=args.duration, dt=args.dt)
     stem = f"response_V{args.speed:g}"
-    png = save(response_figure(record, f_max=args.f_max), out / f"{stem}.png")
-    summary = record.summary()
+    regime = response_regime(record)
+    png = save(response_figure(record, f_max=args.f_max, regime=regime), out / f"{stem}.png")
+    summary = response_summary(record, regime)
     summary.update({"duration": args.duration, "dt": args.dt, "frequency_unit": "cycles per unit omega0*t",
                     "angle_unit": "deg"})
     js = out / f"{stem}.json"
     js.write_text(json.dumps(summary, indent=1, allow_nan=False, default=float))
     ch = summary["characteristic_frequencies"]
     freqs = ", ".join(f"{f:.4g}" for f in (ch["frequencies"] if ch else []))
-    print(f"V = {args.speed:g}: {record.label}; characteristic frequencies: {freqs or 'none'}")
+    print(f"V = {args.speed:g}: {regime_label(record, regime)}; characteristic frequencies: {freqs or 'none'}")
     print(f"wrote {png} and {js}")
     return 0

@@ -29,10 +29,12 @@ __all__ = [
     "ReferenceScales",
     "FinConfig",
     "DEFAULT_NODE_NAME",
+    "RAD_PER_DEG",
 ]
 
 DEFAULT_NODE_NAME = "flutter_sim"
-DEG = math.pi / 180.0
+#: radians per degree (multiply an angle in degrees by it)
+RAD_PER_DEG = math.pi / 180.0
 
 
 class ConfigError(ValueError):
@@ -129,7 +131,7 @@ class WingConfig:
     @property
     def span_slope(self) -> float:
         """ds/dx of the leading edge."""
-        t = math.tan(self.sweep_deg * DEG)
+        t = math.tan(self.sweep_deg * RAD_PER_DEG)
         return t if self.sweep_reference == "body_axis" else 1.0 / t
 
 
@@ -204,7 +206,7 @@ class FreeplayConfig:
     """
 
     dof: str = _f("beta", FieldSpec("degree of freedom carrying the nonlinearity", choices=("beta", "alpha")))
-    half_width: float = _f(0.1 * DEG, FieldSpec("dead-band half width delta (Table 1: 0.1 deg)", "rad",
+    half_width: float = _f(0.1 * RAD_PER_DEG, FieldSpec("dead-band half width delta (Table 1: 0.1 deg)", "rad",
                                                 0.0, 0.5))
     offset: float = _f(0.0, FieldSpec("actuator offset: centre of the band", "rad", -0.5, 0.5))
     inner_stiffness_ratio: float = _f(0.0, FieldSpec("stiffness inside the band / support stiffness", "-",
@@ -225,7 +227,7 @@ class InitialConditions:
 
     alpha: float = _f(0.0, FieldSpec("alpha(0)", "rad", -0.5, 0.5))
     alpha_dot: float = _f(0.0, FieldSpec("d alpha/d(omega0 t) at 0", "rad per unit omega0 t", -10.0, 10.0))
-    beta: float = _f(0.1 * DEG, FieldSpec("beta(0)", "rad", -0.5, 0.5))
+    beta: float = _f(0.1 * RAD_PER_DEG, FieldSpec("beta(0)", "rad", -0.5, 0.5))
     beta_dot: float = _f(0.0, FieldSpec("d beta/d(omega0 t) at 0", "rad per unit omega0 t", -10.0, 10.0))
     plunge: float = _f(0.0, FieldSpec("h(0)/L (modes.plunge only)", "L", -1.0, 1.0))
     plunge_dot: float = _f(0.0, FieldSpec("dh/d(omega0 t)/L at 0", "L per unit omega0 t", -10.0, 10.0))

@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from flutter_ros.analysis import RegimeCriteria, RegimeResult, ResponseAnalysis
+from flutter_ros.analysis import RegimeCriteria, RegimeResult
+from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.integrate.batch import BatchStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.structure import in_vacuo_frequencies
@@ -25,7 +25,9 @@ if TYPE_CHECKING:
 
 __all__ = [
     "REGIME_COLORS",
-    "ResponseRecord",
+    "regime_label",
+    "response_regime",
+    "response_summary",
     "simulate_response",
     "frequency_speed_figure",
     "bifurcation_figure",
@@ -33,7 +35,8 @@ __all__ = [
     "save",
 ]
 
-DEG = 180.0 / math.pi
+#: degrees per radian (multiply an angle in rad by it)
+DEG_PER_RAD = 180.0 / math.pi
 
 #: shading of the regimes in the sweep figures
 REGIME_COLORS: dict[str, str] = {
@@ -157,68 +160,62 @@ def bifurcation_figure(table: SweepTable, *, title: str | None = None, linthresh
     return fig
 
 
-@dataclass(frozen=True)
-class ResponseRecord:
-    """β (and α) of one exact integration in degrees, its analysis and its regime."""
+def simulate_response(config: FinConfig, speed_nd: float, *, duration: float = 400.0, dt: float = 0.01,
+                      divergence_bound_deg: float = 20.0) -> Trajectory:
+    """Integrate exactly from the configuration's initial conditions (non-dimensional record).
 
-    speed: float
-    t: np.ndarray
-    alpha_deg: np.ndarray
-    beta_deg: np.ndarray
-    beta_dot_deg: np.ndarray
-    diverged: bool
-    switch_count: int
-    analysis: ResponseAnalysis
-    regime: RegimeResult
-
-    @property
-    def label(self) -> str:
-        """The regime label; "divergent" whenever the stepper declared divergence."""
-        return "divergent" if self.diverged else self.regime.label
-
-    def summary(self) -> dict[str, Any]:
-        """Regime and characteristic frequencies, JSON-ready (regime "divergent" if the run diverged)."""
-        out = {"speed": self.speed, "diverged": self.diverged, "switch_count": self.switch_count}
-        out.update(self.regime.as_dict())
-        if self.diverged:
-            out["regime"] = "divergent"
-        return out
-
-
-def simulate_response(config: FinConfig, speed: float, *, duration: float = 400.0, dt: float = 0.01,
-                      divergence_bound_deg: float = 20.0) -> ResponseRecord:
-    """Integrate exactly from the configuration's initial conditions and analyse β.
-
-    A divergent run is analysed up to the sample from which the stepper held it (the last state
-    inside the divergence bound).
+    A divergent run is kept up to the sample from which the stepper held it (the last state inside
+    the divergence bound). ``metadata["divergence_bound_deg"]`` carries the bound for
+    :func:`response_regime`.
     """
-    stepper = BatchStepper(config, [speed], divergence_bound=math.radians(divergence_bound_deg))
+    stepper = BatchStepper(config, [speed_nd], divergence_bound=math.radians(divergence_bound_deg))
     run = stepper.run(int(round(duration / dt)), dt)
     names = stepper.mode_names
-    n = stepper.n_dof
-    ia, ib = names.index("alpha"), names.index("beta")
-    alpha = run.states[:, 0, ia] * DEG
-    beta = run.states[:, 0, ib] * DEG
-    beta_dot = run.states[:, 0, n + ib] * DEG
+    states = run.states[:, 0, :]
     t = run.t
     diverged = bool(run.diverged[0])
     if diverged:
-        k = max(64, _hold_start(alpha, beta))
-        t, alpha, beta, beta_dot = t[:k], alpha[:k], beta[:k], beta_dot[:k]
-    analysis = ResponseAnalysis(t, beta, beta_dot, x_label="\u03b2 [deg]", time_label="t \u03c90")
-    regime = analysis.regime(criteria=RegimeCriteria(divergence_bound=divergence_bound_deg))
-    return ResponseRecord(speed=float(speed), t=t, alpha_deg=alpha, beta_deg=beta, beta_dot_deg=beta_dot,
-                          diverged=diverged, switch_count=int(run.switch_count[0]), analysis=analysis, regime=regime)
+        k = max(64, _hold_start(states[:, names.index("alpha")] * DEG_PER_RAD,
+                                states[:, names.index("beta")] * DEG_PER_RAD))
+        t, states = t[:k], states[:k]
+    return Trajectory(t, states, names, units="nondim", speed_nd=np.full(t.size, float(speed_nd)),
+                      diverged=diverged, switch_count=int(run.switch_count[0]),
+                      metadata={"divergence_bound_deg": float(divergence_bound_deg)})
 
 
-def response_figure(record: ResponseRecord, *, f_max: float | None = None, title: str | None = None) -> Figure:
+def response_regime(trajectory: Trajectory) -> RegimeResult:
+    """The regime of β in degrees (divergence bound from ``metadata["divergence_bound_deg"]``, default 20)."""
+    bound = float(trajectory.metadata.get("divergence_bound_deg", 20.0))
+    return trajectory.analysis("beta", angle_unit="deg").regime(criteria=RegimeCriteria(divergence_bound=bound))
+
+
+def regime_label(trajectory: Trajectory, regime: RegimeResult | None = None) -> str:
+    """The regime label; "divergent" whenever the stepper declared divergence."""
+    return "divergent" if trajectory.diverged else (regime or response_regime(trajectory)).label
+
+
+def response_summary(trajectory: Trajectory, regime: RegimeResult | None = None) -> dict[str, Any]:
+    """Speed, regime and characteristic frequencies, JSON-ready (regime "divergent" if the run diverged)."""
+    regime = regime or response_regime(trajectory)
+    speed = float(trajectory.speed_nd[0]) if trajectory.speed_nd is not None else math.nan
+    out: dict[str, Any] = {"speed": speed, "diverged": trajectory.diverged, "switch_count": trajectory.switch_count}
+    out.update(regime.as_dict())
+    if trajectory.diverged:
+        out["regime"] = "divergent"
+    return out
+
+
+def response_figure(trajectory: Trajectory, *, f_max: float | None = None, title: str | None = None,
+                    regime: RegimeResult | None = None) -> Figure:
     """The three panels of the paper's Figs. 5-11 at one speed: β time history, phase diagram, PSD
-    with its characteristic frequencies listed."""
+    with its characteristic frequencies listed (β in degrees)."""
+    regime = regime or response_regime(trajectory)
     fig = _new_figure(15.0, 5.4)
     axes = fig.subplots(1, 3)
-    head = title or (f"Non-dimensional velocity {record.speed:.2f}: " + record.label
-                     + (" (record up to the divergence hold)" if record.diverged else ""))
-    record.analysis.plot(list(axes), regime=record.regime, f_max=f_max, title=head)
+    speed = float(trajectory.speed_nd[0]) if trajectory.speed_nd is not None else math.nan
+    head = title or (f"Non-dimensional velocity {speed:.2f}: " + regime_label(trajectory, regime)
+                     + (" (record up to the divergence hold)" if trajectory.diverged else ""))
+    trajectory.plot("beta", list(axes), angle_unit="deg", regime=regime, f_max=f_max, title=head)
     return fig
 
 

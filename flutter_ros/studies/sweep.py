@@ -39,7 +39,8 @@ __all__ = [
     "COLUMNS",
 ]
 
-DEG = 180.0 / math.pi
+#: degrees per radian (multiply an angle in rad by it)
+DEG_PER_RAD = 180.0 / math.pi
 
 #: columns of the CSV table, in order (list-valued fields are ';'-joined in CSV, lists in JSON)
 COLUMNS: tuple[str, ...] = (
@@ -286,9 +287,9 @@ def _integrate(points: Sequence[SweepPoint], settings: SweepSettings, initial_st
     rows = []
     final = stepper.states
     for j, p in enumerate(points):
-        beta = run.states[:, j, ib] * DEG
-        beta_dot = run.states[:, j, n + ib] * DEG
-        alpha = run.states[:, j, ia] * DEG
+        beta = run.states[:, j, ib] * DEG_PER_RAD
+        beta_dot = run.states[:, j, n + ib] * DEG_PER_RAD
+        alpha = run.states[:, j, ia] * DEG_PER_RAD
         row = _row(p, run.t, alpha, beta, beta_dot, bool(run.diverged[j]), int(run.switch_count[j]),
                    float(lyap.exponent[j]), criteria, settings)
         row["initial_state"] = run.states[0, j].tolist()

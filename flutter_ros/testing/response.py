@@ -3,25 +3,26 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
 from flutter_ros.analysis import ResponseAnalysis, TransientRule
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult
+from flutter_ros.analysis.trajectory import Trajectory
 
 __all__ = ["ClosedLoopResponse"]
 
 _SIGNALS = ("alpha", "beta", "hinge_moment", "offset")
 
 
-@dataclass(frozen=True, eq=False)
-class ClosedLoopResponse:
-    """Uniformly sampled closed-loop run: state, hinge moment and the offset the fin saw.
+class ClosedLoopResponse(Trajectory):
+    """Uniformly sampled closed-loop run (a :class:`~flutter_ros.analysis.trajectory.Trajectory` in SI
+    units): state, hinge moment and the offset the fin saw, with the kit's figures of merit.
 
-    Attributes
+    Parameters
     ----------
     t : ndarray
         Sim time of each state [s], uniform.
@@ -34,52 +35,56 @@ class ClosedLoopResponse:
     offset : ndarray
         Actuator offset in force over the step that ends at ``t`` [rad].
     speed : ndarray
-        Flight speed [m/s].
+        Flight speed [m/s] (the record's ``airspeed_mps``).
     commands_sent, commands_dropped : int
         Controller commands issued, and dropped by the injected link.
     bag : Path or None
         The run's MCAP bag (ROS runs with recording on).
     """
 
-    t: np.ndarray
-    alpha: np.ndarray
-    beta: np.ndarray
-    alpha_rate: np.ndarray
-    beta_rate: np.ndarray
-    hinge_moment: np.ndarray
-    offset: np.ndarray
-    speed: np.ndarray
-    commands_sent: int = 0
-    commands_dropped: int = 0
-    bag: Path | None = None
+    def __init__(self, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, alpha_rate: np.ndarray,
+                 beta_rate: np.ndarray, hinge_moment: np.ndarray, offset: np.ndarray, speed: np.ndarray,
+                 commands_sent: int = 0, commands_dropped: int = 0, bag: Path | None = None) -> None:
+        super().__init__(np.asarray(t, dtype=float),
+                         np.column_stack([np.asarray(v, dtype=float) for v in (alpha, beta, alpha_rate, beta_rate)]),
+                         ("alpha", "beta"), units="si", hinge_moment=hinge_moment, offset=offset,
+                         airspeed_mps=speed, metadata={"commands_sent": int(commands_sent),
+                                                       "commands_dropped": int(commands_dropped), "bag": bag})
 
     @property
-    def dt(self) -> float:
-        """Sample spacing [s]."""
-        return (float(self.t[-1]) - float(self.t[0])) / (self.t.size - 1)
+    def speed(self) -> np.ndarray:
+        """Flight speed [m/s] (``airspeed_mps``)."""
+        assert self.airspeed_mps is not None
+        return self.airspeed_mps
 
-    def state_bytes(self) -> bytes:
-        """The state stream (t, α, β, α̇, β̇, hinge moment) as float64 bytes, for determinism checks."""
-        cols = (self.t, self.alpha, self.beta, self.alpha_rate, self.beta_rate, self.hinge_moment)
-        return np.ascontiguousarray(np.column_stack(cols), dtype="<f8").tobytes()
+    @property
+    def commands_sent(self) -> int:
+        return int(self.metadata["commands_sent"])
+
+    @property
+    def commands_dropped(self) -> int:
+        return int(self.metadata["commands_dropped"])
+
+    @property
+    def bag(self) -> Path | None:
+        bag: Path | None = self.metadata["bag"]
+        return bag
 
     def window(self, start: float, end: float = math.inf) -> ClosedLoopResponse:
         """The part with ``start <= t <= end`` [s]."""
         keep = (self.t >= start) & (self.t <= end)
-        arrays = {n: getattr(self, n)[keep] for n in ("t", "alpha", "beta", "alpha_rate", "beta_rate",
-                                                        "hinge_moment", "offset", "speed")}
-        return ClosedLoopResponse(**arrays, commands_sent=self.commands_sent,
-                                  commands_dropped=self.commands_dropped, bag=self.bag)
+        assert self.hinge_moment is not None and self.offset is not None
+        return ClosedLoopResponse(self.t[keep], self.alpha[keep], self.beta[keep], self.alpha_rate[keep],
+                                  self.beta_rate[keep], self.hinge_moment[keep], self.offset[keep],
+                                  self.speed[keep], self.commands_sent, self.commands_dropped, self.bag)
 
     # ---- analysis ----
-    def analysis(self, signal: str = "beta", *, transient: TransientRule | None = None) -> ResponseAnalysis:
+    def analysis(self, signal: str = "beta", *, transient: TransientRule | None = None,
+                 angle_unit: Literal["rad", "deg"] = "rad") -> ResponseAnalysis:
         """:class:`~flutter_ros.analysis.ResponseAnalysis` of α, β [rad], the hinge moment [N·m] or the offset."""
         if signal not in _SIGNALS:
             raise ValueError(f"signal must be one of {_SIGNALS}, got {signal!r}")
-        rate = {"alpha": self.alpha_rate, "beta": self.beta_rate}.get(signal)
-        unit = "N·m" if signal == "hinge_moment" else "rad"
-        return ResponseAnalysis(self.t, getattr(self, signal), rate, x_label=f"{signal} [{unit}]",
-                                time_label="t [s]", transient=transient or TransientRule())
+        return super().analysis(signal, transient=transient, angle_unit=angle_unit)
 
     @cached_property
     def _beta(self) -> ResponseAnalysis:

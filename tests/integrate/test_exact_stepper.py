@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from flutter_ros.model.config import DEG, FinConfig
+from flutter_ros.model.config import RAD_PER_DEG, FinConfig
 from flutter_ros.model.freeplay import ABOVE, BELOW
 from flutter_ros.integrate.henon import HenonRK4Stepper
 from flutter_ros.integrate.exact import ExactStepper
@@ -125,7 +125,7 @@ def test_henon_speed_change_between_steps_takes_effect() -> None:
     np.testing.assert_array_equal(fresh.state, hn.state)
 
 
-@pytest.mark.parametrize(("offset", "side"), [(0.5 * DEG, ABOVE), (-0.5 * DEG, BELOW)])
+@pytest.mark.parametrize(("offset", "side"), [(0.5 * RAD_PER_DEG, ABOVE), (-0.5 * RAD_PER_DEG, BELOW)])
 def test_offset_moves_the_equilibrium_onto_the_shifted_band_edge(offset: float, side: int) -> None:
     """V = 2 is damped outside the band; inside, the free fin is statically divergent (real eigenvalue
     ≈ +1.1), so the fin comes to rest on a band edge. The aerodynamic hinge moment acts on the absolute

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from flutter_ros.model.config import DEG, ConfigError, FinConfig
+from flutter_ros.model.config import RAD_PER_DEG, ConfigError, FinConfig
 from flutter_ros.model.structure import in_vacuo_frequencies, inertia_matrix, support_stiffness
 
 
@@ -80,7 +80,7 @@ def test_table_1_defaults() -> None:
     assert (c.freeplay.dof, c.freeplay.offset, c.freeplay.inner_stiffness_ratio) == ("beta", 0.0, 0.0)
     ic = c.initial
     assert (ic.alpha, ic.alpha_dot, ic.beta_dot) == (0.0, 0.0, 0.0)
-    assert ic.beta == pytest.approx(0.1 * DEG, rel=1e-15)
+    assert ic.beta == pytest.approx(0.1 * RAD_PER_DEG, rel=1e-15)
     assert ic.beta == c.freeplay.half_width  # the paper starts exactly on the band edge
 
 

@@ -40,6 +40,7 @@ from flutter_ros.analysis.resample import (
     resample_uniform,
 )
 from flutter_ros.analysis.response import ResponseAnalysis
+from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.analysis.spectral import (
     CharacteristicFrequencies,
     PowerSpectrum,
@@ -64,6 +65,7 @@ __all__ = [
     "RegimeResult",
     "ResampledSeries",
     "ResponseAnalysis",
+    "Trajectory",
     "TransientRule",
     "ZeroOneResult",
     "analyze_fin_arrays",

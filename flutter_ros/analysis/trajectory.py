@@ -298,7 +298,15 @@ class Trajectory:
                                 transient=transient or TransientRule())
 
     def psd(self, signal: str = "beta", **options: Any) -> PowerSpectrum:
-        """Power spectral density of the steady part of ``signal`` (options of :meth:`ResponseAnalysis.psd`)."""
+        """Power spectral density of the steady part of ``signal``.
+
+        Parameters
+        ----------
+        signal : str
+            A DOF name, "hinge_moment" or "offset".
+        **options
+            Keyword options of :meth:`ResponseAnalysis.psd`.
+        """
         return self.analysis(signal).psd(**options)
 
     def phase_portrait(self, signal: str = "beta") -> PhasePortrait:
@@ -306,7 +314,15 @@ class Trajectory:
         return self.analysis(signal).phase_portrait()
 
     def poincare(self, signal: str = "beta", **options: Any) -> PoincareSection:
-        """Poincaré section ẋ = 0 of ``signal`` (options of :meth:`ResponseAnalysis.poincare`)."""
+        """Poincaré section ẋ = 0 of ``signal``.
+
+        Parameters
+        ----------
+        signal : str
+            A DOF name.
+        **options
+            Keyword options of :meth:`ResponseAnalysis.poincare` (direction, method, discard_transient).
+        """
         return self.analysis(signal).poincare(**options)
 
     def amplitude(self, signal: str = "beta") -> Amplitude:
@@ -314,13 +330,32 @@ class Trajectory:
         return self.analysis(signal).amplitude()
 
     def regime(self, signal: str = "beta", *, criteria: RegimeCriteria | None = None) -> RegimeResult:
-        """damped / limit_cycle / chaotic / divergent of ``signal``."""
+        """damped / limit_cycle / chaotic / divergent of ``signal``.
+
+        Parameters
+        ----------
+        signal : str
+            A DOF name, "hinge_moment" or "offset".
+        criteria : RegimeCriteria, optional
+            Thresholds (in the signal's units, rad for angles); default ``RegimeCriteria()``.
+        """
         return self.analysis(signal).regime(criteria=criteria)
 
     def plot(self, signal: str = "beta", axes: Sequence[Axes] | None = None, *,
              angle_unit: Literal["rad", "deg"] = "deg", **options: Any) -> Sequence[Axes]:
-        """The three panels of the paper's Figs. 5-11 for ``signal``: time history, phase diagram, PSD
-        (options of :meth:`ResponseAnalysis.plot`: ``regime``, ``peaks``, ``title``, ``f_max``)."""
+        """The three panels of the paper's Figs. 5-11 for ``signal``: time history, phase diagram, PSD.
+
+        Parameters
+        ----------
+        signal : str
+            A DOF name, "hinge_moment" or "offset".
+        axes : sequence of three matplotlib Axes, optional
+            Default: a new pyplot figure.
+        angle_unit : {"rad", "deg"}
+            Unit of angle signals on the axes (default degrees, as the paper).
+        **options
+            Keyword options of :meth:`ResponseAnalysis.plot` (``regime``, ``peaks``, ``title``, ``f_max``).
+        """
         return self.analysis(signal, angle_unit=angle_unit).plot(axes, **options)
 
     # ---- files ----

@@ -1,0 +1,95 @@
+"""The one trajectory record (analysis/trajectory.py): simulate returns it, its views and analyses
+agree with independent computations, the SI constructor holds conditions onto the sample times, and the
+closed-loop kit's record is one."""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+import numpy as np
+import pytest
+
+from flutter_ros.analysis.trajectory import Trajectory
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import Region
+from flutter_ros.model.system import AeroelasticSystem
+from flutter_ros.studies.simulate import simulate
+from flutter_ros.testing.response import ClosedLoopResponse
+
+LINEAR = FinConfig().replace_dotted(**{"freeplay.enabled": False, "initial.beta": 0.01})
+
+
+def test_simulate_returns_a_nondimensional_trajectory_with_named_views() -> None:
+    run = simulate(LINEAR, 0.0, duration=5.0, dt=0.01)
+    assert isinstance(run, Trajectory) and run.units == "nondim"
+    assert run.t.shape == (501,) and run.states.shape == (501, 4)
+    assert run.mode_names == ("alpha", "beta")
+    assert run.beta[0] == 0.01 and run.alpha[0] == 0.0
+    np.testing.assert_array_equal(run.beta_rate, run.states[:, 3])
+    assert set(run.region.tolist()) == {int(Region.LINEAR)}
+    assert run.speed_nd is not None and np.all(run.speed_nd == 0.0)
+    assert run.time_label == "t \u03c90"
+
+
+def test_dominant_frequency_of_the_free_linear_fin_is_an_eigenfrequency() -> None:
+    """V = 0, no freeplay: the undamped fin oscillates at the modal frequencies |Im λ|/2π of the state
+    matrix (np.linalg.eigvals, independent of the time integration); the PSD's strongest peak is one of
+    them within its frequency resolution."""
+    run = simulate(LINEAR, 0.0, duration=400.0, dt=0.02)
+    a, _ = AeroelasticSystem(LINEAR).state_space(0.0, Region.LINEAR)
+    modal = np.unique(np.round(np.abs(np.linalg.eigvals(a).imag) / (2 * math.pi), 12))
+    spectrum = run.psd("beta", discard_transient=False)
+    peak = float(spectrum.frequency[np.argmax(spectrum.psd)])
+    assert np.min(np.abs(modal - peak)) <= 2 * spectrum.resolution
+    portrait = run.phase_portrait("beta")
+    np.testing.assert_array_equal(portrait.x, run.beta)
+
+
+def test_csv_holds_the_arrays_with_documented_columns() -> None:
+    run = simulate(FinConfig(), 25.0, duration=2.0, dt=0.01)
+    stream = io.StringIO()
+    run.write_csv(stream)
+    rows = list(csv.reader(io.StringIO(stream.getvalue())))
+    assert rows[0] == ["t_hat", "alpha_rad", "alpha_dot_rad", "beta_rad", "beta_dot_rad",
+                       "hinge_moment_nondim", "region"]
+    table = np.array([[float(v) for v in row] for row in rows[1:]])
+    np.testing.assert_array_equal(table[:, 0], run.t)
+    np.testing.assert_array_equal(table[:, 3], run.beta)
+    np.testing.assert_array_equal(table[:, 5], run.hinge_moment)
+    np.testing.assert_array_equal(table[:, 6].astype(int), run.region)
+
+
+def test_from_fin_arrays_holds_conditions_onto_the_sample_times() -> None:
+    t = np.linspace(0.0, 2.0, 201)
+    zeros = np.zeros_like(t)
+    run = Trajectory.from_fin_arrays(t, zeros, zeros, np.sin(t), np.cos(t), zeros, speed_t=[0.0, 1.0],
+                                     airspeed_mps=[100.0, 150.0], offset_t=[0.5], offset=[0.002],
+                                     signals={"speed_cmd": (np.array([1.0]), np.array([150.0]))})
+    assert run.units == "si" and run.time_label == "t [s]"
+    np.testing.assert_array_equal(run.airspeed_mps, np.where(t >= 1.0, 150.0, 100.0))
+    np.testing.assert_array_equal(run.offset, np.full(t.size, 0.002))
+    np.testing.assert_array_equal(run.beta_rate, np.cos(t))
+    part = run.window(0.5, 1.5)
+    assert part.t[0] >= 0.5 and part.t[-1] <= 1.5 and part.states.shape == (part.t.size, 4)
+    assert part.signals["speed_cmd"][1].tolist() == [150.0]
+
+
+def test_shapes_are_checked() -> None:
+    with pytest.raises(ValueError):
+        Trajectory(np.arange(3.0), np.zeros((3, 3)))
+    with pytest.raises(ValueError):
+        Trajectory(np.arange(3.0), np.zeros((3, 4)), hinge_moment=np.zeros(2))
+
+
+def test_the_closed_loop_record_is_a_trajectory() -> None:
+    t = np.linspace(0.0, 1.0, 101)
+    ones = np.ones_like(t)
+    run = ClosedLoopResponse(t, 0 * ones, 0.01 * np.sin(40 * t), 0 * ones, 0.4 * np.cos(40 * t), ones, 0 * ones,
+                             200 * ones, commands_sent=7)
+    assert isinstance(run, Trajectory)
+    np.testing.assert_array_equal(run.speed, run.airspeed_mps)
+    assert run.commands_sent == 7 and run.bag is None
+    part = run.window(0.5)
+    assert isinstance(part, ClosedLoopResponse) and part.commands_sent == 7

@@ -19,7 +19,7 @@ from flutter_ros.integrate.propagator import RegionPropagator
 from flutter_ros.integrate.step_table import StepTable
 from flutter_ros.integrate.switching import first_exit
 from flutter_ros.model.config import FinConfig
-from flutter_ros.model.freeplay import Guard, PiecewiseLinearSpring, Region
+from flutter_ros.model.freeplay import PiecewiseLinearSpring, Region
 from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = ["ExactStepper", "RegionPropagator", "StepperError"]
@@ -198,7 +198,8 @@ class ExactStepper:
             x = seg.state(crossing.tau)
             x[index] = crossing.guard.edge
             remaining -= crossing.tau
-            self.region = self._after_switch(x, crossing.guard)
+            # the region after landing: the guard's target, unless the flow points straight back
+            self.region = self._classify(x)
             pieces.append((t_end - remaining, self.propagator(self.region), x))
             switches += 1
             if switches > _MAX_SWITCHES_PER_STEP:
@@ -250,10 +251,6 @@ class ExactStepper:
         tables.insert(0, table)
         del tables[3:]
         return table
-
-    def _after_switch(self, x: np.ndarray, guard: Guard) -> Region:
-        """Region after landing on ``guard``'s edge: the target, unless the flow points straight back."""
-        return self._classify(x)
 
     # ---- outputs (non-dimensional, units m0 L^3 omega0^2) ----
     def support_moment(self, name: str) -> float:

@@ -119,10 +119,10 @@ class HenonRK4Stepper:
     # ---- regions ----
     def matrices(self, region: Region) -> tuple[np.ndarray, np.ndarray]:
         """(A_r, b_r) of x' = A_r x + b_r in ``region``."""
-        ab = self._matrices.get(region)
-        if ab is None:
-            ab = self._matrices[region] = self.system.state_space(self._conditions.speed_nd, region, self.spring)
-        return ab
+        matrices = self._matrices.get(region)
+        if matrices is None:
+            matrices = self._matrices[region] = self.system.state_space(self._conditions.speed_nd, region, self.spring)
+        return matrices
 
     def _rhs(self, region: Region, x: np.ndarray) -> np.ndarray:
         a, b = self.matrices(region)

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from flutter_ros.model.freeplay import INSIDE
 from flutter_ros.model.stability import (
     InstabilityNotFound,
     critical_frequency,
@@ -208,8 +207,3 @@ def vg_flutter_point(system: AeroelasticSystem, k_min: float = 1e-3, k_max: floa
     if best is None:
         raise FlutterError(f"no V-g damping crossing for k in [{k_min}, {k_max}]")
     return best
-
-
-def dead_band_region() -> int:
-    """Region key of the linear system inside the band (K_β = 0 for freeplay)."""
-    return INSIDE

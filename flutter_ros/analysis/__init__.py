@@ -4,6 +4,7 @@ and Poincaré sections, the 0-1 test for chaos, regime classification, and bag r
 See ``docs/analysis.md`` for the methods, windows, thresholds and the transient rule.
 """
 
+from flutter_ros.analysis.amplitude import Amplitude, lco_amplitude
 from flutter_ros.analysis.bag_report import (
     BagReport,
     ChannelReport,
@@ -20,17 +21,8 @@ from flutter_ros.analysis.chaos import (
     zero_one_stride,
     zero_one_test,
 )
-from flutter_ros.analysis.portrait import (
-    Amplitude,
-    PhasePortrait,
-    PoincareSection,
-    lco_amplitude,
-    level_crossing_section,
-    period_multiple,
-    phase_portrait,
-    poincare_section,
-    stroboscopic_section,
-)
+from flutter_ros.analysis.peaks import CharacteristicFrequencies, characteristic_frequencies, slowest_period
+from flutter_ros.analysis.portrait import PhasePortrait, phase_portrait
 from flutter_ros.analysis.regime import EnvelopeFit, RegimeCriteria, RegimeResult, classify_response, envelope_fit
 from flutter_ros.analysis.resample import (
     ResampledSeries,
@@ -40,15 +32,15 @@ from flutter_ros.analysis.resample import (
     resample_uniform,
 )
 from flutter_ros.analysis.response import ResponseAnalysis
-from flutter_ros.analysis.trajectory import Trajectory
-from flutter_ros.analysis.spectral import (
-    CharacteristicFrequencies,
-    PowerSpectrum,
-    characteristic_frequencies,
-    dominant_frequency,
-    power_spectral_density,
-    slowest_period,
+from flutter_ros.analysis.sections import (
+    PoincareSection,
+    level_crossing_section,
+    period_multiple,
+    poincare_section,
+    stroboscopic_section,
 )
+from flutter_ros.analysis.spectral import PowerSpectrum, dominant_frequency, power_spectral_density
+from flutter_ros.analysis.trajectory import Trajectory
 
 __all__ = [
     "Amplitude",

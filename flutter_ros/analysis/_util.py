@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
+from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -113,3 +114,19 @@ def json_number(value: Any) -> float | int | None:
         return int(value)
     v = float(value)
     return v if np.isfinite(v) else None
+
+
+def increasing_t(t: npt.ArrayLike) -> np.ndarray:
+    """``t`` as a 1-D float array of at least four samples, checked strictly increasing."""
+    tt = as_1d("t", t, min_size=4)
+    if not np.all(np.diff(tt) > 0.0):
+        raise ValueError("t must be strictly increasing")
+    return tt
+
+
+def interpolant(t: np.ndarray, x: np.ndarray, xdot: np.ndarray | None) -> PPoly:
+    """C2 not-a-knot cubic spline of x, or the C1 cubic Hermite interpolant of (x, ẋ) if ẋ is known."""
+    if xdot is None:
+        return CubicSpline(t, x, bc_type="not-a-knot")
+    return CubicHermiteSpline(t, x, xdot)
+

@@ -19,10 +19,11 @@ import numpy as np
 import numpy.typing as npt
 
 from flutter_ros.analysis._util import as_1d, get_axes, json_number, readonly, same_length, uniform_step
+from flutter_ros.analysis.peaks import CharacteristicFrequencies
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult, classify_response
 from flutter_ros.analysis.resample import ResampledSeries, TransientRule, resample_uniform
 from flutter_ros.analysis.response import ResponseAnalysis
-from flutter_ros.analysis.spectral import CharacteristicFrequencies, dominant_frequency, power_spectral_density
+from flutter_ros.analysis.spectral import dominant_frequency, power_spectral_density
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes

@@ -10,21 +10,13 @@ import numpy as np
 import numpy.typing as npt
 
 from flutter_ros.analysis._util import as_1d, json_number, readonly, same_length, uniform_step
+from flutter_ros.analysis.amplitude import Amplitude, lco_amplitude
 from flutter_ros.analysis.chaos import ZeroOneResult, zero_one_stride, zero_one_test
-from flutter_ros.analysis.portrait import (
-    Amplitude,
-    PoincareSection,
-    lco_amplitude,
-    level_crossing_section,
-    phase_portrait,
-    poincare_section,
-)
+from flutter_ros.analysis.peaks import CharacteristicFrequencies, characteristic_frequencies
+from flutter_ros.analysis.portrait import phase_portrait
 from flutter_ros.analysis.resample import TransientRule
-from flutter_ros.analysis.spectral import (
-    CharacteristicFrequencies,
-    characteristic_frequencies,
-    power_spectral_density,
-)
+from flutter_ros.analysis.sections import PoincareSection, level_crossing_section, poincare_section
+from flutter_ros.analysis.spectral import power_spectral_density
 
 __all__ = ["Regime", "RegimeCriteria", "EnvelopeFit", "RegimeResult", "classify_response", "envelope_fit"]
 
@@ -295,8 +287,8 @@ def classify_response(
        **damped** if it decays likewise, or the last window is below ``settled_ratio`` of the
        record's first window, or the signal is constant.
     4. Otherwise the response is sustained. The Poincaré section {x = mean, ẋ > 0}
-       (:func:`~flutter_ros.analysis.portrait.level_crossing_section`) is clustered in ẋ
-       (:func:`~flutter_ros.analysis.portrait.period_multiple`, tolerance ``cluster_tolerance``
+       (:func:`~flutter_ros.analysis.sections.level_crossing_section`) is clustered in ẋ
+       (:func:`~flutter_ros.analysis.sections.period_multiple`, tolerance ``cluster_tolerance``
        of the peak-to-peak range of ẋ). m clusters: **limit_cycle**, period-m. No finite cluster
        set: **chaotic** if the 0-1 test K (on the subsampled steady part) exceeds ``k_threshold``
        or could not be computed, else **limit_cycle** with ``period_multiple`` None

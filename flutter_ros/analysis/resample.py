@@ -173,7 +173,7 @@ class TransientRule:
 
     The transient is the first ``min(max(fraction * T, n_periods * P), max_fraction * T)`` of a
     record of duration T, where P is the slowest period present (the inverse of the lowest
-    characteristic frequency, see :func:`flutter_ros.analysis.spectral.slowest_period`); without
+    characteristic frequency, see :func:`flutter_ros.analysis.peaks.slowest_period`); without
     P it is ``fraction * T``.
 
     Attributes

@@ -18,23 +18,13 @@ from flutter_ros.analysis._util import (
     split_label,
     uniform_step,
 )
-from flutter_ros.analysis.portrait import (
-    Amplitude,
-    PhasePortrait,
-    PoincareSection,
-    SectionDirection,
-    lco_amplitude,
-    phase_portrait,
-    poincare_section,
-)
+from flutter_ros.analysis.amplitude import Amplitude, lco_amplitude
+from flutter_ros.analysis.peaks import CharacteristicFrequencies, characteristic_frequencies
+from flutter_ros.analysis.portrait import PhasePortrait, phase_portrait
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult, classify_response
 from flutter_ros.analysis.resample import InterpolationMethod, TransientRule
-from flutter_ros.analysis.spectral import (
-    CharacteristicFrequencies,
-    PowerSpectrum,
-    characteristic_frequencies,
-    power_spectral_density,
-)
+from flutter_ros.analysis.sections import PoincareSection, SectionDirection, poincare_section
+from flutter_ros.analysis.spectral import PowerSpectrum, power_spectral_density
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -132,7 +122,7 @@ class ResponseAnalysis:
         spectrum_options: dict[str, Any] | None = None,
         **peak_options: Any,
     ) -> CharacteristicFrequencies:
-        """:func:`~flutter_ros.analysis.spectral.characteristic_frequencies` of :meth:`psd`.
+        """:func:`~flutter_ros.analysis.peaks.characteristic_frequencies` of :meth:`psd`.
 
         Parameters
         ----------
@@ -141,7 +131,7 @@ class ResponseAnalysis:
         spectrum_options : dict, optional
             Keyword options of :meth:`psd`.
         **peak_options
-            Keyword options of :func:`~flutter_ros.analysis.spectral.characteristic_frequencies`.
+            Keyword options of :func:`~flutter_ros.analysis.peaks.characteristic_frequencies`.
 
         Returns
         -------
@@ -161,7 +151,7 @@ class ResponseAnalysis:
         method: InterpolationMethod = "cubic",
         discard_transient: bool = True,
     ) -> PoincareSection:
-        """:func:`~flutter_ros.analysis.portrait.poincare_section` (ẋ = 0) of the steady part.
+        """:func:`~flutter_ros.analysis.sections.poincare_section` (ẋ = 0) of the steady part.
 
         Parameters
         ----------
@@ -180,7 +170,7 @@ class ResponseAnalysis:
         return poincare_section(t, x, xdot, direction=direction, method=method)
 
     def amplitude(self) -> Amplitude:
-        """:func:`~flutter_ros.analysis.portrait.lco_amplitude` of the steady part."""
+        """:func:`~flutter_ros.analysis.amplitude.lco_amplitude` of the steady part."""
         t, x, xdot = self._part(True)
         return lco_amplitude(t, x, xdot=xdot, transient=TransientRule(0.0, 0.0, 0.0))
 

@@ -31,10 +31,12 @@ from typing import TYPE_CHECKING, Any, Literal, TextIO
 import numpy as np
 import numpy.typing as npt
 
-from flutter_ros.analysis.portrait import Amplitude, PhasePortrait, PoincareSection
+from flutter_ros.analysis.amplitude import Amplitude
+from flutter_ros.analysis.portrait import PhasePortrait
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult
 from flutter_ros.analysis.resample import TransientRule
 from flutter_ros.analysis.response import ResponseAnalysis
+from flutter_ros.analysis.sections import PoincareSection
 from flutter_ros.analysis.spectral import PowerSpectrum
 
 if TYPE_CHECKING:

@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from flutter_ros.analysis.portrait import (
-    lco_amplitude,
+from flutter_ros.analysis.amplitude import lco_amplitude
+from flutter_ros.analysis.portrait import phase_portrait
+from flutter_ros.analysis.resample import TransientRule
+from flutter_ros.analysis.sections import (
     level_crossing_section,
     period_multiple,
-    phase_portrait,
     poincare_section,
     stroboscopic_section,
 )
-from flutter_ros.analysis.resample import TransientRule
 
 A, F, PHASE = 0.7, 0.9, 0.4
 W = 2.0 * np.pi * F

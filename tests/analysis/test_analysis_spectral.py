@@ -4,12 +4,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from flutter_ros.analysis.spectral import (
-    characteristic_frequencies,
-    dominant_frequency,
-    power_spectral_density,
-    slowest_period,
-)
+from flutter_ros.analysis.peaks import characteristic_frequencies, slowest_period
+from flutter_ros.analysis.spectral import dominant_frequency, power_spectral_density
 
 DT = 0.01
 T = np.arange(0.0, 200.0, DT)

@@ -1,0 +1,230 @@
+"""Characteristic frequencies of a power spectrum: its peaks, with harmonic recognition.
+
+Frequencies are in cycles per unit of the time axis (see :mod:`flutter_ros.analysis.spectral`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from scipy import signal
+
+from flutter_ros.analysis._util import json_number, readonly
+from flutter_ros.analysis.spectral import (
+    PowerSpectrum,
+    dominant_frequency,
+    power_spectral_density,
+    refine_peak,
+    search_band,
+)
+
+__all__ = ["CharacteristicFrequencies", "characteristic_frequencies", "slowest_period"]
+
+
+@dataclass(frozen=True, eq=False)
+class CharacteristicFrequencies:
+    """Spectral peaks of a :class:`PowerSpectrum`, sorted by frequency, with harmonic numbers.
+
+    Attributes
+    ----------
+    frequency : ndarray, shape (k,)
+        Peak frequencies refined by parabolic interpolation of the dB spectrum over the three
+        bins around each local maximum, ascending [cycles per time unit].
+    level_db : ndarray, shape (k,)
+        Peak levels in dB re the strongest peak (0 for the strongest, negative otherwise).
+    prominence_db : ndarray, shape (k,)
+        Topographic prominence of each peak in the dB spectrum [dB].
+    harmonic_number : ndarray of int, shape (k,)
+        n such that the peak is the n-th multiple of :attr:`fundamental`; 0 if it is not one.
+    fundamental : float
+        Fundamental frequency, least-squares fitted to its harmonics (NaN if fewer than two peaks
+        are integer multiples of one peak) [cycles per time unit].
+    dominant_frequency : float
+        Frequency of the strongest peak (of the strongest bin above ``f_min`` if no peak passes)
+        [cycles per time unit].
+    resolution : float
+        Resolution of the spectrum the peaks come from [cycles per time unit].
+    prominence_threshold_db, dynamic_range_db, prominence_halfwidth, harmonic_tolerance : float
+        Criteria used (see :func:`characteristic_frequencies`).
+    """
+
+    frequency: np.ndarray
+    level_db: np.ndarray
+    prominence_db: np.ndarray
+    harmonic_number: np.ndarray
+    fundamental: float
+    dominant_frequency: float
+    resolution: float
+    prominence_threshold_db: float
+    dynamic_range_db: float
+    prominence_halfwidth: float
+    harmonic_tolerance: float
+
+    @property
+    def n_peaks(self) -> int:
+        """Number of characteristic frequencies."""
+        return int(self.frequency.size)
+
+    @property
+    def is_harmonic(self) -> np.ndarray:
+        """Boolean mask, shape (k,): peak is a multiple of the fundamental."""
+        return self.harmonic_number > 0
+
+    @property
+    def slowest_period(self) -> float:
+        """1 / lowest characteristic frequency (1 / dominant frequency if none; NaN if neither) [time units]."""
+        f = float(self.frequency.min()) if self.n_peaks else self.dominant_frequency
+        return 1.0 / f if np.isfinite(f) and f > 0.0 else float("nan")
+
+    def legend_text(self, digits: int = 4, per_line: int = 6, max_values: int = 18) -> str:
+        """``"characteristic frequencies:\n0.727, 1.453, ..."``: ``digits`` significant digits,
+        ``per_line`` values per line, at most ``max_values`` values."""
+        if not self.n_peaks:
+            return "no characteristic frequencies"
+        values = [f"{f:.{digits}g}" for f in self.frequency[:max_values]]
+        lines = [", ".join(values[i : i + per_line]) for i in range(0, len(values), per_line)]
+        more = f" (+{self.n_peaks - max_values} more)" if self.n_peaks > max_values else ""
+        return "characteristic frequencies:\n" + ",\n".join(lines) + more
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (NaN as None)."""
+        return {
+            "frequencies": [json_number(f) for f in self.frequency],
+            "level_db": [json_number(v) for v in self.level_db],
+            "harmonic_numbers": [int(n) for n in self.harmonic_number],
+            "fundamental": json_number(self.fundamental),
+            "dominant_frequency": json_number(self.dominant_frequency),
+            "resolution": json_number(self.resolution),
+        }
+
+
+
+def _harmonics(freq: np.ndarray, tolerance: float, max_harmonic: int) -> tuple[float, np.ndarray]:
+    """Fundamental and harmonic numbers: the peak of which most peaks are integer multiples."""
+    best_count, best_f0, best_n = 1, float("nan"), np.zeros(freq.size, dtype=int)
+    for cand in freq:
+        f0 = float(cand)
+        for _ in range(2):
+            n = np.rint(freq / f0).astype(int)
+            ok = (n >= 1) & (n <= max_harmonic) & (np.abs(freq - n * f0) <= tolerance * f0)
+            if not ok.any():
+                break
+            f0 = float(np.sum(n[ok] * freq[ok]) / np.sum(n[ok] ** 2))
+        n = np.rint(freq / f0).astype(int)
+        ok = (n >= 1) & (n <= max_harmonic) & (np.abs(freq - n * f0) <= tolerance * f0)
+        count = int(ok.sum())
+        if count > best_count:
+            best_count, best_f0, best_n = count, f0, np.where(ok, n, 0)
+    return best_f0, best_n
+
+
+def characteristic_frequencies(
+    spectrum: PowerSpectrum,
+    *,
+    prominence_db: float = 10.0,
+    dynamic_range_db: float = 40.0,
+    prominence_halfwidth: float = 10.0,
+    f_min: float | None = None,
+    f_max: float | None = None,
+    harmonic_tolerance: float = 0.03,
+    max_harmonic: int = 20,
+    max_peaks: int | None = None,
+) -> CharacteristicFrequencies:
+    """Peaks of the PSD that stand out, with the fundamental and harmonic number of each.
+
+    A bin is a characteristic frequency if it is a local maximum of the dB spectrum with
+    topographic prominence at least ``prominence_db`` (:func:`scipy.signal.find_peaks`, evaluated
+    within ``prominence_halfwidth`` resolution cells either side, so that a broad-band hump does
+    not count as a peak however high it is), lies in
+    ``[f_min, f_max]``, and is within ``dynamic_range_db`` of the largest PSD value in that band. Peak
+    ``f_k`` is the n-th harmonic of ``f0`` if ``|f_k - n f0| <= harmonic_tolerance * f0`` with
+    ``1 <= n <= max_harmonic``; the fundamental is the peak that makes the most peaks (at least
+    two, itself included) harmonics, lowest first on ties, then refitted by least squares
+    ``f0 = sum(n f) / sum(n**2)`` over its harmonics.
+
+    Parameters
+    ----------
+    spectrum : PowerSpectrum
+    prominence_db : float
+        Minimum prominence [dB]; default 10 dB (a tenfold power ratio to the surrounding valleys).
+    dynamic_range_db : float
+        Peaks more than this below the largest PSD value in the band are ignored [dB]; default 40 dB.
+    prominence_halfwidth : float
+        Half-width of the prominence window in resolution cells; default 10.
+    f_min, f_max : float, optional
+        Band searched [cycles per time unit]; default from two resolution cells (clear of the
+        main lobe around 0 left by mean removal) to Nyquist.
+    harmonic_tolerance : float
+        Harmonic matching tolerance as a fraction of the fundamental; default 0.03.
+    max_harmonic : int
+        Highest harmonic number considered; default 20.
+    max_peaks : int, optional
+        Keep only the strongest ``max_peaks`` peaks.
+
+    Returns
+    -------
+    CharacteristicFrequencies
+    """
+    level = spectrum.db()
+    lo, hi = search_band(spectrum, f_min, f_max)
+    wlen = 2 * int(np.ceil(prominence_halfwidth * spectrum.resolution / spectrum.bin_width)) + 1
+    idx, props = signal.find_peaks(level, prominence=prominence_db, wlen=max(wlen, 3))
+    prom = props["prominences"]
+    inband = (spectrum.frequency[idx] >= lo) & (spectrum.frequency[idx] <= hi)
+    idx, prom = idx[inband], prom[inband]
+    band = (spectrum.frequency >= lo) & (spectrum.frequency <= hi)
+    if idx.size:
+        keep = level[idx] >= float(level[band].max()) - dynamic_range_db
+        idx, prom = idx[keep], prom[keep]
+    if max_peaks is not None and idx.size > max_peaks:
+        top = np.argsort(level[idx])[::-1][:max_peaks]
+        idx, prom = idx[top], prom[top]
+    refined = np.array([refine_peak(spectrum.frequency, level, int(k)) for k in idx]).reshape(-1, 2)
+    order = np.argsort(refined[:, 0])
+    freq, lev, prom = refined[order, 0], refined[order, 1], prom[order]
+    if freq.size:
+        dominant = float(freq[np.argmax(lev)])
+        lev = lev - lev.max()
+    else:
+        dominant = dominant_frequency(spectrum, f_min=lo, f_max=hi)
+    f0, numbers = _harmonics(freq, harmonic_tolerance, max_harmonic)
+    numbers.setflags(write=False)
+    return CharacteristicFrequencies(
+        frequency=readonly(freq),
+        level_db=readonly(lev),
+        prominence_db=readonly(prom),
+        harmonic_number=numbers,
+        fundamental=f0,
+        dominant_frequency=dominant,
+        resolution=spectrum.resolution,
+        prominence_threshold_db=float(prominence_db),
+        dynamic_range_db=float(dynamic_range_db),
+        prominence_halfwidth=float(prominence_halfwidth),
+        harmonic_tolerance=float(harmonic_tolerance),
+    )
+
+
+def slowest_period(x: npt.ArrayLike, dt: float, **psd_options: Any) -> float:
+    """Period of the lowest characteristic frequency of ``x`` (of the dominant one if none).
+
+    Used by :class:`flutter_ros.analysis.resample.TransientRule`.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        Uniformly sampled signal.
+    dt : float
+        Sample spacing [time units].
+    **psd_options
+        Keyword options of :func:`power_spectral_density`.
+
+    Returns
+    -------
+    float
+        [time units]; NaN if the signal has no spectral content above two resolution cells.
+    """
+    return characteristic_frequencies(power_spectral_density(x, dt, **psd_options)).slowest_period
+

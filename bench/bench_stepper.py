@@ -43,9 +43,9 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from flutter_ros.integrate.batch import BatchStepper  # noqa: E402
+from flutter_ros.integrate.exact import ExactStepper  # noqa: E402
 from flutter_ros.model.config import FinConfig  # noqa: E402
 from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE  # noqa: E402
-from flutter_ros.integrate.exact import ExactStepper  # noqa: E402
 from flutter_ros.model.system import AeroelasticSystem  # noqa: E402
 
 DT = 0.01

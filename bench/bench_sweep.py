@@ -39,10 +39,10 @@ sys.path.insert(0, str(REPO / "bench"))
 from bench_stepper import solve_ivp_route  # noqa: E402
 
 from flutter_ros.analysis import RegimeCriteria, classify_response  # noqa: E402
-from flutter_ros.model.config import FinConfig  # noqa: E402
 from flutter_ros.integrate.exact import ExactStepper  # noqa: E402
-from flutter_ros.studies.sweep import SweepSettings, sweep  # noqa: E402
+from flutter_ros.model.config import FinConfig  # noqa: E402
 from flutter_ros.model.system import AeroelasticSystem  # noqa: E402
+from flutter_ros.studies.sweep import SweepSettings, sweep  # noqa: E402
 
 
 def _ivp_point(cfg: FinConfig, system: AeroelasticSystem, speed: float, settings: SweepSettings) -> str:

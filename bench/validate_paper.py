@@ -20,8 +20,8 @@ import argparse  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
-from typing import NamedTuple  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import NamedTuple  # noqa: E402
 
 import numpy as np  # noqa: E402
 
@@ -31,6 +31,8 @@ sys.path.insert(0, str(REPO))
 from flutter_ros.analysis.regime import RegimeResult  # noqa: E402
 from flutter_ros.analysis.trajectory import Trajectory  # noqa: E402
 from flutter_ros.model.config import FinConfig  # noqa: E402
+from flutter_ros.model.structure import in_vacuo_frequencies  # noqa: E402
+from flutter_ros.model.system import AeroelasticSystem  # noqa: E402
 from flutter_ros.studies.figures import (  # noqa: E402
     bifurcation_figure,
     frequency_speed_figure,
@@ -42,9 +44,7 @@ from flutter_ros.studies.figures import (  # noqa: E402
 )
 from flutter_ros.studies.flutter import flutter_point  # noqa: E402
 from flutter_ros.studies.lyapunov import largest_lyapunov  # noqa: E402
-from flutter_ros.model.structure import in_vacuo_frequencies  # noqa: E402
 from flutter_ros.studies.sweep import SweepSettings, SweepTable, sweep  # noqa: E402
-from flutter_ros.model.system import AeroelasticSystem  # noqa: E402
 
 #: the paper's Figs. 5-11: speed -> (regime as described in the text, characteristic frequencies)
 PAPER_POINTS: dict[float, tuple[str, list[float]]] = {

@@ -69,7 +69,7 @@ class PhasePortrait:
         -------
         matplotlib Axes
         """
-        from matplotlib.ticker import MaxNLocator
+        from matplotlib.ticker import MaxNLocator, ScalarFormatter
 
         ax = get_axes(ax)
         i0 = 0 if transient_time is None else int(np.searchsorted(self.t, transient_time))
@@ -79,7 +79,9 @@ class PhasePortrait:
         if i0 > 0:
             ax.legend(loc="upper right", fontsize=8)
         ax.xaxis.set_major_locator(MaxNLocator(nbins=6))
-        ax.xaxis.get_major_formatter().set_useOffset(False)
+        formatter = ax.xaxis.get_major_formatter()
+        if isinstance(formatter, ScalarFormatter):
+            formatter.set_useOffset(False)
         ax.set_xlabel(x_label)
         ax.set_ylabel(xdot_label or derivative_label(x_label, time_label))
         ax.grid(True, alpha=0.3)

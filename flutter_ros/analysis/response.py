@@ -227,12 +227,16 @@ class ResponseAnalysis:
             axes = list(created)
         if len(axes) != 3:
             raise ValueError(f"axes must hold three Axes, got {len(axes)}")
+        from matplotlib.ticker import ScalarFormatter
+
         ax_t, ax_p, ax_f = axes
         t_cut = self.transient_time
         ax_t.plot(self.t, self.x, lw=0.8, color="C0")
         ax_t.axvspan(float(self.t[0]), t_cut, color="0.9", zorder=0, label="transient (not analysed)")
         ax_t.set_xlim(float(self.t[0]), float(self.t[-1]))
-        ax_t.yaxis.get_major_formatter().set_useOffset(False)
+        formatter = ax_t.yaxis.get_major_formatter()
+        if isinstance(formatter, ScalarFormatter):
+            formatter.set_useOffset(False)
         ax_t.set_xlabel(self.time_label)
         ax_t.set_ylabel(self.x_label)
         heading = "(a) time history"

@@ -191,7 +191,8 @@ class Trajectory:
         airspeed = _hold(times, speed_t, airspeed_mps) if speed_t is not None else airspeed_mps
         offsets = _hold(times, offset_t, offset) if offset_t is not None else offset
         return cls(times, states, ("alpha", "beta"), units="si", hinge_moment=None if hinge_moment is None
-                   else np.asarray(hinge_moment, dtype=float), offset=None if offsets is None else offsets,
+                   else np.asarray(hinge_moment, dtype=float),
+                   offset=None if offsets is None else np.asarray(offsets, dtype=float),
                    speed_nd=None if speed_nd is None else np.asarray(speed_nd, dtype=float),
                    airspeed_mps=None if airspeed is None else np.asarray(airspeed, dtype=float),
                    signals=dict(signals or {}), metadata=dict(metadata or {}))

@@ -9,11 +9,11 @@ import json
 import numpy as np
 
 from flutter_ros.commands._config_arg import add_config_argument, load_config
-from flutter_ros.studies.flutter import FlutterError, eigen_sweep, flutter_point, vg_flutter_point
 from flutter_ros.model.freeplay import INSIDE
 from flutter_ros.model.mass_models import identify_static_unbalance, static_unbalance
 from flutter_ros.model.structure import in_vacuo_frequencies
 from flutter_ros.model.system import AeroelasticSystem
+from flutter_ros.studies.flutter import FlutterError, eigen_sweep, flutter_point, vg_flutter_point
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -9,8 +9,8 @@ from __future__ import annotations
 import threading
 from typing import NamedTuple
 
-from flutter_ros.model.config import FinConfig, ReferenceScales
 from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.model.config import FinConfig, ReferenceScales
 from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = ["FinSample", "FinSimulation", "support_moments"]

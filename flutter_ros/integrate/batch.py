@@ -30,10 +30,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_ros.model.config import FinConfig
-from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE
 from flutter_ros.integrate.contract import StepperStatus
 from flutter_ros.integrate.exact import ExactStepper, StepperError
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE
 from flutter_ros.model.system import LINEAR, AeroelasticSystem, initial_state
 
 __all__ = ["BatchStepper", "BatchRun"]
@@ -306,8 +306,8 @@ class BatchStepper:
         self._sync_fallback()
 
     def _sync_fallback(self) -> None:
-        for j in np.flatnonzero(~self._modal_traj):
-            j = int(j)
+        for index in np.flatnonzero(~self._modal_traj):
+            j = int(index)
             st = self._fallback.get(j)
             if st is None:
                 sysj = self._systems[j]
@@ -320,9 +320,9 @@ class BatchStepper:
             st.set_status(StepperStatus.DIVERGED if self.diverged[j] else StepperStatus.RUNNING)
             self._region[j] = st.region
             self._slot[j] = j * _N_SLOTS + st.region + 1
-        for j in list(self._fallback):
-            if self._modal_traj[j]:
-                del self._fallback[j]
+        for kept in list(self._fallback):
+            if self._modal_traj[kept]:
+                del self._fallback[kept]
 
     @property
     def systems(self) -> list[AeroelasticSystem]:

@@ -11,6 +11,7 @@ switches region and continues, any number of times per step. It follows the step
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -19,7 +20,7 @@ from flutter_ros.integrate.propagator import RegionPropagator
 from flutter_ros.integrate.step_table import StepTable
 from flutter_ros.integrate.switching import first_exit
 from flutter_ros.model.config import FinConfig
-from flutter_ros.model.freeplay import PiecewiseLinearSpring, Region
+from flutter_ros.model.freeplay import Guard, PiecewiseLinearSpring, Region
 from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = ["ExactStepper", "RegionPropagator", "StepperError"]
@@ -140,7 +141,8 @@ class ExactStepper:
         self._cache.clear()
         self._step_tables.clear()
         self._spring = self.system.spring(self._conditions.offset, self._conditions.half_width)
-        self._guards = {r: self._spring.guards(r) for r in self.system.regions() if r != Region.LINEAR}
+        self._guards: dict[Region, tuple[Guard, ...]] = {
+            r: self._spring.guards(r) for r in self.system.regions() if r != Region.LINEAR}
 
     # ---- region logic ----
     def propagator(self, region: Region) -> RegionPropagator:
@@ -225,8 +227,7 @@ class ExactStepper:
             held = self._x.copy()
             return PiecewiseDenseOutput([self.t_old, self.t], [lambda t: held.copy()])
         breaks = [start for start, _, _ in self._pieces] + [self.t]
-        return PiecewiseDenseOutput(breaks, [
-            (lambda t, prop=prop, x0=x0, t0=t0: prop.propagate(x0, t - t0)) for t0, prop, x0 in self._pieces])
+        return PiecewiseDenseOutput(breaks, [_closed_form_piece(prop, x0, t0) for t0, prop, x0 in self._pieces])
 
     def _out_of_bounds(self, x: np.ndarray) -> bool:
         """A non-finite state, or |ξ| beyond the divergence bound (scalar code: this runs every step)."""
@@ -277,3 +278,8 @@ class ExactStepper:
         """Aerodynamic generalized force on the freeplay DOF, Q/(m0 L³ ω0²)."""
         q = self.system.aero_generalized_force(self._conditions.speed_nd, self._x, self.acceleration())
         return float(q[self.system.nonlinear_dof])
+
+
+def _closed_form_piece(prop: RegionPropagator, x0: np.ndarray, t0: float) -> Callable[[float], np.ndarray]:
+    """The state at absolute time t of the trajectory that leaves x0 at t0 in ``prop``'s region."""
+    return lambda t: prop.propagate(x0, t - t0)

@@ -192,7 +192,7 @@ class HenonRK4Stepper:
         k2 = None if k1 is None else g(z0 + 0.5 * d_beta * k1)
         k3 = None if k2 is None else g(z0 + 0.5 * d_beta * k2)
         k4 = None if k3 is None else g(z0 + d_beta * k3)
-        if k4 is None:
+        if k1 is None or k2 is None or k3 is None or k4 is None:
             return None
         z = z0 + (d_beta / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         if not np.all(np.isfinite(z)):

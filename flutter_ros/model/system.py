@@ -70,7 +70,7 @@ class AeroelasticSystem:
             preload=fp.preload,
         )
 
-    def second_order(self, speed_nd: float, region: Region, spring: PiecewiseLinearSpring | None = None,
+    def second_order(self, speed_nd: float, region: int, spring: PiecewiseLinearSpring | None = None,
                      ) -> SecondOrderMatrices:
         """M, C, K, f of ``region`` (BELOW, INSIDE, ABOVE or LINEAR) at non-dimensional speed V."""
         c, k = aeroelastic_damping_stiffness(self.aero.damping, self.aero.stiffness, self.support,
@@ -85,7 +85,7 @@ class AeroelasticSystem:
             f[i] = -cs
         return SecondOrderMatrices(self.mass_eff, c, k, f)
 
-    def state_space(self, speed_nd: float, region: Region, spring: PiecewiseLinearSpring | None = None,
+    def state_space(self, speed_nd: float, region: int, spring: PiecewiseLinearSpring | None = None,
                     ) -> tuple[np.ndarray, np.ndarray]:
         """(A, b) of x' = A x + b for the region."""
         m = self.second_order(speed_nd, region, spring)

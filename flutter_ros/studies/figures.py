@@ -142,7 +142,8 @@ def bifurcation_figure(table: SweepTable, *, title: str | None = None, linthresh
     for lo, hi, regime in _regime_spans(np.array([r["speed"] for r in shade]), [r["regime"] for r in shade]):
         ax.axvspan(lo, hi, color=REGIME_COLORS.get(regime, "white"), zorder=0, lw=0)
     for d in directions:
-        xs, ys = [], []
+        xs: list[float] = []
+        ys: list[float] = []
         for r in rows:
             if r["direction"] == d:
                 pts = r.get("poincare_beta_deg") or []

@@ -70,6 +70,8 @@ def run_with_lyapunov(stepper: BatchStepper, n_steps: int, dt: float, *, transie
     if not 0 <= transient_time < n_steps * dt:
         raise ValueError(f"transient_time = {transient_time} must be in [0, {n_steps * dt})")
     run = stepper.run(n_steps, dt, every=every, lyapunov_transient=transient_time)
+    # a tangent-tracking run with a transient always fits the exponents
+    assert run.lyapunov is not None and run.lyapunov_endpoint is not None
     result = LyapunovResult(exponent=run.lyapunov, exponent_endpoint=run.lyapunov_endpoint,
                             transient_time=float(transient_time), duration=n_steps * dt)
     return run, result
@@ -100,7 +102,7 @@ def separation_lyapunov(config: FinConfig, speed: float, *, duration: float = 40
     stepper = BatchStepper(config, [speed, speed], initial_states=initial_state)
     x = stepper.states
     n2 = x.shape[1]
-    stepper.set_states(x[0] + epsilon * np.ones(n2) / math.sqrt(n2), which=[1])
+    stepper.set_states(x[0] + epsilon * np.ones(n2) / math.sqrt(n2), which=np.array([1]))
     per = max(1, int(round(renormalize_time / dt)))
     n_steps = int(round(duration / dt))
     total = 0.0
@@ -118,7 +120,7 @@ def separation_lyapunov(config: FinConfig, speed: float, *, duration: float = 40
             if k * dt >= transient_time:
                 t_hist.append(k * dt)
                 hist.append(total)
-            stepper.set_states(x[0] + sep * (epsilon / d), which=[1])
+            stepper.set_states(x[0] + sep * (epsilon / d), which=np.array([1]))
     if len(t_hist) < 2:
         return math.nan
     t_arr, l_arr = np.array(t_hist), np.array(hist)

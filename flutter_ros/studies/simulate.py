@@ -1,4 +1,5 @@
-"""Time histories of the nonlinear model with the exact stepper, as a :class:`~flutter_ros.analysis.trajectory.Trajectory`."""
+"""Time histories of the nonlinear model with the exact stepper, as a
+:class:`~flutter_ros.analysis.trajectory.Trajectory`."""
 
 from __future__ import annotations
 

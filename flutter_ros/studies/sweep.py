@@ -26,8 +26,8 @@ import numpy as np
 from flutter_ros.analysis import RegimeCriteria, classify_response
 from flutter_ros.integrate.batch import BatchStepper
 from flutter_ros.model.config import FIELD_SPECS, ConfigError, FinConfig
-from flutter_ros.studies.lyapunov import run_with_lyapunov
 from flutter_ros.model.system import AeroelasticSystem, initial_state
+from flutter_ros.studies.lyapunov import run_with_lyapunov
 
 __all__ = [
     "SweepSettings",
@@ -227,7 +227,7 @@ def _check_parameter(parameter: str | None) -> None:
 
 def _independent_points(config: FinConfig, speeds: np.ndarray, parameter: str | None,
                         values: np.ndarray) -> list[SweepPoint]:
-    pts = []
+    pts: list[SweepPoint] = []
     for value in values:
         cfg = _point_config(config, parameter, float(value))
         for v in speeds:

@@ -11,10 +11,10 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from flutter_ros.model.config import FinConfig
 from flutter_ros.controllers.laws import FinMeasurement
 from flutter_ros.fin.simulation import support_moments
 from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.model.config import FinConfig
 from flutter_ros.testing.link import CommandLink
 from flutter_ros.testing.profiles import Disturbance, Profile, initial_kick, rate_jumps
 from flutter_ros.testing.response import ClosedLoopResponse
@@ -93,7 +93,8 @@ def run_core_loop(
 
     def sample(k: int, t: float, u: float) -> None:
         m = measure(t)
-        out[k] = (t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment, u, scales.speed_to_si(stepper.conditions.speed_nd))
+        airspeed_mps = scales.speed_to_si(stepper.conditions.speed_nd)
+        out[k] = (t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment, u, airspeed_mps)
 
     sample(0, 0.0, link.output(0.0))
     for k in range(n):

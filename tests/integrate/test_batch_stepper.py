@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from flutter_ros.integrate.batch import BatchStepper
-from flutter_ros.model.config import FinConfig
 from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import LINEAR
 
 DT = 0.01

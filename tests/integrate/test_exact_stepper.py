@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
+from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.integrate.henon import HenonRK4Stepper
 from flutter_ros.model.config import RAD_PER_DEG, FinConfig
 from flutter_ros.model.freeplay import ABOVE, BELOW
-from flutter_ros.integrate.henon import HenonRK4Stepper
-from flutter_ros.integrate.exact import ExactStepper
 
 OMEGA_FIN = 2 * math.pi * 13.25
 
@@ -39,7 +39,7 @@ def test_one_big_step_equals_many_small_steps(speed: float) -> None:
 @pytest.mark.parametrize(("speed", "jitter"), ((25.0, False), (60.0, False), (60.0, True)))
 def test_fast_path_agrees_with_the_switch_by_switch_path(speed: float, jitter: bool,
                                                          monkeypatch: pytest.MonkeyPatch) -> None:
-    """Steps without a switch go through one precomputed transition matrix (flutter_ros.integrate.step_table.StepTable); the
+    """Steps without a switch go through one precomputed transition matrix (integrate.step_table.StepTable); the
     result must be the exact path's to round-off, with the same switches, and the fast path must
     really carry the steps between switches. With ``jitter`` the steps vary as a real-time node's
     ticks do (±30 %, and every 97th a five-fold overrun): the table's dt is then corrected by the

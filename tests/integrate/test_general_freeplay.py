@@ -8,11 +8,11 @@ paper's continuous freeplay) and a switching-time error would show at first orde
 from __future__ import annotations
 
 import numpy as np
-from tests.integrate.reference_solutions import ivp_reference, mechanical_energy
 
-from flutter_ros.model.config import FinConfig
-from flutter_ros.integrate.henon import HenonRK4Stepper
 from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.integrate.henon import HenonRK4Stepper
+from flutter_ros.model.config import FinConfig
+from tests.integrate.reference_solutions import ivp_reference, mechanical_energy
 
 CONFIG = FinConfig().replace_dotted(**{
     "freeplay.dof": "alpha", "freeplay.inner_stiffness_ratio": 0.3, "freeplay.preload": 3e-4,

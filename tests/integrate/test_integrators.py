@@ -13,11 +13,11 @@ import math
 
 import numpy as np
 import pytest
-from tests.integrate.reference_solutions import ivp_reference
 
-from flutter_ros.model.config import FinConfig
-from flutter_ros.integrate.henon import HenonRK4Stepper
 from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.integrate.henon import HenonRK4Stepper
+from flutter_ros.model.config import FinConfig
+from tests.integrate.reference_solutions import ivp_reference
 
 OMEGA_FIN = 2 * math.pi * 13.25
 RUNS = {2.0: 10.0, 25.0: 20.0}

@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from tests.integrate.reference_solutions import AugmentedFlow, classify, mechanical_energy
 
+from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE, INSIDE
-from flutter_ros.integrate.exact import ExactStepper
+from tests.integrate.reference_solutions import AugmentedFlow, classify, mechanical_energy
 
 EPS = np.finfo(float).eps
 

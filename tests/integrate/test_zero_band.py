@@ -4,8 +4,8 @@ regions at q = offset (the two edges coincide), and the trajectory must equal th
 import numpy as np
 import pytest
 
-from flutter_ros.model.config import FinConfig
 from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.model.config import FinConfig
 
 
 @pytest.mark.parametrize("speed", [13.0, 40.0])

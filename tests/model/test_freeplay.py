@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.integrate.henon import HenonRK4Stepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring
-from flutter_ros.integrate.henon import HenonRK4Stepper
-from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.system import AeroelasticSystem
 
 D, C0 = 0.002, 0.0005

@@ -7,8 +7,8 @@ import pytest
 from flutter_ros.integrate.batch import BatchStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE
-from flutter_ros.studies.lyapunov import largest_lyapunov, region_exponent, run_with_lyapunov, separation_lyapunov
 from flutter_ros.model.system import LINEAR, AeroelasticSystem
+from flutter_ros.studies.lyapunov import largest_lyapunov, region_exponent, run_with_lyapunov, separation_lyapunov
 
 
 @pytest.mark.parametrize("speed", [20.0, 60.0])

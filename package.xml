@@ -16,12 +16,17 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- the MCAP library (PyPI "mcap") and its zstd compression -->
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
+  <!-- the bag reader's dynamic decoder for messages without an rclpy type (PyPI "mcap-ros2-support") -->
+  <exec_depend>python3-mcap-ros2-support</exec_depend>
+  <!-- figures and bag reports (the "plot" extra of setup.py) -->
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -63,7 +63,22 @@ setup(
         (EXECUTABLE_DIR, sorted(glob("ros_wrappers/*"))),
     ],
     cmdclass={"install": InstallKeepingConsoleScripts, "develop": DevelopKeepingConsoleScripts},
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "mcap", "zstandard"],
+    # bounded to the versions the suite runs with (requirements-test.txt narrows them for CI)
+    install_requires=[
+        "setuptools",
+        "numpy>=2.4,<3",
+        "scipy>=1.17,<2",
+        "pyyaml>=6.0,<7",
+        "mcap>=1.6,<2",
+        "mcap-ros2-support>=0.6,<0.7",
+        "zstandard>=0.26,<1",
+    ],
+    # imported only by the figure and report commands (plot) and by sweeps with a progress bar or on
+    # Dask (sweep); flutter_ros.extras.require names the extra when one is missing
+    extras_require={
+        "plot": ["matplotlib>=3.11,<4"],
+        "sweep": ["tqdm>=4.70,<5", "dask[distributed]>=2026.11"],
+    },
     zip_safe=False,
     maintainer="flutter_ros developers",
     maintainer_email="flutter-ros@example.org",

@@ -9,6 +9,8 @@ import numpy as np
 import numpy.typing as npt
 from scipy.interpolate import CubicHermiteSpline, CubicSpline, PPoly
 
+from flutter_ros.extras import require
+
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
@@ -101,6 +103,7 @@ def get_axes(ax: Axes | None) -> Axes:
     """``ax``, or the current pyplot axes (pyplot imported only here, lazily)."""
     if ax is not None:
         return ax
+    require("matplotlib", extra="plot", purpose="plotting")
     import matplotlib.pyplot as plt
 
     return plt.gca()

@@ -24,6 +24,7 @@ from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult, classify_r
 from flutter_ros.analysis.resample import ResampledSeries, TransientRule, resample_uniform
 from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.spectral import dominant_frequency, power_spectral_density
+from flutter_ros.extras import require
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -530,6 +531,7 @@ def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> t
     tuple of Path
         Files written.
     """
+    require("matplotlib", extra="plot", purpose="writing the report's figures")
     from matplotlib.figure import Figure
 
     out = Path(out_dir)

@@ -25,6 +25,7 @@ from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult, classify_r
 from flutter_ros.analysis.resample import InterpolationMethod, TransientRule
 from flutter_ros.analysis.sections import PoincareSection, SectionDirection, poincare_section
 from flutter_ros.analysis.spectral import PowerSpectrum, power_spectral_density
+from flutter_ros.extras import require
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -220,6 +221,7 @@ class ResponseAnalysis:
         sequence of three matplotlib Axes
         """
         if axes is None:
+            require("matplotlib", extra="plot", purpose="plotting")
             import matplotlib.pyplot as plt
 
             fig, created = plt.subplots(1, 3, figsize=(15.0, 5.2))

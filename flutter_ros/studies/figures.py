@@ -15,6 +15,7 @@ import numpy as np
 
 from flutter_ros.analysis import RegimeCriteria, RegimeResult
 from flutter_ros.analysis.trajectory import Trajectory
+from flutter_ros.extras import require
 from flutter_ros.integrate.batch import BatchStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.structure import in_vacuo_frequencies
@@ -49,6 +50,7 @@ _DIRECTION_MARKERS = {"independent": ("o", "C0"), "up": ("^", "C3"), "down": ("v
 
 
 def _new_figure(width: float, height: float) -> Figure:
+    require("matplotlib", extra="plot", purpose="drawing a figure")
     from matplotlib.figure import Figure
 
     return Figure(figsize=(width, height), layout="constrained")

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from flutter_ros.analysis import RegimeCriteria, classify_response
+from flutter_ros.extras import require
 from flutter_ros.integrate.batch import BatchStepper
 from flutter_ros.model.config import FIELD_SPECS, ConfigError, FinConfig
 from flutter_ros.model.system import AeroelasticSystem, initial_state
@@ -411,6 +412,7 @@ def _execute(tasks: list[tuple[Callable[..., list[dict[str, Any]]], Any, int]], 
     """Run ``(function, argument, n_points)`` tasks in process, on a pool or on Dask; rows in task order."""
     results: list[list[dict[str, Any]] | None] = [None] * len(tasks)
     if client is not None or scheduler is not None:
+        require("dask", extra="sweep", purpose="a sweep on a Dask scheduler")
         from dask.distributed import Client
         from dask.distributed import as_completed as dask_as_completed
 

@@ -63,7 +63,17 @@ class Conditions:
 
     def updated(self, *, speed_nd: float | None = None, offset: float | None = None,
                 half_width: float | None = None) -> Conditions:
-        """A copy with the given fields changed (validated); None keeps a field."""
+        """A copy with the given fields changed (validated); None keeps a field.
+
+        Parameters
+        ----------
+        speed_nd : float, optional
+            Non-dimensional speed V = U∞/(ω0 L), ≥ 0.
+        offset : float, optional
+            Actuator offset, the centre of the band [rad].
+        half_width : float, optional
+            Freeplay half width δ [rad], ≥ 0.
+        """
         changes = {name: float(value) for name, value in
                    (("speed_nd", speed_nd), ("offset", offset), ("half_width", half_width)) if value is not None}
         return replace(self, **changes)
@@ -124,7 +134,19 @@ class Stepper(Protocol):
     def conditions(self) -> Conditions: ...
 
     def set_conditions(self, *, speed_nd: float | None = None, offset: float | None = None,
-                       half_width: float | None = None) -> Conditions: ...
+                       half_width: float | None = None) -> Conditions:
+        """The live conditions from the next step (None keeps one); returns them.
+
+        Parameters
+        ----------
+        speed_nd : float, optional
+            Non-dimensional speed V = U∞/(ω0 L), ≥ 0.
+        offset : float, optional
+            Actuator offset, the centre of the band [rad].
+        half_width : float, optional
+            Freeplay half width δ [rad], ≥ 0.
+        """
+        ...
 
     def step(self, dt: float) -> int: ...
 
@@ -132,4 +154,14 @@ class Stepper(Protocol):
 
     def reset(self) -> None: ...
 
-    def set_state(self, x: np.ndarray, t: float | None = None) -> None: ...
+    def set_state(self, x: np.ndarray, t: float | None = None) -> None:
+        """Replace the state (and the time, if given).
+
+        Parameters
+        ----------
+        x : ndarray, shape (2·n_dof,)
+            Finite state [ξ..., ξ'...] (rad, rad per unit t̂).
+        t : float, optional
+            New time t̂; default: keep the current one.
+        """
+        ...

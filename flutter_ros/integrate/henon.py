@@ -77,7 +77,15 @@ class HenonRK4Stepper:
         return self._x.copy()
 
     def set_state(self, x: np.ndarray, t: float | None = None) -> None:
-        """Replace the state (and the time, if given); the last step's dense output is dropped."""
+        """Replace the state (and the time, if given); the last step's dense output is dropped.
+
+        Parameters
+        ----------
+        x : ndarray, shape (2·n_dof,)
+            Finite state [ξ..., ξ'...] (rad, rad per unit t̂).
+        t : float, optional
+            New time t̂; default: keep the current one.
+        """
         x = np.asarray(x, dtype=float)
         if x.shape != self._x.shape or not np.all(np.isfinite(x)):
             raise ValueError(f"state must be {self._x.shape} finite, got {x!r}")
@@ -101,7 +109,17 @@ class HenonRK4Stepper:
     def set_conditions(self, *, speed_nd: float | None = None, offset: float | None = None,
                        half_width: float | None = None) -> Conditions:
         """New conditions from the next step (None keeps one); returns them. Invalid values raise
-        ValueError and change nothing."""
+        ValueError and change nothing.
+
+        Parameters
+        ----------
+        speed_nd : float, optional
+            Non-dimensional speed V = U∞/(ω0 L), ≥ 0.
+        offset : float, optional
+            Actuator offset, the centre of the band [rad].
+        half_width : float, optional
+            Freeplay half width δ [rad], ≥ 0.
+        """
         new = self._conditions.updated(speed_nd=speed_nd, offset=offset, half_width=half_width)
         old, self._conditions = self._conditions, new
         if new != old:

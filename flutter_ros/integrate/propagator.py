@@ -58,7 +58,17 @@ class RegionPropagator:
         return (expm(self.augmented * tau) @ np.append(x0, 1.0))[:n_state]
 
     def component(self, x0: np.ndarray, index: int, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """x_i(τ), x_i'(τ), x_i''(τ) of component ``index`` at the times ``taus`` (1-D array)."""
+        """x_i(τ), x_i'(τ), x_i''(τ) of one component.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (2n,)
+            Start state.
+        index : int
+            State index i of the component.
+        taus : ndarray, shape (m,)
+            Times after the start (t̂).
+        """
         return self.segment(x0, index).evaluate(taus)
 
     def segment(self, x0: np.ndarray, index: int) -> Segment:

@@ -20,14 +20,37 @@ __all__ = ["Crossing", "first_exit", "hermite_start"]
 
 @dataclass(frozen=True)
 class Crossing:
-    """Where a trajectory leaves its region: ``tau`` (t̂ after the segment's start) on ``guard``'s edge."""
+    """Where a trajectory leaves its region.
+
+    Attributes
+    ----------
+    tau : float
+        Time of the crossing, t̂ after the segment's start.
+    guard : Guard
+        The band edge crossed.
+    """
 
     tau: float
     guard: Guard
 
 
 def first_exit(seg: Segment, guards: tuple[Guard, ...], horizon: float) -> Crossing | None:
-    """Earliest τ in (0, horizon] at which some guard's h = sign·(x_i − edge) becomes negative."""
+    """Earliest τ in (0, horizon] at which some guard's h = sign·(x_i − edge) becomes negative.
+
+    Parameters
+    ----------
+    seg : Segment
+        The trajectory in the current region.
+    guards : tuple of Guard
+        The region's band edges.
+    horizon : float
+        Time searched (t̂ after the segment's start).
+
+    Returns
+    -------
+    Crossing or None
+        The first crossing, or None when the trajectory stays in the region.
+    """
     pieces = max(1, math.ceil(horizon / seg.prop.max_piece))
     taus = np.arange(pieces + 1) * (horizon / pieces)
     taus[-1] = horizon

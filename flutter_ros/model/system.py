@@ -27,7 +27,15 @@ LINEAR = Region.LINEAR
 
 @dataclass(frozen=True)
 class SecondOrderMatrices:
-    """M ξ'' + C ξ' + K ξ = f of one region at one speed."""
+    """M ξ'' + C ξ' + K ξ = f of one region at one speed (non-dimensional, per eq. 25-26).
+
+    Attributes
+    ----------
+    mass, damping, stiffness : ndarray, shape (n_dof, n_dof)
+        M, C and K.
+    force : ndarray, shape (n_dof,)
+        f, the band's constant spring moment on the freeplay DOF.
+    """
 
     mass: np.ndarray
     damping: np.ndarray
@@ -45,7 +53,15 @@ def initial_state(config: FinConfig, n_dof: int) -> np.ndarray:
 
 
 class AeroelasticSystem:
-    """The model's matrices; cheap to query per speed, offset and region once built."""
+    """The model's matrices; cheap to query per speed, offset and region once built.
+
+    Parameters
+    ----------
+    cfg : FinConfig
+        The model configuration.
+    aero : AeroMatrices, optional
+        Precomputed aerodynamic matrices (default: from ``cfg``).
+    """
 
     def __init__(self, cfg: FinConfig, aero: AeroMatrices | None = None) -> None:
         self.config = cfg
@@ -59,6 +75,8 @@ class AeroelasticSystem:
         self.mass_eff = self.inertia - self.aero.mass / self.two_pi_mu
 
     def spring(self, offset: float | None = None, half_width: float | None = None) -> PiecewiseLinearSpring:
+        """The freeplay spring with the configuration's stiffnesses, at ``offset`` and ``half_width`` [rad]
+        (default: the configuration's)."""
         fp = self.config.freeplay
         k = self.support[self.nonlinear_dof, self.nonlinear_dof]
         return PiecewiseLinearSpring(
@@ -72,7 +90,17 @@ class AeroelasticSystem:
 
     def second_order(self, speed_nd: float, region: int, spring: PiecewiseLinearSpring | None = None,
                      ) -> SecondOrderMatrices:
-        """M, C, K, f of ``region`` (BELOW, INSIDE, ABOVE or LINEAR) at non-dimensional speed V."""
+        """M, C, K, f of ``region`` at non-dimensional speed V.
+
+        Parameters
+        ----------
+        speed_nd : float
+            Non-dimensional speed V = U∞/(ω0 L).
+        region : int
+            A :class:`~flutter_ros.model.freeplay.Region` (BELOW, INSIDE, ABOVE or LINEAR).
+        spring : PiecewiseLinearSpring, optional
+            The freeplay spring (default :meth:`spring`).
+        """
         c, k = aeroelastic_damping_stiffness(self.aero.damping, self.aero.stiffness, self.support,
                                              self.two_pi_mu, speed_nd)
         f = np.zeros(self.n_dof)
@@ -87,7 +115,17 @@ class AeroelasticSystem:
 
     def state_space(self, speed_nd: float, region: int, spring: PiecewiseLinearSpring | None = None,
                     ) -> tuple[np.ndarray, np.ndarray]:
-        """(A, b) of x' = A x + b for the region."""
+        """(A, b) of x' = A x + b for the region.
+
+        Parameters
+        ----------
+        speed_nd : float
+            Non-dimensional speed V = U∞/(ω0 L).
+        region : int
+            A :class:`~flutter_ros.model.freeplay.Region` (BELOW, INSIDE, ABOVE or LINEAR).
+        spring : PiecewiseLinearSpring, optional
+            The freeplay spring (default :meth:`spring`).
+        """
         m = self.second_order(speed_nd, region, spring)
         b = np.concatenate([np.zeros(self.n_dof), np.linalg.solve(m.mass, m.force)])
         return state_matrix_of(m.mass, m.damping, m.stiffness), b
@@ -100,7 +138,17 @@ class AeroelasticSystem:
         return (BELOW, INSIDE, ABOVE) if self.config.freeplay.enabled else (LINEAR,)
 
     def aero_generalized_force(self, speed_nd: float, x: np.ndarray, xddot: np.ndarray) -> np.ndarray:
-        """Q/(m0 L³ ω0²) = (V² A ξ + V A_dot ξ' + A_ddot ξ'')/(2πμ) (derivatives in t̂)."""
+        """Q/(m0 L³ ω0²) = (V² A ξ + V A_dot ξ' + A_ddot ξ'')/(2πμ) (derivatives in t̂).
+
+        Parameters
+        ----------
+        speed_nd : float
+            Non-dimensional speed V.
+        x : ndarray, shape (2·n_dof,)
+            State [ξ, ξ'].
+        xddot : ndarray, shape (n_dof,)
+            Acceleration ξ''.
+        """
         n = self.n_dof
         q, qd = x[:n], x[n:]
         return (speed_nd * speed_nd * self.aero.stiffness @ q + speed_nd * self.aero.damping @ qd

@@ -83,8 +83,12 @@ def frequency_speed_figure(table: SweepTable, *, pitch_frequency: float | None =
     pitch_frequency : float, optional
         f_α [cycles per unit ω0·t]; default the in-vacuo pitch frequency of ``config`` (or of the
         table's configuration).
+    config : FinConfig, optional
+        Configuration whose pitch frequency is used when ``pitch_frequency`` is not given.
     max_multiple : int
         Highest multiple of f_α drawn.
+    title : str, optional
+        Figure title.
     """
     rows = table.rows
     if not rows:
@@ -133,6 +137,15 @@ def bifurcation_figure(table: SweepTable, *, title: str | None = None, linthresh
 
     The β axis is linear within ±``linthresh_deg`` (the freeplay band and its limit cycles) and
     logarithmic beyond (the growing limit cycles near flutter).
+
+    Parameters
+    ----------
+    table : SweepTable
+        A speed sweep with Poincaré points (``poincare_beta_deg``).
+    title : str, optional
+        Figure title.
+    linthresh_deg : float
+        Half width of the linear part of the β axis [deg].
     """
     rows = table.rows
     if not rows:
@@ -170,6 +183,17 @@ def simulate_response(config: FinConfig, speed_nd: float, *, duration: float = 4
     A divergent run is kept up to the sample from which the stepper held it (the last state inside
     the divergence bound). ``metadata["divergence_bound_deg"]`` carries the bound for
     :func:`response_regime`.
+
+    Parameters
+    ----------
+    config : FinConfig
+        Model and initial conditions.
+    speed_nd : float
+        Non-dimensional speed V = U∞/(ω0 L).
+    duration, dt : float
+        Length of the run and sample spacing (t̂ = ω0 t).
+    divergence_bound_deg : float
+        |α| or |β| past which the run is declared divergent [deg].
     """
     stepper = BatchStepper(config, [speed_nd], divergence_bound=math.radians(divergence_bound_deg))
     run = stepper.run(int(round(duration / dt)), dt)
@@ -193,12 +217,28 @@ def response_regime(trajectory: Trajectory) -> RegimeResult:
 
 
 def regime_label(trajectory: Trajectory, regime: RegimeResult | None = None) -> str:
-    """The regime label; "divergent" whenever the stepper declared divergence."""
+    """The regime label; "divergent" whenever the stepper declared divergence.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        A record from :func:`simulate_response`.
+    regime : RegimeResult, optional
+        Its regime if already computed (default :func:`response_regime`).
+    """
     return "divergent" if trajectory.diverged else (regime or response_regime(trajectory)).label
 
 
 def response_summary(trajectory: Trajectory, regime: RegimeResult | None = None) -> dict[str, Any]:
-    """Speed, regime and characteristic frequencies, JSON-ready (regime "divergent" if the run diverged)."""
+    """Speed, regime and characteristic frequencies, JSON-ready (regime "divergent" if the run diverged).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        A record from :func:`simulate_response`.
+    regime : RegimeResult, optional
+        Its regime if already computed (default :func:`response_regime`).
+    """
     regime = regime or response_regime(trajectory)
     speed = float(trajectory.speed_nd[0]) if trajectory.speed_nd is not None else math.nan
     out: dict[str, Any] = {"speed": speed, "diverged": trajectory.diverged, "switch_count": trajectory.switch_count}
@@ -211,7 +251,19 @@ def response_summary(trajectory: Trajectory, regime: RegimeResult | None = None)
 def response_figure(trajectory: Trajectory, *, f_max: float | None = None, title: str | None = None,
                     regime: RegimeResult | None = None) -> Figure:
     """The three panels of the paper's Figs. 5-11 at one speed: β time history, phase diagram, PSD
-    with its characteristic frequencies listed (β in degrees)."""
+    with its characteristic frequencies listed (β in degrees).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        A record from :func:`simulate_response`.
+    f_max : float, optional
+        Upper frequency of the PSD panel [cycles per unit t̂].
+    title : str, optional
+        Figure title; default the speed and the regime.
+    regime : RegimeResult, optional
+        Its regime if already computed (default :func:`response_regime`).
+    """
     regime = regime or response_regime(trajectory)
     fig = _new_figure(15.0, 5.4)
     axes = fig.subplots(1, 3)
@@ -223,7 +275,17 @@ def response_figure(trajectory: Trajectory, *, f_max: float | None = None, title
 
 
 def save(fig: Figure, path: str | Path, dpi: int = 130) -> Path:
-    """Write a figure (PNG, PDF or SVG by the suffix)."""
+    """Write a figure (PNG, PDF or SVG by the suffix); returns the path.
+
+    Parameters
+    ----------
+    fig : matplotlib Figure
+        The figure.
+    path : str or Path
+        Output file.
+    dpi : int
+        Resolution of raster formats.
+    """
     path = Path(path)
     fig.savefig(path, dpi=dpi)
     return path

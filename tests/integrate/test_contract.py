@@ -91,8 +91,9 @@ def test_invalid_conditions_raise_and_change_nothing(change: dict[str, float]) -
 
 
 def test_a_lower_speed_releases_the_divergence_hold() -> None:
-    """Above the linear flutter speed (V_F ≈ 73) the response grows past the bound and is held."""
-    st = ExactStepper(FinConfig(), 95.0)
+    """Above the linear flutter speed (V_F = 115 for the default fin) the response grows past the bound
+    and is held."""
+    st = ExactStepper(FinConfig(), 130.0)
     for _ in range(4000):
         st.step(0.01)
         if st.status is StepperStatus.DIVERGED:

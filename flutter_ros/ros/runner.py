@@ -11,10 +11,10 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+from flutter_ros.fin.pacing import PacedThread, RealTimeSchedule, SimTimeSchedule
+from flutter_ros.fin.simulation import FinSimulation
 from flutter_ros.ros.messages import StateEncoder
 from flutter_ros.ros.parameters import NodeSettings
-from flutter_ros.fin.simulation import FinSimulation
-from flutter_ros.fin.pacing import PacedThread, RealTimeSchedule, SimTimeSchedule
 
 __all__ = ["Emit", "SimRunner"]
 

@@ -39,8 +39,11 @@ from std_srvs.srv import SetBool, Trigger
 
 from flutter_ros.bag.errors import BagWriterError
 from flutter_ros.bag.repair import find_unfinished_bags
-from flutter_ros.model.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
 from flutter_ros.fin.commands import CommandGate, CommandRejected, WarningThrottle
+from flutter_ros.fin.derived import derived_quantities
+from flutter_ros.fin.pacing import RealTimeSchedule
+from flutter_ros.fin.simulation import FinSimulation
+from flutter_ros.model.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
 from flutter_ros.ros.diagnostics import SimDiagnostics
 from flutter_ros.ros.parameters import (
     NodeSettings,
@@ -52,9 +55,6 @@ from flutter_ros.ros.parameters import (
 from flutter_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, describe_incompatible, keep_last, policy_name
 from flutter_ros.ros.recording import Recorder
 from flutter_ros.ros.runner import SimRunner
-from flutter_ros.fin.derived import derived_quantities
-from flutter_ros.fin.simulation import FinSimulation
-from flutter_ros.fin.pacing import RealTimeSchedule
 
 __all__ = ["FinSimNode", "main"]
 

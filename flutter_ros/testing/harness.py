@@ -38,8 +38,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool
 
-from flutter_ros.model.config import DEFAULT_NODE_NAME, FinConfig
 from flutter_ros.controllers.node import measurement_from_joint_state
+from flutter_ros.model.config import DEFAULT_NODE_NAME, FinConfig
 from flutter_ros.testing.link import CommandLink
 from flutter_ros.testing.profiles import Disturbance, Profile, RateJump, initial_kick, rate_jumps
 from flutter_ros.testing.response import ClosedLoopResponse

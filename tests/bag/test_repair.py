@@ -10,7 +10,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-from tests.bag.bag_helpers import python, subprocess_env, write_sample_bag
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
@@ -21,6 +20,7 @@ from flutter_ros.bag.reader import read_fin_series
 from flutter_ros.bag.repair import find_unfinished_bags, repair_bag
 from flutter_ros.bag.writer import BagWriter
 from flutter_ros.cli import main as cli_main
+from tests.bag.bag_helpers import python, subprocess_env, write_sample_bag
 
 BATCH = 100
 KILLED_WRITER = textwrap.dedent(f"""

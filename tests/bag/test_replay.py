@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.bag.bag_helpers import joint_state, python, ros_domain, subprocess_env
 from rclpy.serialization import serialize_message
 
 from flutter_ros.bag.writer import BagWriter
 from flutter_ros.ros.replay_node import BagPlayer, ReplayOptions
+from tests.bag.bag_helpers import joint_state, python, ros_domain, subprocess_env
 
 N = 50
 STEP_NS = 10_000_000  # 100 Hz

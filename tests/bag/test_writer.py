@@ -13,7 +13,6 @@ import time
 
 import pytest
 import yaml
-from tests.bag.bag_helpers import joint_state, python, subprocess_env, write_sample_bag
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.serialization import serialize_message
@@ -23,6 +22,7 @@ from rosbags.typesys import Stores, get_typestore
 from flutter_ros.bag.errors import BagWriterError
 from flutter_ros.bag.reader import iter_messages
 from flutter_ros.bag.writer import BagWriter
+from tests.bag.bag_helpers import joint_state, python, subprocess_env, write_sample_bag
 
 METADATA_KEYS = [
     "version", "storage_identifier", "duration", "starting_time", "message_count", "topics_with_message_count",

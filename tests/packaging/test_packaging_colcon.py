@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from tests.packaging.packaging_helpers import copy_package, run_and_watch
 
 COLCON = Path(sys.executable).parent / "colcon"

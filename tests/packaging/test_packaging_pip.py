@@ -13,6 +13,7 @@ import sysconfig
 from pathlib import Path
 
 import pytest
+
 from tests.packaging.packaging_helpers import copy_package, run_and_watch
 
 EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "flutter-ros")

@@ -8,8 +8,9 @@ import time
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 from std_msgs.msg import Float64, Float64MultiArray
+
+from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()
 

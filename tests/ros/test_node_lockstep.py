@@ -12,14 +12,14 @@ import math
 import numpy as np
 import pytest
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 
-from flutter_ros.model.config import FinConfig
 from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.model.config import FinConfig
 from flutter_ros.model.structure import support_stiffness
+from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()
 

@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped
-from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
+
+from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()
 

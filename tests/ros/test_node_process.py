@@ -12,8 +12,9 @@ from pathlib import Path
 import pytest
 import yaml
 from geometry_msgs.msg import Vector3Stamped
-from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
+
+from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from tests.ros.rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from flutter_ros.bag import bag_info, read_fin_series
 from flutter_ros.ros.parameters import all_parameter_defaults, descriptor
+from tests.ros.rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
+
+from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()
 

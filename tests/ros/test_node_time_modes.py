@@ -8,11 +8,11 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
-from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
 from flutter_ros.bag import iter_messages
+from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()
 

@@ -10,10 +10,10 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rclpy.qos import ReliabilityPolicy
-from tests.ros.rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
 from sensor_msgs.msg import JointState
 
 from flutter_ros.model.config import FinConfig
+from tests.ros.rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()
 

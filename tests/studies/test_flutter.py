@@ -15,7 +15,10 @@ import numpy as np
 import pytest
 
 from flutter_ros.cli import main as cli_main
+from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import INSIDE
+from flutter_ros.model.system import AeroelasticSystem
 from flutter_ros.studies.flutter import (
     FlutterError,
     eigen_sweep,
@@ -24,9 +27,6 @@ from flutter_ros.studies.flutter import (
     vg_flutter_point,
     vg_sweep,
 )
-from flutter_ros.model.freeplay import INSIDE
-from flutter_ros.integrate.exact import ExactStepper
-from flutter_ros.model.system import AeroelasticSystem
 
 
 @pytest.fixture(scope="module")

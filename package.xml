@@ -20,9 +20,10 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- the MCAP library (PyPI "mcap") and its zstd compression -->
+  <!-- the MCAP library (PyPI "mcap") and its zstd and lz4 compression -->
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-lz4</exec_depend>
   <!-- the bag reader's dynamic decoder for messages without an rclpy type (PyPI "mcap-ros2-support") -->
   <exec_depend>python3-mcap-ros2-support</exec_depend>
   <!-- figures and bag reports (the "plot" extra of setup.py) -->

@@ -72,6 +72,8 @@ setup(
         "mcap>=1.6,<2",
         "mcap-ros2-support>=0.6,<0.7",
         "zstandard>=0.26,<1",
+        # mcap's lz4 chunk compression (record.compression = lz4, and bags written with it)
+        "lz4>=4.4,<5",
     ],
     # imported only by the figure and report commands (plot) and by sweeps with a progress bar or on
     # Dask (sweep); flutter_ros.extras.require names the extra when one is missing

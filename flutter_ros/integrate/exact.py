@@ -23,7 +23,7 @@ from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import Guard, PiecewiseLinearSpring, Region
 from flutter_ros.model.system import AeroelasticSystem
 
-__all__ = ["ExactStepper", "RegionPropagator", "StepperError"]
+__all__ = ["ExactStepper", "StepperError"]
 
 _MAX_SWITCHES_PER_STEP = 100_000
 

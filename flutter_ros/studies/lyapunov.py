@@ -77,11 +77,11 @@ def run_with_lyapunov(stepper: BatchStepper, n_steps: int, dt: float, *, transie
     return run, result
 
 
-def largest_lyapunov(config: FinConfig, speeds: float | Sequence[float] | np.ndarray, *, duration: float = 400.0,
+def largest_lyapunov(config: FinConfig, speeds_nd: float | Sequence[float] | np.ndarray, *, duration: float = 400.0,
                      dt: float = 0.02, transient_time: float = 100.0, initial_states: np.ndarray | None = None,
                      system: AeroelasticSystem | None = None) -> np.ndarray:
-    """λ_max [per unit ω0·t] at each speed, from the configuration's initial conditions (B,)."""
-    speeds_arr = np.atleast_1d(np.asarray(speeds, dtype=float))
+    """λ_max [per unit ω0·t] at each non-dimensional speed, from the configuration's initial conditions (B,)."""
+    speeds_arr = np.atleast_1d(np.asarray(speeds_nd, dtype=float))
     systems = None if system is None else [system] * speeds_arr.size
     stepper = BatchStepper(config, speeds_arr, initial_states=initial_states, systems=systems, tangent=True)
     n_steps = int(round(duration / dt))
@@ -89,7 +89,7 @@ def largest_lyapunov(config: FinConfig, speeds: float | Sequence[float] | np.nda
     return result.exponent
 
 
-def separation_lyapunov(config: FinConfig, speed: float, *, duration: float = 400.0, dt: float = 0.02,
+def separation_lyapunov(config: FinConfig, speed_nd: float, *, duration: float = 400.0, dt: float = 0.02,
                         transient_time: float = 100.0, epsilon: float = 1e-9, renormalize_time: float = 0.5,
                         initial_state: np.ndarray | None = None) -> float:
     """λ_max from two nearby trajectories (Benettin with a finite separation), for cross-checking.
@@ -99,7 +99,7 @@ def separation_lyapunov(config: FinConfig, speed: float, *, duration: float = 40
     along the current separation. The exponent is the least-squares slope of the accumulated log
     over [transient_time, duration], as in :func:`run_with_lyapunov`. NaN if a trajectory diverges.
     """
-    stepper = BatchStepper(config, [speed, speed], initial_states=initial_state)
+    stepper = BatchStepper(config, [speed_nd, speed_nd], initial_states=initial_state)
     x = stepper.states
     n2 = x.shape[1]
     stepper.set_states(x[0] + epsilon * np.ones(n2) / math.sqrt(n2), which=np.array([1]))
@@ -128,7 +128,8 @@ def separation_lyapunov(config: FinConfig, speed: float, *, duration: float = 40
     return float(tc @ (l_arr - l_arr.mean()) / (tc @ tc))
 
 
-def region_exponent(system: AeroelasticSystem, speed: float, region: int) -> float:
-    """max Re λ of the region's state matrix: the exact exponent of motion that stays in that region."""
-    a, _ = system.state_space(speed, region)
+def region_exponent(system: AeroelasticSystem, speed_nd: float, region: int) -> float:
+    """max Re λ of the region's state matrix at non-dimensional speed ``speed_nd``: the exact exponent of
+    motion that stays in that region."""
+    a, _ = system.state_space(speed_nd, region)
     return float(np.max(np.linalg.eigvals(a).real))

@@ -1,4 +1,5 @@
-"""A response record bundling the analyses of one uniformly sampled signal, and the paper's three-panel figure."""
+"""The analyses of one uniformly sampled signal and the paper's three-panel figure: the engine behind
+:meth:`flutter_ros.analysis.trajectory.Trajectory.analysis`."""
 
 from __future__ import annotations
 

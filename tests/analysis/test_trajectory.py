@@ -93,3 +93,21 @@ def test_the_closed_loop_record_is_a_trajectory() -> None:
     assert run.commands_sent == 7 and run.bag is None
     part = run.window(0.5)
     assert isinstance(part, ClosedLoopResponse) and part.commands_sent == 7
+
+
+def test_from_fin_series_of_a_recorded_bag(tmp_path) -> None:
+    """A bag written with a flight condition every 10th state (speed 300 + k m/s at state k): the record
+    holds the states as read and the speed held onto every state stamp."""
+    from tests.bag.bag_helpers import write_sample_bag
+
+    from flutter_ros.bag.reader import read_fin_series
+
+    write_sample_bag(tmp_path / "run", n=60)
+    series = read_fin_series(tmp_path / "run")
+    run = Trajectory.from_fin_series(series)
+    np.testing.assert_array_equal(run.t, series.t)
+    np.testing.assert_array_equal(run.beta_rate, series.beta_dot)
+    np.testing.assert_array_equal(run.hinge_moment, series.hinge_moment)
+    np.testing.assert_array_equal(run.airspeed_mps, 300.0 + 10 * (np.arange(60) // 10))
+    np.testing.assert_array_equal(run.signals["speed_cmd"][1], series.speed_cmd)
+    assert run.metadata["parameters"] == dict(series.parameters)

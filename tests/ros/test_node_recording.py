@@ -9,6 +9,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from flutter_ros.bag import bag_info, read_fin_series
+from flutter_ros.fin.derived import derived_quantities
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.system import AeroelasticSystem
 from flutter_ros.ros.parameters import all_parameter_defaults, descriptor
 from tests.ros.rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
 
@@ -43,7 +46,10 @@ def test_records_every_topic_commands_and_parameters(ros: RosHarness, tmp_path) 
     # the identified mass model travels with the bag: the paper's flutter speed it was identified from
     assert series.parameters["derived.flutter_speed"] == pytest.approx(115.0, rel=1e-6)
     assert series.parameters["derived.fin_static_unbalance"] < 0.0  # centre of mass ahead of the hinge
-    assert set(series.parameters) == set(all_parameter_defaults())
+    # every declared parameter, and the read-only model quantities derived from them
+    derived = {n for n in series.parameters if n.startswith("derived.")}
+    assert set(series.parameters) == set(all_parameter_defaults()) | derived
+    assert derived == set(derived_quantities(FinConfig(), AeroelasticSystem(FinConfig())))
 
 
 def test_unwritable_bag_folder_is_one_error_and_the_sim_runs_on(ros: RosHarness, tmp_path) -> None:

@@ -60,6 +60,7 @@ flutter_sim:
       speed_cmd: /fin/speed_cmd  # std_msgs/Float64 (subscribed): flight speed [m/s]
       offset_cmd: /fin/offset_cmd  # std_msgs/Float64 (subscribed): actuator offset = centre of the band [rad]
       commands: /fin_controller/commands  # std_msgs/Float64MultiArray (subscribed): ros2_control, data = [offset rad]
+      joint_commands: /fin/joint_commands  # sensor_msgs/JointState (subscribed): ros2_control joint_state_topic_hardware_interface, position of joint beta = offset [rad]
       disturbance: ~/disturbance  # std_msgs/Float64MultiArray (subscribed): [delta alpha_dot, delta beta_dot] rad/s, now
     qos:
       state:

@@ -35,6 +35,8 @@ from flutter_ros.bag.metadata import METADATA_FILE
 from flutter_ros.bag.qos import QosProfile, parse_qos_profiles
 from flutter_ros.bag.schema import split_type_name, type_hash
 from flutter_ros.bag.writer import CUSTOM_PARAMETERS_KEY, PARAMETERS_RECORD
+from flutter_ros.cli import command_hint
+from flutter_ros.ros import topics
 
 __all__ = [
     "BagInfo",
@@ -137,12 +139,12 @@ class BagMessage(NamedTuple):
 class FinTopicNames:
     """The node's topic names (defaults of docs/INTERFACES.md)."""
 
-    joint_states: str = "/fin/joint_states"
-    hinge_moment: str = "/fin/hinge_moment"
-    flight_condition: str = "/fin/flight_condition"
-    speed_cmd: str = "/fin/speed_cmd"
-    offset_cmd: str = "/fin/offset_cmd"
-    controller_commands: str = "/fin_controller/commands"
+    joint_states: str = topics.JOINT_STATES.name
+    hinge_moment: str = topics.HINGE_MOMENT.name
+    flight_condition: str = topics.FLIGHT_CONDITION.name
+    speed_cmd: str = topics.SPEED_CMD.name
+    offset_cmd: str = topics.OFFSET_CMD.name
+    controller_commands: str = topics.COMMANDS.name
 
 
 @dataclass(frozen=True)
@@ -181,7 +183,7 @@ class FinSeries:
 def _truncated_error(path: Path, bag: Path, detail: str) -> BagReaderError:
     return BagReaderError(
         f"{path} is unfinished or truncated ({detail}): the recorder probably died before closing it. "
-        f"Run `flutter-ros bag repair {bag}` to recover its complete chunks."
+        f"Run `{command_hint(f'bag repair {bag}')}` to recover its complete chunks."
     )
 
 

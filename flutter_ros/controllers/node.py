@@ -16,6 +16,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from flutter_ros.controllers.laws import FinMeasurement
+from flutter_ros.ros import topics
 
 __all__ = ["LawNode", "GainSpec", "measurement_from_joint_state", "run_law_node"]
 
@@ -47,8 +48,8 @@ class LawNode(Node):
             self.declare_parameter(key, float(default), ParameterDescriptor(description=description,
                                                                            floating_point_range=[rng]))
         text = ParameterDescriptor(read_only=True)
-        state_topic = self.declare_parameter("state_topic", "/fin/joint_states", text).value
-        offset_topic = self.declare_parameter("offset_topic", "/fin/offset_cmd", text).value
+        state_topic = self.declare_parameter("state_topic", topics.JOINT_STATES.name, text).value
+        offset_topic = self.declare_parameter("offset_topic", topics.OFFSET_CMD.name, text).value
         reliability = self.declare_parameter("state_reliability", "best_effort", ParameterDescriptor(
             read_only=True, description="reliability requested for the state: best_effort or reliable")).value
         state_qos = QoSProfile(depth=qos_profile_sensor_data.depth, history=qos_profile_sensor_data.history,

@@ -54,6 +54,26 @@ class CommandGate:
                                   f"commands array {list(data)!r} has {len(data)} values; expected 1: [offset rad]")
         return self.offset(float(data[0]))
 
+    def joint_command(self, names: Sequence[str], position: Sequence[float], velocity: Sequence[float],
+                      effort: Sequence[float], actuated_joint: str) -> float:
+        """A JointState command (ros2_control's joint_state_topic_hardware_interface): the position of
+        ``actuated_joint`` [rad] is the offset. Refused: any other joint, a repeated name, a position array
+        not one per name, velocity or effort commands (the actuator is position-controlled)."""
+        names = list(names)
+        if names != [actuated_joint]:
+            raise CommandRejected("joint command wrong joints",
+                                  f"joint command for joints {names!r}; expected exactly [{actuated_joint!r}] "
+                                  "(the actuated joint)")
+        if len(position) != len(names):
+            raise CommandRejected("joint command wrong length",
+                                  f"joint command has {len(position)} positions for {len(names)} joint name(s); "
+                                  "expected one position per name")
+        if len(velocity) or len(effort):
+            raise CommandRejected("joint command not position",
+                                  f"joint command carries velocity {list(velocity)!r} / effort {list(effort)!r}; "
+                                  f"joint {actuated_joint!r} takes position commands only")
+        return self.offset(float(position[0]))
+
     def disturbance(self, data: Sequence[float]) -> tuple[float, float]:
         """A disturbance ``[Δα̇, Δβ̇]`` [rad/s]: two finite rate jumps."""
         if len(data) != 2:

@@ -12,10 +12,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from flutter_ros.fin.simulation import FinSample
+from flutter_ros.ros.topics import JOINT_NAMES
 
 __all__ = ["BODY_FRAME", "HINGE_FRAME", "JOINT_NAMES", "StateEncoder", "stamp"]
 
-JOINT_NAMES = ("alpha", "beta")
 #: Frames (docs/node.md): x forward, y to starboard along the hinge axis (+y rotation: nose / leading edge
 #: up), z down.
 HINGE_FRAME = "fin_hinge"

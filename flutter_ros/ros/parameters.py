@@ -12,6 +12,7 @@ from typing import Any
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 from flutter_ros.model.config import FIELD_SPECS, ConfigError, FieldSpec, FinConfig
+from flutter_ros.ros import topics as t
 
 __all__ = [
     "LIVE_PARAMETERS",
@@ -47,15 +48,17 @@ def _p(default: Any, description: str, units: str = "-", minimum: float | None =
 
 #: The node's own parameters (the model's come from FinConfig). Defaults are also in msg_config/sim.yaml.
 NODE_PARAMETERS: dict[str, NodeParameter] = {
-    "topics.joint_states": _p("/fin/joint_states", "state topic (sensor_msgs/JointState: joints alpha, beta)"),
-    "topics.hinge_moment": _p("/fin/hinge_moment", "hinge moment topic (geometry_msgs/WrenchStamped, torque.y)"),
-    "topics.flight_condition": _p("/fin/flight_condition",
+    "topics.joint_states": _p(t.JOINT_STATES.name, "state topic (sensor_msgs/JointState: joints alpha, beta)"),
+    "topics.hinge_moment": _p(t.HINGE_MOMENT.name, "hinge moment topic (geometry_msgs/WrenchStamped, torque.y)"),
+    "topics.flight_condition": _p(t.FLIGHT_CONDITION.name,
                                   "flight condition topic (geometry_msgs/Vector3Stamped: U m/s, V, offset rad)"),
-    "topics.speed_cmd": _p("/fin/speed_cmd", "speed command topic (std_msgs/Float64, m/s)"),
-    "topics.offset_cmd": _p("/fin/offset_cmd", "actuator offset command topic (std_msgs/Float64, rad)"),
-    "topics.commands": _p("/fin_controller/commands",
+    "topics.speed_cmd": _p(t.SPEED_CMD.name, "speed command topic (std_msgs/Float64, m/s)"),
+    "topics.offset_cmd": _p(t.OFFSET_CMD.name, "actuator offset command topic (std_msgs/Float64, rad)"),
+    "topics.commands": _p(t.COMMANDS.name,
                           "ros2_control forward_command_controller topic (std_msgs/Float64MultiArray, [offset rad])"),
-    "topics.disturbance": _p("~/disturbance", "disturbance topic (std_msgs/Float64MultiArray, subscribed): "
+    "topics.joint_commands": _p(t.JOINT_COMMANDS.name, "ros2_control joint_state_topic_hardware_interface command "
+                                "topic (sensor_msgs/JointState, subscribed): position of joint beta = offset rad"),
+    "topics.disturbance": _p(t.DISTURBANCE.name, "disturbance topic (std_msgs/Float64MultiArray, subscribed): "
                              "[delta alpha_dot, delta beta_dot] rad/s, rate jumps applied at the current sim time"),
     "qos.state.reliability": _p("best_effort", "reliability of the state, hinge moment and flight condition "
                                 "publishers", choices=_RELIABILITY),

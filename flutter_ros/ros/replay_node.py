@@ -19,10 +19,11 @@ from typing import Any
 
 from flutter_ros.bag.errors import BagError
 from flutter_ros.bag.reader import BagReader, TopicInfo
+from flutter_ros.ros.topics import CLOCK
 
 __all__ = ["BagPlayer", "ReplayOptions", "add_arguments", "main", "replay"]
 
-CLOCK_TOPIC = "/clock"
+CLOCK_TOPIC = CLOCK.name
 
 
 @dataclass(frozen=True)
@@ -144,7 +145,10 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.signals import SignalHandlerOptions
     from rosgraph_msgs.msg import Clock
+
+    from flutter_ros.ros.signals import install_interrupt_handlers
 
     try:
         with BagReader(options.bag) as reader:
@@ -153,7 +157,9 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
         print(f"replay: {err}", file=sys.stderr)
         return 1
 
-    rclpy.init(args=list(ros_args) if ros_args is not None else None)
+    # our handlers, not rclpy's: the context stays valid until the node has logged its summary and closed
+    rclpy.init(args=list(ros_args) if ros_args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
+    install_interrupt_handlers()
     node = Node("flutter_ros_replay")
     stop = threading.Event()
     publishers = {}
@@ -162,10 +168,7 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
         publishers[topic.name] = node.create_publisher(message_class, topic.name, qos)
 
     def publish(name: str, data: bytes) -> None:
-        if rclpy.ok():  # after SIGINT the context is gone; the player thread then stops
-            publishers[name].publish(data)
-        else:
-            stop.set()
+        publishers[name].publish(data)
 
     player = BagPlayer(options, list(publishers), publish, stop)
 
@@ -209,11 +212,7 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
     finally:
         stop.set()
         thread.join()
-        summary = f"published {player.published} messages in {player.loops} pass(es)"
-        if rclpy.ok():
-            node.get_logger().info(summary)
-        else:  # SIGINT already shut the context down, and /rosout with it
-            print(f"[replay] {summary}", file=sys.stderr)
+        node.get_logger().info(f"published {player.published} messages in {player.loops} pass(es)")
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()

@@ -14,7 +14,6 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: one BLAS thread per node
 
 import gc
-import signal
 import sys
 import time
 from collections.abc import Callable
@@ -39,6 +38,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from flutter_ros.bag.errors import BagWriterError
 from flutter_ros.bag.repair import find_unfinished_bags
+from flutter_ros.cli import command_hint
 from flutter_ros.fin.commands import CommandGate, CommandRejected, WarningThrottle
 from flutter_ros.fin.derived import derived_quantities
 from flutter_ros.fin.pacing import RealTimeSchedule
@@ -55,6 +55,8 @@ from flutter_ros.ros.parameters import (
 from flutter_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, describe_incompatible, keep_last, policy_name
 from flutter_ros.ros.recording import Recorder
 from flutter_ros.ros.runner import SimRunner
+from flutter_ros.ros.signals import install_interrupt_handlers
+from flutter_ros.ros.topics import ACTUATED_JOINT, CLOCK, DIAGNOSTICS
 
 __all__ = ["FinSimNode", "main"]
 
@@ -89,15 +91,16 @@ class FinSimNode(Node):
             "joint_states": self._publisher(JointState, s["topics.joint_states"], state_qos, self._on_state_matched),
             "hinge_moment": self._publisher(WrenchStamped, s["topics.hinge_moment"], state_qos),
             "flight_condition": self._publisher(Vector3Stamped, s["topics.flight_condition"], state_qos),
-            "diagnostics": self._publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS),
+            "diagnostics": self._publisher(DiagnosticArray, DIAGNOSTICS.name, DIAGNOSTICS_QOS),
         }
         if self.mode != "real_time":
-            self._pubs["clock"] = self._publisher(Clock, "/clock", CLOCK_QOS)
+            self._pubs["clock"] = self._publisher(Clock, CLOCK.name, CLOCK_QOS)
         self._subs = [
             self._subscription(Float64, s["topics.speed_cmd"], command_qos, self._on_speed),
             self._subscription(Float64, s["topics.offset_cmd"], command_qos, self._on_offset),
             self._subscription(Float64MultiArray, s["topics.commands"], command_qos, self._on_forward_command),
             self._subscription(Float64MultiArray, s["topics.disturbance"], command_qos, self._on_disturbance),
+            self._subscription(JointState, s["topics.joint_commands"], command_qos, self._on_joint_command),
         ]
         self.recorder = self._open_recorder(state_qos, command_qos)
         self.runner = SimRunner(self.sim, s, lambda: self.get_clock().now().nanoseconds, self._emit,
@@ -148,7 +151,7 @@ class FinSimNode(Node):
             return None
         for bag in find_unfinished_bags(s["record.folder"]):
             self.get_logger().warning(f"unfinished bag {bag} (a killed run): repair it with "
-                                      f"'flutter-ros bag repair {bag}'")
+                                      f"'{command_hint(f'bag repair {bag}')}'")
         qos = {"diagnostics": DIAGNOSTICS_QOS, "clock": CLOCK_QOS}
         topics = [(p.topic_name, _TYPES[p.msg_type], qos.get(key, state_qos)) for key, p in self._pubs.items()]
         topics += [(sub.topic_name, _TYPES[sub.msg_type], command_qos) for sub in self._subs]
@@ -197,6 +200,12 @@ class FinSimNode(Node):
     def _on_disturbance(self, data: bytes) -> None:
         msg = self._received(3, data, Float64MultiArray)
         self._command(lambda: self.sim.disturb(*self.gate.disturbance(msg.data)), 3, self.runner.state_changed)
+
+    def _on_joint_command(self, data: bytes) -> None:
+        """ros2_control's joint_state_topic_hardware_interface: the actuated joint's position is the offset."""
+        msg = self._received(4, data, JointState)
+        self._command(lambda: self.sim.set_offset(self.gate.joint_command(
+            msg.name, msg.position, msg.velocity, msg.effort, ACTUATED_JOINT)), 4, self.runner.command_applied)
 
     def _command(self, apply: Callable[[], None], sub_index: int, then: Callable[[], None]) -> None:
         try:
@@ -301,18 +310,13 @@ class FinSimNode(Node):
             self.recorder.close()
 
 
-def _interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
-
-
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT/SIGTERM (exit code 0); 2 for an invalid configuration."""
     # rclpy's own handler would shut the context down under the physics thread; ours only interrupts spin.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     # a waiting physics tick gets the GIL within 0.2 ms of a busy thread (recorder, executor), not 5 ms
     sys.setswitchinterval(2e-4)
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    install_interrupt_handlers()  # a second signal (ros2 launch sends its own) is ignored while closing
     node: FinSimNode | None = None
     try:
         node = FinSimNode()

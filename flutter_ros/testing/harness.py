@@ -40,6 +40,7 @@ from std_srvs.srv import SetBool
 
 from flutter_ros.controllers.node import measurement_from_joint_state
 from flutter_ros.model.config import DEFAULT_NODE_NAME, FinConfig
+from flutter_ros.ros import topics
 from flutter_ros.testing.link import CommandLink
 from flutter_ros.testing.profiles import Disturbance, Profile, RateJump, initial_kick, rate_jumps
 from flutter_ros.testing.response import ClosedLoopResponse
@@ -47,11 +48,11 @@ from flutter_ros.testing.response import ClosedLoopResponse
 __all__ = ["ClosedLoopError", "ExternalController", "FinSim", "NodeController", "SimOptions"]
 
 #: Topic the controllers publish on (the sim's default offset input, see docs/INTERFACES.md).
-CONTROLLER_TOPIC = "/fin/offset_cmd"
+CONTROLLER_TOPIC = topics.OFFSET_CMD.name
 #: The sim's offset input when it runs under the harness; only the harness publishes there.
-FIN_INPUT_TOPIC = "/fin/offset_cmd_relayed"
-STATE_TOPIC = "/fin/joint_states"
-FLIGHT_TOPIC = "/fin/flight_condition"
+FIN_INPUT_TOPIC = f"{topics.OFFSET_CMD.name}_relayed"
+STATE_TOPIC = topics.JOINT_STATES.name
+FLIGHT_TOPIC = topics.FLIGHT_CONDITION.name
 #: The sim's disturbance input (its ``topics.disturbance`` default, ``~/disturbance``).
 DISTURBANCE_TOPIC = f"/{DEFAULT_NODE_NAME}/disturbance"
 #: Keep-last depth of the state topics between sim and harness, writer and reader. Lockstep has one state

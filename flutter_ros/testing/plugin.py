@@ -21,6 +21,7 @@ from pathlib import Path
 
 import pytest
 
+from flutter_ros.cli import command_hint
 from flutter_ros.testing.domains import lease_domain
 from flutter_ros.testing.harness import FinSim, SimOptions
 
@@ -71,7 +72,7 @@ def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Itera
     item._flutter_ros_call_report = report  # type: ignore[attr-defined]
     bags = item.stash.get(_BAGS_KEY, None)
     if report.failed and bags:
-        lines = [f"kept bag: {b}    (inspect: flutter-ros analyze {b})" for b in bags if b.exists()]
+        lines = [f"kept bag: {b}    (inspect: {command_hint(f'analyze {b}')})" for b in bags if b.exists()]
         if lines:
             text = "\n".join(lines)
             longrepr = report.longrepr

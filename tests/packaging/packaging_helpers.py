@@ -25,7 +25,8 @@ from flutter_ros.testing.domains import lease_domain  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 #: What makes up the package (the rest of the repository is not installed).
-PACKAGE_PATHS = ("setup.py", "setup.cfg", "package.xml", "resource", "msg_config", "ros_wrappers", "flutter_ros")
+PACKAGE_PATHS = ("setup.py", "setup.cfg", "package.xml", "resource", "msg_config", "ros_wrappers", "flutter_ros",
+                 "launch", "urdf", "config", "layouts")
 
 
 def copy_package(tmp_path: Path) -> Path:

@@ -17,6 +17,9 @@ import pytest
 from tests.packaging.packaging_helpers import copy_package, run_and_watch
 
 EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "flutter-ros")
+SHARE_FILES = ("launch/sim.launch.py", "launch/sim_with_controller.launch.py", "launch/replay.launch.py",
+               "urdf/flutter_fin.urdf.xacro", "urdf/flutter_fin.ros2_control.xacro", "config/fin_controllers.yaml",
+               "layouts/flutter_ros.foxglove.json", "layouts/flutter_ros.plotjuggler.xml")
 
 
 def _venv_on_top_of_this_one(path: Path) -> Path:
@@ -65,6 +68,8 @@ def test_pip_install_wrappers_and_ament_index(tmp_path: Path, editable: bool) ->
     assert Path(module).is_relative_to(package_copy if editable else venv)
     assert (venv / "share" / "flutter_ros" / "package.xml").is_file()
     assert (venv / "share" / "flutter_ros" / "msg_config" / "sim.yaml").is_file()
+    for shared in SHARE_FILES:  # where ros2 launch, xacro and the layout users look
+        assert (venv / "share" / "flutter_ros" / shared).is_file(), shared
 
     sim = venv / "lib" / "flutter_ros" / "sim"
     seen, code, err = run_and_watch([str(sim), "--ros-args", "-p", "record.enabled:=false"], env, tmp_path)

@@ -96,6 +96,7 @@ setup(
             "flutter-ros = flutter_ros.cli:main",
             "sim = flutter_ros.ros.sim_node:main",
             "replay = flutter_ros.ros.replay_node:main",
+            "response_monitor = flutter_ros.ros.monitor_node:main",
             "pd_hold = flutter_ros.controllers.pd_hold:main",
             "lco_suppressor = flutter_ros.controllers.lco_suppressor:main",
         ],

@@ -1,12 +1,13 @@
 """``ros2 launch flutter_ros sim.launch.py``: the fin sim with its params file.
 
 Arguments (``ros2 launch flutter_ros sim.launch.py --show-args``): params_file, time_mode, speed,
-real_time_factor, record, record_folder. A value given here wins over the params file's.
+real_time_factor, record, record_folder, monitor (the live response monitor node). A value given here wins over the params file's.
 """
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
 from launch_ros.descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
@@ -25,6 +26,17 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("record", default_value="true", choices=["true", "false"],
                               description="record.enabled: record the run to an MCAP bag"),
         DeclareLaunchArgument("record_folder", default_value="bags", description="record.folder: where the bags go"),
+        DeclareLaunchArgument("monitor", default_value="true", choices=["true", "false"],
+                              description="also run the response monitor (/fin/response, /diagnostics)"),
+        Node(
+            package="flutter_ros",
+            executable="response_monitor",
+            output="screen",
+            emulate_tty=True,
+            condition=IfCondition(LaunchConfiguration("monitor")),
+            parameters=[{"use_sim_time": ParameterValue(PythonExpression(["'", LaunchConfiguration("time_mode"),
+                                                                          "' != 'real_time'"]), value_type=bool)}],
+        ),
         Node(
             package="flutter_ros",
             executable="sim",

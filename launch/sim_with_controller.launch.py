@@ -13,7 +13,7 @@ from launch_ros.actions import Node
 from launch_ros.descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
-SIM_ARGUMENTS = ("params_file", "time_mode", "speed", "real_time_factor", "record", "record_folder")
+SIM_ARGUMENTS = ("params_file", "time_mode", "speed", "real_time_factor", "record", "record_folder", "monitor")
 
 
 def generate_launch_description() -> LaunchDescription:

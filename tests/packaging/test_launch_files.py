@@ -27,6 +27,7 @@ DECLARED = {
     "pd_hold": set(pd_hold.GAINS) | _LAW_NODE,
     "lco_suppressor": set(lco_suppressor.GAINS) | _LAW_NODE,
     "replay": {"use_sim_time"},
+    "response_monitor": {"state_topic", "response_topic", "window", "period", "divergence_bound", "use_sim_time"},
 }
 
 

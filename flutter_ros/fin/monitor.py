@@ -1,0 +1,119 @@
+"""The live response monitor's core (no ROS): the last window of the fin's state and what it is doing.
+
+:class:`ResponseWindow` keeps the last ``window_s`` seconds of (t, α, β, β̇) samples in a ring buffer
+(appending is O(1), for a subscription callback); :meth:`ResponseWindow.classify` resamples them onto a
+uniform grid and classifies β with :func:`flutter_ros.analysis.classify_response` (damped, limit cycle,
+chaotic, divergent; docs/analysis.md), giving the dominant frequency with its resolution, the amplitude
+and the envelope's growth rate. ``flutter_ros.ros.monitor_node`` publishes it about once a second.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from flutter_ros.analysis import classify_response, resample_uniform
+from flutter_ros.analysis.regime import RegimeCriteria
+
+__all__ = ["ResponseSummary", "ResponseWindow"]
+
+
+@dataclass(frozen=True)
+class ResponseSummary:
+    """The classification of one window (SI units, radians; NaN where not defined).
+
+    Attributes:
+        regime: ``damped``, ``limit_cycle``, ``chaotic`` or ``divergent``.
+        label: e.g. ``limit cycle (period-2)``.
+        reason: the classifier's one-sentence reason.
+        dominant_frequency_hz: strongest spectral peak of β [Hz].
+        frequency_resolution_hz: the spectrum's bin resolution [Hz]: the frequency is known to about this.
+        beta_amplitude_rad: half peak-to-peak of β over the steady part [rad].
+        alpha_amplitude_rad: half peak-to-peak of α over the window [rad].
+        growth_rate_per_s: slope of log(envelope of β) [1/s] (< 0 decaying, > 0 growing).
+        growth_rate_stderr_per_s: its standard error [1/s].
+        window_start_s, window_end_s: sim time span of the window [s].
+        samples: state samples in the window.
+    """
+
+    regime: str
+    label: str
+    reason: str
+    dominant_frequency_hz: float
+    frequency_resolution_hz: float
+    beta_amplitude_rad: float
+    alpha_amplitude_rad: float
+    growth_rate_per_s: float
+    growth_rate_stderr_per_s: float
+    window_start_s: float
+    window_end_s: float
+    samples: int
+
+    def to_json(self) -> str:
+        """One JSON object; NaN as null."""
+        return json.dumps({k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                           for k, v in asdict(self).items()})
+
+    @classmethod
+    def from_json(cls, text: str) -> ResponseSummary:
+        values: dict[str, Any] = json.loads(text)
+        return cls(**{k: (math.nan if v is None else v) for k, v in values.items()})
+
+
+class ResponseWindow:
+    """The last ``window_s`` seconds of state, at most ``capacity`` samples."""
+
+    def __init__(self, window_s: float, capacity: int = 20_000, divergence_bound: float = math.inf) -> None:
+        if not window_s > 0 or capacity < 16:
+            raise ValueError("window_s must be positive and capacity at least 16")
+        self.window_s = window_s
+        self.divergence_bound = divergence_bound
+        self._data = np.empty((capacity, 4))
+        self._next = 0
+        self._count = 0
+
+    def add(self, t_s: float, alpha: float, beta: float, beta_rate: float) -> None:
+        """One state sample: sim time [s], α, β [rad], β̇ [rad/s]. A time going back (reset, replay loop)
+        starts a new window."""
+        if self._count and t_s < self._data[(self._next - 1) % len(self._data), 0]:
+            self.clear()
+        self._data[self._next] = (t_s, alpha, beta, beta_rate)
+        self._next = (self._next + 1) % len(self._data)
+        self._count = min(self._count + 1, len(self._data))
+
+    def clear(self) -> None:
+        self._next = self._count = 0
+
+    def samples(self) -> np.ndarray:
+        """The window's samples, oldest first: columns t, α, β, β̇."""
+        n, cap = self._count, len(self._data)
+        rows = self._data[:n] if n < cap else np.roll(self._data, -self._next, axis=0)
+        return rows[rows[:, 0] >= rows[-1, 0] - self.window_s] if n else rows
+
+    def classify(self, min_samples: int = 64) -> ResponseSummary | None:
+        """The window's regime, or None while it holds fewer than ``min_samples`` samples or under half a window."""
+        rows = self.samples()
+        if len(rows) < min_samples or rows[-1, 0] - rows[0, 0] < 0.5 * self.window_s:
+            return None
+        t, alpha = rows[:, 0], rows[:, 1]
+        finite = bool(np.isfinite(rows).all())
+        if finite:
+            grid = resample_uniform(t, rows[:, 1:], method="linear")
+            t_u, beta, beta_rate = grid.t, grid.x[:, 1], grid.x[:, 2]
+        else:
+            t_u, beta, beta_rate = t, rows[:, 2], rows[:, 3]
+        result = classify_response(t_u, beta, beta_rate, criteria=RegimeCriteria(divergence_bound=self.divergence_bound))
+        env, amp, spectrum = result.envelope, result.amplitude, result.characteristic
+        return ResponseSummary(
+            regime=result.regime, label=result.label, reason=result.reason,
+            dominant_frequency_hz=float(result.dominant_frequency),
+            frequency_resolution_hz=math.nan if spectrum is None else float(spectrum.resolution),
+            beta_amplitude_rad=math.nan if amp is None else float(amp.half_peak_to_peak),
+            alpha_amplitude_rad=float(0.5 * (alpha.max() - alpha.min())) if finite else math.nan,
+            growth_rate_per_s=math.nan if env is None else float(env.growth_rate),
+            growth_rate_stderr_per_s=math.nan if env is None else float(env.growth_rate_stderr),
+            window_start_s=float(t[0]), window_end_s=float(t[-1]), samples=len(rows))

@@ -1,0 +1,116 @@
+"""``ros2 run flutter_ros response_monitor``: what the fin is doing, live, about once a second.
+
+A node of its own (its own process: never on the sim's physics thread). It keeps the last ``window``
+seconds of /fin/joint_states (:class:`flutter_ros.fin.monitor.ResponseWindow`) and every ``period``
+publishes the classification as JSON (``std_msgs/String``) on /fin/response, transient local (a late
+subscriber gets the latest at once), and as a ``DiagnosticStatus`` on /diagnostics. docs/node.md,
+"Response monitor".
+"""
+
+# ruff: noqa: E402  (OPENBLAS_NUM_THREADS must be set before numpy is first imported)
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import sys
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+
+from flutter_ros.fin.monitor import ResponseSummary, ResponseWindow
+from flutter_ros.ros import topics
+from flutter_ros.ros.qos import DIAGNOSTICS_QOS
+from flutter_ros.ros.signals import install_interrupt_handlers
+
+__all__ = ["RESPONSE_QOS", "ResponseMonitorNode", "main"]
+
+#: Latched: reliable, transient local, keep last 1.
+RESPONSE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+_LEVELS = {"damped": DiagnosticStatus.OK, "limit_cycle": DiagnosticStatus.WARN, "chaotic": DiagnosticStatus.WARN,
+           "divergent": DiagnosticStatus.ERROR}
+
+
+def _range(description: str, low: float, high: float) -> ParameterDescriptor:
+    return ParameterDescriptor(description=description, read_only=True,
+                               floating_point_range=[FloatingPointRange(from_value=low, to_value=high)])
+
+
+class ResponseMonitorNode(Node):
+    """Parameters: ``state_topic``, ``response_topic``, ``window`` [s], ``period`` [s], ``divergence_bound`` [rad]."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("response_monitor", **kwargs)
+        text = ParameterDescriptor(read_only=True)
+        state_topic = self.declare_parameter("state_topic", topics.JOINT_STATES.name, text).value
+        response_topic = self.declare_parameter("response_topic", topics.RESPONSE.name, text).value
+        window = self.declare_parameter("window", 10.0, _range("analysed window of state [s]", 1.0, 600.0)).value
+        period = self.declare_parameter("period", 1.0, _range("classification period [s]", 0.1, 60.0)).value
+        bound = self.declare_parameter("divergence_bound", 0.35, _range(
+            "|beta| past this is divergent [rad] (the sim's limits.divergence_bound)", 0.0, 10.0)).value
+        self.window = ResponseWindow(window, divergence_bound=bound)
+        self.latest: ResponseSummary | None = None
+        self._beta: int | None = None
+        self._alpha: int | None = None
+        self.create_subscription(JointState, state_topic, self._on_state, qos_profile_sensor_data)
+        self._response = self.create_publisher(String, response_topic, RESPONSE_QOS)
+        self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
+        self.create_timer(period, self._publish)
+
+    def _on_state(self, msg: JointState) -> None:
+        if self._beta is None or self._beta >= len(msg.name) or msg.name[self._beta] != "beta":
+            names = list(msg.name)
+            if "beta" not in names or "alpha" not in names:
+                return
+            self._alpha, self._beta = names.index("alpha"), names.index("beta")
+        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        self.window.add(t, msg.position[self._alpha], msg.position[self._beta], msg.velocity[self._beta])
+
+    def _publish(self) -> None:
+        summary = self.window.classify()
+        if summary is None:
+            return
+        self.latest = summary
+        self._response.publish(String(data=summary.to_json()))
+        status = DiagnosticStatus(
+            level=_LEVELS[summary.regime], name=f"{self.get_fully_qualified_name()}: fin response",
+            message=summary.label, hardware_id=self.get_fully_qualified_name(),
+            values=[KeyValue(key="regime", value=summary.regime),
+                    KeyValue(key="dominant frequency [Hz]", value=f"{summary.dominant_frequency_hz:.4g}"),
+                    KeyValue(key="frequency resolution [Hz]", value=f"{summary.frequency_resolution_hz:.3g}"),
+                    KeyValue(key="beta amplitude [rad]", value=f"{summary.beta_amplitude_rad:.4g}"),
+                    KeyValue(key="growth rate [1/s]", value=f"{summary.growth_rate_per_s:.4g}"),
+                    KeyValue(key="window [s]", value=f"{summary.window_end_s - summary.window_start_s:.3g}")])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diagnostics.publish(array)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run until SIGINT/SIGTERM (exit code 0)."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    install_interrupt_handlers()
+    node = None
+    try:
+        node = ResponseMonitorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

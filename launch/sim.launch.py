@@ -1,7 +1,8 @@
 """``ros2 launch flutter_ros sim.launch.py``: the fin sim with its params file.
 
 Arguments (``ros2 launch flutter_ros sim.launch.py --show-args``): params_file, time_mode, speed,
-real_time_factor, record, record_folder, monitor (the live response monitor node). A value given here wins over the params file's.
+real_time_factor, record, record_folder, monitor (the live response monitor node). A value given here
+wins over the params file's.
 """
 
 from launch import LaunchDescription
@@ -16,7 +17,8 @@ from launch_ros.substitutions import FindPackageShare
 def generate_launch_description() -> LaunchDescription:
     return LaunchDescription([
         DeclareLaunchArgument(
-            "params_file", default_value=PathJoinSubstitution([FindPackageShare("flutter_ros"), "msg_config", "sim.yaml"]),
+            "params_file",
+            default_value=PathJoinSubstitution([FindPackageShare("flutter_ros"), "msg_config", "sim.yaml"]),
             description="sim parameters (the format of share/flutter_ros/msg_config/sim.yaml)"),
         DeclareLaunchArgument("time_mode", default_value="real_time", choices=["real_time", "sim_time", "lockstep"],
                               description="time.mode: real_time, sim_time (publishes /clock) or lockstep"),

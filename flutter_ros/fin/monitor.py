@@ -106,7 +106,8 @@ class ResponseWindow:
             t_u, beta, beta_rate = grid.t, grid.x[:, 1], grid.x[:, 2]
         else:
             t_u, beta, beta_rate = t, rows[:, 2], rows[:, 3]
-        result = classify_response(t_u, beta, beta_rate, criteria=RegimeCriteria(divergence_bound=self.divergence_bound))
+        criteria = RegimeCriteria(divergence_bound=self.divergence_bound)
+        result = classify_response(t_u, beta, beta_rate, criteria=criteria)
         env, amp, spectrum = result.envelope, result.amplitude, result.characteristic
         return ResponseSummary(
             regime=result.regime, label=result.label, reason=result.reason,

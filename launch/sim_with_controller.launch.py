@@ -1,6 +1,6 @@
 """``ros2 launch flutter_ros sim_with_controller.launch.py``: the sim and an example fin controller.
 
-The sim's arguments (sim.launch.py) plus controller (pd_hold or lco_suppressor) and target (the fin angle
+The sim's arguments (sim.launch.py: they reach the included file from the command line) plus controller (pd_hold or lco_suppressor) and target (the fin angle
 the controller holds [rad]). The controller follows the sim's clock (use_sim_time) unless time_mode is
 real_time.
 """
@@ -13,9 +13,6 @@ from launch_ros.actions import Node
 from launch_ros.descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 
-SIM_ARGUMENTS = ("params_file", "time_mode", "speed", "real_time_factor", "record", "record_folder", "monitor")
-
-
 def generate_launch_description() -> LaunchDescription:
     time_mode = LaunchConfiguration("time_mode")
     return LaunchDescription([
@@ -27,7 +24,7 @@ def generate_launch_description() -> LaunchDescription:
         IncludeLaunchDescription(
             PythonLaunchDescriptionSource(PathJoinSubstitution([FindPackageShare("flutter_ros"), "launch",
                                                                 "sim.launch.py"])),
-            launch_arguments={name: LaunchConfiguration(name) for name in SIM_ARGUMENTS}.items(),
+            launch_arguments={"time_mode": time_mode}.items(),  # the others reach it from the command line
         ),
         Node(
             package="flutter_ros",

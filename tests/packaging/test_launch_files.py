@@ -110,9 +110,6 @@ def test_nodes_name_installed_executables_and_declared_parameters(path: Path) ->
 def test_every_launch_configuration_is_a_declared_argument(path: Path) -> None:
     tree = ast.parse(path.read_text())
     declared = set(_arguments(tree))
-    if "SIM_ARGUMENTS" in path.read_text():  # passed on to the included file, declared there
-        declared |= set(ast.literal_eval(next(
-            n.value for n in ast.walk(tree) if isinstance(n, ast.Assign) and n.targets[0].id == "SIM_ARGUMENTS")))
     assert _configurations(tree) <= declared, sorted(_configurations(tree) - declared)
     generate = [f for f in tree.body if isinstance(f, ast.FunctionDef) and f.name == "generate_launch_description"]
     assert len(generate) == 1
@@ -123,9 +120,14 @@ def test_included_launch_file_exists_and_takes_the_arguments() -> None:
     tree = ast.parse(path.read_text())
     included = {c.value for c in ast.walk(tree) if isinstance(c, ast.Constant) and str(c.value).endswith(".launch.py")}
     assert included == {"sim.launch.py"}
-    passed = ast.literal_eval(next(n.value for n in ast.walk(tree)
-                                   if isinstance(n, ast.Assign) and n.targets[0].id == "SIM_ARGUMENTS"))
-    assert set(passed) <= set(_arguments(ast.parse((LAUNCH / "sim.launch.py").read_text())))
+    include = _calls(tree, "IncludeLaunchDescription")[0]
+    passed = {ast.literal_eval(k) for k in _keyword(include, "launch_arguments").func.value.keys}
+    sim_arguments = _arguments(ast.parse((LAUNCH / "sim.launch.py").read_text()))
+    assert passed and passed <= set(sim_arguments)
+    # an argument declared in both files offers the same choices
+    for name, choices in _arguments(tree).items():
+        if name in sim_arguments:
+            assert choices == sim_arguments[name], name
 
 
 def test_replay_launch_passes_only_options_replay_has() -> None:

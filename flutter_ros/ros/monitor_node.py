@@ -67,11 +67,15 @@ class ResponseMonitorNode(Node):
         self.create_timer(period, self._publish)
 
     def _on_state(self, msg: JointState) -> None:
-        if self._beta is None or self._beta >= len(msg.name) or msg.name[self._beta] != "beta":
+        """Append (stamp, α, β, β̇); a message without both joints or with short arrays is skipped."""
+        if not len(msg.name) == len(msg.position) == len(msg.velocity):
+            return
+        alpha_name, beta_name = topics.JOINT_NAMES
+        if self._beta is None or self._beta >= len(msg.name) or msg.name[self._beta] != beta_name:
             names = list(msg.name)
-            if "beta" not in names or "alpha" not in names:
+            if beta_name not in names or alpha_name not in names:
                 return
-            self._alpha, self._beta = names.index("alpha"), names.index("beta")
+            self._alpha, self._beta = names.index(alpha_name), names.index(beta_name)
         t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         self.window.add(t, msg.position[self._alpha], msg.position[self._beta], msg.velocity[self._beta])
 

@@ -12,6 +12,7 @@ import numpy as np
 from flutter_ros.analysis import ResponseAnalysis, TransientRule
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult
 from flutter_ros.analysis.trajectory import Trajectory
+from flutter_ros.fin.monitor import ResponseSummary, ResponseWindow
 
 __all__ = ["ClosedLoopResponse"]
 
@@ -104,6 +105,15 @@ class ClosedLoopResponse(Trajectory):
         """damped / limit_cycle / chaotic / divergent (:func:`~flutter_ros.analysis.classify_response`)."""
         a = self._beta if signal == "beta" else self.analysis(signal)
         return a.regime(criteria=criteria)
+
+    def monitor_summary(self, window_s: float = 10.0, divergence_bound: float = math.inf) -> ResponseSummary | None:
+        """What the live response monitor (``response_monitor``, /fin/response) reports for the last
+        ``window_s`` [s] of this run: the same :class:`~flutter_ros.fin.monitor.ResponseWindow`; None when
+        the run is shorter than half a window."""
+        window = ResponseWindow(window_s, capacity=max(16, self.t.size), divergence_bound=divergence_bound)
+        for row in zip(self.t, self.alpha, self.beta, self.beta_rate):
+            window.add(*(float(v) for v in row))
+        return window.classify()
 
     def settling_time(self, target: float, tolerance: float, signal: str = "beta", *, after: float = 0.0) -> float:
         """First time [s] from which |signal − target| ≤ tolerance to the end (inf if never; ≥ ``after``)."""

@@ -65,3 +65,17 @@ def test_summary_round_trips_through_json_with_nan_as_null() -> None:
     assert '"beta_amplitude_rad": null' in s.to_json()
     back = ResponseSummary.from_json(s.to_json())
     assert math.isnan(back.beta_amplitude_rad) and back.samples == 2000 and back.regime == "damped"
+
+
+def test_the_kit_gives_the_monitors_summary_of_a_run() -> None:
+    from flutter_ros.testing.response import ClosedLoopResponse
+
+    f, a = 4.2, 0.01
+    t = np.arange(0, 20, 1 / RATE_HZ)
+    beta = a * np.sin(2 * math.pi * f * t)
+    zeros = np.zeros_like(t)
+    run = ClosedLoopResponse(t, 0.1 * beta, beta, zeros, 2 * math.pi * f * a * np.cos(2 * math.pi * f * t), zeros,
+                             zeros, zeros)
+    s = run.monitor_summary(window_s=5.0)
+    assert s.regime == "limit_cycle" and abs(s.dominant_frequency_hz - f) <= s.frequency_resolution_hz
+    assert s.window_start_s == pytest.approx(15.0, abs=1 / RATE_HZ)

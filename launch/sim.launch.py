@@ -1,17 +1,35 @@
-"""``ros2 launch flutter_ros sim.launch.py``: the fin sim with its params file.
+"""``ros2 launch flutter_ros sim.launch.py``: the fin sim with its params file, and the response monitor.
 
 Arguments (``ros2 launch flutter_ros sim.launch.py --show-args``): params_file, time_mode, speed,
-real_time_factor, record, record_folder, monitor (the live response monitor node). A value given here
-wins over the params file's.
+real_time_factor, record, record_folder (empty: the params file's value; given: it wins over the file),
+monitor (also run the live response monitor node).
 """
 
-from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument
+from launch import LaunchContext, LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.conditions import IfCondition
-from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
-from launch_ros.descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
+
+#: launch argument → the sim parameter it sets, and that parameter's type.
+PARAMETER_ARGUMENTS = {
+    "time_mode": ("time.mode", str),
+    "speed": ("flight.speed", float),
+    "real_time_factor": ("time.real_time_factor", float),
+    "record": ("record.enabled", bool),
+    "record_folder": ("record.folder", str),
+}
+
+
+def _sim_node(context: LaunchContext) -> list[Node]:
+    overrides = {}
+    for argument, (parameter, value_type) in PARAMETER_ARGUMENTS.items():
+        value = LaunchConfiguration(argument).perform(context)
+        if value:  # empty: leave the params file's value
+            overrides[parameter] = value == "true" if value_type is bool else value_type(value)
+    return [Node(package="flutter_ros", executable="sim", name="flutter_sim", output="screen", emulate_tty=True,
+                 parameters=[LaunchConfiguration("params_file"), overrides])]
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -22,38 +40,18 @@ def generate_launch_description() -> LaunchDescription:
             description="sim parameters (the format of share/flutter_ros/msg_config/sim.yaml)"),
         DeclareLaunchArgument("time_mode", default_value="real_time", choices=["real_time", "sim_time", "lockstep"],
                               description="time.mode: real_time, sim_time (publishes /clock) or lockstep"),
-        DeclareLaunchArgument("speed", default_value="130.0", description="flight.speed at start-up [m/s]"),
-        DeclareLaunchArgument("real_time_factor", default_value="1.0",
-                              description="time.real_time_factor (sim_time mode): sim s per wall s, 0 = flat out"),
-        DeclareLaunchArgument("record", default_value="true", choices=["true", "false"],
-                              description="record.enabled: record the run to an MCAP bag"),
-        DeclareLaunchArgument("record_folder", default_value="bags", description="record.folder: where the bags go"),
+        DeclareLaunchArgument("speed", default_value="",
+                              description="flight.speed at start-up [m/s] (empty: the params file's)"),
+        DeclareLaunchArgument("real_time_factor", default_value="",
+                              description="time.real_time_factor (sim_time mode): sim s per wall s, 0 = flat out "
+                                          "(empty: the params file's)"),
+        DeclareLaunchArgument("record", default_value="", choices=["", "true", "false"],
+                              description="record.enabled: record the run to an MCAP bag (empty: the params file's)"),
+        DeclareLaunchArgument("record_folder", default_value="",
+                              description="record.folder: where the bags go (empty: the params file's)"),
         DeclareLaunchArgument("monitor", default_value="true", choices=["true", "false"],
                               description="also run the response monitor (/fin/response, /diagnostics)"),
-        Node(
-            package="flutter_ros",
-            executable="response_monitor",
-            output="screen",
-            emulate_tty=True,
-            condition=IfCondition(LaunchConfiguration("monitor")),
-            parameters=[{"use_sim_time": ParameterValue(PythonExpression(["'", LaunchConfiguration("time_mode"),
-                                                                          "' != 'real_time'"]), value_type=bool)}],
-        ),
-        Node(
-            package="flutter_ros",
-            executable="sim",
-            name="flutter_sim",
-            output="screen",
-            emulate_tty=True,
-            parameters=[
-                LaunchConfiguration("params_file"),
-                {
-                    "time.mode": LaunchConfiguration("time_mode"),
-                    "flight.speed": ParameterValue(LaunchConfiguration("speed"), value_type=float),
-                    "time.real_time_factor": ParameterValue(LaunchConfiguration("real_time_factor"), value_type=float),
-                    "record.enabled": ParameterValue(LaunchConfiguration("record"), value_type=bool),
-                    "record.folder": LaunchConfiguration("record_folder"),
-                },
-            ],
-        ),
+        Node(package="flutter_ros", executable="response_monitor", output="screen", emulate_tty=True,
+             condition=IfCondition(LaunchConfiguration("monitor"))),
+        OpaqueFunction(function=_sim_node),
     ])

@@ -1,8 +1,8 @@
 """``ros2 launch flutter_ros sim_with_controller.launch.py``: the sim and an example fin controller.
 
-The sim's arguments (sim.launch.py: they reach the included file from the command line) plus controller (pd_hold or lco_suppressor) and target (the fin angle
-the controller holds [rad]). The controller follows the sim's clock (use_sim_time) unless time_mode is
-real_time.
+The sim's arguments (sim.launch.py: they reach the included file from the command line) plus
+controller (pd_hold or lco_suppressor) and target (the fin angle the controller holds [rad]). The
+controller follows the sim's clock (use_sim_time) unless time_mode is real_time.
 """
 
 from launch import LaunchDescription
@@ -12,6 +12,7 @@ from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, Pyth
 from launch_ros.actions import Node
 from launch_ros.descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
+
 
 def generate_launch_description() -> LaunchDescription:
     time_mode = LaunchConfiguration("time_mode")

@@ -2,9 +2,10 @@
 
 :class:`ResponseWindow` keeps the last ``window_s`` seconds of (t, α, β, β̇) samples in a ring buffer
 (appending is O(1), for a subscription callback); :meth:`ResponseWindow.classify` resamples them onto a
-uniform grid and classifies β with :func:`flutter_ros.analysis.classify_response` (damped, limit cycle,
-chaotic, divergent; docs/analysis.md), giving the dominant frequency with its resolution, the amplitude
-and the envelope's growth rate. ``flutter_ros.ros.monitor_node`` publishes it about once a second.
+uniform grid (cubic Hermite with the measured β̇) and classifies β with
+:func:`flutter_ros.analysis.classify_response` (damped, limit cycle, chaotic, divergent;
+docs/analysis.md), giving the dominant frequency with its resolution, the amplitude and the envelope's
+growth rate. ``flutter_ros.ros.monitor_node`` publishes it about once a second.
 """
 
 from __future__ import annotations
@@ -15,8 +16,9 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline
 
-from flutter_ros.analysis import classify_response, resample_uniform
+from flutter_ros.analysis import classify_response
 from flutter_ros.analysis.regime import RegimeCriteria
 
 __all__ = ["ResponseSummary", "ResponseWindow"]
@@ -38,6 +40,9 @@ class ResponseSummary:
         growth_rate_stderr_per_s: its standard error [1/s].
         window_start_s, window_end_s: sim time span of the window [s].
         samples: state samples in the window.
+        max_gap_s: the longest interval between two of them [s]: lost messages show here. The
+            interpolant fills gaps, but the Poincaré clustering that tells a limit cycle from a
+            quasi-periodic or chaotic response is sensitive to them: trust ``chaotic`` only without gaps.
     """
 
     regime: str
@@ -52,6 +57,7 @@ class ResponseSummary:
     window_start_s: float
     window_end_s: float
     samples: int
+    max_gap_s: float
 
     def to_json(self) -> str:
         """One JSON object; NaN as null."""
@@ -62,6 +68,21 @@ class ResponseSummary:
     def from_json(cls, text: str) -> ResponseSummary:
         values: dict[str, Any] = json.loads(text)
         return cls(**{k: (math.nan if v is None else v) for k, v in values.items()})
+
+
+def _hermite_grid(t: np.ndarray, x: np.ndarray, xdot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x and ẋ on a uniform grid at the median spacing, by the cubic Hermite interpolant of (x, ẋ).
+
+    A best-effort state topic loses messages under load; with the measured rate in the interpolant the
+    gaps cost O(h⁴) instead of the O(h²) of straight lines, whose kinks a chaos test reads as
+    irregularity (a limit cycle with 45 % of its samples lost, linearly interpolated, tests as chaotic).
+    """
+    keep = np.concatenate(([True], np.diff(t) > 0))  # duplicate stamps: the first one
+    t, x, xdot = t[keep], x[keep], xdot[keep]
+    dt = float(np.median(np.diff(t)))
+    grid = t[0] + dt * np.arange(int(np.floor((t[-1] - t[0]) / dt)) + 1)
+    spline = CubicHermiteSpline(t, x, xdot)
+    return grid, spline(grid), spline(grid, 1)
 
 
 class ResponseWindow:
@@ -102,8 +123,7 @@ class ResponseWindow:
         t, alpha = rows[:, 0], rows[:, 1]
         finite = bool(np.isfinite(rows).all())
         if finite:
-            grid = resample_uniform(t, rows[:, 1:], method="linear")
-            t_u, beta, beta_rate = grid.t, grid.x[:, 1], grid.x[:, 2]
+            t_u, beta, beta_rate = _hermite_grid(t, rows[:, 2], rows[:, 3])
         else:
             t_u, beta, beta_rate = t, rows[:, 2], rows[:, 3]
         criteria = RegimeCriteria(divergence_bound=self.divergence_bound)
@@ -117,4 +137,5 @@ class ResponseWindow:
             alpha_amplitude_rad=float(0.5 * (alpha.max() - alpha.min())) if finite else math.nan,
             growth_rate_per_s=math.nan if env is None else float(env.growth_rate),
             growth_rate_stderr_per_s=math.nan if env is None else float(env.growth_rate_stderr),
-            window_start_s=float(t[0]), window_end_s=float(t[-1]), samples=len(rows))
+            window_start_s=float(t[0]), window_end_s=float(t[-1]), samples=len(rows),
+            max_gap_s=float(np.diff(t).max()))

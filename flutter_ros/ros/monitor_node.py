@@ -36,6 +36,8 @@ __all__ = ["RESPONSE_QOS", "ResponseMonitorNode", "main"]
 
 #: Latched: reliable, transient local, keep last 1.
 RESPONSE_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Keep-last depth of the state subscription: 10 s at the sim's 200 Hz.
+STATE_DEPTH = 2000
 _LEVELS = {"damped": DiagnosticStatus.OK, "limit_cycle": DiagnosticStatus.WARN, "chaotic": DiagnosticStatus.WARN,
            "divergent": DiagnosticStatus.ERROR}
 
@@ -61,7 +63,11 @@ class ResponseMonitorNode(Node):
         self.latest: ResponseSummary | None = None
         self._beta: int | None = None
         self._alpha: int | None = None
-        self.create_subscription(JointState, state_topic, self._on_state, qos_profile_sensor_data)
+        # best effort as the sim offers, but a deep reader cache: a classification that holds the executor
+        # for tens of ms must not cost states (the sensor-data depth of 5 is 25 ms at 200 Hz)
+        state_qos = QoSProfile(depth=STATE_DEPTH, reliability=qos_profile_sensor_data.reliability,
+                               durability=qos_profile_sensor_data.durability)
+        self.create_subscription(JointState, state_topic, self._on_state, state_qos)
         self._response = self.create_publisher(String, response_topic, RESPONSE_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         self.create_timer(period, self._publish)
@@ -93,7 +99,9 @@ class ResponseMonitorNode(Node):
                     KeyValue(key="frequency resolution [Hz]", value=f"{summary.frequency_resolution_hz:.3g}"),
                     KeyValue(key="beta amplitude [rad]", value=f"{summary.beta_amplitude_rad:.4g}"),
                     KeyValue(key="growth rate [1/s]", value=f"{summary.growth_rate_per_s:.4g}"),
-                    KeyValue(key="window [s]", value=f"{summary.window_end_s - summary.window_start_s:.3g}")])
+                    KeyValue(key="window [s]", value=f"{summary.window_end_s - summary.window_start_s:.3g}"),
+                    KeyValue(key="samples", value=str(summary.samples)),
+                    KeyValue(key="longest gap [s]", value=f"{summary.max_gap_s:.3g}")])
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(array)

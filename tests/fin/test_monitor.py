@@ -61,7 +61,7 @@ def test_short_window_gives_nothing_and_time_going_back_starts_again() -> None:
 
 
 def test_summary_round_trips_through_json_with_nan_as_null() -> None:
-    s = ResponseSummary("damped", "damped", "r", 1.0, 0.1, math.nan, 0.0, -1.0, 0.1, 0.0, 10.0, 2000)
+    s = ResponseSummary("damped", "damped", "r", 1.0, 0.1, math.nan, 0.0, -1.0, 0.1, 0.0, 10.0, 2000, 0.005)
     assert '"beta_amplitude_rad": null' in s.to_json()
     back = ResponseSummary.from_json(s.to_json())
     assert math.isnan(back.beta_amplitude_rad) and back.samples == 2000 and back.regime == "damped"
@@ -79,3 +79,16 @@ def test_the_kit_gives_the_monitors_summary_of_a_run() -> None:
     s = run.monitor_summary(window_s=5.0)
     assert s.regime == "limit_cycle" and abs(s.dominant_frequency_hz - f) <= s.frequency_resolution_hz
     assert s.window_start_s == pytest.approx(15.0, abs=1 / RATE_HZ)
+
+
+def test_lost_samples_show_as_the_longest_gap() -> None:
+    f, a = 4.2, 0.01
+    t = np.arange(0, 12, 1 / RATE_HZ)
+    keep = np.ones(t.size, bool)
+    keep[1000:1010] = False  # 10 lost messages: an 11-period gap
+    window = ResponseWindow(10.0)
+    w, tk = 2 * math.pi * f, t[keep]
+    _fill(window, tk, a * np.sin(w * tk), w * a * np.cos(w * tk))
+    s = window.classify()
+    assert s.max_gap_s == pytest.approx(11 / RATE_HZ)
+    assert s.regime == "limit_cycle"  # a smooth cycle: the Hermite fill is exact to O(h^4)

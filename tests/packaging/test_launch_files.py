@@ -106,6 +106,20 @@ def test_nodes_name_installed_executables_and_declared_parameters(path: Path) ->
             assert not unknown, f"{path.name}: {executable} declares no parameter {sorted(unknown)}"
 
 
+def test_sim_launch_arguments_set_declared_parameters_of_their_type() -> None:
+    tree = ast.parse((LAUNCH / "sim.launch.py").read_text())
+    table = next(n.value for n in ast.walk(tree)
+                 if isinstance(n, ast.Assign) and getattr(n.targets[0], "id", "") == "PARAMETER_ARGUMENTS")
+    defaults = all_parameter_defaults()
+    declared = _arguments(tree)
+    for key, value in zip(table.keys, table.values):
+        argument = ast.literal_eval(key)
+        parameter, type_name = ast.literal_eval(value.elts[0]), value.elts[1].id
+        assert argument in declared, f"no launch argument {argument!r}"
+        assert parameter in DECLARED["sim"], f"sim declares no parameter {parameter!r}"
+        assert type(defaults[parameter]).__name__ == type_name, parameter
+
+
 @pytest.mark.parametrize("path", LAUNCH_FILES, ids=[p.name for p in LAUNCH_FILES])
 def test_every_launch_configuration_is_a_declared_argument(path: Path) -> None:
     tree = ast.parse(path.read_text())

@@ -27,6 +27,10 @@ REPO = Path(__file__).resolve().parents[2]
 #: What makes up the package (the rest of the repository is not installed).
 PACKAGE_PATHS = ("setup.py", "setup.cfg", "package.xml", "resource", "msg_config", "ros_wrappers", "flutter_ros",
                  "launch", "urdf", "config", "layouts")
+#: Installed under share/flutter_ros/ by both routes.
+SHARE_FILES = ("launch/sim.launch.py", "launch/sim_with_controller.launch.py", "launch/replay.launch.py",
+               "urdf/flutter_fin.urdf.xacro", "urdf/flutter_fin.ros2_control.xacro", "config/fin_controllers.yaml",
+               "layouts/flutter_ros.foxglove.json", "layouts/flutter_ros.plotjuggler.xml")
 
 
 def copy_package(tmp_path: Path) -> Path:

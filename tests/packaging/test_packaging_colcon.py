@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from tests.packaging.packaging_helpers import copy_package, run_and_watch
+from tests.packaging.packaging_helpers import SHARE_FILES, copy_package, run_and_watch
 
 COLCON = Path(sys.executable).parent / "colcon"
-EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "flutter-ros")
+EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "response_monitor", "flutter-ros")
 
 
 @pytest.mark.skipif(not COLCON.exists(), reason="colcon-common-extensions is not installed in this venv")
@@ -30,6 +30,8 @@ def test_colcon_build_layout_and_run(tmp_path: Path) -> None:
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "flutter_ros").is_file()
     assert (prefix / "share" / "flutter_ros" / "package.xml").is_file()
     assert (prefix / "share" / "flutter_ros" / "msg_config" / "sim.yaml").is_file()
+    for shared in SHARE_FILES:  # where ros2 launch, xacro and the layout users look
+        assert (prefix / "share" / "flutter_ros" / shared).is_file(), shared
     for name in EXECUTABLES:
         exe = prefix / "lib" / "flutter_ros" / name
         assert exe.is_file() and os.access(exe, os.X_OK), name

@@ -14,12 +14,9 @@ from pathlib import Path
 
 import pytest
 
-from tests.packaging.packaging_helpers import copy_package, run_and_watch
+from tests.packaging.packaging_helpers import SHARE_FILES, copy_package, run_and_watch
 
 EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "response_monitor", "flutter-ros")
-SHARE_FILES = ("launch/sim.launch.py", "launch/sim_with_controller.launch.py", "launch/replay.launch.py",
-               "urdf/flutter_fin.urdf.xacro", "urdf/flutter_fin.ros2_control.xacro", "config/fin_controllers.yaml",
-               "layouts/flutter_ros.foxglove.json", "layouts/flutter_ros.plotjuggler.xml")
 
 
 def _venv_on_top_of_this_one(path: Path) -> Path:

@@ -23,9 +23,10 @@
           <param name="min">-${max_offset}</param>
           <param name="max">${max_offset}</param>
         </command_interface>
-        <state_interface name="position"/>  <!-- beta [rad] -->
-        <state_interface name="velocity"/>  <!-- beta rate [rad/s] -->
-        <state_interface name="effort"/>    <!-- hinge moment through the actuator [N m] -->
+        <!-- state: beta [rad], beta rate [rad/s], hinge moment through the actuator [N m] -->
+        <state_interface name="position"/>
+        <state_interface name="velocity"/>
+        <state_interface name="effort"/>
       </joint>
     </ros2_control>
   </xacro:macro>

@@ -94,11 +94,11 @@ setup(
     entry_points={
         "console_scripts": [
             "flutter-ros = flutter_ros.cli:main",
-            "sim = flutter_ros.ros.sim_node:main",
-            "replay = flutter_ros.ros.replay_node:main",
-            "response_monitor = flutter_ros.ros.monitor_node:main",
-            "pd_hold = flutter_ros.controllers.pd_hold:main",
-            "lco_suppressor = flutter_ros.controllers.lco_suppressor:main",
+            "sim = flutter_ros.ros.entry:sim",
+            "replay = flutter_ros.ros.entry:replay",
+            "response_monitor = flutter_ros.ros.entry:response_monitor",
+            "pd_hold = flutter_ros.ros.entry:pd_hold",
+            "lco_suppressor = flutter_ros.ros.entry:lco_suppressor",
         ],
         "pytest11": ["flutter_ros = flutter_ros.testing.plugin"],
     },

@@ -8,15 +8,17 @@ from typing import Any
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from flutter_ros.controllers.laws import FinMeasurement
 from flutter_ros.ros import topics
+from flutter_ros.ros.signals import install_interrupt_handlers
 
 __all__ = ["LawNode", "GainSpec", "measurement_from_joint_state", "run_law_node"]
 
@@ -78,12 +80,17 @@ class LawNode(Node):
 
 
 def run_law_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
-    """``rclpy.init`` / spin / clean shutdown; exit code 0 on SIGINT."""
-    rclpy.init(args=args if args is not None else sys.argv)
+    """``rclpy.init`` / spin / clean shutdown; exit code 0 on SIGINT or SIGTERM, also on a second one
+    (flutter_ros.ros.signals: ``ros2 launch`` sends its own SIGINT after the terminal's)."""
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    install_interrupt_handlers()
     node = None
     try:
         node = make_node()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -20,7 +20,7 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
@@ -114,8 +114,12 @@ def main(args: list[str] | None = None) -> int:
     node = None
     try:
         node = ResponseMonitorNode()
-        rclpy.spin(node)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen
     except (KeyboardInterrupt, ExternalShutdownException):
+        # no executor.remove_node/shutdown: the interrupted spin_once may still hold the executor's locks
         pass
     finally:
         if node is not None:

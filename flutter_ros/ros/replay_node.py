@@ -213,7 +213,7 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
         stop.set()
         thread.join()
         node.get_logger().info(f"published {player.published} messages in {player.loops} pass(es)")
-        executor.shutdown()
+        # no executor.shutdown(): a spin_once interrupted by SIGINT may still hold the executor's locks
         node.destroy_node()
         rclpy.try_shutdown()
     if failure:

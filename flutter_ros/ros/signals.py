@@ -9,29 +9,48 @@ handler would also shut the context down at the first one, under a node that sti
 
 from __future__ import annotations
 
+import os
 import signal
-from typing import Any
+from types import FrameType
 
-__all__ = ["InterruptOnce", "install_interrupt_handlers"]
+__all__ = ["InterruptOnce", "install_interrupt_handlers", "leave_quietly_until_running"]
 
 
 class InterruptOnce:
-    """Raises KeyboardInterrupt at the first call, ignores the later ones."""
+    """The first SIGINT/SIGTERM: from then on both are ignored by the kernel (``SIG_IGN``, which Python
+    keeps through its own finalization, where a Python handler would be reset to the default and a late
+    signal would kill the process with -2), then KeyboardInterrupt for the node's ``except``; or, with
+    ``before_start`` (a signal while the modules are imported: nothing to close yet), exit 0 at once."""
 
-    def __init__(self) -> None:
+    def __init__(self, before_start: bool = False) -> None:
         self.received = False
+        self.before_start = before_start
 
-    def __call__(self, signum: int, frame: Any) -> None:
-        if self.received:
+    def __call__(self, signum: int, frame: FrameType | None) -> None:
+        if self.received:  # a signal that was already pending when the handler changed
             return
         self.received = True
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if self.before_start:
+            os._exit(0)
         raise KeyboardInterrupt
+
+
+def _install(handler: InterruptOnce) -> InterruptOnce:
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return handler
+
+
+def leave_quietly_until_running() -> InterruptOnce:
+    """For a console script's first line: a SIGINT/SIGTERM while the node's modules are still being
+    imported (a second or more under load) ends the process with 0 and no traceback."""
+    return _install(InterruptOnce(before_start=True))
 
 
 def install_interrupt_handlers() -> InterruptOnce:
     """Handle SIGINT and SIGTERM with one :class:`InterruptOnce` (call after ``rclpy.init`` with
-    ``signal_handler_options=SignalHandlerOptions.NO``)."""
-    handler = InterruptOnce()
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
-    return handler
+    ``signal_handler_options=SignalHandlerOptions.NO``). A signal already taken before (by
+    :func:`leave_quietly_until_running`) has ended the process."""
+    return _install(InterruptOnce())

@@ -38,13 +38,18 @@ def _double_sigint(proc: subprocess.Popen, gap_s: float) -> tuple[str, str]:
     return proc.communicate(timeout=30)
 
 
-def test_interrupt_once_raises_at_the_first_signal_only() -> None:
+def test_interrupt_once_raises_at_the_first_signal_then_ignores_them() -> None:
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     handler = InterruptOnce()
-    with pytest.raises(KeyboardInterrupt):
-        handler(signal.SIGINT, None)
-    handler(signal.SIGINT, None)  # the second one: nothing
-    handler(signal.SIGTERM, None)
-    assert handler.received
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            handler(signal.SIGINT, None)
+        handler(signal.SIGINT, None)  # one already pending: nothing
+        assert handler.received
+        assert signal.getsignal(signal.SIGINT) == signal.getsignal(signal.SIGTERM) == signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, before[0])
+        signal.signal(signal.SIGTERM, before[1])
 
 
 @pytest.mark.parametrize("gap_s", [0.0, 0.002, 0.05, 0.3])
@@ -92,3 +97,29 @@ def test_replay_ends_on_sigint_without_rosout_errors(ros: RosHarness, tmp_path: 
     assert "Traceback" not in err
     assert ROSOUT_ERROR not in err + out
     assert "published" in err + out  # the summary, logged on a valid context
+
+
+def _has_our_handlers(pid: int) -> bool:
+    """Whether the process catches SIGTERM (Linux: SigCgt of /proc/<pid>/status): Python catches SIGINT
+    from its start (KeyboardInterrupt), SIGTERM only once flutter_ros.ros.signals has installed its handlers."""
+    status = Path(f"/proc/{pid}/status").read_text()
+    caught = int(next(line.split()[1] for line in status.splitlines() if line.startswith("SigCgt:")), 16)
+    return bool(caught >> (signal.SIGTERM - 1) & 1)
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="needs Linux /proc")
+@pytest.mark.parametrize("entry", ["sim", "response_monitor", "pd_hold"])
+@pytest.mark.parametrize("after_s", [0.0, 4.0], ids=["while-importing", "running"])
+def test_console_scripts_survive_ctrl_c_under_launch(ros: RosHarness, tmp_path: Path, entry: str,
+                                                     after_s: float) -> None:
+    """What ``ros2 run``/``ros2 launch`` start (flutter_ros.ros.entry): two SIGINTs 20 ms apart, from the
+    moment the entry point has its handler (the node's modules still being imported) or once the node
+    runs, end it with 0 and no traceback. (Before that, Python itself is starting: nothing can catch it.)"""
+    code = f"import sys; from flutter_ros.ros.entry import {entry}; sys.exit({entry}())"
+    proc = subprocess.Popen([sys.executable, "-c", code, "--ros-args", "-p", "record.enabled:=false"],
+                            cwd=tmp_path, env=_env(ros), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_until(lambda: _has_our_handlers(proc.pid), 30.0, "the entry point's signal handlers")
+    time.sleep(after_s)
+    out, err = _double_sigint(proc, 0.02)
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err and ROSOUT_ERROR not in err + out

@@ -1,0 +1,40 @@
+"""The nodes' console scripts (``ros2 run flutter_ros sim`` ...): signal handling from the first line.
+
+Importing a node's modules (rclpy, numpy, scipy, the model) takes a second or more on a loaded machine;
+a Ctrl-C in that time would end in a KeyboardInterrupt traceback from some import. These entry points
+install :func:`~flutter_ros.ros.signals.leave_quietly_until_running` before importing the node, whose
+``main`` then installs its own handlers (flutter_ros.ros.signals).
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from flutter_ros.ros.signals import leave_quietly_until_running
+
+__all__ = ["lco_suppressor", "pd_hold", "replay", "response_monitor", "sim"]
+
+
+def _run(module: str) -> int:
+    leave_quietly_until_running()
+    return importlib.import_module(module).main()
+
+
+def sim() -> int:
+    return _run("flutter_ros.ros.sim_node")
+
+
+def replay() -> int:
+    return _run("flutter_ros.ros.replay_node")
+
+
+def response_monitor() -> int:
+    return _run("flutter_ros.ros.monitor_node")
+
+
+def pd_hold() -> int:
+    return _run("flutter_ros.controllers.pd_hold")
+
+
+def lco_suppressor() -> int:
+    return _run("flutter_ros.controllers.lco_suppressor")

@@ -83,13 +83,13 @@ def run_law_node(make_node: Callable[[], Node], args: list[str] | None = None) -
     """``rclpy.init`` / spin / clean shutdown; exit code 0 on SIGINT or SIGTERM, also on a second one
     (flutter_ros.ros.signals: ``ros2 launch`` sends its own SIGINT after the terminal's)."""
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    install_interrupt_handlers()
+    interrupt = install_interrupt_handlers()  # a second signal (ros2 launch sends its own) is ignored
     node = None
     try:
         node = make_node()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not interrupt.received:
             executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -110,16 +110,15 @@ class ResponseMonitorNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Run until SIGINT/SIGTERM (exit code 0)."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    install_interrupt_handlers()
+    interrupt = install_interrupt_handlers()  # a second signal (ros2 launch sends its own) is ignored
     node = None
     try:
         node = ResponseMonitorNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not interrupt.received:
             executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen
     except (KeyboardInterrupt, ExternalShutdownException):
-        # no executor.remove_node/shutdown: the interrupted spin_once may still hold the executor's locks
         pass
     finally:
         if node is not None:

@@ -159,7 +159,7 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
 
     # our handlers, not rclpy's: the context stays valid until the node has logged its summary and closed
     rclpy.init(args=list(ros_args) if ros_args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
-    install_interrupt_handlers()
+    interrupt = install_interrupt_handlers()
     node = Node("flutter_ros_replay")
     stop = threading.Event()
     publishers = {}
@@ -205,7 +205,7 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
     executor.add_node(node)
     thread.start()
     try:
-        while not stop.is_set():
+        while not stop.is_set() and not interrupt.received:
             executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -213,7 +213,7 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
         stop.set()
         thread.join()
         node.get_logger().info(f"published {player.published} messages in {player.loops} pass(es)")
-        # no executor.shutdown(): a spin_once interrupted by SIGINT may still hold the executor's locks
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
     if failure:

@@ -1,10 +1,13 @@
-"""SIGINT/SIGTERM for the package's nodes: the first signal interrupts the spin, later ones are ignored.
+"""SIGINT/SIGTERM for the package's nodes: the first signal ends the spin loop, later ones are ignored.
 
 ``ros2 launch`` forwards Ctrl-C as its own SIGINT to every process, which also get the terminal's: two
 signals within milliseconds, the second often while the node is closing (``destroy_node``). rclpy's
 handler would also shut the context down at the first one, under a node that still logs and publishes
 (its /rosout publisher then fails: "publisher's context is invalid"). With these handlers the node's
-``finally`` closes everything on a valid context, then calls ``rclpy.try_shutdown()``.
+loop (``while not interrupt.received: executor.spin_once(timeout_sec=0.1)``) ends within 0.1 s and the
+node closes everything on a valid context, then calls ``rclpy.try_shutdown()``. Nothing is raised
+inside rclpy: an exception there (a KeyboardInterrupt) can leave a Task half-built or the executor's
+locks held, so that ``rclpy.spin``'s own ``remove_node`` then blocks for ever.
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ __all__ = ["InterruptOnce", "install_interrupt_handlers", "leave_quietly_until_r
 class InterruptOnce:
     """The first SIGINT/SIGTERM: from then on both are ignored by the kernel (``SIG_IGN``, which Python
     keeps through its own finalization, where a Python handler would be reset to the default and a late
-    signal would kill the process with -2), then KeyboardInterrupt for the node's ``except``; or, with
+    signal would kill the process with -2), and ``received`` is set for the node's loop to end; with
     ``before_start`` (a signal while the modules are imported: nothing to close yet), exit 0 at once."""
 
     def __init__(self, before_start: bool = False) -> None:
@@ -34,7 +37,6 @@ class InterruptOnce:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if self.before_start:
             os._exit(0)
-        raise KeyboardInterrupt
 
 
 def _install(handler: InterruptOnce) -> InterruptOnce:

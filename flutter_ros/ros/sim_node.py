@@ -312,18 +312,18 @@ class FinSimNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run the node until SIGINT/SIGTERM (exit code 0); 2 for an invalid configuration."""
-    # rclpy's own handler would shut the context down under the physics thread; ours only interrupts spin.
+    # rclpy's own handler would shut the context down under the physics thread; ours only ends the loop.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     # a waiting physics tick gets the GIL within 0.2 ms of a busy thread (recorder, executor), not 5 ms
     sys.setswitchinterval(2e-4)
-    install_interrupt_handlers()  # a second signal (ros2 launch sends its own) is ignored while closing
+    interrupt = install_interrupt_handlers()  # a second signal (ros2 launch sends its own) is ignored
     node: FinSimNode | None = None
     try:
         node = FinSimNode()
         gc.freeze()  # the start-up heap (numpy, scipy, rclpy) out of every later collection: shorter GC pauses
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok():
+        while rclpy.ok() and not interrupt.received:
             executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

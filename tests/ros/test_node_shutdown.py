@@ -38,12 +38,11 @@ def _double_sigint(proc: subprocess.Popen, gap_s: float) -> tuple[str, str]:
     return proc.communicate(timeout=30)
 
 
-def test_interrupt_once_raises_at_the_first_signal_then_ignores_them() -> None:
+def test_interrupt_once_marks_the_first_signal_then_ignores_them() -> None:
     before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     handler = InterruptOnce()
     try:
-        with pytest.raises(KeyboardInterrupt):
-            handler(signal.SIGINT, None)
+        handler(signal.SIGINT, None)  # nothing raised inside rclpy: the loop sees the flag
         handler(signal.SIGINT, None)  # one already pending: nothing
         assert handler.received
         assert signal.getsignal(signal.SIGINT) == signal.getsignal(signal.SIGTERM) == signal.SIG_IGN

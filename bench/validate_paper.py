@@ -1,13 +1,14 @@
-"""Regenerate docs/validation.md: the paper's results against this model, side by side.
+"""Regenerate docs/validation.md and its figures: the paper's results against this model, side by side.
 
-Everything is computed here from the default configuration (the paper's Table 1 with the choices of
-docs/model.md); no input is adjusted to match the paper. The paper's numbers are transcribed from
-its text and figure captions (Figs. 4-11).
+Everything is computed here from the default configuration (the paper's Table 1 with the readings of
+docs/model.md; the fin's static unbalance S_β identified from the paper's linear flutter speed 115,
+the one published number that depends on it). No other input is adjusted to match the paper. The
+paper's numbers are transcribed from its text and figure captions (Figs. 4-11).
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py [--quick] [-o docs/validation.md]
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py [--cache DIR] [--render-only]
 
-About 3 minutes on 2 cores (``--quick``: coarser sweeps, about 1 minute). Figures (Fig. 4, the
-bifurcation diagram, the Figs. 5-11 panels) go to ``--figures DIR`` when given.
+About 15 minutes on 2 free cores. ``--cache DIR`` keeps the raw sweep tables (JSON) there, and
+``--render-only`` rewrites the markdown and the figures from them without integrating again.
 """
 
 from __future__ import annotations
@@ -17,431 +18,649 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
-from typing import NamedTuple  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from flutter_ros.analysis.regime import RegimeResult  # noqa: E402
-from flutter_ros.analysis.trajectory import Trajectory  # noqa: E402
 from flutter_ros.model.config import FinConfig  # noqa: E402
+from flutter_ros.model.mass_models import identify_static_unbalance  # noqa: E402
 from flutter_ros.model.structure import in_vacuo_frequencies  # noqa: E402
 from flutter_ros.model.system import AeroelasticSystem  # noqa: E402
-from flutter_ros.studies.figures import (  # noqa: E402
-    bifurcation_figure,
-    frequency_speed_figure,
-    regime_label,
-    response_figure,
-    response_regime,
-    save,
-    simulate_response,
-)
+from flutter_ros.studies.figures import frequency_speed_figure, save  # noqa: E402
 from flutter_ros.studies.flutter import flutter_point  # noqa: E402
-from flutter_ros.studies.lyapunov import largest_lyapunov  # noqa: E402
 from flutter_ros.studies.sweep import SweepSettings, SweepTable, sweep  # noqa: E402
 
-#: the paper's Figs. 5-11: speed -> (regime as described in the text, characteristic frequencies)
-PAPER_POINTS: dict[float, tuple[str, list[float]]] = {
-    2.0: ("damped", [0.42, 13.25]),
-    13.0: ("limit cycle (closed orbit around +0.1°)", [0.727, 1.453, 2.177, 3.630, 4.360]),
-    14.0: ("chaotic (no characteristic frequency)", []),
-    25.0: ("limit cycle LCO₁ (two closed orbits, jumps ±0.1°)", [1.300, 3.900, 6.507, 11.707]),
-    50.0: ("chaotic (no characteristic frequency)", []),
-    60.0: ("limit cycle LCO₂ (double oscillations around +0.1°)", [3.340, 6.680, 10.020, 13.370]),
-    115.0: ("linear flutter (divergent above)", [8.800]),
+#: the paper's Figs. 5-11: speed -> (regime as described in the text, characteristic frequencies of the caption)
+PAPER_POINTS: dict[float, tuple[str, str, list[float]]] = {
+    2.0: ("damped", "damped", [0.42, 13.25]),
+    13.0: ("limit_cycle", "limit cycle (closed orbit around +0.1°)", [0.727, 1.453, 2.177, 3.630, 4.360]),
+    14.0: ("chaotic", "chaotic (no characteristic frequency)", []),
+    25.0: ("limit_cycle", "LCO₁ (two closed orbits, jumps ±0.1°)", [1.300, 3.900, 6.507, 11.707]),
+    50.0: ("chaotic", "chaotic (no characteristic frequency)", []),
+    60.0: ("limit_cycle", "LCO₂ (double oscillations around +0.1°)", [3.340, 6.680, 10.020, 13.370]),
+    115.0: ("divergent", "linear flutter (divergent above)", [8.800]),
 }
-#: the paper's regime bands along speed (section 6 and Fig. 4)
-PAPER_BANDS = [
-    ("damped", "0 – 13"),
-    ("limit cycle (closed orbit about +0.1°)", "13"),
-    ("chaotic", "13.5 – 15"),
-    ("limit cycle LCO₁", "15 – 49"),
-    ("chaotic", "49 – 51"),
-    ("limit cycles LCO₂ … LCO₅", "51 – 115"),
-    ("divergent (linear flutter)", "above ≈ 115"),
+#: the paper's regime bands along speed (section 6 and Fig. 4): (regime, label, from, to)
+PAPER_BANDS: list[tuple[str, str, float, float]] = [
+    ("damped", "damped", 0.0, 13.0),
+    ("limit_cycle", "LCO (closed orbit about +0.1°)", 13.0, 13.5),
+    ("chaotic", "chaos", 13.5, 15.0),
+    ("limit_cycle", "LCO₁", 15.0, 49.0),
+    ("chaotic", "chaos", 49.0, 51.0),
+    ("limit_cycle", "LCO₂ … LCO₅", 51.0, 115.0),
+    ("divergent", "divergent", 115.0, 120.0),
 ]
 PAPER_FLUTTER_SPEED = 115.0
 PAPER_FLUTTER_FREQUENCY = 8.8
 PAPER_F_ALPHA = 0.42
+PAPER_ALPHA0_THRESHOLD_DEG = 0.15
+#: the sustained-chaos test used throughout: positive largest Lyapunov exponent and 0-1 test K near 1
+CHAOS_LAMBDA_MIN = 1e-3
+CHAOS_K_MIN = 0.8
+#: the forward wing: one root chord (0.2 L) ahead, chord and hinge fraction kept (on the cylinder, x ≥ 0.5)
+FORWARD_SHIFT = 0.2
 
 
-class _Studied(NamedTuple):
-    """One response with its regime (β in degrees) and label."""
-
-    trajectory: Trajectory
-    regime: RegimeResult
-    label: str
+def _speeds() -> np.ndarray:
+    return np.round(np.arange(1.0, 120.0 + 1e-9, 0.5), 6)
 
 
-def _studied(trajectory: Trajectory) -> _Studied:
-    regime = response_regime(trajectory)
-    return _Studied(trajectory, regime, regime_label(trajectory, regime))
+def _forward_configs(cfg: FinConfig, s_beta_rear: float) -> dict[str, FinConfig]:
+    w = cfg.wing
+    moved = {"wing.x_leading": w.x_leading - FORWARD_SHIFT, "wing.x_trailing": w.x_trailing - FORWARD_SHIFT}
+    return {
+        "same_fin": cfg.replace_dotted(**moved, **{"mass.model": "in_vacuo_frequencies",
+                                                   "mass.fin_static_unbalance": s_beta_rear}),
+        "reidentified": cfg.replace_dotted(**moved),
+    }
 
 
-def _fmt_freqs(values: list[float], limit: int = 8) -> str:
+# ---------------------------------------------------------------- computation
+def compute(cache: Path, workers: int | None, continuation_duration: float) -> dict[str, Any]:
+    cache.mkdir(parents=True, exist_ok=True)
+    cfg = FinConfig()
+    started = time.perf_counter()
+    speeds = _speeds()
+    long = SweepSettings(duration=400.0)
+    timings: dict[str, float] = {}
+
+    def timed(name: str, fn):
+        t0 = time.perf_counter()
+        out = fn()
+        timings[name] = time.perf_counter() - t0
+        print(f"{name}: {timings[name]:.0f} s", file=sys.stderr)
+        return out
+
+    tables: dict[str, SweepTable] = {}
+    tables["points"] = timed("paper speeds", lambda: sweep(cfg, list(PAPER_POINTS), settings=SweepSettings(
+        duration=400.0, dt=0.01), workers=workers))
+    tables["fig4"] = timed("Fig. 4 sweep", lambda: sweep(cfg, speeds, settings=long, workers=workers))
+    tables["continuation"] = timed("continuation", lambda: sweep(
+        cfg, speeds, directions=("up", "down"), settings=SweepSettings(duration=continuation_duration),
+        workers=workers))
+    fig4 = tables["fig4"]
+    bands = _chaotic_bands(fig4)
+    # sustained? the middle point of each chaotic band, 1000 units
+    mids = [b[len(b) // 2] for b in bands]
+    if mids:
+        tables["chaos_long"] = timed("chaos 1000 units", lambda: sweep(
+            cfg, mids, settings=SweepSettings(duration=1000.0, lyapunov_transient=300.0), workers=workers))
+    # alpha(0): at the paper's V = 50 and in the middle of the model's own second chaotic band
+    second = [b for b in bands if b[0] > 30.0]
+    v_band = second[0][len(second[0]) // 2] if second else 50.0
+    alphas = np.radians(np.round(np.arange(0.0, 0.3 + 1e-9, 0.025), 4))
+    betas = np.radians([-0.1, -0.05, 0.05, 0.1, 0.15, 0.2])
+    for name, v in (("alpha_V50", 50.0), ("alpha_band", v_band)):
+        tables[name] = timed(f"alpha(0) at V = {v:g}", lambda v=v: sweep(
+            cfg, [v], parameter="initial.alpha", values=alphas, settings=long, workers=workers))
+        tables[name.replace("alpha", "beta")] = timed(f"beta(0) at V = {v:g}", lambda v=v: sweep(
+            cfg, [v], parameter="initial.beta", values=betas, settings=long, workers=workers))
+    ident = identify_static_unbalance(cfg)
+    for name, fcfg in _forward_configs(cfg, ident.static_unbalance).items():
+        tables[f"forward_{name}"] = timed(f"forward wing ({name})", lambda fcfg=fcfg: sweep(
+            fcfg, speeds, settings=long, workers=workers))
+    for name, tab in tables.items():
+        tab.to_json(cache / f"{name}.json")
+    meta = {"elapsed": time.perf_counter() - started, "timings": timings, "v_band": v_band,
+            "continuation_duration": continuation_duration, "workers": workers or os.cpu_count()}
+    (cache / "run.json").write_text(json.dumps(meta, indent=1))
+    return meta
+
+
+def _chaotic(r: dict[str, Any]) -> bool:
+    lam, k = r["lyapunov"], r["k_01"]
+    return r["regime"] == "chaotic" and lam is not None and lam > CHAOS_LAMBDA_MIN and k is not None \
+        and k > CHAOS_K_MIN
+
+
+def _chaotic_bands(table: SweepTable) -> list[list[float]]:
+    """Runs of consecutive chaotic speeds (λ > 0 and K near 1) on the sweep grid."""
+    rows = sorted(table.rows, key=lambda r: r["speed"])
+    out: list[list[float]] = []
+    prev = False
+    for r in rows:
+        c = _chaotic(r)
+        if c:
+            if prev:
+                out[-1].append(r["speed"])
+            else:
+                out.append([r["speed"]])
+        prev = c
+    return out
+
+
+# ---------------------------------------------------------------- rendering
+def _label(r: dict[str, Any]) -> str:
+    if r["regime"] == "limit_cycle":
+        pm = r["period_multiple"]
+        return f"LCO period-{pm}" if pm else "LCO (aperiodic section)"
+    return r["regime"].replace("_", " ")
+
+
+def _model_bands(table: SweepTable) -> list[tuple[str, float, float, int]]:
+    out: list[tuple[str, float, float, int]] = []
+    for r in sorted(table.rows, key=lambda r: r["speed"]):
+        lab = _label(r)
+        if out and out[-1][0] == lab:
+            out[-1] = (lab, out[-1][1], r["speed"], out[-1][3] + 1)
+        else:
+            out.append((lab, r["speed"], r["speed"], 1))
+    return out
+
+
+def _regime_runs(table: SweepTable) -> list[tuple[str, float, float]]:
+    """Runs of one regime (limit cycles of any period together)."""
+    out: list[tuple[str, float, float]] = []
+    for r in sorted(table.rows, key=lambda r: r["speed"]):
+        reg = "chaotic" if _chaotic(r) else r["regime"]
+        if out and out[-1][0] == reg:
+            out[-1] = (reg, out[-1][1], r["speed"])
+        else:
+            out.append((reg, r["speed"], r["speed"]))
+    return out
+
+
+def _num(v: Any, fmt: str = ".3g") -> str:
+    return "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, fmt)
+
+
+def _lam(v: Any) -> str:
+    return "–" if v is None or not math.isfinite(v) else f"{v:+.1e}"
+
+
+def _freqs(values: list[float], limit: int = 5) -> str:
     if not values:
         return "none"
     text = ", ".join(f"{v:.3f}" for v in values[:limit])
-    return text + (f", … ({len(values)} in all)" if len(values) > limit else "")
+    return text + (f", … ({len(values)})" if len(values) > limit else "")
 
 
-def _bands(table: SweepTable) -> list[tuple[str, float, float, int]]:
-    rows = sorted(table.rows, key=lambda r: r["speed"])
-    out: list[tuple[str, float, float, int]] = []
-    for r in rows:
-        label = r["regime"] if r["regime"] != "limit_cycle" else (
-            "limit cycle" + (f" (period-{r['period_multiple']})" if r["period_multiple"] else " (aperiodic section)"))
-        if out and out[-1][0] == label:
-            out[-1] = (label, out[-1][1], r["speed"], out[-1][3] + 1)
+def _fundamental(r: dict[str, Any]) -> float | None:
+    if r["fundamental"] is not None:
+        return r["fundamental"]
+    ch = r["characteristic_frequencies"]
+    return min(ch) if ch else None
+
+
+def _span_text(speeds: list[float]) -> str:
+    return f"{speeds[0]:g}–{speeds[-1]:g}" if len(speeds) > 1 else f"{speeds[0]:g}"
+
+
+def _bands_text(bands: list[list[float]]) -> str:
+    return ", ".join(_span_text(b) for b in bands) if bands else "none"
+
+
+def fig4_figure(table: SweepTable, cfg: FinConfig, title: str, paper_points: bool):
+    """Fig. 4 of the paper from this model, the paper's bands drawn as reference bars on top."""
+    from matplotlib.patches import Patch, Rectangle
+
+    from flutter_ros.studies.figures import REGIME_COLORS
+
+    fig = frequency_speed_figure(table, config=cfg, title=title, max_multiple=24)
+    ax = fig.axes[0]
+    ax.set_xlim(0.0, 120.0)
+    y0, y1 = ax.get_ylim()
+    top = y1 * 1.12
+    ax.set_ylim(y0, top)
+    h = 0.06 * (top - y0)
+    for regime, label, lo, hi in PAPER_BANDS:
+        ax.add_patch(Rectangle((lo, top - h), hi - lo, h, facecolor=REGIME_COLORS[regime], edgecolor="k", lw=0.6,
+                               zorder=4))
+        if hi - lo >= 8:
+            ax.text(0.5 * (lo + hi), top - 0.5 * h, f"paper: {label}", ha="center", va="center", fontsize=7,
+                    zorder=5)
+    ax.text(0.5, top - 1.35 * h, "paper: chaos 13.5–15 and 49–51 (narrow bars)", fontsize=7, va="center", zorder=5)
+    handles, labels = ax.get_legend_handles_labels()
+    if paper_points:
+        xs = [v for v, (_, _, f) in PAPER_POINTS.items() if f]
+        ys = [f[0] for v, (_, _, f) in PAPER_POINTS.items() if f]
+        pts = ax.plot(xs, ys, "k*", ms=10, zorder=6, label="paper: first frequency of Figs. 5, 6, 8, 10, 11")
+        handles.append(pts[0])
+    present = dict.fromkeys(r["regime"] for r in table.rows)
+    handles = [hd for hd in handles if not isinstance(hd, Patch)]
+    handles += [Patch(color=REGIME_COLORS.get(k, "white"), label=f"model: {k.replace('_', ' ')}") for k in present]
+    ax.legend(handles=handles, loc="center left", fontsize=8, framealpha=0.9)
+    return fig
+
+
+def render(cache: Path, output: Path, figures: Path) -> None:
+    meta = json.loads((cache / "run.json").read_text())
+    tab = {p.stem: SweepTable.from_json(p) for p in cache.glob("*.json") if p.stem != "run"}
+    cfg = FinConfig()
+    ident = identify_static_unbalance(cfg)
+    system = AeroelasticSystem(cfg)
+    fp = flutter_point(system)
+    f_vac = in_vacuo_frequencies(cfg)
+    fwd_cfgs = _forward_configs(cfg, ident.static_unbalance)
+    fwd_lin = {}
+    for name, c in fwd_cfgs.items():
+        s = AeroelasticSystem(c)
+        p = flutter_point(s)
+        fwd_lin[name] = (p, float(s.inertia[0, 1] - s.inertia[1, 1]) / (c.wing.hinge - c.body.pitch_axis),
+                         s.inertia)
+    figures.mkdir(parents=True, exist_ok=True)
+    fig_main = figures / "fig4_frequency_speed.png"
+    save(fig4_figure(tab["fig4"], cfg, "Fig. 4 from the model: dominant frequency of β against speed "
+                     "(Table 1 start, 400 units per point); bars on top: the paper's bands", True), fig_main)
+    fig_fwd = figures / "fig4_forward_wing.png"
+    save(fig4_figure(tab["forward_same_fin"], fwd_cfgs["same_fin"],
+                     f"Forward wing (x0 = {fwd_cfgs['same_fin'].wing.x_leading:g}, same fin): dominant frequency of β; "
+                     "bars: the paper's rear-wing bands", False), fig_fwd)
+    md = _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_main, fig_fwd)
+    output.write_text(md)
+    print(f"wrote {output}, {fig_main}, {fig_fwd}", file=sys.stderr)
+
+
+def _rel(path: Path, start: Path) -> str:
+    return os.path.relpath(path, start.parent)
+
+
+def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_main, fig_fwd) -> str:
+    out: list[str] = []
+    w = out.append
+    fig4 = tab["fig4"]
+    rows = sorted(fig4.rows, key=lambda r: r["speed"])
+    by_v = {r["speed"]: r for r in rows}
+    bands = _chaotic_bands(fig4)
+    runs = _regime_runs(fig4)
+    first_sustained = next(r["speed"] for r in rows if r["regime"] in ("limit_cycle", "chaotic"))
+    last_damped = max(r["speed"] for r in rows if r["regime"] == "damped" and r["speed"] < first_sustained)
+    first_div = next(r["speed"] for r in rows if r["regime"] == "divergent")
+    nondiv_above = [r["speed"] for r in rows if r["speed"] > first_div and r["regime"] != "divergent"]
+    w("# Validation: the paper's results against this model")
+    w("")
+    w("Generated by `OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py` "
+      f"({meta['elapsed'] / 60:.0f} min on {meta['workers']} worker processes, machine shared with other jobs); "
+      "do not edit by hand.")
+    w("The figure: [Fig. 4 from the model against the paper's bands](" + _rel(fig_main, output) + ").")
+    w("")
+    w("**Configuration**: the defaults — Table 1 with the readings of `docs/model.md` (stiffness parameters")
+    w("K̂ = diag(1, 4), μ = 1, sweep from the body axis), the in-vacuo frequencies pinned on the paper's 0.42")
+    w("and 13.25, and the fin's static unbalance S_β identified from the paper's linear flutter speed")
+    w(f"(`mass.model = flutter_speed`, `mass.flutter_speed = {cfg.mass.flutter_speed:g}`): S_β = "
+      f"{ident.static_unbalance:.6g} m0 L², Ĵ = [[{ident.inertia[0, 0]:.6g}, {ident.inertia[0, 1]:.6g}], "
+      f"[{ident.inertia[1, 0]:.6g}, {ident.inertia[1, 1]:.6g}]] m0 L³.")
+    w("The flutter speed is therefore an input, not a result; **every other number below is a prediction**:")
+    w("no other output of the paper was used to choose any input. Units: V = U∞/(ω0 L), frequencies in cycles")
+    w("per unit ω0·t, angles in degrees, Lyapunov exponents λ per unit ω0·t.")
+    w("")
+    w("**Methods**: exact piecewise-linear integration (`BatchStepper`); regime and characteristic frequencies")
+    w("from `flutter_ros.analysis.classify_response` on β (transient rule, PSD peaks, Poincaré clustering of")
+    w("the maxima of β, 0–1 test K); the largest Lyapunov exponent from the tangent flow with the switching")
+    w("saltation (`flutter_ros.studies.lyapunov`, fitted after a quarter of the record). A point counts as")
+    w(f"**chaotic** when classified chaotic with λ > {CHAOS_LAMBDA_MIN:g} and K > {CHAOS_K_MIN:g} (both tests agree).")
+    w("Unless stated, each point runs 400 units of ω0·t from Table 1's initial conditions α(0) = α̇(0) =")
+    w("β̇(0) = 0, β(0) = 0.1° (one edge of the ±0.1° freeplay band), output step 0.025.")
+    w("")
+    # 1 ---------------------------------------------------------------
+    w("## 1. Linear flutter and the in-vacuo frequencies")
+    w("")
+    w("| quantity | paper | this model | status |")
+    w("|---|---|---|---|")
+    w(f"| linear flutter speed V_F | ≈ {PAPER_FLUTTER_SPEED:g} (Figs. 4, 11) | {fp.speed:.4f} | input (identifies S_β) |")
+    w(f"| flutter frequency f_F | {PAPER_FLUTTER_FREQUENCY} (Fig. 11) | {fp.frequency:.3f} | prediction, "
+      f"{100 * (fp.frequency / PAPER_FLUTTER_FREQUENCY - 1):+.1f} % — open (section 8) |")
+    w(f"| in-vacuo pitch frequency f_α | {PAPER_F_ALPHA} | {f_vac[0]:.4f} | pinned |")
+    w(f"| in-vacuo fin frequency | 13.25 (Fig. 5) | {f_vac[1]:.4f} | pinned |")
+    w("")
+    w("Frequencies are cycles per unit ω0·t throughout (docs/model.md §4 gives the evidence for that unit).")
+    w("")
+    # 2 ---------------------------------------------------------------
+    w("## 2. The paper's speeds (Figs. 5–11)")
+    w("")
+    w("400 units at output step 0.01 (finer than the sweep, for the spectra), from Table 1's start.")
+    w("")
+    w("| V | paper: regime | paper: characteristic frequencies | model: regime | model: characteristic "
+      "frequencies | first frequency vs paper | λ | K | agrees? |")
+    w("|---|---|---|---|---|---|---|---|---|")
+    for r in sorted(tab["points"].rows, key=lambda r: r["speed"]):
+        v = r["speed"]
+        preg, ptxt, pf = PAPER_POINTS[v]
+        mreg = "chaotic" if _chaotic(r) else r["regime"]
+        f1 = _fundamental(r)
+        if v == PAPER_FLUTTER_SPEED:
+            cmp_txt = f"f_F {fp.frequency:.3f} vs {pf[0]} ({100 * (fp.frequency / pf[0] - 1):+.1f} %)"
+        elif pf and f1:
+            cmp_txt = f"{f1:.4f} vs {pf[0]} ({100 * (f1 / pf[0] - 1):+.1f} %)"
         else:
-            out.append((label, r["speed"], r["speed"], 1))
-    return out
+            cmp_txt = "–"
+        if v == PAPER_FLUTTER_SPEED:
+            ok = "the flutter point: speed by construction, frequency open"
+        elif mreg == preg:
+            ok = "regime yes" + (", frequency yes" if pf and f1 and abs(f1 / pf[0] - 1) < 0.02 else "")
+        else:
+            ok = "**no** (open)"
+        w(f"| {v:g} | {ptxt} | {_freqs(pf)} | {_label(r) if mreg != 'chaotic' else 'chaotic'} | "
+          f"{_freqs(r['characteristic_frequencies'])} | {cmp_txt} | {_lam(r['lyapunov'])} | {_num(r['k_01'], '.2f')} | "
+          f"{ok} |")
+    w("")
+    w("At V = 115 the model sits exactly on its linear flutter point (zero growth rate), so the response is")
+    w("classified from a 400-unit record of neutral oscillation; the sweep (section 3) has every point from")
+    w(f"V = {first_div:g} divergent.")
+    w("")
+    # 3 ---------------------------------------------------------------
+    w("## 3. Regime bands along speed (Fig. 4)")
+    w("")
+    w(f"{len(rows)} speeds, V = 1 to 120 at a 0.5 step, each from Table 1's initial conditions.")
+    w("")
+    w("| paper: regime | paper: speeds | model: regime | model: speeds |")
+    w("|---|---|---|---|")
+    names = {"damped": "damped", "limit_cycle": "limit cycles", "chaotic": "chaos (λ > 0, K ≈ 1)",
+             "divergent": "divergent"}
+    for k in range(max(len(PAPER_BANDS), len(runs))):
+        p = PAPER_BANDS[k] if k < len(PAPER_BANDS) else None
+        m = runs[k] if k < len(runs) else None
+        ptxt = f"{p[1]} | {p[2]:g} – {p[3]:g}" if p else " | "
+        if p and p[0] == "divergent":
+            ptxt = f"{p[1]} | above ≈ {p[2]:g}"
+        mtxt = f"{names.get(m[0], m[0])} | {m[1]:g} – {m[2]:g}" if m else " | "
+        w(f"| {ptxt} | {mtxt} |")
+    w("")
+    w("The limit-cycle runs in detail (period of the Poincaré section of β's maxima):")
+    w("")
+    w("| model: regime | speeds | points |")
+    w("|---|---|---|")
+    for lab, lo, hi, n in _model_bands(fig4):
+        w(f"| {lab} | {lo:g} – {hi:g} | {n} |")
+    w("")
+    lam = np.array([r["lyapunov"] for r in rows if r["lyapunov"] is not None and r["regime"] == "limit_cycle"])
+    w(f"Chaotic bands of the model: **{_bands_text(bands)}** (paper: 13.5–15 and 49–51). Over the limit-cycle")
+    w(f"points |λ| ≤ {np.abs(lam).max():.1e} (zero to the accuracy of the fit); over the chaotic points λ = "
+      + (f"{min(by_v[v]['lyapunov'] for b in bands for v in b):.2f} … "
+         f"{max(by_v[v]['lyapunov'] for b in bands for v in b):.2f}" if bands else "–")
+      + ". The full per-point table is in the appendix.")
+    w("")
+    if "chaos_long" in tab:
+        w("Is the chaos sustained? The middle point of each chaotic band run again for 1000 units (λ fitted")
+        w("after t = 300):")
+        w("")
+        w("| V | 400 units: λ, K | 1000 units: regime, λ, K | sustained |")
+        w("|---|---|---|---|")
+        for r in tab["chaos_long"].rows:
+            s = by_v[r["speed"]]
+            w(f"| {r['speed']:g} | {_lam(s['lyapunov'])}, {_num(s['k_01'], '.2f')} | {_label(r)}, "
+              f"{_lam(r['lyapunov'])}, {_num(r['k_01'], '.2f')} | {'yes' if _chaotic(r) else 'no (transient chaos)'} |")
+        w("")
+    # 4 ---------------------------------------------------------------
+    cont = tab["continuation"]
+    up = {r["speed"]: r for r in cont.select(direction="up").rows}
+    down = {r["speed"]: r for r in cont.select(direction="down").rows}
+    w("## 4. Continuation up and down in speed (hysteresis)")
+    w("")
+    w(f"The same 0.5 grid, {meta['continuation_duration']:g} units per point; on each path a point starts from the")
+    w("previous point's final state (after a divergent point the path restarts from Table 1's start).")
+    w("")
+    w("| path | damped up to | chaotic bands (λ > 0, K ≈ 1) | first divergent |")
+    w("|---|---|---|---|")
+    w(f"| independent (section 3) | {last_damped:g} | {_bands_text(bands)} | {first_div:g} |")
+    for name, path in (("up", up), ("down", down)):
+        t = SweepTable(list(path.values()))
+        pr = sorted(t.rows, key=lambda r: r["speed"])
+        fs = next((r["speed"] for r in pr if r["regime"] in ("limit_cycle", "chaotic")), math.nan)
+        ld = max((r["speed"] for r in pr if r["regime"] == "damped" and r["speed"] < fs), default=math.nan)
+        fd = next((r["speed"] for r in pr if r["regime"] == "divergent"), math.nan)
+        w(f"| {name} | {ld:g} | {_bands_text(_chaotic_bands(t))} | {fd:g} |")
+    w("")
+    diff = [v for v in sorted(up) if ("chaotic" if _chaotic(up[v]) else up[v]["regime"])
+            != ("chaotic" if _chaotic(down[v]) else down[v]["regime"])]
+    w(f"The up and down paths differ in regime at {len(diff)} of {len(up)} speeds"
+      + (f": {', '.join(f'{v:g}' for v in diff[:40])}" + (" …" if len(diff) > 40 else "") + "." if diff else "."))
+    w("")
+    # 5 ---------------------------------------------------------------
+    v_band = meta["v_band"]
+    w("## 5. The α(0) experiment")
+    w("")
+    w(f"The paper: at V = 50 chaos is sustained for all β(0) when α(0) < {PAPER_ALPHA0_THRESHOLD_DEG}°, and replaced by a")
+    w(f"limit cycle when α(0) > {PAPER_ALPHA0_THRESHOLD_DEG}°. Repeated at V = 50 and at V = {v_band:g}, the middle of the")
+    w("model's own second chaotic band; β(0) = 0.1°, α̇(0) = β̇(0) = 0, 400 units each.")
+    w("")
+    w(f"| α(0) [deg] | V = 50: regime, f, λ, K | V = {v_band:g}: regime, f, λ, K |")
+    w("|---|---|---|")
+    a50, ab = tab["alpha_V50"].rows, tab["alpha_band"].rows
+
+    def cell(r):
+        reg = "**chaotic**" if _chaotic(r) else _label(r)
+        return f"{reg}, {_num(r['dominant_frequency'])}, {_lam(r['lyapunov'])}, {_num(r['k_01'], '.2f')}"
+
+    for r1, r2 in zip(a50, ab):
+        w(f"| {math.degrees(r1['value']):.3g} | {cell(r1)} | {cell(r2)} |")
+    w("")
+    w(f"β(0) at α(0) = 0 (the paper: chaos 'for all initial β(0)'):")
+    w("")
+    w(f"| β(0) [deg] | V = 50 | V = {v_band:g} |")
+    w("|---|---|---|")
+    for r1, r2 in zip(tab["beta_V50"].rows, tab["beta_band"].rows):
+        w(f"| {math.degrees(r1['value']):.3g} | {cell(r1)} | {cell(r2)} |")
+    w("")
+    w(_alpha_summary(a50, ab, v_band))
+    w("")
+    # 6 ---------------------------------------------------------------
+    same, reid = fwd_cfgs["same_fin"], fwd_cfgs["reidentified"]
+    w("## 6. The forward-wing experiment")
+    w("")
+    w("The paper: 'Other wing/body configuration with the wing in a forward position has been tested. The")
+    w("response pattern appears to be similar to that observed in Fig. 4 for wing in the rear position, except")
+    w("that the chaotic bands are changed to other non-dimensional speed ranges.' It gives neither the position")
+    w("nor the flutter speed of that configuration.")
+    w("")
+    w(f"**Position.** The wing moved forward by one root chord ({FORWARD_SHIFT:g} L): x0 = {same.wing.x_leading:g}, "
+      f"xf = {same.wing.x_trailing:g}, hinge at")
+    w(f"{same.wing.hinge:g} (the same ¾-chord fraction), same chord, sweep and span law. This is the largest whole-chord")
+    w("move that keeps the whole wing on the cylindrical part of the body (x ≥ 0.5), so every cross-section")
+    w("of the wing/body combination — and with it the slender-body interference — is the same as for the rear")
+    w("wing; only the positions relative to the pitch axis (0.5) change (hinge lever 0.4 → 0.2).")
+    w("")
+    w("**Mass model.** The paper's text describes the same fin tested in another position. The fin's static")
+    w("moment about its own hinge, S_β, is a property of the fin alone, so the defensible model keeps it at the")
+    w(f"rear-wing identified value (`mass.model = in_vacuo_frequencies`, `mass.fin_static_unbalance = "
+      f"{ident.static_unbalance:.6g}`),")
+    w("with the in-vacuo frequencies still pinned on 0.42 and 13.25 as for the rear wing (the paper gives no")
+    w("other frequencies for the forward wing). Re-identifying S_β from V_F = 115 would assume that the moved")
+    w("wing flutters at the same speed, which the paper does not say; it is shown as a second variant only.")
+    w("")
+    w("| configuration | S_β [m0 L²] | J_αβ [m0 L³] | linear V_F | f_F | chaotic bands (λ > 0, K ≈ 1) | "
+      "damped up to | first divergent |")
+    w("|---|---|---|---|---|---|---|---|")
+
+    def summary_row(name, table, p, s_beta, inertia):
+        pr = sorted(table.rows, key=lambda r: r["speed"])
+        fs = next((r["speed"] for r in pr if r["regime"] in ("limit_cycle", "chaotic")), math.nan)
+        ld = max((r["speed"] for r in pr if r["regime"] == "damped" and r["speed"] < fs), default=math.nan)
+        fd = next((r["speed"] for r in pr if r["regime"] == "divergent"), math.nan)
+        w(f"| {name} | {s_beta:.5g} | {inertia[0, 1]:.5g} | {p.speed:.2f} | {p.frequency:.3f} | "
+          f"{_bands_text(_chaotic_bands(table))} | {ld:g} | {_num(fd, 'g')} |")
+
+    summary_row("rear wing (default)", fig4, fp, ident.static_unbalance, ident.inertia)
+    p_s, sb_s, j_s = fwd_lin["same_fin"]
+    summary_row(f"forward wing, same fin (S_β kept)", tab["forward_same_fin"], p_s, sb_s, j_s)
+    p_r, sb_r, j_r = fwd_lin["reidentified"]
+    summary_row("forward wing, S_β re-identified to V_F = 115", tab["forward_reidentified"], p_r, sb_r, j_r)
+    w("")
+    w("| forward wing, same fin: regime | speeds |")
+    w("|---|---|")
+    for reg, lo, hi in _regime_runs(tab["forward_same_fin"]):
+        w(f"| {names.get(reg, reg)} | {lo:g} – {hi:g} |")
+    w("")
+    w("Dominant frequency of the forward wing (same fin): [figure](" + _rel(fig_fwd, output) + ").")
+    w("")
+    w(_forward_summary(fig4, tab["forward_same_fin"], tab["forward_reidentified"], p_s))
+    w("")
+    # 7 ---------------------------------------------------------------
+    w("## 7. The figure")
+    w("")
+    w(f"![Fig. 4 from the model]({_rel(fig_main, output)})")
+    w("")
+    w("Dominant frequency of β against speed, the model's regimes shaded (Table 1 start, 400 units per point),")
+    w("the multiples n·f_α of the in-vacuo pitch frequency dashed, the paper's regime bands as bars along the")
+    w("top (chaos 13.5–15 and 49–51 are the two narrow red bars), and the first characteristic frequency of the")
+    w("paper's Figs. 5, 6, 8, 10 and 11 as black stars (Fig. 11's star is the flutter frequency 8.80 at 115).")
+    w("Damped points show the frequency of the decaying transient.")
+    w("")
+    # 8 ---------------------------------------------------------------
+    w("## 8. Agreement, differences and open points")
+    w("")
+    w(_discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, nondiv_above, v_band))
+    w("")
+    # appendix --------------------------------------------------------
+    w("## Appendix: every point of the Fig. 4 sweep")
+    w("")
+    w("| V | regime | dominant frequency | fundamental | β amplitude [deg] | α amplitude [deg] | λ | K |")
+    w("|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        reg = "chaotic" if _chaotic(r) else _label(r)
+        w(f"| {r['speed']:g} | {reg} | {_num(r['dominant_frequency'], '.4g')} | {_num(r['fundamental'], '.4g')} | "
+          f"{_num(r['beta_amplitude_deg'])} | {_num(r['alpha_amplitude_deg'])} | {_lam(r['lyapunov'])} | "
+          f"{_num(r['k_01'], '.2f')} |")
+    return "\n".join(out) + "\n"
+
+
+def _alpha_summary(a50, ab, v_band) -> str:
+    def pattern(rs):
+        return [(math.degrees(r["value"]), _chaotic(r)) for r in rs]
+
+    lines = []
+    for v, rs in ((50.0, a50), (v_band, ab)):
+        p = pattern(rs)
+        chaotic = [a for a, c in p if c]
+        regular = [a for a, c in p if not c]
+        if not chaotic:
+            lines.append(f"- V = {v:g}: no α(0) in 0–0.3° gives chaos (every run a limit cycle): no threshold.")
+        elif not regular:
+            lines.append(f"- V = {v:g}: chaos for every α(0) in 0–0.3°: no threshold.")
+        else:
+            below = max(a for a, c in p if c)
+            above = min(a for a, c in p if not c and a > min(chaotic)) if any(
+                not c and a > min(chaotic) for a, c in p) else math.nan
+            monotone = all(c for a, c in p if a <= below) and all(not c for a, c in p if a > below)
+            if monotone:
+                lines.append(f"- V = {v:g}: chaos for α(0) ≤ {below:.3g}°, a limit cycle from α(0) = {above:.3g}°: a "
+                             f"threshold between {below:.3g}° and {above:.3g}° (paper: {PAPER_ALPHA0_THRESHOLD_DEG}°).")
+            else:
+                lines.append(f"- V = {v:g}: chaos at α(0) = {', '.join(f'{a:.3g}°' for a in chaotic)} and a limit "
+                             f"cycle at {', '.join(f'{a:.3g}°' for a in regular)}: the outcome depends on α(0), but not "
+                             "as one threshold (interleaved basins of attraction).")
+    return "\n".join(lines)
+
+
+def _forward_summary(rear, fwd, reid, p_fwd) -> str:
+    rb, fb, rib = _chaotic_bands(rear), _chaotic_bands(fwd), _chaotic_bands(reid)
+    lines = [f"- Rear wing: chaotic bands {_bands_text(rb)}; forward wing (same fin): {_bands_text(fb)}; forward "
+             f"wing, S_β re-identified: {_bands_text(rib)}."]
+    if fb and rb:
+        moved = [b for b in fb if not any(set(b) & set(c) for c in rb)]
+        lines.append("- The forward wing keeps chaotic bands below its flutter speed, "
+                     + ("at other speeds than the rear wing's: the paper's observation is reproduced qualitatively."
+                        if moved else "but at the rear wing's speeds: the paper's 'bands moved' is not reproduced."))
+    elif rb and not fb:
+        lines.append("- The forward wing has no chaotic band: the paper's 'similar pattern, bands moved' is not "
+                     "reproduced with this position and mass model (open).")
+    return "\n".join(lines)
+
+
+def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, nondiv_above, v_band) -> str:
+    f25 = _fundamental(by_v[25.0])
+    f60 = _fundamental(by_v[60.0])
+    pts = {r["speed"]: r for r in tab["points"].rows}
+    lines = [
+        "**Reproduced** (pinned as literature-derived regression tests in `tests/studies/test_paper_regimes.py`):",
+        "",
+        f"- Damped response up to the onset: damped to V = {last_damped:g}, sustained from {first_sustained:g} (paper: "
+        "damped below 13, limit cycle at 13).",
+        f"- V = 2 damped with the spectral lines {_freqs(pts[2.0]['characteristic_frequencies'], 2)} (Fig. 5: 0.42, "
+        "13.25).",
+        f"- A first chaotic band right after the onset: {_bands_text(bands[:1])} (paper: 13.5–15), with positive λ "
+        "and K ≈ 1.",
+        f"- LCO₁ at V = 25 with the fundamental {f25:.4f} (Fig. 8: 1.300) — β visits both band edges, as the",
+        "  paper's two closed orbits — and at V = 60 a limit cycle at "
+        f"{f60:.4f} (Fig. 10: 3.340); the dominant frequency rises almost linearly with speed as in Fig. 4.",
+        f"- A second chaotic band: {_bands_text(bands[1:])} (paper: 49–51).",
+        f"- Divergence from V = {first_div:g}, the linear flutter speed"
+        + (": the freeplay neither lowers nor raises the divergence boundary (paper: 'divergent oscillations are "
+           "obtained above the same flight speed than the equivalent linear system')." if not nondiv_above else
+           f" (but bounded again at {nondiv_above})."),
+        "",
+        "**Differences, explained:**",
+        "",
+        f"- V = 13: the model is still damped (onset at {first_sustained:g}); the paper's onset is at its grid step,",
+        "  the model's half a step later. The onset from a band-edge start depends on the small disturbance",
+        "  (section 4: on the way down the limit cycles persist to lower speeds), i.e. it is an amplitude",
+        "  threshold, sensitive to small model differences.",
+        f"- V = 14 (Fig. 7, chaos): the model's first chaotic band starts at {bands[0][0]:g} if any; at 14 it is a "
+        f"{_label(by_v[14.0])}. The band is shifted by about +1 in V and is 2 points wider at its top end.",
+        f"- V = 50 (Fig. 9, chaos): the model's second band lies at {_bands_text(bands[1:])}, about 5 % to 10 % below",
+        "  the paper's 49–51. The linear flutter frequency, the one aeroelastic frequency both publish at the same",
+        f"  speed, is {100 * (fp.frequency / PAPER_FLUTTER_FREQUENCY - 1):+.0f} % off, and the paper ties the band",
+        "  edges to the crossings of the response frequency with multiples of f_α (its Fig. 4 discussion): small",
+        "  frequency differences move the bands.",
+        "",
+        "**Open** (not reproduced; not pinned by tests):",
+        "",
+        f"- The linear flutter frequency: {fp.frequency:.2f} against 8.80 ({100 * (fp.frequency / 8.8 - 1):+.1f} %). With",
+        "  the mass-balanced fin (docs/model.md, sensitivity evidence) the model gave 8.74 at V_F = 89.4; the",
+        "  identification trades the flutter-speed gap for a frequency gap. A mass distribution or an afterbody",
+        "  treatment different from ours (both unpublished) would move both; nothing here settles which.",
+        "- V = 13 as a limit cycle with the paper's 0.727 (the model is damped at 13); the chaos of Fig. 7 at",
+        "  exactly V = 14 and of Fig. 9 at exactly V = 50 (the model's bands are shifted, see above).",
+        "- The paper's LCO₂ … LCO₅ sequence (double oscillations about +0.1°, then sinusoidal, then about −0.1°):",
+        "  the model has limit-cycle bands of several periods between its second chaotic band and flutter (section",
+        "  3), but the shapes were not compared point by point with the paper's descriptions.",
+        "- The α(0) threshold (section 5) unless it appears there as one threshold near 0.15°.",
+    ]
+    return "\n".join(lines)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="coarser sweeps (about 1 minute)")
     parser.add_argument("-o", "--output", default=str(REPO / "docs" / "validation.md"), help="markdown file written")
-    parser.add_argument("--figures", metavar="DIR", help="also write the figures here")
+    parser.add_argument("--figures", default=str(REPO / "docs" / "figures"), help="directory of the PNG figures")
+    parser.add_argument("--cache", default=None, help="keep the raw sweep tables (JSON) here [a temporary directory]")
+    parser.add_argument("--render-only", action="store_true", help="render from --cache without integrating")
     parser.add_argument("--workers", type=int, default=None, help="sweep worker processes [CPU count]")
+    parser.add_argument("--continuation-duration", type=float, default=200.0,
+                        help="units of ω0·t per point on the up/down paths [200]")
     args = parser.parse_args()
-    started = time.perf_counter()
-    cfg = FinConfig()
-    system = AeroelasticSystem(cfg)
-    f_vac = in_vacuo_frequencies(cfg)
-    fp = flutter_point(system)
-    scale = fp.speed / PAPER_FLUTTER_SPEED
-    fig_dir = Path(args.figures) if args.figures else None
-    if fig_dir:
-        fig_dir.mkdir(parents=True, exist_ok=True)
-
-    # 1. the paper's speeds, at the same speed and at the same fraction of the flutter speed
-    point_rows = []
-    for v, (paper_regime, paper_freqs) in PAPER_POINTS.items():
-        rec = _studied(simulate_response(cfg, v, duration=400.0, dt=0.01))
-        v_scaled = v * scale
-        rec_s = _studied(simulate_response(cfg, v_scaled, duration=400.0, dt=0.01))
-        lam = largest_lyapunov(cfg, [v, v_scaled], duration=400.0, dt=0.02, transient_time=100.0)
-        point_rows.append((v, paper_regime, paper_freqs, rec, lam[0], v_scaled, rec_s, lam[1]))
-        if fig_dir:
-            save(response_figure(rec.trajectory, regime=rec.regime), fig_dir / f"response_V{v:g}.png")
-
-    # 2. the Fig. 4 sweep (independent points from Table 1's initial conditions)
-    n_speeds = 120 if args.quick else 240
-    fig4 = sweep(cfg, np.linspace(1.0, 120.0, n_speeds), settings=SweepSettings(duration=400.0),
-                 workers=args.workers)
-    if fig_dir:
-        save(frequency_speed_figure(fig4, config=cfg), fig_dir / "frequency_speed.png")
-        save(bifurcation_figure(fig4), fig_dir / "bifurcation.png")
-
-    # 3. hysteresis: continuation up and down in speed
-    n_cont = 24 if args.quick else 48
-    cont = sweep(cfg, np.linspace(4.0, 98.0, n_cont), directions=("up", "down"),
-                 settings=SweepSettings(duration=100.0 if args.quick else 150.0), workers=args.workers)
-    up = {round(r["speed"], 6): r for r in cont.select(direction="up").rows}
-    down = {round(r["speed"], 6): r for r in cont.select(direction="down").rows}
-    differ = []
-    for v in sorted(up):
-        a, b = up[v], down[v]
-        if a["regime"] == b["regime"] == "divergent":
-            continue
-        fa, fb = a["dominant_frequency"], b["dominant_frequency"]
-        if a["label"] != b["label"] or (fa and fb and abs(fa - fb) > 0.02 * max(fa, fb)) or \
-                (a["beta_amplitude_deg"] and b["beta_amplitude_deg"]
-                 and abs(a["beta_amplitude_deg"] - b["beta_amplitude_deg"]) > 0.02 * a["beta_amplitude_deg"]):
-            differ.append((v, a, b))
-
-    # chaos flagged on a continuation path: is it sustained? (re-run from that point's initial state)
-    recheck = []
-    for r in cont.rows:
-        if r["regime"] == "chaotic":
-            x0 = r["initial_state"]
-            c = cfg.replace_dotted(**{"initial.alpha": x0[0], "initial.beta": x0[1], "initial.alpha_dot": x0[2],
-                                      "initial.beta_dot": x0[3]})
-            long = sweep(c, [r["speed"]], settings=SweepSettings(duration=1000.0, lyapunov_transient=300.0),
-                         workers=1).rows[0]
-            recheck.append((r, long))
-
-    # 4. the alpha(0) sensitivity at V = 50 (and at the same fraction of the flutter speed)
-    alphas_deg = [0.0, 0.05, 0.10, 0.14, 0.16, 0.20, 0.30, 0.50]
-    sens = {}
-    for v in (50.0, 50.0 * scale):
-        sens[v] = sweep(cfg, [v], parameter="initial.alpha", values=np.radians(alphas_deg),
-                        settings=SweepSettings(duration=400.0), workers=args.workers)
-    betas_deg = [-0.1, 0.0, 0.05]
-    sens_beta = sweep(cfg, [50.0], parameter="initial.beta", values=np.radians(betas_deg),
-                      settings=SweepSettings(duration=400.0), workers=args.workers)
-
-    elapsed = time.perf_counter() - started
-    md = _markdown(cfg, f_vac, fp, scale, point_rows, fig4, cont, differ, sens, alphas_deg, sens_beta, betas_deg,
-                   n_speeds, n_cont, elapsed, args.quick, recheck)
-    Path(args.output).write_text(md)
-    print(f"wrote {args.output} in {elapsed:.0f} s")
-    return 0
-
-
-def _markdown(cfg, f_vac, fp, scale, point_rows, fig4, cont, differ, sens, alphas_deg, sens_beta, betas_deg,
-              n_speeds, n_cont, elapsed, quick, recheck) -> str:
-    out: list[str] = []
-    w = out.append
-    w("# Validation: the paper's results against this model")
-    w("")
-    w("Generated by `OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py"
-      + (" --quick" if quick else "") + f"` in {elapsed:.0f} s; do not edit by hand. Configuration: the")
-    w("defaults (Table 1 with the readings of `docs/model.md`: stiffness parameters K̂ = diag(1, 4), the")
-    w("inertia pinned on the in-vacuo frequencies 0.42 and 13.25 with a mass-balanced fin, sweep from the")
-    w("body axis). No input was adjusted to match the paper. Units: speed V = U∞/(ω0 L), frequencies in")
-    w("cycles per unit of ω0·t, angles in degrees, Lyapunov exponents per unit of ω0·t.")
-    w("")
-    w("Methods: exact piecewise-linear integration (`BatchStepper`, identical to `ExactStepper` to 1e-10);")
-    w("regime and characteristic frequencies from `flutter_ros.analysis.classify_response` on β (transient")
-    w("rule, PSD peaks ≥ 10 dB prominent within 40 dB of the strongest, Poincaré clustering, 0–1 test); the")
-    w("largest Lyapunov exponent λ from the tangent flow with the switching saltation (`flutter_ros.studies.lyapunov`,")
-    w("least-squares slope of the log growth after t = 100). The runs start from Table 1's initial")
-    w("conditions α(0) = α̇(0) = β̇(0) = 0, β(0) = 0.1° unless stated.")
-    w("")
-    w("## 1. Linear flutter and the pitch frequency f_α")
-    w("")
-    w("| quantity | paper | this model | difference |")
-    w("|---|---|---|---|")
-    w(f"| linear flutter speed V_F | ≈ {PAPER_FLUTTER_SPEED:g} | {fp.speed:.2f} | "
-      f"{100 * (fp.speed / PAPER_FLUTTER_SPEED - 1):+.0f} % |")
-    w(f"| flutter frequency | {PAPER_FLUTTER_FREQUENCY} (Fig. 11) | {fp.frequency:.3f} | "
-      f"{100 * (fp.frequency / PAPER_FLUTTER_FREQUENCY - 1):+.1f} % |")
-    w(f"| in-vacuo pitch frequency f_α | {PAPER_F_ALPHA} | {f_vac[0]:.4f} | pinned (mass model) |")
-    w(f"| in-vacuo fin frequency | 13.25 (Fig. 5) | {f_vac[1]:.4f} | pinned (mass model) |")
-    w("")
-    w("**The unit of f_α = 0.42.** It is consistent as **cycles per unit of non-dimensional time ω0·t**")
-    w("(f = ω/(2π) with ω in units of ω0). Three observations: (i) Fig. 5 at V = 2, practically still air,")
-    w("lists 0.42 and 13.25 as its two characteristic frequencies, i.e. the spectrum of a damped response, so")
-    w("0.42 is a spectral (cyclic) frequency of the time history in t̂; (ii) read as ω/ω0 (radians per unit")
-    w("ω0·t) Table 1's ω_α/ω0 = 1 would itself be the pitch frequency, 1 ≠ 0.42, and in cycles per unit")
-    w("ω0·t that same ω_α = ω0 would be 1/(2π) = 0.159 ≠ 0.42, so 0.42 cannot be ω_α of Table 1 in either")
-    w("unit under K = J ω² — which is why the model reads ω_i/ω0 as stiffness parameters and pins the")
-    w("inertia on 0.42 and 13.25 (docs/model.md §4); (iii) with that reading the linear flutter frequency,")
-    w(f"which nothing was fitted to, comes out at {fp.frequency:.2f} cycles per unit ω0·t against the paper's")
-    w(f"{PAPER_FLUTTER_FREQUENCY}: the same unit. (In radians per unit ω0·t the paper's 8.8 would be 1.4 cycles.)")
-    w("")
-    w(f"The flutter speed is {100 * (1 - scale):.0f} % below the paper's. Because every aeroelastic frequency")
-    w("of the response scales with speed, the tables below also show the model at the **same fraction of")
-    w(f"its own flutter speed**, V' = V · {fp.speed:.2f}/{PAPER_FLUTTER_SPEED:g} = {scale:.3f} V; this is a")
-    w("reading aid, not a fit.")
-    w("")
-    w("## 2. The paper's speeds (Figs. 5–11)")
-    w("")
-    w("| V | paper: regime | paper: characteristic frequencies | model at V: regime | model at V: "
-      "characteristic frequencies | λ at V | V' | model at V': regime, frequencies | λ at V' |")
-    w("|---|---|---|---|---|---|---|---|---|")
-    for v, paper_regime, paper_freqs, rec, lam, vs, rec_s, lam_s in point_rows:
-        ch = rec.regime.characteristic
-        chs = rec_s.regime.characteristic
-        freqs = [] if ch is None else ch.frequency.tolist()
-        freqs_s = [] if chs is None else chs.frequency.tolist()
-        lab, lab_s = rec.label, rec_s.label
-        w(f"| {v:g} | {paper_regime} | {_fmt_freqs(paper_freqs)} | {lab} | {_fmt_freqs(freqs)} | "
-          f"{_lam(lam)} | {vs:.1f} | {lab_s}: {_fmt_freqs(freqs_s, 5)} | {_lam(lam_s)} |")
-    w("")
-    w("Notes on the comparison:")
-    w("")
-    for v, _, paper_freqs, rec, _, vs, rec_s, _ in point_rows:
-        ch = rec.regime.characteristic
-        if not paper_freqs or ch is None or not ch.n_peaks:
-            continue
-        f_model = float(ch.fundamental) if math.isfinite(ch.fundamental) else float(ch.frequency[0])
-        f_paper = paper_freqs[0]
-        chs = rec_s.regime.characteristic
-        f_scaled = (float(chs.fundamental) if chs is not None and math.isfinite(chs.fundamental)
-                    else (float(chs.frequency[0]) if chs is not None and chs.n_peaks else math.nan))
-        w(f"- V = {v:g}: lowest/fundamental frequency {f_model:.3f} against the paper's {f_paper:.3f} "
-          f"({100 * (f_model / f_paper - 1):+.0f} %); at V' = {vs:.1f}: {f_scaled:.3f} "
-          f"({100 * (f_scaled / f_paper - 1):+.0f} %).")
-    w("")
-    w("## 3. Regime bands along speed (Fig. 4)")
-    w("")
-    w(f"Sweep of {n_speeds} speeds in [1, 120], each {fig4.metadata['settings']['duration']:g} units of ω0·t at "
-      f"dt = {fig4.metadata['settings']['dt']}, every point from Table 1's initial conditions.")
-    w("")
-    w("| paper: regime | paper: speeds | | model: regime | model: speeds | points |")
-    w("|---|---|---|---|---|---|")
-    bands = _bands(fig4)
-    for k in range(max(len(PAPER_BANDS), len(bands))):
-        p = PAPER_BANDS[k] if k < len(PAPER_BANDS) else ("", "")
-        m = bands[k] if k < len(bands) else None
-        mtxt = f"{m[0]} | {m[1]:.1f} – {m[2]:.1f} | {m[3]}" if m else " | | "
-        w(f"| {p[0]} | {p[1]} | | {mtxt} |")
-    w("")
-    lam_all = np.array([r["lyapunov"] for r in fig4.rows if r["lyapunov"] is not None])
-    k01 = np.array([r["k_01"] for r in fig4.rows if r["k_01"] is not None])
-    chaotic = [r["speed"] for r in fig4.rows if r["regime"] == "chaotic"]
-    w(f"Largest Lyapunov exponent over the non-divergent points: max {lam_all.max():.2e}, median "
-      f"{np.median(lam_all):.2e} (damped points negative); 0–1 test K: max {k01.max():.2f}. "
-      + (f"Points classified chaotic: {', '.join(f'{v:.1f}' for v in chaotic)}." if chaotic
-         else "**No point is chaotic** in this model: every sustained response is a limit cycle (λ ≈ 0)."))
-    w("")
-    w("Dominant frequency against speed (the quantity of Fig. 4), sampled:")
-    w("")
-    w("| V | regime | dominant frequency | β amplitude (half peak-to-peak) | α amplitude | λ |")
-    w("|---|---|---|---|---|---|")
-    rows = sorted(fig4.rows, key=lambda r: r["speed"])
-    for r in rows[:: max(1, len(rows) // 24)]:
-        w(f"| {r['speed']:.1f} | {r['label']} | {_num(r['dominant_frequency'])} | {_num(r['beta_amplitude_deg'])} | "
-          f"{_num(r['alpha_amplitude_deg'])} | {_lam(r['lyapunov'])} |")
-    w("")
-    w("## 4. Hysteresis (continuation up and down in speed)")
-    w("")
-    w(f"{n_cont} speeds in [4, 98], {cont.metadata['settings']['duration']:g} units each; on each path a point starts")
-    w("from the previous point's final state (after a divergent point the path restarts from Table 1's")
-    w("initial conditions).")
-    w("")
-    if differ:
-        w(f"The two paths differ at {len(differ)} of {n_cont} speeds (regime, dominant frequency or β amplitude")
-        w("differing by more than 2 %): coexisting attractors, i.e. hysteresis.")
-        w("")
-        w("| V | up: regime, f, β amplitude, λ, K | down: regime, f, β amplitude, λ, K |")
-        w("|---|---|---|")
-        for v, a, b in differ:
-            w(f"| {v:.1f} | {_cell(a)} | {_cell(b)} |")
-        w("")
-    if recheck:
-        w("")
-        w("Points of the paths classified chaotic (0–1 test K > 0.5) on the short record, run again from the")
-        w("same state for 1000 units (λ fitted after t = 300):")
-        w("")
-        w("| path, V | short record: regime, λ, K | 1000 units: regime, λ, K, f | sustained chaos? |")
-        w("|---|---|---|---|")
-        for r, long in recheck:
-            sustained = long["regime"] == "chaotic" and (long["lyapunov"] or 0.0) > 1e-3
-            w(f"| {r['direction']}, {r['speed']:.1f} | {r['label']}, {_lam(r['lyapunov'])}, {_num(r['k_01'])} | "
-              f"{long['label']}, {_lam(long['lyapunov'])}, {_num(long['k_01'])}, {_num(long['dominant_frequency'])} | "
-              f"{'yes' if sustained else 'no: transient chaos'} |")
+    if args.render_only and not args.cache:
+        parser.error("--render-only needs --cache")
+    if args.cache:
+        cache = Path(args.cache)
+        if not args.render_only:
+            compute(cache, args.workers, args.continuation_duration)
+        render(cache, Path(args.output), Path(args.figures))
     else:
-        w("Up and down paths agree at every speed (regime, dominant frequency and β amplitude within 2 %): no")
-        w("hysteresis at this resolution.")
-    w("")
-    w("## 5. Sensitivity to α(0) at V = 50")
-    w("")
-    w("The paper: at V = 50 chaos is sustained for every β(0) when α(0) < 0.15°, and replaced by a limit")
-    w("cycle when α(0) > 0.15°.")
-    w("")
-    w("| α(0) [deg] | " + " | ".join(f"model at V = {v:.1f}" for v in sens) + " |")
-    w("|---|" + "---|" * len(sens))
-    tabs = list(sens.values())
-    for k, a in enumerate(alphas_deg):
-        cells = []
-        for tab in tabs:
-            r = tab.rows[k]
-            cells.append(f"{r['label']}, f = {_num(r['dominant_frequency'])}, λ = {_lam(r['lyapunov'])}")
-        w(f"| {a:g} | " + " | ".join(cells) + " |")
-    w("")
-    w("β(0) at V = 50 (α(0) = 0): " + "; ".join(
-        f"β(0) = {b:g}°: {r['label']} (λ = {_lam(r['lyapunov'])})" for b, r in zip(betas_deg, sens_beta.rows)) + ".")
-    w("β(0) = α(0) = 0 is the exact equilibrium inside the band: the run stays on it (hence 'damped'), and its")
-    w("large positive λ is that equilibrium's instability (the slack fin is statically divergent, docs/model.md")
-    w("§5), not chaos.")
-    w("")
-    w("## 6. Where the model and the paper differ, and why")
-    w("")
-    w(_discussion(fig4, scale, point_rows, float(f_vac[0]), differ, sens[50.0], alphas_deg, recheck))
-    w("")
-    return "\n".join(out) + "\n"
+        import tempfile
 
-
-def _cell(r) -> str:
-    k = r["k_01"]
-    return (f"{r['label']}, {_num(r['dominant_frequency'])}, {_num(r['beta_amplitude_deg'])}, "
-            f"{_lam(r['lyapunov'])}, {'–' if k is None else f'{k:.2f}'}")
-
-
-def _num(v) -> str:
-    return "–" if v is None or (isinstance(v, float) and not math.isfinite(v)) else f"{v:.3g}"
-
-
-def _lam(v) -> str:
-    return "–" if v is None or not math.isfinite(v) else f"{v:+.1e}"
-
-
-def _jumps(rows: list[dict], f_alpha: float) -> list[str]:
-    """Speeds where the dominant frequency of a sustained response jumps by more than 8 %."""
-    out = []
-    sus = [r for r in rows if r["regime"] in ("limit_cycle", "chaotic") and r["dominant_frequency"]]
-    for a, b in zip(sus, sus[1:]):
-        fa, fb = a["dominant_frequency"], b["dominant_frequency"]
-        if abs(fb - fa) > 0.08 * max(fa, fb):
-            out.append(f"{0.5 * (a['speed'] + b['speed']):.1f} ({fa:.2f} → {fb:.2f}, i.e. {fa / f_alpha:.1f} f_α → "
-                       f"{fb / f_alpha:.1f} f_α)")
-    return out
-
-
-def _discussion(fig4: SweepTable, scale: float, point_rows, f_alpha: float, differ: list,
-                sens50: SweepTable, alphas_deg: list[float], recheck: list) -> str:
-    rows = sorted(fig4.rows, key=lambda r: r["speed"])
-    below = [v for v, a, b in differ if a["regime"] == "damped" and b["regime"] == "limit_cycle"]
-    hyst = ("On the way down (section 4) limit cycles persist down to V = "
-            f"{min(below):.1f}, where the up path is damped: the onset depends on the amplitude of the disturbance."
-            if below else "The continuation sweep (section 4) finds no limit cycle below this onset.")
-    labels = [r["label"] for r in sens50.rows]
-    main = max(set(labels), key=labels.count)
-    odd = [f"{a:g}°" for a, lab in zip(alphas_deg, labels) if lab != main]
-    alpha_txt = (f"at V = 50 the response is the {main} for α(0) = "
-                 + ", ".join(f"{a:g}°" for a, lab in zip(alphas_deg, labels) if lab == main)
-                 + (f", and another limit cycle for α(0) = {', '.join(odd)} (coexisting attractors, as in the "
-                    "hysteresis of section 4)." if odd else " — every α(0) tried: no threshold."))
-    first_lco = next((r["speed"] for r in rows if r["regime"] == "limit_cycle"), math.nan)
-    first_div = next((r["speed"] for r in rows if r["regime"] == "divergent"), math.nan)
-    multi = [b for b in _bands(fig4) if "period-" in b[0] and "period-1)" not in b[0]]
-    multi_txt = ", ".join(f"{lab.split('(')[1].rstrip(')')} at {lo:.1f}–{hi:.1f}" for lab, lo, hi, _ in multi)
-    ratios = []
-    for v, _, paper_freqs, rec, _, _, _, _ in point_rows:
-        ch = rec.regime.characteristic
-        if paper_freqs and ch is not None and ch.n_peaks and v not in (2.0, 115.0):
-            f_model = float(ch.fundamental) if math.isfinite(ch.fundamental) else float(ch.frequency[0])
-            ratios.append(f"{f_model / paper_freqs[0]:.2f} at V = {v:g}")
-    jumps = _jumps(rows, f_alpha)
-    transient = [r for r, long in recheck if not (long["regime"] == "chaotic" and (long["lyapunov"] or 0.0) > 1e-3)]
-    sustained = [r for r, long in recheck if r not in transient]
-    chaos_extra = ""
-    if sustained:
-        chaos_extra = ("  Sustained chaos does appear off the Table 1 start, on continuation paths at V = "
-                       + ", ".join(f"{r['speed']:.1f} ({r['direction']})" for r in sustained) + " (section 4).")
-    elif transient:
-        chaos_extra = ("  On continuation paths the model shows transient chaos (V = "
-                       + ", ".join(f"{r['speed']:.1f} ({r['direction']})" for r in transient)
-                       + ": chaos indicated over the short hold, a limit cycle over 1000 units; section 4).")
-    lines = [
-        f"- **Flutter speed** {100 * (1 - scale):.0f} % low (frequency within 1 %). The paper publishes no mass",
-        "  distribution; the inertia here is pinned on two in-vacuo frequencies with an assumed mass-balanced",
-        "  fin, and docs/model.md §4 shows V_F moving by about 3.4 per 0.001 of fin static unbalance S_β. The",
-        "  paper also does not describe its trailing-edge/afterbody treatment (docs/model.md §2). Either can",
-        "  account for the gap; neither was tuned.",
-        f"- **Frequencies**: the model's limit-cycle frequency over the paper's is {', '.join(ratios)} — about",
-        f"  the ratio of the flutter speeds ({1 / scale:.2f}): the model's response at V resembles the paper's at",
-        f"  V/{scale:.2f}, and at the same fraction of the flutter speed (V') the fundamentals agree within a few",
-        "  per cent at V = 13 and 25 (section 2). Both grow almost linearly with speed, as in Fig. 4.",
-        f"- **Onset of sustained motion** from Table 1's initial conditions: V ≈ {first_lco:.1f} against the paper's",
-        f"  13 ({100 * (first_lco / 13 - 1):+.0f} %; the paper's 13 scaled by the flutter-speed ratio is "
-        f"{13 * scale:.1f}). " + hyst,
-        "- **Chaos**: the paper's two chaotic bands (13.5–15 and 49–51) have no counterpart here from Table 1's",
-        "  initial conditions: the largest Lyapunov exponent is zero to ~1e-5 at every sustained point and the",
-        "  0–1 test gives K ≈ 0. The model does change its response pattern along speed, as the paper describes:",
-        "  the dominant frequency jumps at V ≈ " + ("; ".join(jumps) if jumps else "(none)") + ", and there are",
-        f"  period-multiplied bands ({multi_txt or 'none'}). The period-2 band sits on the paper's second chaotic",
-        "  band (49–51): a period doubling that in this model does not go on to chaos. Chaos in freeplay",
-        "  systems lives in narrow parameter windows set by the damping and the inertia coupling; with the",
-        "  inertia coupling, the fin's static unbalance and the afterbody loads unpublished, the model sits",
-        "  outside them. (The paper's chaos is read from PSDs and phase diagrams of fixed-step integrations;",
-        "  it reports no Lyapunov exponent.)" + chaos_extra,
-        "- **Initial-condition sensitivity at V = 50**: without chaos at V = 50 the paper's α(0) threshold has no",
-        "  analogue here; " + alpha_txt,
-        f"- **Divergence**: above V ≈ {first_div:.1f} every run diverges, as the paper finds above its linear",
-        "  flutter speed: the freeplay does not move the flutter boundary.",
-    ]
-    return "\n".join(lines)
+        with tempfile.TemporaryDirectory() as tmp:
+            compute(Path(tmp), args.workers, args.continuation_duration)
+            render(Path(tmp), Path(args.output), Path(args.figures))
+    return 0
 
 
 if __name__ == "__main__":

@@ -85,53 +85,55 @@ def _forward_configs(cfg: FinConfig, s_beta_rear: float) -> dict[str, FinConfig]
 
 # ---------------------------------------------------------------- computation
 def compute(cache: Path, workers: int | None, continuation_duration: float) -> dict[str, Any]:
+    """Integrate everything; each table is written to ``cache`` as soon as it exists and reused from
+    there on a later call (delete the directory to start afresh)."""
     cache.mkdir(parents=True, exist_ok=True)
     cfg = FinConfig()
-    started = time.perf_counter()
+    run_file = cache / "run.json"
+    meta: dict[str, Any] = json.loads(run_file.read_text()) if run_file.exists() else {"timings": {}}
+    meta.update(continuation_duration=continuation_duration, workers=workers or os.cpu_count())
     speeds = _speeds()
     long = SweepSettings(duration=400.0)
-    timings: dict[str, float] = {}
 
-    def timed(name: str, fn):
+    def table(name: str, fn) -> SweepTable:
+        path = cache / f"{name}.json"
+        if path.exists():
+            return SweepTable.from_json(path)
         t0 = time.perf_counter()
         out = fn()
-        timings[name] = time.perf_counter() - t0
-        print(f"{name}: {timings[name]:.0f} s", file=sys.stderr)
+        meta["timings"][name] = time.perf_counter() - t0
+        out.to_json(path)
+        run_file.write_text(json.dumps(meta, indent=1))
+        print(f"{name}: {meta['timings'][name]:.0f} s", file=sys.stderr)
         return out
 
-    tables: dict[str, SweepTable] = {}
-    tables["points"] = timed("paper speeds", lambda: sweep(cfg, list(PAPER_POINTS), settings=SweepSettings(
-        duration=400.0, dt=0.01), workers=workers))
-    tables["fig4"] = timed("Fig. 4 sweep", lambda: sweep(cfg, speeds, settings=long, workers=workers))
-    tables["continuation"] = timed("continuation", lambda: sweep(
-        cfg, speeds, directions=("up", "down"), settings=SweepSettings(duration=continuation_duration),
-        workers=workers))
-    fig4 = tables["fig4"]
+    table("points", lambda: sweep(cfg, list(PAPER_POINTS), settings=SweepSettings(duration=400.0, dt=0.01),
+                                  workers=workers))
+    fig4 = table("fig4", lambda: sweep(cfg, speeds, settings=long, workers=workers))
     bands = _chaotic_bands(fig4)
     # sustained? the middle point of each chaotic band, 1000 units
     mids = [b[len(b) // 2] for b in bands]
     if mids:
-        tables["chaos_long"] = timed("chaos 1000 units", lambda: sweep(
-            cfg, mids, settings=SweepSettings(duration=1000.0, lyapunov_transient=300.0), workers=workers))
+        table("chaos_long", lambda: sweep(cfg, mids, settings=SweepSettings(duration=1000.0, lyapunov_transient=300.0),
+                                          workers=workers))
     # alpha(0): at the paper's V = 50 and in the middle of the model's own second chaotic band
     second = [b for b in bands if b[0] > 30.0]
     v_band = second[0][len(second[0]) // 2] if second else 50.0
+    meta["v_band"] = v_band
     alphas = np.radians(np.round(np.arange(0.0, 0.3 + 1e-9, 0.025), 4))
     betas = np.radians([-0.1, -0.05, 0.05, 0.1, 0.15, 0.2])
-    for name, v in (("alpha_V50", 50.0), ("alpha_band", v_band)):
-        tables[name] = timed(f"alpha(0) at V = {v:g}", lambda v=v: sweep(
-            cfg, [v], parameter="initial.alpha", values=alphas, settings=long, workers=workers))
-        tables[name.replace("alpha", "beta")] = timed(f"beta(0) at V = {v:g}", lambda v=v: sweep(
-            cfg, [v], parameter="initial.beta", values=betas, settings=long, workers=workers))
+    for name, v in (("V50", 50.0), ("band", v_band)):
+        table(f"alpha_{name}", lambda v=v: sweep(cfg, [v], parameter="initial.alpha", values=alphas, settings=long,
+                                                 workers=workers))
+        table(f"beta_{name}", lambda v=v: sweep(cfg, [v], parameter="initial.beta", values=betas, settings=long,
+                                                workers=workers))
     ident = identify_static_unbalance(cfg)
     for name, fcfg in _forward_configs(cfg, ident.static_unbalance).items():
-        tables[f"forward_{name}"] = timed(f"forward wing ({name})", lambda fcfg=fcfg: sweep(
-            fcfg, speeds, settings=long, workers=workers))
-    for name, tab in tables.items():
-        tab.to_json(cache / f"{name}.json")
-    meta = {"elapsed": time.perf_counter() - started, "timings": timings, "v_band": v_band,
-            "continuation_duration": continuation_duration, "workers": workers or os.cpu_count()}
-    (cache / "run.json").write_text(json.dumps(meta, indent=1))
+        table(f"forward_{name}", lambda fcfg=fcfg: sweep(fcfg, speeds, settings=long, workers=workers))
+    table("continuation", lambda: sweep(cfg, speeds, directions=("up", "down"),
+                                        settings=SweepSettings(duration=continuation_duration), workers=workers))
+    meta["elapsed"] = sum(meta["timings"].values())
+    run_file.write_text(json.dumps(meta, indent=1))
     return meta
 
 
@@ -298,8 +300,8 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     w("# Validation: the paper's results against this model")
     w("")
     w("Generated by `OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py` "
-      f"({meta['elapsed'] / 60:.0f} min on {meta['workers']} worker processes, machine shared with other jobs); "
-      "do not edit by hand.")
+      f"({meta.get('elapsed', math.nan) / 60:.0f} min on {meta['workers']} worker processes, machine shared with "
+      "other jobs); do not edit by hand.")
     w("The figure: [Fig. 4 from the model against the paper's bands](" + _rel(fig_main, output) + ").")
     w("")
     w("**Configuration**: the defaults — Table 1 with the readings of `docs/model.md` (stiffness parameters")
@@ -325,7 +327,8 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     w("")
     w("| quantity | paper | this model | status |")
     w("|---|---|---|---|")
-    w(f"| linear flutter speed V_F | ≈ {PAPER_FLUTTER_SPEED:g} (Figs. 4, 11) | {fp.speed:.4f} | input (identifies S_β) |")
+    w(f"| linear flutter speed V_F | ≈ {PAPER_FLUTTER_SPEED:g} (Figs. 4, 11) | {fp.speed:.4f} | "
+      "input (identifies S_β) |")
     w(f"| flutter frequency f_F | {PAPER_FLUTTER_FREQUENCY} (Fig. 11) | {fp.frequency:.3f} | prediction, "
       f"{100 * (fp.frequency / PAPER_FLUTTER_FREQUENCY - 1):+.1f} % — open (section 8) |")
     w(f"| in-vacuo pitch frequency f_α | {PAPER_F_ALPHA} | {f_vac[0]:.4f} | pinned |")
@@ -410,36 +413,21 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
               f"{_lam(r['lyapunov'])}, {_num(r['k_01'], '.2f')} | {'yes' if _chaotic(r) else 'no (transient chaos)'} |")
         w("")
     # 4 ---------------------------------------------------------------
-    cont = tab["continuation"]
-    up = {r["speed"]: r for r in cont.select(direction="up").rows}
-    down = {r["speed"]: r for r in cont.select(direction="down").rows}
     w("## 4. Continuation up and down in speed (hysteresis)")
     w("")
-    w(f"The same 0.5 grid, {meta['continuation_duration']:g} units per point; on each path a point starts from the")
-    w("previous point's final state (after a divergent point the path restarts from Table 1's start).")
-    w("")
-    w("| path | damped up to | chaotic bands (λ > 0, K ≈ 1) | first divergent |")
-    w("|---|---|---|---|")
-    w(f"| independent (section 3) | {last_damped:g} | {_bands_text(bands)} | {first_div:g} |")
-    for name, path in (("up", up), ("down", down)):
-        t = SweepTable(list(path.values()))
-        pr = sorted(t.rows, key=lambda r: r["speed"])
-        fs = next((r["speed"] for r in pr if r["regime"] in ("limit_cycle", "chaotic")), math.nan)
-        ld = max((r["speed"] for r in pr if r["regime"] == "damped" and r["speed"] < fs), default=math.nan)
-        fd = next((r["speed"] for r in pr if r["regime"] == "divergent"), math.nan)
-        w(f"| {name} | {ld:g} | {_bands_text(_chaotic_bands(t))} | {fd:g} |")
-    w("")
-    diff = [v for v in sorted(up) if ("chaotic" if _chaotic(up[v]) else up[v]["regime"])
-            != ("chaotic" if _chaotic(down[v]) else down[v]["regime"])]
-    w(f"The up and down paths differ in regime at {len(diff)} of {len(up)} speeds"
-      + (f": {', '.join(f'{v:g}' for v in diff[:40])}" + (" …" if len(diff) > 40 else "") + "." if diff else "."))
-    w("")
+    if "continuation" not in tab:
+        w("Not run in this generation (the continuation table was missing from the cache).")
+        w("")
+    else:
+        _continuation(w, tab["continuation"], meta, last_damped, bands, first_div)
     # 5 ---------------------------------------------------------------
     v_band = meta["v_band"]
     w("## 5. The α(0) experiment")
     w("")
-    w(f"The paper: at V = 50 chaos is sustained for all β(0) when α(0) < {PAPER_ALPHA0_THRESHOLD_DEG}°, and replaced by a")
-    w(f"limit cycle when α(0) > {PAPER_ALPHA0_THRESHOLD_DEG}°. Repeated at V = 50 and at V = {v_band:g}, the middle of the")
+    w(f"The paper: at V = 50 chaos is sustained for all β(0) when α(0) < {PAPER_ALPHA0_THRESHOLD_DEG}°, and "
+      "replaced by a")
+    w(f"limit cycle when α(0) > {PAPER_ALPHA0_THRESHOLD_DEG}°. Repeated at V = 50 and at V = {v_band:g}, the "
+      "middle of the")
     w("model's own second chaotic band; β(0) = 0.1°, α̇(0) = β̇(0) = 0, 400 units each.")
     w("")
     w(f"| α(0) [deg] | V = 50: regime, f, λ, K | V = {v_band:g}: regime, f, λ, K |")
@@ -453,7 +441,7 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     for r1, r2 in zip(a50, ab):
         w(f"| {math.degrees(r1['value']):.3g} | {cell(r1)} | {cell(r2)} |")
     w("")
-    w(f"β(0) at α(0) = 0 (the paper: chaos 'for all initial β(0)'):")
+    w("β(0) at α(0) = 0 (the paper: chaos 'for all initial β(0)'):")
     w("")
     w(f"| β(0) [deg] | V = 50 | V = {v_band:g} |")
     w("|---|---|---|")
@@ -463,7 +451,7 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     w(_alpha_summary(a50, ab, v_band))
     w("")
     # 6 ---------------------------------------------------------------
-    same, reid = fwd_cfgs["same_fin"], fwd_cfgs["reidentified"]
+    same = fwd_cfgs["same_fin"]
     w("## 6. The forward-wing experiment")
     w("")
     w("The paper: 'Other wing/body configuration with the wing in a forward position has been tested. The")
@@ -473,9 +461,9 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     w("")
     w(f"**Position.** The wing moved forward by one root chord ({FORWARD_SHIFT:g} L): x0 = {same.wing.x_leading:g}, "
       f"xf = {same.wing.x_trailing:g}, hinge at")
-    w(f"{same.wing.hinge:g} (the same ¾-chord fraction), same chord, sweep and span law. This is the largest whole-chord")
-    w("move that keeps the whole wing on the cylindrical part of the body (x ≥ 0.5), so every cross-section")
-    w("of the wing/body combination — and with it the slender-body interference — is the same as for the rear")
+    w(f"{same.wing.hinge:g} (the same ¾-chord fraction), same chord, sweep and span law. This is the largest")
+    w("whole-chord move that keeps the whole wing on the cylindrical part of the body (x ≥ 0.5), so every")
+    w("cross-section of the wing/body combination — and with it the slender-body interference — is the same as for the rear")
     w("wing; only the positions relative to the pitch axis (0.5) change (hinge lever 0.4 → 0.2).")
     w("")
     w("**Mass model.** The paper's text describes the same fin tested in another position. The fin's static")
@@ -500,7 +488,7 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
 
     summary_row("rear wing (default)", fig4, fp, ident.static_unbalance, ident.inertia)
     p_s, sb_s, j_s = fwd_lin["same_fin"]
-    summary_row(f"forward wing, same fin (S_β kept)", tab["forward_same_fin"], p_s, sb_s, j_s)
+    summary_row("forward wing, same fin (S_β kept)", tab["forward_same_fin"], p_s, sb_s, j_s)
     p_r, sb_r, j_r = fwd_lin["reidentified"]
     summary_row("forward wing, S_β re-identified to V_F = 115", tab["forward_reidentified"], p_r, sb_r, j_r)
     w("")
@@ -542,31 +530,54 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     return "\n".join(out) + "\n"
 
 
-def _alpha_summary(a50, ab, v_band) -> str:
-    def pattern(rs):
-        return [(math.degrees(r["value"]), _chaotic(r)) for r in rs]
+def _continuation(w, cont: SweepTable, meta, last_damped, bands, first_div) -> None:
+    up = {r["speed"]: r for r in cont.select(direction="up").rows}
+    down = {r["speed"]: r for r in cont.select(direction="down").rows}
+    w(f"The same 0.5 grid, {meta['continuation_duration']:g} units per point; on each path a point starts from the")
+    w("previous point's final state (after a divergent point the path restarts from Table 1's start).")
+    w("")
+    w("| path | damped up to | chaotic bands (λ > 0, K ≈ 1) | first divergent |")
+    w("|---|---|---|---|")
+    w(f"| independent (section 3) | {last_damped:g} | {_bands_text(bands)} | {first_div:g} |")
+    for name, path in (("up", up), ("down", down)):
+        t = SweepTable(list(path.values()))
+        pr = sorted(t.rows, key=lambda r: r["speed"])
+        fs = next((r["speed"] for r in pr if r["regime"] in ("limit_cycle", "chaotic")), math.nan)
+        ld = max((r["speed"] for r in pr if r["regime"] == "damped" and r["speed"] < fs), default=math.nan)
+        fd = next((r["speed"] for r in pr if r["regime"] == "divergent"), math.nan)
+        w(f"| {name} | {ld:g} | {_bands_text(_chaotic_bands(t))} | {fd:g} |")
+    w("")
+    diff = [v for v in sorted(up) if ("chaotic" if _chaotic(up[v]) else up[v]["regime"])
+            != ("chaotic" if _chaotic(down[v]) else down[v]["regime"])]
+    w(f"The up and down paths differ in regime at {len(diff)} of {len(up)} speeds"
+      + (f": {', '.join(f'{v:g}' for v in diff[:40])}" + (" …" if len(diff) > 40 else "") + "." if diff else "."))
+    w("")
 
+
+def _attractor(r: dict[str, Any]) -> str:
+    return "chaos" if _chaotic(r) else f"{_label(r)} at f = {_num(r['dominant_frequency'], '.4g')}"
+
+
+def _alpha_summary(a50, ab, v_band) -> str:
+    """Where the outcome changes with α(0): chaos ↔ regular, or one limit cycle to another (f by > 1 %)."""
     lines = []
     for v, rs in ((50.0, a50), (v_band, ab)):
-        p = pattern(rs)
-        chaotic = [a for a, c in p if c]
-        regular = [a for a, c in p if not c]
-        if not chaotic:
-            lines.append(f"- V = {v:g}: no α(0) in 0–0.3° gives chaos (every run a limit cycle): no threshold.")
-        elif not regular:
-            lines.append(f"- V = {v:g}: chaos for every α(0) in 0–0.3°: no threshold.")
+        alphas = [math.degrees(r["value"]) for r in rs]
+        changes = []
+        for (a0, r0), (a1, r1) in zip(zip(alphas, rs), zip(alphas[1:], rs[1:])):
+            f0, f1 = r0["dominant_frequency"], r1["dominant_frequency"]
+            if _chaotic(r0) != _chaotic(r1) or (not _chaotic(r0) and (
+                    r0["regime"] != r1["regime"] or (f0 and f1 and abs(f1 / f0 - 1) > 0.01))):
+                changes.append((a0, a1, r0, r1))
+        if not changes:
+            lines.append(f"- V = {v:g}: the same attractor for every α(0) in 0–0.3° ({_attractor(rs[0])}): "
+                         "no threshold.")
         else:
-            below = max(a for a, c in p if c)
-            above = min(a for a, c in p if not c and a > min(chaotic)) if any(
-                not c and a > min(chaotic) for a, c in p) else math.nan
-            monotone = all(c for a, c in p if a <= below) and all(not c for a, c in p if a > below)
-            if monotone:
-                lines.append(f"- V = {v:g}: chaos for α(0) ≤ {below:.3g}°, a limit cycle from α(0) = {above:.3g}°: a "
-                             f"threshold between {below:.3g}° and {above:.3g}° (paper: {PAPER_ALPHA0_THRESHOLD_DEG}°).")
-            else:
-                lines.append(f"- V = {v:g}: chaos at α(0) = {', '.join(f'{a:.3g}°' for a in chaotic)} and a limit "
-                             f"cycle at {', '.join(f'{a:.3g}°' for a in regular)}: the outcome depends on α(0), but not "
-                             "as one threshold (interleaved basins of attraction).")
+            parts = [f"between α(0) = {a0:.3g}° and {a1:.3g}° from {_attractor(r0)} to {_attractor(r1)}"
+                     for a0, a1, r0, r1 in changes]
+            kind = "a single threshold" if len(changes) == 1 else f"{len(changes)} changes (interleaved basins)"
+            lines.append(f"- V = {v:g}: {kind}: " + "; ".join(parts) + f" (paper, at V = 50: chaos below "
+                         f"{PAPER_ALPHA0_THRESHOLD_DEG}°, a limit cycle above).")
     return "\n".join(lines)
 
 
@@ -623,7 +634,8 @@ def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, n
         "",
         "**Open** (not reproduced; not pinned by tests):",
         "",
-        f"- The linear flutter frequency: {fp.frequency:.2f} against 8.80 ({100 * (fp.frequency / 8.8 - 1):+.1f} %). With",
+        f"- The linear flutter frequency: {fp.frequency:.2f} against 8.80 "
+        f"({100 * (fp.frequency / 8.8 - 1):+.1f} %). With",
         "  the mass-balanced fin (docs/model.md, sensitivity evidence) the model gave 8.74 at V_F = 89.4; the",
         "  identification trades the flutter-speed gap for a frequency gap. A mass distribution or an afterbody",
         "  treatment different from ours (both unpublished) would move both; nothing here settles which.",

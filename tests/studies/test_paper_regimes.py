@@ -69,6 +69,10 @@ def _chaotic(row: dict) -> bool:
             and row["k_01"] is not None and row["k_01"] > K_CHAOS)
 
 
+def _fundamental(row: dict) -> float:
+    return row["fundamental"] if row["fundamental"] is not None else row["dominant_frequency"]
+
+
 def _grid(lo: float, hi: float) -> list[float]:
     start = math.ceil(lo / PAPER_SPEED_STEP) * PAPER_SPEED_STEP
     return [float(v) for v in np.arange(start, hi + 1e-9, PAPER_SPEED_STEP)]
@@ -102,16 +106,41 @@ def test_a_chaotic_band_in_the_papers_first_band() -> None:
     assert r["beta_max_deg"] > delta and r["beta_min_deg"] < -delta
 
 
+@pytest.fixture(scope="module")
+def lco_rows() -> dict[float, dict]:
+    return {r["speed"]: r for r in _rows(sorted(PAPER_LCO_FREQUENCY))}
+
+
 @pytest.mark.parametrize("speed", sorted(PAPER_LCO_FREQUENCY))
-def test_limit_cycle_frequencies_of_figs_8_and_10(speed: float) -> None:
+def test_limit_cycle_frequencies_of_figs_8_and_10(lco_rows: dict[float, dict], speed: float) -> None:
     """Paper: LCO₁ at V = 25 (Fig. 8, 1.300) and a limit cycle at V = 60 (Fig. 10, 3.340), β jumping
     between the two band edges (Fig. 8(b): two closed orbits, about +0.1° and −0.1°)."""
-    (row,) = _rows([speed])
+    row = lco_rows[speed]
     assert row["regime"] == "limit_cycle" and abs(row["lyapunov"]) < LAMBDA_CHAOS
-    f_model = row["fundamental"] if row["fundamental"] is not None else row["dominant_frequency"]
-    assert f_model == pytest.approx(PAPER_LCO_FREQUENCY[speed], abs=FREQUENCY_TOLERANCE)
+    assert _fundamental(row) == pytest.approx(PAPER_LCO_FREQUENCY[speed], abs=FREQUENCY_TOLERANCE)
     delta = math.degrees(FinConfig().freeplay.half_width)
     assert row["beta_max_deg"] > delta and row["beta_min_deg"] < -delta
+
+
+def test_lco1_has_odd_harmonics_only_and_lco2_also_even_ones(lco_rows: dict[float, dict]) -> None:
+    """Fig. 8 (V = 25) lists 1.300, 3.900, 6.507, 11.707: 1, 3, 5 and 9 times the fundamental to within
+    0.005, the spectrum of a cycle symmetric about β = 0 (β jumping between ±0.1°). Fig. 10 (V = 60)
+    lists 3.340, 6.680, 10.020, 13.370: 1, 2, 3, 4 times — the even harmonics of a cycle that is not
+    symmetric (double oscillations about +0.1° only). A harmonic counts as odd or even when its ratio to
+    the fundamental is within 0.05 of the integer (the paper's ratios are within 0.005; the DFT bin of a
+    400-unit record is 0.0025/1.3 = 0.002 of the fundamental per harmonic order)."""
+    def orders(row: dict) -> list[int]:
+        ratios = np.array(row["characteristic_frequencies"]) / _fundamental(row)
+        near = np.rint(ratios)
+        assert np.all(np.abs(ratios - near) < 0.05), ratios
+        return sorted(int(n) for n in near)
+
+    lco1 = orders(lco_rows[25.0])
+    assert len(lco1) >= 4 and all(n % 2 == 1 for n in lco1), lco1
+    for n_paper in (3, 5, 9):
+        assert n_paper in lco1
+    lco2 = orders(lco_rows[60.0])
+    assert {1, 2, 3, 4} <= set(lco2), lco2
 
 
 def test_divergent_just_above_the_linear_flutter_speed_and_bounded_just_below() -> None:

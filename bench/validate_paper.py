@@ -161,6 +161,8 @@ def _chaotic_bands(table: SweepTable) -> list[list[float]]:
 
 # ---------------------------------------------------------------- rendering
 def _label(r: dict[str, Any]) -> str:
+    if r["regime"] == "chaotic" and not _chaotic(r):
+        return "irregular"
     if r["regime"] == "limit_cycle":
         pm = r["period_multiple"]
         return f"LCO period-{pm}" if pm else "LCO (aperiodic section)"
@@ -182,7 +184,7 @@ def _regime_runs(table: SweepTable) -> list[tuple[str, float, float]]:
     """Runs of one regime (limit cycles of any period together)."""
     out: list[tuple[str, float, float]] = []
     for r in sorted(table.rows, key=lambda r: r["speed"]):
-        reg = "chaotic" if _chaotic(r) else r["regime"]
+        reg = "chaotic" if _chaotic(r) else ("irregular" if r["regime"] == "chaotic" else r["regime"])
         if out and out[-1][0] == reg:
             out[-1] = (reg, out[-1][1], r["speed"])
         else:
@@ -377,7 +379,7 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     w("| paper: regime | paper: speeds | model: regime | model: speeds |")
     w("|---|---|---|---|")
     names = {"damped": "damped", "limit_cycle": "limit cycles", "chaotic": "chaos (λ > 0, K ≈ 1)",
-             "divergent": "divergent"}
+             "divergent": "divergent", "irregular": "irregular (classified chaotic, λ or K short of the test)"}
     for k in range(max(len(PAPER_BANDS), len(runs))):
         p = PAPER_BANDS[k] if k < len(PAPER_BANDS) else None
         m = runs[k] if k < len(runs) else None

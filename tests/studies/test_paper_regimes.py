@@ -54,6 +54,7 @@ PAPER_ONSET = 13.0
 PAPER_FIRST_CHAOS = (13.5, 15.0)
 PAPER_SECOND_CHAOS = (49.0, 51.0)
 PAPER_FLUTTER_FREQUENCY = 8.80  # Fig. 11
+PAPER_ALPHA0_THRESHOLD_DEG = 0.15  # section 6: chaos at V = 50 for alpha(0) < 0.15°, a limit cycle above
 LAMBDA_CHAOS = 1e-3
 K_CHAOS = 0.8
 
@@ -167,3 +168,17 @@ def test_a_second_chaotic_band_near_the_papers_49_to_51() -> None:
     chaotic = [r["speed"] for r in rows if _chaotic(r)]
     # a band, not an isolated point: two neighbouring grid speeds chaotic
     assert any(b - a == PAPER_SPEED_STEP for a, b in zip(chaotic, chaotic[1:])), (lo, hi, chaotic)
+    # the paper's alpha(0) experiment in that band: chaos from Table 1's alpha(0) = 0 is replaced by a
+    # limit cycle when alpha(0) exceeds a threshold (0.15° at the paper's V = 50); asserted at twice it
+    runs: list[list[float]] = []
+    for v in chaotic:
+        if runs and v - runs[-1][-1] == PAPER_SPEED_STEP:
+            runs[-1].append(v)
+        else:
+            runs.append([v])
+    band = max(runs, key=len)
+    v_mid = band[len(band) // 2]
+    alpha0 = math.radians(2 * PAPER_ALPHA0_THRESHOLD_DEG)
+    (row,) = sweep(FinConfig(), [v_mid], parameter="initial.alpha", values=[alpha0], settings=SETTINGS,
+                   workers=1).rows
+    assert row["regime"] == "limit_cycle" and abs(row["lyapunov"]) < LAMBDA_CHAOS, (v_mid, row["label"])

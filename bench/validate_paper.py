@@ -228,12 +228,18 @@ def fig4_figure(table: SweepTable, cfg: FinConfig, title: str, paper_points: boo
 
     from flutter_ros.studies.figures import REGIME_COLORS
 
-    fig = frequency_speed_figure(table, config=cfg, title=title, max_multiple=24)
+    fig = frequency_speed_figure(table, config=cfg, title=title, max_multiple=30)
     ax = fig.axes[0]
     ax.set_xlim(0.0, 120.0)
-    y0, y1 = ax.get_ylim()
-    top = y1 * 1.12
+    # the scale of the sustained responses and of the paper's points; a damped point's decaying fin mode
+    # (about 13.2) falls off it
+    sustained = [r["dominant_frequency"] for r in table.rows
+                 if r["regime"] in ("limit_cycle", "chaotic") and r["dominant_frequency"]]
+    y0, top = 0.0, 1.3 * max(sustained + ([PAPER_FLUTTER_FREQUENCY] if paper_points else []))
     ax.set_ylim(y0, top)
+    for label in list(ax.texts):  # the n·f_α labels above the new scale
+        if label.get_position()[1] > 0.93 * top:
+            label.remove()
     h = 0.06 * (top - y0)
     for regime, label, lo, hi in PAPER_BANDS:
         ax.add_patch(Rectangle((lo, top - h), hi - lo, h, facecolor=REGIME_COLORS[regime], edgecolor="k", lw=0.6,
@@ -251,7 +257,7 @@ def fig4_figure(table: SweepTable, cfg: FinConfig, title: str, paper_points: boo
     present = dict.fromkeys(r["regime"] for r in table.rows)
     handles = [hd for hd in handles if not isinstance(hd, Patch)]
     handles += [Patch(color=REGIME_COLORS.get(k, "white"), label=f"model: {k.replace('_', ' ')}") for k in present]
-    ax.legend(handles=handles, loc="center left", fontsize=8, framealpha=0.9)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, 0.88), fontsize=8, framealpha=0.9)
     return fig
 
 
@@ -272,12 +278,12 @@ def render(cache: Path, output: Path, figures: Path) -> None:
                          s.inertia)
     figures.mkdir(parents=True, exist_ok=True)
     fig_main = figures / "fig4_frequency_speed.png"
-    save(fig4_figure(tab["fig4"], cfg, "Fig. 4 from the model: dominant frequency of β against speed "
-                     "(Table 1 start, 400 units per point); bars on top: the paper's bands", True), fig_main)
+    save(fig4_figure(tab["fig4"], cfg, "Model (Table 1 start, 400 units per point) against the paper's "
+                     "Fig. 4 bands (bars on top)", True), fig_main)
     fig_fwd = figures / "fig4_forward_wing.png"
     save(fig4_figure(tab["forward_same_fin"], fwd_cfgs["same_fin"],
-                     f"Forward wing (x0 = {fwd_cfgs['same_fin'].wing.x_leading:g}, same fin): dominant frequency of β; "
-                     "bars: the paper's rear-wing bands", False), fig_fwd)
+                     f"Forward wing (x0 = {fwd_cfgs['same_fin'].wing.x_leading:g}, same fin); bars on top: the "
+                     "paper's rear-wing bands", False), fig_fwd)
     md = _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_main, fig_fwd)
     output.write_text(md)
     print(f"wrote {output}, {fig_main}, {fig_fwd}", file=sys.stderr)
@@ -396,9 +402,19 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     for lab, lo, hi, n in _model_bands(fig4):
         w(f"| {lab} | {lo:g} – {hi:g} | {n} |")
     w("")
-    lam = np.array([r["lyapunov"] for r in rows if r["lyapunov"] is not None and r["regime"] == "limit_cycle"])
-    w(f"Chaotic bands of the model: **{_bands_text(bands)}** (paper: 13.5–15 and 49–51). Over the limit-cycle")
-    w(f"points |λ| ≤ {np.abs(lam).max():.1e} (zero to the accuracy of the fit); over the chaotic points λ = "
+    lam = np.array([r["lyapunov"] for r in rows if r["lyapunov"] is not None and r["regime"] == "limit_cycle"
+                    and r["period_multiple"]])
+    odd = [r for r in rows if r["regime"] == "limit_cycle" and r["lyapunov"] is not None
+           and r["lyapunov"] > CHAOS_LAMBDA_MIN]
+    f_alpha = float(in_vacuo_frequencies(FinConfig())[0])
+    w(f"Chaotic bands of the model: **{_bands_text(bands)}** (paper: 13.5–15 and 49–51). Each band in units of")
+    w("f_α = 0.42, the dominant frequency at its first and last point: "
+      + "; ".join(f"{b[0]:g}–{b[-1]:g}: {by_v[b[0]]['dominant_frequency'] / f_alpha:.2f} f_α → "
+                  f"{by_v[b[-1]]['dominant_frequency'] / f_alpha:.2f} f_α" for b in bands) + ".")
+    w(f"Over the periodic limit-cycle points |λ| ≤ {np.abs(lam).max():.1e} (zero to the accuracy of the fit)"
+      + ("; limit cycles with an aperiodic section and λ > 1e-3 (irregular, K small): "
+         + ", ".join(f"V = {r['speed']:g} (λ = {r['lyapunov']:.2g}, K = {_num(r['k_01'], '.2f')})" for r in odd)
+         if odd else "") + "; over the chaotic points λ = "
       + (f"{min(by_v[v]['lyapunov'] for b in bands for v in b):.2f} … "
          f"{max(by_v[v]['lyapunov'] for b in bands for v in b):.2f}" if bands else "–")
       + ". The full per-point table is in the appendix.")
@@ -492,16 +508,12 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     p_s, sb_s, j_s = fwd_lin["same_fin"]
     summary_row("forward wing, same fin (S_β kept)", tab["forward_same_fin"], p_s, sb_s, j_s)
     p_r, sb_r, j_r = fwd_lin["reidentified"]
-    summary_row("forward wing, S_β re-identified to V_F = 115", tab["forward_reidentified"], p_r, sb_r, j_r)
-    w("")
-    w("| forward wing, same fin: regime | speeds |")
-    w("|---|---|")
-    for reg, lo, hi in _regime_runs(tab["forward_same_fin"]):
-        w(f"| {names.get(reg, reg)} | {lo:g} – {hi:g} |")
+    if "forward_reidentified" in tab:
+        summary_row("forward wing, S_β re-identified to V_F = 115", tab["forward_reidentified"], p_r, sb_r, j_r)
     w("")
     w("Dominant frequency of the forward wing (same fin): [figure](" + _rel(fig_fwd, output) + ").")
     w("")
-    w(_forward_summary(fig4, tab["forward_same_fin"], tab["forward_reidentified"], p_s))
+    w(_forward_summary(fig4, tab["forward_same_fin"], tab.get("forward_reidentified")))
     w("")
     # 7 ---------------------------------------------------------------
     w("## 7. The figure")
@@ -583,8 +595,9 @@ def _alpha_summary(a50, ab, v_band) -> str:
     return "\n".join(lines)
 
 
-def _forward_summary(rear, fwd, reid, p_fwd) -> str:
-    rb, fb, rib = _chaotic_bands(rear), _chaotic_bands(fwd), _chaotic_bands(reid)
+def _forward_summary(rear, fwd, reid) -> str:
+    rb, fb = _chaotic_bands(rear), _chaotic_bands(fwd)
+    rib = _chaotic_bands(reid) if reid is not None else []
     lines = [f"- Rear wing: chaotic bands {_bands_text(rb)}; forward wing (same fin): {_bands_text(fb)}; forward "
              f"wing, S_β re-identified: {_bands_text(rib)}."]
     if fb and rb:
@@ -599,54 +612,94 @@ def _forward_summary(rear, fwd, reid, p_fwd) -> str:
 
 
 def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, nondiv_above, v_band) -> str:
-    f25 = _fundamental(by_v[25.0])
-    f60 = _fundamental(by_v[60.0])
+    f25, f60 = _fundamental(by_v[25.0]), _fundamental(by_v[60.0])
     pts = {r["speed"]: r for r in tab["points"].rows}
+    f_alpha = float(in_vacuo_frequencies(FinConfig())[0])
+    b1 = bands[0] if bands else [math.nan]
+    b2 = bands[1] if len(bands) > 1 else [math.nan]
+    top1 = by_v[b1[-1]]["dominant_frequency"] / f_alpha if bands else math.nan
+    top2 = by_v[b2[-1]]["dominant_frequency"] / f_alpha if len(bands) > 1 else math.nan
+    # the paper's own frequency at its first band's top edge (V = 15), interpolated between Figs. 6 and 8
+    f15_paper = 0.727 + (1.300 - 0.727) * (15.0 - 13.0) / (25.0 - 13.0)
+    a_band = tab["alpha_band"].rows
+    chaos_a = [math.degrees(r["value"]) for r in a_band if _chaotic(r)]
+    lco_a = [math.degrees(r["value"]) for r in a_band if r["regime"] == "limit_cycle" and r["period_multiple"]]
+    first_lco_a = min((a for a in lco_a if a > max(chaos_a, default=-1.0)), default=math.nan)
+    beta_all_chaotic = all(_chaotic(r) for r in tab["beta_band"].rows)
+    f_same = _chaotic_bands(tab["forward_same_fin"])
+    a50 = tab["alpha_V50"].rows
+    jumps = [(math.degrees(r0["value"]), math.degrees(r1["value"])) for r0, r1 in zip(a50, a50[1:])
+             if r0["dominant_frequency"] and r1["dominant_frequency"]
+             and abs(r1["dominant_frequency"] / r0["dominant_frequency"] - 1) > 0.01]
+    v50_change = ("the attractor changes from one limit cycle to another between α(0) = "
+                  + "; ".join(f"{a:.3g}° and {b:.3g}°" for a, b in jumps)
+                  + ", near the paper's number, which is not claimed as agreement (no chaos is involved)."
+                  if jumps else "no α(0) changes the attractor.")
     lines = [
-        "**Reproduced** (pinned as literature-derived regression tests in `tests/studies/test_paper_regimes.py`):",
+        "**Reproduced**, and pinned as literature-derived regression tests in `tests/studies/test_paper_regimes.py`",
+        "(tolerances justified there from the paper's own numbers):",
         "",
-        f"- Damped response up to the onset: damped to V = {last_damped:g}, sustained from {first_sustained:g} (paper: "
-        "damped below 13, limit cycle at 13).",
-        f"- V = 2 damped with the spectral lines {_freqs(pts[2.0]['characteristic_frequencies'], 2)} (Fig. 5: 0.42, "
-        "13.25).",
-        f"- A first chaotic band right after the onset: {_bands_text(bands[:1])} (paper: 13.5–15), with positive λ "
-        "and K ≈ 1.",
-        f"- LCO₁ at V = 25 with the fundamental {f25:.4f} (Fig. 8: 1.300) — β visits both band edges, as the",
-        "  paper's two closed orbits — and at V = 60 a limit cycle at "
-        f"{f60:.4f} (Fig. 10: 3.340); the dominant frequency rises almost linearly with speed as in Fig. 4.",
-        f"- A second chaotic band: {_bands_text(bands[1:])} (paper: 49–51).",
-        f"- Divergence from V = {first_div:g}, the linear flutter speed"
-        + (": the freeplay neither lowers nor raises the divergence boundary (paper: 'divergent oscillations are "
-           "obtained above the same flight speed than the equivalent linear system')." if not nondiv_above else
-           f" (but bounded again at {nondiv_above})."),
+        f"- Damped response up to the onset: damped to V = {last_damped:g}, sustained from {first_sustained:g} "
+        "(paper: damped below 13, limit cycle at 13): the onset within one step of the paper's 0.5 grid.",
+        f"- V = 2 (Fig. 5): damped, with the spectral lines {_freqs(pts[2.0]['characteristic_frequencies'], 2)} "
+        "(caption: 0.42, 13.25).",
+        f"- A chaotic band right after the onset, {_span_text(b1)}, overlapping the paper's 13.5–15, with λ > 0 and",
+        "  K ≈ 1, sustained over 1000 units, β jumping between the band edges as the paper describes (Fig. 7).",
+        f"- LCO₁ at V = 25 (Fig. 8): fundamental {f25:.4f} against 1.300, with odd harmonics only (3, 5, 9 × as the",
+        "  caption's 3.900, 6.507, 11.707: a cycle symmetric about β = 0, jumping between ±0.1°), and at V = 60",
+        f"  (Fig. 10) a limit cycle at {f60:.4f} against 3.340 with the caption's even harmonics (2, 3, 4 ×: not",
+        "  symmetric). Between them the dominant frequency rises almost linearly with speed, as in Fig. 4.",
+        f"- A second chaotic band, {_span_text(b2)} (paper: 49–51), inside the window the flutter-frequency error",
+        "  allows (the slow test: 49–51 scaled by 1 ± 12.5 %).",
+        f"- The α(0) experiment in that band (V = {v_band:g}): chaos for α(0) = "
+        f"{', '.join(f'{a:.3g}°' for a in chaos_a)} and a period-1 limit cycle from α(0) = {first_lco_a:.3g}° on "
+        "(paper at its V = 50: chaos below 0.15°, a limit cycle above); "
+        + ("chaos for every β(0) tried at α(0) = 0, as the paper says ('for all initial β(0)'). "
+           if beta_all_chaotic else "")
+        + "The slow test pins the limit cycle at α(0) = 0.3° (twice the paper's threshold).",
+        f"- Divergence from V = {first_div:g}, the linear flutter speed, and bounded limit cycles up to it"
+        + (": the freeplay neither lowers nor raises the divergence boundary, as the paper finds ('divergent "
+           "oscillations are obtained above the same flight speed than the equivalent linear system')."
+           if not nondiv_above else f" (but bounded again at {nondiv_above})."),
         "",
         "**Differences, explained:**",
         "",
-        f"- V = 13: the model is still damped (onset at {first_sustained:g}); the paper's onset is at its grid step,",
-        "  the model's half a step later. The onset from a band-edge start depends on the small disturbance",
-        "  (section 4: on the way down the limit cycles persist to lower speeds), i.e. it is an amplitude",
-        "  threshold, sensitive to small model differences.",
-        f"- V = 14 (Fig. 7, chaos): the model's first chaotic band starts at {bands[0][0]:g} if any; at 14 it is a "
-        f"{_label(by_v[14.0])}. The band is shifted by about +1 in V and is 2 points wider at its top end.",
-        f"- V = 50 (Fig. 9, chaos): the model's second band lies at {_bands_text(bands[1:])}, about 5 % to 10 % below",
-        "  the paper's 49–51. The linear flutter frequency, the one aeroelastic frequency both publish at the same",
-        f"  speed, is {100 * (fp.frequency / PAPER_FLUTTER_FREQUENCY - 1):+.0f} % off, and the paper ties the band",
-        "  edges to the crossings of the response frequency with multiples of f_α (its Fig. 4 discussion): small",
-        "  frequency differences move the bands.",
+        "- The chaotic bands sit where the paper's narrative puts its pattern changes — where the response",
+        "  frequency crosses multiples of f_α: the model's first band ends at "
+        f"{top1:.2f} f_α and its second at {top2:.2f} f_α. The paper's",
+        "  own frequency at its first band's top edge (V = 15), interpolated between Fig. 6 (0.727 at 13) and",
+        f"  Fig. 8 (1.300 at 25), is {f15_paper:.3f} = {f15_paper / f_alpha:.2f} f_α: the same crossing. The model's",
+        "  frequency is a few per cent below the paper's just above the onset, so it reaches 2 f_α half a unit",
+        "  to one unit of V later, which shifts the first band from 13.5–15 to "
+        f"{_span_text(b1)}. V = 14 (Fig. 7) is therefore a period-2 limit",
+        "  cycle in the model — the period doubling on the way into its band — not yet chaos.",
+        f"- V = 13 (Fig. 6): the model is still damped (onset {first_sustained:g}); from Table 1's band-edge start",
+        "  the onset is an amplitude threshold (section 4: on a continuation path the limit cycles persist to",
+        "  lower speeds), sensitive to small model differences.",
         "",
-        "**Open** (not reproduced; not pinned by tests):",
+        "**Open** (not reproduced, or not compared; not pinned by tests):",
         "",
-        f"- The linear flutter frequency: {fp.frequency:.2f} against 8.80 "
-        f"({100 * (fp.frequency / 8.8 - 1):+.1f} %). With",
-        "  the mass-balanced fin (docs/model.md, sensitivity evidence) the model gave 8.74 at V_F = 89.4; the",
-        "  identification trades the flutter-speed gap for a frequency gap. A mass distribution or an afterbody",
-        "  treatment different from ours (both unpublished) would move both; nothing here settles which.",
-        "- V = 13 as a limit cycle with the paper's 0.727 (the model is damped at 13); the chaos of Fig. 7 at",
-        "  exactly V = 14 and of Fig. 9 at exactly V = 50 (the model's bands are shifted, see above).",
-        "- The paper's LCO₂ … LCO₅ sequence (double oscillations about +0.1°, then sinusoidal, then about −0.1°):",
-        "  the model has limit-cycle bands of several periods between its second chaotic band and flutter (section",
-        "  3), but the shapes were not compared point by point with the paper's descriptions.",
-        "- The α(0) threshold (section 5) unless it appears there as one threshold near 0.15°.",
+        f"- The linear flutter frequency, {fp.frequency:.2f} against Fig. 11's 8.80 "
+        f"({100 * (fp.frequency / PAPER_FLUTTER_FREQUENCY - 1):+.1f} %). The mass-balanced fin",
+        "  gave 8.74 at V_F = 89.4 (docs/model.md, sensitivity evidence): identifying S_β from the flutter",
+        "  speed trades the speed gap for a frequency gap, and no S_β gives both. The unpublished mass",
+        "  distribution (beyond the one coupling identified) and the paper's undescribed trailing-edge and",
+        "  afterbody treatment are the candidates; nothing here decides between them.",
+        f"- The second band's position: {_span_text(b2)} against 49–51. It ends where the model's frequency reaches",
+        f"  {top2:.2f} f_α, but the paper's frequency near V = 50 is not published (Fig. 9 is chaotic), so whether",
+        "  the paper's band ends at the same crossing cannot be checked. V = 50 (Fig. 9) is therefore a",
+        "  limit cycle in the model.",
+        "- The α(0) threshold value: between "
+        f"{max(chaos_a, default=math.nan):.3g}° and {first_lco_a:.3g}° at V = {v_band:g} against the paper's 0.15° at "
+        "V = 50; at the model's V = 50 (a limit cycle for every α(0)) " + v50_change + " α(0) = 0.05° at V = "
+        f"{v_band:g} is ambiguous (λ > 0 but K small: intermittent or a long transient).",
+        "- The paper's LCO₂ … LCO₅ sequence (double oscillations about +0.1°, sinusoidal, about −0.1°, sinusoidal):",
+        "  the model's limit cycles between its second band and flutter have periods 1 and 2 and stretches with",
+        "  an aperiodic Poincaré section and λ ≈ 0 (quasi-periodic), section 3; their shapes were not compared",
+        "  with the paper's descriptions, which give no speeds for the individual LCOs.",
+        "- The forward wing (section 6): its position is not published. With the chosen position and the same",
+        f"  fin the chaotic bands move ({_bands_text(f_same)}), as the paper says, but there are more of",
+        "  them than for the rear wing, where the paper calls the pattern similar.",
     ]
     return "\n".join(lines)
 

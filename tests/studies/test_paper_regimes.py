@@ -109,7 +109,10 @@ def test_a_chaotic_band_in_the_papers_first_band() -> None:
 
 @pytest.fixture(scope="module")
 def lco_rows() -> dict[float, dict]:
-    return {r["speed"]: r for r in _rows(sorted(PAPER_LCO_FREQUENCY))}
+    # output step 0.01 (Nyquist 50): at 0.025 (Nyquist 20) the 17th harmonic of the V = 25 cycle, 22.2,
+    # would fold back to 17.8 and pass for a non-harmonic line
+    settings = SweepSettings(duration=RECORD, dt=0.01)
+    return {r["speed"]: r for r in sweep(FinConfig(), sorted(PAPER_LCO_FREQUENCY), settings=settings, workers=1).rows}
 
 
 @pytest.mark.parametrize("speed", sorted(PAPER_LCO_FREQUENCY))

@@ -35,7 +35,6 @@ import pytest
 
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
-from flutter_ros.studies.figures import simulate_response
 from flutter_ros.studies.flutter import flutter_point
 from flutter_ros.studies.sweep import SweepSettings, sweep
 
@@ -80,9 +79,9 @@ def _grid(lo: float, hi: float) -> list[float]:
 
 
 def test_still_air_response_is_damped_with_the_in_vacuo_lines_of_fig_5() -> None:
-    rec = simulate_response(FinConfig(), 2.0, duration=RECORD, dt=0.01)
-    assert rec.label == "damped"
-    lines = rec.regime.characteristic.frequency
+    (row,) = sweep(FinConfig(), [2.0], settings=SweepSettings(duration=RECORD, dt=0.01), workers=1).rows
+    assert row["regime"] == "damped" and row["lyapunov"] < 0
+    lines = np.array(row["characteristic_frequencies"])
     for f_paper in PAPER_STILL_AIR_LINES:
         assert np.min(np.abs(lines / f_paper - 1.0)) < 0.03, (f_paper, lines)
 

@@ -7,7 +7,7 @@ paper's numbers are transcribed from its text and figure captions (Figs. 4-11).
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py [--cache DIR] [--render-only]
 
-About 15 minutes on 2 free cores. ``--cache DIR`` keeps the raw sweep tables (JSON) there, and
+About 12 minutes on 2 free cores. ``--cache DIR`` keeps the raw sweep tables (JSON) there, and
 ``--render-only`` rewrites the markdown and the figures from them without integrating again.
 """
 
@@ -84,14 +84,16 @@ def _forward_configs(cfg: FinConfig, s_beta_rear: float) -> dict[str, FinConfig]
 
 
 # ---------------------------------------------------------------- computation
-def compute(cache: Path, workers: int | None, continuation_duration: float) -> dict[str, Any]:
+def compute(cache: Path, workers: int | None, continuation_duration: float,
+            continuation_range: tuple[float, float]) -> dict[str, Any]:
     """Integrate everything; each table is written to ``cache`` as soon as it exists and reused from
     there on a later call (delete the directory to start afresh)."""
     cache.mkdir(parents=True, exist_ok=True)
     cfg = FinConfig()
     run_file = cache / "run.json"
     meta: dict[str, Any] = json.loads(run_file.read_text()) if run_file.exists() else {"timings": {}}
-    meta.update(continuation_duration=continuation_duration, workers=workers or os.cpu_count())
+    meta.update(continuation_duration=continuation_duration, continuation_range=list(continuation_range),
+                workers=workers or os.cpu_count())
     speeds = _speeds()
     long = SweepSettings(duration=400.0)
 
@@ -130,7 +132,9 @@ def compute(cache: Path, workers: int | None, continuation_duration: float) -> d
     ident = identify_static_unbalance(cfg)
     for name, fcfg in _forward_configs(cfg, ident.static_unbalance).items():
         table(f"forward_{name}", lambda fcfg=fcfg: sweep(fcfg, speeds, settings=long, workers=workers))
-    table("continuation", lambda: sweep(cfg, speeds, directions=("up", "down"),
+    lo, hi = continuation_range
+    on_path = speeds[(speeds >= lo) & (speeds <= hi)]
+    table("continuation", lambda: sweep(cfg, on_path, directions=("up", "down"),
                                         settings=SweepSettings(duration=continuation_duration), workers=workers))
     meta["elapsed"] = sum(meta["timings"].values())
     run_file.write_text(json.dumps(meta, indent=1))
@@ -547,19 +551,21 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
 def _continuation(w, cont: SweepTable, meta, last_damped, bands, first_div) -> None:
     up = {r["speed"]: r for r in cont.select(direction="up").rows}
     down = {r["speed"]: r for r in cont.select(direction="down").rows}
-    w(f"The same 0.5 grid, {meta['continuation_duration']:g} units per point; on each path a point starts from the")
+    lo, hi = meta.get("continuation_range", (1.0, 120.0))
+    w(f"The 0.5 grid over V = {lo:g}–{hi:g} (the onset and both chaotic bands), {meta['continuation_duration']:g} "
+      "units per point; on each path a point starts from the")
     w("previous point's final state (after a divergent point the path restarts from Table 1's start).")
     w("")
     w("| path | damped up to | chaotic bands (λ > 0, K ≈ 1) | first divergent |")
     w("|---|---|---|---|")
-    w(f"| independent (section 3) | {last_damped:g} | {_bands_text(bands)} | {first_div:g} |")
+    w(f"| independent (section 3), all speeds | {last_damped:g} | {_bands_text(bands)} | {first_div:g} |")
     for name, path in (("up", up), ("down", down)):
         t = SweepTable(list(path.values()))
         pr = sorted(t.rows, key=lambda r: r["speed"])
         fs = next((r["speed"] for r in pr if r["regime"] in ("limit_cycle", "chaotic")), math.nan)
         ld = max((r["speed"] for r in pr if r["regime"] == "damped" and r["speed"] < fs), default=math.nan)
         fd = next((r["speed"] for r in pr if r["regime"] == "divergent"), math.nan)
-        w(f"| {name} | {ld:g} | {_bands_text(_chaotic_bands(t))} | {fd:g} |")
+        w(f"| {name} | {_num(ld, 'g')} | {_bands_text(_chaotic_bands(t))} | {_num(fd, 'g') if fd < hi else 'none'} |")
     w("")
     diff = [v for v in sorted(up) if ("chaotic" if _chaotic(up[v]) else up[v]["regime"])
             != ("chaotic" if _chaotic(down[v]) else down[v]["regime"])]
@@ -711,21 +717,23 @@ def main() -> int:
     parser.add_argument("--cache", default=None, help="keep the raw sweep tables (JSON) here [a temporary directory]")
     parser.add_argument("--render-only", action="store_true", help="render from --cache without integrating")
     parser.add_argument("--workers", type=int, default=None, help="sweep worker processes [CPU count]")
-    parser.add_argument("--continuation-duration", type=float, default=200.0,
-                        help="units of ω0·t per point on the up/down paths [200]")
+    parser.add_argument("--continuation-duration", type=float, default=100.0,
+                        help="units of ω0·t per point on the up/down paths [100]")
+    parser.add_argument("--continuation-range", type=float, nargs=2, default=(10.0, 60.0), metavar=("LO", "HI"),
+                        help="speeds of the up/down paths, on the 0.5 grid [10 60: the onset and both chaotic bands]")
     args = parser.parse_args()
     if args.render_only and not args.cache:
         parser.error("--render-only needs --cache")
     if args.cache:
         cache = Path(args.cache)
         if not args.render_only:
-            compute(cache, args.workers, args.continuation_duration)
+            compute(cache, args.workers, args.continuation_duration, tuple(args.continuation_range))
         render(cache, Path(args.output), Path(args.figures))
     else:
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
-            compute(Path(tmp), args.workers, args.continuation_duration)
+            compute(Path(tmp), args.workers, args.continuation_duration, tuple(args.continuation_range))
             render(Path(tmp), Path(args.output), Path(args.figures))
     return 0
 

@@ -569,6 +569,22 @@ def _continuation(w, cont: SweepTable, meta, last_damped, bands, first_div) -> N
     w("")
     diff = [v for v in sorted(up) if ("chaotic" if _chaotic(up[v]) else up[v]["regime"])
             != ("chaotic" if _chaotic(down[v]) else down[v]["regime"])]
+    summary = []
+    for name, path in (("up", up), ("down", down)):
+        pr = sorted(path.values(), key=lambda r: r["speed"])
+        fs = next((r["speed"] for r in pr if r["regime"] in ("limit_cycle", "chaotic")), math.nan)
+        damped = [r["speed"] for r in pr if r["regime"] == "damped" and r["speed"] < fs]
+        chaos = {v for b in _chaotic_bands(SweepTable(pr)) for v in b}
+        found = [b for b in bands if lo <= b[0] <= hi and set(b) & chaos]
+        missing = [b for b in bands if lo <= b[0] <= hi and not set(b) & chaos]
+        summary.append(f"on the {name} path sustained motion starts at V = {fs:g}"
+                       + (f" (damped up to {max(damped):g})" if damped else " (no damped point on the path)")
+                       + (f", chaos in the independent band(s) {_bands_text(found)}" if found else "")
+                       + (f", no chaos in the independent band(s) {_bands_text(missing)}" if missing else ""))
+    w("In words: " + "; ".join(summary) + ". The onset from Table 1's start is an amplitude threshold (limit "
+      "cycles coexist with a stable rest state below it), and the chaotic attractors coexist with limit "
+      "cycles: which one a run reaches depends on its initial state, as the paper's α(0) experiment says.")
+    w("")
     w(f"The up and down paths differ in regime at {len(diff)} of {len(up)} speeds"
       + (f": {', '.join(f'{v:g}' for v in diff[:40])}" + (" …" if len(diff) > 40 else "") + "." if diff else "."))
     w("")

@@ -528,7 +528,8 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     w("the multiples n·f_α of the in-vacuo pitch frequency dashed, the paper's regime bands as bars along the")
     w("top (chaos 13.5–15 and 49–51 are the two narrow red bars), and the first characteristic frequency of the")
     w("paper's Figs. 5, 6, 8, 10 and 11 as black stars (Fig. 11's star is the flutter frequency 8.80 at 115).")
-    w("Damped points show the frequency of the decaying transient.")
+    w("Damped points show the frequency of their decaying transient (the spike near V = 8 is the fin mode,")
+    w("about 13.2, off the scale).")
     w("")
     # 8 ---------------------------------------------------------------
     w("## 8. Agreement, differences and open points")

@@ -177,11 +177,14 @@ def _refuse(target: float, speed_of: _FlutterSpeedOfUnbalance, lo: float, hi: fl
     edges = np.linspace(lo, hi, 25)
     speeds = [speed_of(float(s)) for s in edges]
     finite = [v for v in speeds if math.isfinite(v)]
-    low = min(finite) if finite else math.inf
-    top = "above " + f"{speed_of.v_cap:g}" if any(not math.isfinite(v) for v in speeds) else f"{max(finite):.4g}"
-    return ConfigError(f"mass.flutter_speed = {target:g} cannot be reached: over the admissible fin static "
-                       f"unbalance S_beta in ({lo:.4g}, {hi:.4g}) m0 L^2 the linear flutter speed spans "
-                       f"{low:.4g} to {top} (U/(omega0 L)); change mass.flutter_speed or the other model inputs")
+    where = f"over the admissible fin static unbalance S_beta in ({lo:.4g}, {hi:.4g}) m0 L^2"
+    if not finite:
+        reach = f"the linear system is stable up to V = {speed_of.v_cap:g} for every S_beta"
+    else:
+        top = f"above {speed_of.v_cap:g}" if len(finite) < len(speeds) else f"{max(finite):.4g}"
+        reach = f"the linear flutter speed spans {min(finite):.4g} to {top} (U/(omega0 L))"
+    return ConfigError(f"mass.flutter_speed = {target:g} cannot be reached: {where} {reach}; "
+                       "change mass.flutter_speed or the other model inputs")
 
 
 def identify_static_unbalance(cfg: FinConfig) -> MassIdentification:

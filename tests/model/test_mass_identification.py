@@ -95,3 +95,8 @@ def test_identification_is_solved_once_per_model() -> None:
     # the freeplay, the initial state and the SI scales do not enter the linear flutter speed
     other = cfg.replace_dotted(**{"freeplay.half_width": 0.003, "initial.alpha": 0.001, "reference.omega0": 20.0})
     assert identify_static_unbalance(other) is first
+
+
+def test_a_target_below_any_flutter_speed_is_refused_as_stable() -> None:
+    with pytest.raises(ConfigError, match=r"mass\.flutter_speed = 1 cannot be reached.*stable up to V = 2"):
+        AeroelasticSystem(FinConfig().replace_dotted(**{"mass.flutter_speed": 1.0}))

@@ -67,7 +67,8 @@ class ResponseSummary:
     @classmethod
     def from_json(cls, text: str) -> ResponseSummary:
         values: dict[str, Any] = json.loads(text)
-        return cls(**{k: (math.nan if v is None else v) for k, v in values.items()})
+        restored: dict[str, Any] = {k: (math.nan if v is None else v) for k, v in values.items()}
+        return cls(**restored)
 
 
 def _hermite_grid(t: np.ndarray, x: np.ndarray, xdot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

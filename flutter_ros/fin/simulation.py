@@ -9,11 +9,12 @@ from __future__ import annotations
 import threading
 from typing import NamedTuple
 
+from flutter_ros.fin.actuator import IDEAL, Actuator, ActuatorModel
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig, ReferenceScales
 from flutter_ros.model.system import AeroelasticSystem
 
-__all__ = ["FinSample", "FinSimulation", "support_moments"]
+__all__ = ["FinSample", "FinSimulation", "advance_fin", "support_moments"]
 
 
 class FinSample(NamedTuple):
@@ -28,7 +29,9 @@ class FinSample(NamedTuple):
     pitch_moment: float  #: moment of the pitch support [N·m] (:func:`support_moments`)
     speed: float  #: flight speed U∞ [m/s]
     speed_nd: float  #: non-dimensional speed V = U∞/(ω0 L)
-    offset: float  #: actuator offset, the centre of the freeplay band [rad]
+    offset: float  #: actuator offset, the centre of the freeplay band [rad] (the actuator's position)
+    offset_rate: float = 0.0  #: the actuator's rate [rad/s] (0 for the ideal actuator)
+    offset_command: float = 0.0  #: the offset commanded [rad] (= offset for the ideal actuator)
 
 
 def support_moments(stepper: ExactStepper) -> tuple[float, float]:
@@ -41,19 +44,37 @@ def support_moments(stepper: ExactStepper) -> tuple[float, float]:
     return stepper.support_moment("alpha"), stepper.support_moment("beta")
 
 
+def advance_fin(stepper: ExactStepper, actuator: Actuator, dt: float, omega0: float) -> None:
+    """Step the fin by ``dt`` [s] with the band centre where ``actuator`` puts it (ideal: one stepper step).
+
+    The one stepping rule of the node and the core loop, so that they agree bit for bit for the same steps.
+    """
+    if actuator.model.ideal:
+        stepper.step(dt * omega0)
+        return
+    for h, centre in actuator.substeps(dt):
+        stepper.set_conditions(offset=centre)
+        stepper.step(h * omega0)
+
+
 class FinSimulation:
     """:class:`ExactStepper` behind SI units, with sim time kept as an exact integer of nanoseconds.
 
     Divergence: the stepper declares it past ``divergence_bound`` [rad] on |α| or |β| (or on inf/NaN)
     and holds the last state inside the bound, never inf/NaN; a lower speed or a reset resumes.
+
+    Offset commands go through ``actuator`` (:mod:`flutter_ros.fin.actuator`; default ideal: the band centre is
+    the command at once); :func:`advance_fin` steps the fin and the actuator together.
     """
 
-    def __init__(self, config: FinConfig, speed: float, divergence_bound: float) -> None:
+    def __init__(self, config: FinConfig, speed: float, divergence_bound: float,
+                 actuator: ActuatorModel = IDEAL) -> None:
         self.config = config
         self.scales: ReferenceScales = config.reference
         self._moment_scale = self.scales.moment_scale(config.structure.mu)
         self._omega0 = self.scales.omega0
         self._stepper = ExactStepper(config, self.scales.speed_from_si(speed), divergence_bound=divergence_bound)
+        self.actuator = Actuator(actuator, config.freeplay.offset)
         system = self._stepper.system
         # state indices of α, β and their rates ([h,] α, β, [h',] α', β')
         self._index = tuple(system.mode_names.index(n) + k * system.n_dof for k in (0, 1) for n in ("alpha", "beta"))
@@ -69,9 +90,11 @@ class FinSimulation:
             self._stepper.set_conditions(speed_nd=self.scales.speed_from_si(speed))
 
     def set_offset(self, offset: float) -> None:
-        """Actuator offset [rad] from the next step."""
+        """Actuator offset command [rad] from the next step (the actuator moves the band centre there)."""
         with self._lock:
-            self._stepper.set_conditions(offset=offset)
+            self.actuator.command(offset)
+            if self.actuator.model.ideal:
+                self._stepper.set_conditions(offset=offset)
 
     def set_half_width(self, half_width: float) -> None:
         """Freeplay half width δ [rad] from the next step."""
@@ -96,6 +119,7 @@ class FinSimulation:
         with self._lock:
             self._model_time_before_reset += self._stepper.t / self._omega0
             self._stepper.reset()
+            self.actuator.reset()
 
     # ---- stepping ----
     def advance(self, dt_ns: int) -> bool:
@@ -106,7 +130,7 @@ class FinSimulation:
         with self._lock:
             st = self._stepper
             was_diverged = st.diverged
-            st.step(dt_ns * 1e-9 * self._omega0)
+            advance_fin(st, self.actuator, dt_ns * 1e-9, self._omega0)
             self.sim_ns += dt_ns
             self.steps += 1
             return st.diverged and not was_diverged
@@ -137,7 +161,8 @@ class FinSimulation:
 
     @property
     def offset(self) -> float:
-        return self._stepper.conditions.offset
+        """The actuator's position [rad] (the band centre; the command for the ideal actuator)."""
+        return self.actuator.position
 
     def sample(self, stamp_ns: int) -> FinSample:
         """The current state in SI units, stamped ``stamp_ns``."""
@@ -148,5 +173,6 @@ class FinSimulation:
             w0, m = self._omega0, self._moment_scale
             v = st.conditions.speed_nd
             pitch_moment, hinge_moment = support_moments(st)
+            act = self.actuator.state
             return FinSample(stamp_ns, alpha, beta, alpha_dot * w0, beta_dot * w0, hinge_moment * m,
-                             pitch_moment * m, self.scales.speed_to_si(v), v, st.conditions.offset)
+                             pitch_moment * m, self.scales.speed_to_si(v), v, act.position, act.rate, act.command)

@@ -58,6 +58,10 @@ class ExactStepper:
         self._freeplay_enabled = config.freeplay.enabled
         self._conditions = Conditions(float(speed_nd), config.freeplay.offset, config.freeplay.half_width)
         self._cache: dict[Region, RegionPropagator] = {}
+        #: propagators at the current speed, whose A is reused when only the band moves (A does not depend on
+        #: the offset or the half width)
+        self._by_speed: dict[Region, RegionPropagator] = {}
+        self._steps_at_offset = 2  # steps since the offset last moved (< 2: moving, e.g. an actuator; no tables)
         self._step_tables: dict[Region, list[StepTable]] = {}
         self._last_dt: float | None = None
         #: the fast path for steps without a switch (see :class:`StepTable`); off only in tests
@@ -142,6 +146,10 @@ class ExactStepper:
         old, self._conditions = self._conditions, new
         if new == old:
             return new
+        if new.speed_nd != old.speed_nd:
+            self._by_speed.clear()
+        if new.offset != old.offset:
+            self._steps_at_offset = 0
         self._invalidate()
         if new.speed_nd != old.speed_nd and self.diverged and new.speed_nd < self._diverged_speed:
             self._status = StepperStatus.RUNNING
@@ -168,7 +176,12 @@ class ExactStepper:
         prop = self._cache.get(region)
         if prop is None:
             a, b = self.system.state_space(self._conditions.speed_nd, region, self.spring)
-            prop = self._cache[region] = RegionPropagator(a, b)
+            known = self._by_speed.get(region)
+            if known is not None and np.array_equal(known.a, a):
+                prop = known.with_b(b)
+            else:
+                prop = self._by_speed[region] = RegionPropagator(a, b)
+            self._cache[region] = prop
         return prop
 
     def _classify(self, x: np.ndarray) -> Region:
@@ -191,6 +204,7 @@ class ExactStepper:
         t_start = self.t
         t_end = t_start + dt
         self.t_old = t_start
+        self._steps_at_offset += 1
         if self.diverged or dt == 0:
             self.t = t_end
             self._pieces = []
@@ -257,11 +271,14 @@ class ExactStepper:
         """A table of the region that covers dt (within one piece of its own dt, so a real-time node's
         jittering ticks share one), or None for a one-off dt (an overrun tick): a new table is built
         only for the region's first step or a dt that the previous step had too, so that a late tick
-        does not pay for a table it will not use again. At most three are kept per region."""
+        does not pay for a table it will not use again; none either for the first step after the offset moved
+        (a moving actuator would pay for one per step). At most three are kept per region."""
         tables = self._step_tables.setdefault(region, [])
         for table in tables:
             if table.covers(dt):
                 return table
+        if self._steps_at_offset < 2:  # the offset moved before this step (an actuator in motion)
+            return None
         last = self._last_dt
         if tables and not (last is not None and abs(dt - last) <= min(self.propagator(region).max_piece, dt)):
             return None

@@ -49,6 +49,17 @@ class RegionPropagator:
         #: piece length: an eighth of the fastest period (or of the fastest time constant)
         self.max_piece = math.pi / (4.0 * self.rate) if self.rate > 0 else math.inf
 
+    def with_b(self, b: np.ndarray) -> RegionPropagator:
+        """The same A with another forcing b (a moved band): the eigendecomposition is reused."""
+        other = object.__new__(RegionPropagator)
+        other.__dict__.update(self.__dict__)
+        other.b = b
+        other.augmented = self.augmented.copy()
+        other.augmented[:b.size, b.size] = b
+        if self.modal:
+            other.equilibrium = -np.linalg.solve(self.a, b)
+        return other
+
     def propagate(self, x0: np.ndarray, tau: float) -> np.ndarray:
         """The state a time ``tau`` (t̂) after ``x0``, by the closed form."""
         if self.modal:

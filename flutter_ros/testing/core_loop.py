@@ -12,7 +12,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from flutter_ros.controllers.laws import FinMeasurement
-from flutter_ros.fin.simulation import support_moments
+from flutter_ros.fin.actuator import IDEAL, Actuator, ActuatorModel
+from flutter_ros.fin.simulation import advance_fin, support_moments
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.testing.link import CommandLink
@@ -34,6 +35,7 @@ def run_core_loop(
     delay: float = 0.0,
     drop_rate: float = 0.0,
     seed: int = 0,
+    actuator: ActuatorModel = IDEAL,
 ) -> ClosedLoopResponse:
     """Run ``law`` (None: the ``offset`` profile alone) against the exact stepper.
 
@@ -55,6 +57,9 @@ def run_core_loop(
         :class:`BetaKick` (β(0), or a β̇ jump at any time) and :class:`PitchImpulse` (an α̇ jump at any time).
     delay, drop_rate, seed
         Injected command delay [s] and drop share (:class:`CommandLink`).
+    actuator : ActuatorModel
+        Between the command and the band centre (:mod:`flutter_ros.fin.actuator`; default ideal), stepped as
+        the node steps it (:func:`~flutter_ros.fin.simulation.advance_fin`).
     """
     cfg = config or FinConfig()
     scales = cfg.reference
@@ -75,6 +80,7 @@ def run_core_loop(
     stepper.set_state(x0, 0.0)
     jumps = rate_jumps(disturbances)
     link = CommandLink(delay, drop_rate, initial=offset_p(0.0), seed=seed)
+    drive = Actuator(actuator, link.output(0.0))
     n = int(round(duration / period))
     out = np.empty((n + 1, 8))
 
@@ -96,18 +102,21 @@ def run_core_loop(
         airspeed_mps = scales.speed_to_si(stepper.conditions.speed_nd)
         out[k] = (t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment, u, airspeed_mps)
 
-    sample(0, 0.0, link.output(0.0))
+    sample(0, 0.0, drive.position)
     for k in range(n):
         t = k * period
         if law is not None:
             link.send(t, law(measure(t)) + (offset_p(t) if offset is not None else 0.0))
         else:
             link.send(t, offset_p(t))
-        u = link.output(t)
-        stepper.set_conditions(speed_nd=scales.speed_from_si(speed_p(t)), offset=u)
-        stepper.step(period * w0)
+        drive.command(link.output(t))
+        if actuator.ideal:
+            stepper.set_conditions(speed_nd=scales.speed_from_si(speed_p(t)), offset=drive.position)
+        else:
+            stepper.set_conditions(speed_nd=scales.speed_from_si(speed_p(t)))
+        advance_fin(stepper, drive, period, w0)
         t_next = (k + 1) * period
         kick(t_next)
-        sample(k + 1, t_next, u)
+        sample(k + 1, t_next, drive.position)
     cols = out.T
     return ClosedLoopResponse(*cols, commands_sent=link.sent, commands_dropped=link.dropped)

@@ -72,11 +72,13 @@ flutter_sim:
     time:
       mode: real_time  # real_time | sim_time (publishes /clock) | lockstep (one period per offset command or ~/step)
       physics_rate: 1000.0  # [Hz] physics ticks (real_time); sim_time steps 1/physics_rate of sim time
-      publish_rate: 200.0  # [Hz] state publish rate (every round(physics_rate/publish_rate)-th tick)
+      publish_rate: 500.0  # [Hz] state publish rate (every round(physics_rate/publish_rate)-th tick); > 2x the highest mode
       real_time_factor: 1.0  # sim_time: sim seconds per wall second; 0 = as fast as possible
       lockstep_period: 0.01  # [s] lockstep: sim time per offset command or ~/step call
       lockstep_wait_matching_subscriptions: 0  # lockstep: the t = 0 state goes out once the state topic has this many subscriptions
       overrun_tolerance: 0.5  # [periods] a tick later than (1 + this) periods is an overrun
+    actuator:
+      preset: ideal  # ideal (the paper's: band centre = command) | electromechanical (150 rad/s, zeta 0.7, 300 deg/s, +-20 deg)
     diagnostics:
       period: 1.0  # [s] /diagnostics period
     flight:

@@ -70,8 +70,9 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
                     "(one control period per offset command or ~/step call)", choices=TIME_MODES),
     "time.physics_rate": _p(1000.0, "physics ticks per second (real_time; the sim-time step is 1/rate)", "Hz",
                             0.0, 20000.0, min_exclusive=True),
-    "time.publish_rate": _p(200.0, "state publish rate (at most physics_rate; every k-th tick)", "Hz",
-                            0.0, 20000.0, min_exclusive=True),
+    "time.publish_rate": _p(500.0, "state publish rate (at most physics_rate; every k-th tick); keep it above "
+                            "twice the model's highest mode (logged at start)", "Hz", 0.0, 20000.0,
+                            min_exclusive=True),
     "time.real_time_factor": _p(1.0, "sim_time mode: sim seconds per wall second; 0 = as fast as possible", "-",
                                 0.0, 1000.0),
     "time.lockstep_period": _p(0.01, "lockstep mode: sim time advanced per offset command or ~/step call", "s",
@@ -81,6 +82,9 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
         "(0: as soon as the node is up)", "subscriptions", 0, 1000),
     "time.overrun_tolerance": _p(0.5, "a tick later than (1 + this) periods after the previous one is an overrun",
                                  "periods", 0.0, 100.0, min_exclusive=True),
+    "actuator.preset": _p("ideal", "actuator between the offset command and the band centre: ideal (the paper's) "
+                          "or electromechanical (2nd order 150 rad/s, zeta 0.7, 300 deg/s, +-20 deg; "
+                          "flutter_ros.fin.actuator)", choices=("ideal", "electromechanical")),
     "diagnostics.period": _p(1.0, "/diagnostics period", "s", 0.05, 60.0),
     "flight.speed": _p(250.0, "flight speed U at start-up (default: V = U/(omega0 L) = 25, the paper's Fig. 8 "
                        "limit cycle); a set changes it from the next step (as a speed command does)", "m/s", 0.0,
@@ -181,6 +185,14 @@ class NodeSettings:
     @property
     def physics_period_ns(self) -> int:
         return round(1e9 / self["time.physics_rate"])
+
+    def sampling_rates(self) -> tuple[float, float]:
+        """(physics, publish) rates [Hz] the mode runs at: lockstep steps and publishes once per period."""
+        if self["time.mode"] == "lockstep":
+            rate = 1.0 / self["time.lockstep_period"]
+            return rate, rate
+        physics = self["time.physics_rate"]
+        return physics, physics / self.publish_every
 
     @property
     def publish_every(self) -> int:

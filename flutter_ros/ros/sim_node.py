@@ -39,9 +39,11 @@ from std_srvs.srv import SetBool, Trigger
 from flutter_ros.bag.errors import BagWriterError
 from flutter_ros.bag.repair import find_unfinished_bags
 from flutter_ros.cli import command_hint
+from flutter_ros.fin.actuator import ACTUATOR_PRESETS
 from flutter_ros.fin.commands import CommandGate, CommandRejected, WarningThrottle
 from flutter_ros.fin.derived import derived_quantities
 from flutter_ros.fin.pacing import RealTimeSchedule
+from flutter_ros.fin.sampling import check_rates, model_modes
 from flutter_ros.fin.simulation import FinSimulation
 from flutter_ros.model.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
 from flutter_ros.ros.diagnostics import SimDiagnostics
@@ -79,7 +81,8 @@ class FinSimNode(Node):
         s = self.settings = NodeSettings.from_values(self._values)
         self.mode = s["time.mode"]
 
-        self.sim = FinSimulation(config, s["flight.speed"], s["limits.divergence_bound"])
+        self.sim = FinSimulation(config, s["flight.speed"], s["limits.divergence_bound"],
+                                 ACTUATOR_PRESETS[s["actuator.preset"]])
         self._declare_derived(config)
         self.gate = CommandGate(s["limits.max_speed"], s["limits.max_offset"], s["limits.max_disturbance"])
         self.diagnostics = SimDiagnostics(self.get_fully_qualified_name(), self.mode)
@@ -117,7 +120,10 @@ class FinSimNode(Node):
             f"physics {s['time.physics_rate']} Hz, state every {self.runner.publish_every} tick(s), recording: "
             f"{self.recorder.path if self.recorder else 'off'}; model: {config.mass.model} mass, S_beta = "
             f"{self._values['derived.fin_static_unbalance']:.6g} m0 L^2, linear flutter at V = "
-            f"{self._values['derived.flutter_speed']:.6g} ({self._values['derived.flutter_airspeed']:.6g} m/s)")
+            f"{self._values['derived.flutter_speed']:.6g} ({self._values['derived.flutter_airspeed']:.6g} m/s); "
+            f"actuator {self.sim.actuator.model.describe()}")
+        self._sampling_problems: tuple[str, ...] = ()
+        self._check_sampling(log_ok=True)
         self.runner.start()
         self._offer_initial_state(self._pubs["joint_states"].get_subscription_count())
 
@@ -273,6 +279,7 @@ class FinSimNode(Node):
             self._values[p.name] = p.value
             if p.name == "flight.speed":
                 self.sim.set_speed(p.value)
+                self._check_sampling()
             elif p.name == "freeplay.offset":
                 self.sim.set_offset(p.value)
             elif p.name == "freeplay.half_width":
@@ -286,6 +293,19 @@ class FinSimNode(Node):
             elif p.name == "limits.divergence_bound":
                 self.sim.set_divergence_bound(p.value)
         self.runner.publish_next()
+
+    def _check_sampling(self, log_ok: bool = False) -> None:
+        """The rates against the model's modes at the current speed (flutter_ros.fin.sampling): warn with the
+        numbers when they do not resolve them (again only when that changes)."""
+        physics, publish = self.settings.sampling_rates()
+        modes = model_modes(self.sim.config, self.sim.sample(0).speed_nd)
+        check = check_rates(modes, physics, publish)
+        if log_ok:
+            self.get_logger().info(f"sampling: {check.summary()}")
+        if check.problems != self._sampling_problems:
+            for problem in check.problems:
+                self.get_logger().warning(f"sampling: {problem}")
+        self._sampling_problems = check.problems
 
     # ---- diagnostics ----
     def _publish_diagnostics(self) -> None:

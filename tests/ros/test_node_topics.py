@@ -30,7 +30,7 @@ def running(ros: RosHarness):
     flight = ros.collect(Vector3Stamped, "/fin/flight_condition", BEST_EFFORT)
     diags = ros.collect(DiagnosticArray, "/diagnostics", RELIABLE)
     node = ros.sim()
-    wait_until(lambda: len(joints) > 300 and len(diags) >= 2, 15.0, "1.5 s of states and two diagnostics")
+    wait_until(lambda: len(joints) > 750 and len(diags) >= 2, 15.0, "1.5 s of states and two diagnostics")
     yield node, list(joints), list(hinge), list(flight), list(diags)
     ros.stop_sim(node)
 
@@ -59,7 +59,7 @@ def test_joint_state_content_and_units(running) -> None:
     j = joints[-1]
     assert list(j.name) == ["alpha", "beta"]
     assert len(j.position) == len(j.velocity) == len(j.effort) == 2
-    # the velocity is in rad/s: it matches the finite difference of the positions at the 200 Hz stamps
+    # the velocity is in rad/s: it matches the finite difference of the positions at the 500 Hz stamps
     t = np.array([ns(m.header.stamp) for m in joints]) * 1e-9
     beta = np.array([m.position[1] for m in joints])
     beta_rate = np.array([m.velocity[1] for m in joints])
@@ -86,8 +86,9 @@ def test_stamps_monotonic_and_on_the_node_clock(running) -> None:
     _, joints, _, _, _ = running
     t = np.array([ns(m.header.stamp) for m in joints])
     assert np.all(np.diff(t) > 0)
-    # every 5th 1 kHz tick: the median period is 5 ms (more when a loaded machine makes ticks late)
-    assert 4.75e6 <= np.median(np.diff(t)) <= 10e6
+    # every 2nd 1 kHz tick (500 Hz: above twice the fin's 132 Hz mode): the median period is 2 ms (more when a
+    # loaded machine makes ticks late)
+    assert 1.9e6 <= np.median(np.diff(t)) <= 4e6
     # real-time mode: the stamp is the node (system) clock time of that state
     assert abs(t[-1] * 1e-9 - time.time()) < 2.0
 
@@ -100,7 +101,7 @@ def test_diagnostics_report_rates_and_health(running) -> None:
     # rates: the machine is shared (other test suites run beside this one), so only the ratio is tight
     steps, publishes = float(timing["physics step rate [Hz]"]), float(timing["publish rate [Hz]"])
     assert 500.0 < steps <= 1010.0
-    assert publishes == pytest.approx(steps / 5, rel=0.05)
+    assert publishes == pytest.approx(steps / 2, rel=0.05)  # publish_rate 500 Hz: every 2nd tick
     assert math.isfinite(float(timing["sim-wall drift [ms]"]))
     assert abs(float(timing["sim-wall drift [ms]"])) < 1.0
     assert float(timing["tick period p50 [ms]"]) == pytest.approx(1.0, rel=0.2)

@@ -2,7 +2,7 @@
 the dominant frequency against flight speed for speed ramps (the paper's Fig. 4).
 
 :func:`analyze_fin_arrays` computes from plain arrays (testable without a bag),
-:func:`analyze_fin_series` takes a :class:`flutter_ros.bag.reader.FinSeries`, and
+:func:`analyze_fin_series` takes a :class:`flutter_ros.fin.run_reader.FinSeries`, and
 :func:`write_report` writes the PNGs, CSVs and JSON summary.
 """
 
@@ -483,7 +483,7 @@ def analyze_fin_series(series: FinSeriesLike, **options: Any) -> BagReport:
     Parameters
     ----------
     series : FinSeriesLike
-        Output of :func:`flutter_ros.bag.reader.read_fin_series` or any object with its fields.
+        Output of :func:`flutter_ros.fin.run_reader.read_fin_series` or any object with its fields.
     **options
         Keyword options of :func:`analyze_fin_arrays` (``unit``, ``window_duration``, ...).
 

@@ -5,7 +5,7 @@ Layers, bottom up: ``schema`` (message definitions and type hashes), ``qos`` and
 """
 
 from flutter_ros.bag.errors import BagError, BagReaderError, BagRepairError, BagWriterError, SchemaError
-from flutter_ros.bag.reader import BagInfo, BagReader, FinSeries, bag_info, iter_messages, read_fin_series
+from flutter_ros.bag.reader import BagInfo, BagReader, bag_info, iter_messages
 from flutter_ros.bag.repair import RepairReport, find_unfinished_bags, repair_bag
 from flutter_ros.bag.writer import BagWriter
 
@@ -17,12 +17,10 @@ __all__ = [
     "BagRepairError",
     "BagWriter",
     "BagWriterError",
-    "FinSeries",
     "RepairReport",
     "SchemaError",
     "bag_info",
     "find_unfinished_bags",
     "iter_messages",
-    "read_fin_series",
     "repair_bag",
 ]

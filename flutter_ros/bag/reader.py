@@ -1,5 +1,5 @@
-"""Read rosbag2 MCAP bags (ours or ``ros2 bag record``'s): bag summaries, decoded messages and the
-fin's time series.
+"""Read rosbag2 MCAP bags (ours or ``ros2 bag record``'s): bag summaries, decoded messages and the run's
+recorded parameters (generic: the fin's series are read by :mod:`flutter_ros.fin.run_reader`).
 
 Messages are decoded with rclpy when the type is installed with the same RIHS01 hash as recorded,
 otherwise with ``mcap_ros2``'s dynamic decoder from the schema embedded in the file. Channels that
@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
 
-import numpy as np
 import yaml
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
@@ -36,19 +35,15 @@ from flutter_ros.bag.qos import QosProfile, parse_qos_profiles
 from flutter_ros.bag.schema import split_type_name, type_hash
 from flutter_ros.bag.writer import CUSTOM_PARAMETERS_KEY, PARAMETERS_RECORD
 from flutter_ros.cli import command_hint
-from flutter_ros.ros import topics
 
 __all__ = [
     "BagInfo",
     "BagMessage",
     "BagReader",
-    "FinSeries",
-    "FinTopicNames",
     "RawMessage",
     "TopicInfo",
     "bag_info",
     "iter_messages",
-    "read_fin_series",
 ]
 
 _MAGIC = b"\x89MCAP0\r\n"
@@ -133,51 +128,6 @@ class BagMessage(NamedTuple):
     log_time: int
     publish_time: int
     msg: Any
-
-
-@dataclass(frozen=True)
-class FinTopicNames:
-    """The node's topic names (defaults of docs/INTERFACES.md)."""
-
-    joint_states: str = topics.JOINT_STATES.name
-    hinge_moment: str = topics.HINGE_MOMENT.name
-    flight_condition: str = topics.FLIGHT_CONDITION.name
-    speed_cmd: str = topics.SPEED_CMD.name
-    offset_cmd: str = topics.OFFSET_CMD.name
-    controller_commands: str = topics.COMMANDS.name
-
-
-@dataclass(frozen=True)
-class FinSeries:
-    """The fin's recorded time series, SI units and radians (docs/INTERFACES.md, "Bag reader").
-
-    ``t`` are the /fin/joint_states stamps [s]; ``alpha``, ``beta`` [rad] and ``alpha_dot``,
-    ``beta_dot`` [rad/s] are sampled there. ``hinge_moment`` [N·m] is sampled at ``t`` too: the
-    /fin/hinge_moment ``torque.y`` (linearly interpolated if its stamps ``hinge_moment_t`` differ
-    from ``t``), or the beta joint effort when that topic was not recorded. ``speed`` [m/s] and
-    ``offset`` [rad] come from /fin/flight_condition (header stamps), the commands from
-    /fin/speed_cmd, /fin/offset_cmd and /fin_controller/commands ``data[0]`` (log times, since
-    Float64 has no stamp). ``parameters`` are the run's recorded parameters (may be empty),
-    ``topics`` every topic found in the bag.
-    """
-
-    t: np.ndarray
-    alpha: np.ndarray
-    alpha_dot: np.ndarray
-    beta: np.ndarray
-    beta_dot: np.ndarray
-    hinge_moment: np.ndarray
-    hinge_moment_t: np.ndarray
-    speed_t: np.ndarray
-    speed: np.ndarray
-    offset_t: np.ndarray
-    offset: np.ndarray
-    speed_cmd_t: np.ndarray
-    speed_cmd: np.ndarray
-    offset_cmd_t: np.ndarray
-    offset_cmd: np.ndarray
-    parameters: Mapping[str, Any]
-    topics: tuple[TopicInfo, ...]
 
 
 def _truncated_error(path: Path, bag: Path, detail: str) -> BagReaderError:
@@ -453,102 +403,3 @@ def iter_messages(path: str | Path, topics: Collection[str] | None = None) -> It
     """Yield ``(topic, type, log_time, publish_time, msg)`` for every decodable message."""
     with BagReader(path) as reader:
         yield from reader.messages(topics)
-
-
-def _stamp_s(msg: Any) -> float:
-    return (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) / 1e9  # one rounding
-
-
-def _array(values: list[float]) -> np.ndarray:
-    return np.asarray(values, dtype=float)
-
-
-def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> FinSeries:
-    """The fin's time series from a bag (ours or any rosbag2 MCAP bag holding the fin's topics).
-
-    Raises:
-        BagReaderError: the bag is unreadable or unfinished, or it has no JointState topic
-            ``names.joint_states`` (the message names the topics it has).
-    """
-    names = names or FinTopicNames()
-    with BagReader(path) as reader:
-        info = reader.info()
-        found = {topic.name: topic for topic in info.topics}
-        joint_topic = found.get(names.joint_states)
-        if joint_topic is None or joint_topic.type != "sensor_msgs/msg/JointState":
-            listing = ", ".join(f"{t.name} ({t.type})" for t in info.topics) or "none"
-            raise BagReaderError(
-                f"{path} holds none of the fin's topics (no {names.joint_states} of type "
-                f"sensor_msgs/msg/JointState); topics found: {listing}"
-            )
-        wanted = [
-            names.joint_states, names.hinge_moment, names.flight_condition,
-            names.speed_cmd, names.offset_cmd, names.controller_commands,
-        ]
-        series: dict[str, list[float]] = {key: [] for key in (
-            "t", "alpha", "alpha_dot", "beta", "beta_dot", "effort_beta", "hinge_t", "hinge",
-            "speed_t", "speed", "offset_t", "offset", "speed_cmd_t", "speed_cmd", "offset_cmd_t", "offset_cmd",
-        )}
-        for message in reader.messages([topic for topic in wanted if topic in found]):
-            msg = message.msg
-            if message.topic == names.joint_states:
-                joints = list(msg.name)
-                try:
-                    a, b = joints.index("alpha"), joints.index("beta")
-                except ValueError:
-                    raise BagReaderError(
-                        f"{names.joint_states} message without joints 'alpha' and 'beta': {joints}"
-                    ) from None
-                series["t"].append(_stamp_s(msg))
-                series["alpha"].append(msg.position[a])
-                series["beta"].append(msg.position[b])
-                series["alpha_dot"].append(msg.velocity[a])
-                series["beta_dot"].append(msg.velocity[b])
-                series["effort_beta"].append(msg.effort[b] if len(msg.effort) > b else np.nan)
-            elif message.topic == names.hinge_moment:
-                series["hinge_t"].append(_stamp_s(msg))
-                series["hinge"].append(msg.wrench.torque.y)
-            elif message.topic == names.flight_condition:
-                stamp = _stamp_s(msg)
-                series["speed_t"].append(stamp)
-                series["speed"].append(msg.vector.x)
-                series["offset_t"].append(stamp)
-                series["offset"].append(msg.vector.z)
-            elif message.topic == names.speed_cmd:
-                series["speed_cmd_t"].append(message.log_time / 1e9)
-                series["speed_cmd"].append(msg.data)
-            elif message.topic == names.offset_cmd or (message.topic == names.controller_commands and len(msg.data)):
-                series["offset_cmd_t"].append(message.log_time / 1e9)
-                series["offset_cmd"].append(msg.data if message.topic == names.offset_cmd else msg.data[0])
-        parameters = reader.parameters()
-
-    t = _array(series["t"])
-    hinge_t = _array(series["hinge_t"])
-    hinge = _array(series["hinge"])
-    if hinge_t.size == 0:
-        hinge_t, hinge_at_t = t, _array(series["effort_beta"])
-    elif hinge_t.shape == t.shape and np.array_equal(hinge_t, t):
-        hinge_at_t = hinge
-    else:
-        hinge_at_t = np.interp(t, hinge_t, hinge)
-    offset_cmd_t = _array(series["offset_cmd_t"])
-    order = np.argsort(offset_cmd_t, kind="stable")  # two command topics, merged by receive time
-    return FinSeries(
-        t=t,
-        alpha=_array(series["alpha"]),
-        alpha_dot=_array(series["alpha_dot"]),
-        beta=_array(series["beta"]),
-        beta_dot=_array(series["beta_dot"]),
-        hinge_moment=hinge_at_t,
-        hinge_moment_t=hinge_t,
-        speed_t=_array(series["speed_t"]),
-        speed=_array(series["speed"]),
-        offset_t=_array(series["offset_t"]),
-        offset=_array(series["offset"]),
-        speed_cmd_t=_array(series["speed_cmd_t"]),
-        speed_cmd=_array(series["speed_cmd"]),
-        offset_cmd_t=offset_cmd_t[order],
-        offset_cmd=_array(series["offset_cmd"])[order],
-        parameters=parameters,
-        topics=info.topics,
-    )

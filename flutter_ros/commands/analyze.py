@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
     """Read the bag, analyse β, α and the hinge moment, write PNGs, CSVs and summary.json; 0 on success."""
     from flutter_ros.analysis.bag_report import analyze_fin_series, write_report
     from flutter_ros.bag.errors import BagError
-    from flutter_ros.bag.reader import read_fin_series
+    from flutter_ros.fin.run_reader import read_fin_series
 
     try:
         series = read_fin_series(args.bag)

@@ -44,9 +44,9 @@ def fin_series(n=8000, dt=0.002):
 
 
 def install_reader(monkeypatch, read):
-    module = types.ModuleType("flutter_ros.bag.reader")
+    module = types.ModuleType("flutter_ros.fin.run_reader")
     module.read_fin_series = read
-    monkeypatch.setitem(sys.modules, "flutter_ros.bag.reader", module)
+    monkeypatch.setitem(sys.modules, "flutter_ros.fin.run_reader", module)
 
 
 def test_run_writes_the_report(tmp_path, monkeypatch, capsys):

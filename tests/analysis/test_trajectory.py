@@ -98,7 +98,7 @@ def test_the_closed_loop_record_is_a_trajectory() -> None:
 def test_from_fin_series_of_a_recorded_bag(tmp_path) -> None:
     """A bag written with a flight condition every 10th state (speed 300 + k m/s at state k): the record
     holds the states as read and the speed held onto every state stamp."""
-    from flutter_ros.bag.reader import read_fin_series
+    from flutter_ros.fin.run_reader import read_fin_series
     from tests.bag.bag_helpers import write_sample_bag
 
     write_sample_bag(tmp_path / "run", n=60)

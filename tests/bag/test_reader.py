@@ -10,7 +10,8 @@ import pytest
 
 from flutter_ros.bag import reader as reader_module
 from flutter_ros.bag.errors import BagReaderError
-from flutter_ros.bag.reader import BagReader, bag_info, iter_messages, read_fin_series
+from flutter_ros.bag.reader import BagReader, bag_info, iter_messages
+from flutter_ros.fin.run_reader import FinTopicNames, read_fin_series
 
 
 def test_fin_series_holds_what_was_recorded(sample_bag):
@@ -37,7 +38,7 @@ def test_hinge_moment_falls_back_to_the_beta_effort(tmp_path):
 
     bag = tmp_path / "no_wrench"
     written = write_sample_bag(bag, n=30)
-    series = read_fin_series(bag, names=reader_module.FinTopicNames(hinge_moment="/not/recorded"))
+    series = read_fin_series(bag, names=FinTopicNames(hinge_moment="/not/recorded"))
     np.testing.assert_array_equal(series.hinge_moment, [m.effort[1] for t, _ty, m, _l in written
                                                          if t == "/fin/joint_states"])
 

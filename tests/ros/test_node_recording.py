@@ -8,8 +8,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from flutter_ros.bag import bag_info, read_fin_series
+from flutter_ros.bag import bag_info
 from flutter_ros.fin.derived import derived_quantities
+from flutter_ros.fin.run_reader import read_fin_series
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
 from flutter_ros.ros.parameters import all_parameter_defaults, descriptor

@@ -1,0 +1,208 @@
+"""A recorded fin run as arrays: the fin's topics read from a bag (:class:`flutter_ros.bag.reader.BagReader`,
+which knows no fin topics) into SI time series, with the run's model and state rate.
+
+Memory stays at 8 bytes per recorded value: the series are streamed from the bag into typed buffers
+(``array('d')``), never Python lists of floats, and become numpy arrays without a copy.
+"""
+
+from __future__ import annotations
+
+from array import array
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flutter_ros.bag.errors import BagReaderError
+from flutter_ros.bag.reader import BagReader, TopicInfo
+from flutter_ros.model.config import ConfigError, FinConfig, field_specs
+from flutter_ros.ros import topics as node_topics
+
+__all__ = ["FinSeries", "FinTopicNames", "read_fin_series", "run_config"]
+
+
+@dataclass(frozen=True)
+class FinTopicNames:
+    """The node's topic names (defaults of docs/INTERFACES.md)."""
+
+    joint_states: str = node_topics.JOINT_STATES.name
+    hinge_moment: str = node_topics.HINGE_MOMENT.name
+    flight_condition: str = node_topics.FLIGHT_CONDITION.name
+    speed_cmd: str = node_topics.SPEED_CMD.name
+    offset_cmd: str = node_topics.OFFSET_CMD.name
+    controller_commands: str = node_topics.COMMANDS.name
+
+
+@dataclass(frozen=True)
+class FinSeries:
+    """The fin's recorded time series, SI units and radians (docs/INTERFACES.md, "Bag reader").
+
+    ``t`` are the /fin/joint_states stamps [s]; ``alpha``, ``beta`` [rad] and ``alpha_dot``,
+    ``beta_dot`` [rad/s] are sampled there. ``hinge_moment`` [N·m] is sampled at ``t`` too: the
+    /fin/hinge_moment ``torque.y`` (linearly interpolated if its stamps ``hinge_moment_t`` differ
+    from ``t``), or the beta joint effort when that topic was not recorded. ``speed`` [m/s] and
+    ``offset`` [rad] come from /fin/flight_condition (header stamps), the commands from
+    /fin/speed_cmd, /fin/offset_cmd and /fin_controller/commands ``data[0]`` (log times, since
+    Float64 has no stamp). ``actuator`` [rad] and ``actuator_rate`` [rad/s] are the ``actuator`` joint at
+    ``t`` (empty in bags without it). ``parameters`` are the run's recorded parameters (may be empty),
+    ``topics`` every topic found in the bag.
+    """
+
+    t: np.ndarray
+    alpha: np.ndarray
+    alpha_dot: np.ndarray
+    beta: np.ndarray
+    beta_dot: np.ndarray
+    hinge_moment: np.ndarray
+    hinge_moment_t: np.ndarray
+    speed_t: np.ndarray
+    speed: np.ndarray
+    offset_t: np.ndarray
+    offset: np.ndarray
+    speed_cmd_t: np.ndarray
+    speed_cmd: np.ndarray
+    offset_cmd_t: np.ndarray
+    offset_cmd: np.ndarray
+    parameters: Mapping[str, Any]
+    topics: tuple[TopicInfo, ...]
+    actuator: np.ndarray = field(default_factory=lambda: np.empty(0))
+    actuator_rate: np.ndarray = field(default_factory=lambda: np.empty(0))
+
+    @property
+    def state_rate(self) -> float:
+        """The states' rate [Hz]: 1 / median stamp spacing (NaN with fewer than two states)."""
+        if self.t.size < 2:
+            return float("nan")
+        return float(1.0 / np.median(np.diff(self.t)))
+
+    def config(self) -> FinConfig | None:
+        """The run's model from its recorded parameters (:func:`run_config`)."""
+        return run_config(self.parameters)
+
+
+def run_config(parameters: Mapping[str, Any]) -> FinConfig | None:
+    """The model a run was recorded with: Table 1 with the recorded model parameters (``section.field`` keys)
+    applied; None when the bag recorded none of them (a foreign bag), or they do not make a valid model."""
+    specs = field_specs()
+    model = {k: v for k, v in parameters.items() if k in specs}
+    if not model:
+        return None
+    try:
+        return FinConfig.from_flat_dict(model)
+    except (ConfigError, TypeError, ValueError):
+        return None
+
+
+def _stamp_s(msg: Any) -> float:
+    return (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) / 1e9  # one rounding
+
+
+def _np(values: array) -> np.ndarray:
+    return np.frombuffer(values, dtype=float) if len(values) else np.empty(0)
+
+
+def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> FinSeries:
+    """The fin's time series from a bag (ours or any rosbag2 MCAP bag holding the fin's topics).
+
+    Raises:
+        BagReaderError: the bag is unreadable or unfinished, or it has no JointState topic
+            ``names.joint_states`` (the message names the topics it has).
+    """
+    names = names or FinTopicNames()
+    with BagReader(path) as reader:
+        info = reader.info()
+        found = {topic.name: topic for topic in info.topics}
+        joint_topic = found.get(names.joint_states)
+        if joint_topic is None or joint_topic.type != "sensor_msgs/msg/JointState":
+            listing = ", ".join(f"{t.name} ({t.type})" for t in info.topics) or "none"
+            raise BagReaderError(
+                f"{path} holds none of the fin's topics (no {names.joint_states} of type "
+                f"sensor_msgs/msg/JointState); topics found: {listing}"
+            )
+        wanted = [
+            names.joint_states, names.hinge_moment, names.flight_condition,
+            names.speed_cmd, names.offset_cmd, names.controller_commands,
+        ]
+        series: dict[str, array] = {key: array("d") for key in (
+            "t", "alpha", "alpha_dot", "beta", "beta_dot", "effort_beta", "hinge_t", "hinge",
+            "speed_t", "speed", "offset_t", "offset", "speed_cmd_t", "speed_cmd", "offset_cmd_t", "offset_cmd",
+            "actuator", "actuator_rate",
+        )}
+        joints_seen: tuple[str, ...] | None = None
+        index = (0, 0, -1)
+        for message in reader.messages([topic for topic in wanted if topic in found]):
+            msg = message.msg
+            if message.topic == names.joint_states:
+                joints = tuple(msg.name)
+                if joints != joints_seen:
+                    try:
+                        a, b = joints.index("alpha"), joints.index("beta")
+                    except ValueError:
+                        raise BagReaderError(
+                            f"{names.joint_states} message without joints 'alpha' and 'beta': {list(joints)}"
+                        ) from None
+                    index = (a, b, joints.index("actuator") if "actuator" in joints else -1)
+                    joints_seen = joints
+                a, b, act = index
+                series["t"].append(_stamp_s(msg))
+                series["alpha"].append(msg.position[a])
+                series["beta"].append(msg.position[b])
+                series["alpha_dot"].append(msg.velocity[a])
+                series["beta_dot"].append(msg.velocity[b])
+                series["effort_beta"].append(msg.effort[b] if len(msg.effort) > b else np.nan)
+                if act >= 0:
+                    series["actuator"].append(msg.position[act])
+                    series["actuator_rate"].append(msg.velocity[act])
+            elif message.topic == names.hinge_moment:
+                series["hinge_t"].append(_stamp_s(msg))
+                series["hinge"].append(msg.wrench.torque.y)
+            elif message.topic == names.flight_condition:
+                stamp = _stamp_s(msg)
+                series["speed_t"].append(stamp)
+                series["speed"].append(msg.vector.x)
+                series["offset_t"].append(stamp)
+                series["offset"].append(msg.vector.z)
+            elif message.topic == names.speed_cmd:
+                series["speed_cmd_t"].append(message.log_time / 1e9)
+                series["speed_cmd"].append(msg.data)
+            elif message.topic == names.offset_cmd or (message.topic == names.controller_commands and len(msg.data)):
+                series["offset_cmd_t"].append(message.log_time / 1e9)
+                series["offset_cmd"].append(msg.data if message.topic == names.offset_cmd else msg.data[0])
+        parameters = reader.parameters()
+
+    arrays = {key: _np(values) for key, values in series.items()}
+    t = arrays["t"]
+    hinge_t, hinge = arrays["hinge_t"], arrays["hinge"]
+    if hinge_t.size == 0:
+        hinge_t, hinge_at_t = t, arrays["effort_beta"]
+    elif hinge_t.shape == t.shape and np.array_equal(hinge_t, t):
+        hinge_at_t = hinge
+    else:
+        hinge_at_t = np.interp(t, hinge_t, hinge)
+    offset_cmd_t = arrays["offset_cmd_t"]
+    order = np.argsort(offset_cmd_t, kind="stable")  # two command topics, merged by receive time
+    actuator = arrays["actuator"] if arrays["actuator"].size == t.size else np.empty(0)
+    actuator_rate = arrays["actuator_rate"] if arrays["actuator_rate"].size == t.size else np.empty(0)
+    return FinSeries(
+        t=t,
+        alpha=arrays["alpha"],
+        alpha_dot=arrays["alpha_dot"],
+        beta=arrays["beta"],
+        beta_dot=arrays["beta_dot"],
+        hinge_moment=hinge_at_t,
+        hinge_moment_t=hinge_t,
+        speed_t=arrays["speed_t"],
+        speed=arrays["speed"],
+        offset_t=arrays["offset_t"],
+        offset=arrays["offset"],
+        speed_cmd_t=arrays["speed_cmd_t"],
+        speed_cmd=arrays["speed_cmd"],
+        offset_cmd_t=offset_cmd_t[order],
+        offset_cmd=arrays["offset_cmd"][order],
+        parameters=parameters,
+        topics=info.topics,
+        actuator=actuator,
+        actuator_rate=actuator_rate,
+    )

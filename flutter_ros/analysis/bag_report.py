@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
@@ -19,12 +19,15 @@ import numpy as np
 import numpy.typing as npt
 
 from flutter_ros.analysis._util import as_1d, get_axes, json_number, readonly, same_length, uniform_step
+from flutter_ros.analysis.aliasing import SamplingAssessment, assess_sampling
 from flutter_ros.analysis.peaks import CharacteristicFrequencies
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult, classify_response
 from flutter_ros.analysis.resample import ResampledSeries, TransientRule, resample_uniform
 from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.spectral import dominant_frequency, power_spectral_density
 from flutter_ros.extras import require
+from flutter_ros.fin.sampling import run_config
+from flutter_ros.model.config import FinConfig
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -38,6 +41,7 @@ __all__ = [
     "frequency_vs_speed",
     "analyze_fin_arrays",
     "analyze_fin_series",
+    "held_state_start",
     "write_report",
 ]
 
@@ -163,6 +167,9 @@ class ChannelReport:
         damped and divergent responses; None if the channel is not finite).
     analysis : ResponseAnalysis or None
         Resampled record with its figure (None if the channel is not finite).
+    alias_of : float or None
+        The model's mode above Nyquist [Hz] whose alias the dominant frequency may be (None: no such mode
+        folds there, or the model is unknown); such a frequency is not reported as real.
     """
 
     name: str
@@ -171,6 +178,7 @@ class ChannelReport:
     regime: RegimeResult
     characteristic: CharacteristicFrequencies | None
     analysis: ResponseAnalysis | None
+    alias_of: float | None = None
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary: the regime summary plus label and unit."""
@@ -178,6 +186,7 @@ class ChannelReport:
         out.update(self.regime.as_dict())
         if self.characteristic is not None:
             out["characteristic_frequencies"] = self.characteristic.as_dict()
+        out["possible_alias_of_hz"] = self.alias_of
         return out
 
 
@@ -203,7 +212,9 @@ class BagReport:
     source : str or None
         Where the data came from (bag path).
     notes : tuple of str
-        Channels skipped and why.
+        Channels skipped and why, and what the sampling does not resolve.
+    sampling : SamplingAssessment or None
+        The state rate against the run's model's modes (:mod:`flutter_ros.analysis.aliasing`).
     """
 
     channels: tuple[ChannelReport, ...]
@@ -215,6 +226,7 @@ class BagReport:
     speed_range: tuple[float, float] | None = None
     source: str | None = None
     notes: tuple[str, ...] = field(default_factory=tuple)
+    sampling: SamplingAssessment | None = None
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary (frequencies in Hz, angles in :attr:`unit`, moments in N·m)."""
@@ -242,6 +254,7 @@ class BagReport:
                 "n_windows": int(curve.t.size),
                 "regime_bands": curve.bands(),
             },
+            "sampling": None if self.sampling is None else self.sampling.as_dict(),
             "notes": list(self.notes),
         }
 
@@ -331,6 +344,28 @@ def _optional(name: str, values: npt.ArrayLike | None, n: int, notes: list[str])
     return a
 
 
+def held_state_start(t: np.ndarray, positions: list[np.ndarray], rates: list[np.ndarray]) -> int | None:
+    """Index from which the recorded state is the sim's divergence hold, or None.
+
+    After a divergence the node publishes the last state inside the bound again and again: positions that
+    stay bit-identical while a rate is not zero, which no moving fin does. The hold is the tail run of
+    identical samples (at least three) whose rates are not all zero.
+    """
+    n = t.size
+    if n < 3 or not rates or any(r.size != n for r in rates + positions):
+        return None
+    last = [a[-1] for a in positions + rates]
+    if all(r[-1] == 0.0 for r in rates):
+        return None
+    same = np.ones(n, dtype=bool)
+    for a, v in zip(positions + rates, last):
+        same &= a == v
+    if not same[-3:].all():
+        return None
+    changed = np.flatnonzero(~same)
+    return 0 if changed.size == 0 else int(changed[-1]) + 1
+
+
 def analyze_fin_arrays(
     t: npt.ArrayLike,
     *,
@@ -347,6 +382,7 @@ def analyze_fin_arrays(
     transient: TransientRule | None = None,
     seed: int = 0,
     source: str | None = None,
+    config: FinConfig | None = None,
 ) -> BagReport:
     """Analyse recorded fin signals given as arrays (the core of ``flutter-ros analyze``).
 
@@ -378,6 +414,10 @@ def analyze_fin_arrays(
         Seed of the 0-1 test.
     source : str, optional
         Recorded in the summary.
+    config : FinConfig, optional
+        The run's model (from the bag's recorded parameters): its modes at the recorded speed are checked
+        against the state rate's Nyquist frequency, and a dominant frequency where a mode above Nyquist folds
+        to is flagged (``alias_of``), not reported as real. None: model unknown, noted.
 
     Returns
     -------
@@ -389,6 +429,23 @@ def analyze_fin_arrays(
     tt = as_1d("t", t, min_size=64)
     n = tt.size
     notes: list[str] = []
+    held = held_state_start(
+        tt, [np.asarray(a, dtype=float).ravel() for a in (beta, alpha) if a is not None and np.size(a) == n],
+        [np.asarray(a, dtype=float).ravel() for a in (beta_dot, alpha_dot) if a is not None and np.size(a) == n])
+    diverged_at: float | None = None
+    if held is not None:
+        diverged_at = float(tt[held])
+        kept = "analysed up to that stamp" if held >= 64 else "too early to cut the record there"
+        notes.append(f"the sim diverged at t = {diverged_at:.6g} s (its state held from there on): {kept}; "
+                     "angles classified divergent")
+    if held is not None and held >= 64:
+
+        def cut(a: npt.ArrayLike | None) -> npt.ArrayLike | None:
+            return None if a is None or np.size(a) != n else np.asarray(a, dtype=float).ravel()[:held]
+        beta, alpha, hinge_moment, beta_dot, alpha_dot = (cut(a) for a in (beta, alpha, hinge_moment, beta_dot,
+                                                                            alpha_dot))
+        tt = tt[:held]
+        n = tt.size
     scale = 180.0 / math.pi if unit == "deg" else 1.0
     given = {"beta": beta, "alpha": alpha, "hinge_moment": hinge_moment}
     rates = {"beta_dot": beta_dot, "alpha_dot": alpha_dot}
@@ -417,6 +474,12 @@ def analyze_fin_arrays(
     rate_names = [k for k in derivs if k in names and np.all(np.isfinite(derivs[k]))]
     stack = np.column_stack([values[k] for k in names] + [derivs[k] for k in rate_names]) if names else np.zeros(n)
     grid = resample_uniform(tt, stack, method="cubic")
+    sv_all = None if speed is None else np.asarray(speed, dtype=float).ravel()
+    recorded_speed = float(np.nanmedian(sv_all)) if sv_all is not None and sv_all.size else None
+    sampling = assess_sampling(1.0 / grid.median_interval, config, recorded_speed)
+    sampling_note = sampling.note()
+    if sampling_note:
+        notes.append(sampling_note)
     t0 = float(grid.t[0])
     tg = grid.t - t0
     col = {k: grid.x[:, i] for i, k in enumerate(names)}
@@ -439,7 +502,16 @@ def analyze_fin_arrays(
             t=tg, x=col[name], xdot=rate_col.get(name), x_label=label, time_label="t [s]", transient=rule
         )
         result = analysis.regime(criteria=criteria, seed=seed)
-        channels.append(ChannelReport(name, label, u, result, result.characteristic, analysis))
+        if diverged_at is not None and is_angle:
+            result = replace(result, regime="divergent", reason=f"the sim reported divergence (|alpha| or |beta| "
+                             f"past limits.divergence_bound) at t = {diverged_at:.6g} s; {result.reason}")
+        resolution = result.characteristic.resolution if result.characteristic is not None else 0.0
+        alias_of = sampling.alias_source(result.dominant_frequency, max(2 * resolution, 0.01 * sampling.nyquist))
+        if alias_of is not None:
+            notes.append(f"{name}: dominant frequency {result.dominant_frequency:.4g} Hz is where the model's "
+                         f"{alias_of:.4g} Hz mode folds to at {sampling.state_rate:.4g} Hz states: an alias, not a "
+                         "frequency of the fin")
+        channels.append(ChannelReport(name, label, u, result, result.characteristic, analysis, alias_of))
 
     curve: FrequencySpeedCurve | None = None
     speed_range: tuple[float, float] | None = None
@@ -474,6 +546,7 @@ def analyze_fin_arrays(
         speed_range=speed_range,
         source=source,
         notes=tuple(notes),
+        sampling=sampling,
     )
 
 
@@ -500,7 +573,7 @@ def analyze_fin_series(series: FinSeriesLike, **options: Any) -> BagReport:
         alpha_dot=series.alpha_dot,
         speed_t=series.speed_t,
         speed=series.speed,
-        **options,
+        **({"config": run_config(getattr(series, "parameters", {}) or {})} | options),
     )
 
 
@@ -508,7 +581,8 @@ def _channel_title(c: ChannelReport) -> str:
     r = c.regime
     parts = [f"{c.label.split(' [')[0]}: {r.label}"]
     if np.isfinite(r.dominant_frequency):
-        parts.append(f"dominant frequency {r.dominant_frequency:.4g} Hz")
+        alias = f" (alias of the {c.alias_of:.4g} Hz mode)" if c.alias_of is not None else ""
+        parts.append(f"dominant frequency {r.dominant_frequency:.4g} Hz{alias}")
     if r.amplitude is not None:
         parts.append(f"amplitude {r.amplitude.half_peak_to_peak:.4g} {c.unit}")
     return ", ".join(parts)

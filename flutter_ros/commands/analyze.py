@@ -52,7 +52,8 @@ def run(args: argparse.Namespace) -> int:
     for c in report.channels:
         r = c.regime
         amp = "" if r.amplitude is None else f", amplitude {r.amplitude.half_peak_to_peak:.4g} {c.unit}"
-        print(f"{c.name}: {r.label}, dominant frequency {r.dominant_frequency:.4g} Hz{amp}")
+        alias = "" if c.alias_of is None else f" (possible alias of the model's {c.alias_of:.4g} Hz mode)"
+        print(f"{c.name}: {r.label}, dominant frequency {r.dominant_frequency:.4g} Hz{alias}{amp}")
     for note in report.notes:
         print(f"note: {note}")
     print(f"wrote {len(written)} files to {out}")

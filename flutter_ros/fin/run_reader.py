@@ -17,10 +17,11 @@ import numpy as np
 
 from flutter_ros.bag.errors import BagReaderError
 from flutter_ros.bag.reader import BagReader, TopicInfo
-from flutter_ros.model.config import ConfigError, FinConfig, field_specs
+from flutter_ros.fin.sampling import run_config
+from flutter_ros.model.config import FinConfig
 from flutter_ros.ros import topics as node_topics
 
-__all__ = ["FinSeries", "FinTopicNames", "read_fin_series", "run_config"]
+__all__ = ["FinSeries", "FinTopicNames", "read_fin_series"]
 
 
 @dataclass(frozen=True)
@@ -78,21 +79,8 @@ class FinSeries:
         return float(1.0 / np.median(np.diff(self.t)))
 
     def config(self) -> FinConfig | None:
-        """The run's model from its recorded parameters (:func:`run_config`)."""
+        """The run's model from its recorded parameters (:func:`flutter_ros.fin.sampling.run_config`)."""
         return run_config(self.parameters)
-
-
-def run_config(parameters: Mapping[str, Any]) -> FinConfig | None:
-    """The model a run was recorded with: Table 1 with the recorded model parameters (``section.field`` keys)
-    applied; None when the bag recorded none of them (a foreign bag), or they do not make a valid model."""
-    specs = field_specs()
-    model = {k: v for k, v in parameters.items() if k in specs}
-    if not model:
-        return None
-    try:
-        return FinConfig.from_flat_dict(model)
-    except (ConfigError, TypeError, ValueError):
-        return None
 
 
 def _stamp_s(msg: Any) -> float:

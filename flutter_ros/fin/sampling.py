@@ -14,11 +14,13 @@ V = 0 and at the run's speed; the highest of them fixes the rates:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from flutter_ros.model.config import FinConfig
+from flutter_ros.model.config import ConfigError, FinConfig, field_specs
 from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = [
@@ -29,6 +31,7 @@ __all__ = [
     "alias_frequency",
     "check_rates",
     "model_modes",
+    "run_config",
 ]
 
 PHYSICS_FACTOR = 4.0  #: physics_rate ≥ this × the highest mode
@@ -124,3 +127,16 @@ def alias_frequency(frequency: float, sample_rate: float) -> float:
     """Where a sine of ``frequency`` appears when sampled at ``sample_rate`` (same units): in [0, rate/2]."""
     folded = math.fmod(frequency, sample_rate)
     return min(folded, sample_rate - folded)
+
+
+def run_config(parameters: Mapping[str, Any]) -> FinConfig | None:
+    """The model a run was recorded with: Table 1 with the recorded model parameters (``section.field`` keys)
+    applied; None when the bag recorded none of them (a foreign bag), or they do not make a valid model."""
+    specs = field_specs()
+    model = {k: v for k, v in parameters.items() if k in specs}
+    if not model:
+        return None
+    try:
+        return FinConfig.from_flat_dict(model)
+    except (ConfigError, TypeError, ValueError):
+        return None

@@ -117,3 +117,81 @@ def test_mismatched_and_missing_channels():
     assert any("alpha" in note for note in rep.notes)
     with pytest.raises(ValueError):
         analyze_fin_arrays(s.t, beta=np.array([]))
+
+
+# ---- the run's model against the state rate (aliasing), and the sim's divergence hold ----
+
+from flutter_ros.fin.sampling import model_modes  # noqa: E402
+from flutter_ros.fin.simulation import FinSimulation  # noqa: E402
+from flutter_ros.model.config import FinConfig  # noqa: E402
+from flutter_ros.studies.figures import simulate_response  # noqa: E402
+
+
+def node_states(cfg, speed_nd, duration, rate=500.0):
+    """What the node publishes: FinSimulation stepped at 1 kHz, states every 1/rate s [SI]."""
+    scales = cfg.reference
+    sim = FinSimulation(cfg, scales.speed_to_si(speed_nd), divergence_bound=0.35)
+    every = int(round(1000.0 / rate))
+    rows = []
+    for _ in range(int(round(duration * rate))):
+        for _ in range(every):
+            sim.advance(1_000_000)
+        s = sim.sample(sim.sim_ns)
+        rows.append((s.stamp_ns * 1e-9, s.alpha, s.beta, s.alpha_rate, s.beta_rate, s.hinge_moment))
+    return np.array(rows).T
+
+
+def report_of(cfg, cols, speed_si):
+    t, alpha, beta, alpha_rate, beta_rate, hinge = cols
+    return analyze_fin_arrays(t, beta=beta, alpha=alpha, beta_dot=beta_rate, alpha_dot=alpha_rate, hinge_moment=hinge,
+                              speed_t=t[::50], speed=np.full(t[::50].size, speed_si), config=cfg, unit="rad")
+
+
+def test_v2_states_at_the_default_rate_recover_the_fins_own_mode_and_200hz_states_are_flagged():
+    """Paper Fig. 5 at V = 2: the fin's mode, 13.25 cycles per unit omega0 t = 132 Hz at omega0 = 10 rad/s."""
+    cfg = FinConfig()
+    w0 = cfg.reference.omega0
+    cols = node_states(cfg, 2.0, duration=4.0, rate=500.0)
+    report = report_of(cfg, cols, cfg.reference.speed_to_si(2.0))
+    beta = report.channels[0]
+    assert beta.name == "beta" and beta.alias_of is None and report.sampling.resolved
+    assert beta.regime.dominant_frequency / w0 == pytest.approx(13.25, abs=0.1)
+    # the same run at 200 Hz states: 132 Hz folds to 200 - 132 Hz, flagged as the alias of that mode
+    slow = report_of(cfg, node_states(cfg, 2.0, duration=4.0, rate=200.0), cfg.reference.speed_to_si(2.0))
+    beta = slow.channels[0]
+    f_mode = beta.alias_of
+    assert f_mode is not None and f_mode / w0 == pytest.approx(13.25, abs=0.1)
+    assert beta.regime.dominant_frequency == pytest.approx(200.0 - f_mode, abs=2 * beta.characteristic.resolution)
+    assert not slow.sampling.resolved and any("alias" in n for n in slow.notes)
+    assert slow.summary()["channels"]["beta"]["possible_alias_of_hz"] == f_mode
+
+
+def test_unknown_model_is_noted_not_guessed():
+    cfg = FinConfig()
+    t, alpha, beta, alpha_rate, beta_rate, hinge = node_states(cfg, 2.0, duration=1.0)
+    report = analyze_fin_arrays(t, beta=beta, alpha=alpha)
+    assert not report.sampling.model_known and any("model unknown" in n for n in report.notes)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed_nd, duration", [(5.0, 10.0), (13.0, 20.0), (20.0, 10.0), (None, 5.0)],
+                         ids=["damped", "lco13", "lco20", "divergent"])
+def test_node_states_are_classified_as_the_core_classifies_the_same_conditions(speed_nd, duration):
+    """The bag path (500 Hz states of the node's stepping) against `flutter-ros figure` (the core at 1 kHz)."""
+    from flutter_ros.model.system import AeroelasticSystem
+    from flutter_ros.studies.flutter import flutter_point
+
+    cfg = FinConfig()
+    if speed_nd is None:  # 2 % above the configured model's linear flutter speed (the core's figure path needs
+        # 64 samples before the divergence hold to call it divergent)
+        speed_nd = 1.02 * flutter_point(AeroelasticSystem(cfg)).speed
+    w0 = cfg.reference.omega0
+    core = simulate_response(cfg, speed_nd, duration=duration * w0, dt=0.01)
+    report = report_of(cfg, node_states(cfg, speed_nd, duration), cfg.reference.speed_to_si(speed_nd))
+    beta = report.channels[0]
+    assert beta.regime.regime == core.regime.regime
+    assert beta.regime.period_multiple == core.regime.period_multiple
+    if core.regime.regime == "limit_cycle":  # same frequency: core in cycles per unit omega0 t
+        assert beta.regime.dominant_frequency == pytest.approx(core.regime.dominant_frequency * w0,
+                                                               abs=2 * beta.characteristic.resolution)
+    assert model_modes(cfg, speed_nd).highest_hz < report.sampling.nyquist

@@ -170,6 +170,8 @@ class ChannelReport:
     alias_of : float or None
         The model's mode above Nyquist [Hz] whose alias the dominant frequency may be (None: no such mode
         folds there, or the model is unknown); such a frequency is not reported as real.
+    aliased_peaks : tuple of (float, float)
+        (peak, mode) [Hz] for every spectral peak where a mode above Nyquist folds to.
     """
 
     name: str
@@ -179,6 +181,7 @@ class ChannelReport:
     characteristic: CharacteristicFrequencies | None
     analysis: ResponseAnalysis | None
     alias_of: float | None = None
+    aliased_peaks: tuple[tuple[float, float], ...] = ()
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-ready summary: the regime summary plus label and unit."""
@@ -187,6 +190,7 @@ class ChannelReport:
         if self.characteristic is not None:
             out["characteristic_frequencies"] = self.characteristic.as_dict()
         out["possible_alias_of_hz"] = self.alias_of
+        out["aliased_peaks"] = [{"peak_hz": p, "mode_hz": m} for p, m in self.aliased_peaks]
         return out
 
 
@@ -417,7 +421,8 @@ def analyze_fin_arrays(
     config : FinConfig, optional
         The run's model (from the bag's recorded parameters): its modes at the recorded speed are checked
         against the state rate's Nyquist frequency, and a dominant frequency where a mode above Nyquist folds
-        to is flagged (``alias_of``), not reported as real. None: model unknown, noted.
+        to is flagged (``alias_of``, and every such spectral peak in ``aliased_peaks``), not reported as real.
+        None: model unknown, noted.
 
     Returns
     -------
@@ -506,12 +511,15 @@ def analyze_fin_arrays(
             result = replace(result, regime="divergent", reason=f"the sim reported divergence (|alpha| or |beta| "
                              f"past limits.divergence_bound) at t = {diverged_at:.6g} s; {result.reason}")
         resolution = result.characteristic.resolution if result.characteristic is not None else 0.0
-        alias_of = sampling.alias_source(result.dominant_frequency, max(2 * resolution, 0.01 * sampling.nyquist))
+        tolerance = max(2 * resolution, 0.01 * sampling.nyquist)
+        alias_of = sampling.alias_source(result.dominant_frequency, tolerance)
+        peaks = () if result.characteristic is None else result.characteristic.frequency
+        aliased = tuple((float(p), m) for p in peaks if (m := sampling.alias_source(float(p), tolerance)) is not None)
         if alias_of is not None:
             notes.append(f"{name}: dominant frequency {result.dominant_frequency:.4g} Hz is where the model's "
                          f"{alias_of:.4g} Hz mode folds to at {sampling.state_rate:.4g} Hz states: an alias, not a "
                          "frequency of the fin")
-        channels.append(ChannelReport(name, label, u, result, result.characteristic, analysis, alias_of))
+        channels.append(ChannelReport(name, label, u, result, result.characteristic, analysis, alias_of, aliased))
 
     curve: FrequencySpeedCurve | None = None
     speed_range: tuple[float, float] | None = None

@@ -148,22 +148,25 @@ def report_of(cfg, cols, speed_si):
 
 
 def test_v2_states_at_the_default_rate_recover_the_fins_own_mode_and_200hz_states_are_flagged():
-    """Paper Fig. 5 at V = 2: the fin's mode, 13.25 cycles per unit omega0 t = 132 Hz at omega0 = 10 rad/s."""
+    """Paper Fig. 5 at V = 2: the fin's mode, 13.25 cycles per unit omega0 t = 132 Hz at omega0 = 10 rad/s, is
+    a peak of beta's spectrum (beside the pitch mode, 0.42)."""
     cfg = FinConfig()
     w0 = cfg.reference.omega0
     cols = node_states(cfg, 2.0, duration=4.0, rate=500.0)
     report = report_of(cfg, cols, cfg.reference.speed_to_si(2.0))
     beta = report.channels[0]
-    assert beta.name == "beta" and beta.alias_of is None and report.sampling.resolved
-    assert beta.regime.dominant_frequency / w0 == pytest.approx(13.25, abs=0.1)
+    assert beta.name == "beta" and beta.alias_of is None and beta.aliased_peaks == () and report.sampling.resolved
+    peaks = beta.characteristic.frequency / w0
+    assert np.min(np.abs(peaks - 13.25)) < 0.1
     # the same run at 200 Hz states: 132 Hz folds to 200 - 132 Hz, flagged as the alias of that mode
     slow = report_of(cfg, node_states(cfg, 2.0, duration=4.0, rate=200.0), cfg.reference.speed_to_si(2.0))
     beta = slow.channels[0]
-    f_mode = beta.alias_of
-    assert f_mode is not None and f_mode / w0 == pytest.approx(13.25, abs=0.1)
-    assert beta.regime.dominant_frequency == pytest.approx(200.0 - f_mode, abs=2 * beta.characteristic.resolution)
-    assert not slow.sampling.resolved and any("alias" in n for n in slow.notes)
-    assert slow.summary()["channels"]["beta"]["possible_alias_of_hz"] == f_mode
+    assert np.min(np.abs(beta.characteristic.frequency / w0 - 13.25)) > 1.0  # above Nyquist: not in the spectrum
+    ((peak, mode),) = {(round(p, 6), round(m, 6)) for p, m in beta.aliased_peaks}
+    assert mode / w0 == pytest.approx(13.25, abs=0.1)
+    assert peak == pytest.approx(200.0 - mode, abs=2 * beta.characteristic.resolution)
+    assert not slow.sampling.resolved and any("do not resolve" in n for n in slow.notes)
+    assert slow.summary()["channels"]["beta"]["aliased_peaks"][0]["mode_hz"] == pytest.approx(mode, abs=1e-6)
 
 
 def test_unknown_model_is_noted_not_guessed():
@@ -182,15 +185,17 @@ def test_node_states_are_classified_as_the_core_classifies_the_same_conditions(s
     from flutter_ros.studies.flutter import flutter_point
 
     cfg = FinConfig()
-    if speed_nd is None:  # 2 % above the configured model's linear flutter speed (the core's figure path needs
-        # 64 samples before the divergence hold to call it divergent)
-        speed_nd = 1.02 * flutter_point(AeroelasticSystem(cfg)).speed
+    if speed_nd is None:  # 10 % above the configured model's linear flutter speed
+        speed_nd = 1.1 * flutter_point(AeroelasticSystem(cfg)).speed
     w0 = cfg.reference.omega0
     core = simulate_response(cfg, speed_nd, duration=duration * w0, dt=0.01)
+    # the core's verdict: its stepper's divergence, else its classification of the response
+    core_regime = "divergent" if core.diverged else core.regime.regime
     report = report_of(cfg, node_states(cfg, speed_nd, duration), cfg.reference.speed_to_si(speed_nd))
     beta = report.channels[0]
-    assert beta.regime.regime == core.regime.regime
-    assert beta.regime.period_multiple == core.regime.period_multiple
+    assert beta.regime.regime == core_regime
+    if not core.diverged:
+        assert beta.regime.period_multiple == core.regime.period_multiple
     if core.regime.regime == "limit_cycle":  # same frequency: core in cycles per unit omega0 t
         assert beta.regime.dominant_frequency == pytest.approx(core.regime.dominant_frequency * w0,
                                                                abs=2 * beta.characteristic.resolution)

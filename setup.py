@@ -99,6 +99,7 @@ setup(
             "response_monitor = flutter_ros.ros.entry:response_monitor",
             "pd_hold = flutter_ros.ros.entry:pd_hold",
             "lco_suppressor = flutter_ros.ros.entry:lco_suppressor",
+            "freeplay_preload = flutter_ros.ros.entry:freeplay_preload",
         ],
         "pytest11": ["flutter_ros = flutter_ros.testing.plugin"],
     },

@@ -17,6 +17,7 @@ __all__ = [
     "ZeroOffset",
     "PdHold",
     "LcoSuppressor",
+    "FreeplayPreload",
     "clip",
 ]
 
@@ -102,11 +103,13 @@ class LcoSuppressor:
     When β is above the target the band is moved down by δ, so its upper edge sits at the target and
     the fin rests on it; below the target the band moves up. The fin then sees the actuator spring
     about the target without the dead band: the piecewise-linear system becomes the linear one,
-    which is stable below the linear flutter speed (V_F = 89.4), and the freeplay limit cycle has
+    which is stable below the linear flutter speed V_F, and the freeplay limit cycle has
     nothing left to live on. The switch uses β predicted ``lead_time`` ahead, which compensates the
     sample-and-hold of the loop; ``switch_width`` smooths the switch. The law needs δ (the sim's
     ``freeplay.half_width``) and a fast loop: with the sim's 1 kHz control period it tolerates one
-    period of extra command delay and is destroyed by two (docs/controller-testing.md).
+    period of extra command delay and is destroyed by two (docs/controller-testing.md); ``max_loop_delay``
+    is what its node checks at start (:class:`~flutter_ros.controllers.node.LawNode`), refusing to switch
+    over a slower loop.
 
     Parameters
     ----------
@@ -128,6 +131,10 @@ class LcoSuppressor:
     target: float = 0.0
     offset_limit: float = math.radians(1.0)
 
+    #: The longest loop delay (state sampled → its command acting) the law is known to survive [s]: the 1 kHz
+    #: lockstep period plus one period of extra delay, with the ideal actuator.
+    max_loop_delay: float = 0.002
+
     def __call__(self, m: FinMeasurement) -> float:
         predicted = m.beta - self.target + self.lead_time * m.beta_rate
         u = self.target - self.half_width * math.tanh(predicted / self.switch_width)
@@ -135,3 +142,49 @@ class LcoSuppressor:
 
     def reset(self) -> None:
         """Stateless."""
+
+
+@dataclass
+class FreeplayPreload:
+    """Freeplay preload: hold the fin at a trim angle off the band centre, so that its aerodynamic hinge
+    moment presses it on one band edge and the limit cycle has no free play to live on.
+
+    ``c_{k+1} = clip(c_k + k_i (target − β_k) Δt_k)``: a slow integral trim of the actuator offset c. While
+    the fin rests on an edge, β = c ± δ, so c settles a half width from ``target`` and the fin sees the
+    linear (stiff) spring about it, stable below the linear flutter speed. The loop is slow (time
+    constant 1/k_i, default 1/6 s) next to the actuator and the DDS round trip, so delays of tens of
+    milliseconds and the second-order actuator do not matter; what it needs is an aerodynamic hinge
+    moment at the trim angle, which vanishes where the fin's aerodynamic hinge stiffness changes sign
+    (a narrow speed range, docs/controller-testing.md: there the limit cycle stays). The cost is the
+    trim: the fin flies at ``target`` instead of 0.
+
+    Parameters
+    ----------
+    target : float
+        Trim angle held [rad] (default 1°, ten Table 1 half widths).
+    integral_gain : float
+        k_i [1/s].
+    offset_limit : float
+        Actuator saturation |c| ≤ this [rad].
+    max_step : float
+        Longest Δt integrated at once [s] (a gap in the states does not kick the trim).
+    """
+
+    target: float = math.radians(1.0)
+    integral_gain: float = 6.0
+    offset_limit: float = math.radians(5.0)
+    max_step: float = 0.05
+    _offset: float = 0.0
+    _last_t: float | None = None
+
+    def __call__(self, m: FinMeasurement) -> float:
+        if self._last_t is not None:
+            dt = min(max(m.t - self._last_t, 0.0), self.max_step)
+            self._offset = clip(self._offset + self.integral_gain * (self.target - m.beta) * dt, self.offset_limit)
+        self._last_t = m.t
+        return self._offset
+
+    def reset(self) -> None:
+        """Back to a zero offset, no history."""
+        self._offset = 0.0
+        self._last_t = None

@@ -1,11 +1,20 @@
-"""A thin rclpy node around a control law: /fin/joint_states in, one /fin/offset_cmd per state out."""
+"""A thin rclpy node around a control law: /fin/joint_states in, one /fin/offset_cmd per state out.
+
+At start the node logs its law, gains and topics. A law that declares ``max_loop_delay`` [s] (the switching
+:class:`~flutter_ros.controllers.laws.LcoSuppressor`) is only let loose once the node has measured its loop
+over the first states: the delay from a state's sampling to its command acting is the state's age at arrival
+(real-time stamps are the sim's wall clock) plus one state period (the command shows at the sim's next tick
+and in the next state). Over a slower loop the node refuses, with the numbers, and publishes nothing.
+"""
 
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+import numpy as np
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -20,7 +29,39 @@ from flutter_ros.controllers.laws import FinMeasurement
 from flutter_ros.ros import topics
 from flutter_ros.ros.signals import install_interrupt_handlers
 
-__all__ = ["LawNode", "GainSpec", "measurement_from_joint_state", "run_law_node"]
+__all__ = ["LawNode", "GainSpec", "LoopCheck", "measurement_from_joint_state", "run_law_node"]
+
+#: States measured before a law with ``max_loop_delay`` is let loose.
+LOOP_CHECK_STATES = 200
+#: |wall clock − stamp| above this [s]: the stamps are sim time (sim_time or lockstep), the loop is paced by
+#: the sim, and the delay check does not apply.
+SIM_TIME_OFFSET = 1.0
+
+
+class LoopCheck:
+    """The achieved loop delay over the first states [s]: state age at arrival + state period."""
+
+    def __init__(self, n_states: int = LOOP_CHECK_STATES) -> None:
+        self.n_states = n_states
+        self._stamps: list[float] = []
+        self._ages: list[float] = []
+
+    def add(self, stamp_s: float, wall_s: float) -> bool:
+        """One state (its stamp, the wall time it arrived); True once enough are in."""
+        self._stamps.append(stamp_s)
+        self._ages.append(wall_s - stamp_s)
+        return len(self._stamps) >= self.n_states
+
+    @property
+    def sim_time(self) -> bool:
+        return bool(self._ages) and abs(float(np.median(self._ages))) > SIM_TIME_OFFSET
+
+    def figures(self) -> dict[str, float]:
+        """p50/p99 state age, median state period and the loop delay (p99 age + period) [s]."""
+        ages = np.asarray(self._ages)
+        period = float(np.median(np.diff(self._stamps))) if len(self._stamps) > 1 else float("nan")
+        p50, p99 = (float(v) for v in np.percentile(ages, (50, 99)))
+        return {"age_p50": p50, "age_p99": p99, "period": period, "loop_delay": p99 + period}
 
 #: (default, description with units, minimum, maximum) of one gain parameter.
 GainSpec = tuple[float, str, float, float]
@@ -61,6 +102,14 @@ class LawNode(Node):
         self._pub = self.create_publisher(Float64, offset_topic, 10)
         self.create_subscription(JointState, state_topic, self._on_state, state_qos)
         self._out = Float64()
+        max_delay = getattr(self.law, "max_loop_delay", None)
+        self._loop_check: LoopCheck | None = LoopCheck() if max_delay is not None else None
+        self.refused: str | None = None  #: why the law was not let loose (None: running)
+        gains = ", ".join(f"{k} = {v:.6g}" for k, v in self._values().items())
+        check = (f"; measuring the loop over {LOOP_CHECK_STATES} states first (the law needs a loop delay <= "
+                 f"{max_delay * 1e3:.3g} ms)" if max_delay is not None else "")
+        self.get_logger().info(f"{type(self.law).__name__}: {gains}; states from {state_topic} ({reliability}), "
+                               f"offset to {offset_topic}{check}")
 
     def _values(self, override: Sequence[Parameter] = ()) -> dict[str, float]:
         values = {k: self.get_parameter(k).value for k in self._gains}
@@ -75,8 +124,36 @@ class LawNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_state(self, msg: JointState) -> None:
-        self._out.data = float(self.law(measurement_from_joint_state(msg)))
+        if self.refused is not None:
+            return
+        m = measurement_from_joint_state(msg)
+        if self._loop_check is not None and not self._checked(m.t):
+            return
+        self._out.data = float(self.law(m))
         self._pub.publish(self._out)
+
+    def _checked(self, stamp_s: float) -> bool:
+        """Whether the loop check is done and passed (refuses, with the numbers, if it failed)."""
+        check = self._loop_check
+        if not check.add(stamp_s, time.time()):
+            return False
+        self._loop_check = None
+        max_delay = self.law.max_loop_delay
+        if check.sim_time:
+            self.get_logger().info("state stamps are sim time: the loop is paced by the sim (lockstep or sim time), "
+                                   "no delay check")
+            return True
+        f = check.figures()
+        numbers = (f"loop delay {f['loop_delay'] * 1e3:.3g} ms = state age p99 {f['age_p99'] * 1e3:.3g} ms (p50 "
+                   f"{f['age_p50'] * 1e3:.3g} ms) + state period {f['period'] * 1e3:.3g} ms")
+        if f["loop_delay"] > max_delay:
+            self.refused = (f"{numbers} exceeds the {max_delay * 1e3:.3g} ms this switching law survives: refusing "
+                            "to switch (it would drive the fin into a larger limit cycle than open loop); run the sim "
+                            "in lockstep (time.mode:=lockstep) or use freeplay_preload")
+            self.get_logger().error(self.refused)
+            return False
+        self.get_logger().info(f"{numbers}: within the law's {max_delay * 1e3:.3g} ms, switching")
+        return True
 
 
 def run_law_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:

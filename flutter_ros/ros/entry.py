@@ -38,3 +38,7 @@ def pd_hold() -> int:
 
 def lco_suppressor() -> int:
     return _run("flutter_ros.controllers.lco_suppressor")
+
+
+def freeplay_preload() -> int:
+    return _run("flutter_ros.controllers.freeplay_preload")

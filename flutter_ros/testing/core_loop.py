@@ -83,6 +83,7 @@ def run_core_loop(
     drive = Actuator(actuator, link.output(0.0))
     n = int(round(duration / period))
     out = np.empty((n + 1, 8))
+    arrivals: list[float] = []
 
     def kick(t: float) -> None:
         while jumps and jumps[0].at <= t + 1e-12:
@@ -105,10 +106,13 @@ def run_core_loop(
     sample(0, 0.0, drive.position)
     for k in range(n):
         t = k * period
+        dropped = link.dropped
         if law is not None:
             link.send(t, law(measure(t)) + (offset_p(t) if offset is not None else 0.0))
         else:
             link.send(t, offset_p(t))
+        if link.dropped == dropped:
+            arrivals.append(t + delay)
         drive.command(link.output(t))
         if actuator.ideal:
             stepper.set_conditions(speed_nd=scales.speed_from_si(speed_p(t)), offset=drive.position)
@@ -119,4 +123,10 @@ def run_core_loop(
         kick(t_next)
         sample(k + 1, t_next, drive.position)
     cols = out.T
-    return ClosedLoopResponse(*cols, commands_sent=link.sent, commands_dropped=link.dropped)
+    # a command arriving at t_a acts from the first step that starts at or after it; the state at that step's
+    # end is the first to reflect it (1 ns tolerance: sim stamps are integer nanoseconds)
+    t_states = cols[0]
+    first = np.searchsorted(t_states, np.asarray(arrivals) - 1e-9, side="left") + 1
+    ok = first < t_states.size
+    delays = t_states[first[ok]] - np.asarray(arrivals)[ok]
+    return ClosedLoopResponse(*cols, commands_sent=link.sent, commands_dropped=link.dropped, command_delays=delays)

@@ -41,16 +41,29 @@ class ClosedLoopResponse(Trajectory):
         Controller commands issued, and dropped by the injected link.
     bag : Path or None
         The run's MCAP bag (ROS runs with recording on).
+    command_delays : ndarray, optional
+        Command-to-effect delay of each command that reached the fin: from its arrival at the sim to the first
+        state that reflects it [s] (:meth:`delay_summary`); empty when not measured.
     """
 
     def __init__(self, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, alpha_rate: np.ndarray,
                  beta_rate: np.ndarray, hinge_moment: np.ndarray, offset: np.ndarray, speed: np.ndarray,
-                 commands_sent: int = 0, commands_dropped: int = 0, bag: Path | None = None) -> None:
+                 commands_sent: int = 0, commands_dropped: int = 0, bag: Path | None = None,
+                 command_delays: np.ndarray | None = None) -> None:
         super().__init__(np.asarray(t, dtype=float),
                          np.column_stack([np.asarray(v, dtype=float) for v in (alpha, beta, alpha_rate, beta_rate)]),
                          ("alpha", "beta"), units="si", hinge_moment=hinge_moment, offset=offset,
                          airspeed_mps=speed, metadata={"commands_sent": int(commands_sent),
                                                        "commands_dropped": int(commands_dropped), "bag": bag})
+        self.command_delays = np.empty(0) if command_delays is None else np.asarray(command_delays, dtype=float)
+
+    def delay_summary(self) -> dict[str, float]:
+        """Command-to-effect delay distribution [s]: count, p50, p90, p99, max (NaN when none measured)."""
+        d = self.command_delays
+        if d.size == 0:
+            return {"count": 0, "p50": math.nan, "p90": math.nan, "p99": math.nan, "max": math.nan}
+        p50, p90, p99 = (float(v) for v in np.percentile(d, (50, 90, 99)))
+        return {"count": int(d.size), "p50": p50, "p90": p90, "p99": p99, "max": float(d.max())}
 
     @property
     def speed(self) -> np.ndarray:
@@ -77,7 +90,8 @@ class ClosedLoopResponse(Trajectory):
         assert self.hinge_moment is not None and self.offset is not None
         return ClosedLoopResponse(self.t[keep], self.alpha[keep], self.beta[keep], self.alpha_rate[keep],
                                   self.beta_rate[keep], self.hinge_moment[keep], self.offset[keep],
-                                  self.speed[keep], self.commands_sent, self.commands_dropped, self.bag)
+                                  self.speed[keep], self.commands_sent, self.commands_dropped, self.bag,
+                                  self.command_delays)
 
     # ---- analysis ----
     def analysis(self, signal: str = "beta", *, transient: TransientRule | None = None,

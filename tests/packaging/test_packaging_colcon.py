@@ -14,7 +14,7 @@ import pytest
 from tests.packaging.packaging_helpers import SHARE_FILES, copy_package, run_and_watch
 
 COLCON = Path(sys.executable).parent / "colcon"
-EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "response_monitor", "flutter-ros")
+EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "response_monitor", "freeplay_preload", "flutter-ros")
 
 
 @pytest.mark.skipif(not COLCON.exists(), reason="colcon-common-extensions is not installed in this venv")

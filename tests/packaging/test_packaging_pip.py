@@ -16,7 +16,7 @@ import pytest
 
 from tests.packaging.packaging_helpers import SHARE_FILES, copy_package, run_and_watch
 
-EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "response_monitor", "flutter-ros")
+EXECUTABLES = ("sim", "replay", "pd_hold", "lco_suppressor", "response_monitor", "freeplay_preload", "flutter-ros")
 
 
 def _venv_on_top_of_this_one(path: Path) -> Path:

@@ -1,0 +1,141 @@
+"""Real-time runs as users run them: the sim executable in its default real-time mode and the controller as
+another process, over DDS on a leased domain; the run is read back from the sim's own bag.
+
+Nothing is paced for the test: the loop is whatever the machine achieves, so one run is a sample of a
+distribution. :func:`run_real_time` gives one run's record and its command-to-effect delays (from a
+command's arrival at the sim to the first state that reflects it, from the recorded command log times and
+the recorded actuator joint); :func:`repeat_real_time` gives N of them, for a statistical requirement
+(e.g. "the amplitude ratio is below 1/5 in at least 4 of 5 runs") that holds on a loaded machine.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from flutter_ros.fin.run_reader import FinSeries, read_fin_series
+from flutter_ros.testing.domains import lease_domain
+from flutter_ros.testing.harness import sim_command
+from flutter_ros.testing.response import ClosedLoopResponse
+
+__all__ = ["RealTimeRun", "command_effect_delays", "repeat_real_time", "run_real_time"]
+
+
+@dataclass(frozen=True, eq=False)
+class RealTimeRun:
+    """One real-time run: the record (states at the recorded stamps), its delays and the bag."""
+
+    response: ClosedLoopResponse
+    command_delays: np.ndarray  #: command arrival → first state reflecting it [s], one per effective command
+    bag: Path
+
+    def amplitude(self, after: float, signal: str = "beta") -> float:
+        """Half peak-to-peak of ``signal`` from ``after`` [s] of the run to its end [rad]."""
+        x = getattr(self.response, signal)[self.response.t >= self.response.t[0] + after]
+        return float(0.5 * (x.max() - x.min())) if x.size else math.nan
+
+
+def command_effect_delays(series: FinSeries) -> np.ndarray:
+    """For each recorded offset command that changed the actuator's command: the time from its arrival (the
+    sim's receive stamp) to the first state stamped after it [s] (the state that reflects it)."""
+    t_cmd = np.asarray(series.offset_cmd_t, dtype=float)
+    t_state = np.asarray(series.t, dtype=float)
+    if t_cmd.size == 0 or t_state.size == 0:
+        return np.empty(0)
+    first = np.searchsorted(t_state, t_cmd, side="right")
+    ok = first < t_state.size
+    return t_state[first[ok]] - t_cmd[ok]
+
+
+def _ros_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def _stop(p: subprocess.Popen[bytes], timeout: float = 10.0) -> None:
+    if p.poll() is None:
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def run_real_time(controller: Sequence[str] | None, *, speed: float, duration: float,
+                  sim_parameters: Mapping[str, Any] | None = None,
+                  controller_parameters: Mapping[str, Any] | None = None,
+                  bag_folder: str | Path | None = None, run_name: str = "run",
+                  startup_timeout: float = 60.0) -> RealTimeRun:
+    """One real-time run of ``duration`` wall seconds at ``speed`` [m/s], counted from the sim's start
+    (its bag opening; the processes' imports can take seconds on a loaded machine).
+
+    Parameters
+    ----------
+    controller : sequence of str or None
+        argv of the controller process (e.g. ``[sys.executable, "-m", "flutter_ros.controllers.freeplay_preload"]``);
+        None: open loop.
+    sim_parameters, controller_parameters : mapping
+        Extra ``-p name:=value`` for each process (``flight.speed`` and recording are set here).
+    bag_folder : path, optional
+        Where the sim's bag goes (default: a fresh temporary folder).
+    """
+    folder = Path(bag_folder) if bag_folder is not None else Path(tempfile.mkdtemp(prefix="flutter_rt_"))
+    params = {"flight.speed": float(speed), "record.enabled": True, "record.folder": str(folder),
+              "record.run_name": run_name, **(sim_parameters or {})}
+    with lease_domain() as lease:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                   OPENBLAS_NUM_THREADS="1")
+        procs: list[subprocess.Popen[bytes]] = []
+        try:
+            if controller is not None:
+                c_args = [a for k, v in (controller_parameters or {}).items() for a in ("-p", f"{k}:={_ros_value(v)}")]
+                procs.append(subprocess.Popen([*controller, "--ros-args", *c_args], env=env,
+                                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            s_args = [a for k, v in params.items() for a in ("-p", f"{k}:={_ros_value(v)}")]
+            sim = subprocess.Popen([*sim_command(), "--ros-args", *s_args], env=env, stdout=subprocess.DEVNULL,
+                                   stderr=subprocess.PIPE)
+            procs.append(sim)
+            deadline = time.monotonic() + startup_timeout
+            while not (folder / run_name).exists():  # the bag opens just before the sim starts stepping
+                if sim.poll() is not None or time.monotonic() > deadline:
+                    break
+                time.sleep(0.05)
+            time.sleep(duration)
+            if sim.poll() is not None:
+                raise RuntimeError(f"the sim exited early ({sim.returncode}): {sim.stderr.read().decode()[-2000:]}")
+        finally:
+            for p in reversed(procs):
+                _stop(p)
+    bag = folder / run_name
+    series = read_fin_series(bag)
+    response = ClosedLoopResponse(
+        t=series.t, alpha=series.alpha, beta=series.beta, alpha_rate=series.alpha_dot, beta_rate=series.beta_dot,
+        hinge_moment=series.hinge_moment,
+        offset=series.actuator if series.actuator.size else np.interp(series.t, series.offset_t, series.offset),
+        speed=np.interp(series.t, series.speed_t, series.speed), commands_sent=int(series.offset_cmd.size),
+        bag=bag, command_delays=command_effect_delays(series))
+    return RealTimeRun(response, response.command_delays, bag)
+
+
+def repeat_real_time(n: int, controller: Sequence[str] | None, **options: Any) -> list[RealTimeRun]:
+    """``n`` runs of :func:`run_real_time` (the same options; each in its own bag ``run_<k>``)."""
+    folder = Path(options.pop("bag_folder", None) or tempfile.mkdtemp(prefix="flutter_rt_"))
+    return [run_real_time(controller, bag_folder=folder, run_name=f"run_{k}", **options) for k in range(n)]
+
+
+def python_module(name: str) -> list[str]:
+    """argv running ``python -m name`` with this interpreter."""
+    return [sys.executable, "-m", name]

@@ -1,0 +1,52 @@
+"""The kit in the default real-time mode: the switching law refuses a loop slower than it survives, and the
+freeplay preload, as a separate process over DDS with the actuator preset, cuts the limit cycle in a
+statistical requirement that holds on a loaded machine (most of N runs, with a margin)."""
+
+import math
+import time
+
+import numpy as np
+import pytest
+from std_msgs.msg import Float64
+
+from flutter_ros.controllers import lco_suppressor
+from flutter_ros.testing.realtime import python_module, repeat_real_time, run_real_time
+from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
+
+DELTA = math.radians(0.1)
+ros = harness_fixture()
+
+
+def test_switching_suppressor_refuses_the_real_time_loop_with_the_numbers(ros: RosHarness) -> None:
+    """Default real time: states every 2 ms, so the loop delay is at least 2 ms + the state's age, above the
+    2 ms the law survives: it refuses instead of switching, and publishes nothing."""
+    commands = ros.collect(Float64, "/fin/offset_cmd", RELIABLE)
+    sim = ros.sim()
+    node = lco_suppressor.make_node(context=ros.context)
+    ros.executor.add_node(node)
+    try:
+        wait_until(lambda: node.refused is not None, 30.0, "the loop check")
+        assert "loop delay" in node.refused and "exceeds the 2 ms" in node.refused
+        time.sleep(0.2)
+        assert commands == []
+    finally:
+        with ros._held():
+            ros.executor.remove_node(node)
+            node.destroy_node()
+        ros.stop_sim(sim)
+
+
+@pytest.mark.slow
+def test_freeplay_preload_cuts_the_lco_in_real_time_over_dds(tmp_path) -> None:
+    """V = 25 (the default flight speed, inside the LCO1 band), actuator preset on, default rates: the
+    amplitude over the last 4 s is at most 1/5 of open loop in at least 2 of 3 runs."""
+    options = {"speed": 250.0, "duration": 10.0, "sim_parameters": {"actuator.preset": "electromechanical"}}
+    open_loop = run_real_time(None, bag_folder=tmp_path, run_name="open", **options).amplitude(6.0)
+    assert open_loop > DELTA  # the limit cycle is there to cut
+    runs = repeat_real_time(3, python_module("flutter_ros.controllers.freeplay_preload"),
+                            bag_folder=tmp_path / "closed", **options)
+    ratios = np.array([r.amplitude(6.0) / open_loop for r in runs])
+    assert np.sum(ratios <= 0.2) >= 2, ratios
+    for r in runs:  # the loop was measured: command-to-effect delays of the run, from its bag
+        summary = r.response.delay_summary()
+        assert summary["count"] > 100 and 0 < summary["p50"] < 0.05

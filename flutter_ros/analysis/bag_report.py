@@ -47,6 +47,10 @@ __all__ = [
 
 AngleUnit = Literal["deg", "rad"]
 
+#: states analysed for the regimes and figures (the last ones of a longer record): bounds the memory, about
+#: 1.6 kB per analysed state (9 minutes at 500 Hz)
+MAX_ANALYSED_SAMPLES = 2**18
+
 #: the speed counts as ramped when its range exceeds this fraction of its largest magnitude
 SPEED_RAMP_TOLERANCE = 0.01
 
@@ -475,10 +479,22 @@ def analyze_fin_arrays(
             if name in derivs and rate_name is not None:
                 columns[f"{rate_name} [{unit}/s]"] = derivs[name]
 
+    # memory stays bounded: the regimes and figures come from the last MAX_ANALYSED_SAMPLES states (the steady
+    # part of a long run); the CSV keeps every state and a speed ramp's curve uses the whole record
+    a0 = max(0, n - MAX_ANALYSED_SAMPLES)
+    if a0:
+        notes.append(f"long record: regimes and figures from its last {MAX_ANALYSED_SAMPLES} states "
+                     f"(t >= {tt[a0]:.6g} s); series.csv has all {n}")
+    values_all, tt_all = values, tt
+    values = {k: v[a0:] for k, v in values.items()}
+    derivs = {k: v[a0:] for k, v in derivs.items()}
+    tt = tt[a0:]
+    n = tt.size
     names = [k for k in values if np.all(np.isfinite(values[k]))]
     rate_names = [k for k in derivs if k in names and np.all(np.isfinite(derivs[k]))]
     stack = np.column_stack([values[k] for k in names] + [derivs[k] for k in rate_names]) if names else np.zeros(n)
     grid = resample_uniform(tt, stack, method="cubic")
+    del stack
     sv_all = None if speed is None else np.asarray(speed, dtype=float).ravel()
     recorded_speed = float(np.nanmedian(sv_all)) if sv_all is not None and sv_all.size else None
     sampling = assess_sampling(1.0 / grid.median_interval, config, recorded_speed)
@@ -532,11 +548,17 @@ def analyze_fin_arrays(
             order = np.argsort(st, kind="stable")
             st, sv = st[order], sv[order]
             speed_range = (float(sv.min()), float(sv.max()))
-            columns["speed [m/s]"] = np.interp(tt, st, sv, left=np.nan, right=np.nan)
+            columns["speed [m/s]"] = np.interp(tt_all, st, sv, left=np.nan, right=np.nan)
             magnitude = max(abs(speed_range[0]), abs(speed_range[1]))
             if st.size >= 2 and speed_range[1] - speed_range[0] > SPEED_RAMP_TOLERANCE * magnitude and "beta" in col:
+                curve_t, curve_beta = tg, col["beta"]
+                if a0:  # the whole record, linearly onto the median step (one channel)
+                    curve_t = tt_all[0] + grid.median_interval * np.arange(
+                        int((tt_all[-1] - tt_all[0]) / grid.median_interval) + 1)
+                    curve_beta = np.interp(curve_t, tt_all, values_all["beta"])
+                    curve_t = curve_t - t0
                 curve = frequency_vs_speed(
-                    tg, col["beta"], st - t0, sv, window_duration=window_duration, criteria=criteria
+                    curve_t, curve_beta, st - t0, sv, window_duration=window_duration, criteria=criteria
                 )
                 notes.append(
                     "speed ramp: whole-record regimes mix speeds; frequency_vs_speed.csv has the regime per window"

@@ -149,23 +149,32 @@ class FreeplayPreload:
     """Freeplay preload: hold the fin at a trim angle off the band centre, so that its aerodynamic hinge
     moment presses it on one band edge and the limit cycle has no free play to live on.
 
-    ``c_{k+1} = clip(c_k + k_i (target − β_k) Δt_k)``: a slow integral trim of the actuator offset c. While
-    the fin rests on an edge, β = c ± δ, so c settles a half width from ``target`` and the fin sees the
-    linear (stiff) spring about it, stable below the linear flutter speed. The loop is slow (time
+    ``c_{k+1} = clip(c_k + k_i (θ − β_k) Δt_k)``: a slow integral trim of the actuator offset c towards the
+    trim angle θ. While the fin rests on an edge, β = c ± δ, so c settles a half width from θ and the fin
+    sees the linear (stiff) spring about it, stable below the linear flutter speed. The loop is slow (time
     constant 1/k_i, default 1/6 s) next to the actuator and the DDS round trip, so delays of tens of
-    milliseconds and the second-order actuator do not matter; what it needs is an aerodynamic hinge
-    moment at the trim angle, which vanishes where the fin's aerodynamic hinge stiffness changes sign
-    (a narrow speed range, docs/controller-testing.md: there the limit cycle stays). The cost is the
-    trim: the fin flies at ``target`` instead of 0.
+    milliseconds and the second-order actuator do not matter. What it needs is an aerodynamic hinge
+    moment at the trim angle; where the fin's aerodynamic hinge stiffness changes sign (a narrow speed
+    range, docs/controller-testing.md) there is none and the limit cycle stays. So the law checks itself:
+    it first watches β for ``window`` at its start offset (the open-loop amplitude A0), trims, and after
+    ``settle_time`` compares the amplitude over the next ``window`` with A0; above ``give_up_ratio`` A0 it
+    ramps the offset back to zero within ``window`` and holds it there for good (the open loop, never worse). The cost of the preload is the trim: the
+    fin flies at θ instead of 0.
 
     Parameters
     ----------
     target : float
-        Trim angle held [rad] (default 1°, ten Table 1 half widths).
+        Trim angle θ [rad] (default 1°, ten Table 1 half widths).
     integral_gain : float
         k_i [1/s].
     offset_limit : float
         Actuator saturation |c| ≤ this [rad].
+    window : float
+        Length of the amplitude windows [s].
+    settle_time : float
+        Time allowed for the trim to act before it is judged [s].
+    give_up_ratio : float
+        Trimmed amplitude / open-loop amplitude above which the trim is released.
     max_step : float
         Longest Δt integrated at once [s] (a gap in the states does not kick the trim).
     """
@@ -173,18 +182,59 @@ class FreeplayPreload:
     target: float = math.radians(1.0)
     integral_gain: float = 6.0
     offset_limit: float = math.radians(5.0)
+    window: float = 1.0
+    settle_time: float = 2.0
+    give_up_ratio: float = 0.5
     max_step: float = 0.05
-    _offset: float = 0.0
-    _last_t: float | None = None
+
+    def __post_init__(self) -> None:
+        self.reset()
+
+    @property
+    def phase(self) -> str:
+        """``watching`` (open loop, measuring A0), ``trimming``, ``judging``, ``trimmed`` or ``released``."""
+        return self._phase
 
     def __call__(self, m: FinMeasurement) -> float:
-        if self._last_t is not None:
+        if self._start is None:
+            self._start = m.t
+        elapsed = m.t - self._start
+        if self._phase == "watching":
+            self._track(m.beta)
+            if elapsed >= self.window:
+                self._open_amplitude = self._amplitude()
+                self._phase, self._phase_start = "trimming", m.t
+        elif self._phase == "trimming" and m.t - self._phase_start >= self.settle_time:
+            self._lo, self._hi = math.inf, -math.inf
+            self._phase, self._phase_start = "judging", m.t
+        elif self._phase == "judging":
+            self._track(m.beta)
+            if m.t - self._phase_start >= self.window:
+                worse = self._amplitude() > self.give_up_ratio * self._open_amplitude
+                self._phase = "released" if worse and self._open_amplitude > 0 else "trimmed"
+        if self._phase != "watching" and self._last_t is not None:
             dt = min(max(m.t - self._last_t, 0.0), self.max_step)
-            self._offset = clip(self._offset + self.integral_gain * (self.target - m.beta) * dt, self.offset_limit)
+            if self._phase == "released":  # back to the start offset in ``window``, then held: the open loop
+                step = abs(self.target) / self.window * dt
+                self._offset = self._offset - max(-step, min(step, self._offset))
+            else:
+                self._offset = clip(self._offset + self.integral_gain * (self.target - m.beta) * dt,
+                                    self.offset_limit)
         self._last_t = m.t
         return self._offset
 
+    def _track(self, beta: float) -> None:
+        self._lo, self._hi = min(self._lo, beta), max(self._hi, beta)
+
+    def _amplitude(self) -> float:
+        return 0.5 * (self._hi - self._lo) if self._hi >= self._lo else 0.0
+
     def reset(self) -> None:
-        """Back to a zero offset, no history."""
+        """Back to the start: zero offset, watching."""
         self._offset = 0.0
-        self._last_t = None
+        self._last_t: float | None = None
+        self._start: float | None = None
+        self._phase = "watching"
+        self._phase_start = 0.0
+        self._open_amplitude = 0.0
+        self._lo, self._hi = math.inf, -math.inf

@@ -1,7 +1,8 @@
 """The sim node's /diagnostics: what one window of running looked like, as ``DiagnosticStatus`` entries.
 
 Keys (values are strings, as diagnostic_msgs requires): achieved physics step and publish rates [Hz],
-tick period p50/p99/max [ms] (real-time mode), overruns (total and in the window), sim-wall drift [ms],
+tick period p50/p99/max [ms] (real-time mode), command-to-effect delay p50/p99/max [ms] (a command's arrival
+to the first state that reflects it), overruns (total and in the window), sim-wall drift [ms],
 freeplay switches per second, diverged, rejected commands, incompatible-QoS peers, recording.
 """
 
@@ -38,7 +39,8 @@ class SimDiagnostics:
 
     def message(self, *, stamp_ns: int, wall_ns: int, steps: int, publishes: int, switches: int, overruns: int,
                 periods_ns: list[int], drift_s: float, speed: float, speed_nd: float, offset: float,
-                diverged: bool, paused: bool, dropped: int) -> DiagnosticArray:
+                diverged: bool, paused: bool, dropped: int, command_delays_ns: list[int] | None = None,
+                ) -> DiagnosticArray:
         """The array for the window since the previous call (the first call only starts the window)."""
         last = self._last or (wall_ns, steps, publishes, switches, overruns)
         self._last = (wall_ns, steps, publishes, switches, overruns)
@@ -59,6 +61,11 @@ class SimDiagnostics:
             p50, p99 = np.percentile(p, (50, 99))
             timing += [("tick period p50 [ms]", f"{p50:.4f}"), ("tick period p99 [ms]", f"{p99:.4f}"),
                        ("tick period max [ms]", f"{p.max():.4f}"), ("ticks in window", str(p.size))]
+        if command_delays_ns:
+            d = np.asarray(command_delays_ns, dtype=float) * 1e-6
+            d50, d99 = np.percentile(d, (50, 99))
+            timing += [("command-to-effect p50 [ms]", f"{d50:.4f}"), ("command-to-effect p99 [ms]", f"{d99:.4f}"),
+                       ("command-to-effect max [ms]", f"{d.max():.4f}"), ("commands in window", str(d.size))]
         level = WARN if new_overruns else OK
         msg_timing = "overruns in the last window" if new_overruns else "on time"
 

@@ -39,6 +39,8 @@ class SimRunner:
         self._paused = False
         self._unpublished_change = False  # lockstep: the state changed while paused; published on resume
         self.publishes = 0  #: state publications since start
+        self._commands_pending: list[int] = []  # clock stamps of commands not yet reflected in a state [ns]
+        self._command_delays_ns: list[int] = []  # command arrival -> first state reflecting it, this window
         period_ns = settings.physics_period_ns
         self.schedule: RealTimeSchedule | SimTimeSchedule | None = None
         self._thread: PacedThread | None = None
@@ -87,6 +89,7 @@ class SimRunner:
     def command_applied(self) -> None:
         """A controller's (offset) command was applied: it shows at the next step; in lockstep that step is now."""
         self._ticks_to_publish = 1
+        self._commands_pending.append(self.clock_ns())
         if self.mode == "lockstep":
             self.lockstep_step()
 
@@ -155,9 +158,17 @@ class SimRunner:
         if self._ticks_to_publish <= 0:
             self._publish_state(stamp)
 
+    def take_command_delays(self) -> list[int]:
+        """Command-to-effect delays [ns] (a command's arrival to the first state reflecting it) since the last call."""
+        delays, self._command_delays_ns = self._command_delays_ns, []
+        return delays
+
     def _publish_state(self, stamp: int) -> None:
         """The three state topics, one stamp; the decimation restarts here."""
         self._ticks_to_publish = self._publish_every
+        if self._commands_pending:
+            self._command_delays_ns += [stamp - t for t in self._commands_pending]
+            self._commands_pending = []
         self._unpublished_change = False
         sample = self.sim.sample(stamp)
         enc = self._encoder

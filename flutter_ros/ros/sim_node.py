@@ -320,7 +320,8 @@ class FinSimNode(Node):
             switches=self.sim.switch_count, overruns=schedule.overruns if schedule else 0,
             periods_ns=schedule.take_periods() if isinstance(schedule, RealTimeSchedule) else [],
             drift_s=runner.drift_s(), speed=sample.speed, speed_nd=sample.speed_nd, offset=sample.offset,
-            diverged=self.sim.diverged, paused=runner.paused, dropped=self.recorder.dropped if self.recorder else 0)
+            diverged=self.sim.diverged, paused=runner.paused, dropped=self.recorder.dropped if self.recorder else 0,
+            command_delays_ns=runner.take_command_delays())
         self._emit("diagnostics", serialize_message(array), stamp)
 
     def close(self) -> None:

@@ -200,3 +200,16 @@ def test_node_states_are_classified_as_the_core_classifies_the_same_conditions(s
         assert beta.regime.dominant_frequency == pytest.approx(core.regime.dominant_frequency * w0,
                                                                abs=2 * beta.characteristic.resolution)
     assert model_modes(cfg, speed_nd).highest_hz < report.sampling.nyquist
+
+
+def test_a_long_record_is_analysed_on_its_last_states_and_kept_whole_in_the_csv(monkeypatch):
+    import flutter_ros.analysis.bag_report as bag_report
+
+    monkeypatch.setattr(bag_report, "MAX_ANALYSED_SAMPLES", 5000)
+    s = synthetic(ramp=False)  # 20000 states
+    report = analyze_fin_series(s, unit="rad")
+    assert report.resampled.n_source == 5000
+    assert report.series["t [s]"].size == s.t.size
+    assert any("long record" in n for n in report.notes)
+    beta = report.channels[0].regime
+    assert beta.regime == "limit_cycle" and beta.dominant_frequency == pytest.approx(3.0, abs=0.1)

@@ -50,3 +50,29 @@ def test_freeplay_preload_cuts_the_lco_in_real_time_over_dds(tmp_path) -> None:
     for r in runs:  # the loop was measured: command-to-effect delays of the run, from its bag
         summary = r.response.delay_summary()
         assert summary["count"] > 100 and 0 < summary["p50"] < 0.05
+
+
+def test_diagnostics_carry_the_command_to_effect_delay(ros: RosHarness) -> None:
+    """Offset commands at ~50 Hz into the real-time sim: /diagnostics reports the delay from each command's
+    arrival to the first state that reflects it, at most one state period plus a late tick (500 Hz states)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    diags = ros.collect(DiagnosticArray, "/diagnostics", RELIABLE)
+    sim = ros.sim()
+    offset = ros.publisher(Float64, "/fin/offset_cmd")
+    try:
+        deadline = time.monotonic() + 3.5
+        k = 0
+        while time.monotonic() < deadline:
+            offset.publish(Float64(data=1e-4 * (k % 2)))
+            k += 1
+            time.sleep(0.02)
+        wait_until(lambda: any("command-to-effect p50 [ms]" in {v.key for s in d.status for v in s.values}
+                               for d in diags), 10.0, "a diagnostics window with commands")
+    finally:
+        ros.destroy_publisher(offset)
+        ros.stop_sim(sim)
+    values = next({v.key: v.value for s in d.status for v in s.values} for d in diags
+                  if any(v.key == "command-to-effect p50 [ms]" for s in d.status for v in s.values))
+    assert 0.0 <= float(values["command-to-effect p50 [ms]"]) <= 2.0 + 10.0  # one 2 ms state period + a late tick
+    assert int(values["commands in window"]) > 10

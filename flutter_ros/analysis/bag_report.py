@@ -3,12 +3,12 @@ the dominant frequency against flight speed for speed ramps (the paper's Fig. 4)
 
 :func:`analyze_fin_arrays` computes from plain arrays (testable without a bag),
 :func:`analyze_fin_series` takes a :class:`flutter_ros.fin.run_reader.FinSeries`, and
-:func:`write_report` writes the PNGs, CSVs and JSON summary.
+:func:`write_report` (:mod:`flutter_ros.analysis.report_files`) writes the PNGs, CSVs and JSON summary;
+the speed-ramp curve is :mod:`flutter_ros.analysis.speed_curve`.
 """
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
@@ -18,19 +18,18 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol
 import numpy as np
 import numpy.typing as npt
 
-from flutter_ros.analysis._util import as_1d, get_axes, json_number, readonly, same_length, uniform_step
+from flutter_ros.analysis._util import as_1d, json_number, readonly
 from flutter_ros.analysis.aliasing import SamplingAssessment, assess_sampling
 from flutter_ros.analysis.peaks import CharacteristicFrequencies
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult, classify_response
 from flutter_ros.analysis.resample import ResampledSeries, TransientRule, resample_uniform
 from flutter_ros.analysis.response import ResponseAnalysis
-from flutter_ros.analysis.spectral import dominant_frequency, power_spectral_density
-from flutter_ros.extras import require
+from flutter_ros.analysis.speed_curve import FrequencySpeedCurve, frequency_vs_speed
 from flutter_ros.fin.sampling import run_config
 from flutter_ros.model.config import FinConfig
 
 if TYPE_CHECKING:
-    from matplotlib.axes import Axes
+    pass
 
 __all__ = [
     "AngleUnit",
@@ -54,8 +53,6 @@ MAX_ANALYSED_SAMPLES = 2**18
 #: the speed counts as ramped when its range exceeds this fraction of its largest magnitude
 SPEED_RAMP_TOLERANCE = 0.01
 
-_REGIME_COLORS = {"damped": "C0", "limit_cycle": "C2", "chaotic": "C3", "divergent": "C1"}
-
 #: channels analysed: name -> (symbol, is an angle, name of the recorded derivative)
 _CHANNELS: dict[str, tuple[str, bool, str | None]] = {
     "beta": ("β", True, "beta_dot"),
@@ -75,82 +72,6 @@ class FinSeriesLike(Protocol):
     hinge_moment: npt.ArrayLike
     speed_t: npt.ArrayLike
     speed: npt.ArrayLike
-
-
-@dataclass(frozen=True, eq=False)
-class FrequencySpeedCurve:
-    """Dominant frequency of a response in sliding windows, against the mean speed of each window.
-
-    Attributes
-    ----------
-    t : ndarray, shape (w,)
-        Window centres [s].
-    speed : ndarray, shape (w,)
-        Mean flight speed over each window [m/s].
-    frequency : ndarray, shape (w,)
-        Dominant frequency in each window [Hz]: Hann periodogram of the linearly detrended window,
-        zero padded to 4x the next power of two, peak refined by parabolic interpolation,
-        searched above 2 / window.
-    regime : tuple of str, length w
-        :func:`~flutter_ros.analysis.regime.classify_response` of each window (whole window
-        analysed, no transient dropped).
-    window_duration : float
-        Window length [s].
-    resolution : float
-        Frequency resolution 1 / window_duration [Hz].
-    """
-
-    t: np.ndarray
-    speed: np.ndarray
-    frequency: np.ndarray
-    regime: tuple[str, ...]
-    window_duration: float
-    resolution: float
-
-    def bands(self) -> list[dict[str, Any]]:
-        """Runs of consecutive windows with one regime: ``{"regime", "speed_from", "speed_to"}`` [m/s]."""
-        out: list[dict[str, Any]] = []
-        for k, regime in enumerate(self.regime):
-            if out and out[-1]["regime"] == regime:
-                out[-1]["speed_to"] = json_number(self.speed[k])
-            else:
-                out.append({"regime": regime, "speed_from": json_number(self.speed[k]),
-                            "speed_to": json_number(self.speed[k])})
-        return out
-
-    def plot(
-        self, ax: Axes | None = None, *, speed_label: str = "U∞ [m/s]", frequency_label: str = "f [Hz]"
-    ) -> Axes:
-        """Dominant frequency against speed (the paper's Fig. 4), markers coloured by regime,
-        error bars of half the resolution.
-
-        Parameters
-        ----------
-        ax : matplotlib Axes, optional
-            Default: the current pyplot axes.
-        speed_label, frequency_label : str
-            Axis labels with units.
-
-        Returns
-        -------
-        matplotlib Axes
-        """
-        ax = get_axes(ax)
-        ax.plot(self.speed, self.frequency, "-", color="0.6", lw=0.8, zorder=1)
-        kinds = np.array(self.regime)
-        for regime, color in _REGIME_COLORS.items():
-            sel = kinds == regime
-            if sel.any():
-                ax.errorbar(
-                    self.speed[sel], self.frequency[sel], yerr=0.5 * self.resolution, fmt="o", ms=4,
-                    capsize=2, color=color, label=regime.replace("_", " "), zorder=2,
-                )
-        ax.set_xlabel(speed_label)
-        ax.set_ylabel(frequency_label)
-        ax.set_title(f"dominant frequency in {self.window_duration:.3g} s windows", fontsize=10)
-        ax.legend(loc="best", fontsize=8)
-        ax.grid(True, alpha=0.3)
-        return ax
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,78 +186,6 @@ class BagReport:
             "sampling": None if self.sampling is None else self.sampling.as_dict(),
             "notes": list(self.notes),
         }
-
-
-def frequency_vs_speed(
-    t: npt.ArrayLike,
-    x: npt.ArrayLike,
-    speed_t: npt.ArrayLike,
-    speed: npt.ArrayLike,
-    *,
-    window_duration: float | None = None,
-    overlap: float = 0.5,
-    criteria: RegimeCriteria | None = None,
-) -> FrequencySpeedCurve:
-    """Dominant frequency of ``x`` in sliding windows against the window-mean speed.
-
-    Parameters
-    ----------
-    t : array_like, shape (n,)
-        Uniform sample times [s].
-    x : array_like, shape (n,)
-        Response (any unit).
-    speed_t, speed : array_like, shape (m,)
-        Speed samples [s], [m/s]; linearly interpolated onto ``t`` (held constant beyond its ends).
-    window_duration : float, optional
-        Window length [s]; default 1/20 of the record (39 half-overlapping windows).
-    overlap : float
-        Fraction of a window shared with the next, in [0, 1); default 0.5.
-    criteria : RegimeCriteria, optional
-        Thresholds of the per-window classification (windows of fewer than 64 samples get
-        ``"unknown"``).
-
-    Returns
-    -------
-    FrequencySpeedCurve
-    """
-    tt = as_1d("t", t, min_size=32)
-    xx = as_1d("x", x)
-    same_length(t=tt, x=xx)
-    dt = uniform_step(tt)
-    st, sv = as_1d("speed_t", speed_t, min_size=1), as_1d("speed", speed)
-    same_length(speed_t=st, speed=sv)
-    order = np.argsort(st, kind="stable")
-    v = np.interp(tt, st[order], sv[order])
-    width = (tt[-1] - tt[0]) / 20.0 if window_duration is None else float(window_duration)
-    n_win = int(round(width / dt))
-    if not 16 <= n_win <= tt.size:
-        raise ValueError(f"window of {width:g} s holds {n_win} samples; it needs 16 to {tt.size}")
-    if not 0.0 <= overlap < 1.0:
-        raise ValueError(f"overlap must be in [0, 1), got {overlap!r}")
-    hop = max(1, int(round(n_win * (1.0 - overlap))))
-    n_fft = 4 * (1 << int(np.ceil(np.log2(n_win))))
-    starts = np.arange(0, tt.size - n_win + 1, hop)
-    centre, mean_speed, freq = (np.empty(starts.size) for _ in range(3))
-    regimes: list[str] = []
-    whole_window = TransientRule(0.0, 0.0, 0.0)
-    for k, i in enumerate(starts):
-        seg = slice(i, i + n_win)
-        spectrum = power_spectral_density(xx[seg], dt, method="periodogram", n_fft=n_fft, detrend="linear")
-        freq[k] = dominant_frequency(spectrum)
-        centre[k] = 0.5 * (tt[i] + tt[i + n_win - 1])
-        mean_speed[k] = float(np.mean(v[seg]))
-        if n_win >= 64:
-            regimes.append(classify_response(tt[seg], xx[seg], criteria=criteria, transient=whole_window).regime)
-        else:
-            regimes.append("unknown")
-    return FrequencySpeedCurve(
-        t=readonly(centre),
-        speed=readonly(mean_speed),
-        frequency=readonly(freq),
-        regime=tuple(regimes),
-        window_duration=n_win * dt,
-        resolution=1.0 / (n_win * dt),
-    )
 
 
 def _optional(name: str, values: npt.ArrayLike | None, n: int, notes: list[str]) -> np.ndarray | None:
@@ -607,20 +456,8 @@ def analyze_fin_series(series: FinSeriesLike, **options: Any) -> BagReport:
     )
 
 
-def _channel_title(c: ChannelReport) -> str:
-    r = c.regime
-    parts = [f"{c.label.split(' [')[0]}: {r.label}"]
-    if np.isfinite(r.dominant_frequency):
-        alias = f" (alias of the {c.alias_of:.4g} Hz mode)" if c.alias_of is not None else ""
-        parts.append(f"dominant frequency {r.dominant_frequency:.4g} Hz{alias}")
-    if r.amplitude is not None:
-        parts.append(f"amplitude {r.amplitude.half_peak_to_peak:.4g} {c.unit}")
-    return ", ".join(parts)
-
-
 def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> tuple[Path, ...]:
-    """Write a :class:`BagReport`: one PNG per channel, the frequency-vs-speed PNG and CSV, the
-    series CSV and ``summary.json``.
+    """Write ``report``'s files (:func:`flutter_ros.analysis.report_files.write_report`, kept here for callers).
 
     Parameters
     ----------
@@ -635,48 +472,6 @@ def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> t
     tuple of Path
         Files written.
     """
-    require("matplotlib", extra="plot", purpose="writing the report's figures")
-    from matplotlib.figure import Figure
+    from flutter_ros.analysis.report_files import write_report as write
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    written: list[Path] = []
-    for c in report.channels:
-        if c.analysis is None:
-            continue
-        fig = Figure(figsize=(15.0, 5.2))
-        axes = fig.subplots(1, 3)
-        fig.subplots_adjust(left=0.07, right=0.99, bottom=0.11, top=0.78, wspace=0.32)
-        c.analysis.plot(list(axes), regime=c.regime, peaks=c.characteristic, title=_channel_title(c))
-        path = out / f"{c.name}.png"
-        fig.savefig(path, dpi=dpi)
-        written.append(path)
-    curve = report.frequency_vs_speed
-    if curve is not None:
-        fig = Figure(figsize=(7.5, 5.0), layout="constrained")
-        ax = fig.subplots()
-        curve.plot(ax)
-        fig.suptitle("dominant frequency of β against flight speed")
-        path = out / "frequency_vs_speed.png"
-        fig.savefig(path, dpi=dpi)
-        written.append(path)
-        path = out / "frequency_vs_speed.csv"
-        np.savetxt(
-            path,
-            np.column_stack([curve.t + report.t0, curve.speed, curve.frequency, np.array(curve.regime)]),
-            delimiter=",", header="t_center [s],speed [m/s],dominant_frequency [Hz],regime", comments="", fmt="%s",
-        )
-        written.append(path)
-    path = out / "series.csv"
-    names = list(report.series)
-    np.savetxt(
-        path, np.column_stack([report.series[k] for k in names]), delimiter=",",
-        header=",".join(names), comments="", fmt="%.10g",
-    )
-    written.append(path)
-    path = out / "summary.json"
-    summary = report.summary()
-    summary["files"] = [p.name for p in written] + [path.name]
-    path.write_text(json.dumps(summary, indent=2, ensure_ascii=False, allow_nan=False) + "\n", encoding="utf-8")
-    written.append(path)
-    return tuple(written)
+    return write(report, out_dir, dpi=dpi)

@@ -350,6 +350,10 @@ def analyze_fin_arrays(
     sampling_note = sampling.note()
     if sampling_note:
         notes.append(sampling_note)
+    if sampling.model_known and grid.max_gap > 0.5 / max(sampling.modes_hz):
+        notes.append(f"gaps of up to {grid.max_gap * 1e3:.4g} ms between states (late ticks of a loaded machine): "
+                     f"around them nothing above {0.5 / grid.max_gap:.4g} Hz is resolved (the model's highest mode "
+                     f"is {max(sampling.modes_hz):.4g} Hz)")
     t0 = float(grid.t[0])
     tg = grid.t - t0
     col = {k: grid.x[:, i] for i, k in enumerate(names)}

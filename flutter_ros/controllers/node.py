@@ -135,7 +135,8 @@ class LawNode(Node):
     def _checked(self, stamp_s: float) -> bool:
         """Whether the loop check is done and passed (refuses, with the numbers, if it failed)."""
         check = self._loop_check
-        if not check.add(stamp_s, time.time()):
+        done = check.add(stamp_s, time.time())
+        if not (done or check.sim_time):  # sim-time stamps are known at the first state: lockstep waits for it
             return False
         self._loop_check = None
         max_delay = self.law.max_loop_delay

@@ -47,8 +47,8 @@ __all__ = [
 AngleUnit = Literal["deg", "rad"]
 
 #: states analysed for the regimes and figures (the last ones of a longer record): bounds the memory, about
-#: 1.6 kB per analysed state (9 minutes at 500 Hz)
-MAX_ANALYSED_SAMPLES = 2**18
+#: 1.7 kB per analysed state (4.4 minutes at 500 Hz)
+MAX_ANALYSED_SAMPLES = 2**17
 
 #: the speed counts as ramped when its range exceeds this fraction of its largest magnitude
 SPEED_RAMP_TOLERANCE = 0.01

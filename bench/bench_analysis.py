@@ -80,7 +80,8 @@ def measure(bag: Path, cap: str) -> tuple[float, float, float, int, str]:
     wall = time.perf_counter() - start
     peak_kib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     read_s, analyse_s, n, regime = out.stdout.split()
-    return wall, peak_kib / 1024 if peak_kib > before else float("nan"), float(read_s) + float(analyse_s), int(n), regime
+    rss = peak_kib / 1024 if peak_kib > before else float("nan")
+    return wall, rss, float(read_s) + float(analyse_s), int(n), regime
 
 
 def main() -> int:

@@ -124,7 +124,7 @@ def test_mismatched_and_missing_channels():
 from flutter_ros.fin.sampling import model_modes  # noqa: E402
 from flutter_ros.fin.simulation import FinSimulation  # noqa: E402
 from flutter_ros.model.config import FinConfig  # noqa: E402
-from flutter_ros.studies.figures import simulate_response  # noqa: E402
+from flutter_ros.studies.figures import response_regime, simulate_response  # noqa: E402
 
 
 def node_states(cfg, speed_nd, duration, rate=500.0):
@@ -189,15 +189,16 @@ def test_node_states_are_classified_as_the_core_classifies_the_same_conditions(s
         speed_nd = 1.1 * flutter_point(AeroelasticSystem(cfg)).speed
     w0 = cfg.reference.omega0
     core = simulate_response(cfg, speed_nd, duration=duration * w0, dt=0.01)
+    core_result = response_regime(core)
     # the core's verdict: its stepper's divergence, else its classification of the response
-    core_regime = "divergent" if core.diverged else core.regime.regime
+    core_regime = "divergent" if core.diverged else core_result.regime
     report = report_of(cfg, node_states(cfg, speed_nd, duration), cfg.reference.speed_to_si(speed_nd))
     beta = report.channels[0]
     assert beta.regime.regime == core_regime
     if not core.diverged:
-        assert beta.regime.period_multiple == core.regime.period_multiple
-    if core.regime.regime == "limit_cycle":  # same frequency: core in cycles per unit omega0 t
-        assert beta.regime.dominant_frequency == pytest.approx(core.regime.dominant_frequency * w0,
+        assert beta.regime.period_multiple == core_result.period_multiple
+    if core_regime == "limit_cycle":  # same frequency: core in cycles per unit omega0 t
+        assert beta.regime.dominant_frequency == pytest.approx(core_result.dominant_frequency * w0,
                                                                abs=2 * beta.characteristic.resolution)
     assert model_modes(cfg, speed_nd).highest_hz < report.sampling.nyquist
 

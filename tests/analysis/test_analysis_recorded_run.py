@@ -10,7 +10,7 @@ from flutter_ros.analysis.bag_report import analyze_fin_series
 from flutter_ros.fin.run_reader import read_fin_series
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
-from flutter_ros.studies.figures import simulate_response
+from flutter_ros.studies.figures import response_regime, simulate_response
 from flutter_ros.studies.flutter import flutter_point
 from tests.ros.rosharness import RosHarness, harness_fixture
 
@@ -34,15 +34,16 @@ def test_recorded_real_time_run_is_classified_as_the_core_does(ros: RosHarness, 
     assert report.sampling.resolved  # the default 500 Hz states resolve the model's modes
     duration = float(series.t[-1] - series.t[0])
     core = simulate_response(cfg, speed_nd, duration=duration * cfg.reference.omega0, dt=0.01)
+    core_result = response_regime(core)
     gap = report.resampled.max_gap
-    oscillating = not core.diverged and core.regime.regime in ("limit_cycle", "chaotic")
-    if oscillating and gap > 0.25 / (core.regime.dominant_frequency * cfg.reference.omega0):
+    oscillating = not core.diverged and core_result.regime in ("limit_cycle", "chaotic")
+    if oscillating and gap > 0.25 / (core_result.dominant_frequency * cfg.reference.omega0):
         pytest.skip(f"the machine starved the real-time sim: states up to {gap * 1e3:.0f} ms apart, a quarter of "
                     "the response's period or more (the report notes it); nothing to compare")
-    assert beta.regime.regime == ("divergent" if core.diverged else core.regime.regime)
-    if core.regime.regime == "limit_cycle" and not core.diverged:
-        f_hz = core.regime.dominant_frequency * cfg.reference.omega0
+    assert beta.regime.regime == ("divergent" if core.diverged else core_result.regime)
+    if core_result.regime == "limit_cycle" and not core.diverged:
+        f_hz = core_result.dominant_frequency * cfg.reference.omega0
         if report.resampled.max_gap < 0.05 / f_hz:  # no late tick long enough to blur the Poincaré points
-            assert beta.regime.period_multiple == core.regime.period_multiple
-        assert beta.regime.dominant_frequency == pytest.approx(core.regime.dominant_frequency * cfg.reference.omega0,
+            assert beta.regime.period_multiple == core_result.period_multiple
+        assert beta.regime.dominant_frequency == pytest.approx(core_result.dominant_frequency * cfg.reference.omega0,
                                                                abs=2 * beta.characteristic.resolution)

@@ -158,8 +158,8 @@ class FreeplayPreload:
     range, docs/controller-testing.md) there is none and the limit cycle stays. So the law checks itself:
     it first watches β for ``window`` at its start offset (the open-loop amplitude A0), trims, and after
     ``settle_time`` compares the amplitude over the next ``window`` with A0; above ``give_up_ratio`` A0 it
-    ramps the offset back to zero within ``window`` and holds it there for good (the open loop, never worse). The cost of the preload is the trim: the
-    fin flies at θ instead of 0.
+    ramps the offset back to zero within ``window`` and holds it there for good (the open loop, never
+    worse). The cost of the preload is the trim: the fin flies at θ instead of 0.
 
     Parameters
     ----------

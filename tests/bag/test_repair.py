@@ -16,10 +16,10 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from flutter_ros.bag.errors import BagReaderError, BagRepairError
-from flutter_ros.fin.run_reader import read_fin_series
 from flutter_ros.bag.repair import find_unfinished_bags, repair_bag
 from flutter_ros.bag.writer import BagWriter
 from flutter_ros.cli import main as cli_main
+from flutter_ros.fin.run_reader import read_fin_series
 from tests.bag.bag_helpers import python, subprocess_env, write_sample_bag
 
 BATCH = 100

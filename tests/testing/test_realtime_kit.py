@@ -54,7 +54,7 @@ def test_freeplay_preload_cuts_the_lco_in_real_time_over_dds(tmp_path) -> None:
 
 def test_diagnostics_carry_the_command_to_effect_delay(ros: RosHarness) -> None:
     """Offset commands at ~50 Hz into the real-time sim: /diagnostics reports the delay from each command's
-    arrival to the first state that reflects it, at most one state period plus a late tick (500 Hz states)."""
+    arrival to the first state that reflects it."""
     from diagnostic_msgs.msg import DiagnosticArray
 
     diags = ros.collect(DiagnosticArray, "/diagnostics", RELIABLE)
@@ -74,5 +74,7 @@ def test_diagnostics_carry_the_command_to_effect_delay(ros: RosHarness) -> None:
         ros.stop_sim(sim)
     values = next({v.key: v.value for s in d.status for v in s.values} for d in diags
                   if any(v.key == "command-to-effect p50 [ms]" for s in d.status for v in s.values))
-    assert 0.0 <= float(values["command-to-effect p50 [ms]"]) <= 2.0 + 10.0  # one 2 ms state period + a late tick
+    # a command is applied and shown at the sim's next tick (the decimation restarts there): within two tick
+    # periods of its arrival, however late the loaded machine makes the ticks of that window
+    assert 0.0 <= float(values["command-to-effect max [ms]"]) <= 2 * float(values["tick period max [ms]"]) + 0.1
     assert int(values["commands in window"]) > 10

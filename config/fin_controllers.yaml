@@ -4,7 +4,7 @@
 # controller of that name would reach the fin twice, directly and through the hardware interface.
 controller_manager:
   ros__parameters:
-    update_rate: 200  # [Hz] the sim's state rate (time.publish_rate)
+    update_rate: 500  # [Hz] the sim's state rate (time.publish_rate)
 
     joint_state_broadcaster:
       type: joint_state_broadcaster/JointStateBroadcaster

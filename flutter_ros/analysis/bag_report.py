@@ -300,8 +300,9 @@ def analyze_fin_arrays(
 
         def cut(a: npt.ArrayLike | None) -> npt.ArrayLike | None:
             return None if a is None or np.size(a) != n else np.asarray(a, dtype=float).ravel()[:held]
-        beta, alpha, hinge_moment, beta_dot, alpha_dot = (cut(a) for a in (beta, alpha, hinge_moment, beta_dot,
-                                                                            alpha_dot))
+        beta_cut, alpha, hinge_moment, beta_dot, alpha_dot = (cut(a) for a in (beta, alpha, hinge_moment, beta_dot,
+                                                                                alpha_dot))
+        beta = np.empty(0) if beta_cut is None else beta_cut
         tt = tt[:held]
         n = tt.size
     scale = 180.0 / math.pi if unit == "deg" else 1.0

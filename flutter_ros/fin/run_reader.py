@@ -87,7 +87,7 @@ def _stamp_s(msg: Any) -> float:
     return (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) / 1e9  # one rounding
 
 
-def _np(values: array) -> np.ndarray:
+def _np(values: array[float]) -> np.ndarray:
     return np.frombuffer(values, dtype=float) if len(values) else np.empty(0)
 
 
@@ -113,7 +113,7 @@ def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> 
             names.joint_states, names.hinge_moment, names.flight_condition,
             names.speed_cmd, names.offset_cmd, names.controller_commands,
         ]
-        series: dict[str, array] = {key: array("d") for key in (
+        series: dict[str, array[float]] = {key: array("d") for key in (
             "t", "alpha", "alpha_dot", "beta", "beta_dot", "effort_beta", "hinge_t", "hinge",
             "speed_t", "speed", "offset_t", "offset", "speed_cmd_t", "speed_cmd", "offset_cmd_t", "offset_cmd",
             "actuator", "actuator_rate",

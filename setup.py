@@ -78,6 +78,8 @@ setup(
         "zstandard>=0.26,<1",
         # mcap's lz4 chunk compression (record.compression = lz4, and bags written with it)
         "lz4>=4.4,<5",
+        # the compiled batch kernels (integrate/compiled_kernels.py); tested with 0.68.1
+        "numba>=0.68,<0.69",
     ],
     # imported only by the figure and report commands (plot) and by sweeps with a progress bar or on
     # Dask (sweep); flutter_ros.extras.require names the extra when one is missing

@@ -1,0 +1,444 @@
+"""The batch stepper compiled: ExactStepper's algorithm per trajectory, in numba, over all cores.
+
+:class:`CompiledBatchStepper` has the interface of :class:`~flutter_ros.integrate.batch.BatchStepper`
+(``t``, ``states``, ``status``, ``step(dt)``, ``run(...)``, ``set_states``, ``set_speeds``) and the
+results of :class:`~flutter_ros.integrate.exact.ExactStepper` stepped trajectory by trajectory: the
+kernels (:mod:`flutter_ros.integrate.compiled_kernels`) run its event loop — table step, switch-by-
+switch closed form, landing on the edge, divergence hold — over plain arrays, one trajectory per
+thread. The numpy :class:`BatchStepper` stays as the independent implementation the tests compare
+it with (and with ExactStepper directly).
+
+The region tables (matrices, eigen-decompositions, guards) are built here with numpy, once per
+(trajectory, region); the transition matrix Φ(dt) and the freeplay coordinate on the piece grid of
+a step once per step length. Trajectories without a well-conditioned eigenbasis in some region
+(V = 0 inside the band, or exactly at a divergence speed) are delegated to an ExactStepper each, as
+in BatchStepper; they carry no tangent vector.
+
+The first call in a process compiles the kernels (or loads them from the cache: see
+:mod:`flutter_ros.integrate.jit_cache`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numba
+import numpy as np
+
+from flutter_ros.integrate import compiled_kernels as kernels
+from flutter_ros.integrate.batch import BatchRun
+from flutter_ros.integrate.exact import ExactStepper, StepperError
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE
+from flutter_ros.model.system import LINEAR, AeroelasticSystem, initial_state
+
+__all__ = ["CompiledBatchStepper", "STATUS_NAMES"]
+
+#: region of each slot of a trajectory's three table rows
+_SLOT_REGIONS = (BELOW, INSIDE, ABOVE)
+_N_SLOTS = 3
+_MAX_COND_W = 1e7
+_MAX_COND_A = 1e12
+#: :attr:`CompiledBatchStepper.status` values by kernel status code
+STATUS_NAMES = ("running", "diverged", "failed")
+
+
+class CompiledBatchStepper:
+    """B exact piecewise-linear trajectories, compiled: :meth:`step` by a common dt, :meth:`run` on a grid.
+
+    Parameters
+    ----------
+    config : FinConfig
+        Shared configuration (modes, mass, aerodynamics, freeplay law).
+    speeds : array_like, shape (B,)
+        Non-dimensional flight speed V = U∞/(ω0 L) of each trajectory, ≥ 0.
+    offsets, half_widths : array_like, shape (B,), optional
+        Actuator offset (band centre) and band half width δ [rad]; default each system's configuration's.
+    initial_states : array_like, shape (B, 2n) or (2n,), optional
+        Initial [ξ, ξ'] (rad, rad per unit ω0·t); default each configuration's ``initial`` section.
+    systems : sequence of AeroelasticSystem, optional
+        One system per trajectory (same modes and freeplay degree of freedom); default one from ``config``.
+    divergence_bound : float
+        |ξ| [rad] beyond which a trajectory is divergent: it is held at the start of the step that
+        crossed it, as ExactStepper does.
+    tangent : bool
+        Also propagate a tangent vector per trajectory (Lyapunov exponents, :meth:`run`).
+    threads : int, optional
+        Threads the trajectories are spread over (default numba's, the CPU count); 1 runs in this
+        thread (for use inside worker processes).
+    """
+
+    def __init__(self, config: FinConfig, speeds: Sequence[float] | np.ndarray, *,
+                 offsets: Sequence[float] | np.ndarray | None = None,
+                 half_widths: Sequence[float] | np.ndarray | None = None,
+                 initial_states: np.ndarray | None = None,
+                 systems: Sequence[AeroelasticSystem] | None = None,
+                 divergence_bound: float = math.radians(20.0),
+                 tangent: bool = False, threads: int | None = None) -> None:
+        self.config = config
+        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
+        if speeds.ndim != 1 or speeds.size == 0 or not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
+            raise ValueError("speeds must be a non-empty 1-D array of finite values >= 0")
+        self.size = b = speeds.size
+        if systems is None:
+            self._systems = [AeroelasticSystem(config)] * b
+        else:
+            if len(systems) != b:
+                raise ValueError(f"systems must have one entry per trajectory ({b}), got {len(systems)}")
+            self._systems = list(systems)
+        first = self._systems[0]
+        self.n_dof = first.n_dof
+        self.dof = first.nonlinear_dof
+        for system in self._systems:
+            if system.n_dof != self.n_dof or system.nonlinear_dof != self.dof:
+                raise ValueError("all systems of a batch must have the same modes and freeplay degree of freedom")
+        if not (divergence_bound > 0 and math.isfinite(divergence_bound)):
+            raise ValueError(f"divergence_bound must be finite and > 0, got {divergence_bound!r}")
+        if threads is not None and threads < 1:
+            raise ValueError(f"threads must be >= 1, got {threads!r}")
+        self.threads = threads
+        self.enabled = np.array([s.config.freeplay.enabled for s in self._systems])
+        self.offsets = self._per_trajectory(offsets, [s.config.freeplay.offset for s in self._systems], "offsets")
+        self.half_widths = self._per_trajectory(half_widths, [s.config.freeplay.half_width for s in self._systems],
+                                                "half_widths")
+        if np.any(self.half_widths < 0):
+            raise ValueError("half_widths must be >= 0")
+        self.divergence_bound = float(divergence_bound)
+        self.speeds = speeds.copy()
+        self.track_tangent = bool(tangent)
+        self._allocate()
+        self._build_tables(np.arange(b))
+        if initial_states is None:
+            x0 = np.stack([initial_state(s.config, self.n_dof) for s in self._systems])
+        else:
+            x0 = np.broadcast_to(np.asarray(initial_states, dtype=float), (b, 2 * self.n_dof)).copy()
+        self.reset(x0)
+
+    # ---- construction ----
+    def _per_trajectory(self, values: Sequence[float] | np.ndarray | None, default: list[float],
+                        name: str) -> np.ndarray:
+        if values is None:
+            return np.array(default, dtype=float)
+        arr = np.broadcast_to(np.asarray(values, dtype=float), (self.size,)).copy()
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be finite")
+        return arr
+
+    def _allocate(self) -> None:
+        slots, n2 = self.size * _N_SLOTS, 2 * self.n_dof
+        self._a = np.zeros((slots, n2, n2))
+        self._bv = np.zeros((slots, n2))
+        self._lam = np.zeros((slots, n2), dtype=complex)
+        self._w = np.zeros((slots, n2, n2), dtype=complex)
+        self._winv = np.zeros((slots, n2, n2), dtype=complex)
+        self._xp = np.zeros((slots, n2))
+        self._max_piece = np.full(slots, math.inf)
+        self._modal = np.zeros(slots, dtype=bool)
+        self._guard_sign = np.zeros((slots, 2))
+        self._guard_edge = np.zeros((slots, 2))
+        self._n_guards = np.zeros(slots, dtype=np.int64)
+        self._table_dt = math.nan
+        self._last_dt = math.nan
+
+    def _build_tables(self, traj: np.ndarray) -> None:
+        """Region matrices, eigen-decompositions and guards of the trajectories ``traj``."""
+        for j in traj:
+            system = self._systems[j]
+            up = float(self.offsets[j] + self.half_widths[j])
+            lo = float(self.offsets[j] - self.half_widths[j])
+            spring = system.spring(float(self.offsets[j]), float(self.half_widths[j]))
+            for s, region in enumerate(_SLOT_REGIONS):
+                k = j * _N_SLOTS + s
+                if self.enabled[j]:
+                    a, bv = system.state_space(float(self.speeds[j]), region, spring)
+                else:
+                    a, bv = system.state_space(float(self.speeds[j]), LINEAR)
+                self._a[k], self._bv[k] = a, bv
+                lam, w = np.linalg.eig(a)
+                rate = float(np.max(np.abs(lam)))
+                self._max_piece[k] = math.pi / (4.0 * rate) if rate > 0 else math.inf
+                self._modal[k] = bool(np.linalg.cond(w) < _MAX_COND_W and np.linalg.cond(a) < _MAX_COND_A)
+                self._lam[k], self._w[k] = lam, w
+                if self._modal[k]:
+                    self._winv[k] = np.linalg.inv(w)
+                    self._xp[k] = -np.linalg.solve(a, bv)
+            # ExactStepper's guards (freeplay.PiecewiseLinearSpring.guards), in its order
+            base = j * _N_SLOTS
+            if self.enabled[j]:
+                self._guard_sign[base: base + 3] = ((-1.0, 0.0), (-1.0, 1.0), (1.0, 0.0))
+                self._guard_edge[base: base + 3] = ((lo, 0.0), (up, lo), (up, 0.0))
+                self._n_guards[base: base + 3] = (1, 2, 1)
+            else:
+                self._n_guards[base: base + 3] = 0
+        modal = self._modal.reshape(self.size, _N_SLOTS)
+        self._modal_traj = np.where(self.enabled, modal.all(axis=1), modal[:, 1])
+        self._table_dt = math.nan
+
+    def _build_step_tables(self, dt: float) -> None:
+        """Φ(dt) and the freeplay coordinate's rows (q, q') at the interior points of each slot's piece grid."""
+        n, n2, i = self.n_dof, 2 * self.n_dof, self.dof
+        pieces = np.where(np.isfinite(self._max_piece), np.ceil(dt / self._max_piece), 1.0)
+        pieces = np.maximum(pieces, 1).astype(np.int64)
+        rows = n2 + 2 * (int(pieces.max()) - 1)
+        matrix = np.zeros((self._a.shape[0], rows, n2))
+        for k in np.flatnonzero(self._modal):
+            p = int(pieces[k])
+            taus = np.append(np.arange(1, p) * (dt / p), dt)
+            e = np.exp(self._lam[k][None, :] * taus[:, None])                       # (P, 2n)
+            phi = np.einsum("am,tm,mc->tac", self._w[k], e, self._winv[k]).real       # (P, 2n, 2n)
+            matrix[k, :n2] = phi[-1]
+            grid = phi[:-1][:, [i, n + i], :].reshape(2 * (p - 1), n2)
+            matrix[k, n2: n2 + grid.shape[0]] = grid
+        self._step_matrix = matrix
+        self._step_pieces = pieces
+        self._table_dt = dt
+
+    # ---- state ----
+    def reset(self, initial_states: np.ndarray | None = None) -> None:
+        """Back to t = 0 with ``initial_states`` (default: the configurations' initial conditions)."""
+        n = self.n_dof
+        if initial_states is None:
+            initial_states = np.stack([initial_state(s.config, n) for s in self._systems])
+        x = np.broadcast_to(np.asarray(initial_states, dtype=float), (self.size, 2 * n)).copy()
+        if not np.all(np.isfinite(x)):
+            raise ValueError("initial states must be finite")
+        self._x = x
+        self.t = 0.0
+        self.switch_count = np.zeros(self.size, dtype=np.int64)
+        self._status = np.zeros(self.size, dtype=np.int64)
+        self._diverged_speed = np.full(self.size, math.inf)
+        self._slot = np.zeros(self.size, dtype=np.int64)
+        self._classify_all(np.arange(self.size))
+        self._v = np.zeros((self.size, 2 * n))
+        if self.track_tangent:
+            self._v[:] = 1.0 / math.sqrt(2 * n)
+        self._fallback: dict[int, ExactStepper] = {}
+        self._sync_fallback()
+
+    def _classify_all(self, traj: np.ndarray) -> None:
+        for j in traj:
+            self._slot[j] = j * _N_SLOTS + kernels.classify(
+                self._x[j], self.dof, bool(self.enabled[j]), float(self.offsets[j] + self.half_widths[j]),
+                float(self.offsets[j] - self.half_widths[j]), float(self.half_widths[j]), float(self.offsets[j]),
+                self._a, self._bv, int(j * _N_SLOTS))
+
+    def _sync_fallback(self) -> None:
+        for j in np.flatnonzero(~self._modal_traj):
+            j = int(j)
+            stepper = self._fallback.get(j)
+            if stepper is None:
+                system = self._systems[j]
+                stepper = ExactStepper(system.config, float(self.speeds[j]), divergence_bound=self.divergence_bound,
+                                       system=system)
+                self._fallback[j] = stepper
+            stepper.set_speed(float(self.speeds[j]))
+            stepper.set_offset(float(self.offsets[j]))
+            stepper.set_half_width(float(self.half_widths[j]))
+            stepper.set_state(self._x[j], self.t)
+            stepper.diverged = bool(self._status[j] == kernels.DIVERGED)
+        for j in list(self._fallback):
+            if self._modal_traj[j]:
+                del self._fallback[j]
+
+    @property
+    def systems(self) -> list[AeroelasticSystem]:
+        return list(self._systems)
+
+    @property
+    def mode_names(self) -> tuple[str, ...]:
+        return self._systems[0].mode_names
+
+    @property
+    def states(self) -> np.ndarray:
+        """(B, 2n) array [ξ..., ξ'...] per trajectory (a copy)."""
+        return self._x.copy()
+
+    @property
+    def state(self) -> np.ndarray:
+        """The same as :attr:`states` (scipy's OdeSolver name)."""
+        return self.states
+
+    @property
+    def diverged(self) -> np.ndarray:
+        """(B,) True where the trajectory passed the divergence bound and is held."""
+        return self._status == kernels.DIVERGED
+
+    @property
+    def status(self) -> np.ndarray:
+        """(B,) ``"running"`` or ``"diverged"`` per trajectory."""
+        return np.array(STATUS_NAMES, dtype=object)[self._status]
+
+    @property
+    def regions(self) -> np.ndarray:
+        """(B,) region per trajectory: −1 below the band, 0 inside, +1 above, 2 linear (freeplay disabled)."""
+        region = self._slot % _N_SLOTS - 1
+        for j, stepper in self._fallback.items():
+            region[j] = stepper.region
+        return np.where(self.enabled, region, LINEAR)
+
+    @property
+    def tangent(self) -> np.ndarray:
+        """(B, 2n) tangent vectors δx (NaN for delegated trajectories)."""
+        v = self._v.copy()
+        v[~self._modal_traj] = np.nan
+        return v
+
+    def set_tangent(self, v: np.ndarray) -> None:
+        self._v = np.broadcast_to(np.asarray(v, dtype=float), self._x.shape).copy()
+
+    def renormalize_tangent(self) -> np.ndarray:
+        """Scale every tangent vector to unit length; returns the log of the lengths before (B,)."""
+        norm = np.linalg.norm(self._v, axis=1)
+        self._v /= np.where(norm > 0, norm, 1.0)[:, None]
+        with np.errstate(divide="ignore"):
+            out = np.log(norm)
+        out[~self._modal_traj] = np.nan
+        return out
+
+    def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
+        """Replace the states of trajectories ``which`` (default all); regions are re-classified."""
+        idx = np.arange(self.size) if which is None else np.atleast_1d(np.asarray(which, dtype=int))
+        x = np.broadcast_to(np.asarray(x, dtype=float), (idx.size, 2 * self.n_dof))
+        if not np.all(np.isfinite(x)):
+            raise ValueError("states must be finite")
+        self._x[idx] = x
+        self._classify_all(idx)
+        self._sync_fallback()
+
+    def set_speeds(self, speeds: Sequence[float] | np.ndarray) -> None:
+        """New speeds from the next step; a speed below the one a trajectory diverged at clears it."""
+        speeds = np.broadcast_to(np.asarray(speeds, dtype=float), (self.size,))
+        if not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
+            raise ValueError("speeds must be finite and >= 0")
+        changed = np.flatnonzero(speeds != self.speeds)
+        if changed.size == 0:
+            return
+        self.speeds[changed] = speeds[changed]
+        cleared = changed[(self._status[changed] == kernels.DIVERGED)
+                          & (speeds[changed] < self._diverged_speed[changed])]
+        self._status[cleared] = kernels.RUNNING
+        self._build_tables(changed)
+        self._classify_all(changed)
+        self._sync_fallback()
+
+    # ---- stepping ----
+    def step(self, dt: float) -> np.ndarray:
+        """Advance every trajectory by dt (non-dimensional, ≥ 0) exactly; returns switches per trajectory (B,)."""
+        if not (dt >= 0 and math.isfinite(dt)):
+            raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
+        before = self.switch_count.copy()
+        if dt > 0:
+            # a table for a step length seen twice in a row (a one-off length takes the exact path)
+            if dt != self._table_dt and (dt == self._last_dt or math.isnan(self._table_dt)):
+                self._build_step_tables(float(dt))
+            self._last_dt = dt
+            self._advance(np.array([float(dt)]), 1, None, None)
+        self.t += dt
+        return self.switch_count - before
+
+    def run(self, n_steps: int, dt: float, *, every: int = 1, lyapunov_transient: float | None = None) -> BatchRun:
+        """Advance by ``n_steps`` steps of ``dt``; the states every ``every`` steps (start included).
+
+        Each trajectory is ExactStepper stepped ``n_steps`` times. With ``tangent=True`` and
+        ``lyapunov_transient`` given, the tangent vector is renormalised at each output sample and
+        the log growth L(t) from that time [ω0·t after the run's start] on is fitted by least
+        squares (:attr:`BatchRun.lyapunov`; :attr:`BatchRun.lyapunov_endpoint` the end-point average).
+        """
+        if n_steps < 0 or every < 1 or not (dt > 0 and math.isfinite(dt)):
+            raise ValueError("n_steps must be >= 0, every >= 1 and dt finite and > 0")
+        if dt != self._table_dt:
+            self._build_step_tables(float(dt))
+        return self.run_steps(np.full(n_steps, float(dt)), every=every, lyapunov_transient=lyapunov_transient)
+
+    def run_steps(self, step_lengths: np.ndarray, *, every: int = 1,
+                  lyapunov_transient: float | None = None) -> BatchRun:
+        """As :meth:`run` over steps of the given lengths (any ≥ 0, e.g. a real-time node's jittering ticks);
+        steps of the current table's length go through the table, the others through the exact path."""
+        dts = np.ascontiguousarray(step_lengths, dtype=float).ravel()
+        if every < 1 or not np.all(np.isfinite(dts)) or np.any(dts < 0):
+            raise ValueError("step lengths must be finite and >= 0, every >= 1")
+        n_out = dts.size // every
+        times = np.concatenate([[0.0], np.cumsum(dts)])
+        t = self.t + times[::every][: n_out + 1]
+        states = np.empty((n_out + 1, self.size, 2 * self.n_dof))
+        states[0] = self._x
+        transient = None if not self.track_tangent else lyapunov_transient
+        sample_times = np.arange(n_out + 1) * (every * dts[0]) if dts.size and np.all(dts == dts[0]) \
+            else times[::every][: n_out + 1].copy()
+        fit = self._advance(dts, every, states, transient, sample_times)
+        self.t += float(times[-1])
+        lam = lam_end = None
+        if fit is not None:
+            lam, lam_end = _fit_result(fit, self.diverged | ~self._modal_traj)
+        return BatchRun(t, states, self.switch_count.copy(), self.diverged.copy(), lam, lam_end)
+
+    def _advance(self, dts: np.ndarray, every: int, states: np.ndarray | None, transient: float | None,
+                 sample_times: np.ndarray | None = None) -> np.ndarray | None:
+        record = states is not None
+        if not record:
+            states = np.zeros((1, 1, 2 * self.n_dof))
+        for j, stepper in self._fallback.items():
+            self._advance_delegated(j, stepper, dts, every, states if record else None)
+        fit = np.zeros((self.size, kernels.FIT_COLUMNS))
+        track = self.track_tangent and transient is not None
+        if track:
+            self.renormalize_tangent()
+            for j in range(self.size):
+                kernels.lyapunov_sample(fit, j, 0.0, 0.0, float(transient))
+        active = np.flatnonzero(self._modal_traj).astype(np.int64)
+        if active.size and dts.size:
+            if math.isnan(self._table_dt):
+                self._build_step_tables(float(dts.max()))
+            args = (active, dts, float(self._table_dt), int(every), record, states, self._x, self._slot,
+                    self.switch_count, self._status, self.enabled, self.offsets + self.half_widths,
+                    self.offsets - self.half_widths, self.half_widths, self.offsets, int(self.dof),
+                    self.divergence_bound,
+                    (self._lam, self._w, self._winv, self._xp, self._a, self._bv, self._max_piece,
+                     self._guard_sign, self._guard_edge, self._n_guards),
+                    self._step_matrix, self._step_pieces, self.track_tangent, self._v, fit,
+                    -math.inf if transient is None else float(transient),
+                    np.zeros(1) if sample_times is None else sample_times)
+            threads = self.threads or numba.config.NUMBA_NUM_THREADS
+            if threads > 1 and active.size > 1:
+                previous = numba.get_num_threads()
+                numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+                try:
+                    kernels.advance_parallel(*args)
+                finally:
+                    numba.set_num_threads(previous)
+            else:
+                kernels.advance_serial(*args)
+            stuck = np.flatnonzero(self._status == kernels.STUCK)
+            if stuck.size:
+                self._status[stuck] = kernels.RUNNING
+                raise StepperError(f"more than {kernels.MAX_SWITCHES_PER_STEP} switches in one step "
+                                   f"(trajectories {stuck.tolist()}): sliding on a band edge (preload?)")
+        newly = (self._status == kernels.DIVERGED) & ~np.isfinite(self._diverged_speed)
+        self._diverged_speed[newly] = self.speeds[newly]
+        return fit if track else None
+
+    def _advance_delegated(self, j: int, stepper: ExactStepper, dts: np.ndarray, every: int,
+                           states: np.ndarray | None) -> None:
+        k_out = 1
+        for k, dt in enumerate(dts.tolist(), start=1):
+            if not stepper.diverged:
+                self.switch_count[j] += stepper.step(dt)
+            if states is not None and k % every == 0:
+                states[k_out, j] = stepper.state
+                k_out += 1
+        self._x[j] = stepper.state
+        if stepper.diverged:
+            self._status[j] = kernels.DIVERGED
+
+
+def _fit_result(fit: np.ndarray, invalid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares slope and end-point average of L(t) per trajectory (NaN where ``invalid``)."""
+    k = kernels
+    count = fit[:, k.FIT_COUNT]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        den = count * fit[:, k.FIT_T2] - fit[:, k.FIT_T] ** 2
+        slope = (count * fit[:, k.FIT_TL] - fit[:, k.FIT_T] * fit[:, k.FIT_L]) / den
+        endpoint = (fit[:, k.FIT_L_LAST] - fit[:, k.FIT_L_FIRST]) / (fit[:, k.FIT_T_LAST] - fit[:, k.FIT_T_FIRST])
+    bad = invalid | (count < 3) | ~np.isfinite(slope)
+    return np.where(bad, np.nan, slope), np.where(bad, np.nan, endpoint)

@@ -1,0 +1,453 @@
+"""numba kernels of the compiled batch stepper: ExactStepper's event loop, one trajectory per thread.
+
+Every function works on plain arrays laid out by :mod:`flutter_ros.integrate.compiled` (one table
+row per trajectory and region, a *slot*). The algorithm is :class:`~flutter_ros.integrate.exact.ExactStepper`'s,
+step for step: a step of the table's length goes through the real transition matrix Φ(dt) and
+the freeplay coordinate on its piece grid (pieces of at most an eighth of the fastest period);
+when an edge distance falls below zero at a grid point, or approaches and recedes between two,
+the step is redone in closed form: the freeplay coordinate of the modal solution
+x_i(τ) = x_i(0) + Σ_k c_k (e^{λ_k τ} − 1) is written with real expm1/cos/sin around the exact
+initial values, the crossing is bracketed on the same grid, found by safeguarded Newton (started
+at the root of the cubic Hermite interpolant), and the state is landed on the edge, any number
+of times per step. After a step |ξ| beyond the divergence bound holds the step's start state.
+
+The tangent vector (Lyapunov exponents) is carried by the same maps: Φ in a region, the
+saltation matrix S = I + (f⁺ − f⁻) e_iᵀ / f⁻_i at a switch; at each output sample it is
+renormalised and the log growth is accumulated into a streaming least-squares fit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from flutter_ros.integrate.jit_cache import CACHE
+
+BELOW_SLOT, INSIDE_SLOT, ABOVE_SLOT = 0, 1, 2
+MAX_SWITCHES_PER_STEP = 100_000
+NEWTON_ITERATIONS = 100
+#: columns of the per-trajectory Lyapunov accumulator (see :func:`lyapunov_sample`)
+FIT_COUNT, FIT_T, FIT_T2, FIT_L, FIT_TL, FIT_T_FIRST, FIT_L_FIRST, FIT_T_LAST, FIT_L_LAST, FIT_TOTAL = range(10)
+FIT_COLUMNS = 10
+#: status codes per trajectory
+RUNNING, DIVERGED, STUCK = 0, 1, 2
+
+
+@njit(cache=CACHE)
+def segment_modes(lam, w, winv, xp, slot, x, dof, modes, z):
+    """Modal coefficients of the trajectory from ``x`` in ``slot``: z = W⁻¹(x − x_p) and, per mode k,
+    (Re λ, Im λ, Re c, Im c, Re λc, Im λc, Re λ²c, Im λ²c) with c_k = W_ik z_k into ``modes`` (8, 2n)."""
+    n2 = x.size
+    for k in range(n2):
+        acc = 0j
+        for col in range(n2):
+            acc += winv[slot, k, col] * (x[col] - xp[slot, col])
+        z[k] = acc
+    for k in range(n2):
+        rate = lam[slot, k]
+        c = w[slot, dof, k] * z[k]
+        cd = rate * c
+        cdd = rate * cd
+        modes[0, k] = rate.real
+        modes[1, k] = rate.imag
+        modes[2, k] = c.real
+        modes[3, k] = c.imag
+        modes[4, k] = cd.real
+        modes[5, k] = cd.imag
+        modes[6, k] = cdd.real
+        modes[7, k] = cdd.imag
+
+
+@njit(cache=CACHE)
+def segment_component(modes, q0, qd0, tau):
+    """x_i, x_i', x_i'' at τ: e^{λτ} − 1 = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ."""
+    value = 0.0
+    rate = 0.0
+    curvature = 0.0
+    for k in range(modes.shape[1]):
+        em = math.expm1(modes[0, k] * tau)
+        half = 0.5 * modes[1, k] * tau
+        sh = math.sin(half)
+        cos_m1 = -2.0 * sh * sh
+        sn = 2.0 * sh * math.cos(half)
+        re = em * (1.0 + cos_m1) + cos_m1
+        im = (em + 1.0) * sn
+        value += modes[2, k] * re - modes[3, k] * im
+        rate += modes[4, k] * re - modes[5, k] * im
+        curvature += modes[6, k] * (re + 1.0) - modes[7, k] * im
+    return q0 + value, qd0 + rate, curvature
+
+
+@njit(cache=CACHE)
+def segment_state(lam, w, xp, slot, z, tau, out):
+    """x(τ) = x_p + Re(W (z ∘ e^{λτ})) into ``out``."""
+    n2 = out.size
+    for row in range(n2):
+        acc = 0j
+        for k in range(n2):
+            acc += w[slot, row, k] * z[k] * np.exp(lam[slot, k] * tau)
+        out[row] = xp[slot, row] + acc.real
+
+
+@njit(cache=CACHE)
+def modal_map(lam, w, winv, slot, tau, v, work):
+    """v ← Re(W e^{Λτ} W⁻¹ v) in place (the region's transition matrix on a tangent vector)."""
+    n2 = v.size
+    for k in range(n2):
+        acc = 0j
+        for col in range(n2):
+            acc += winv[slot, k, col] * v[col]
+        work[k] = acc * np.exp(lam[slot, k] * tau)
+    for row in range(n2):
+        acc = 0j
+        for k in range(n2):
+            acc += w[slot, row, k] * work[k]
+        v[row] = acc.real
+
+
+@njit(cache=CACHE)
+def hermite_start(h0, h1, d0, d1):
+    """Root u in (0, 1) of the cubic Hermite interpolant with p(0) = h0 > 0 > p(1) = h1, slopes d0, d1."""
+    a = 2.0 * h0 + d0 - 2.0 * h1 + d1
+    b = -3.0 * h0 - 2.0 * d0 + 3.0 * h1 - d1
+    u = h0 / (h0 - h1)
+    for _ in range(4):
+        slope = (3.0 * a * u + 2.0 * b) * u + d0
+        if slope == 0.0:
+            break
+        u = min(1.0, max(0.0, u - (((a * u + b) * u + d0) * u + h0) / slope))
+    return u if math.isfinite(u) else 1.0
+
+
+@njit(cache=CACHE)
+def guard_value(modes, q0, qd0, sign, edge, t, derivative):
+    value, rate, curvature = segment_component(modes, q0, qd0, t)
+    if derivative:
+        return sign * rate, sign * curvature
+    return sign * (value - edge), sign * rate
+
+
+@njit(cache=CACHE)
+def safeguarded_root(modes, q0, qd0, sign, edge, lo, hi, derivative, start):
+    """Safeguarded Newton on h = sign·(x_i − edge) (or on h') in [lo, hi], from ``start`` if inside."""
+    low_side = -1.0 if derivative else 1.0
+    t = start if lo < start < hi else hi
+    ft, dft = guard_value(modes, q0, qd0, sign, edge, t, derivative)
+    for _ in range(NEWTON_ITERATIONS):
+        if ft == 0.0:
+            return t
+        if low_side * ft > 0:
+            lo = t
+        else:
+            hi = t
+        t_new = t - ft / dft if dft != 0.0 else 0.5 * (lo + hi)
+        if not (lo < t_new < hi):
+            t_new = 0.5 * (lo + hi)
+        if abs(t_new - t) <= 4e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(1.0, hi):
+            return t_new
+        t = t_new
+        ft, dft = guard_value(modes, q0, qd0, sign, edge, t, derivative)
+    return t
+
+
+@njit(cache=CACHE)
+def first_exit(modes, q0, qd0, guard_sign, guard_edge, slot, n_guards, horizon, max_piece, grid_q, grid_qd):
+    """Earliest τ in (0, horizon] at which a guard's h = sign·(x_i − edge) < 0: (found, τ, guard)."""
+    pieces = 1
+    if math.isfinite(max_piece):
+        pieces = max(1, int(math.ceil(horizon / max_piece)))
+    piece = horizon / pieces
+    for k in range(pieces + 1):
+        tk = horizon if k == pieces else k * piece
+        grid_q[k], grid_qd[k], _ = segment_component(modes, q0, qd0, tk)
+    found = False
+    best = math.inf
+    best_guard = 0
+    for g in range(n_guards):
+        sign = guard_sign[slot, g]
+        edge = guard_edge[slot, g]
+        for k in range(pieces):
+            lo = k * piece
+            hi = horizon if k + 1 == pieces else (k + 1) * piece
+            if found and lo >= best:
+                break
+            h_lo = sign * (grid_q[k] - edge)
+            h_hi = sign * (grid_q[k + 1] - edge)
+            hd_lo = sign * grid_qd[k]
+            hd_hi = sign * grid_qd[k + 1]
+            if h_hi < 0:
+                start = -1.0
+                if h_lo > 1e-9 * (abs(h_hi) + abs(hd_lo) * (hi - lo)):
+                    start = lo + (hi - lo) * hermite_start(h_lo, h_hi, hd_lo * (hi - lo), hd_hi * (hi - lo))
+                tau = safeguarded_root(modes, q0, qd0, sign, edge, lo, hi, False, start)
+            elif hd_lo < 0 < hd_hi:
+                t_min = safeguarded_root(modes, q0, qd0, sign, edge, lo, hi, True, -1.0)
+                value, _, _ = segment_component(modes, q0, qd0, t_min)
+                if sign * (value - edge) >= 0:
+                    continue
+                tau = safeguarded_root(modes, q0, qd0, sign, edge, lo, t_min, False, -1.0)
+            else:
+                continue
+            if not found or tau < best:
+                found = True
+                best = tau
+                best_guard = g
+            break
+    return found, best, best_guard
+
+
+@njit(cache=CACHE)
+def classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base):
+    """Region slot of x (0 below, 1 inside, 2 above; 1 when the freeplay is disabled), with
+    ExactStepper's rule on an edge: where the velocity points, else the outer region's acceleration."""
+    if not enabled:
+        return INSIDE_SLOT
+    n = x.size // 2
+    q = x[dof]
+    qd = x[n + dof]
+    if q == upper:
+        edge = ABOVE_SLOT
+        outward = 1.0
+    elif q == lower:
+        edge = BELOW_SLOT
+        outward = -1.0
+    else:
+        if q > upper:
+            return ABOVE_SLOT
+        if q < lower:
+            return BELOW_SLOT
+        if half_width > 0:
+            return INSIDE_SLOT
+        return ABOVE_SLOT if q >= offset else BELOW_SLOT
+    inward = INSIDE_SLOT if half_width > 0 else 2 - edge
+    if qd != 0.0:
+        return edge if outward * qd > 0 else inward
+    slot = base + edge
+    acc = bv[slot, n + dof]
+    for col in range(x.size):
+        acc += a[slot, n + dof, col] * x[col]
+    return edge if outward * acc > 0 else inward
+
+
+@njit(cache=CACHE)
+def out_of_bounds(x, bound):
+    n = x.size // 2
+    for k in range(n):
+        if not abs(x[k]) <= bound:
+            return True
+    for k in range(n, x.size):
+        if not math.isfinite(x[k]):
+            return True
+    return False
+
+
+@njit(cache=CACHE)
+def table_step(step_matrix, step_pieces, xp, guard_sign, guard_edge, n_guards, slot, dof, x, out, tangent, v,
+               v_work):
+    """A step through the slot's table: x(dt) into ``out`` and True, or False if a guard may be crossed."""
+    n2 = x.size
+    n = n2 // 2
+    pieces = step_pieces[slot]
+    rows = n2 + 2 * (pieces - 1)
+    for r in range(rows):
+        acc = 0.0
+        for col in range(n2):
+            acc += step_matrix[slot, r, col] * (x[col] - xp[slot, col])
+        out[r] = acc
+    for g in range(n_guards):
+        sign = guard_sign[slot, g]
+        edge = guard_edge[slot, g]
+        hd_prev = sign * x[n + dof]
+        for k in range(1, pieces + 1):
+            if k < pieces:
+                q = xp[slot, dof] + out[n2 + 2 * (k - 1)]
+                qd = xp[slot, n + dof] + out[n2 + 2 * (k - 1) + 1]
+            else:
+                q = xp[slot, dof] + out[dof]
+                qd = xp[slot, n + dof] + out[n + dof]
+            hd = sign * qd
+            if sign * (q - edge) < 0 or (hd_prev < 0 < hd):
+                return False
+            hd_prev = hd
+    for r in range(n2):
+        out[r] += xp[slot, r]
+    if tangent:
+        for r in range(n2):
+            acc = 0.0
+            for col in range(n2):
+                acc += step_matrix[slot, r, col] * v[col]
+            v_work[r] = acc
+        for r in range(n2):
+            v[r] = v_work[r]
+    return True
+
+
+@njit(cache=CACHE)
+def saltation(a, bv, old, new, x, dof, v):
+    """v ← S v with S = I + (f⁺ − f⁻) e_iᵀ / f⁻_i at the landed state x."""
+    n2 = x.size
+    rate = bv[old, dof]
+    for col in range(n2):
+        rate += a[old, dof, col] * x[col]
+    if rate == 0.0:
+        return
+    scale = v[dof] / rate
+    for r in range(n2):
+        f_minus = bv[old, r]
+        f_plus = bv[new, r]
+        for col in range(n2):
+            f_minus += a[old, r, col] * x[col]
+            f_plus += a[new, r, col] * x[col]
+        v[r] += (f_plus - f_minus) * scale
+
+
+@njit(cache=CACHE)
+def exact_step(dt, x, slot, base, dof, enabled, upper, lower, half_width, offset, tables, tangent, v, work):
+    """ExactStepper's switch-by-switch path over one step from x in ``slot``; returns (x, slot,
+    switches) with x updated in place, switches = −1 past MAX_SWITCHES_PER_STEP (sliding)."""
+    lam, w, winv, xp, a, bv, max_piece, guard_sign, guard_edge, n_guards = tables
+    modes, z, x_new, grid_q, grid_qd, v_work = work
+    n = x.size // 2
+    remaining = dt
+    switches = 0
+    while remaining > 0:
+        segment_modes(lam, w, winv, xp, slot, x, dof, modes, z)
+        found = False
+        tau = 0.0
+        guard = 0
+        if enabled:
+            found, tau, guard = first_exit(modes, x[dof], x[n + dof], guard_sign, guard_edge, slot, n_guards[slot],
+                                           remaining, max_piece[slot], grid_q, grid_qd)
+        if not found:
+            segment_state(lam, w, xp, slot, z, remaining, x_new)
+            x[:] = x_new
+            if tangent:
+                modal_map(lam, w, winv, slot, remaining, v, v_work)
+            break
+        segment_state(lam, w, xp, slot, z, tau, x_new)
+        x[:] = x_new
+        x[dof] = guard_edge[slot, guard]
+        remaining -= tau
+        new_slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base)
+        if tangent:
+            modal_map(lam, w, winv, slot, tau, v, v_work)
+            saltation(a, bv, slot, new_slot, x, dof, v)
+        slot = new_slot
+        switches += 1
+        if switches > MAX_SWITCHES_PER_STEP:
+            return slot, -1
+    return slot, switches
+
+
+@njit(cache=CACHE)
+def lyapunov_sample(fit, j, t, log_growth, transient):
+    """Add L(t) of trajectory j to its streaming least-squares fit (from ``transient`` on)."""
+    if t < transient:
+        return
+    if fit[j, FIT_COUNT] == 0:
+        fit[j, FIT_T_FIRST] = t
+        fit[j, FIT_L_FIRST] = log_growth
+    fit[j, FIT_COUNT] += 1
+    fit[j, FIT_T] += t
+    fit[j, FIT_T2] += t * t
+    fit[j, FIT_L] += log_growth
+    fit[j, FIT_TL] += t * log_growth
+    fit[j, FIT_T_LAST] = t
+    fit[j, FIT_L_LAST] = log_growth
+
+
+@njit(cache=CACHE)
+def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
+                       enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
+                       step_matrix, step_pieces, tangent, v_all, fit, transient, sample_times):
+    """Trajectory j over the steps ``dts``: ExactStepper.step for each, recorded every ``every``."""
+    lam, w, winv, xp, a, bv, max_piece, guard_sign, guard_edge, n_guards = tables
+    n2 = x_all.shape[1]
+    longest = 0.0
+    for k in range(dts.size):
+        longest = max(longest, dts[k])
+    cap = 2
+    for s in range(3):
+        if math.isfinite(max_piece[3 * j + s]):
+            cap = max(cap, int(math.ceil(longest / max_piece[3 * j + s])) + 2)
+    modes = np.empty((8, n2))
+    z = np.empty(n2, dtype=np.complex128)
+    x_new = np.empty(n2)
+    grid_q = np.empty(cap)
+    grid_qd = np.empty(cap)
+    v_work = np.empty(n2, dtype=np.complex128)
+    v_real = np.empty(n2)
+    out = np.empty(step_matrix.shape[1])
+    work = (modes, z, x_new, grid_q, grid_qd, v_work)
+    x = x_all[j].copy()
+    x_start = np.empty(n2)
+    v = v_all[j].copy()
+    slot = slot_all[j]
+    base = 3 * j
+    enabled = enabled_all[j]
+    upper, lower, half_width, offset = upper_all[j], lower_all[j], half_width_all[j], offset_all[j]
+    total_switches = 0
+    k_out = 0
+    for k in range(dts.size):
+        dt = dts[k]
+        if status[j] == RUNNING and dt > 0:
+            x_start[:] = x
+            done = False
+            if dt == table_dt:
+                done = table_step(step_matrix, step_pieces, xp, guard_sign, guard_edge,
+                                  n_guards[slot] if enabled else 0, slot, dof, x, out, tangent, v, v_real)
+                if done:
+                    x[:] = out[:n2]
+            if not done:
+                slot, switches = exact_step(dt, x, slot, base, dof, enabled, upper, lower, half_width, offset,
+                                            tables, tangent, v, work)
+                if switches < 0:
+                    status[j] = STUCK
+                    x[:] = x_start
+                    switches = 0
+                total_switches += switches
+            if out_of_bounds(x, bound):
+                status[j] = DIVERGED
+                x[:] = x_start
+                slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base)
+        if record and (k + 1) % every == 0:
+            k_out += 1
+            states_out[k_out, j, :] = x
+            if tangent and status[j] == RUNNING:
+                norm = 0.0
+                for r in range(n2):
+                    norm += v[r] * v[r]
+                norm = math.sqrt(norm)
+                if norm > 0:
+                    for r in range(n2):
+                        v[r] /= norm
+                    fit[j, FIT_TOTAL] += math.log(norm)
+                lyapunov_sample(fit, j, sample_times[k_out], fit[j, FIT_TOTAL], transient)
+    x_all[j, :] = x
+    v_all[j, :] = v
+    slot_all[j] = slot
+    switch_count[j] += total_switches
+
+
+@njit(cache=CACHE, parallel=True)
+def advance_parallel(active, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
+                     enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
+                     step_matrix, step_pieces, tangent, v_all, fit, transient, sample_times):
+    """:func:`advance_trajectory` for every trajectory in ``active``, one per thread."""
+    for m in prange(active.size):
+        advance_trajectory(active[m], dts, table_dt, every, record, states_out, x_all, slot_all, switch_count,
+                           status, enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound,
+                           tables, step_matrix, step_pieces, tangent, v_all, fit, transient, sample_times)
+
+
+@njit(cache=CACHE)
+def advance_serial(active, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
+                   enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
+                   step_matrix, step_pieces, tangent, v_all, fit, transient, sample_times):
+    """:func:`advance_trajectory` for every trajectory in ``active``, in this thread."""
+    for m in range(active.size):
+        advance_trajectory(active[m], dts, table_dt, every, record, states_out, x_all, slot_all, switch_count,
+                           status, enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound,
+                           tables, step_matrix, step_pieces, tangent, v_all, fit, transient, sample_times)

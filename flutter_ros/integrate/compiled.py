@@ -42,6 +42,9 @@ _MAX_COND_W = 1e7
 _MAX_COND_A = 1e12
 #: :attr:`CompiledBatchStepper.status` values by kernel status code
 STATUS_NAMES = ("running", "diverged", "failed")
+#: batches from this size on spread a single step() over the threads (below it the start-up of the
+#: threads costs more than the step)
+_PARALLEL_STEP_SIZE = 8192
 
 
 class CompiledBatchStepper:
@@ -138,6 +141,7 @@ class CompiledBatchStepper:
         self._guard_sign = np.zeros((slots, 2))
         self._guard_edge = np.zeros((slots, 2))
         self._n_guards = np.zeros(slots, dtype=np.int64)
+        self._mode_weight = np.ones((slots, n2))
         self._table_dt = math.nan
         self._last_dt = math.nan
 
@@ -163,6 +167,7 @@ class CompiledBatchStepper:
                 if self._modal[k]:
                     self._winv[k] = np.linalg.inv(w)
                     self._xp[k] = -np.linalg.solve(a, bv)
+                    self._mode_weight[k] = _conjugate_pair_weights(lam, w)
             # ExactStepper's guards (freeplay.PiecewiseLinearSpring.guards), in its order
             base = j * _N_SLOTS
             if self.enabled[j]:
@@ -190,6 +195,9 @@ class CompiledBatchStepper:
             matrix[k, :n2] = phi[-1]
             grid = phi[:-1][:, [i, n + i], :].reshape(2 * (p - 1), n2)
             matrix[k, n2: n2 + grid.shape[0]] = grid
+        # affine form out = M x + m0 with m0 = x_p rows − M x_p (no subtraction in the kernel)
+        shift = np.concatenate([self._xp, np.tile(self._xp[:, [i, n + i]], (1, (rows - n2) // 2))], axis=1)
+        self._step_offset = shift - np.einsum("src,sc->sr", matrix, self._xp)
         self._step_matrix = matrix
         self._step_pieces = pieces
         self._table_dt = dt
@@ -333,7 +341,7 @@ class CompiledBatchStepper:
             if dt != self._table_dt and (dt == self._last_dt or math.isnan(self._table_dt)):
                 self._build_step_tables(float(dt))
             self._last_dt = dt
-            self._advance(np.array([float(dt)]), 1, None, None)
+            self._advance(np.array([float(dt)]), 1, None, None, parallel=self.size >= _PARALLEL_STEP_SIZE)
         self.t += dt
         return self.switch_count - before
 
@@ -361,8 +369,9 @@ class CompiledBatchStepper:
         n_out = dts.size // every
         times = np.concatenate([[0.0], np.cumsum(dts)])
         t = self.t + times[::every][: n_out + 1]
-        states = np.empty((n_out + 1, self.size, 2 * self.n_dof))
-        states[0] = self._x
+        # trajectory-major: each kernel thread writes one contiguous block (the run's view is (N+1, B, 2n))
+        states = np.empty((self.size, n_out + 1, 2 * self.n_dof))
+        states[:, 0] = self._x
         transient = None if not self.track_tangent else lyapunov_transient
         sample_times = np.arange(n_out + 1) * (every * dts[0]) if dts.size and np.all(dts == dts[0]) \
             else times[::every][: n_out + 1].copy()
@@ -371,10 +380,10 @@ class CompiledBatchStepper:
         lam = lam_end = None
         if fit is not None:
             lam, lam_end = _fit_result(fit, self.diverged | ~self._modal_traj)
-        return BatchRun(t, states, self.switch_count.copy(), self.diverged.copy(), lam, lam_end)
+        return BatchRun(t, states.transpose(1, 0, 2), self.switch_count.copy(), self.diverged.copy(), lam, lam_end)
 
     def _advance(self, dts: np.ndarray, every: int, states: np.ndarray | None, transient: float | None,
-                 sample_times: np.ndarray | None = None) -> np.ndarray | None:
+                 sample_times: np.ndarray | None = None, parallel: bool = True) -> np.ndarray | None:
         record = states is not None
         if not record:
             states = np.zeros((1, 1, 2 * self.n_dof))
@@ -395,12 +404,12 @@ class CompiledBatchStepper:
                     self.offsets - self.half_widths, self.half_widths, self.offsets, int(self.dof),
                     self.divergence_bound,
                     (self._lam, self._w, self._winv, self._xp, self._a, self._bv, self._max_piece,
-                     self._guard_sign, self._guard_edge, self._n_guards),
-                    self._step_matrix, self._step_pieces, self.track_tangent, self._v, fit,
+                     self._guard_sign, self._guard_edge, self._n_guards, self._mode_weight),
+                    self._step_matrix, self._step_offset, self._step_pieces, self.track_tangent, self._v, fit,
                     -math.inf if transient is None else float(transient),
-                    np.zeros(1) if sample_times is None else sample_times)
+                    np.zeros(1) if sample_times is None else sample_times, self._workspace(float(dts.max())))
             threads = self.threads or numba.config.NUMBA_NUM_THREADS
-            if threads > 1 and active.size > 1:
+            if parallel and threads > 1 and active.size > 1:
                 previous = numba.get_num_threads()
                 numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
                 try:
@@ -418,6 +427,20 @@ class CompiledBatchStepper:
         self._diverged_speed[newly] = self.speeds[newly]
         return fit if track else None
 
+    def _workspace(self, longest_step: float) -> tuple[np.ndarray, ...]:
+        """Per-trajectory scratch arrays of the kernels, kept between calls (grid long enough for ``longest_step``)."""
+        finite = self._max_piece[np.isfinite(self._max_piece)]
+        cap = 2 + (int(math.ceil(longest_step / finite.min())) if finite.size else 1)
+        rows = self._step_matrix.shape[1]
+        ws = getattr(self, "_ws", None)
+        if ws is None or ws[3].shape[1] < cap or ws[7].shape[1] != rows:
+            b, n2 = self.size, 2 * self.n_dof
+            ws = (np.zeros((b, 8, n2)), np.zeros((b, n2), dtype=complex), np.zeros((b, n2)), np.zeros((b, cap)),
+                  np.zeros((b, cap)), np.zeros((b, n2), dtype=complex), np.zeros((b, n2)), np.zeros((b, rows)),
+                  np.zeros((b, n2)))
+            self._ws = ws
+        return ws
+
     def _advance_delegated(self, j: int, stepper: ExactStepper, dts: np.ndarray, every: int,
                            states: np.ndarray | None) -> None:
         k_out = 1
@@ -425,11 +448,28 @@ class CompiledBatchStepper:
             if not stepper.diverged:
                 self.switch_count[j] += stepper.step(dt)
             if states is not None and k % every == 0:
-                states[k_out, j] = stepper.state
+                states[j, k_out] = stepper.state
                 k_out += 1
         self._x[j] = stepper.state
         if stepper.diverged:
             self._status[j] = kernels.DIVERGED
+
+
+def _conjugate_pair_weights(lam: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Weight 2 on one mode of each complex-conjugate pair (eigenvalue and eigenvector both conjugate),
+    0 on its partner, 1 on real modes; all 1 when the pairing is not exact."""
+    weights = np.ones(lam.size)
+    used = np.zeros(lam.size, dtype=bool)
+    for k in np.flatnonzero(lam.imag > 0):
+        partner = [m for m in np.flatnonzero((lam.imag < 0) & ~used)
+                   if lam[m] == np.conj(lam[k]) and np.array_equal(w[:, m], np.conj(w[:, k]))]
+        if not partner:
+            return np.ones(lam.size)
+        used[partner[0]] = True
+        weights[k], weights[partner[0]] = 2.0, 0.0
+    if np.any((lam.imag < 0) & ~used):
+        return np.ones(lam.size)
+    return weights
 
 
 def _fit_result(fit: np.ndarray, invalid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

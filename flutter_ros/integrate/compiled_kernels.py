@@ -36,37 +36,46 @@ RUNNING, DIVERGED, STUCK = 0, 1, 2
 
 
 @njit(cache=CACHE)
-def segment_modes(lam, w, winv, xp, slot, x, dof, modes, z):
-    """Modal coefficients of the trajectory from ``x`` in ``slot``: z = W⁻¹(x − x_p) and, per mode k,
-    (Re λ, Im λ, Re c, Im c, Re λc, Im λc, Re λ²c, Im λ²c) with c_k = W_ik z_k into ``modes`` (8, 2n)."""
+def segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, z):
+    """Modal coefficients of the trajectory from ``x`` in ``slot``: z = W⁻¹(x − x_p) and, per kept mode k,
+    (Re λ, Im λ, Re c, Im c, Re λc, Im λc, Re λ²c, Im λ²c) with c_k = w_k W_ik z_k into ``modes`` (8, 2n).
+
+    Of a complex-conjugate pair only one mode is kept, with weight w_k = 2 (the pair's contributions to
+    the real solution are conjugate); returns the number of kept modes."""
     n2 = x.size
     for k in range(n2):
         acc = 0j
         for col in range(n2):
             acc += winv[slot, k, col] * (x[col] - xp[slot, col])
         z[k] = acc
+    count = 0
     for k in range(n2):
+        weight = mode_weight[slot, k]
+        if weight == 0.0:
+            continue
         rate = lam[slot, k]
-        c = w[slot, dof, k] * z[k]
+        c = weight * w[slot, dof, k] * z[k]
         cd = rate * c
         cdd = rate * cd
-        modes[0, k] = rate.real
-        modes[1, k] = rate.imag
-        modes[2, k] = c.real
-        modes[3, k] = c.imag
-        modes[4, k] = cd.real
-        modes[5, k] = cd.imag
-        modes[6, k] = cdd.real
-        modes[7, k] = cdd.imag
+        modes[0, count] = rate.real
+        modes[1, count] = rate.imag
+        modes[2, count] = c.real
+        modes[3, count] = c.imag
+        modes[4, count] = cd.real
+        modes[5, count] = cd.imag
+        modes[6, count] = cdd.real
+        modes[7, count] = cdd.imag
+        count += 1
+    return count
 
 
 @njit(cache=CACHE)
-def segment_component(modes, q0, qd0, tau):
+def segment_component(modes, count, q0, qd0, tau):
     """x_i, x_i', x_i'' at τ: e^{λτ} − 1 = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ."""
     value = 0.0
     rate = 0.0
     curvature = 0.0
-    for k in range(modes.shape[1]):
+    for k in range(count):
         em = math.expm1(modes[0, k] * tau)
         half = 0.5 * modes[1, k] * tau
         sh = math.sin(half)
@@ -81,13 +90,15 @@ def segment_component(modes, q0, qd0, tau):
 
 
 @njit(cache=CACHE)
-def segment_state(lam, w, xp, slot, z, tau, out):
+def segment_state(lam, w, xp, slot, z, tau, out, work):
     """x(τ) = x_p + Re(W (z ∘ e^{λτ})) into ``out``."""
     n2 = out.size
+    for k in range(n2):
+        work[k] = z[k] * np.exp(lam[slot, k] * tau)
     for row in range(n2):
         acc = 0j
         for k in range(n2):
-            acc += w[slot, row, k] * z[k] * np.exp(lam[slot, k] * tau)
+            acc += w[slot, row, k] * work[k]
         out[row] = xp[slot, row] + acc.real
 
 
@@ -122,19 +133,19 @@ def hermite_start(h0, h1, d0, d1):
 
 
 @njit(cache=CACHE)
-def guard_value(modes, q0, qd0, sign, edge, t, derivative):
-    value, rate, curvature = segment_component(modes, q0, qd0, t)
+def guard_value(modes, count, q0, qd0, sign, edge, t, derivative):
+    value, rate, curvature = segment_component(modes, count, q0, qd0, t)
     if derivative:
         return sign * rate, sign * curvature
     return sign * (value - edge), sign * rate
 
 
 @njit(cache=CACHE)
-def safeguarded_root(modes, q0, qd0, sign, edge, lo, hi, derivative, start):
+def safeguarded_root(modes, count, q0, qd0, sign, edge, lo, hi, derivative, start):
     """Safeguarded Newton on h = sign·(x_i − edge) (or on h') in [lo, hi], from ``start`` if inside."""
     low_side = -1.0 if derivative else 1.0
     t = start if lo < start < hi else hi
-    ft, dft = guard_value(modes, q0, qd0, sign, edge, t, derivative)
+    ft, dft = guard_value(modes, count, q0, qd0, sign, edge, t, derivative)
     for _ in range(NEWTON_ITERATIONS):
         if ft == 0.0:
             return t
@@ -148,12 +159,12 @@ def safeguarded_root(modes, q0, qd0, sign, edge, lo, hi, derivative, start):
         if abs(t_new - t) <= 4e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(1.0, hi):
             return t_new
         t = t_new
-        ft, dft = guard_value(modes, q0, qd0, sign, edge, t, derivative)
+        ft, dft = guard_value(modes, count, q0, qd0, sign, edge, t, derivative)
     return t
 
 
 @njit(cache=CACHE)
-def first_exit(modes, q0, qd0, guard_sign, guard_edge, slot, n_guards, horizon, max_piece, grid_q, grid_qd):
+def first_exit(modes, count, q0, qd0, guard_sign, guard_edge, slot, n_guards, horizon, max_piece, grid_q, grid_qd):
     """Earliest τ in (0, horizon] at which a guard's h = sign·(x_i − edge) < 0: (found, τ, guard)."""
     pieces = 1
     if math.isfinite(max_piece):
@@ -161,7 +172,7 @@ def first_exit(modes, q0, qd0, guard_sign, guard_edge, slot, n_guards, horizon, 
     piece = horizon / pieces
     for k in range(pieces + 1):
         tk = horizon if k == pieces else k * piece
-        grid_q[k], grid_qd[k], _ = segment_component(modes, q0, qd0, tk)
+        grid_q[k], grid_qd[k], _ = segment_component(modes, count, q0, qd0, tk)
     found = False
     best = math.inf
     best_guard = 0
@@ -181,13 +192,13 @@ def first_exit(modes, q0, qd0, guard_sign, guard_edge, slot, n_guards, horizon, 
                 start = -1.0
                 if h_lo > 1e-9 * (abs(h_hi) + abs(hd_lo) * (hi - lo)):
                     start = lo + (hi - lo) * hermite_start(h_lo, h_hi, hd_lo * (hi - lo), hd_hi * (hi - lo))
-                tau = safeguarded_root(modes, q0, qd0, sign, edge, lo, hi, False, start)
+                tau = safeguarded_root(modes, count, q0, qd0, sign, edge, lo, hi, False, start)
             elif hd_lo < 0 < hd_hi:
-                t_min = safeguarded_root(modes, q0, qd0, sign, edge, lo, hi, True, -1.0)
-                value, _, _ = segment_component(modes, q0, qd0, t_min)
+                t_min = safeguarded_root(modes, count, q0, qd0, sign, edge, lo, hi, True, -1.0)
+                value, _, _ = segment_component(modes, count, q0, qd0, t_min)
                 if sign * (value - edge) >= 0:
                     continue
-                tau = safeguarded_root(modes, q0, qd0, sign, edge, lo, t_min, False, -1.0)
+                tau = safeguarded_root(modes, count, q0, qd0, sign, edge, lo, t_min, False, -1.0)
             else:
                 continue
             if not found or tau < best:
@@ -232,29 +243,33 @@ def classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base):
 
 
 @njit(cache=CACHE)
-def out_of_bounds(x, bound):
-    n = x.size // 2
+def out_of_bounds(x, n2, bound):
+    """|ξ| beyond the bound or a non-finite rate among the first n2 entries of x [ξ, ξ']."""
+    n = n2 // 2
     for k in range(n):
         if not abs(x[k]) <= bound:
             return True
-    for k in range(n, x.size):
+    for k in range(n, n2):
         if not math.isfinite(x[k]):
             return True
     return False
 
 
 @njit(cache=CACHE)
-def table_step(step_matrix, step_pieces, xp, guard_sign, guard_edge, n_guards, slot, dof, x, out, tangent, v,
-               v_work):
-    """A step through the slot's table: x(dt) into ``out`` and True, or False if a guard may be crossed."""
+def table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, n_guards, slot, dof, x, out, tangent,
+               v, v_work):
+    """A step through the slot's table, out = M x + m0 (x(dt), then q, q' at the interior grid points):
+    True, or False (``out`` then meaningless) if a guard may be crossed."""
     n2 = x.size
     n = n2 // 2
     pieces = step_pieces[slot]
     rows = n2 + 2 * (pieces - 1)
+    matrix = step_matrix[slot]
+    offset = step_offset[slot]
     for r in range(rows):
-        acc = 0.0
+        acc = offset[r]
         for col in range(n2):
-            acc += step_matrix[slot, r, col] * (x[col] - xp[slot, col])
+            acc += matrix[r, col] * x[col]
         out[r] = acc
     for g in range(n_guards):
         sign = guard_sign[slot, g]
@@ -262,22 +277,20 @@ def table_step(step_matrix, step_pieces, xp, guard_sign, guard_edge, n_guards, s
         hd_prev = sign * x[n + dof]
         for k in range(1, pieces + 1):
             if k < pieces:
-                q = xp[slot, dof] + out[n2 + 2 * (k - 1)]
-                qd = xp[slot, n + dof] + out[n2 + 2 * (k - 1) + 1]
+                q = out[n2 + 2 * (k - 1)]
+                qd = out[n2 + 2 * (k - 1) + 1]
             else:
-                q = xp[slot, dof] + out[dof]
-                qd = xp[slot, n + dof] + out[n + dof]
+                q = out[dof]
+                qd = out[n + dof]
             hd = sign * qd
             if sign * (q - edge) < 0 or (hd_prev < 0 < hd):
                 return False
             hd_prev = hd
-    for r in range(n2):
-        out[r] += xp[slot, r]
     if tangent:
         for r in range(n2):
             acc = 0.0
             for col in range(n2):
-                acc += step_matrix[slot, r, col] * v[col]
+                acc += matrix[r, col] * v[col]
             v_work[r] = acc
         for r in range(n2):
             v[r] = v_work[r]
@@ -307,27 +320,25 @@ def saltation(a, bv, old, new, x, dof, v):
 def exact_step(dt, x, slot, base, dof, enabled, upper, lower, half_width, offset, tables, tangent, v, work):
     """ExactStepper's switch-by-switch path over one step from x in ``slot``; returns (x, slot,
     switches) with x updated in place, switches = −1 past MAX_SWITCHES_PER_STEP (sliding)."""
-    lam, w, winv, xp, a, bv, max_piece, guard_sign, guard_edge, n_guards = tables
+    lam, w, winv, xp, a, bv, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
     modes, z, x_new, grid_q, grid_qd, v_work = work
     n = x.size // 2
     remaining = dt
     switches = 0
     while remaining > 0:
-        segment_modes(lam, w, winv, xp, slot, x, dof, modes, z)
+        count = segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, z)
         found = False
         tau = 0.0
         guard = 0
         if enabled:
-            found, tau, guard = first_exit(modes, x[dof], x[n + dof], guard_sign, guard_edge, slot, n_guards[slot],
+            found, tau, guard = first_exit(modes, count, x[dof], x[n + dof], guard_sign, guard_edge, slot, n_guards[slot],
                                            remaining, max_piece[slot], grid_q, grid_qd)
         if not found:
-            segment_state(lam, w, xp, slot, z, remaining, x_new)
-            x[:] = x_new
+            segment_state(lam, w, xp, slot, z, remaining, x, v_work)
             if tangent:
                 modal_map(lam, w, winv, slot, remaining, v, v_work)
             break
-        segment_state(lam, w, xp, slot, z, tau, x_new)
-        x[:] = x_new
+        segment_state(lam, w, xp, slot, z, tau, x, v_work)
         x[dof] = guard_edge[slot, guard]
         remaining -= tau
         new_slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base)
@@ -361,61 +372,67 @@ def lyapunov_sample(fit, j, t, log_growth, transient):
 @njit(cache=CACHE)
 def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
                        enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
-                       step_matrix, step_pieces, tangent, v_all, fit, transient, sample_times):
+                       step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, workspace):
     """Trajectory j over the steps ``dts``: ExactStepper.step for each, recorded every ``every``."""
-    lam, w, winv, xp, a, bv, max_piece, guard_sign, guard_edge, n_guards = tables
+    lam, w, winv, xp, a, bv, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
     n2 = x_all.shape[1]
-    longest = 0.0
-    for k in range(dts.size):
-        longest = max(longest, dts[k])
-    cap = 2
-    for s in range(3):
-        if math.isfinite(max_piece[3 * j + s]):
-            cap = max(cap, int(math.ceil(longest / max_piece[3 * j + s])) + 2)
-    modes = np.empty((8, n2))
-    z = np.empty(n2, dtype=np.complex128)
-    x_new = np.empty(n2)
-    grid_q = np.empty(cap)
-    grid_qd = np.empty(cap)
-    v_work = np.empty(n2, dtype=np.complex128)
-    v_real = np.empty(n2)
-    out = np.empty(step_matrix.shape[1])
-    work = (modes, z, x_new, grid_q, grid_qd, v_work)
-    x = x_all[j].copy()
-    x_start = np.empty(n2)
-    v = v_all[j].copy()
+    modes_ws, z_ws, x_new_ws, grid_q_ws, grid_qd_ws, v_work_ws, v_real_ws, out_ws, x_start_ws = workspace
+    work = (modes_ws[j], z_ws[j], x_new_ws[j], grid_q_ws[j], grid_qd_ws[j], v_work_ws[j])
+    v_real = v_real_ws[j]
+    out = out_ws[j]
+    x_start = x_start_ws[j]
+    x = x_all[j]
+    v = v_all[j]
     slot = slot_all[j]
     base = 3 * j
     enabled = enabled_all[j]
     upper, lower, half_width, offset = upper_all[j], lower_all[j], half_width_all[j], offset_all[j]
     total_switches = 0
     k_out = 0
+    traj_out = states_out[j if record else 0]
+    guards_here = n_guards[slot] if enabled else 0
+    running = status[j] == RUNNING
     for k in range(dts.size):
         dt = dts[k]
-        if status[j] == RUNNING and dt > 0:
-            x_start[:] = x
+        if running and dt > 0:
             done = False
             if dt == table_dt:
-                done = table_step(step_matrix, step_pieces, xp, guard_sign, guard_edge,
-                                  n_guards[slot] if enabled else 0, slot, dof, x, out, tangent, v, v_real)
+                done = table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, guards_here, slot,
+                                  dof, x, out, tangent, v, v_real)
                 if done:
-                    x[:] = out[:n2]
+                    if out_of_bounds(out, n2, bound):
+                        # held at the step's start (x is untouched)
+                        running = False
+                        status[j] = DIVERGED
+                        slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base)
+                        guards_here = n_guards[slot] if enabled else 0
+                    else:
+                        for r in range(n2):
+                            x[r] = out[r]
             if not done:
+                for r in range(n2):
+                    x_start[r] = x[r]
                 slot, switches = exact_step(dt, x, slot, base, dof, enabled, upper, lower, half_width, offset,
                                             tables, tangent, v, work)
                 if switches < 0:
+                    running = False
                     status[j] = STUCK
-                    x[:] = x_start
                     switches = 0
+                    for r in range(n2):
+                        x[r] = x_start[r]
+                elif out_of_bounds(x, n2, bound):
+                    running = False
+                    status[j] = DIVERGED
+                    for r in range(n2):
+                        x[r] = x_start[r]
+                    slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base)
                 total_switches += switches
-            if out_of_bounds(x, bound):
-                status[j] = DIVERGED
-                x[:] = x_start
-                slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base)
+                guards_here = n_guards[slot] if enabled else 0
         if record and (k + 1) % every == 0:
             k_out += 1
-            states_out[k_out, j, :] = x
-            if tangent and status[j] == RUNNING:
+            for r in range(n2):
+                traj_out[k_out, r] = x[r]
+            if tangent and running:
                 norm = 0.0
                 for r in range(n2):
                     norm += v[r] * v[r]
@@ -425,8 +442,6 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
                         v[r] /= norm
                     fit[j, FIT_TOTAL] += math.log(norm)
                 lyapunov_sample(fit, j, sample_times[k_out], fit[j, FIT_TOTAL], transient)
-    x_all[j, :] = x
-    v_all[j, :] = v
     slot_all[j] = slot
     switch_count[j] += total_switches
 
@@ -434,20 +449,20 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
 @njit(cache=CACHE, parallel=True)
 def advance_parallel(active, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
                      enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
-                     step_matrix, step_pieces, tangent, v_all, fit, transient, sample_times):
+                     step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, workspace):
     """:func:`advance_trajectory` for every trajectory in ``active``, one per thread."""
     for m in prange(active.size):
         advance_trajectory(active[m], dts, table_dt, every, record, states_out, x_all, slot_all, switch_count,
                            status, enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound,
-                           tables, step_matrix, step_pieces, tangent, v_all, fit, transient, sample_times)
+                           tables, step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, workspace)
 
 
 @njit(cache=CACHE)
 def advance_serial(active, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
                    enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
-                   step_matrix, step_pieces, tangent, v_all, fit, transient, sample_times):
+                   step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, workspace):
     """:func:`advance_trajectory` for every trajectory in ``active``, in this thread."""
     for m in range(active.size):
         advance_trajectory(active[m], dts, table_dt, every, record, states_out, x_all, slot_all, switch_count,
                            status, enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound,
-                           tables, step_matrix, step_pieces, tangent, v_all, fit, transient, sample_times)
+                           tables, step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, workspace)

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
+import scipy.fft
 
 from flutter_ros.analysis._util import as_1d, get_axes, readonly, same_length
 
@@ -66,11 +67,15 @@ class ZeroOneResult:
 
 
 def _mean_square_displacement(z: np.ndarray, n_cut: int) -> np.ndarray:
-    """M(n) = mean_j |z[j+n] - z[j]|**2 over j = 0..N-n-1 for n = 1..n_cut, per row of z (n_c, N)."""
+    """M(n) = mean_j |z[j+n] - z[j]|**2 over j = 0..N-n-1 for n = 1..n_cut, per row of z (n_c, N).
+
+    The lag sums come from one zero-padded FFT pair per row (any length ≥ N + n_cut avoids the
+    circular wrap for lags up to n_cut; a 5-smooth length is the cheapest)."""
     n_total = z.shape[1]
-    nfft = 1 << int(np.ceil(np.log2(2 * n_total)))
-    spec = np.fft.fft(z, nfft, axis=1)
-    cross = np.fft.ifft(np.abs(spec) ** 2, axis=1)[:, 1 : n_cut + 1].real  # sum_j Re z[j+n] conj z[j]
+    nfft = scipy.fft.next_fast_len(n_total + n_cut + 1)
+    spec = scipy.fft.fft(z, nfft, axis=1, overwrite_x=True)
+    power_spectrum = spec.real**2 + spec.imag**2
+    cross = scipy.fft.ifft(power_spectrum, axis=1, overwrite_x=True)[:, 1 : n_cut + 1].real  # Re z[j+n] conj z[j]
     power = np.concatenate((np.zeros((z.shape[0], 1)), np.cumsum(np.abs(z) ** 2, axis=1)), axis=1)
     n = np.arange(1, n_cut + 1)
     head = power[:, n_total - n]  # sum_{j < N-n} |z_j|**2

@@ -58,6 +58,10 @@ class RegimeCriteria:
         [500] Minimum 0-1 test length kept when subsampling; below 100 samples the test is skipped.
     zero_one_n_c : int
         [100] Random frequencies of the 0-1 test.
+    zero_one_for_cycles : bool
+        [True] Also run the 0-1 test when the Poincaré clusters already identify a period-m limit
+        cycle (K is then only reported, not decisive). False skips it there (``k_01`` NaN), the
+        largest cost of a classified point: sweeps and maps that carry a Lyapunov exponent use that.
     """
 
     growth_ratio: float = 2.0
@@ -72,6 +76,7 @@ class RegimeCriteria:
     samples_per_oscillation: float = 8.0
     zero_one_min_samples: int = 500
     zero_one_n_c: int = 100
+    zero_one_for_cycles: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -402,10 +407,12 @@ def classify_response(
         xs, samples_per_oscillation=crit.samples_per_oscillation, min_samples=crit.zero_one_min_samples
     )
     sub = xs[::stride]
-    z01 = zero_one_test(sub, n_c=crit.zero_one_n_c, seed=seed) if sub.size >= 100 else None
+    wanted = crit.zero_one_for_cycles or m is None
+    z01 = zero_one_test(sub, n_c=crit.zero_one_n_c, seed=seed) if wanted and sub.size >= 100 else None
     k = nan if z01 is None else z01.k
     common.update(k_01=k, zero_one=z01, zero_one_stride=stride if z01 is not None else 0)
-    k_text = "not computed (record too short)" if z01 is None else f"{k:.3f}"
+    k_text = f"{k:.3f}" if z01 is not None else "not computed (record too short)" if wanted else "not computed"
+
     if m is not None:
         return result(
             "limit_cycle",

@@ -433,11 +433,12 @@ class CompiledBatchStepper:
         cap = 2 + (int(math.ceil(longest_step / finite.min())) if finite.size else 1)
         rows = self._step_matrix.shape[1]
         ws = getattr(self, "_ws", None)
-        if ws is None or ws[3].shape[1] < cap or ws[7].shape[1] != rows:
+        if ws is None or ws[6].shape[1] < cap or ws[9].shape[1] != rows:
             b, n2 = self.size, 2 * self.n_dof
-            ws = (np.zeros((b, 8, n2)), np.zeros((b, n2), dtype=complex), np.zeros((b, n2)), np.zeros((b, cap)),
-                  np.zeros((b, cap)), np.zeros((b, n2), dtype=complex), np.zeros((b, n2)), np.zeros((b, rows)),
-                  np.zeros((b, n2)))
+            # modes, C, C_v, z, Re/Im(e^{λτ} − 1), grid q/q', tangent scratch, table output, step start
+            ws = (np.zeros((b, 8, n2)), np.zeros((b, n2, n2), dtype=complex), np.zeros((b, n2, n2), dtype=complex),
+                  np.zeros((b, n2), dtype=complex), np.zeros((b, n2)), np.zeros((b, n2)), np.zeros((b, cap)),
+                  np.zeros((b, cap)), np.zeros((b, n2)), np.zeros((b, rows)), np.zeros((b, n2)))
             self._ws = ws
         return ws
 

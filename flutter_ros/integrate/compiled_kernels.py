@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from flutter_ros.integrate.jit_cache import CACHE
@@ -36,9 +35,11 @@ RUNNING, DIVERGED, STUCK = 0, 1, 2
 
 
 @njit(cache=CACHE)
-def segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, z):
-    """Modal coefficients of the trajectory from ``x`` in ``slot``: z = W⁻¹(x − x_p) and, per kept mode k,
-    (Re λ, Im λ, Re c, Im c, Re λc, Im λc, Re λ²c, Im λ²c) with c_k = w_k W_ik z_k into ``modes`` (8, 2n).
+def segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, coef, z, tangent, v, coef_v):
+    """Modal form of the trajectory from ``x`` in ``slot``: x(τ) = x + Σ_k Re(C_rk (e^{λ_k τ} − 1)) with
+    C_rk = w_k W_rk z_k, z = W⁻¹(x − x_p), into ``coef`` (2n, 2n) and, for the freeplay row i, per kept
+    mode (Re λ, Im λ, Re C_ik, Im C_ik, Re λC_ik, Im λC_ik, Re λ²C_ik, Im λ²C_ik) into ``modes`` (8, 2n);
+    with ``tangent`` the same for the tangent vector v (no particular solution) into ``coef_v``.
 
     Of a complex-conjugate pair only one mode is kept, with weight w_k = 2 (the pair's contributions to
     the real solution are conjugate); returns the number of kept modes."""
@@ -53,8 +54,10 @@ def segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, z):
         weight = mode_weight[slot, k]
         if weight == 0.0:
             continue
+        for r in range(n2):
+            coef[r, count] = weight * w[slot, r, k] * z[k]
         rate = lam[slot, k]
-        c = weight * w[slot, dof, k] * z[k]
+        c = coef[dof, count]
         cd = rate * c
         cdd = rate * cd
         modes[0, count] = rate.real
@@ -66,7 +69,44 @@ def segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, z):
         modes[6, count] = cdd.real
         modes[7, count] = cdd.imag
         count += 1
+    if tangent:
+        for k in range(n2):
+            acc = 0j
+            for col in range(n2):
+                acc += winv[slot, k, col] * v[col]
+            z[k] = acc
+        kept = 0
+        for k in range(n2):
+            weight = mode_weight[slot, k]
+            if weight == 0.0:
+                continue
+            for r in range(n2):
+                coef_v[r, kept] = weight * w[slot, r, k] * z[k]
+            kept += 1
     return count
+
+
+@njit(cache=CACHE)
+def mode_increments(modes, count, tau, inc_re, inc_im):
+    """e^{λ_k τ} − 1 per kept mode = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ, with
+    cos ωτ − 1 = −2 sin²(ωτ/2) (accurate for small τ)."""
+    for k in range(count):
+        em = math.expm1(modes[0, k] * tau)
+        half = 0.5 * modes[1, k] * tau
+        sh = math.sin(half)
+        cos_m1 = -2.0 * sh * sh
+        inc_re[k] = em * (1.0 + cos_m1) + cos_m1
+        inc_im[k] = (em + 1.0) * 2.0 * sh * math.cos(half)
+
+
+@njit(cache=CACHE)
+def apply_increments(coef, count, inc_re, inc_im, x):
+    """x_r += Σ_k Re(C_rk (e^{λ_k τ} − 1)) in place (x holds the segment's start)."""
+    for r in range(x.size):
+        acc = 0.0
+        for k in range(count):
+            acc += coef[r, k].real * inc_re[k] - coef[r, k].imag * inc_im[k]
+        x[r] += acc
 
 
 @njit(cache=CACHE)
@@ -87,35 +127,6 @@ def segment_component(modes, count, q0, qd0, tau):
         rate += modes[4, k] * re - modes[5, k] * im
         curvature += modes[6, k] * (re + 1.0) - modes[7, k] * im
     return q0 + value, qd0 + rate, curvature
-
-
-@njit(cache=CACHE)
-def segment_state(lam, w, xp, slot, z, tau, out, work):
-    """x(τ) = x_p + Re(W (z ∘ e^{λτ})) into ``out``."""
-    n2 = out.size
-    for k in range(n2):
-        work[k] = z[k] * np.exp(lam[slot, k] * tau)
-    for row in range(n2):
-        acc = 0j
-        for k in range(n2):
-            acc += w[slot, row, k] * work[k]
-        out[row] = xp[slot, row] + acc.real
-
-
-@njit(cache=CACHE)
-def modal_map(lam, w, winv, slot, tau, v, work):
-    """v ← Re(W e^{Λτ} W⁻¹ v) in place (the region's transition matrix on a tangent vector)."""
-    n2 = v.size
-    for k in range(n2):
-        acc = 0j
-        for col in range(n2):
-            acc += winv[slot, k, col] * v[col]
-        work[k] = acc * np.exp(lam[slot, k] * tau)
-    for row in range(n2):
-        acc = 0j
-        for k in range(n2):
-            acc += w[slot, row, k] * work[k]
-        v[row] = acc.real
 
 
 @njit(cache=CACHE)
@@ -318,32 +329,34 @@ def saltation(a, bv, old, new, x, dof, v):
 
 @njit(cache=CACHE)
 def exact_step(dt, x, slot, base, dof, enabled, upper, lower, half_width, offset, tables, tangent, v, work):
-    """ExactStepper's switch-by-switch path over one step from x in ``slot``; returns (x, slot,
-    switches) with x updated in place, switches = −1 past MAX_SWITCHES_PER_STEP (sliding)."""
+    """ExactStepper's switch-by-switch path over one step from x in ``slot``; returns (slot, switches)
+    with x (and v) updated in place, switches = −1 past MAX_SWITCHES_PER_STEP (sliding)."""
     lam, w, winv, xp, a, bv, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
-    modes, z, x_new, grid_q, grid_qd, v_work = work
+    modes, coef, coef_v, z, inc_re, inc_im, grid_q, grid_qd = work
     n = x.size // 2
     remaining = dt
     switches = 0
     while remaining > 0:
-        count = segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, z)
+        count = segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, coef, z, tangent, v, coef_v)
         found = False
         tau = 0.0
         guard = 0
         if enabled:
-            found, tau, guard = first_exit(modes, count, x[dof], x[n + dof], guard_sign, guard_edge, slot, n_guards[slot],
-                                           remaining, max_piece[slot], grid_q, grid_qd)
+            found, tau, guard = first_exit(modes, count, x[dof], x[n + dof], guard_sign, guard_edge, slot,
+                                           n_guards[slot], remaining, max_piece[slot], grid_q, grid_qd)
         if not found:
-            segment_state(lam, w, xp, slot, z, remaining, x, v_work)
+            mode_increments(modes, count, remaining, inc_re, inc_im)
+            apply_increments(coef, count, inc_re, inc_im, x)
             if tangent:
-                modal_map(lam, w, winv, slot, remaining, v, v_work)
+                apply_increments(coef_v, count, inc_re, inc_im, v)
             break
-        segment_state(lam, w, xp, slot, z, tau, x, v_work)
+        mode_increments(modes, count, tau, inc_re, inc_im)
+        apply_increments(coef, count, inc_re, inc_im, x)
         x[dof] = guard_edge[slot, guard]
         remaining -= tau
         new_slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base)
         if tangent:
-            modal_map(lam, w, winv, slot, tau, v, v_work)
+            apply_increments(coef_v, count, inc_re, inc_im, v)
             saltation(a, bv, slot, new_slot, x, dof, v)
         slot = new_slot
         switches += 1
@@ -376,8 +389,9 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     """Trajectory j over the steps ``dts``: ExactStepper.step for each, recorded every ``every``."""
     lam, w, winv, xp, a, bv, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
     n2 = x_all.shape[1]
-    modes_ws, z_ws, x_new_ws, grid_q_ws, grid_qd_ws, v_work_ws, v_real_ws, out_ws, x_start_ws = workspace
-    work = (modes_ws[j], z_ws[j], x_new_ws[j], grid_q_ws[j], grid_qd_ws[j], v_work_ws[j])
+    modes_ws, coef_ws, coef_v_ws, z_ws, inc_re_ws, inc_im_ws, grid_q_ws, grid_qd_ws, v_real_ws, out_ws, x_start_ws = \
+        workspace
+    work = (modes_ws[j], coef_ws[j], coef_v_ws[j], z_ws[j], inc_re_ws[j], inc_im_ws[j], grid_q_ws[j], grid_qd_ws[j])
     v_real = v_real_ws[j]
     out = out_ws[j]
     x_start = x_start_ws[j]
@@ -454,7 +468,8 @@ def advance_parallel(active, dts, table_dt, every, record, states_out, x_all, sl
     for m in prange(active.size):
         advance_trajectory(active[m], dts, table_dt, every, record, states_out, x_all, slot_all, switch_count,
                            status, enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound,
-                           tables, step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, workspace)
+                           tables, step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times,
+                           workspace)
 
 
 @njit(cache=CACHE)
@@ -465,4 +480,5 @@ def advance_serial(active, dts, table_dt, every, record, states_out, x_all, slot
     for m in range(active.size):
         advance_trajectory(active[m], dts, table_dt, every, record, states_out, x_all, slot_all, switch_count,
                            status, enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound,
-                           tables, step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, workspace)
+                           tables, step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times,
+                           workspace)

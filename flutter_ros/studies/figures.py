@@ -19,7 +19,7 @@ from flutter_ros.extras import require
 from flutter_ros.integrate.batch import BatchStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.structure import in_vacuo_frequencies
-from flutter_ros.studies.sweep import SweepTable, _hold_start
+from flutter_ros.studies.sweep_table import SweepTable, hold_start
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -202,7 +202,7 @@ def simulate_response(config: FinConfig, speed_nd: float, *, duration: float = 4
     t = run.t
     diverged = bool(run.diverged[0])
     if diverged:
-        k = max(64, _hold_start(states[:, names.index("alpha")] * DEG_PER_RAD,
+        k = max(64, hold_start(states[:, names.index("alpha")] * DEG_PER_RAD,
                                 states[:, names.index("beta")] * DEG_PER_RAD))
         t, states = t[:k], states[:k]
     return Trajectory(t, states, names, units="nondim", speed_nd=np.full(t.size, float(speed_nd)),

@@ -1,7 +1,7 @@
 """Response maps: regime, frequencies, amplitudes and Lyapunov exponent over speed or any parameter.
 
-Points are integrated in batches by :class:`~flutter_ros.integrate.batch.BatchStepper` (tangent carried for
-the Lyapunov exponent) and classified by :func:`flutter_ros.analysis.classify_response` on β in
+Points are integrated in batches by :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper` (tangent
+carried for the Lyapunov exponent) and classified by :func:`flutter_ros.analysis.classify_response` on β in
 degrees. Independent points (each from the configuration's initial conditions, as the paper's
 Fig. 4) run in chunks on a local process pool or, given a scheduler address, on a Dask
 distributed cluster; continuation paths (up, down) carry the final state of one point into the
@@ -10,25 +10,22 @@ next, so that hysteresis shows. Results come back in point order whatever the ex
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 import os
-import sys
-from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from collections.abc import Iterable, Sequence
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from flutter_ros.analysis import RegimeCriteria, classify_response
-from flutter_ros.extras import require
-from flutter_ros.integrate.batch import BatchStepper
+from flutter_ros.integrate.compiled import CompiledBatchStepper
 from flutter_ros.model.config import FIELD_SPECS, ConfigError, FinConfig
 from flutter_ros.model.system import AeroelasticSystem, initial_state
+from flutter_ros.studies import executors
+from flutter_ros.studies.executors import Progress, Task, execute
 from flutter_ros.studies.lyapunov import run_with_lyapunov
+from flutter_ros.studies.sweep_table import COLUMNS, SweepError, SweepTable, finite_or_none, hold_start, parse_values
 
 __all__ = [
     "SweepSettings",
@@ -38,23 +35,11 @@ __all__ = [
     "sweep",
     "parse_values",
     "COLUMNS",
+    "integrate_points",
 ]
 
 #: degrees per radian (multiply an angle in rad by it)
 DEG_PER_RAD = 180.0 / math.pi
-
-#: columns of the CSV table, in order (list-valued fields are ';'-joined in CSV, lists in JSON)
-COLUMNS: tuple[str, ...] = (
-    "index", "direction", "parameter", "value", "speed", "regime", "label", "period_multiple",
-    "maxima_clusters", "dominant_frequency", "fundamental", "characteristic_frequencies",
-    "beta_amplitude_deg", "beta_rms_deg", "beta_mean_deg", "beta_max_deg", "beta_min_deg",
-    "alpha_amplitude_deg", "lyapunov", "k_01", "growth_rate", "switch_count", "diverged",
-    "transient_time",
-)
-
-
-class SweepError(ValueError):
-    """An invalid sweep request (unknown parameter, bad values, bad settings)."""
 
 
 @dataclass(frozen=True)
@@ -75,6 +60,9 @@ class SweepSettings:
     zero_one_n_c : int
         Random frequencies of the 0-1 test in the classification (fewer than the analysis
         default of 100, to keep sweeps fast; the Lyapunov exponent is the second chaos test).
+    zero_one_for_cycles : bool
+        Run the 0-1 test also where the Poincaré clusters already identify a period-m cycle
+        (default False: ``k_01`` is then empty; the test was the largest cost of a point).
     poincare_points : int
         At most this many Poincaré points (maxima of β, deg) kept per point for bifurcation
         diagrams (the last ones).
@@ -86,6 +74,7 @@ class SweepSettings:
     divergence_bound_deg: float = 20.0
     zero_one_n_c: int = 16
     poincare_points: int = 200
+    zero_one_for_cycles: bool = False
 
     def __post_init__(self) -> None:
         if not (self.duration > 0 and self.dt > 0 and self.duration / self.dt >= 64):
@@ -114,94 +103,6 @@ class SweepPoint:
     value: float
     speed: float
     config: FinConfig
-
-
-@dataclass
-class SweepTable:
-    """Rows and the sweep's metadata.
-
-    Each row has the keys :data:`COLUMNS` plus, in JSON only, ``poincare_beta_deg`` (maxima of β,
-    deg) and ``initial_state`` / ``final_state`` ([α, β, α', β'] in rad and rad per unit ω0·t: on a
-    continuation path a point's initial state is the previous point's final state).
-    """
-
-    rows: list[dict[str, Any]]
-    metadata: dict[str, Any] = field(default_factory=dict)
-
-    def column(self, name: str) -> np.ndarray:
-        """One column as an array (object dtype for list-valued columns)."""
-        values = [r[name] for r in self.rows]
-        if name in ("characteristic_frequencies", "poincare_beta_deg", "regime", "label", "direction", "parameter"):
-            return np.array(values, dtype=object)
-        return np.array([np.nan if v is None else v for v in values], dtype=float)
-
-    def select(self, **equal: Any) -> SweepTable:
-        """Rows whose columns equal the given values, e.g. ``table.select(direction="down")``."""
-        return SweepTable([r for r in self.rows if all(r[k] == v for k, v in equal.items())], self.metadata)
-
-    def to_csv(self, path: str | Path) -> None:
-        """The table without the Poincaré points; lists ';'-joined, None as empty."""
-        with Path(path).open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(COLUMNS)
-            for r in self.rows:
-                w.writerow([_csv_cell(r[c]) for c in COLUMNS])
-
-    def to_json(self, path: str | Path) -> None:
-        """Metadata and every row, including the Poincaré points (NaN as null)."""
-        Path(path).write_text(json.dumps({"metadata": self.metadata, "rows": self.rows}, indent=1,
-                                         default=_json_default, allow_nan=False))
-
-    @classmethod
-    def from_json(cls, path: str | Path) -> SweepTable:
-        data = json.loads(Path(path).read_text())
-        return cls(rows=data["rows"], metadata=data["metadata"])
-
-
-def _csv_cell(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, (list, tuple)):
-        return ";".join(repr(float(x)) for x in v)
-    if isinstance(v, bool):
-        return str(v).lower()
-    if isinstance(v, float):
-        return repr(v)
-    return str(v)
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, (np.floating, np.integer)):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    raise TypeError(f"not JSON serialisable: {o!r}")
-
-
-def _finite_or_none(v: float | None) -> float | None:
-    return None if v is None or not math.isfinite(v) else float(v)
-
-
-def parse_values(text: str) -> np.ndarray:
-    """``"1:120:240"`` (start:stop:count, both ends included) or ``"2,13,14"`` or a mix ``"1:3:3,10"``."""
-    out: list[float] = []
-    for part in text.split(","):
-        part = part.strip()
-        if not part:
-            continue
-        if ":" in part:
-            bits = part.split(":")
-            if len(bits) != 3:
-                raise SweepError(f"range {part!r} must be start:stop:count")
-            start, stop, count = float(bits[0]), float(bits[1]), int(bits[2])
-            if count < 1:
-                raise SweepError(f"range {part!r}: count must be >= 1")
-            out.extend(np.linspace(start, stop, count).tolist())
-        else:
-            out.append(float(part))
-    if not out or not all(math.isfinite(v) for v in out):
-        raise SweepError(f"no finite values in {text!r}")
-    return np.array(out)
 
 
 # ---- building the points ----
@@ -260,7 +161,8 @@ def _paths(config: FinConfig, speeds: np.ndarray, parameter: str | None, values:
 
 # ---- the work (module level, picklable for process pools and Dask) ----
 def _criteria(settings: SweepSettings) -> RegimeCriteria:
-    return RegimeCriteria(divergence_bound=settings.divergence_bound_deg, zero_one_n_c=settings.zero_one_n_c)
+    return RegimeCriteria(divergence_bound=settings.divergence_bound_deg, zero_one_n_c=settings.zero_one_n_c,
+                          zero_one_for_cycles=settings.zero_one_for_cycles)
 
 
 def _systems_for(points: Sequence[SweepPoint]) -> list[AeroelasticSystem]:
@@ -274,12 +176,15 @@ def _systems_for(points: Sequence[SweepPoint]) -> list[AeroelasticSystem]:
     return out
 
 
-def _integrate(points: Sequence[SweepPoint], settings: SweepSettings, initial_states: np.ndarray | None,
-               systems: list[AeroelasticSystem]) -> tuple[list[dict[str, Any]], np.ndarray, np.ndarray]:
-    """Integrate and classify a batch of points; returns rows, final states and divergence flags."""
-    stepper = BatchStepper(points[0].config, [p.speed for p in points], systems=systems,
-                           initial_states=initial_states, divergence_bound=math.radians(settings.divergence_bound_deg),
-                           tangent=True)
+def integrate_points(points: Sequence[SweepPoint], settings: SweepSettings, initial_states: np.ndarray | None,
+                     systems: list[AeroelasticSystem], threads: int = 1,
+                     ) -> tuple[list[dict[str, Any]], np.ndarray, np.ndarray]:
+    """Integrate (compiled batch, ``threads`` threads) and classify a batch of points; returns rows,
+    final states and divergence flags."""
+    stepper = CompiledBatchStepper(points[0].config, [p.speed for p in points], systems=systems,
+                                   initial_states=initial_states,
+                                   divergence_bound=math.radians(settings.divergence_bound_deg), tangent=True,
+                                   threads=threads)
     run, lyap = run_with_lyapunov(stepper, settings.n_steps, settings.dt, transient_time=settings.transient)
     n = stepper.n_dof
     names = systems[0].mode_names
@@ -305,7 +210,7 @@ def _row(p: SweepPoint, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, beta
                            "value": p.value if p.parameter else None, "speed": p.speed}
     if diverged:
         # the stepper held the last state inside the bound: analyse the record up to the hold
-        k = _hold_start(alpha, beta)
+        k = hold_start(alpha, beta)
         res = classify_response(t[:k], beta[:k], beta_dot[:k], criteria=criteria) if k >= 64 else \
             classify_response(t, np.full(t.size, np.inf), criteria=criteria)
     else:
@@ -324,8 +229,8 @@ def _row(p: SweepPoint, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, beta
         "label": "divergent" if diverged else res.label,
         "period_multiple": res.period_multiple,
         "maxima_clusters": res.maxima_clusters,
-        "dominant_frequency": _finite_or_none(res.dominant_frequency),
-        "fundamental": None if ch is None else _finite_or_none(ch.fundamental),
+        "dominant_frequency": finite_or_none(res.dominant_frequency),
+        "fundamental": None if ch is None else finite_or_none(ch.fundamental),
         "characteristic_frequencies": [] if ch is None else [float(f) for f in ch.frequency],
         "beta_amplitude_deg": amp.get("half_peak_to_peak"),
         "beta_rms_deg": amp.get("rms"),
@@ -333,7 +238,7 @@ def _row(p: SweepPoint, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, beta
         "beta_max_deg": amp.get("maximum"),
         "beta_min_deg": amp.get("minimum"),
         "alpha_amplitude_deg": alpha_amp,
-        "lyapunov": _finite_or_none(lyapunov),
+        "lyapunov": finite_or_none(lyapunov),
         "k_01": d["k_01"],
         "growth_rate": d["growth_rate"],
         "switch_count": switches,
@@ -344,17 +249,11 @@ def _row(p: SweepPoint, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, beta
     return row
 
 
-def _hold_start(alpha: np.ndarray, beta: np.ndarray) -> int:
-    """Index from which a divergent record is held constant (its length if it never is)."""
-    moving = np.flatnonzero((np.diff(alpha) != 0) | (np.diff(beta) != 0))
-    return int(moving[-1]) + 2 if moving.size else 1
-
-
 def _run_chunk(points: list[SweepPoint], settings: SweepSettings) -> list[dict[str, Any]]:
     """Independent points: one batch from each point's initial conditions."""
     systems = _systems_for(points)
     x0 = np.stack([initial_state(p.config, s.n_dof) for p, s in zip(points, systems)])
-    rows, _, _ = _integrate(points, settings, x0, systems)
+    rows, _, _ = integrate_points(points, settings, x0, systems)
     return rows
 
 
@@ -369,93 +268,12 @@ def _run_paths(paths: list[list[SweepPoint]], settings: SweepSettings) -> list[d
         systems = _systems_for(points)
         fresh = np.stack([initial_state(p.config, s.n_dof) for p, s in zip(points, systems)])
         x0 = fresh if carried is None else np.where(np.isnan(carried[live]), fresh, carried[live])
-        point_rows, final, diverged = _integrate(points, settings, x0, systems)
+        point_rows, final, diverged = integrate_points(points, settings, x0, systems)
         rows.extend(point_rows)
         if carried is None:
             carried = np.full((len(paths), fresh.shape[1]), np.nan)
         carried[live] = np.where(diverged[:, None], np.nan, final)
     return rows
-
-
-# ---- executors ----
-class _Progress:
-    def __init__(self, total: int, enabled: bool, desc: str) -> None:
-        self._bar = None
-        self._done = 0
-        self._total = total
-        self._enabled = enabled
-        self._desc = desc
-        if enabled:
-            try:
-                from tqdm import tqdm
-            except ImportError:
-                self._bar = None
-            else:
-                self._bar = tqdm(total=total, desc=desc, unit="pt", file=sys.stderr)
-
-    def update(self, n: int) -> None:
-        self._done += n
-        if self._bar is not None:
-            self._bar.update(n)
-        elif self._enabled:
-            print(f"\r{self._desc}: {self._done}/{self._total} points", end="", file=sys.stderr, flush=True)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
-        elif self._enabled:
-            print(file=sys.stderr)
-
-
-def _execute(tasks: list[tuple[Callable[..., list[dict[str, Any]]], Any, int]], settings: SweepSettings,
-             workers: int, scheduler: str | None, client: Any, progress: _Progress) -> list[dict[str, Any]]:
-    """Run ``(function, argument, n_points)`` tasks in process, on a pool or on Dask; rows in task order."""
-    results: list[list[dict[str, Any]] | None] = [None] * len(tasks)
-    if client is not None or scheduler is not None:
-        require("dask", extra="sweep", purpose="a sweep on a Dask scheduler")
-        from dask.distributed import Client
-        from dask.distributed import as_completed as dask_as_completed
-
-        own = client is None
-        dclient = Client(scheduler) if own else client
-        try:
-            futures = {dclient.submit(fn, arg, settings, pure=False): i for i, (fn, arg, _) in enumerate(tasks)}
-            for fut in dask_as_completed(list(futures)):
-                i = futures[fut]
-                results[i] = fut.result()
-                progress.update(tasks[i][2])
-        finally:
-            if own:
-                dclient.close()
-    elif workers <= 1 or len(tasks) == 1:
-        for i, (fn, arg, n) in enumerate(tasks):
-            results[i] = fn(arg, settings)
-            progress.update(n)
-    else:
-        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            _submit_all(pool, tasks, settings, results, progress)
-    return [row for chunk in results for row in (chunk or [])]
-
-
-def _submit_all(pool: Executor, tasks: list[tuple[Callable[..., list[dict[str, Any]]], Any, int]],
-                settings: SweepSettings, results: list[list[dict[str, Any]] | None], progress: _Progress) -> None:
-    futures = {pool.submit(fn, arg, settings): i for i, (fn, arg, _) in enumerate(tasks)}
-    for fut in as_completed(futures):
-        i = futures[fut]
-        results[i] = fut.result()
-        progress.update(tasks[i][2])
-
-
-def _chunks(points: list[Any], n_chunks: int) -> list[list[Any]]:
-    """Contiguous split into ``n_chunks`` near-equal parts.
-
-    A batch costs about one pass per switch of its busiest trajectory, so neighbouring speeds (alike
-    in switching rate) belong together: the low-speed chunk then needs fewer passes.
-    """
-    n_chunks = max(1, min(n_chunks, len(points)))
-    bounds = np.linspace(0, len(points), n_chunks + 1).round().astype(int)
-    return [points[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
 def sweep(config: FinConfig, speeds: Iterable[float] | np.ndarray, *, parameter: str | None = None,
@@ -513,22 +331,22 @@ def sweep(config: FinConfig, speeds: Iterable[float] | np.ndarray, *, parameter:
     if bad or not directions:
         raise SweepError(f"directions must be among 'independent', 'up', 'down', got {list(directions)!r}")
     workers = os.cpu_count() or 1 if workers is None else max(1, int(workers))
-    tasks: list[tuple[Callable[..., list[dict[str, Any]]], Any, int]] = []
+    tasks: list[Task] = []
     n_independent = 0
     if "independent" in directions:
         pts = _independent_points(config, speeds_arr, parameter, values_arr)
         n_independent = len(pts)
-        for chunk in _chunks(pts, chunks or workers):
+        for chunk in executors.chunks(pts, chunks or workers):
             tasks.append((_run_chunk, chunk, len(chunk)))
     continuation = [d for d in directions if d != "independent"]
     if continuation:
         paths = _paths(config, speeds_arr, parameter, values_arr, continuation, n_independent)
         # points along a path are sequential; separate paths may run in parallel
-        for group in _chunks(paths, workers):
+        for group in executors.chunks(paths, workers):
             tasks.append((_run_paths, group, sum(len(p) for p in group)))
-    bar = _Progress(sum(t[2] for t in tasks), progress, "sweep")
+    bar = Progress(sum(t[2] for t in tasks), progress, "sweep")
     try:
-        rows = _execute(tasks, settings, workers, scheduler, client, bar)
+        rows = execute(tasks, settings, workers, scheduler, client, bar)
     finally:
         bar.close()
     rows.sort(key=lambda r: r["index"])

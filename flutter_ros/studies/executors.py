@@ -1,0 +1,106 @@
+"""Running a study's tasks: in this process, on a local process pool or on a Dask cluster, with progress.
+
+A task is ``(function, argument, n_points)``; :func:`execute` returns the rows of all tasks in task
+order whatever the executor, so results do not depend on where they ran.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from typing import Any
+
+import numpy as np
+
+from flutter_ros.extras import require
+
+__all__ = ["Progress", "Task", "execute", "chunks"]
+
+#: (function(argument, settings) -> rows, argument, number of points)
+Task = tuple[Callable[..., list[dict[str, Any]]], Any, int]
+
+
+class Progress:
+    """A tqdm bar on stderr (a plain counter without tqdm), or nothing when not enabled."""
+
+    def __init__(self, total: int, enabled: bool, desc: str) -> None:
+        self._bar = None
+        self._done = 0
+        self._total = total
+        self._enabled = enabled
+        self._desc = desc
+        if enabled:
+            try:
+                from tqdm import tqdm
+            except ImportError:
+                self._bar = None
+            else:
+                self._bar = tqdm(total=total, desc=desc, unit="pt", file=sys.stderr)
+
+    def update(self, n: int) -> None:
+        self._done += n
+        if self._bar is not None:
+            self._bar.update(n)
+        elif self._enabled:
+            print(f"\r{self._desc}: {self._done}/{self._total} points", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+        elif self._enabled:
+            print(file=sys.stderr)
+
+
+def execute(tasks: list[Task], settings: Any,
+             workers: int, scheduler: str | None, client: Any, progress: Progress) -> list[dict[str, Any]]:
+    """Run ``(function, argument, n_points)`` tasks in process, on a pool or on Dask; rows in task order."""
+    results: list[list[dict[str, Any]] | None] = [None] * len(tasks)
+    if client is not None or scheduler is not None:
+        require("dask", extra="sweep", purpose="a sweep or map on a Dask scheduler")
+        from dask.distributed import Client
+        from dask.distributed import as_completed as dask_as_completed
+
+        own = client is None
+        dclient = Client(scheduler) if own else client
+        try:
+            futures = {dclient.submit(fn, arg, settings, pure=False): i for i, (fn, arg, _) in enumerate(tasks)}
+            for fut in dask_as_completed(list(futures)):
+                i = futures[fut]
+                results[i] = fut.result()
+                progress.update(tasks[i][2])
+        finally:
+            if own:
+                dclient.close()
+    elif workers <= 1 or len(tasks) == 1:
+        for i, (fn, arg, n) in enumerate(tasks):
+            results[i] = fn(arg, settings)
+            progress.update(n)
+    else:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            _submit_all(pool, tasks, settings, results, progress)
+    return [row for chunk in results for row in (chunk or [])]
+
+
+def _submit_all(pool: Executor, tasks: list[Task],
+                settings: Any, results: list[list[dict[str, Any]] | None], progress: Progress) -> None:
+    futures = {pool.submit(fn, arg, settings): i for i, (fn, arg, _) in enumerate(tasks)}
+    for fut in as_completed(futures):
+        i = futures[fut]
+        results[i] = fut.result()
+        progress.update(tasks[i][2])
+
+
+def chunks(points: list[Any], n_chunks: int) -> list[list[Any]]:
+    """Contiguous split into ``n_chunks`` near-equal parts.
+
+    A batch costs about one pass per switch of its busiest trajectory, so neighbouring speeds (alike
+    in switching rate) belong together: the low-speed chunk then needs fewer passes.
+    """
+    n_chunks = max(1, min(n_chunks, len(points)))
+    bounds = np.linspace(0, len(points), n_chunks + 1).round().astype(int)
+    return [points[a:b] for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+

@@ -72,15 +72,26 @@ def _mean_square_displacement(z: np.ndarray, n_cut: int) -> np.ndarray:
     The lag sums come from one zero-padded FFT pair per row (any length ≥ N + n_cut avoids the
     circular wrap for lags up to n_cut; a 5-smooth length is the cheapest)."""
     n_total = z.shape[1]
+    power = np.zeros((z.shape[0], n_total + 1))
+    np.cumsum(z.real**2 + z.imag**2, axis=1, out=power[:, 1:])
     nfft = scipy.fft.next_fast_len(n_total + n_cut + 1)
-    spec = scipy.fft.fft(z, nfft, axis=1, overwrite_x=True)
+    spec = scipy.fft.fft(z, nfft, axis=1)
     power_spectrum = spec.real**2 + spec.imag**2
     cross = scipy.fft.ifft(power_spectrum, axis=1, overwrite_x=True)[:, 1 : n_cut + 1].real  # Re z[j+n] conj z[j]
-    power = np.concatenate((np.zeros((z.shape[0], 1)), np.cumsum(np.abs(z) ** 2, axis=1)), axis=1)
     n = np.arange(1, n_cut + 1)
     head = power[:, n_total - n]  # sum_{j < N-n} |z_j|**2
     tail = power[:, -1][:, None] - power[:, n]  # sum_{j >= n} |z_j|**2
     return (head + tail - 2.0 * cross) / (n_total - n)
+
+
+def _phasors(c: np.ndarray, n_total: int, block: int = 128) -> np.ndarray:
+    """exp(i j c) for j = 1..n_total per row c, as products exp(i a·block·c)·exp(i b c) with
+    j = a·block + b (two small tables of exponentials and one complex product per entry, round-off
+    ~1e-16: an exponential per entry costs more than the FFTs of the test)."""
+    coarse = np.exp(1j * np.outer(c, block * np.arange(n_total // block + 1)))     # (n_c, A)
+    fine = np.exp(1j * np.outer(c, np.arange(block)))                               # (n_c, block)
+    table = (coarse[:, :, None] * fine[:, None, :]).reshape(c.size, -1)             # j' = 0, 1, ...
+    return table[:, 1 : n_total + 1]
 
 
 def zero_one_test(
@@ -129,14 +140,13 @@ def zero_one_test(
     scale = float(np.max(np.abs(x)))
     if scale == 0.0 or np.ptp(x) <= 1e-12 * scale:
         return ZeroOneResult(0.0, readonly(np.zeros(c.size)), readonly(c), n_total, cut, seed)
-    j = np.arange(1, n_total + 1)
     n = np.arange(1, cut + 1)
     xi = n - n.mean()
     mean_phi = float(x.mean())
     k_c = np.empty(c.size)
     for s in range(0, c.size, _C_CHUNK):
         cc = c[s : s + _C_CHUNK]
-        z = np.cumsum(x[None, :] * np.exp(1j * np.outer(cc, j)), axis=1)
+        z = np.cumsum(x[None, :] * _phasors(cc, n_total), axis=1)
         m = _mean_square_displacement(z, cut)
         v_osc = mean_phi**2 * (1.0 - np.cos(np.outer(cc, n))) / (1.0 - np.cos(cc))[:, None]
         d = m - v_osc

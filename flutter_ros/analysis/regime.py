@@ -58,10 +58,11 @@ class RegimeCriteria:
         [500] Minimum 0-1 test length kept when subsampling; below 100 samples the test is skipped.
     zero_one_n_c : int
         [100] Random frequencies of the 0-1 test.
-    zero_one_for_cycles : bool
-        [True] Also run the 0-1 test when the Poincaré clusters already identify a period-m limit
-        cycle (K is then only reported, not decisive). False skips it there (``k_01`` NaN), the
-        largest cost of a classified point: sweeps and maps that carry a Lyapunov exponent use that.
+    zero_one : {"always", "aperiodic", "never"}
+        ["always"] When the 0-1 test runs: on every oscillating response; only where the Poincaré
+        clusters find no period-m cycle (where K decides; elsewhere ``k_01`` is NaN); or never (an
+        aperiodic response is then "chaotic"). The test is the largest cost of a classified point:
+        sweeps and maps, which carry a Lyapunov exponent, use "aperiodic".
     """
 
     growth_ratio: float = 2.0
@@ -76,7 +77,7 @@ class RegimeCriteria:
     samples_per_oscillation: float = 8.0
     zero_one_min_samples: int = 500
     zero_one_n_c: int = 100
-    zero_one_for_cycles: bool = True
+    zero_one: str = "always"
 
 
 @dataclass(frozen=True, eq=False)
@@ -407,12 +408,13 @@ def classify_response(
         xs, samples_per_oscillation=crit.samples_per_oscillation, min_samples=crit.zero_one_min_samples
     )
     sub = xs[::stride]
-    wanted = crit.zero_one_for_cycles or m is None
+    if crit.zero_one not in ("always", "aperiodic", "never"):
+        raise ValueError(f"zero_one must be 'always', 'aperiodic' or 'never', got {crit.zero_one!r}")
+    wanted = crit.zero_one == "always" or (crit.zero_one == "aperiodic" and m is None)
     z01 = zero_one_test(sub, n_c=crit.zero_one_n_c, seed=seed) if wanted and sub.size >= 100 else None
     k = nan if z01 is None else z01.k
     common.update(k_01=k, zero_one=z01, zero_one_stride=stride if z01 is not None else 0)
     k_text = f"{k:.3f}" if z01 is not None else "not computed (record too short)" if wanted else "not computed"
-
     if m is not None:
         return result(
             "limit_cycle",

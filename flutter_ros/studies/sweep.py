@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Iterable, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -162,7 +162,7 @@ def _paths(config: FinConfig, speeds: np.ndarray, parameter: str | None, values:
 # ---- the work (module level, picklable for process pools and Dask) ----
 def _criteria(settings: SweepSettings) -> RegimeCriteria:
     return RegimeCriteria(divergence_bound=settings.divergence_bound_deg, zero_one_n_c=settings.zero_one_n_c,
-                          zero_one_for_cycles=settings.zero_one_for_cycles)
+                          zero_one="always" if settings.zero_one_for_cycles else "aperiodic")
 
 
 def _systems_for(points: Sequence[SweepPoint]) -> list[AeroelasticSystem]:
@@ -210,9 +210,11 @@ def _row(p: SweepPoint, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, beta
                            "value": p.value if p.parameter else None, "speed": p.speed}
     if diverged:
         # the stepper held the last state inside the bound: analyse the record up to the hold
+        # (its regime is "divergent" whatever the record looks like: no 0-1 test)
         k = hold_start(alpha, beta)
-        res = classify_response(t[:k], beta[:k], beta_dot[:k], criteria=criteria) if k >= 64 else \
-            classify_response(t, np.full(t.size, np.inf), criteria=criteria)
+        held = replace(criteria, zero_one="never")
+        res = classify_response(t[:k], beta[:k], beta_dot[:k], criteria=held) if k >= 64 else \
+            classify_response(t, np.full(t.size, np.inf), criteria=held)
     else:
         res = classify_response(t, beta, beta_dot, criteria=criteria)
     d = res.as_dict()

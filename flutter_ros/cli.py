@@ -17,6 +17,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "simulate": ("simulate", "integrate the nonlinear model at one speed and write a time history"),
     "figure": ("figure", "the paper's Fig. 5-11 panels (time history, phase diagram, PSD) at one speed"),
     "sweep": ("sweep", "regime / frequency / Lyapunov sweep over speed or a configuration parameter"),
+    "map": ("map", "two-parameter response map: regime over speed x a configuration parameter or initial condition"),
     "bag": ("bag", "inspect or repair a recorded rosbag2 MCAP bag"),
     "analyze": ("analyze", "figures, CSV and a JSON summary from a recorded bag"),
     "replay": ("replay", "republish a recorded bag on ROS 2 topics"),

@@ -1,0 +1,115 @@
+"""Two-parameter response maps: physics of the divergence boundary, executors, bad input, the command."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from flutter_ros.cli import main
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.system import AeroelasticSystem
+from flutter_ros.studies.flutter import flutter_point
+from flutter_ros.studies.maps import REGIMES, MapError, MapSettings, response_map
+
+QUICK = MapSettings(duration=60.0, dt=0.025, chunk_size=4)
+
+
+@pytest.fixture(scope="module")
+def small_map():
+    v_flutter = flutter_point(AeroelasticSystem(FinConfig())).speed
+    speeds = np.array([0.4, 0.7, 0.9, 1.1, 1.3]) * v_flutter
+    values = np.array([0.0, 0.002, 0.005])
+    return response_map(FinConfig(), speeds, "initial.alpha", values, settings=QUICK, workers=1), v_flutter
+
+
+def test_divergent_exactly_above_the_linear_flutter_speed(small_map):
+    """Outside the band the fin is the linear system: above V_F every start diverges, below none does."""
+    response, v_flutter = small_map
+    np.testing.assert_allclose(response.flutter_speed, v_flutter, rtol=1e-12)
+    above = response.speeds > v_flutter
+    assert np.all(response.regime[:, above] == REGIMES.index("divergent"))
+    assert not np.any(response.diverged[:, ~above])
+    assert response.regime.shape == (3, 5)
+
+
+def test_wing_position_moves_the_flutter_boundary() -> None:
+    values = np.array([0.70, 0.75, 0.80])
+    response = response_map(FinConfig(), [30.0], "wing.x_leading", values, settings=QUICK, workers=1)
+    expected = [flutter_point(AeroelasticSystem(FinConfig().replace_dotted(**{"wing.x_leading": v}))).speed
+                for v in values]
+    np.testing.assert_allclose(response.flutter_speed, expected, rtol=1e-12)
+    assert len(set(np.round(expected, 6))) == 3
+
+
+def test_local_pool_and_dask_local_cluster_give_identical_maps(small_map):
+    response, _ = small_map
+    pooled = response_map(FinConfig(), response.speeds, "initial.alpha", response.values, settings=QUICK, workers=2)
+    assert pooled.rows() == response.rows()
+    distributed = pytest.importorskip("dask.distributed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None)
+    with cluster, distributed.Client(cluster) as client:
+        on_dask = response_map(FinConfig(), response.speeds, "initial.alpha", response.values, settings=QUICK,
+                               client=client)
+    assert on_dask.rows() == response.rows()
+
+
+@pytest.mark.parametrize(("speeds", "parameter", "values", "message"), [
+    ([], "initial.alpha", [0.0], "speed axis is empty"),
+    ([10.0, 20.0], "initial.alpha", [], "initial.alpha axis is empty"),
+    ([10.0, 10.0], "initial.alpha", [0.0], "repeats values: [10.0]"),
+    ([10.0, 30.0, 20.0], "initial.alpha", [0.0], "monotonic"),
+    ([10.0, -1.0], "initial.alpha", [0.0], "speeds must be >= 0"),
+    ([10.0], "speed", [1.0], "first axis"),
+    ([10.0], "wing.no_such", [1.0], "unknown configuration parameter"),
+    ([10.0], "freeplay.dof", [1.0], "cannot be mapped"),
+    ([10.0], "wing.hinge_fraction", [-0.2, 0.5, 1.5], "2 of 3 values make the configuration invalid"),
+])
+def test_bad_requests_are_refused_before_any_work(speeds, parameter, values, message) -> None:
+    with pytest.raises(MapError) as info:
+        response_map(FinConfig(), speeds, parameter, values, settings=QUICK, workers=1)
+    assert message in str(info.value)
+
+
+def test_invalid_values_are_all_named() -> None:
+    with pytest.raises(MapError) as info:
+        response_map(FinConfig(), [10.0], "wing.hinge_fraction", [-0.2, 0.5, 1.5], settings=QUICK, workers=1)
+    assert "1.5" in str(info.value) and "-0.2" in str(info.value)
+
+
+def test_bad_settings_are_refused() -> None:
+    with pytest.raises(MapError):
+        MapSettings(duration=1.0, dt=0.1)
+    with pytest.raises(MapError):
+        MapSettings(chaos_exponent=0.0)
+
+
+def test_command_writes_tables_and_picture(tmp_path, capsys) -> None:
+    out = tmp_path / "map"
+    assert main(["map", "--speeds", "20,60,100", "--param", "freeplay.half_width", "--values", "0.05,0.1,0.2",
+                 "--values-deg", "--duration", "40", "--workers", "1", "--no-progress", "-o", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["map.csv", "map.json", "map.png"]
+    data = json.loads((out / "map.json").read_text())
+    assert len(data["rows"]) == 9 and data["metadata"]["parameter"] == "freeplay.half_width"
+    lines = (out / "map.csv").read_text().splitlines()
+    assert lines[0].startswith("value_index,speed_index,value,speed,regime") and len(lines) == 10
+    assert "3 x 3 points" in capsys.readouterr().err
+
+
+def test_command_refuses_invalid_values_and_writes_nothing(tmp_path) -> None:
+    out = tmp_path / "map"
+    with pytest.raises(SystemExit) as info:
+        main(["map", "--speeds", "20,60", "--param", "wing.hinge_fraction", "--values", "0.5,2.0",
+              "--duration", "40", "--no-progress", "-o", str(out)])
+    assert "2.0" in str(info.value)
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_command_refuses_an_unwritable_output_directory(tmp_path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(SystemExit) as info:
+        main(["map", "--speeds", "20,60", "--param", "initial.alpha", "--values", "0,0.01", "--duration", "40",
+              "--no-progress", "-o", str(blocker / "map")])
+    assert "cannot write to the output directory" in str(info.value)

@@ -17,10 +17,16 @@ Measured, each at a fixed output step dt = 0.01 (ω0·t; the node's 1 kHz tick a
     measured against the exact stepper on the same run ("matched accuracy": the most accurate
     setting DOP853 sustains; the exact steppers are at round-off).
 
-Ratios are against (c) measured in the same run. ``--quick`` shortens every run (~20 s); the
-default takes about a minute. Figures go to stdout and bench/results/bench_stepper.json.
+(d) the compiled batch (:class:`flutter_ros.integrate.compiled.CompiledBatchStepper`, numba, one
+    trajectory per thread on both cores): ``run`` over the same speeds, with the switches, against
+    (c) and against the numpy batch's ``run`` in the same run; and the first call's cost in a fresh
+    process, with an empty JIT cache (compilation) and with the cache filled (loading).
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/bench_stepper.py [--quick]
+Ratios are against (c) measured in the same run. ``--quick`` shortens every run (~1 min with the
+compilation); ``--smoke`` runs every part on tiny sizes in seconds (the test suite's check that the
+bench works; its figures mean nothing). Figures go to stdout and bench/results/bench_stepper.json.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/bench_stepper.py [--quick | --smoke]
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from flutter_ros.integrate.batch import BatchStepper  # noqa: E402
+from flutter_ros.integrate.compiled import CompiledBatchStepper  # noqa: E402
 from flutter_ros.integrate.exact import ExactStepper  # noqa: E402
 from flutter_ros.model.config import FinConfig  # noqa: E402
 from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE  # noqa: E402
@@ -142,6 +149,26 @@ def two_core_run_rate(speeds: np.ndarray, n_steps: int, dt: float, workers: int 
     return sum(o[2] for o in out) * n_steps / (end - start)
 
 
+_FIRST_CALL = """
+import time
+t0 = time.perf_counter()
+from flutter_ros.integrate.compiled import CompiledBatchStepper
+from flutter_ros.model.config import FinConfig
+CompiledBatchStepper(FinConfig(), [40.0, 60.0], tangent=True).run(10, 0.01, lyapunov_transient=0.0)
+print(time.perf_counter() - t0)
+"""
+
+
+def first_call_seconds(cache_dir: str) -> float:
+    """Import + first run() of the compiled batch in a fresh process with NUMBA_CACHE_DIR = ``cache_dir``."""
+    import subprocess
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir, PYTHONPATH=str(REPO))
+    out = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, capture_output=True, text=True, check=True,
+                         timeout=900)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
 def _time(fn, repeat: int = 3) -> float:
     best = math.inf
     for _ in range(repeat):
@@ -153,17 +180,19 @@ def _time(fn, repeat: int = 3) -> float:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="shorter runs (about 20 s in all)")
+    parser.add_argument("--quick", action="store_true", help="shorter runs (about a minute in all)")
+    parser.add_argument("--smoke", action="store_true", help="every part on tiny sizes, in seconds (no figures)")
     parser.add_argument("--speed", type=float, default=60.0, help="speed of the single-trajectory runs [60]")
     args = parser.parse_args()
-    quick = args.quick
+    quick = args.quick or args.smoke
+    smoke = args.smoke
     cfg = FinConfig()
     system = AeroelasticSystem(cfg)
     speed = args.speed
-    results: dict = {"dt": DT, "speed_single": speed, "quick": quick}
+    results: dict = {"dt": DT, "speed_single": speed, "quick": quick, "smoke": smoke}
 
     # (c) solve_ivp baseline, and its accuracy against the exact stepper on the same grid
-    ivp_duration = 10.0 if quick else 40.0
+    ivp_duration = 1.0 if smoke else 10.0 if quick else 40.0
     st = ExactStepper(cfg, speed, system=system)
     x0, r0 = st.state, st.region
     ivp_time = _time(lambda: solve_ivp_route(system, speed, ivp_duration, DT, x0, r0), repeat=1 if quick else 2)
@@ -179,7 +208,7 @@ def main() -> int:
                             "duration": ivp_duration}
 
     # (a) one trajectory
-    n_single = 4000 if quick else 20000
+    n_single = 200 if smoke else 4000 if quick else 20000
 
     def exact_run() -> None:
         s = ExactStepper(cfg, speed, system=system)
@@ -210,8 +239,8 @@ def main() -> int:
     results["batch_single"] = {"steps_per_s": n_single / t_b1}
 
     # (b) batch throughput: with switches (limit-cycle speeds) and the fast path alone
-    sizes = (1024, 4096) if quick else (240, 4096, 16384)
-    n_batch = 200 if quick else 1000
+    sizes = (64,) if smoke else (1024, 4096) if quick else (240, 4096, 16384)
+    n_batch = 50 if smoke else 200 if quick else 1000
     batch_results = []
     for size in sizes:
         speeds = np.linspace(10.0, 88.0, size)
@@ -239,8 +268,33 @@ def main() -> int:
     results["batch"] = batch_results
     best = max(batch_results, key=lambda r: r["run_trajectory_steps_per_s"])
     # both cores: the largest batch split over two processes
-    two_core = two_core_run_rate(np.linspace(10.0, 88.0, sizes[-1]), n_batch, DT)
+    two_core = math.nan if smoke else two_core_run_rate(np.linspace(10.0, 88.0, sizes[-1]), n_batch, DT)
     results["batch_two_processes"] = {"trajectories": sizes[-1], "run_trajectory_steps_per_s": two_core}
+
+    # (d) the compiled batch on both cores, against (c) and the numpy batch's run() on the same speeds
+    compiled_results = []
+    n_compiled = 10 * n_batch
+    for size in sizes:
+        speeds = np.linspace(10.0, 88.0, size)
+        cb = CompiledBatchStepper(cfg, speeds, systems=[system] * size)
+        cb.run(20, DT)
+        sw0 = cb.switch_count.sum()
+        el = _time(lambda cb=cb: cb.run(n_compiled, DT), repeat=1 if quick else 2)
+        numpy_rate = next(r["run_trajectory_steps_per_s"] for r in batch_results if r["trajectories"] == size)
+        rate = size * n_compiled / el
+        compiled_results.append({"trajectories": size, "run_trajectory_steps_per_s": rate, "threads": os.cpu_count(),
+                                 "switches_per_trajectory_step": float(cb.switch_count.sum() - sw0)
+                                 / (size * n_compiled * (1 if quick else 2)),
+                                 "ratio_vs_solve_ivp": rate / ivp_rate, "ratio_vs_numpy_batch": rate / numpy_rate})
+    results["compiled"] = compiled_results
+    first_call = {}
+    if not smoke:
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as cache:
+            cold = first_call_seconds(cache)
+            first_call = {"cold_cache_seconds": cold, "warm_cache_seconds": first_call_seconds(cache)}
+    results["compiled_first_call"] = first_call
 
     print(f"solve_ivp route (DOP853 rtol 1e-12, events, restarts), V = {speed:g}, dt = {DT}: "
           f"{ivp_rate:,.0f} steps/s; {sw_ivp} switches in {ivp_duration:g} (exact stepper: {st.switch_count}); "
@@ -260,9 +314,22 @@ def main() -> int:
               f"{r['no_freeplay_step_trajectory_steps_per_s']:,.0f}/s")
     print(f"    two processes, B = {sizes[-1]} split in halves: run() {two_core:,.0f} trajectory-steps/s "
           f"({two_core / ivp_rate:,.0f}x solve_ivp)")
-    best_rate = max(best["run_trajectory_steps_per_s"], two_core)
-    print(f"best batch: {best_rate:,.0f} trajectory-steps/s with freeplay switches "
-          f"(target >= 1e7); {best_rate / ivp_rate:,.0f}x solve_ivp (target >= 100x)")
+    best_rate = max(best["run_trajectory_steps_per_s"], two_core if math.isfinite(two_core) else 0.0)
+    print(f"best numpy batch: {best_rate:,.0f} trajectory-steps/s with freeplay switches; "
+          f"{best_rate / ivp_rate:,.0f}x solve_ivp")
+    for r in compiled_results:
+        print(f"(d) CompiledBatchStepper, B = {r['trajectories']:>5d}, {r['threads']} threads "
+              f"({r['switches_per_trajectory_step']:.3f} switches per trajectory-step): run() "
+              f"{r['run_trajectory_steps_per_s']:,.0f} trajectory-steps/s = {r['ratio_vs_solve_ivp']:,.0f}x solve_ivp, "
+              f"{r['ratio_vs_numpy_batch']:.1f}x the numpy batch")
+    best_c = max(compiled_results, key=lambda r: r["run_trajectory_steps_per_s"])
+    print(f"best compiled batch: {best_c['run_trajectory_steps_per_s']:,.0f} trajectory-steps/s with switches "
+          f"(target >= 1e7: {'met' if best_c['run_trajectory_steps_per_s'] >= 1e7 else 'NOT met'}); "
+          f"{best_c['ratio_vs_solve_ivp']:,.0f}x solve_ivp (target >= 5000x: "
+          f"{'met' if best_c['ratio_vs_solve_ivp'] >= 5000 else 'NOT met'})")
+    if first_call:
+        print(f"    first call in a fresh process (import + run): {first_call['cold_cache_seconds']:.1f} s with an "
+              f"empty JIT cache (compilation), {first_call['warm_cache_seconds']:.1f} s with the cache filled")
     out = REPO / "bench" / "results"
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench_stepper.json").write_text(json.dumps(results, indent=1))

@@ -8,6 +8,9 @@ command-to-state latency (a speed command's publication to the receipt of the fi
 
     .venv/bin/python bench/bench_node.py                # about 60 s in all
     .venv/bin/python bench/bench_node.py --duration 60  # the issue's 60 s run (about 80 s in all)
+    .venv/bin/python bench/bench_node.py --smoke        # seconds: that the bench runs (the test suite)
+
+ROS domains are leased host-wide (:mod:`flutter_ros.testing.domains`).
 
 Prints the figures and writes them to bench/results/bench_node.json. Targets (issue 3): no overrun at
 p99 at 1 kHz; drift < 1 ms after 60 s; latency p99 <= one publish period + 1 ms; < 30 % of a core.
@@ -32,7 +35,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-DOMAIN_ID = 90
+sys.path.insert(0, str(REPO))
 RATE_HZ = 1000.0
 PUBLISH_HZ = 200.0
 COMMAND_HZ = 10.0
@@ -72,14 +75,14 @@ def floor_child(seconds: float) -> None:
     rclpy.shutdown()
 
 
-def run_floor(seconds: float) -> dict:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID + 1))
+def run_floor(seconds: float, domain_id: int) -> dict:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     out = subprocess.run([sys.executable, __file__, "--floor-child", str(seconds)], env=env, capture_output=True,
                          text=True, timeout=seconds + 60, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def run_sim(seconds: float, extra: list[str]) -> dict:
+def run_sim(seconds: float, extra: list[str], domain_id: int) -> dict:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Vector3Stamped
@@ -89,7 +92,7 @@ def run_sim(seconds: float, extra: list[str]) -> dict:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
-    rclpy.init(domain_id=DOMAIN_ID)
+    rclpy.init(domain_id=domain_id)
     probe = Node("bench_probe")
     states: list[tuple[int, int]] = []  # (stamp ns, receive wall ns)
     flight: list[tuple[float, int]] = []  # (speed, receive wall ns)
@@ -113,7 +116,7 @@ def run_sim(seconds: float, extra: list[str]) -> dict:
     executor.add_node(probe)
 
     bag_dir = tempfile.mkdtemp(prefix="bench_node_bags_")
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN_ID),
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
                PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen(
         [sys.executable, "-m", "flutter_ros.ros.sim_node", "--ros-args", "--params-file",
@@ -200,15 +203,22 @@ def main() -> int:
     parser.add_argument("--floor-duration", type=float, default=10.0, help="seconds of the floor run (default 10)")
     parser.add_argument("-p", dest="params", action="append", default=[], metavar="NAME:=VALUE",
                         help="extra sim parameter, e.g. -p record.enabled:=false")
+    parser.add_argument("--smoke", action="store_true",
+                        help="1 s sim and 0.5 s floor: checks that the bench runs (its figures mean nothing)")
     parser.add_argument("--floor-child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.smoke:
+        args.duration, args.floor_duration = 1.0, 0.5
     if args.floor_child is not None:
         floor_child(args.floor_child)
         return 0
 
+    from flutter_ros.testing.domains import lease_domain
+
     load = os.getloadavg()
-    floor = run_floor(args.floor_duration)
-    sim = run_sim(args.duration, args.params)
+    with lease_domain() as floor_domain, lease_domain() as sim_domain:
+        floor = run_floor(args.floor_duration, floor_domain.domain_id)
+        sim = run_sim(args.duration, args.params, sim_domain.domain_id)
     publish_period_ms = 1e3 / PUBLISH_HZ
     period_ms = 1e3 / RATE_HZ
     rows = [

@@ -108,9 +108,11 @@ def jitter(folder: Path, seconds: float, rounds: int, compression: str) -> tuple
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="short run (about 3 s)")
+    parser.add_argument("--smoke", action="store_true", help="a second or so: checks that the bench runs")
     parser.add_argument("--compression", default="zstd", choices=["zstd", "lz4", "none"])
     args = parser.parse_args(argv)
-    messages, seconds, rounds = (20_000, 0.5, 2) if args.quick else (200_000, 2.0, 3)
+    messages, seconds, rounds = (2_000, 0.1, 1) if args.smoke else (20_000, 0.5, 2) if args.quick \
+        else (200_000, 2.0, 3)
 
     with tempfile.TemporaryDirectory(prefix="bench_recorder_") as tmp:
         folder = Path(tmp)

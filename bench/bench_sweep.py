@@ -11,10 +11,13 @@ each speed, with this project's sweep against the solve_ivp route, and its scali
   subset of speeds spread over the range and **extrapolated** to the full sweep (per-point time
   × number of points / 2 workers, i.e. assuming perfect parallel scaling of the baseline).
 
-``--quick``: 60 speeds × 200 units and a 3-speed baseline subset (~30 s). The default (240 × 400)
-takes about 2 minutes. Figures go to stdout and bench/results/bench_sweep.json.
+- The cost growth: the 2-worker sweep again with half the points and with half the duration.
 
-    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/bench_sweep.py [--quick]
+``--quick``: 60 speeds × 200 units and a 3-speed baseline subset. ``--smoke``: 8 speeds × 40 units,
+a 1-speed baseline, no growth runs (seconds: the test suite's check that the bench runs). Figures go
+to stdout and bench/results/bench_sweep.json.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/bench_sweep.py [--quick | --smoke]
 """
 
 from __future__ import annotations
@@ -58,14 +61,15 @@ def _ivp_point(cfg: FinConfig, system: AeroelasticSystem, speed: float, settings
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="60 speeds x 200 units, 3 baseline points")
+    parser.add_argument("--smoke", action="store_true", help="8 speeds x 40 units, 1 baseline point, no growth runs")
     parser.add_argument("--speeds", type=int, default=None, help="number of speeds [240; quick 60]")
     parser.add_argument("--duration", type=float, default=None, help="units of omega0*t per point [400; quick 200]")
     parser.add_argument("--dt", type=float, default=0.025, help="output step [0.025: Nyquist 20 cycles/unit]")
     parser.add_argument("--baseline-points", type=int, default=None, help="solve_ivp subset size [4; quick 3]")
     args = parser.parse_args()
-    n_speeds = args.speeds or (60 if args.quick else 240)
-    duration = args.duration or (200.0 if args.quick else 400.0)
-    n_base = args.baseline_points or (3 if args.quick else 4)
+    n_speeds = args.speeds or (8 if args.smoke else 60 if args.quick else 240)
+    duration = args.duration or (40.0 if args.smoke else 200.0 if args.quick else 400.0)
+    n_base = args.baseline_points or (1 if args.smoke else 3 if args.quick else 4)
     cfg = FinConfig()
     speeds = np.linspace(1.0, 120.0, n_speeds)
     settings = SweepSettings(duration=duration, dt=args.dt)
@@ -85,6 +89,13 @@ def main() -> int:
     results["speedup_2_workers"] = timings[1] / timings[2]
     results["regime_counts"] = counts
     results["regimes_equal_1_vs_2_workers"] = same
+    growth = {}
+    if not args.smoke:
+        for label, n, dur in (("half_points", n_speeds // 2, duration), ("half_duration", n_speeds, duration / 2)):
+            t0 = time.perf_counter()
+            sweep(cfg, np.linspace(1.0, 120.0, n), settings=SweepSettings(duration=dur, dt=args.dt), workers=2)
+            growth[label] = {"points": n, "duration": dur, "seconds": time.perf_counter() - t0}
+    results["growth_2_workers"] = growth
 
     system = AeroelasticSystem(cfg)
     subset = speeds[np.linspace(0, n_speeds - 1, n_base + 2).astype(int)[1:-1]]
@@ -104,13 +115,17 @@ def main() -> int:
 
     print(f"Fig. 4 sweep: {n_speeds} speeds x {duration:g} units of omega0*t at dt = {args.dt} "
           f"(integration + Lyapunov tangent + classification), Table 1 configuration")
-    print(f"  2 workers: {timings[2]:.1f} s (target < 10 s for 240 x 400); 1 worker: {timings[1]:.1f} s; "
-          f"speed-up {timings[1] / timings[2]:.2f}x; regimes identical: {same}")
+    met = ("met" if timings[2] <= 3.0 else "NOT met") if (n_speeds, duration) == (240, 400.0) else "n/a"
+    print(f"  2 workers: {timings[2]:.2f} s (target <= 3 s for 240 x 400: {met}); "
+          f"1 worker: {timings[1]:.2f} s; speed-up {timings[1] / timings[2]:.2f}x; regimes identical: {same}")
+    for label, g in growth.items():
+        print(f"  {label.replace('_', ' ')}: {g['points']} points x {g['duration']:g} units: {g['seconds']:.2f} s "
+              f"({g['seconds'] / timings[2]:.2f} of the full sweep)")
     print("  regimes: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
     print(f"  solve_ivp route on {n_base} speeds ({', '.join(f'{v:.1f}' for v in subset)}): "
           f"{per_point:.1f} s per point (integration + the same classification); regimes agree on {agree}/{n_base}")
     print(f"  extrapolated to {n_speeds} points on 2 workers (perfect scaling assumed): {ivp_full:.0f} s -> "
-          f"this sweep is {ivp_full / timings[2]:.0f}x faster (target >= 100x)")
+          f"this sweep is {ivp_full / timings[2]:.0f}x faster")
     out = REPO / "bench" / "results"
     out.mkdir(parents=True, exist_ok=True)
     (out / "bench_sweep.json").write_text(json.dumps(results, indent=1))

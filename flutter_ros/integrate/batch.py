@@ -10,6 +10,11 @@ the edge, brackets a crossing, and a vectorized safeguarded Newton iteration (st
 root of the cubic Hermite interpolant of the bracket) finds the switching time to round-off.
 Trajectories land exactly on the edge and switch region.
 
+The class is split along its seams: the crossing search (:mod:`~flutter_ros.integrate.batch_roots`), the
+event-driven :meth:`BatchStepper.run` (:mod:`~flutter_ros.integrate.batch_events`) and shared helpers
+(:mod:`~flutter_ros.integrate.batch_support`). This numpy implementation is kept as the independent
+cross-check of the compiled batch (:mod:`flutter_ros.integrate.compiled`) in the tests.
+
 Two drivers share these pieces. :meth:`BatchStepper.step` advances every trajectory by one common
 dt, looping until all have finished the step (the node-like interface). :meth:`BatchStepper.run`
 records a fixed output grid event by event: each trajectory goes on from switch to switch (or by
@@ -26,57 +31,32 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
+from flutter_ros.integrate.batch_events import EventRecorder
+from flutter_ros.integrate.batch_roots import CrossingSearch
+from flutter_ros.integrate.batch_support import (
+    _MAX_COND_A,
+    _MAX_COND_W,
+    _MAX_PASSES_PER_STEP,
+    _MAX_PIECE_CAP,
+    _N_SLOTS,
+    _SLOT_REGIONS,
+    _WINDOW_PIECES,
+    BatchRun,
+    _matvec,
+)
 from flutter_ros.integrate.contract import StepperStatus
-from flutter_ros.integrate.exact import ExactStepper, StepperError
+from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE
 from flutter_ros.model.system import LINEAR, AeroelasticSystem, initial_state
 
 __all__ = ["BatchStepper", "BatchRun"]
 
-#: region of each table slot; slot = region + 1
-_SLOT_REGIONS = (BELOW, INSIDE, ABOVE)
-_N_SLOTS = 3
-_MAX_PASSES_PER_STEP = 100_000
-_NEWTON_ITERATIONS = 100
-#: relative depth (in units of the state scale) below which an interior minimum is round-off
-_DIP_TOLERANCE = 64 * np.finfo(float).eps
-_EPS4 = 4 * np.finfo(float).eps
-#: plain Newton iterations tried before the safeguarded iteration (secant start: ~4 reach round-off)
-_PLAIN_NEWTON_ITERATIONS = 6
-_GUARDS = np.array([0, 1])
-#: pieces per window of the event-driven run(); each at most an eighth of the fastest period
-_WINDOW_PIECES = 8
-#: longest piece where a region has no oscillation (rate 0) [ω0·t]
-_MAX_PIECE_CAP = 1.0
-# same acceptance as RegionPropagator: a well-conditioned eigenbasis and a regular A
-_MAX_COND_W = 1e7
-_MAX_COND_A = 1e12
 
-
-@dataclass(frozen=True)
-class BatchRun:
-    """Uniformly sampled states of a batch: ``states[k, j]`` is trajectory j at time ``t[k]``.
-
-    ``t`` is non-dimensional time ω0·t (shape (N+1,)); ``states`` has shape (N+1, B, 2n) in the order
-    [ξ..., ξ'...] (for the paper's modes [α, β, α', β'], rad and rad per unit ω0·t); ``switch_count``
-    and ``diverged`` are per trajectory at the end. ``lyapunov`` / ``lyapunov_endpoint`` (B,) are
-    the largest Lyapunov exponent estimates when requested (see :meth:`BatchStepper.run`).
-    """
-
-    t: np.ndarray
-    states: np.ndarray
-    switch_count: np.ndarray
-    diverged: np.ndarray
-    lyapunov: np.ndarray | None = None
-    lyapunov_endpoint: np.ndarray | None = None
-
-
-class BatchStepper:
+class BatchStepper(CrossingSearch, EventRecorder):
     """B exact piecewise-linear trajectories: :meth:`step` by a common dt, :meth:`run` on an output grid.
 
     Parameters
@@ -515,173 +495,6 @@ class BatchStepper:
         raise RuntimeError(f"more than {_MAX_PASSES_PER_STEP} switches in one step at t = {self.t}: "
                            "sliding on a band edge (preload?)")
 
-    def _first_crossing(self, slots: np.ndarray, d: np.ndarray, z: np.ndarray, taus: np.ndarray,
-                        h: np.ndarray, hd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Earliest switching time per trajectory from h, h' of both guards on the piece grid ``taus``.
-
-        A piece brackets a crossing if h < 0 at its end, or if h' goes from < 0 to > 0 inside it
-        and the minimum of h (Newton on h') is below the edge; a dip is dismissed without Newton
-        when h ≥ min(h_k, h_k+1) − L²/8·max|h''| > 0 on the piece (a rigorous bound). Returns
-        (found, tau, guard): the switching time by safeguarded Newton, to round-off, and the guard.
-        ``d`` is x0 − x_p and ``z`` = W⁻¹ d; h, hd have shape (n, 2 guards, pieces + 1).
-        """
-        n, k_pieces = slots.size, taus.shape[1] - 1
-        below = h[:, :, 1:] < 0
-        first = np.where(below.any(axis=2), below.argmax(axis=2), k_pieces)               # (n, 2)
-        dip = (hd[:, :, :-1] < 0) & (hd[:, :, 1:] > 0) & (np.arange(k_pieces) < first[:, :, None])
-        k_lo = np.minimum(first, k_pieces - 1)
-        row = np.arange(n)[:, None]
-        flat_t = row * (k_pieces + 1) + k_lo                                                 # into taus
-        flat_h = (row * 2 + _GUARDS) * (k_pieces + 1) + k_lo                                 # into h
-        lo, hi = taus.take(flat_t), taus.take(flat_t + 1)
-        h_lo, h_hi = h.take(flat_h), h.take(flat_h + 1)
-        hd_lo, hd_hi = hd.take(flat_h), hd.take(flat_h + 1)
-        c = self._wi.take(slots, axis=0) * z
-        if dip.any():
-            a, g, k = dip.nonzero()
-            sa = slots.take(a)
-            ca, lama = c.take(a, axis=0), self._lam.take(sa, axis=0)
-            t0, t1 = taus[a, k], taus[a, k + 1]
-            growth = np.exp(np.maximum(lama.real, 0.0) * t1[:, None])
-            curvature = (np.abs(ca) * self._lam_abs2.take(sa, axis=0) * growth).sum(axis=1)
-            hk, hk1 = h[a, g, k], h[a, g, k + 1]
-            maybe = np.minimum(hk, hk1) <= 0.125 * (t1 - t0) ** 2 * curvature
-            if maybe.any():
-                a, g, k, t0, t1, sa = a[maybe], g[maybe], k[maybe], t0[maybe], t1[maybe], sa[maybe]
-                ag = sa * 2 + g
-                t_min, h_min = self._newton(ca[maybe], lama[maybe], self._xpi.take(sa), self._gs.take(ag),
-                                            self._gc.take(ag), t0, t1, hd[a, g, k], hd[a, g, k + 1],
-                                            derivative=True)
-                # a dip counts only if deeper than the round-off of the modal reconstruction: starting
-                # on an edge, x_p + W z differs from x0 by ~1e-19 rad and is no crossing
-                scale = np.abs(self._gedge.take(ag)) + np.abs(d.take(a, axis=0)).max(axis=1)
-                deep = h_min < -_DIP_TOLERANCE * scale
-                if deep.any():
-                    a, g, k, t0, t_min, h_min = a[deep], g[deep], k[deep], t0[deep], t_min[deep], h_min[deep]
-                    # the earliest confirmed dip of each (trajectory, guard); nonzero order is (a, g, k)
-                    keep = np.ones(a.size, dtype=bool)
-                    keep[1:] = (a[1:] != a[:-1]) | (g[1:] != g[:-1])
-                    a, g, k = a[keep], g[keep], k[keep]
-                    first[a, g] = k
-                    lo[a, g], hi[a, g] = t0[keep], t_min[keep]
-                    h_lo[a, g], h_hi[a, g] = h[a, g, k], h_min[keep]
-                    hd_lo[a, g], hd_hi[a, g] = hd[a, g, k], 0.0
-        has = first < k_pieces
-        found = has.any(axis=1)
-        if not found.any():
-            return found, np.full(n, np.inf), np.zeros(n, dtype=np.int64)
-        flat = has.ravel().nonzero()[0]                                                      # a * 2 + g
-        a = flat >> 1
-        sa = slots.take(a)
-        sg = sa * 2 + (flat & 1)
-        t_root = self._switching_time(sa, c.take(a, axis=0), self._gs.take(sg), self._gc.take(sg),
-                                      lo.take(flat), hi.take(flat), h_lo.take(flat), h_hi.take(flat),
-                                      hd_lo.take(flat), hd_hi.take(flat))
-        best = np.full(2 * n, np.inf)
-        best.put(flat, t_root)
-        best = best.reshape(n, 2)
-        guard = best.argmin(axis=1)
-        return found, best.min(axis=1), guard
-
-    def _switching_time(self, slots: np.ndarray, c: np.ndarray, gs: np.ndarray, gc: np.ndarray,
-                        lo: np.ndarray, hi: np.ndarray, h_lo: np.ndarray, h_hi: np.ndarray,
-                        hd_lo: np.ndarray, hd_hi: np.ndarray) -> np.ndarray:
-        """Root of h = gs·β − gc in [lo, hi] (h(lo) ≥ 0 > h(hi)) to round-off.
-
-        Started at the first root in (lo, hi] of the cubic Hermite interpolant of h, h' at the
-        bracket ends (which skips the root at lo of a bracket that starts on an edge), then plain
-        Newton on the closed form; an iterate is accepted once the Newton error estimate
-        |h''/(2h')|·Δ² (or the step) is at round-off, strictly inside the bracket with h falling.
-        The others go to the safeguarded iteration (:meth:`_newton`).
-        """
-        lam = self._lam.take(slots, axis=0)
-        xpi = self._xpi.take(slots)
-        length = hi - lo
-        u = _hermite_root(h_lo, h_hi, hd_lo * length, hd_hi * length)
-        t = lo + u * length
-        coef = (gs[:, None] * c)[:, :, None] * self._lampow.take(slots, axis=0)             # h − shift, h', h''
-        shift = gs * xpi - gc
-        floor = _EPS4 * (np.abs(gc) + np.abs(xpi) + np.abs(c).sum(axis=1))
-        tol = 4e-16 * max(1.0, float(hi.max()))
-        converged = np.zeros(lo.size, dtype=bool)
-        slope = np.zeros(lo.size)
-        for _ in range(_PLAIN_NEWTON_ITERATIONS):
-            s = np.einsum("nm,nmk->nk", np.exp(lam * t[:, None]), coef).real
-            f, slope = s[:, 0] + shift, s[:, 1]
-            step = f / slope
-            t = t - step
-            # error after this step ≈ |h''/(2h')|·Δ² (quadratic convergence); or h at its round-off floor
-            converged = (np.abs(s[:, 2] / (2.0 * slope)) * step * step <= tol) | (np.abs(f) <= floor)
-            if converged.all():
-                break
-        out = t
-        rest = ~(converged & (t > lo) & (t < hi) & (slope <= 0))
-        if rest.any():
-            r = rest.nonzero()[0]
-            out[r], _ = self._newton(c.take(r, axis=0), lam.take(r, axis=0), xpi.take(r), gs.take(r), gc.take(r),
-                                     lo.take(r), hi.take(r), h_lo.take(r), h_hi.take(r), derivative=False)
-        return out
-
-    def _newton(self, c: np.ndarray, lam: np.ndarray, xpi: np.ndarray, gs: np.ndarray, gc: np.ndarray,
-                lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.ndarray,
-                derivative: bool) -> tuple[np.ndarray, np.ndarray]:
-        """Safeguarded Newton, vectorized, on h = gs·β − gc (or on h') in the bracket [lo, hi].
-
-        For h: h(lo) ≥ 0 > h(hi); for h' (``derivative``): h'(lo) < 0 < h'(hi), stopped early once
-        h < 0 (a crossing is then certain and [lo, t] brackets it). ``f_lo``, ``f_hi`` are the
-        function at the bracket ends (for the secant start). Each iterate stays inside the
-        shrinking bracket (bisection when Newton would leave it); the iteration stops when the
-        step or the bracket reaches round-off (returning the last Newton iterate, never a stale
-        bracket end) or when the function value is at its round-off floor with the crossing's
-        direction. Returns the times and h there (for h', the minimum of h).
-        """
-        n = lo.size
-        t_out = np.empty(n)
-        h_out = np.full(n, np.nan)
-        idx = np.arange(n)
-        ac = np.abs(c)
-        floor = _EPS4 * ((ac * np.abs(lam)).sum(axis=1) if derivative else np.abs(gc) + np.abs(xpi) + ac.sum(axis=1))
-        t = lo + (hi - lo) * f_lo / (f_lo - f_hi)
-        # the secant start only off the edge: from an edge (h(lo) ≈ 0) start at hi, as ExactStepper
-        # does, so that round-off near lo is never taken for the crossing
-        secant = (t > lo) & (t < hi)
-        if not derivative:
-            secant &= f_lo > 1e6 * floor
-        t = np.where(secant, t, hi)
-        powers = np.stack([np.ones_like(lam), lam, lam * lam], axis=2)                  # (n, 2n, 3)
-        low_side = -1.0 if derivative else 1.0
-        for _ in range(_NEWTON_ITERATIONS):
-            s = np.einsum("nm,nmk->nk", c * np.exp(lam * t[:, None]), powers).real   # β − x_p, β', β''
-            hv = gs * (xpi + s[:, 0]) - gc
-            if derivative:
-                f, df = gs * s[:, 1], gs * s[:, 2]
-            else:
-                f, df = hv, gs * s[:, 1]
-            inside = low_side * f > 0
-            lo = np.where(inside, t, lo)
-            hi = np.where(inside, hi, t)
-            t_new = t - f / df
-            t_new = np.where((lo < t_new) & (t_new < hi), t_new, 0.5 * (lo + hi))
-            # a round-off-level value is the root only with the crossing's direction (h falling;
-            # h' rising at a minimum), never at the edge just left
-            at_root = (np.abs(f) <= floor) & ((df >= 0) if derivative else (df <= 0))
-            if derivative:
-                at_root |= hv < 0
-            done = (at_root | (np.abs(t_new - t) <= 4e-16 * np.maximum(1.0, np.abs(t)))
-                    | (hi - lo <= 4e-16 * np.maximum(1.0, hi)))
-            if done.any():
-                t_done = t if derivative else np.where(at_root, t, t_new)
-                t_out[idx[done]] = t_done[done]
-                h_out[idx[done]] = hv[done]
-                keep = ~done
-                if not keep.any():
-                    return t_out, h_out
-                idx, t_new, lo, hi, floor = idx[keep], t_new[keep], lo[keep], hi[keep], floor[keep]
-                c, lam, powers, xpi, gs, gc = c[keep], lam[keep], powers[keep], xpi[keep], gs[keep], gc[keep]
-            t = t_new
-        t_out[idx] = t
-        return t_out, h_out
-
     def _switch_and_continue(self, traj: np.ndarray, slots: np.ndarray, z: np.ndarray, remaining: np.ndarray,
                              tau: np.ndarray, guard: np.ndarray, switches: np.ndarray) -> tuple[np.ndarray, ...]:
         """Propagate to the switching time, land exactly on the edge, switch region, and go on over
@@ -758,202 +571,6 @@ class BatchStepper:
         scale = np.where(rate != 0.0, v[:, i] / np.where(rate != 0.0, rate, 1.0), 0.0)
         return v + (f_plus - f_minus) * scale[:, None]
 
-    # ---- event-driven recording ----
-    def run(self, n_steps: int, dt: float, *, every: int = 1, lyapunov_transient: float | None = None) -> BatchRun:
-        """Advance by ``n_steps`` steps of ``dt`` and return the states every ``every`` steps (start included).
-
-        The same exact solution as :meth:`step` sampled on the same grid, computed event by event:
-        each trajectory advances on its own from switch to switch (or by a window of
-        ``_WINDOW_PIECES`` pieces of at most an eighth of the fastest period when no switch
-        comes), and the output samples are evaluated from the closed form of the segment that
-        contains them. Vectorized over the trajectories, this needs about one pass per switch of
-        the busiest trajectory rather than several passes per output step.
-
-        With ``tangent=True`` and ``lyapunov_transient`` given, the tangent vector is renormalised
-        at every pass and the log growth L(t) from that time on is fitted by least squares
-        (:attr:`BatchRun.lyapunov`, per unit ω0·t; :attr:`BatchRun.lyapunov_endpoint` is the
-        end-point average).
-        """
-        if n_steps < 0 or every < 1 or not (dt > 0 and math.isfinite(dt)):
-            raise ValueError("n_steps must be >= 0, every >= 1 and dt finite and > 0")
-        n_out = n_steps // every
-        h_out = every * dt
-        total = n_steps * dt
-        n2 = 2 * self.n_dof
-        states = np.empty((n_out + 1, self.size, n2))
-        states[0] = self._x
-        t = self.t + h_out * np.arange(n_out + 1)
-        lyap = _LyapunovFit(self.size, lyapunov_transient) if self.track_tangent and lyapunov_transient is not None \
-            else None
-        if n_steps == 0:
-            return BatchRun(t, states, self.switch_count.copy(), self.diverged.copy())
-        for j, st in self._fallback.items():
-            k_out = 1
-            for k in range(1, n_steps + 1):
-                if not self.diverged[j]:
-                    self.switch_count[j] += st.step(dt)
-                    self.diverged[j] = st.diverged
-                if k % every == 0:
-                    states[k_out, j] = st.state
-                    k_out += 1
-            self._x[j] = st.state
-            self._region[j] = st.region
-        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            self._run_events(states, total, h_out, n_out, lyap)
-        self.t += total
-        self._refresh_current(np.arange(self.size))
-        lam = lam_end = None
-        if lyap is not None:
-            lam, lam_end = lyap.result(self.diverged | ~self._modal_traj)
-        return BatchRun(t, states, self.switch_count.copy(), self.diverged.copy(), lam, lam_end)
-
-    def _run_events(self, states: np.ndarray, total: float, h_out: float, n_out: int,
-                    lyap: _LyapunovFit | None) -> None:
-        n, n2 = self.n_dof, 2 * self.n_dof
-        b = self.size
-        s = np.zeros(b)
-        k_next = np.ones(b, dtype=np.int64)
-        held = self.diverged & self._modal_traj
-        for j in held.nonzero()[0]:
-            states[1:, j] = self._x[j]
-        done = ~self._modal_traj | self.diverged
-        if lyap is not None:
-            self.renormalize_tangent()
-            lyap.sample(np.arange(b), np.zeros(b), np.zeros(b))
-        w1 = _WINDOW_PIECES + 1
-        max_passes = 1000 + 20 * int(total / max(float(self._win_len.min()), 1e-9))
-        for _ in range(max_passes):
-            act = (~done).nonzero()[0]
-            if act.size == 0:
-                return
-            slots = self._slot.take(act)
-            x0 = self._x.take(act, axis=0)
-            s0 = s.take(act)
-            rem = total - s0
-            xp = self._xp.take(slots, axis=0)
-            d = x0 - xp
-            z = _matvec(self._winv.take(slots, axis=0), d)
-            lam = self._lam.take(slots, axis=0)
-            full = self._win_len.take(slots) <= rem
-            # β, β' on the piece grid: real window tables where a whole window fits, else the closed form
-            if full.all():
-                m = self._win_matrix.take(slots, axis=0)
-                out = _matvec(m, d)
-                beta, betad = out[:, n2: n2 + w1], out[:, n2 + w1:]
-                taus = self._win_taus.take(slots, axis=0)
-                x_free = xp + out[:, :n2]
-                adv_free = self._win_len.take(slots)
-                gc_shift = self._xpi.take(slots)
-            else:
-                lpiece = self._win_len.take(slots) / _WINDOW_PIECES
-                horizon = np.minimum(rem, self._win_len.take(slots))
-                pieces = np.maximum(np.ceil(horizon / lpiece - 1e-9), 1.0)
-                k = np.arange(int(pieces.max()) + 1)
-                taus = np.where(k >= pieces[:, None], horizon[:, None], k * (horizon / pieces)[:, None])
-                c = self._wi.take(slots, axis=0) * z
-                e = np.exp(lam[:, None, :] * taus[:, :, None])
-                bb = np.einsum("nkm,nmj->nkj", e, c[:, :, None] * self._lampow.take(slots, axis=0)[:, :, :2]).real
-                beta, betad = bb[:, :, 0], bb[:, :, 1]
-                e_end = e[:, -1, :]
-                x_free = xp + _matvec(self._w.take(slots, axis=0), z * e_end).real
-                adv_free = horizon
-                gc_shift = self._xpi.take(slots)
-                m = None
-            gs = self._gs.take(slots, axis=0)
-            gc = self._gc.take(slots, axis=0) - gs * gc_shift[:, None]
-            h = gs[:, :, None] * beta[:, None, :] - gc[:, :, None]
-            hd = gs[:, :, None] * betad[:, None, :]
-            flag = ((h[:, :, 1:] < 0) | ((hd[:, :, :-1] < 0) & (hd[:, :, 1:] > 0))).any(axis=(1, 2))
-            found = np.zeros(act.size, dtype=bool)
-            tau = np.zeros(act.size)
-            guard = np.zeros(act.size, dtype=np.int64)
-            sub = flag.nonzero()[0]
-            if sub.size:
-                found[sub], tau[sub], guard[sub] = self._first_crossing(
-                    slots.take(sub), d.take(sub, axis=0), z.take(sub, axis=0), taus.take(sub, axis=0),
-                    h.take(sub, axis=0), hd.take(sub, axis=0))
-            adv = np.where(found, tau, adv_free)
-            s1 = s0 + adv
-            ends = ~found & ~full
-            # output samples t_k in (s0, s1]; the run's last segment takes every sample up to the end
-            k_last = np.minimum(np.floor(s1 / h_out * (1 + 1e-13)), n_out).astype(np.int64)
-            k_last = np.where(ends, n_out, k_last)
-            k_first = k_next.take(act)
-            count = np.maximum(k_last - k_first + 1, 0)
-            n_samples = int(count.sum())
-            if n_samples:
-                rep = np.repeat(np.arange(act.size), count)
-                start = np.cumsum(count) - count
-                kk = k_first.take(rep) + np.arange(n_samples) - start.take(rep)
-                offset = kk * h_out - s0.take(rep)
-                sr = slots.take(rep)
-                ek = np.exp(lam.take(rep, axis=0) * offset[:, None])
-                xs = self._xp.take(sr, axis=0) + _matvec(self._w.take(sr, axis=0), z.take(rep, axis=0) * ek).real
-                states[kk, act.take(rep)] = xs
-                sample_over = rep[~(np.abs(xs[:, :n]).max(axis=1) <= self.divergence_bound)]
-                if lyap is not None:
-                    zv = _matvec(self._winv.take(slots, axis=0), self._v.take(act, axis=0))
-                    vs = _matvec(self._w.take(sr, axis=0), zv.take(rep, axis=0) * ek).real
-                    lyap.sample(act.take(rep), kk * h_out, 0.5 * np.log(_row_norm2(vs)))
-            else:
-                sample_over = rep = np.zeros(0, dtype=np.int64)
-            k_next[act] = np.maximum(k_last + 1, k_first)
-            # new states: free advances, then the switches
-            x_new = x_free
-            if self.track_tangent:
-                v0 = self._v.take(act, axis=0)
-                if m is not None:
-                    v_new = _matvec(m[:, :n2, :], v0)
-                else:
-                    zv = _matvec(self._winv.take(slots, axis=0), v0)
-                    v_new = _matvec(self._w.take(slots, axis=0), zv * e_end).real
-            sw = found.nonzero()[0]
-            if sw.size:
-                x_sw, e_sw, new_slots, region = self._land(act.take(sw), slots.take(sw), z.take(sw, axis=0),
-                                                           tau.take(sw), guard.take(sw))
-                x_new[sw] = x_sw
-                if self.track_tangent:
-                    v_sw = self._propagate_tangent(slots.take(sw), v0.take(sw, axis=0), e_sw)
-                    v_new[sw] = self._saltation(slots.take(sw), new_slots, x_sw, v_sw)
-                ts = act.take(sw)
-                self._region[ts] = region
-                self._slot[ts] = new_slots
-                self.switch_count[ts] += 1
-            s1 = np.where(ends, total, s1)
-            self._x[act] = x_new
-            s[act] = s1
-            if self.track_tangent:
-                self._v[act] = v_new
-                if lyap is not None:
-                    norm = np.sqrt(_row_norm2(v_new))
-                    self._v[act] = v_new / np.where(norm > 0, norm, 1.0)[:, None]
-                    lyap.renormalized(act, np.log(norm))
-            big = ~(np.abs(x_new[:, :n]).max(axis=1) <= self.divergence_bound)
-            big[sample_over] = True
-            finished = s1 >= total
-            if big.any():
-                for jj in big.nonzero()[0]:
-                    self._hold_divergent(int(act[jj]), states, int(k_first[jj]), int(k_next[act[jj]]))
-                finished |= big
-            done[act.take(finished.nonzero()[0])] = True
-        raise StepperError(f"more than {max_passes} passes in run(): sliding on a band edge (preload?)")
-
-    def _hold_divergent(self, j: int, states: np.ndarray, k_first: int, k_next: int) -> None:
-        """Trajectory j passed the divergence bound in its last segment: hold it at the last output
-        sample inside the bound (with ``every = 1`` the state its step started from, as ExactStepper)."""
-        self.diverged[j] = True
-        self._diverged_speed[j] = self.speeds[j]
-        seg = states[k_first:k_next, j, : self.n_dof]
-        over = (~(np.abs(seg).max(axis=1) <= self.divergence_bound)).nonzero()[0]
-        k = k_first + int(over[0]) if over.size else k_next
-        k = max(k, 1)
-        held = states[k - 1, j].copy()
-        states[k:, j] = held
-        self._x[j] = held
-        idx = np.array([j])
-        self._region[idx] = self._classify(idx, held[None, :])
-        self._slot[idx] = idx * _N_SLOTS + self._region[idx] + 1
-
     def _land(self, traj: np.ndarray, slots: np.ndarray, z: np.ndarray, tau: np.ndarray,
               guard: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """State at the switching time, put exactly on the edge, and the region after the switch
@@ -977,91 +594,3 @@ class BatchStepper:
         zv = _matvec(self._winv.take(slots, axis=0), v)
         return _matvec(self._w.take(slots, axis=0), zv * e).real
 
-
-def _matvec(a: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Row-wise a[k] @ v[k] for stacks (n, r, c) and (n, c): einsum is up to 2x faster than a stacked matmul."""
-    return np.einsum("nij,nj->ni", a, v)
-
-
-def _clip01(u: np.ndarray) -> np.ndarray:
-    """np.clip(u, 0, 1) (NaN kept) without np.clip's per-call overhead (tens of µs: it is called per pass)."""
-    return np.minimum(np.maximum(u, 0.0), 1.0)
-
-
-def _row_norm2(v: np.ndarray) -> np.ndarray:
-    """Squared Euclidean norm of each row (np.linalg.norm's per-call overhead is ~30 µs)."""
-    return np.einsum("ij,ij->i", v, v)
-
-
-def _hermite_root(h0: np.ndarray, h1: np.ndarray, d0: np.ndarray, d1: np.ndarray) -> np.ndarray:
-    """First root u in (0, 1] of the cubic Hermite interpolant p with p(0) = h0 ≥ 0 > p(1) = h1 and
-    slopes d0, d1 (per unit u): Newton on p from the secant point; for a bracket that starts on an
-    edge (h0 at round-off) the smaller root in (0, 1] of p(u)/u, so that the start is not returned."""
-    a = 2.0 * h0 + d0 - 2.0 * h1 + d1
-    b = -3.0 * h0 - 2.0 * d0 + 3.0 * h1 - d1
-    u = _clip01(h0 / (h0 - h1))
-    for _ in range(3):
-        u = _clip01(u - (((a * u + b) * u + d0) * u + h0) / ((3.0 * a * u + 2.0 * b) * u + d0))
-    edge = np.abs(h0) <= 1e-9 * (np.abs(h1) + np.abs(d0) + np.abs(d1))
-    if edge.any():
-        sq = np.sqrt(np.maximum(b * b - 4.0 * a * d0, 0.0))
-        r1, r2 = (-b - sq) / (2.0 * a), (-b + sq) / (2.0 * a)
-        ok1, ok2 = (r1 > 1e-9) & (r1 <= 1.0), (r2 > 1e-9) & (r2 <= 1.0)
-        r = np.where(ok1 & (~ok2 | (r1 < r2)), r1, np.where(ok2, r2, 1.0))
-        u = np.where(edge, r, u)
-    return np.where(np.isfinite(u) & (u > 0.0), u, 1.0)
-
-
-class _LyapunovFit:
-    """Streaming least-squares slope of the accumulated log growth L(t) of each trajectory, sampled on
-    the uniform output grid from a transient time on (uniform sampling keeps the oscillation of the
-    tangent norm along an orbit from biasing the slope)."""
-
-    def __init__(self, size: int, transient: float) -> None:
-        self.transient = float(transient)
-        self.total = np.zeros(size)
-        self.n = np.zeros(size)
-        self.st = np.zeros(size)
-        self.st2 = np.zeros(size)
-        self.sl = np.zeros(size)
-        self.stl = np.zeros(size)
-        self.t0 = np.full(size, np.nan)
-        self.l0 = np.full(size, np.nan)
-        self.t1 = np.full(size, -np.inf)
-        self.l1 = np.full(size, np.nan)
-
-    def renormalized(self, traj: np.ndarray, log_norm: np.ndarray) -> None:
-        """The tangent vectors of ``traj`` were scaled to unit length from length e^{log_norm}."""
-        self.total[traj] += log_norm
-
-    def sample(self, traj: np.ndarray, t: np.ndarray, log_norm: np.ndarray) -> None:
-        """L(t) = accumulated log growth + log of the current (unrenormalised) tangent length."""
-        use = t >= self.transient
-        if not use.any():
-            return
-        j, tt = traj[use], t[use]
-        ll = self.total[j] + log_norm[use]
-        size = self.n.size
-        self.n += np.bincount(j, minlength=size)
-        self.st += np.bincount(j, tt, minlength=size)
-        self.st2 += np.bincount(j, tt * tt, minlength=size)
-        self.sl += np.bincount(j, ll, minlength=size)
-        self.stl += np.bincount(j, tt * ll, minlength=size)
-        first = np.isnan(self.t0[j])
-        if first.any():
-            # the earliest sample of each trajectory in this batch of samples
-            order = np.lexsort((tt[first], j[first]))
-            jf, tf, lf = j[first][order], tt[first][order], ll[first][order]
-            keep = np.ones(jf.size, dtype=bool)
-            keep[1:] = jf[1:] != jf[:-1]
-            self.t0[jf[keep]], self.l0[jf[keep]] = tf[keep], lf[keep]
-        later = tt >= self.t1[j]
-        self.t1[j[later]], self.l1[j[later]] = tt[later], ll[later]
-
-    def result(self, invalid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        with np.errstate(invalid="ignore", divide="ignore"):
-            den = self.n * self.st2 - self.st * self.st
-            slope = (self.n * self.stl - self.st * self.sl) / den
-            endpoint = (self.l1 - self.l0) / (self.t1 - self.t0)
-        bad = invalid | (self.n < 3) | ~np.isfinite(slope)
-        return np.where(bad, np.nan, slope), np.where(bad, np.nan, endpoint)

@@ -35,7 +35,7 @@ RUNNING, DIVERGED, STUCK = 0, 1, 2
 
 
 @njit(cache=CACHE)
-def segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, coef, z, tangent, v, coef_v):
+def segment_modes(lam, w, winv, particular, mode_weight, slot, x, dof, modes, coef, z, tangent, v, coef_v):
     """Modal form of the trajectory from ``x`` in ``slot``: x(τ) = x + Σ_k Re(C_rk (e^{λ_k τ} − 1)) with
     C_rk = w_k W_rk z_k, z = W⁻¹(x − x_p), into ``coef`` (2n, 2n) and, for the freeplay row i, per kept
     mode (Re λ, Im λ, Re C_ik, Im C_ik, Re λC_ik, Im λC_ik, Re λ²C_ik, Im λ²C_ik) into ``modes`` (8, 2n);
@@ -43,44 +43,44 @@ def segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, coef, z, t
 
     Of a complex-conjugate pair only one mode is kept, with weight w_k = 2 (the pair's contributions to
     the real solution are conjugate); returns the number of kept modes."""
-    n2 = x.size
-    for k in range(n2):
+    size = x.size
+    for k in range(size):
         acc = 0j
-        for col in range(n2):
-            acc += winv[slot, k, col] * (x[col] - xp[slot, col])
+        for col in range(size):
+            acc += winv[slot, k, col] * (x[col] - particular[slot, col])
         z[k] = acc
     count = 0
-    for k in range(n2):
+    for k in range(size):
         weight = mode_weight[slot, k]
         if weight == 0.0:
             continue
-        for r in range(n2):
+        for r in range(size):
             coef[r, count] = weight * w[slot, r, k] * z[k]
         rate = lam[slot, k]
         c = coef[dof, count]
-        cd = rate * c
-        cdd = rate * cd
+        rate_coef = rate * c
+        curvature_coef = rate * rate_coef
         modes[0, count] = rate.real
         modes[1, count] = rate.imag
         modes[2, count] = c.real
         modes[3, count] = c.imag
-        modes[4, count] = cd.real
-        modes[5, count] = cd.imag
-        modes[6, count] = cdd.real
-        modes[7, count] = cdd.imag
+        modes[4, count] = rate_coef.real
+        modes[5, count] = rate_coef.imag
+        modes[6, count] = curvature_coef.real
+        modes[7, count] = curvature_coef.imag
         count += 1
     if tangent:
-        for k in range(n2):
+        for k in range(size):
             acc = 0j
-            for col in range(n2):
+            for col in range(size):
                 acc += winv[slot, k, col] * v[col]
             z[k] = acc
         kept = 0
-        for k in range(n2):
+        for k in range(size):
             weight = mode_weight[slot, k]
             if weight == 0.0:
                 continue
-            for r in range(n2):
+            for r in range(size):
                 coef_v[r, kept] = weight * w[slot, r, k] * z[k]
             kept += 1
     return count
@@ -91,12 +91,12 @@ def mode_increments(modes, count, tau, inc_re, inc_im):
     """e^{λ_k τ} − 1 per kept mode = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ, with
     cos ωτ − 1 = −2 sin²(ωτ/2) (accurate for small τ)."""
     for k in range(count):
-        em = math.expm1(modes[0, k] * tau)
+        growth_m1 = math.expm1(modes[0, k] * tau)
         half = 0.5 * modes[1, k] * tau
-        sh = math.sin(half)
-        cos_m1 = -2.0 * sh * sh
-        inc_re[k] = em * (1.0 + cos_m1) + cos_m1
-        inc_im[k] = (em + 1.0) * 2.0 * sh * math.cos(half)
+        half_sin = math.sin(half)
+        cos_m1 = -2.0 * half_sin * half_sin
+        inc_re[k] = growth_m1 * (1.0 + cos_m1) + cos_m1
+        inc_im[k] = (growth_m1 + 1.0) * 2.0 * half_sin * math.cos(half)
 
 
 @njit(cache=CACHE)
@@ -110,80 +110,81 @@ def apply_increments(coef, count, inc_re, inc_im, x):
 
 
 @njit(cache=CACHE)
-def segment_component(modes, count, q0, qd0, tau):
+def segment_component(modes, count, coord0, rate0, tau):
     """x_i, x_i', x_i'' at τ: e^{λτ} − 1 = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ."""
     value = 0.0
     rate = 0.0
     curvature = 0.0
     for k in range(count):
-        em = math.expm1(modes[0, k] * tau)
+        growth_m1 = math.expm1(modes[0, k] * tau)
         half = 0.5 * modes[1, k] * tau
-        sh = math.sin(half)
-        cos_m1 = -2.0 * sh * sh
-        sn = 2.0 * sh * math.cos(half)
-        re = em * (1.0 + cos_m1) + cos_m1
-        im = (em + 1.0) * sn
-        value += modes[2, k] * re - modes[3, k] * im
-        rate += modes[4, k] * re - modes[5, k] * im
-        curvature += modes[6, k] * (re + 1.0) - modes[7, k] * im
-    return q0 + value, qd0 + rate, curvature
+        half_sin = math.sin(half)
+        cos_m1 = -2.0 * half_sin * half_sin
+        sine = 2.0 * half_sin * math.cos(half)
+        real_part = growth_m1 * (1.0 + cos_m1) + cos_m1
+        imag_part = (growth_m1 + 1.0) * sine
+        value += modes[2, k] * real_part - modes[3, k] * imag_part
+        rate += modes[4, k] * real_part - modes[5, k] * imag_part
+        curvature += modes[6, k] * (real_part + 1.0) - modes[7, k] * imag_part
+    return coord0 + value, rate0 + rate, curvature
 
 
 @njit(cache=CACHE)
-def hermite_start(h0, h1, d0, d1):
+def hermite_start(dist0, dist1, slope0, slope1):
     """Root u in (0, 1) of the cubic Hermite interpolant with p(0) = h0 > 0 > p(1) = h1, slopes d0, d1."""
-    a = 2.0 * h0 + d0 - 2.0 * h1 + d1
-    b = -3.0 * h0 - 2.0 * d0 + 3.0 * h1 - d1
-    u = h0 / (h0 - h1)
+    a = 2.0 * dist0 + slope0 - 2.0 * dist1 + slope1
+    b = -3.0 * dist0 - 2.0 * slope0 + 3.0 * dist1 - slope1
+    u = dist0 / (dist0 - dist1)
     for _ in range(4):
-        slope = (3.0 * a * u + 2.0 * b) * u + d0
+        slope = (3.0 * a * u + 2.0 * b) * u + slope0
         if slope == 0.0:
             break
-        u = min(1.0, max(0.0, u - (((a * u + b) * u + d0) * u + h0) / slope))
+        u = min(1.0, max(0.0, u - (((a * u + b) * u + slope0) * u + dist0) / slope))
     return u if math.isfinite(u) else 1.0
 
 
 @njit(cache=CACHE)
-def guard_value(modes, count, q0, qd0, sign, edge, t, derivative):
-    value, rate, curvature = segment_component(modes, count, q0, qd0, t)
+def guard_value(modes, count, coord0, rate0, sign, edge, t, derivative):
+    value, rate, curvature = segment_component(modes, count, coord0, rate0, t)
     if derivative:
         return sign * rate, sign * curvature
     return sign * (value - edge), sign * rate
 
 
 @njit(cache=CACHE)
-def safeguarded_root(modes, count, q0, qd0, sign, edge, lo, hi, derivative, start):
+def safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, derivative, start):
     """Safeguarded Newton on h = sign·(x_i − edge) (or on h') in [lo, hi], from ``start`` if inside."""
     low_side = -1.0 if derivative else 1.0
-    t = start if lo < start < hi else hi
-    ft, dft = guard_value(modes, count, q0, qd0, sign, edge, t, derivative)
+    t = start if low < start < high else high
+    value_t, slope_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative)
     for _ in range(NEWTON_ITERATIONS):
-        if ft == 0.0:
+        if value_t == 0.0:
             return t
-        if low_side * ft > 0:
-            lo = t
+        if low_side * value_t > 0:
+            low = t
         else:
-            hi = t
-        t_new = t - ft / dft if dft != 0.0 else 0.5 * (lo + hi)
-        if not (lo < t_new < hi):
-            t_new = 0.5 * (lo + hi)
-        if abs(t_new - t) <= 4e-16 * max(1.0, abs(t)) or hi - lo <= 4e-16 * max(1.0, hi):
+            high = t
+        t_new = t - value_t / slope_t if slope_t != 0.0 else 0.5 * (low + high)
+        if not (low < t_new < high):
+            t_new = 0.5 * (low + high)
+        if abs(t_new - t) <= 4e-16 * max(1.0, abs(t)) or high - low <= 4e-16 * max(1.0, high):
             return t_new
         t = t_new
-        ft, dft = guard_value(modes, count, q0, qd0, sign, edge, t, derivative)
+        value_t, slope_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative)
     return t
 
 
 @njit(cache=CACHE)
-def first_exit(modes, count, q0, qd0, guard_sign, guard_edge, slot, n_guards, horizon, max_piece, grid_q, grid_qd):
+def first_exit(modes, count, coord0, rate0, guard_sign, guard_edge, slot, n_guards, horizon, max_piece, grid_q,
+               grid_qd):
     """Earliest τ in (0, horizon] at which a guard's h = sign·(x_i − edge) < 0: (found, τ, guard)."""
     pieces = 1
     if math.isfinite(max_piece):
         pieces = max(1, int(math.ceil(horizon / max_piece)))
     piece = horizon / pieces
     for k in range(pieces + 1):
-        tk = horizon if k == pieces else k * piece
-        grid_q[k], grid_qd[k], _ = segment_component(modes, count, q0, qd0, tk)
+        grid_t = horizon if k == pieces else k * piece
+        grid_q[k], grid_qd[k], _ = segment_component(modes, count, coord0, rate0, grid_t)
     found = False
     best = math.inf
     best_guard = 0
@@ -191,25 +192,27 @@ def first_exit(modes, count, q0, qd0, guard_sign, guard_edge, slot, n_guards, ho
         sign = guard_sign[slot, g]
         edge = guard_edge[slot, g]
         for k in range(pieces):
-            lo = k * piece
-            hi = horizon if k + 1 == pieces else (k + 1) * piece
-            if found and lo >= best:
+            low = k * piece
+            high = horizon if k + 1 == pieces else (k + 1) * piece
+            if found and low >= best:
                 break
-            h_lo = sign * (grid_q[k] - edge)
-            h_hi = sign * (grid_q[k + 1] - edge)
-            hd_lo = sign * grid_qd[k]
-            hd_hi = sign * grid_qd[k + 1]
-            if h_hi < 0:
+            dist_low = sign * (grid_q[k] - edge)
+            dist_high = sign * (grid_q[k + 1] - edge)
+            dist_rate_low = sign * grid_qd[k]
+            dist_rate_high = sign * grid_qd[k + 1]
+            if dist_high < 0:
                 start = -1.0
-                if h_lo > 1e-9 * (abs(h_hi) + abs(hd_lo) * (hi - lo)):
-                    start = lo + (hi - lo) * hermite_start(h_lo, h_hi, hd_lo * (hi - lo), hd_hi * (hi - lo))
-                tau = safeguarded_root(modes, count, q0, qd0, sign, edge, lo, hi, False, start)
-            elif hd_lo < 0 < hd_hi:
-                t_min = safeguarded_root(modes, count, q0, qd0, sign, edge, lo, hi, True, -1.0)
-                value, _, _ = segment_component(modes, count, q0, qd0, t_min)
+                if dist_low > 1e-9 * (abs(dist_high) + abs(dist_rate_low) * (high - low)):
+                    width = high - low
+                    start = low + width * hermite_start(dist_low, dist_high, dist_rate_low * width,
+                                                        dist_rate_high * width)
+                tau = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, False, start)
+            elif dist_rate_low < 0 < dist_rate_high:
+                t_min = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, True, -1.0)
+                value, _, _ = segment_component(modes, count, coord0, rate0, t_min)
                 if sign * (value - edge) >= 0:
                     continue
-                tau = safeguarded_root(modes, count, q0, qd0, sign, edge, lo, t_min, False, -1.0)
+                tau = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, t_min, False, -1.0)
             else:
                 continue
             if not found or tau < best:
@@ -221,14 +224,14 @@ def first_exit(modes, count, q0, qd0, guard_sign, guard_edge, slot, n_guards, ho
 
 
 @njit(cache=CACHE)
-def classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base):
+def classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base):
     """Region slot of x (0 below, 1 inside, 2 above; 1 when the freeplay is disabled), with
     ExactStepper's rule on an edge: where the velocity points, else the outer region's acceleration."""
     if not enabled:
         return INSIDE_SLOT
     n = x.size // 2
     q = x[dof]
-    qd = x[n + dof]
+    coord_rate = x[n + dof]
     if q == upper:
         edge = ABOVE_SLOT
         outward = 1.0
@@ -244,23 +247,23 @@ def classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base):
             return INSIDE_SLOT
         return ABOVE_SLOT if q >= offset else BELOW_SLOT
     inward = INSIDE_SLOT if half_width > 0 else 2 - edge
-    if qd != 0.0:
-        return edge if outward * qd > 0 else inward
+    if coord_rate != 0.0:
+        return edge if outward * coord_rate > 0 else inward
     slot = base + edge
-    acc = bv[slot, n + dof]
+    acc = affine[slot, n + dof]
     for col in range(x.size):
         acc += a[slot, n + dof, col] * x[col]
     return edge if outward * acc > 0 else inward
 
 
 @njit(cache=CACHE)
-def out_of_bounds(x, n2, bound):
+def out_of_bounds(x, size, bound):
     """|ξ| beyond the bound or a non-finite rate among the first n2 entries of x [ξ, ξ']."""
-    n = n2 // 2
+    n = size // 2
     for k in range(n):
         if not abs(x[k]) <= bound:
             return True
-    for k in range(n, n2):
+    for k in range(n, size):
         if not math.isfinite(x[k]):
             return True
     return False
@@ -271,15 +274,15 @@ def table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, n_
                v, v_work):
     """A step through the slot's table, out = M x + m0 (x(dt), then q, q' at the interior grid points):
     True, or False (``out`` then meaningless) if a guard may be crossed."""
-    n2 = x.size
-    n = n2 // 2
+    size = x.size
+    n = size // 2
     pieces = step_pieces[slot]
-    rows = n2 + 2 * (pieces - 1)
+    rows = size + 2 * (pieces - 1)
     matrix = step_matrix[slot]
     offset = step_offset[slot]
     for r in range(rows):
         acc = offset[r]
-        for col in range(n2):
+        for col in range(size):
             acc += matrix[r, col] * x[col]
         out[r] = acc
     for g in range(n_guards):
@@ -288,56 +291,56 @@ def table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, n_
         hd_prev = sign * x[n + dof]
         for k in range(1, pieces + 1):
             if k < pieces:
-                q = out[n2 + 2 * (k - 1)]
-                qd = out[n2 + 2 * (k - 1) + 1]
+                q = out[size + 2 * (k - 1)]
+                coord_rate = out[size + 2 * (k - 1) + 1]
             else:
                 q = out[dof]
-                qd = out[n + dof]
-            hd = sign * qd
-            if sign * (q - edge) < 0 or (hd_prev < 0 < hd):
+                coord_rate = out[n + dof]
+            dist_rate = sign * coord_rate
+            if sign * (q - edge) < 0 or (hd_prev < 0 < dist_rate):
                 return False
-            hd_prev = hd
+            hd_prev = dist_rate
     if tangent:
-        for r in range(n2):
+        for r in range(size):
             acc = 0.0
-            for col in range(n2):
+            for col in range(size):
                 acc += matrix[r, col] * v[col]
             v_work[r] = acc
-        for r in range(n2):
+        for r in range(size):
             v[r] = v_work[r]
     return True
 
 
 @njit(cache=CACHE)
-def saltation(a, bv, old, new, x, dof, v):
+def saltation(a, affine, old, new, x, dof, v):
     """v ← S v with S = I + (f⁺ − f⁻) e_iᵀ / f⁻_i at the landed state x."""
-    n2 = x.size
-    rate = bv[old, dof]
-    for col in range(n2):
+    size = x.size
+    rate = affine[old, dof]
+    for col in range(size):
         rate += a[old, dof, col] * x[col]
     if rate == 0.0:
         return
     scale = v[dof] / rate
-    for r in range(n2):
-        f_minus = bv[old, r]
-        f_plus = bv[new, r]
-        for col in range(n2):
+    for r in range(size):
+        f_minus = affine[old, r]
+        f_plus = affine[new, r]
+        for col in range(size):
             f_minus += a[old, r, col] * x[col]
             f_plus += a[new, r, col] * x[col]
         v[r] += (f_plus - f_minus) * scale
 
 
 @njit(cache=CACHE)
-def exact_step(dt, x, slot, base, dof, enabled, upper, lower, half_width, offset, tables, tangent, v, work):
+def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offset, tables, tangent, v, work):
     """ExactStepper's switch-by-switch path over one step from x in ``slot``; returns (slot, switches)
     with x (and v) updated in place, switches = −1 past MAX_SWITCHES_PER_STEP (sliding)."""
-    lam, w, winv, xp, a, bv, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
+    lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
     modes, coef, coef_v, z, inc_re, inc_im, grid_q, grid_qd = work
     n = x.size // 2
-    remaining = dt
+    remaining = step
     switches = 0
     while remaining > 0:
-        count = segment_modes(lam, w, winv, xp, mode_weight, slot, x, dof, modes, coef, z, tangent, v, coef_v)
+        count = segment_modes(lam, w, winv, particular, mode_weight, slot, x, dof, modes, coef, z, tangent, v, coef_v)
         found = False
         tau = 0.0
         guard = 0
@@ -354,10 +357,10 @@ def exact_step(dt, x, slot, base, dof, enabled, upper, lower, half_width, offset
         apply_increments(coef, count, inc_re, inc_im, x)
         x[dof] = guard_edge[slot, guard]
         remaining -= tau
-        new_slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base)
+        new_slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base)
         if tangent:
             apply_increments(coef_v, count, inc_re, inc_im, v)
-            saltation(a, bv, slot, new_slot, x, dof, v)
+            saltation(a, affine, slot, new_slot, x, dof, v)
         slot = new_slot
         switches += 1
         if switches > MAX_SWITCHES_PER_STEP:
@@ -387,8 +390,8 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
                        enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
                        step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, workspace):
     """Trajectory j over the steps ``dts``: ExactStepper.step for each, recorded every ``every``."""
-    lam, w, winv, xp, a, bv, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
-    n2 = x_all.shape[1]
+    lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
+    size = x_all.shape[1]
     modes_ws, coef_ws, coef_v_ws, z_ws, inc_re_ws, inc_im_ws, grid_q_ws, grid_qd_ws, v_real_ws, out_ws, x_start_ws = \
         workspace
     work = (modes_ws[j], coef_ws[j], coef_v_ws[j], z_ws[j], inc_re_ws[j], inc_im_ws[j], grid_q_ws[j], grid_qd_ws[j])
@@ -407,52 +410,52 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     guards_here = n_guards[slot] if enabled else 0
     running = status[j] == RUNNING
     for k in range(dts.size):
-        dt = dts[k]
-        if running and dt > 0:
+        step = dts[k]
+        if running and step > 0:
             done = False
-            if dt == table_dt:
+            if step == table_dt:
                 done = table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, guards_here, slot,
                                   dof, x, out, tangent, v, v_real)
                 if done:
-                    if out_of_bounds(out, n2, bound):
+                    if out_of_bounds(out, size, bound):
                         # held at the step's start (x is untouched)
                         running = False
                         status[j] = DIVERGED
-                        slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base)
+                        slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base)
                         guards_here = n_guards[slot] if enabled else 0
                     else:
-                        for r in range(n2):
+                        for r in range(size):
                             x[r] = out[r]
             if not done:
-                for r in range(n2):
+                for r in range(size):
                     x_start[r] = x[r]
-                slot, switches = exact_step(dt, x, slot, base, dof, enabled, upper, lower, half_width, offset,
+                slot, switches = exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offset,
                                             tables, tangent, v, work)
                 if switches < 0:
                     running = False
                     status[j] = STUCK
                     switches = 0
-                    for r in range(n2):
+                    for r in range(size):
                         x[r] = x_start[r]
-                elif out_of_bounds(x, n2, bound):
+                elif out_of_bounds(x, size, bound):
                     running = False
                     status[j] = DIVERGED
-                    for r in range(n2):
+                    for r in range(size):
                         x[r] = x_start[r]
-                    slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, bv, base)
+                    slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base)
                 total_switches += switches
                 guards_here = n_guards[slot] if enabled else 0
         if record and (k + 1) % every == 0:
             k_out += 1
-            for r in range(n2):
+            for r in range(size):
                 traj_out[k_out, r] = x[r]
             if tangent and running:
                 norm = 0.0
-                for r in range(n2):
+                for r in range(size):
                     norm += v[r] * v[r]
                 norm = math.sqrt(norm)
                 if norm > 0:
-                    for r in range(n2):
+                    for r in range(size):
                         v[r] /= norm
                     fit[j, FIT_TOTAL] += math.log(norm)
                 lyapunov_sample(fit, j, sample_times[k_out], fit[j, FIT_TOTAL], transient)

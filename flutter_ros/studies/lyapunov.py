@@ -1,6 +1,8 @@
 """Largest Lyapunov exponent of the piecewise-linear aeroelastic flow, exactly integrated.
 
-The tangent vector δx is carried by :class:`~flutter_ros.integrate.batch.BatchStepper` alongside the state: in
+The tangent vector δx is carried by the batch steppers alongside the state (the compiled
+:class:`~flutter_ros.integrate.compiled.CompiledBatchStepper` here, or the numpy
+:class:`~flutter_ros.integrate.batch.BatchStepper`, which gives the same exponents): in
 a region its map over τ is the region's transition matrix e^{Aτ}, and at a switch it is multiplied
 by the saltation matrix S = I + (f⁺ − f⁻) nᵀ/(nᵀ f⁻) (n the normal of the band edge, f∓ the vector
 fields before and after; for the paper's continuous freeplay moment f⁺ = f⁻ and S = I). Benettin's
@@ -18,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from flutter_ros.integrate.batch import BatchRun, BatchStepper
+from flutter_ros.integrate.compiled import CompiledBatchStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
 
@@ -54,17 +57,17 @@ class LyapunovResult:
     duration: float
 
 
-def run_with_lyapunov(stepper: BatchStepper, n_steps: int, dt: float, *, transient_time: float = 0.0,
-                      every: int = 1) -> tuple[BatchRun, LyapunovResult]:
+def run_with_lyapunov(stepper: BatchStepper | CompiledBatchStepper, n_steps: int, dt: float, *,
+                      transient_time: float = 0.0, every: int = 1) -> tuple[BatchRun, LyapunovResult]:
     """Advance a tangent-tracking batch by ``n_steps`` steps of ``dt``, recording the states every
     ``every`` steps and estimating the largest Lyapunov exponents.
 
-    The tangent vector is renormalised at every event of the exact integration (each switch, or
-    each window of at most 8 pieces of an eighth of the fastest period) and its log growth fitted
-    from ``transient_time`` [ω0·t after the start] on; see :meth:`BatchStepper.run`.
+    The tangent vector is renormalised (at every output sample by the compiled batch, at every event
+    by the numpy batch: the same product of maps) and its log growth fitted from ``transient_time``
+    [ω0·t after the start] on; see the steppers' ``run``.
     """
     if not stepper.track_tangent:
-        raise ValueError("run_with_lyapunov needs a BatchStepper built with tangent=True")
+        raise ValueError("run_with_lyapunov needs a batch stepper built with tangent=True")
     if n_steps < 1 or every < 1:
         raise ValueError("n_steps and every must be >= 1")
     if not 0 <= transient_time < n_steps * dt:
@@ -83,7 +86,7 @@ def largest_lyapunov(config: FinConfig, speeds_nd: float | Sequence[float] | np.
     """λ_max [per unit ω0·t] at each non-dimensional speed, from the configuration's initial conditions (B,)."""
     speeds_arr = np.atleast_1d(np.asarray(speeds_nd, dtype=float))
     systems = None if system is None else [system] * speeds_arr.size
-    stepper = BatchStepper(config, speeds_arr, initial_states=initial_states, systems=systems, tangent=True)
+    stepper = CompiledBatchStepper(config, speeds_arr, initial_states=initial_states, systems=systems, tangent=True)
     n_steps = int(round(duration / dt))
     _, result = run_with_lyapunov(stepper, n_steps, dt, transient_time=transient_time)
     return result.exponent
@@ -99,7 +102,7 @@ def separation_lyapunov(config: FinConfig, speed_nd: float, *, duration: float =
     along the current separation. The exponent is the least-squares slope of the accumulated log
     over [transient_time, duration], as in :func:`run_with_lyapunov`. NaN if a trajectory diverges.
     """
-    stepper = BatchStepper(config, [speed_nd, speed_nd], initial_states=initial_state)
+    stepper = CompiledBatchStepper(config, [speed_nd, speed_nd], initial_states=initial_state, threads=1)
     x = stepper.states
     n2 = x.shape[1]
     stepper.set_states(x[0] + epsilon * np.ones(n2) / math.sqrt(n2), which=np.array([1]))

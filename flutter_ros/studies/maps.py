@@ -15,6 +15,9 @@ fraction of a millisecond each, against tens for :func:`flutter_ros.analysis.cla
   the last half (tolerance 1 % of the peak-to-peak), None beyond 16.
 
 The linear flutter boundary V_F(p) (eigenvalues of the linear system, no freeplay) comes with the map.
+With the default mass model (``mass.model = flutter_speed``) the fin's static unbalance is identified
+at every value so that V_F stays at ``mass.flutter_speed``: to see a geometry parameter move the
+boundary, hold the mass (``mass.model = in_vacuo_frequencies`` or ``explicit``).
 A parameter value that makes the configuration invalid is refused up front, all offending values
 named, before anything is integrated.
 """

@@ -22,7 +22,7 @@ from flutter_ros.studies.flutter import flutter_point
 DT = 0.01
 TOL = 1e-10
 #: regular (non-chaotic) responses of the default fin: limit cycles of hundreds of switches
-LCO_SPEEDS = [25.0, 40.0, 60.0, 85.0]
+LCO_SPEEDS = [25.0, 50.0, 70.0, 100.0]
 #: the bilinear pitch freeplay with a preload step (a discontinuous vector field, a saltation S ≠ I)
 PRELOAD_PITCH = {"freeplay.dof": "alpha", "freeplay.inner_stiffness_ratio": 0.3, "freeplay.preload": 3e-4,
                  "freeplay.half_width": 0.002, "freeplay.offset": 2e-4,
@@ -102,7 +102,7 @@ def test_band_edge_starts_and_all_regions() -> None:
                    [0.001, 3 * delta, 0.0, 0.0],  # above
                    [0.0, -3 * delta, 0.002, 0.0],  # below
                    [0.0, 0.0, 0.0, 0.0]])         # equilibrium inside the band
-    speeds = [40.0] * x0.shape[0]
+    speeds = [70.0] * x0.shape[0]
     batch = CompiledBatchStepper(cfg, speeds, initial_states=x0)
     run = batch.run(2000, DT)
     assert_matches_exact(cfg, speeds, np.full(2000, DT), run.states, run.switch_count, initial=x0)
@@ -170,7 +170,7 @@ def test_output_every_and_time_bookkeeping() -> None:
 def test_lyapunov_exponents_equal_the_numpy_batch(overrides: dict) -> None:
     """Same tangent flow (transition matrices, saltation at switches), same least-squares fit."""
     cfg = FinConfig().replace_dotted(**overrides)
-    speeds = [10.0, 40.0, 60.0]
+    speeds = [10.0, 25.0, 60.0]
     n_steps, dt, transient = 8000, 0.025, 50.0
     compiled = CompiledBatchStepper(cfg, speeds, tangent=True).run(n_steps, dt, lyapunov_transient=transient)
     numpy_run = BatchStepper(cfg, speeds, tangent=True).run(n_steps, dt, lyapunov_transient=transient)

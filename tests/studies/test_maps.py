@@ -35,9 +35,11 @@ def test_divergent_exactly_above_the_linear_flutter_speed(small_map):
 
 
 def test_wing_position_moves_the_flutter_boundary() -> None:
+    """With the fin's mass held (not re-identified from a target flutter speed at each wing position)."""
+    base = FinConfig().replace_dotted(**{"mass.model": "in_vacuo_frequencies"})
     values = np.array([0.70, 0.75, 0.80])
-    response = response_map(FinConfig(), [30.0], "wing.x_leading", values, settings=QUICK, workers=1)
-    expected = [flutter_point(AeroelasticSystem(FinConfig().replace_dotted(**{"wing.x_leading": v}))).speed
+    response = response_map(base, [30.0], "wing.x_leading", values, settings=QUICK, workers=1)
+    expected = [flutter_point(AeroelasticSystem(base.replace_dotted(**{"wing.x_leading": v}))).speed
                 for v in values]
     np.testing.assert_allclose(response.flutter_speed, expected, rtol=1e-12)
     assert len(set(np.round(expected, 6))) == 3

@@ -28,6 +28,7 @@ import numpy as np
 
 from flutter_ros.integrate import compiled_kernels as kernels
 from flutter_ros.integrate.batch import BatchRun
+from flutter_ros.integrate.contract import StepperStatus
 from flutter_ros.integrate.exact import ExactStepper, StepperError
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE
@@ -240,11 +241,10 @@ class CompiledBatchStepper:
                 stepper = ExactStepper(system.config, float(self.speeds[j]), divergence_bound=self.divergence_bound,
                                        system=system)
                 self._fallback[j] = stepper
-            stepper.set_speed(float(self.speeds[j]))
-            stepper.set_offset(float(self.offsets[j]))
-            stepper.set_half_width(float(self.half_widths[j]))
+            stepper.set_conditions(speed_nd=float(self.speeds[j]), offset=float(self.offsets[j]),
+                                   half_width=float(self.half_widths[j]))
             stepper.set_state(self._x[j], self.t)
-            stepper.diverged = bool(self._status[j] == kernels.DIVERGED)
+            stepper.set_status(StepperStatus.DIVERGED if self._status[j] == kernels.DIVERGED else StepperStatus.RUNNING)
         for j in list(self._fallback):
             if self._modal_traj[j]:
                 del self._fallback[j]

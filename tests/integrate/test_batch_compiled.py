@@ -128,8 +128,8 @@ def test_speed_change_clears_divergence_like_exact_stepper() -> None:
     for k in range(3000):
         if k == 1500:
             batch.set_speeds([70.0, 0.8 * v_flutter])
-            refs[0].set_speed(70.0)
-            refs[1].set_speed(0.8 * v_flutter)
+            refs[0].set_conditions(speed_nd=70.0)
+            refs[1].set_conditions(speed_nd=0.8 * v_flutter)
         batch.step(DT)
         for r in refs:
             r.step(DT)

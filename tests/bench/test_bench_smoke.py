@@ -26,8 +26,9 @@ SMOKE = {
     "bench_node.py": ([], "bench_node.json", "sim node benchmark"),
 }
 #: benches without a smoke setting yet, listed so that a new bench without one still fails the first test:
-#: validate_paper.py (restructured meanwhile; regenerates docs/validation.md) and bench_monitor.py (new)
-NO_SMOKE_YET = {"validate_paper.py", "bench_monitor.py"}
+#: validate_paper.py (restructured meanwhile; regenerates docs/validation.md), bench_monitor.py and
+#: bench_analysis.py (new on main meanwhile)
+NO_SMOKE_YET = {"validate_paper.py", "bench_monitor.py", "bench_analysis.py"}
 NEEDS_ROS = {"bench_node.py"}
 
 

@@ -92,9 +92,9 @@ class CrossingSearch:
         t_root = self._switching_time(sa, c.take(a, axis=0), self._gs.take(sg), self._gc.take(sg),
                                       lo.take(flat), hi.take(flat), h_lo.take(flat), h_hi.take(flat),
                                       hd_lo.take(flat), hd_hi.take(flat))
-        best = np.full(2 * n, np.inf)
-        best.put(flat, t_root)
-        best = best.reshape(n, 2)
+        best_flat = np.full(2 * n, np.inf)
+        best_flat.put(flat, t_root)
+        best = best_flat.reshape(n, 2)
         guard = best.argmin(axis=1)
         return found, best.min(axis=1), guard
 

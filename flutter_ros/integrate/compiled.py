@@ -233,8 +233,7 @@ class CompiledBatchStepper:
                 self._a, self._bv, int(j * _N_SLOTS))
 
     def _sync_fallback(self) -> None:
-        for j in np.flatnonzero(~self._modal_traj):
-            j = int(j)
+        for j in (int(k) for k in np.flatnonzero(~self._modal_traj)):
             stepper = self._fallback.get(j)
             if stepper is None:
                 system = self._systems[j]
@@ -391,7 +390,7 @@ class CompiledBatchStepper:
             self._advance_delegated(j, stepper, dts, every, states if record else None)
         fit = np.zeros((self.size, kernels.FIT_COLUMNS))
         track = self.track_tangent and transient is not None
-        if track:
+        if track and transient is not None:
             self.renormalize_tangent()
             for j in range(self.size):
                 kernels.lyapunov_sample(fit, j, 0.0, 0.0, float(transient))

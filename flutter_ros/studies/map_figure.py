@@ -59,8 +59,9 @@ def map_figure(response: ResponseMap, *, title: str | None = None) -> Figure:
         edges = _edges(values)
         ax.plot(np.repeat(boundary, 2), np.column_stack([edges[:-1], edges[1:]]).ravel(), "k-", lw=1.6,
                 label="linear flutter speed $V_F$")
-    ax.set_xlim(_edges(speeds)[[0, -1]])
-    ax.set_ylim(_edges(values)[[0, -1]])
+    speed_edges, value_edges = _edges(speeds), _edges(values)
+    ax.set_xlim(float(speed_edges[0]), float(speed_edges[-1]))
+    ax.set_ylim(float(value_edges[0]), float(value_edges[-1]))
     units = response.metadata.get("parameter_units", "")
     ax.set_xlabel("speed V = U∞/(ω0 L)")
     ax.set_ylabel(f"{response.parameter} [{units}]" if units and units != "-" else response.parameter)

@@ -260,6 +260,8 @@ def _map_chunk(chunk: _Chunk, settings: MapSettings) -> list[dict[str, Any]]:
                                    divergence_bound=math.radians(settings.divergence_bound_deg), tangent=True,
                                    threads=1)
     run = stepper.run(settings.n_steps, settings.dt, lyapunov_transient=settings.transient)
+    if run.lyapunov is None:
+        raise RuntimeError("the compiled batch returned no Lyapunov exponents although a transient was given")
     ib = per_point[0].mode_names.index("beta")
     stats = classify_map_points(run.t, run.states[:, :, ib] * DEG, run.diverged, run.lyapunov, settings)
     rows = []

@@ -97,8 +97,11 @@ class _UnbufferedFile:
         """Nothing is buffered here."""
 
     def close(self) -> None:
-        os.fsync(self._fd)
-        os.close(self._fd)
+        """fsync and close; the descriptor (and its lock) is released even when fsync fails (a full disk)."""
+        try:
+            os.fsync(self._fd)
+        finally:
+            os.close(self._fd)
 
 
 def _custom_string(value: object) -> str:
@@ -178,12 +181,21 @@ class BagWriter:
             use_statistics=True,
             use_summary_offsets=True,
         )
-        self._mcap.start(profile=ROS2_PROFILE, library=LIBRARY)
-        self._mcap.add_metadata("rosbag2", {"serialized_metadata": self._metadata(final=False).serialized_metadata()})
-        if self._parameters:
-            self._mcap.add_metadata(
-                PARAMETERS_RECORD, {key: json.dumps(value) for key, value in sorted(self._parameters.items())}
-            )
+        try:
+            self._mcap.start(profile=ROS2_PROFILE, library=LIBRARY)
+            self._mcap.add_metadata("rosbag2",
+                                    {"serialized_metadata": self._metadata(final=False).serialized_metadata()})
+            if self._parameters:
+                self._mcap.add_metadata(
+                    PARAMETERS_RECORD, {key: json.dumps(value) for key, value in sorted(self._parameters.items())}
+                )
+        except OSError as err:  # a full disk or a quota: nothing of the bag is left behind
+            with contextlib.suppress(OSError):
+                self._stream.close()
+            self.mcap_path.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):
+                self.path.rmdir()
+            raise BagWriterError(f"cannot write {self.mcap_path}: {err.strerror or err}") from None
         self._thread = threading.Thread(target=self._run, name=f"BagWriter({self.path.name})", daemon=True)
         self._thread.start()
         atexit.register(self.close)

@@ -8,7 +8,20 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ["CommandGate", "CommandRejected", "WarningThrottle"]
+__all__ = ["CommandGate", "CommandRejected", "WarningThrottle", "preview"]
+
+_PREVIEW_VALUES = 4  # values of a refused array shown in its warning
+_PREVIEW_CHARS = 80  # characters of one value's repr shown
+
+
+def preview(data: Sequence[float] | float) -> str:
+    """A refused value for a log line: at most a few values, each cut short, and the array's length."""
+    if isinstance(data, (int, float)):
+        text = repr(data)
+        return text if len(text) <= _PREVIEW_CHARS else text[:_PREVIEW_CHARS] + "..."
+    values = [preview(float(v)) for v in data[:_PREVIEW_VALUES]]
+    more = f", ... ({len(data)} values)" if len(data) > _PREVIEW_VALUES else ""
+    return "[" + ", ".join(values) + more + "]"
 
 
 class CommandRejected(ValueError):
@@ -51,7 +64,7 @@ class CommandGate:
         """forward_command_controller's ``data`` for our one joint: ``[offset rad]``."""
         if len(data) != 1:
             raise CommandRejected("commands wrong length",
-                                  f"commands array {list(data)!r} has {len(data)} values; expected 1: [offset rad]")
+                                  f"commands array {preview(data)} has {len(data)} values; expected 1: [offset rad]")
         return self.offset(float(data[0]))
 
     def joint_command(self, names: Sequence[str], position: Sequence[float], velocity: Sequence[float],
@@ -78,13 +91,13 @@ class CommandGate:
         """A disturbance ``[Δα̇, Δβ̇]`` [rad/s]: two finite rate jumps."""
         if len(data) != 2:
             raise CommandRejected("disturbance wrong length",
-                                  f"disturbance {list(data)!r} has {len(data)} values; expected 2: "
+                                  f"disturbance {preview(data)} has {len(data)} values; expected 2: "
                                   "[delta alpha_dot, delta beta_dot] rad/s")
         alpha_rate, beta_rate = (float(v) for v in data)
         if not (math.isfinite(alpha_rate) and math.isfinite(beta_rate)):
-            raise CommandRejected("disturbance not finite", f"disturbance {list(data)!r} rad/s is not finite")
+            raise CommandRejected("disturbance not finite", f"disturbance {preview(data)} rad/s is not finite")
         if max(abs(alpha_rate), abs(beta_rate)) > self.max_disturbance:
-            raise CommandRejected("disturbance beyond limit", f"disturbance {list(data)!r} rad/s is beyond "
+            raise CommandRejected("disturbance beyond limit", f"disturbance {preview(data)} rad/s is beyond "
                                   f"limits.max_disturbance = ±{self.max_disturbance} rad/s")
         return alpha_rate, beta_rate
 

@@ -20,17 +20,30 @@ class PacedThread:
 
     Deadlines are absolute (no drift); a tick that is more than one period late skips the missed
     deadlines instead of bursting to catch up. ``period_ns = 0`` calls back to back, yielding the GIL
-    between calls.
+    between calls. An exception out of ``tick()`` ends the thread and is kept in :attr:`error`
+    (the caller's tick is expected to catch its own faults; this is the last boundary).
     """
 
     def __init__(self, period_ns: int, tick: Callable[[], None], name: str) -> None:
         self._period_ns = period_ns
         self._tick = tick
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread = threading.Thread(target=self._guarded_run, name=name, daemon=True)
+        self.error: BaseException | None = None  #: what ended the thread early, if anything
 
     def start(self) -> None:
         self._thread.start()
+
+    @property
+    def alive(self) -> bool:
+        """Started and not ended (stopped or failed)."""
+        return self._thread.is_alive()
+
+    def _guarded_run(self) -> None:
+        try:
+            self._run()
+        except BaseException as err:  # kept for the owner's health check, not hidden
+            self.error = err
 
     def stop(self) -> None:
         """Stop and wait for the thread (the tick in progress completes)."""

@@ -6,14 +6,22 @@ Thread-safe: the node's stepping thread and its executor (commands, parameters, 
 
 from __future__ import annotations
 
+import math
 import threading
 from typing import NamedTuple
 
+import numpy as np
+
+from flutter_ros.fin.envelope import Envelope, envelope
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig, ReferenceScales
 from flutter_ros.model.system import AeroelasticSystem
 
-__all__ = ["FinSample", "FinSimulation", "support_moments"]
+__all__ = ["FinSample", "FinSimulation", "OutsideEnvelope", "support_moments"]
+
+
+class OutsideEnvelope(ValueError):
+    """A condition or disturbance beyond the model's :class:`~flutter_ros.fin.envelope.Envelope`; nothing changed."""
 
 
 class FinSample(NamedTuple):
@@ -50,6 +58,8 @@ class FinSimulation:
 
     def __init__(self, config: FinConfig, speed: float, divergence_bound: float) -> None:
         self.config = config
+        self.envelope: Envelope = envelope(config)
+        self._check_speed(speed)
         self.scales: ReferenceScales = config.reference
         self._moment_scale = self.scales.moment_scale(config.structure.mu)
         self._omega0 = self.scales.omega0
@@ -62,9 +72,18 @@ class FinSimulation:
         self.steps = 0  #: stepper calls since start
         self._model_time_before_reset = 0.0
 
-    # ---- commands (validated by the caller; these only convert) ----
+    # ---- commands (validated by the caller against its limits; the envelope is checked here) ----
+    def _check_speed(self, speed: float) -> None:
+        if not (math.isfinite(speed) and 0 <= speed <= self.envelope.speed_ceiling):
+            raise OutsideEnvelope(f"speed {speed!r} m/s is outside the model's range [0, "
+                                  f"{self.envelope.describe_speed()}]")
+
     def set_speed(self, speed: float) -> None:
-        """Flight speed U∞ [m/s] from the next step; a speed below the one that diverged resumes."""
+        """Flight speed U∞ [m/s] from the next step; a speed below the one that diverged resumes.
+
+        Raises :class:`OutsideEnvelope` beyond the envelope's speed ceiling (nothing changes).
+        """
+        self._check_speed(speed)
         with self._lock:
             self._stepper.set_conditions(speed_nd=self.scales.speed_from_si(speed))
 
@@ -83,12 +102,21 @@ class FinSimulation:
             self._stepper.divergence_bound = bound
 
     def disturb(self, alpha_rate: float, beta_rate: float) -> None:
-        """Add Δα̇, Δβ̇ [rad/s] to the rates at the current sim time (what an impulse leaves); positions unchanged."""
+        """Add Δα̇, Δβ̇ [rad/s] to the rates at the current sim time (what an impulse leaves); positions unchanged.
+
+        Raises :class:`OutsideEnvelope` for a jump beyond the envelope or a state it would make non-finite.
+        """
+        ceiling = self.envelope.disturbance_ceiling
+        if not all(math.isfinite(v) and abs(v) <= ceiling for v in (alpha_rate, beta_rate)):
+            raise OutsideEnvelope(f"disturbance [{alpha_rate!r}, {beta_rate!r}] rad/s is beyond the model's "
+                                  f"±{ceiling:g} rad/s")
         with self._lock:
             st = self._stepper
             x = st.state
             x[self._index[2]] += alpha_rate / self._omega0
             x[self._index[3]] += beta_rate / self._omega0
+            if not np.all(np.isfinite(x)):
+                raise OutsideEnvelope("disturbance would leave the state non-finite; state unchanged")
             st.set_state(x)
 
     def reset(self) -> None:
@@ -138,6 +166,16 @@ class FinSimulation:
     @property
     def offset(self) -> float:
         return self._stepper.conditions.offset
+
+    @property
+    def half_width(self) -> float:
+        """Freeplay half width δ [rad] in force (the configuration's until a live change)."""
+        return self._stepper.half_width
+
+    def state_is_finite(self) -> bool:
+        """Every component of the model state is finite (the invariant every output relies on)."""
+        with self._lock:
+            return bool(np.all(np.isfinite(self._stepper.state)))
 
     def sample(self, stamp_ns: int) -> FinSample:
         """The current state in SI units, stamped ``stamp_ns``."""

@@ -3,6 +3,10 @@
 Keys (values are strings, as diagnostic_msgs requires): achieved physics step and publish rates [Hz],
 tick period p50/p99/max [ms] (real-time mode), overruns (total and in the window), sim-wall drift [ms],
 freeplay switches per second, diverged, rejected commands, incompatible-QoS peers, recording.
+
+The timing status is also the physics watchdog: against the requested step rate (real time, or sim time at
+a factor > 0) an achieved rate below :data:`RATE_WARN_FRACTION` of it is WARN, below
+:data:`RATE_ERROR_FRACTION` ERROR, and a physics thread that ended is ERROR whatever the counters say.
 """
 
 from __future__ import annotations
@@ -12,9 +16,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-__all__ = ["SimDiagnostics", "WindowStats"]
+__all__ = ["RATE_ERROR_FRACTION", "RATE_WARN_FRACTION", "SimDiagnostics", "WindowStats"]
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+#: achieved / requested physics rate below which the timing status is WARN, and ERROR
+RATE_WARN_FRACTION = 0.9
+RATE_ERROR_FRACTION = 0.5
 
 
 @dataclass
@@ -22,6 +29,10 @@ class WindowStats:
     """Counters the node adds to between two diagnostics messages (and totals that never reset)."""
 
     rejected: dict[str, int] = field(default_factory=dict)  #: rejected commands per reason, total
+    received: dict[str, int] = field(default_factory=dict)  #: commands received per topic, total
+    lost: dict[str, int] = field(default_factory=dict)  #: samples DDS reported lost per topic, total
+    faults: int = 0  #: exceptions caught at a callback or physics boundary, total
+    last_fault: str = ""  #: the reason of the latest one
     incompatible_qos: dict[str, str] = field(default_factory=dict)  #: topic → last incompatible policy
     recording: str = "off"  #: recorder state: "off", "<bag dir>", or "failed: <why>"
     recording_ok: bool = True
@@ -35,11 +46,19 @@ class SimDiagnostics:
         self.mode = mode
         self.stats = WindowStats()
         self._last: tuple[int, int, int, int, int] | None = None  # wall ns, steps, publishes, switches, overruns
+        self._faults_reported = 0
 
     def message(self, *, stamp_ns: int, wall_ns: int, steps: int, publishes: int, switches: int, overruns: int,
                 periods_ns: list[int], drift_s: float, speed: float, speed_nd: float, offset: float,
-                diverged: bool, paused: bool, dropped: int) -> DiagnosticArray:
-        """The array for the window since the previous call (the first call only starts the window)."""
+                diverged: bool, paused: bool, dropped: int, requested_rate: float | None = None,
+                fault: str | None = None, physics_alive: bool = True, half_width: float | None = None
+                ) -> DiagnosticArray:
+        """The array for the window since the previous call (the first call only starts the window).
+
+        ``requested_rate`` [Hz] arms the watchdog; ``fault`` is why stepping is held; ``physics_alive``
+        is False once the physics thread has ended.
+        """
+        first = self._last is None
         last = self._last or (wall_ns, steps, publishes, switches, overruns)
         self._last = (wall_ns, steps, publishes, switches, overruns)
         span = max((wall_ns - last[0]) * 1e-9, 1e-9)
@@ -61,6 +80,18 @@ class SimDiagnostics:
                        ("tick period max [ms]", f"{p.max():.4f}"), ("ticks in window", str(p.size))]
         level = WARN if new_overruns else OK
         msg_timing = "overruns in the last window" if new_overruns else "on time"
+        achieved = (steps - last[1]) / span
+        if requested_rate is not None:
+            timing.append(("requested physics rate [Hz]", f"{requested_rate:.1f}"))
+            if not (first or paused or fault or diverged):
+                if achieved < RATE_ERROR_FRACTION * requested_rate:
+                    level, msg_timing = ERROR, (f"physics at {achieved:.1f} Hz, below "
+                                                f"{RATE_ERROR_FRACTION:g} of the requested {requested_rate:.1f} Hz")
+                elif achieved < RATE_WARN_FRACTION * requested_rate:
+                    level, msg_timing = WARN, (f"physics at {achieved:.1f} Hz, below "
+                                               f"{RATE_WARN_FRACTION:g} of the requested {requested_rate:.1f} Hz")
+        if not physics_alive:
+            level, msg_timing = ERROR, "the physics thread has stopped: no steps"
 
         model = [
             ("flight speed [m/s]", f"{speed:.6g}"),
@@ -69,16 +100,30 @@ class SimDiagnostics:
             ("freeplay switches per second", f"{(switches - last[3]) / span:.1f}"),
             ("diverged", str(diverged).lower()),
         ]
+        if half_width is not None:
+            model.insert(3, ("freeplay half width [rad]", f"{half_width:.6g}"))
         model_level = ERROR if diverged else OK
         model_msg = "diverged: state held until reset or a lower speed" if diverged else "running"
+        if fault is not None:
+            model.append(("fault", fault))
+            model_level, model_msg = ERROR, f"fault: stepping held until ~/reset ({fault[:120]})"
 
         st = self.stats
         inputs = [("rejected commands", str(sum(st.rejected.values())))]
         inputs += [(f"rejected: {reason}", str(n)) for reason, n in sorted(st.rejected.items())]
+        inputs += [(f"received on {topic}", str(n)) for topic, n in sorted(st.received.items())]
+        inputs += [(f"lost (DDS sample-lost) on {topic}", str(n)) for topic, n in sorted(st.lost.items())]
+        inputs += [("callback faults", str(st.faults))]
+        if st.last_fault:
+            inputs.append(("last callback fault", st.last_fault))
         inputs += [(f"incompatible QoS peer on {topic}", policy)
                    for topic, policy in sorted(st.incompatible_qos.items())]
         inputs_level = WARN if st.incompatible_qos else OK
         inputs_msg = "incompatible QoS peer(s): their messages never arrive" if st.incompatible_qos else "ok"
+        if st.faults > self._faults_reported:
+            inputs_level, inputs_msg = ERROR, (f"{st.faults - self._faults_reported} callback fault(s) in the "
+                                               f"window; last: {st.last_fault[:120]}")
+        self._faults_reported = st.faults
 
         recording = [("bag", st.recording), ("dropped messages", str(dropped))]
         rec_level = OK if st.recording_ok and not dropped else WARN

@@ -5,12 +5,14 @@ every ``ros2 param set``.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
+from flutter_ros.fin.envelope import DISTURBANCE_CEILING, DIVERGENCE_BOUND_CEILING, Envelope
 from flutter_ros.model.config import FIELD_SPECS, ConfigError, FieldSpec, FinConfig
 from flutter_ros.ros import topics as t
 
@@ -19,7 +21,9 @@ __all__ = [
     "NODE_PARAMETERS",
     "NodeParameter",
     "NodeSettings",
+    "SPEED_PARAMETERS",
     "TIME_MODES",
+    "USE_SIM_TIME",
     "all_parameter_defaults",
     "descriptor",
     "model_defaults",
@@ -89,9 +93,9 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "limits.max_offset": _p(0.1, "offset commands with |offset| above this are refused", "rad", 0.0, 0.5,
                             live=True),
     "limits.max_disturbance": _p(10.0, "disturbance rate jumps with |delta| above this are refused", "rad/s", 0.0,
-                                 None, live=True),
+                                 DISTURBANCE_CEILING, live=True),
     "limits.divergence_bound": _p(0.35, "|alpha| or |beta| past this is divergence: state held, diagnostics "
-                                  "ERROR", "rad", 0.0, None, min_exclusive=True, live=True),
+                                  "ERROR", "rad", 0.0, DIVERGENCE_BOUND_CEILING, min_exclusive=True, live=True),
     "record.enabled": _p(True, "record every published and received topic to an MCAP bag"),
     "record.folder": _p("bags", "folder of the bags: one <folder>/<run_name>/ per run"),
     "record.run_name": _p("", "bag directory name; empty: sim_<UTC date>_<time>"),
@@ -103,6 +107,10 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
 #: Model fields that a ``ros2 param set`` changes from the next step; the others need a restart.
 _LIVE_MODEL_FIELDS = ("freeplay.offset", "freeplay.half_width")
 LIVE_PARAMETERS = frozenset(_LIVE_MODEL_FIELDS) | {k for k, p in NODE_PARAMETERS.items() if not p.read_only}
+#: Speeds [m/s] whose upper bound is the model's speed ceiling (:class:`~flutter_ros.fin.envelope.Envelope`).
+SPEED_PARAMETERS = ("flight.speed", "limits.max_speed")
+#: rclpy's own parameter: this node makes its time (``time.mode``), so it may only be false in real-time mode.
+USE_SIM_TIME = "use_sim_time"
 
 
 def model_defaults() -> dict[str, Any]:
@@ -115,13 +123,18 @@ def all_parameter_defaults() -> dict[str, Any]:
     return {**model_defaults(), **{name: p.default for name, p in NODE_PARAMETERS.items()}}
 
 
-def _spec(name: str) -> FieldSpec:
-    return NODE_PARAMETERS[name].spec if name in NODE_PARAMETERS else FIELD_SPECS[name]
+def _spec(name: str, env: Envelope | None = None) -> FieldSpec:
+    """The field's spec; the speeds get the envelope's ceiling as their maximum."""
+    spec = NODE_PARAMETERS[name].spec if name in NODE_PARAMETERS else FIELD_SPECS[name]
+    if env is not None and name in SPEED_PARAMETERS:
+        return dataclasses.replace(spec, maximum=env.speed_ceiling,
+                                   description=f"{spec.description} (at most {env.describe_speed()})")
+    return spec
 
 
-def _check(name: str, value: Any) -> None:
+def _check(name: str, value: Any, env: Envelope | None = None) -> None:
     """Raise :class:`ConfigError` unless ``value`` is allowed for ``name`` (free strings: topic names, folders)."""
-    spec = _spec(name)
+    spec = _spec(name, env)
     if isinstance(value, str) and spec.choices is None:
         return
     spec.check(name, value)
@@ -131,9 +144,10 @@ _ROS_TYPES = ((bool, ParameterType.PARAMETER_BOOL), (int, ParameterType.PARAMETE
               (float, ParameterType.PARAMETER_DOUBLE), (str, ParameterType.PARAMETER_STRING))
 
 
-def descriptor(name: str, default: Any) -> ParameterDescriptor:
-    """The ROS descriptor of parameter ``name``: type, description with units and range, read-only flag."""
-    spec = _spec(name)
+def descriptor(name: str, default: Any, env: Envelope | None = None) -> ParameterDescriptor:
+    """The ROS descriptor of parameter ``name``: type, description with units and range, read-only flag
+    (the speeds bounded by ``env``'s ceiling when given)."""
+    spec = _spec(name, env)
     ros_type = next(t for py_type, t in _ROS_TYPES if isinstance(default, py_type))
     live = name in LIVE_PARAMETERS
     text = spec.description if spec.units == "-" else f"{spec.description} [{spec.units}]"
@@ -159,11 +173,14 @@ class NodeSettings:
     values: Mapping[str, Any]
 
     @classmethod
-    def from_values(cls, values: Mapping[str, Any]) -> NodeSettings:
-        """Validate the node parameters in ``values``; raises :class:`ConfigError` naming the first bad one."""
+    def from_values(cls, values: Mapping[str, Any], env: Envelope | None = None) -> NodeSettings:
+        """Validate the node parameters in ``values`` (the speeds against ``env``'s ceiling); raises
+        :class:`ConfigError` naming the first bad one."""
         node_values = {name: values[name] for name in NODE_PARAMETERS}
         for name, value in node_values.items():
-            _check(name, value)
+            _check(name, value, env)
+        if values.get(USE_SIM_TIME) and node_values["time.mode"] == "real_time":
+            raise ConfigError(_USE_SIM_TIME_REAL_TIME)
         if node_values["time.publish_rate"] > node_values["time.physics_rate"]:
             raise ConfigError(f"time.publish_rate = {node_values['time.publish_rate']} Hz must not exceed "
                               f"time.physics_rate = {node_values['time.physics_rate']} Hz")
@@ -188,10 +205,21 @@ class NodeSettings:
         return max(1, round(self["time.physics_rate"] / self["time.publish_rate"]))
 
 
-def validate_change(name: str, value: Any, current: Mapping[str, Any]) -> str | None:
-    """Why setting ``name`` to ``value`` is refused (``None``: accepted), given the ``current`` values."""
+_USE_SIM_TIME_REAL_TIME = ("use_sim_time = true stops the node clock that real_time mode steps on; this node makes "
+                           "its own time: start it with -p time.mode:=sim_time (it publishes /clock) instead")
+
+
+def validate_change(name: str, value: Any, current: Mapping[str, Any], env: Envelope | None = None) -> str | None:
+    """Why setting ``name`` to ``value`` at run time is refused (``None``: accepted), given the ``current``
+    values (the speeds against ``env``'s ceiling)."""
+    if name == USE_SIM_TIME:
+        if value == current.get(USE_SIM_TIME, value):
+            return None
+        return (f"use_sim_time is fixed at start-up (time.mode = {current['time.mode']}): "
+                + ("the node clock would stop under the physics" if current["time.mode"] == "real_time"
+                   else "restart the node to change it"))
     try:
-        _check(name, value)
+        _check(name, value, env)
         if name in ("freeplay.offset", "limits.max_offset"):
             offset = value if name == "freeplay.offset" else current["freeplay.offset"]
             limit = value if name == "limits.max_offset" else current["limits.max_offset"]

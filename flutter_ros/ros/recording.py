@@ -1,12 +1,15 @@
 """The run's bag: the CDR bytes the node already serialized for publishing (or received) go to a
 :class:`~flutter_ros.bag.writer.BagWriter`, whose ``write`` only queues, so recording stays off the
-real-time path. A recorder that fails says why once and stops; the simulation goes on.
+real-time path. A recorder that fails says why once (``on_failure``) and stops; the simulation goes on.
+
+A run name is one path component: it cannot name a bag outside ``record.folder``.
 """
 
 from __future__ import annotations
 
 import datetime as dt
-from collections.abc import Iterable, Mapping
+import os
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -15,7 +18,25 @@ from rclpy.qos import QoSProfile
 from flutter_ros.bag.errors import BagWriterError
 from flutter_ros.bag.writer import BagWriter
 
-__all__ = ["Recorder", "default_run_name"]
+__all__ = ["FLUSH_INTERVAL_S", "Recorder", "default_run_name", "run_name_problem"]
+
+#: The chunk in progress goes to the OS at least this often [s]: what a kill -9 loses (docs/recording.md).
+FLUSH_INTERVAL_S = 0.1
+_NAME_MAX = 255  # bytes in one file name (Linux, macOS)
+_MCAP_SUFFIX = "_0.mcap.orig.99"  # the longest name a bag directory's files take (after repairs)
+
+
+def run_name_problem(run_name: str) -> str | None:
+    """Why ``run_name`` cannot be a bag directory inside the record folder (``None``: it can)."""
+    if run_name in (".", ".."):
+        return f"record.run_name {run_name!r} is not a directory name"
+    if "/" in run_name or os.sep in run_name or "\0" in run_name:
+        return (f"record.run_name {run_name[:60]!r} must be one path component (no '/'): the bag goes into "
+                "record.folder")
+    if len((run_name + _MCAP_SUFFIX).encode()) > _NAME_MAX:
+        return (f"record.run_name {run_name[:40]!r}... is {len(run_name.encode())} bytes; at most "
+                f"{_NAME_MAX - len(_MCAP_SUFFIX)} fit a file name")
+    return None
 
 
 def default_run_name(now: dt.datetime | None = None) -> str:
@@ -27,20 +48,26 @@ def default_run_name(now: dt.datetime | None = None) -> str:
 class Recorder:
     """Records every topic of the node into ``<folder>/<run_name>/``; never raises once open."""
 
-    def __init__(self, writer: BagWriter) -> None:
+    def __init__(self, writer: BagWriter, on_failure: Callable[[str], None] | None = None) -> None:
         self._writer: BagWriter | None = writer
         self._dropped_at_close = 0
+        self._on_failure = on_failure
         self.path = writer.path
         self.failure: str | None = None  #: why recording stopped early, if it did
 
     @classmethod
     def open(cls, folder: str, run_name: str, topics: Iterable[tuple[str, str, QoSProfile]], *,
-             parameters: Mapping[str, Any], compression: str, queue_size: int) -> Recorder:
+             parameters: Mapping[str, Any], compression: str, queue_size: int,
+             on_failure: Callable[[str], None] | None = None) -> Recorder:
         """Create the bag with its topics (name, ``pkg/msg/Type``, offered QoS) and the run's parameters.
 
         An empty ``run_name`` takes :func:`default_run_name` (with ``-2``, ``-3``... if taken).
-        Raises :class:`BagWriterError` for an existing bag directory or an unwritable folder.
+        Raises :class:`BagWriterError` for a run name that is not one path component, an existing bag
+        directory, an unwritable folder or a full disk. ``on_failure(reason)`` is called once if
+        recording stops later (the disk fills, the writer fails).
         """
+        if run_name and (problem := run_name_problem(run_name)) is not None:
+            raise BagWriterError(problem)
         name = run_name or default_run_name()
         path = Path(folder) / name
         if not run_name:
@@ -48,14 +75,15 @@ class Recorder:
             while path.exists():
                 path = Path(folder) / f"{name}-{n}"
                 n += 1
-        writer = BagWriter(path, compression=compression, queue_size=queue_size, parameters=dict(parameters))
+        writer = BagWriter(path, compression=compression, queue_size=queue_size, parameters=dict(parameters),
+                           flush_interval=FLUSH_INTERVAL_S)
         try:
             for topic, type_name, qos in topics:
                 writer.add_topic(topic, type_name, qos)
         except BagWriterError:
             writer.close()
             raise
-        return cls(writer)
+        return cls(writer, on_failure)
 
     def write(self, topic: str, data: bytes, log_ns: int, publish_ns: int | None = None) -> None:
         writer = self._writer
@@ -80,8 +108,14 @@ class Recorder:
             try:
                 writer.close()
             except BagWriterError as err:
-                self.failure = str(err)
+                self._fail(str(err))
+
+    def _fail(self, reason: str) -> None:
+        if self.failure is None:
+            self.failure = reason
+            if self._on_failure is not None:
+                self._on_failure(reason)
 
     def _stop(self, reason: str) -> None:
-        self.failure = reason
+        self._fail(reason)
         self.close()

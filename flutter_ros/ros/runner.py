@@ -4,10 +4,15 @@
 real_time and sim_time run on a :class:`PacedThread`; lockstep steps only when the node says so
 (an offset command or a ``~/step`` call) and publishes a state that changed without a step (start,
 reset, disturbance) at once. See docs/node.md for the three modes.
+
+Every step and publication runs behind one fault boundary: an exception there (or a non-finite output)
+does not end the physics thread but puts the runner in a *fault hold* — no more steps or states until
+``~/reset`` — and is handed once to ``on_fault`` (the node logs it and /diagnostics turns ERROR).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -26,12 +31,14 @@ class SimRunner:
     """Advances the model and publishes through ``emit``; ``now_ns`` is the node clock [ns]."""
 
     def __init__(self, sim: FinSimulation, settings: NodeSettings, now_ns: Callable[[], int], emit: Emit,
-                 on_diverged: Callable[[], None]) -> None:
+                 on_diverged: Callable[[], None], on_fault: Callable[[str], None] | None = None) -> None:
         self.sim = sim
         self.mode: str = settings["time.mode"]
         self._now_ns = now_ns
         self._emit = emit
         self._on_diverged = on_diverged
+        self._on_fault = on_fault
+        self.fault: str | None = None  #: why stepping is held (an exception or a non-finite output), until reset
         self._encoder = StateEncoder()
         self._lockstep_ns = round(settings["time.lockstep_period"] * 1e9)
         self._publish_every = settings.publish_every if self.mode != "lockstep" else 1
@@ -44,12 +51,18 @@ class SimRunner:
         self._thread: PacedThread | None = None
         if self.mode == "real_time":
             self.schedule = RealTimeSchedule(period_ns, settings["time.overrun_tolerance"])
-            self._thread = PacedThread(period_ns, self._real_time_tick, "flutter_sim physics")
+            self._thread = PacedThread(period_ns, self._guarded(self._real_time_tick), "flutter_sim physics")
         elif self.mode == "sim_time":
             factor = settings["time.real_time_factor"]
             self.schedule = SimTimeSchedule(period_ns, factor, budget_ns=period_ns)
             self.schedule.restart(time.monotonic_ns(), 0)
-            self._thread = PacedThread(period_ns if factor > 0 else 0, self._sim_time_tick, "flutter_sim physics")
+            self._thread = PacedThread(period_ns if factor > 0 else 0, self._guarded(self._sim_time_tick),
+                                       "flutter_sim physics")
+        #: physics steps per second of wall time asked for (``None``: on demand, lockstep or as fast as possible)
+        self.requested_rate: float | None = None
+        if self.mode == "real_time" or (self.mode == "sim_time" and settings["time.real_time_factor"] > 0):
+            factor = 1.0 if self.mode == "real_time" else settings["time.real_time_factor"]
+            self.requested_rate = 1e9 / period_ns * factor
 
     @property
     def publish_every(self) -> int:
@@ -62,6 +75,43 @@ class SimRunner:
     def stop(self) -> None:
         if self._thread is not None:
             self._thread.stop()
+
+    @property
+    def thread_error(self) -> BaseException | None:
+        """What ended the physics thread, if it ended on its own (past every fault boundary)."""
+        return self._thread.error if self._thread is not None else None
+
+    # ---- the fault boundary ----
+    def _guarded(self, tick: Callable[[], None]) -> Callable[[], None]:
+        def guarded_tick() -> None:
+            if self.fault is not None:
+                if self.schedule is not None:
+                    self._hold_schedule()
+                return
+            try:
+                tick()
+            except Exception as err:  # the boundary: held, reported once with its reason
+                self.report_fault(f"{type(err).__name__}: {err}")
+        return guarded_tick
+
+    def _hold_schedule(self) -> None:
+        """Held time is skipped, not simulated later."""
+        if isinstance(self.schedule, RealTimeSchedule):
+            self.schedule.skip(self._now_ns())
+        elif isinstance(self.schedule, SimTimeSchedule):
+            self.schedule.restart(time.monotonic_ns(), self.sim.sim_ns)
+
+    def report_fault(self, reason: str) -> None:
+        """Hold stepping and publishing until :meth:`clear_fault`; ``on_fault`` hears of the first reason."""
+        if self.fault is not None:
+            return
+        self.fault = reason[:500]
+        if self._on_fault is not None:
+            self._on_fault(self.fault)
+
+    def clear_fault(self) -> None:
+        """After a reset: stepping resumes from the (new) state."""
+        self.fault = None
 
     def clock_ns(self) -> int:
         """Now on the sim clock: the node clock in real-time mode, else the sim time."""
@@ -97,7 +147,7 @@ class SimRunner:
             self._ticks_to_publish = 1
         elif self._paused:
             self._unpublished_change = True
-        else:
+        elif self.fault is None:
             self._publish_state(self.sim.sim_ns)
 
     def offer_initial_state(self) -> None:
@@ -111,7 +161,13 @@ class SimRunner:
             return "~/step is for lockstep mode (time.mode = lockstep)"
         if self._paused:
             return "paused"
-        self._advance(self._lockstep_ns, None)
+        if self.fault is not None:
+            return f"held after a fault ({self.fault}); call ~/reset"
+        try:
+            self._advance(self._lockstep_ns, None)
+        except Exception as err:  # the boundary: held, reported once with its reason
+            self.report_fault(f"{type(err).__name__}: {err}")
+            return self.fault
         return None
 
     def drift_s(self) -> float:
@@ -160,6 +216,9 @@ class SimRunner:
         self._ticks_to_publish = self._publish_every
         self._unpublished_change = False
         sample = self.sim.sample(stamp)
+        if not all(math.isfinite(v) for v in sample[1:]):
+            self.report_fault(f"non-finite output at sim time {self.sim.sim_ns * 1e-9:.6f} s: {sample!r}"[:300])
+            return
         enc = self._encoder
         self._emit("joint_states", enc.joint_state(sample), stamp)
         self._emit("hinge_moment", enc.hinge_moment(sample), stamp)

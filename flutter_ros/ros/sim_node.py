@@ -22,9 +22,9 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, ParameterEvent, ParameterType, SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import InvalidTopicNameException, ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -41,11 +41,14 @@ from flutter_ros.bag.repair import find_unfinished_bags
 from flutter_ros.cli import command_hint
 from flutter_ros.fin.commands import CommandGate, CommandRejected, WarningThrottle
 from flutter_ros.fin.derived import derived_quantities
+from flutter_ros.fin.envelope import envelope
 from flutter_ros.fin.pacing import RealTimeSchedule
-from flutter_ros.fin.simulation import FinSimulation
+from flutter_ros.fin.simulation import FinSimulation, OutsideEnvelope
 from flutter_ros.model.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
 from flutter_ros.ros.diagnostics import SimDiagnostics
+from flutter_ros.ros.live import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC, Boundary, parameter_event
 from flutter_ros.ros.parameters import (
+    USE_SIM_TIME,
     NodeSettings,
     all_parameter_defaults,
     descriptor,
@@ -56,6 +59,7 @@ from flutter_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, describe_incompatibl
 from flutter_ros.ros.recording import Recorder
 from flutter_ros.ros.runner import SimRunner
 from flutter_ros.ros.signals import install_interrupt_handlers
+from flutter_ros.ros.startup import RosArguments, parse_ros_arguments, unknown_parameters
 from flutter_ros.ros.topics import ACTUATED_JOINT, CLOCK, DIAGNOSTICS
 
 __all__ = ["FinSimNode", "main"]
@@ -63,21 +67,33 @@ __all__ = ["FinSimNode", "main"]
 _TYPES = {JointState: "sensor_msgs/msg/JointState", WrenchStamped: "geometry_msgs/msg/WrenchStamped",
           Vector3Stamped: "geometry_msgs/msg/Vector3Stamped", Float64: "std_msgs/msg/Float64",
           Float64MultiArray: "std_msgs/msg/Float64MultiArray", DiagnosticArray: "diagnostic_msgs/msg/DiagnosticArray",
-          Clock: "rosgraph_msgs/msg/Clock"}
+          Clock: "rosgraph_msgs/msg/Clock", ParameterEvent: "rcl_interfaces/msg/ParameterEvent"}
+#: live parameters a command also sets, so ``ros2 param get`` and the limit checks see the live value
+_COMMANDED = {0: "flight.speed", 1: "freeplay.offset", 2: "freeplay.offset"}
 
 
 class FinSimNode(Node):
     """The ``flutter_sim`` node. ``close()`` stops the physics thread and finishes the bag."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, ros_arguments: RosArguments | None = None, **kwargs: Any) -> None:
         super().__init__(DEFAULT_NODE_NAME, **kwargs)
+        self._boundary = Boundary(self.get_logger(), self._callback_fault)
         defaults = all_parameter_defaults()
+        for name in model_defaults():
+            self.declare_parameter(name, defaults[name], descriptor(name, defaults[name]))
+        config = FinConfig.from_flat_dict({name: self.get_parameter(name).value for name in model_defaults()})
+        self.envelope = envelope(config)  # the speed ceiling bounds the speed parameters' ranges
         for name, default in defaults.items():
-            self.declare_parameter(name, default, descriptor(name, default))
+            if name not in model_defaults():
+                self.declare_parameter(name, default, descriptor(name, default, self.envelope))
         self._values = {name: self.get_parameter(name).value for name in defaults}
-        config = FinConfig.from_flat_dict({name: self._values[name] for name in model_defaults()})
-        s = self.settings = NodeSettings.from_values(self._values)
+        self._use_sim_time = bool(self.get_parameter(USE_SIM_TIME).value)
+        if ros_arguments is not None:
+            self._check_arguments(ros_arguments)
+        s = self.settings = NodeSettings.from_values({**self._values, USE_SIM_TIME: self._use_sim_time},
+                                                     self.envelope)
         self.mode = s["time.mode"]
+        self._check_topic_names()
 
         self.sim = FinSimulation(config, s["flight.speed"], s["limits.divergence_bound"])
         self._declare_derived(config)
@@ -95,23 +111,29 @@ class FinSimNode(Node):
         }
         if self.mode != "real_time":
             self._pubs["clock"] = self._publisher(Clock, CLOCK.name, CLOCK_QOS)
+        guard = self._boundary.wrap
         self._subs = [
-            self._subscription(Float64, s["topics.speed_cmd"], command_qos, self._on_speed),
-            self._subscription(Float64, s["topics.offset_cmd"], command_qos, self._on_offset),
-            self._subscription(Float64MultiArray, s["topics.commands"], command_qos, self._on_forward_command),
-            self._subscription(Float64MultiArray, s["topics.disturbance"], command_qos, self._on_disturbance),
-            self._subscription(JointState, s["topics.joint_commands"], command_qos, self._on_joint_command),
+            self._subscription(Float64, s["topics.speed_cmd"], command_qos, guard("speed command", self._on_speed)),
+            self._subscription(Float64, s["topics.offset_cmd"], command_qos,
+                               guard("offset command", self._on_offset)),
+            self._subscription(Float64MultiArray, s["topics.commands"], command_qos,
+                               guard("forward command", self._on_forward_command)),
+            self._subscription(Float64MultiArray, s["topics.disturbance"], command_qos,
+                               guard("disturbance", self._on_disturbance)),
+            self._subscription(JointState, s["topics.joint_commands"], command_qos,
+                               guard("joint command", self._on_joint_command)),
         ]
         self.recorder = self._open_recorder(state_qos, command_qos)
         self.runner = SimRunner(self.sim, s, lambda: self.get_clock().now().nanoseconds, self._emit,
-                                self._report_divergence)
+                                self._report_divergence, self._report_fault)
 
-        self.create_service(Trigger, "~/reset", self._on_reset)
-        self.create_service(SetBool, "~/pause", self._on_pause)
-        self.create_service(Trigger, "~/step", self._on_step)
-        self.add_on_set_parameters_callback(self._check_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
-        self.create_timer(s["diagnostics.period"], self._publish_diagnostics)
+        self.create_service(Trigger, "~/reset", guard("~/reset", self._on_reset, refused=self._service_fault))
+        self.create_service(SetBool, "~/pause", guard("~/pause", self._on_pause, refused=self._service_fault))
+        self.create_service(Trigger, "~/step", guard("~/step", self._on_step, refused=self._service_fault))
+        self.add_on_set_parameters_callback(guard("parameter check", self._check_parameters,
+                                                  refused=self._parameters_fault))
+        self.add_post_set_parameters_callback(guard("parameter change", self._apply_parameters))
+        self.create_timer(s["diagnostics.period"], guard("diagnostics", self._publish_diagnostics))
         self.get_logger().info(
             f"{self.mode} mode, U = {self.sim.speed:.6g} m/s (V = {self.sim.sample(0).speed_nd:.4g}), "
             f"physics {s['time.physics_rate']} Hz, state every {self.runner.publish_every} tick(s), recording: "
@@ -155,21 +177,67 @@ class FinSimNode(Node):
         qos = {"diagnostics": DIAGNOSTICS_QOS, "clock": CLOCK_QOS}
         topics = [(p.topic_name, _TYPES[p.msg_type], qos.get(key, state_qos)) for key, p in self._pubs.items()]
         topics += [(sub.topic_name, _TYPES[sub.msg_type], command_qos) for sub in self._subs]
+        topics.append((PARAMETER_EVENTS_TOPIC, _TYPES[ParameterEvent], PARAMETER_EVENTS_QOS))
         try:
             return Recorder.open(s["record.folder"], s["record.run_name"], topics, parameters=self._values,
-                                 compression=s["record.compression"], queue_size=s["record.queue_size"])
+                                 compression=s["record.compression"], queue_size=s["record.queue_size"],
+                                 on_failure=self._recording_failed)
         except BagWriterError as err:
             self.get_logger().error(f"recording is off for this run: {err}")
             self.diagnostics.stats.recording = f"failed: {err}"
             self.diagnostics.stats.recording_ok = False
             return None
 
+    def _recording_failed(self, reason: str) -> None:
+        self.get_logger().error(f"recording is off from now on: {reason}; the simulation goes on")
+
+    def _check_arguments(self, args: RosArguments) -> None:
+        """Undeclared parameters addressed to this node end the start-up; what it ignores is one warning."""
+        declared = set(self._values) | set(self.list_parameters([], 0).names)
+        errors, ignored = unknown_parameters(args, self.get_fully_qualified_name(), declared)
+        if errors:
+            raise ConfigError(f"unknown parameter(s) of {self.get_fully_qualified_name()}: {'; '.join(errors)} "
+                              "('ros2 param list' or docs/node.md name the declared ones)")
+        if ignored:
+            self.get_logger().warning(f"ignored: {'; '.join(ignored)}")
+
+    def _check_topic_names(self) -> None:
+        for name in self.settings.values:
+            if name.startswith("topics."):
+                try:
+                    self.resolve_topic_name(self.settings[name])
+                except InvalidTopicNameException as err:
+                    reason = str(err).splitlines()[0]
+                    raise ConfigError(f"{name} = {self.settings[name][:80]!r} is not a valid topic name: "
+                                      f"{reason}") from None
+
     # ---- output ----
     def _emit(self, key: str, data: bytes, stamp: int) -> None:
         publisher = self._pubs[key]
         publisher.publish(data)
         if self.recorder is not None:
-            self.recorder.write(publisher.topic_name, data, stamp, stamp)
+            # sim clocks start at 0: publish_time is then the wall time of publication (rmw's source
+            # timestamp, as rosbag2 records it), never 0; real time: the stamp itself
+            publish = stamp if self.mode == "real_time" else time.time_ns()
+            self.recorder.write(publisher.topic_name, data, stamp, publish)
+
+    def _report_fault(self, reason: str) -> None:
+        self.get_logger().error(f"physics fault, stepping held until ~/reset: {reason}")
+
+    def _callback_fault(self, where: str, reason: str) -> None:
+        stats = self.diagnostics.stats
+        stats.faults += 1
+        stats.last_fault = f"{where}: {reason}"[:300]
+
+    @staticmethod
+    def _service_fault(request: Any, response: Any) -> Any:
+        response.success = False
+        response.message = "internal error (logged); state unchanged"
+        return response
+
+    @staticmethod
+    def _parameters_fault(params: list[Parameter]) -> SetParametersResult:
+        return SetParametersResult(successful=False, reason="internal error while checking (logged)")
 
     def _report_divergence(self) -> None:
         self.get_logger().error(f"diverged: |alpha| or |beta| passed limits.divergence_bound = "
@@ -178,24 +246,37 @@ class FinSimNode(Node):
 
     # ---- commands ----
     def _received(self, sub_index: int, data: bytes, msg_type: type) -> Any:
+        topic = self._subs[sub_index].topic_name
+        received = self.diagnostics.stats.received
+        received[topic] = received.get(topic, 0) + 1
         if self.recorder is not None:
-            self.recorder.write(self._subs[sub_index].topic_name, data, self.runner.clock_ns())
+            stamp = self.runner.clock_ns()
+            self.recorder.write(topic, data, stamp, stamp if self.mode == "real_time" else time.time_ns())
         return deserialize_message(data, msg_type)
 
     # The speed is a condition of the next step (it never advances a lockstep sim); the offset is the
     # controller's command (in lockstep it advances one period); a disturbance changes the state now.
     def _on_speed(self, data: bytes) -> None:
         msg = self._received(0, data, Float64)
-        self._command(lambda: self.sim.set_speed(self.gate.speed(msg.data)), 0, self.runner.publish_next)
+        self._command(lambda: self._set_commanded(0, self.gate.speed(msg.data)), 0, self.runner.publish_next)
 
     def _on_offset(self, data: bytes) -> None:
         msg = self._received(1, data, Float64)
-        self._command(lambda: self.sim.set_offset(self.gate.offset(msg.data)), 1, self.runner.command_applied)
+        self._command(lambda: self._set_commanded(1, self.gate.offset(msg.data)), 1, self.runner.command_applied)
 
     def _on_forward_command(self, data: bytes) -> None:
         msg = self._received(2, data, Float64MultiArray)
-        self._command(lambda: self.sim.set_offset(self.gate.forward_command(msg.data)), 2,
+        self._command(lambda: self._set_commanded(2, self.gate.forward_command(msg.data)), 2,
                       self.runner.command_applied)
+
+    def _set_commanded(self, sub_index: int, value: float) -> None:
+        """A speed or offset command sets its parameter (and so the model, /parameter_events and the bag)."""
+        name = _COMMANDED[sub_index]
+        if self._values[name] == value:
+            return
+        result = self.set_parameters([Parameter(name, value=float(value))])[0]
+        if not result.successful:
+            raise CommandRejected(f"{name} refused", f"{name} = {value!r}: {result.reason}")
 
     def _on_disturbance(self, data: bytes) -> None:
         msg = self._received(3, data, Float64MultiArray)
@@ -209,7 +290,10 @@ class FinSimNode(Node):
 
     def _command(self, apply: Callable[[], None], sub_index: int, then: Callable[[], None]) -> None:
         try:
-            apply()
+            try:
+                apply()
+            except OutsideEnvelope as err:
+                raise CommandRejected("outside the model's range", str(err)) from None
         except CommandRejected as err:
             stats = self.diagnostics.stats
             stats.rejected[err.kind] = stats.rejected.get(err.kind, 0) + 1
@@ -237,6 +321,7 @@ class FinSimNode(Node):
     # ---- services ----
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.sim.reset()
+        self.runner.clear_fault()
         self.runner.state_changed()
         response.success = True
         response.message = f"model back to its initial conditions at sim time {self.sim.sim_ns * 1e-9:.6f} s"
@@ -257,19 +342,23 @@ class FinSimNode(Node):
 
     # ---- parameters ----
     def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        current = dict(self._values)
-        current.update({p.name: p.value for p in params})
+        current = {**self._values, USE_SIM_TIME: self._use_sim_time}
+        current.update({p.name: p.value for p in params if p.name != USE_SIM_TIME})
         for p in params:
-            if p.name in self._values:
-                reason = validate_change(p.name, p.value, current)
+            if p.name in current:
+                reason = validate_change(p.name, p.value, current, self.envelope)
                 if reason is not None:
                     return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
     def _apply_parameters(self, params: list[Parameter]) -> None:
-        for p in params:
-            if p.name not in self._values:
-                continue
+        changed = [p for p in params if p.name in self._values]
+        if changed and self.recorder is not None:
+            stamp = self.runner.clock_ns()
+            event = parameter_event(self.get_fully_qualified_name(), changed, stamp)
+            self.recorder.write(PARAMETER_EVENTS_TOPIC, serialize_message(event), stamp,
+                                stamp if self.mode == "real_time" else time.time_ns())
+        for p in changed:
             self._values[p.name] = p.value
             if p.name == "flight.speed":
                 self.sim.set_speed(p.value)
@@ -300,7 +389,9 @@ class FinSimNode(Node):
             switches=self.sim.switch_count, overruns=schedule.overruns if schedule else 0,
             periods_ns=schedule.take_periods() if isinstance(schedule, RealTimeSchedule) else [],
             drift_s=runner.drift_s(), speed=sample.speed, speed_nd=sample.speed_nd, offset=sample.offset,
-            diverged=self.sim.diverged, paused=runner.paused, dropped=self.recorder.dropped if self.recorder else 0)
+            diverged=self.sim.diverged, paused=runner.paused, dropped=self.recorder.dropped if self.recorder else 0,
+            requested_rate=runner.requested_rate, fault=runner.fault, physics_alive=runner.thread_error is None,
+            half_width=self.sim.half_width)
         self._emit("diagnostics", serialize_message(array), stamp)
 
     def close(self) -> None:
@@ -311,7 +402,14 @@ class FinSimNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the node until SIGINT/SIGTERM (exit code 0); 2 for an invalid configuration."""
+    """Run the node until SIGINT/SIGTERM (exit code 0); 2 for an invalid configuration (one line on stderr),
+    1 when the physics thread or the executor failed past every fault boundary (the bag is finished)."""
+    argv = sys.argv if args is None else args
+    try:
+        ros_arguments = parse_ros_arguments(argv)  # before rcl, whose own report of a bad file is a traceback
+    except ConfigError as err:
+        print(f"sim: invalid configuration: {err}", file=sys.stderr)
+        return 2
     # rclpy's own handler would shut the context down under the physics thread; ours only ends the loop.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     # a waiting physics tick gets the GIL within 0.2 ms of a busy thread (recorder, executor), not 5 ms
@@ -319,17 +417,24 @@ def main(args: list[str] | None = None) -> int:
     interrupt = install_interrupt_handlers()  # a second signal (ros2 launch sends its own) is ignored
     node: FinSimNode | None = None
     try:
-        node = FinSimNode()
+        node = FinSimNode(ros_arguments)
         gc.freeze()  # the start-up heap (numpy, scipy, rclpy) out of every later collection: shorter GC pauses
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         while rclpy.ok() and not interrupt.received:
             executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen
+            if (error := node.runner.thread_error) is not None:
+                print(f"sim: the physics thread stopped: {type(error).__name__}: {str(error)[:200]}",
+                      file=sys.stderr)
+                return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ConfigError, ParameterException) as err:
-        print(f"sim: invalid configuration: {err}", file=sys.stderr)
+        print(f"sim: invalid configuration: {str(err).splitlines()[0][:400]}", file=sys.stderr)
         return 2
+    except Exception as err:  # past every callback boundary: a clean stop (finished bag), exit 1, one line
+        print(f"sim: stopped on an internal error: {type(err).__name__}: {str(err)[:200]}", file=sys.stderr)
+        return 1
     finally:
         if node is not None:
             node.close()

@@ -59,10 +59,15 @@ def test_live_set_takes_effect(ros: RosHarness, sim) -> None:
     ("freeplay.half_width", -0.001, "out of range"),
     ("freeplay.offset", 0.2, "limits.max_offset"),
     ("flight.speed", -10.0, "out of range"),
-    ("flight.speed", 5000.0, "limits.max_speed"),
+    ("flight.speed", 3001.0, "limits.max_speed"),  # above the default limit, inside the ceiling
     ("limits.max_offset", -0.1, "out of range"),
     ("freeplay.half_width", float("nan"), "out of range"),
-    ("flight.speed", float("inf"), "finite"),
+    ("flight.speed", float("inf"), "out of range"),  # the descriptor's range [0, speed ceiling]
+    ("flight.speed", 1e10, "out of range"),
+    ("limits.max_speed", 1e10, "out of range"),
+    ("limits.max_disturbance", 1e308, "out of range"),
+    ("limits.divergence_bound", 1e30, "out of range"),
+    ("use_sim_time", True, "use_sim_time is fixed at start-up"),
     ("time.physics_rate", 500.0, "read-only"),
     ("reference.omega0", 20.0, "read-only"),
 ])

@@ -195,51 +195,56 @@ def _rewrite(path: Path) -> tuple[_FileResult, Path]:
     """Copy the complete records of ``path`` into a new indexed file; return it (not yet swapped in)."""
     result = _FileResult(path)
     temporary = path.with_name(f".{path.name}.repairing")
+    try:
+        _copy_records(path, temporary, result)
+    except BaseException:
+        temporary.unlink(missing_ok=True)  # also when closing the output fails again (a full disk)
+        raise
+    return result, temporary
+
+
+def _copy_records(path: Path, temporary: Path, result: _FileResult) -> None:
+    """The complete records of ``path`` into the new indexed file ``temporary``, totals into ``result``."""
     schemas: dict[int, tuple[int, Schema]] = {}
     channels: dict[int, tuple[int, Channel]] = {}
     writer: McapWriter | None = None
     with open(temporary, "wb") as output:
-        try:
-            for record in _records(path):
-                if isinstance(record, Header):
-                    writer = McapWriter(output, chunk_size=1024 * 1024, compression=CompressionType.ZSTD,
-                                        index_types=IndexType.ALL)
-                    writer.start(profile=record.profile or ROS2_PROFILE, library=f"{LIBRARY}; repaired")
-                    continue
-                if writer is None:
-                    raise BagRepairError(f"{path} does not start with an MCAP header")
-                if isinstance(record, Schema) and record.id not in schemas:
-                    schemas[record.id] = (writer.register_schema(record.name, record.encoding, record.data), record)
-                elif isinstance(record, Channel) and record.id not in channels:
-                    new_schema, schema = schemas.get(record.schema_id, (0, None))
-                    new_id = writer.register_channel(record.topic, record.message_encoding, new_schema,
-                                                     dict(record.metadata))
-                    channels[record.id] = (new_id, record)
-                    result.add_channel(record, schema)
-                elif isinstance(record, Message) and record.channel_id in channels:
-                    new_id, channel = channels[record.channel_id]
-                    writer.add_message(new_id, record.log_time, record.data, record.publish_time, record.sequence)
-                    result.add_messages(channel.topic, 1, record.log_time, record.log_time)
-                elif isinstance(record, Metadata):
-                    if record.name == "rosbag2":
-                        result.rosbag2_record = record.metadata.get("serialized_metadata")
-                    else:
-                        writer.add_metadata(record.name, dict(record.metadata))
-                elif isinstance(record, Attachment):
-                    writer.add_attachment(record.create_time, record.log_time, record.name, record.media_type,
-                                          record.data)
+        for record in _records(path):
+            if isinstance(record, Header):
+                writer = McapWriter(output, chunk_size=1024 * 1024, compression=CompressionType.ZSTD,
+                                    index_types=IndexType.ALL)
+                writer.start(profile=record.profile or ROS2_PROFILE, library=f"{LIBRARY}; repaired")
+                continue
             if writer is None:
-                raise BagRepairError(f"{path} holds no complete MCAP header: nothing to recover")
-            if result.rosbag2_record is not None:  # keeps version, custom_data and ros_distro
-                writer.add_metadata("rosbag2", {"serialized_metadata": result.rosbag2_record})
-            writer.finish()
-            output.flush()
-            os.fsync(output.fileno())
-        except BaseException:
-            output.close()
-            temporary.unlink(missing_ok=True)
-            raise
-    return result, temporary
+                raise BagRepairError(f"{path} does not start with an MCAP header")
+            if isinstance(record, Schema) and record.id not in schemas:
+                schemas[record.id] = (writer.register_schema(record.name, record.encoding, record.data), record)
+            elif isinstance(record, Channel) and record.id not in channels:
+                new_schema, schema = schemas.get(record.schema_id, (0, None))
+                new_id = writer.register_channel(record.topic, record.message_encoding, new_schema,
+                                                 dict(record.metadata))
+                channels[record.id] = (new_id, record)
+                result.add_channel(record, schema)
+            elif isinstance(record, Message) and record.channel_id in channels:
+                new_id, channel = channels[record.channel_id]
+                writer.add_message(new_id, record.log_time, record.data, record.publish_time, record.sequence)
+                result.add_messages(channel.topic, 1, record.log_time, record.log_time)
+            elif isinstance(record, Metadata):
+                if record.name == "rosbag2":
+                    result.rosbag2_record = record.metadata.get("serialized_metadata")
+                else:
+                    writer.add_metadata(record.name, dict(record.metadata))
+            elif isinstance(record, Attachment):
+                writer.add_attachment(record.create_time, record.log_time, record.name, record.media_type,
+                                      record.data)
+        if writer is None:
+            raise BagRepairError(f"{path} holds no complete MCAP header: nothing to recover")
+        # rosbag2's own record, now describing what this file holds (custom_data and ros_distro kept)
+        fresh = _bag_metadata([result], {path.name: result.message_count})
+        writer.add_metadata("rosbag2", {"serialized_metadata": fresh.serialized_metadata()})
+        writer.finish()
+        output.flush()
+        os.fsync(output.fileno())
 
 
 def _summarize(path: Path) -> _FileResult:
@@ -316,9 +321,18 @@ def repair_bag(path: str | os.PathLike[str]) -> RepairReport:
     is already complete is left as it is.
 
     Raises:
-        BagRepairError: no MCAP file, a file still being recorded (locked), or no MCAP header.
+        BagRepairError: no MCAP file, a file still being recorded (locked), no MCAP header, or a disk
+            that cannot take the repaired copy (full, read-only): the original is then untouched.
     """
-    bag = Path(path)
+    try:
+        return _repair(Path(path))
+    except OSError as err:
+        where = f" ({err.filename})" if err.filename else ""
+        raise BagRepairError(f"cannot repair {path}: {err.strerror or err}{where}; the original is untouched"
+                             ) from None
+
+
+def _repair(bag: Path) -> RepairReport:
     if bag.is_file():
         files, bag_dir = [bag], None
     elif bag.is_dir():
@@ -343,10 +357,16 @@ def repair_bag(path: str | os.PathLike[str]) -> RepairReport:
         result, temporary = _rewrite(file)
         backup = _backup_path(file)
         try:
-            os.link(file, backup)
+            try:
+                os.link(file, backup)
+            except OSError:
+                shutil.copy2(file, backup)
+            os.replace(temporary, file)
         except OSError:
-            shutil.copy2(file, backup)
-        os.replace(temporary, file)
+            temporary.unlink(missing_ok=True)
+            if backup.exists() and file.exists():
+                backup.unlink()
+            raise
         originals.append(backup)
         repaired[file.name] = result.message_count
         results.append(result)

@@ -30,7 +30,7 @@ def run(args: argparse.Namespace) -> int:
         report = repair_bag(args.bag)
     except BagError as err:
         print(f"flutter-ros bag {args.bag_action}: {err}", file=sys.stderr)
-        return 1
+        return 2 if args.bag_action == "repair" else 1
     if not report.rewritten and report.metadata_yaml is None:
         print(f"{report.bag} is complete: nothing to repair ({report.messages} messages).")
         return 0

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import shutil
 import signal
 import subprocess
 import textwrap
@@ -21,6 +23,7 @@ from flutter_ros.bag.repair import find_unfinished_bags, repair_bag
 from flutter_ros.bag.writer import BagWriter
 from flutter_ros.cli import main as cli_main
 from tests.bag.bag_helpers import python, subprocess_env, write_sample_bag
+from tests.bag.full_disk import fill, remount_read_only, small_tmpfs
 
 BATCH = 100
 KILLED_WRITER = textwrap.dedent(f"""
@@ -103,6 +106,15 @@ def test_killed_bag_is_detected_refused_and_repaired(killed_bag):
     assert info["version"] == 9 and info["message_count"] == report.messages
     assert "flutter_ros/parameters" in info["custom_data"]
 
+    # the repaired file's own rosbag2 record describes what the file holds, not the stale open-time record
+    with open(bag / "killed_0.mcap", "rb") as stream:
+        records = [m for m in make_reader(stream).iter_metadata() if m.name == "rosbag2"]
+    assert len(records) == 1
+    held = yaml.safe_load(records[0].metadata["serialized_metadata"])  # rosbag2: no wrapper key
+    assert held["message_count"] == report.messages
+    assert held["topics_with_message_count"][0]["message_count"] == report.messages
+    assert "flutter_ros/parameters" in held["custom_data"]
+
     again = repair_bag(bag)
     assert not again.rewritten and again.messages == report.messages
 
@@ -151,3 +163,27 @@ def test_nothing_to_repair(tmp_path):
     with pytest.raises(BagRepairError):
         repair_bag(tmp_path / "junk")
     assert find_unfinished_bags(tmp_path / "missing") == []
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+@pytest.mark.parametrize("disk", ["full", "read-only"])
+def test_repair_on_a_full_or_read_only_disk_says_so_and_leaves_the_original(killed_bag, tmp_path, capsys, disk):
+    source, _ = killed_bag
+    with small_tmpfs(tmp_path / "disk", size="4m") as mount:
+        bag = mount / "killed"
+        shutil.copytree(source, bag)
+        original = bag / "killed_0.mcap"
+        before = (_digest(original), sorted(p.name for p in bag.iterdir()))
+        if disk == "full":
+            fill(mount)
+        else:
+            remount_read_only(mount)
+        assert cli_main(["bag", "repair", str(bag)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1
+        assert ("No space left on device" if disk == "full" else "Read-only file system") in err
+        assert "the original is untouched" in err
+        assert (_digest(original), sorted(p.name for p in bag.iterdir())) == before

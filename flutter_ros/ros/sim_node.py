@@ -31,6 +31,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
+from rclpy.validate_topic_name import validate_topic_name
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
@@ -48,6 +49,7 @@ from flutter_ros.model.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
 from flutter_ros.ros.diagnostics import SimDiagnostics
 from flutter_ros.ros.live import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC, Boundary, parameter_event
 from flutter_ros.ros.parameters import (
+    SPEED_PARAMETERS,
     USE_SIM_TIME,
     NodeSettings,
     all_parameter_defaults,
@@ -85,7 +87,7 @@ class FinSimNode(Node):
         self.envelope = envelope(config)  # the speed ceiling bounds the speed parameters' ranges
         for name, default in defaults.items():
             if name not in model_defaults():
-                self.declare_parameter(name, default, descriptor(name, default, self.envelope))
+                self._declare_bounded(name, default)
         self._values = {name: self.get_parameter(name).value for name in defaults}
         self._use_sim_time = bool(self.get_parameter(USE_SIM_TIME).value)
         if ros_arguments is not None:
@@ -201,11 +203,20 @@ class FinSimNode(Node):
         if ignored:
             self.get_logger().warning(f"ignored: {'; '.join(ignored)}")
 
+    def _declare_bounded(self, name: str, default: Any) -> None:
+        try:
+            self.declare_parameter(name, default, descriptor(name, default, self.envelope))
+        except ParameterException as err:
+            if name not in SPEED_PARAMETERS:
+                raise
+            raise ConfigError(f"{name} is out of range: must be in [0, {self.envelope.describe_speed()}]"
+                              ) from err
+
     def _check_topic_names(self) -> None:
         for name in self.settings.values:
             if name.startswith("topics."):
                 try:
-                    self.resolve_topic_name(self.settings[name])
+                    validate_topic_name(self.settings[name])
                 except InvalidTopicNameException as err:
                     reason = str(err).splitlines()[0]
                     raise ConfigError(f"{name} = {self.settings[name][:80]!r} is not a valid topic name: "

@@ -11,10 +11,11 @@ from __future__ import annotations
 import fcntl
 import os
 import tempfile
+import time
 from collections.abc import Iterable
 from pathlib import Path
 
-__all__ = ["DomainLease", "DomainsExhausted", "USABLE_DOMAINS", "lease_domain"]
+__all__ = ["GRAPH_CHECK_S", "DomainLease", "DomainsExhausted", "USABLE_DOMAINS", "graph_is_empty", "lease_domain"]
 
 #: Domain ids Fast DDS can map to UDP ports on Linux (0-101, 215-232), less 0, the default every
 #: un-configured ROS process on the host joins.
@@ -53,8 +54,40 @@ class DomainLease:
         return f"DomainLease({self.domain_id}, {'held' if self._fd is not None else 'released'})"
 
 
-def lease_domain(candidates: Iterable[int] = USABLE_DOMAINS, *, start: int | None = None) -> DomainLease:
-    """Lease the first free domain id, trying ``candidates`` from a per-process offset (spreads runs)."""
+#: How long :func:`graph_is_empty` listens for other nodes [s]: a node shows in the graph once its
+#: ``ros_discovery_info`` endpoints have matched, 0.2-2.4 s after the probe starts on a loaded loopback here.
+GRAPH_CHECK_S = 3.0
+
+
+def graph_is_empty(domain_id: int, listen_s: float = GRAPH_CHECK_S) -> bool:
+    """No ROS node on ``domain_id`` (loopback discovery) other than the probe this call makes."""
+    import rclpy  # a ROS import only for the check: leasing itself is plain file locking
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    try:
+        node = rclpy.create_node("flutter_ros_domain_probe", context=context, start_parameter_services=False)
+        try:
+            deadline = time.monotonic() + listen_s
+            while time.monotonic() < deadline:
+                others = [n for n, _ns in node.get_node_names_and_namespaces() if n != node.get_name()]
+                if others:
+                    return False
+                time.sleep(0.02)
+            return True
+        finally:
+            node.destroy_node()
+    finally:
+        context.try_shutdown()
+
+
+def lease_domain(candidates: Iterable[int] = USABLE_DOMAINS, *, start: int | None = None,
+                 check_empty: bool = False) -> DomainLease:
+    """Lease the first free domain id, trying ``candidates`` from a per-process offset (spreads runs).
+
+    ``check_empty``: also skip a domain on which :func:`graph_is_empty` sees a node (a process that took
+    its domain without a lease: a user's own node, a test run of another checkout without this module).
+    """
     ids = list(candidates)
     if not ids:
         raise ValueError("no candidate domain ids")
@@ -66,6 +99,9 @@ def lease_domain(candidates: Iterable[int] = USABLE_DOMAINS, *, start: int | Non
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
+            os.close(fd)
+            continue
+        if check_empty and not graph_is_empty(domain_id):
             os.close(fd)
             continue
         return DomainLease(domain_id, fd)

@@ -341,6 +341,8 @@ class _Loop:
         self._states: deque[tuple[float, bool]] = deque()  # relayed lockstep: (t, superseded) awaiting answers
         self._answers: deque[float] = deque()  # relayed lockstep: commands awaiting their state
         self._final_stamp: int | None = None  # the state at the end: done once its flight condition is in too
+        self._last_sequence: int | None = None  # the sim's state writer numbers its samples 1, 2, 3...
+        self.foreign: str | None = None  # why a received state cannot be from this run's sim
 
     # ---- set-up ----
     def wait_for_controller(self, timeout: float, ext: subprocess.Popen[bytes] | None) -> None:
@@ -365,12 +367,21 @@ class _Loop:
             if (self.pub.get_subscription_count() >= 1 and self.params.service_is_ready()
                     and (self.kicks is None or self.kicks.get_subscription_count() >= 1)
                     and (self.lockstep or self.pause.service_is_ready())):
+                self._check_state_publishers()
                 return
             time.sleep(0.02)
         raise ClosedLoopError(f"no discovery within {timeout} s on ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID')}: "
                               f"sim input subscriptions {self.pub.get_subscription_count()}, state publishers "
                               f"{self.node.count_publishers(STATE_TOPIC)}, parameter service "
                               f"{self.params.service_is_ready()}")
+
+    def _check_state_publishers(self) -> None:
+        """Only this run's sim may publish states: another one on the domain is named and fails the run."""
+        publishers = self.node.get_publishers_info_by_topic(STATE_TOPIC)
+        if len(publishers) > 1 or any(p.node_name != DEFAULT_NODE_NAME for p in publishers):
+            names = ", ".join(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
+            raise ClosedLoopError(f"{len(publishers)} publishers on {STATE_TOPIC} ({names}) on ROS_DOMAIN_ID "
+                                  f"{os.environ.get('ROS_DOMAIN_ID')}: another process shares this domain")
 
     def start(self) -> None:
         with self._lock:
@@ -386,7 +397,9 @@ class _Loop:
     def wait_done(self, timeout: float, process: subprocess.Popen[bytes] | None,
                   ext: subprocess.Popen[bytes] | None) -> None:
         stall = min(timeout, 10.0)
-        while not self.finished.wait(0.1):
+        while not self.finished.wait(0.1) or self.foreign is not None:
+            if self.foreign is not None:
+                raise ClosedLoopError(self.foreign)
             _check_alive(process, "sim")
             _check_alive(ext, "controller")
             if time.monotonic() - self.last_state_wall > stall:
@@ -399,8 +412,18 @@ class _Loop:
         self.finished.set()
 
     # ---- callbacks (executor thread) ----
-    def _on_state(self, msg: JointState) -> None:
+    def _on_state(self, msg: JointState, info: Any) -> None:
+        sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
         with self._lock:
+            if sequence is not None:  # one writer numbers its samples in order; a second writer breaks that
+                if self._last_sequence is not None and sequence <= self._last_sequence and self.foreign is None:
+                    self.foreign = (f"a state with publication sequence number {sequence} after "
+                                    f"{self._last_sequence} on {STATE_TOPIC}: not from this run's sim (another "
+                                    f"publisher on ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID')})")
+                    self.finished.set()
+                self._last_sequence = sequence
+            if self.foreign is not None:
+                return
             if self._final_stamp is not None:
                 return
             if not self._started:

@@ -1,6 +1,6 @@
 """A small rclpy test harness for the sim node's integration tests: real rclpy nodes over Fast DDS,
-loopback only, each test module on a ROS domain of its own (60-79), the sim in-process on an executor
-thread; helpers to collect messages, call services and set parameters over DDS.
+loopback only, each test module on a ROS domain of its own (leased host-wide and checked empty), the sim
+in-process on an executor thread; helpers to collect messages, call services and set parameters over DDS.
 
 A test module takes its harness with ``ros = harness_fixture()`` (no conftest.py: the other
 test folders' ``from conftest import ...`` must not find this folder's).
@@ -158,7 +158,7 @@ def harness_fixture() -> Callable[[], Iterator[RosHarness]]:
 
     @pytest.fixture(scope="module")
     def ros() -> Iterator[RosHarness]:
-        with lease_domain() as lease:
+        with lease_domain(check_empty=True) as lease:
             harness = RosHarness(lease.domain_id)
             yield harness
             harness.close()

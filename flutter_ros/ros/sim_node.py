@@ -49,6 +49,7 @@ from flutter_ros.model.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
 from flutter_ros.ros.diagnostics import SimDiagnostics
 from flutter_ros.ros.live import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC, Boundary, parameter_event
 from flutter_ros.ros.parameters import (
+    LIVE_PARAMETERS,
     SPEED_PARAMETERS,
     USE_SIM_TIME,
     NodeSettings,
@@ -132,6 +133,8 @@ class FinSimNode(Node):
         self.create_service(Trigger, "~/reset", guard("~/reset", self._on_reset, refused=self._service_fault))
         self.create_service(SetBool, "~/pause", guard("~/pause", self._on_pause, refused=self._service_fault))
         self.create_service(Trigger, "~/step", guard("~/step", self._on_step, refused=self._service_fault))
+        self.add_pre_set_parameters_callback(guard("parameter log", self._log_refusals,
+                                                   refused=lambda params: params))
         self.add_on_set_parameters_callback(guard("parameter check", self._check_parameters,
                                                   refused=self._parameters_fault))
         self.add_post_set_parameters_callback(guard("parameter change", self._apply_parameters))
@@ -361,6 +364,23 @@ class FinSimNode(Node):
                 if reason is not None:
                     return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
+
+    def _log_refusals(self, params: list[Parameter]) -> list[Parameter]:
+        """Before rclpy's own checks (type, range, read-only), which answer the caller but log nothing: one
+        line per refused parameter, throttled per name. The list goes on unchanged."""
+        current = {**self._values, USE_SIM_TIME: self._use_sim_time}
+        for p in params:
+            if p.name not in current:
+                reason: str | None = "not a parameter of this node"
+            elif p.name not in LIVE_PARAMETERS and p.name != USE_SIM_TIME:
+                reason = "read-only (restart the node to change it)"
+            elif p.type_ != Parameter.Type.from_parameter_value(current[p.name]):
+                reason = f"a {p.type_.name.lower()} for a {type(current[p.name]).__name__} parameter"
+            else:
+                reason = validate_change(p.name, p.value, current, self.envelope)
+            if reason is not None and self._throttle.take(f"parameter {p.name}", time.monotonic()) is not None:
+                self.get_logger().info(f"parameter {p.name[:80]} refused: {reason[:300]}")
+        return params
 
     def _apply_parameters(self, params: list[Parameter]) -> None:
         changed = [p for p in params if p.name in self._values]

@@ -60,6 +60,22 @@ class _Registration:
 
 
 @dataclass
+class _FileState:
+    """One MCAP file of the bag: its log-time span and message count."""
+
+    path: Path
+    first_log_time: int | None = None
+    last_log_time: int = 0
+    message_count: int = 0
+
+    def record(self) -> FileRecord:
+        if self.first_log_time is None:
+            return FileRecord(self.path.name, 2**63 - 1, 0, 0)
+        return FileRecord(self.path.name, self.first_log_time, self.last_log_time - self.first_log_time,
+                          self.message_count)
+
+
+@dataclass
 class _TopicState:
     name: str
     type: str
@@ -121,6 +137,9 @@ class BagWriter:
             ``"flutter_ros/parameters"`` (values JSON-encoded) and into ``custom_data``.
         flush_interval: finish the chunk in progress after this long [s] even if not full,
             bounding what a crash loses at low message rates; ``None`` to only flush full chunks.
+        split_interval: start a new file ``<bag>_<k>.mcap`` after this much log time [s] (rosbag2's
+            ``max_bag_duration``); each file's chunk index is held in memory until that file is finished,
+            so this bounds the writer's memory on long runs. ``None``: one file.
         ros_distro: written into the metadata; default ``$ROS_DISTRO`` or ``"jazzy"``.
 
     Raises:
@@ -142,6 +161,7 @@ class BagWriter:
         parameters: Mapping[str, ParameterValue] | None = None,
         flush_interval: float | None = 1.0,
         ros_distro: str | None = None,
+        split_interval: float | None = None,
     ) -> None:
         if compression not in _COMPRESSION:
             raise BagWriterError(f"compression must be one of {sorted(_COMPRESSION)}, not {compression!r}")
@@ -149,8 +169,15 @@ class BagWriter:
             raise BagWriterError("chunk_size and queue_size must be positive")
         if flush_interval is not None and flush_interval <= 0:
             raise BagWriterError("flush_interval must be positive or None")
+        if split_interval is not None and split_interval <= 0:
+            raise BagWriterError("split_interval must be positive or None")
         self.path = Path(bag_dir)
-        self.mcap_path = self.path / f"{self.path.name}_0.mcap"
+        self.mcap_path = self.path / f"{self.path.name}_0.mcap"  #: the first file
+        self._split_ns = None if split_interval is None else round(split_interval * 1e9)
+        self._files = [_FileState(self.mcap_path)]
+        self._chunk_size = chunk_size
+        self._compression = _COMPRESSION[compression]
+        self._registered: list[_Registration] = []  # replayed into every new file
         self._queue_size = queue_size
         self._flush_interval = flush_interval
         self._ros_distro = ros_distro or os.environ.get("ROS_DISTRO") or "jazzy"
@@ -172,23 +199,8 @@ class BagWriter:
         self._last_log_time = 0
 
         self._stream = self._create()
-        self._mcap = McapWriter(
-            self._stream,  # type: ignore[arg-type]
-            chunk_size=chunk_size,
-            compression=_COMPRESSION[compression],
-            index_types=IndexType.ALL,
-            use_chunking=True,
-            use_statistics=True,
-            use_summary_offsets=True,
-        )
         try:
-            self._mcap.start(profile=ROS2_PROFILE, library=LIBRARY)
-            self._mcap.add_metadata("rosbag2",
-                                    {"serialized_metadata": self._metadata(final=False).serialized_metadata()})
-            if self._parameters:
-                self._mcap.add_metadata(
-                    PARAMETERS_RECORD, {key: json.dumps(value) for key, value in sorted(self._parameters.items())}
-                )
+            self._mcap = self._start_file(self._stream)
         except OSError as err:  # a full disk or a quota: nothing of the bag is left behind
             with contextlib.suppress(OSError):
                 self._stream.close()
@@ -199,6 +211,35 @@ class BagWriter:
         self._thread = threading.Thread(target=self._run, name=f"BagWriter({self.path.name})", daemon=True)
         self._thread.start()
         atexit.register(self.close)
+
+    def _start_file(self, stream: _UnbufferedFile) -> McapWriter:
+        """A new MCAP writer on ``stream``: header, the open-time ``rosbag2`` record, the parameters."""
+        mcap = McapWriter(
+            stream,  # type: ignore[arg-type]
+            chunk_size=self._chunk_size,
+            compression=self._compression,
+            index_types=IndexType.ALL,
+            use_chunking=True,
+            use_statistics=True,
+            use_summary_offsets=True,
+        )
+        mcap.start(profile=ROS2_PROFILE, library=LIBRARY)
+        mcap.add_metadata("rosbag2", {"serialized_metadata": self._metadata(final=False).serialized_metadata()})
+        if self._parameters:
+            mcap.add_metadata(
+                PARAMETERS_RECORD, {key: json.dumps(value) for key, value in sorted(self._parameters.items())}
+            )
+        return mcap
+
+    def _next_file(self) -> None:
+        """Finish the current file (summary, indexes: its memory is freed) and go on in ``<bag>_<k+1>.mcap``."""
+        self._finish_file()
+        path = self.path / f"{self.path.name}_{len(self._files)}.mcap"
+        self._stream = _UnbufferedFile(path)
+        self._files.append(_FileState(path))
+        self._mcap = self._start_file(self._stream)
+        for item in self._registered:
+            self._register(item, replay=True)
 
     def _create(self) -> _UnbufferedFile:
         parent = self.path.parent
@@ -235,6 +276,11 @@ class BagWriter:
     def topics(self) -> tuple[str, ...]:
         """The topics added so far, in order."""
         return tuple(self._topics)
+
+    @property
+    def mcap_paths(self) -> tuple[Path, ...]:
+        """The bag's MCAP files so far, in order (more than one with ``split_interval``)."""
+        return tuple(f.path for f in self._files)
 
     @property
     def dropped(self) -> dict[str, int]:
@@ -339,7 +385,8 @@ class BagWriter:
                 self._stream.close()  # releases the lock: the unfinished file is repairable
 
     def _drain(self) -> None:
-        queue, mcap, by_channel = self._queue, self._mcap, self._by_channel
+        queue, by_channel, split = self._queue, self._by_channel, self._split_ns
+        mcap, file = self._mcap, self._files[-1]
         last_flush = time.monotonic()
         pending = 0  # messages in the chunk in progress, for the time-based flush
         since_yield = 0
@@ -366,6 +413,14 @@ class BagWriter:
             if self._first_log_time is None:
                 self._first_log_time = log_time
             self._last_log_time = log_time
+            if split is not None and file.first_log_time is not None and log_time - file.first_log_time >= split:
+                self._next_file()
+                mcap, file = self._mcap, self._files[-1]
+                pending = 0
+            if file.first_log_time is None:
+                file.first_log_time = log_time
+            file.last_log_time = log_time
+            file.message_count += 1
             mcap.add_message(channel_id, log_time, data, publish_time)
             by_channel[channel_id - 1].message_count += 1
             pending += 1
@@ -374,7 +429,9 @@ class BagWriter:
                 since_yield = 0
                 time.sleep(0)
 
-    def _register(self, item: _Registration) -> None:
+    def _register(self, item: _Registration, *, replay: bool = False) -> None:
+        if not replay:
+            self._registered.append(item)
         if item.kind == "schema":
             assigned = self._mcap.register_schema(*item.args)
         else:
@@ -384,10 +441,9 @@ class BagWriter:
             raise BagWriterError(f"MCAP {item.kind} id {assigned}, expected {item.expected_id}")
 
     def _metadata(self, *, final: bool) -> BagMetadata:
-        file_name = self.mcap_path.name
         if not final:
             return BagMetadata(
-                files=(FileRecord(file_name, 2**63 - 1, 0, 0),),
+                files=(FileRecord(self._files[-1].path.name, 2**63 - 1, 0, 0),),
                 custom_data=self._custom_data,
                 ros_distro=self._ros_distro,
             )
@@ -400,16 +456,19 @@ class BagWriter:
         custom = {**self._custom_data, CUSTOM_DROPPED_KEY: json.dumps(self.dropped, sort_keys=True)}
         return BagMetadata(
             topics=topics,
-            files=(FileRecord(file_name, start, duration, count),),
+            files=tuple(f.record() for f in self._files),
             starting_time_ns=start,
             duration_ns=duration,
             custom_data=custom,
             ros_distro=self._ros_distro,
         )
 
-    def _finish(self) -> None:
+    def _finish_file(self) -> BagMetadata:
         metadata = self._metadata(final=True)
         self._mcap.add_metadata("rosbag2", {"serialized_metadata": metadata.serialized_metadata()})
         self._mcap.finish()
         self._stream.close()
-        write_metadata_yaml(self.path, metadata)
+        return metadata
+
+    def _finish(self) -> None:
+        write_metadata_yaml(self.path, self._finish_file())

@@ -18,10 +18,13 @@ from rclpy.qos import QoSProfile
 from flutter_ros.bag.errors import BagWriterError
 from flutter_ros.bag.writer import BagWriter
 
-__all__ = ["FLUSH_INTERVAL_S", "Recorder", "default_run_name", "run_name_problem"]
+__all__ = ["FLUSH_INTERVAL_S", "SPLIT_INTERVAL_S", "Recorder", "default_run_name", "run_name_problem"]
 
 #: The chunk in progress goes to the OS at least this often [s]: what a kill -9 loses (docs/recording.md).
 FLUSH_INTERVAL_S = 0.1
+#: A new MCAP file every this many seconds of log time: the chunk index of the file in progress (0.8 kB per
+#: chunk, 10 chunks per second at the flush interval) is what the recorder holds in memory.
+SPLIT_INTERVAL_S = 300.0
 _NAME_MAX = 255  # bytes in one file name (Linux, macOS)
 _MCAP_SUFFIX = "_0.mcap.orig.99"  # the longest name a bag directory's files take (after repairs)
 
@@ -76,7 +79,7 @@ class Recorder:
                 path = Path(folder) / f"{name}-{n}"
                 n += 1
         writer = BagWriter(path, compression=compression, queue_size=queue_size, parameters=dict(parameters),
-                           flush_interval=FLUSH_INTERVAL_S)
+                           flush_interval=FLUSH_INTERVAL_S, split_interval=SPLIT_INTERVAL_S)
         try:
             for topic, type_name, qos in topics:
                 writer.add_topic(topic, type_name, qos)

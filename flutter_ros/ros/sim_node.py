@@ -169,8 +169,11 @@ class FinSimNode(Node):
 
         def incompatible(event: Any) -> None:
             self._incompatible(topic, qos, "publisher", event)
-        return self.create_subscription(msg_type, topic, callback, qos, raw=True,
-                                        event_callbacks=SubscriptionEventCallbacks(incompatible_qos=incompatible))
+
+        def lost(event: Any) -> None:  # samples DDS knows it never delivered (gaps in a writer's sequence)
+            self.diagnostics.stats.lost[topic] = int(event.total_count)
+        callbacks = SubscriptionEventCallbacks(incompatible_qos=incompatible, message_lost=lost)
+        return self.create_subscription(msg_type, topic, callback, qos, raw=True, event_callbacks=callbacks)
 
     def _open_recorder(self, state_qos: QoSProfile, command_qos: QoSProfile) -> Recorder | None:
         s = self.settings

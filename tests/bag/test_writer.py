@@ -278,3 +278,29 @@ def test_close_from_a_signal_handler_finishes_the_bag(tmp_path):
     assert len(values) >= 500 and values == [float(i) for i in range(len(values))]
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["message_count"] == len(values)
+
+
+def test_split_bag_holds_every_message_in_order_in_several_files(tmp_path):
+    bag = tmp_path / "split"
+    written = write_sample_bag(bag, n=400, split_interval=0.1, flush_interval=None)
+    files = sorted(p.name for p in bag.glob("*.mcap"))
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert len(files) >= 3 and info["relative_file_paths"] == [f"split_{k}.mcap" for k in range(len(files))]
+    assert sum(f["message_count"] for f in info["files"]) == info["message_count"] == len(written)
+    for record in info["files"]:  # each file spans at most split_interval of log time
+        assert record["duration"]["nanoseconds"] <= 100_000_000
+    read = list(iter_messages(bag))
+    assert [(m.topic, m.log_time) for m in read] == [(t, log) for t, _ty, _m, log in written]
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        assert sum(c.msgcount for c in reader.connections) == len(written)
+        assert [t for _c, t, _raw in reader.messages()] == sorted(log for *_x, log in written)
+
+
+def test_full_disk_at_open_is_a_writer_error_and_leaves_nothing(tmp_path):
+    from tests.bag.full_disk import fill, small_tmpfs
+
+    with small_tmpfs(tmp_path / "disk", size="64k") as disk:
+        fill(disk)
+        with pytest.raises(BagWriterError, match="No space left on device"):
+            BagWriter(disk / "run")
+        assert not (disk / "run").exists()

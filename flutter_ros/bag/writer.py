@@ -427,6 +427,11 @@ class BagWriter:
             since_yield += 1
             if since_yield >= _YIELD_EVERY:
                 since_yield = 0
+                # a backlog that never empties the queue still hands a chunk to the OS every flush_interval
+                if self._flush_interval is not None and time.monotonic() - last_flush >= self._flush_interval:
+                    mcap.flush()
+                    pending = 0
+                    last_flush = time.monotonic()
                 time.sleep(0)
 
     def _register(self, item: _Registration, *, replay: bool = False) -> None:

@@ -1,7 +1,7 @@
 """What the recorder's flush interval costs: the node's traffic (three state topics at 200 Hz, /clock-free
 real-time mode, diagnostics at 1 Hz) written in real time through BagWriter with flush_interval 1 s and
-0.1 s; prints the file size, the chunk count, the process CPU time and the Python heap growth of each,
-as ratios against the 1 s baseline measured in the same run.
+0.1 s; prints the file size, the chunk count and the process CPU time of each, as ratios against the
+1 s baseline measured in the same run.
 
     python bench/bench_flush.py --seconds 30
 """
@@ -12,7 +12,6 @@ import argparse
 import resource
 import tempfile
 import time
-import tracemalloc
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -30,7 +29,6 @@ def run(folder: Path, flush_interval: float, seconds: float) -> dict[str, float]
     diag = DiagnosticArray(status=[DiagnosticStatus(name=f"flutter_sim: part {k}", values=[
         KeyValue(key=f"key {j}", value="12.345") for j in range(8)]) for k in range(4)])
     bag = folder / f"flush_{flush_interval:g}"
-    tracemalloc.start()
     cpu0 = resource.getrusage(resource.RUSAGE_SELF)
     writer = BagWriter(bag, flush_interval=flush_interval)
     for topic, type_name in (("/fin/joint_states", "sensor_msgs/msg/JointState"),
@@ -38,7 +36,6 @@ def run(folder: Path, flush_interval: float, seconds: float) -> dict[str, float]
                              ("/fin/flight_condition", "geometry_msgs/msg/Vector3Stamped"),
                              ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")):
         writer.add_topic(topic, type_name)
-    heap0 = tracemalloc.get_traced_memory()[0]
     start = time.monotonic()
     k = 0
     while (now := time.monotonic()) - start < seconds:
@@ -52,15 +49,12 @@ def run(folder: Path, flush_interval: float, seconds: float) -> dict[str, float]
             writer.write("/diagnostics", serialize_message(diag), stamp)
         k += 1
         time.sleep(max(0.0, start + k * 0.005 - now))
-    heap1 = tracemalloc.get_traced_memory()[0]
     writer.close()
     cpu1 = resource.getrusage(resource.RUSAGE_SELF)
-    tracemalloc.stop()
     with open(writer.mcap_path, "rb") as stream:
         chunks = len(make_reader(stream).get_summary().chunk_indexes)
     return {"bytes": writer.mcap_path.stat().st_size, "chunks": chunks,
-            "cpu_s": (cpu1.ru_utime + cpu1.ru_stime) - (cpu0.ru_utime + cpu0.ru_stime),
-            "heap_growth_kib_per_min": (heap1 - heap0) / 1024 / (seconds / 60)}
+            "cpu_s": (cpu1.ru_utime + cpu1.ru_stime) - (cpu0.ru_utime + cpu0.ru_stime)}
 
 
 def main() -> None:

@@ -295,6 +295,9 @@ def _stop_process(p: subprocess.Popen[bytes]) -> None:
             p.wait()
 
 
+_UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's name of an endpoint whose node is not discovered yet
+
+
 class _Loop:
     """The harness node: collects states, calls or relays the controller, sends kicks, drives the speed.
 
@@ -375,13 +378,27 @@ class _Loop:
                               f"{self.node.count_publishers(STATE_TOPIC)}, parameter service "
                               f"{self.params.service_is_ready()}")
 
-    def _check_state_publishers(self) -> None:
-        """Only this run's sim may publish states: another one on the domain is named and fails the run."""
-        publishers = self.node.get_publishers_info_by_topic(STATE_TOPIC)
-        if len(publishers) > 1 or any(p.node_name != DEFAULT_NODE_NAME for p in publishers):
-            names = ", ".join(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
-            raise ClosedLoopError(f"{len(publishers)} publishers on {STATE_TOPIC} ({names}) on ROS_DOMAIN_ID "
-                                  f"{os.environ.get('ROS_DOMAIN_ID')}: another process shares this domain")
+    def _check_state_publishers(self, settle_s: float = 2.0) -> None:
+        """Only this run's sim may publish states: another one on the domain is named and fails the run.
+
+        An endpoint can be on the graph before its node's name is (``_NODE_NAME_UNKNOWN_``): such a name
+        is waited for, and passes if it stays unknown.
+        """
+        deadline = time.monotonic() + settle_s
+        while True:
+            publishers = self.node.get_publishers_info_by_topic(STATE_TOPIC)
+            foreign = [p for p in publishers if p.node_name not in (DEFAULT_NODE_NAME, _UNKNOWN_NODE)]
+            unknown = any(p.node_name == _UNKNOWN_NODE for p in publishers)
+            if len(publishers) <= 1 and not foreign and not unknown:
+                return
+            if time.monotonic() > deadline:
+                if len(publishers) <= 1 and not foreign:
+                    return
+                names = ", ".join(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
+                raise ClosedLoopError(f"{len(publishers)} publishers on {STATE_TOPIC} ({names}) on "
+                                      f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID')}: another process shares "
+                                      "this domain")
+            time.sleep(0.05)
 
     def start(self) -> None:
         with self._lock:

@@ -32,13 +32,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
+from flutter_ros.fin.envelope import envelope
+from flutter_ros.model.config import FinConfig
 from flutter_ros.ros.sim_node import FinSimNode
 from tests.ros.rosharness import RosHarness, harness_fixture
 
 ros = harness_fixture()
 
-NASTY = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1.797e308, 1e30, 1e10, -1.0, 0.0, 5e-324, 4472.0, 4473.0,
-         3000.0, 130.0, 200.0, 0.05, 0.1, 0.11, 0.5, 10.0, 1000.0, 1001.0]
+CEILING = envelope(FinConfig()).speed_ceiling  # the model's speed ceiling [m/s]
+NASTY = [math.nan, math.inf, -math.inf, 1e308, -1e308, 1.797e308, 1e30, 1e10, -1.0, 0.0, 5e-324, CEILING,
+         CEILING * 1.0001, 3000.0, 3001.0, 250.0, 130.0, 0.05, 0.1, 0.11, 0.5, 10.0, 1000.0, 1001.0]
 numbers = st.one_of(st.sampled_from(NASTY), st.floats(allow_nan=True, allow_infinity=True),
                     st.floats(-500.0, 500.0), st.floats(-0.2, 0.2))
 arrays = st.one_of(st.lists(numbers, max_size=3), st.integers(0, 3000).map(lambda n: [0.001] * n))

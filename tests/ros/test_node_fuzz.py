@@ -155,7 +155,7 @@ def test_fuzzed_surface_never_crashes_leaks_non_finite_or_changes_state_on_refus
 
 @pytest.mark.slow
 @pytest.mark.skipif(not os.environ.get("FLUTTER_ROS_FUZZ_LONG"), reason="the long fuzz: FLUTTER_ROS_FUZZ_LONG=1")
-@settings(max_examples=400, **FUZZ_SETTINGS)
+@settings(max_examples=1500, **FUZZ_SETTINGS)
 @given(sequence=st.lists(operations, min_size=1, max_size=120))
 def test_fuzzed_surface_long(ros, capfd, sequence) -> None:
     _fuzz(ros, sequence, capfd)

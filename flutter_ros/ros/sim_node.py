@@ -71,8 +71,6 @@ _TYPES = {JointState: "sensor_msgs/msg/JointState", WrenchStamped: "geometry_msg
           Vector3Stamped: "geometry_msgs/msg/Vector3Stamped", Float64: "std_msgs/msg/Float64",
           Float64MultiArray: "std_msgs/msg/Float64MultiArray", DiagnosticArray: "diagnostic_msgs/msg/DiagnosticArray",
           Clock: "rosgraph_msgs/msg/Clock", ParameterEvent: "rcl_interfaces/msg/ParameterEvent"}
-#: live parameters a command also sets, so ``ros2 param get`` and the limit checks see the live value
-_COMMANDED = {0: "flight.speed", 1: "freeplay.offset", 2: "freeplay.offset"}
 
 
 class FinSimNode(Node):
@@ -275,20 +273,22 @@ class FinSimNode(Node):
     # controller's command (in lockstep it advances one period); a disturbance changes the state now.
     def _on_speed(self, data: bytes) -> None:
         msg = self._received(0, data, Float64)
-        self._command(lambda: self._set_commanded(0, self.gate.speed(msg.data)), 0, self.runner.publish_next)
+        self._command(lambda: self._set_commanded("flight.speed", self.gate.speed(msg.data)), 0,
+                      self.runner.publish_next)
 
     def _on_offset(self, data: bytes) -> None:
         msg = self._received(1, data, Float64)
-        self._command(lambda: self._set_commanded(1, self.gate.offset(msg.data)), 1, self.runner.command_applied)
+        self._command(lambda: self._set_commanded("freeplay.offset", self.gate.offset(msg.data)), 1,
+                      self.runner.command_applied)
 
     def _on_forward_command(self, data: bytes) -> None:
         msg = self._received(2, data, Float64MultiArray)
-        self._command(lambda: self._set_commanded(2, self.gate.forward_command(msg.data)), 2,
+        self._command(lambda: self._set_commanded("freeplay.offset", self.gate.forward_command(msg.data)), 2,
                       self.runner.command_applied)
 
-    def _set_commanded(self, sub_index: int, value: float) -> None:
-        """A speed or offset command sets its parameter (and so the model, /parameter_events and the bag)."""
-        name = _COMMANDED[sub_index]
+    def _set_commanded(self, name: str, value: float) -> None:
+        """A speed or offset command sets its live parameter ``name`` (and so the model, /parameter_events and
+        the bag), so ``ros2 param get`` and the limit checks see the live value."""
         if self._values[name] == value:
             return
         result = self.set_parameters([Parameter(name, value=float(value))])[0]

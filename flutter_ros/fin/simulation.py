@@ -170,7 +170,7 @@ class FinSimulation:
     @property
     def half_width(self) -> float:
         """Freeplay half width δ [rad] in force (the configuration's until a live change)."""
-        return self._stepper.half_width
+        return self._stepper.conditions.half_width
 
     def state_is_finite(self) -> bool:
         """Every component of the model state is finite (the invariant every output relies on)."""

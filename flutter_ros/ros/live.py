@@ -20,6 +20,7 @@ from rclpy.qos import qos_profile_parameter_events
 
 from flutter_ros.fin.commands import WarningThrottle
 from flutter_ros.ros.messages import stamp
+from flutter_ros.ros.runner import describe_exception
 
 __all__ = ["PARAMETER_EVENTS_QOS", "PARAMETER_EVENTS_TOPIC", "Boundary", "parameter_event"]
 
@@ -51,7 +52,7 @@ class Boundary:
             try:
                 return callback(*args)
             except Exception as err:  # the boundary: logged with its reason, counted, answered
-                reason = f"{type(err).__name__}: {str(err)[:200]}"
+                reason = describe_exception(err)
                 self._on_fault(where, reason)
                 held = self._throttle.take(where, time.monotonic())
                 if held is not None:

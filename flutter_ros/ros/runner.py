@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import time
+import traceback
 from collections.abc import Callable
 
 from flutter_ros.fin.pacing import PacedThread, RealTimeSchedule, SimTimeSchedule
@@ -21,7 +22,14 @@ from flutter_ros.fin.simulation import FinSimulation
 from flutter_ros.ros.messages import StateEncoder
 from flutter_ros.ros.parameters import NodeSettings
 
-__all__ = ["Emit", "SimRunner"]
+__all__ = ["Emit", "SimRunner", "describe_exception"]
+
+
+def describe_exception(err: BaseException) -> str:
+    """``Type: message (file.py:line in function)``, the innermost frame: enough to find a fault in one line."""
+    frames = traceback.extract_tb(err.__traceback__)
+    where = f" ({frames[-1].filename.rsplit('/', 1)[-1]}:{frames[-1].lineno} in {frames[-1].name})" if frames else ""
+    return f"{type(err).__name__}: {str(err)[:200]}{where}"
 
 #: ``emit(topic key, CDR bytes, stamp ns)``; keys: clock, joint_states, hinge_moment, flight_condition.
 Emit = Callable[[str, bytes, int], None]
@@ -90,8 +98,8 @@ class SimRunner:
                 return
             try:
                 tick()
-            except Exception as err:  # the boundary: held, reported once with its reason
-                self.report_fault(f"{type(err).__name__}: {err}")
+            except Exception as err:  # the boundary: held, reported once with its reason and where
+                self.report_fault(describe_exception(err))
         return guarded_tick
 
     def _hold_schedule(self) -> None:
@@ -165,8 +173,8 @@ class SimRunner:
             return f"held after a fault ({self.fault}); call ~/reset"
         try:
             self._advance(self._lockstep_ns, None)
-        except Exception as err:  # the boundary: held, reported once with its reason
-            self.report_fault(f"{type(err).__name__}: {err}")
+        except Exception as err:  # the boundary: held, reported once with its reason and where
+            self.report_fault(describe_exception(err))
             return self.fault
         return None
 

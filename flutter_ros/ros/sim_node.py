@@ -302,7 +302,7 @@ class FinSimNode(Node):
     def _on_joint_command(self, data: bytes) -> None:
         """ros2_control's joint_state_topic_hardware_interface: the actuated joint's position is the offset."""
         msg = self._received(4, data, JointState)
-        self._command(lambda: self.sim.set_offset(self.gate.joint_command(
+        self._command(lambda: self._set_commanded("freeplay.offset", self.gate.joint_command(
             msg.name, msg.position, msg.velocity, msg.effort, ACTUATED_JOINT)), 4, self.runner.command_applied)
 
     def _command(self, apply: Callable[[], None], sub_index: int, then: Callable[[], None]) -> None:

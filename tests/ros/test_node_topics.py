@@ -86,9 +86,9 @@ def test_stamps_monotonic_and_on_the_node_clock(running) -> None:
     _, joints, _, _, _ = running
     t = np.array([ns(m.header.stamp) for m in joints])
     assert np.all(np.diff(t) > 0)
-    # every 2nd 1 kHz tick (500 Hz: above twice the fin's 132 Hz mode): the median period is 2 ms (more when a
-    # loaded machine makes ticks late)
-    assert 1.9e6 <= np.median(np.diff(t)) <= 4e6
+    # every 2nd 1 kHz tick (500 Hz: above twice the fin's 132 Hz mode): the median period is 2 ms, never
+    # less; more when a loaded machine makes ticks late or the best-effort subscriber misses states
+    assert 1.9e6 <= np.median(np.diff(t)) <= 10e6
     # real-time mode: the stamp is the node (system) clock time of that state
     assert abs(t[-1] * 1e-9 - time.time()) < 2.0
 

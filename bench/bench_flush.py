@@ -60,7 +60,10 @@ def run(folder: Path, flush_interval: float, seconds: float) -> dict[str, float]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=30.0)
+    parser.add_argument("--smoke", action="store_true", help="2 s per setting (the test suite's run)")
     args = parser.parse_args()
+    if args.smoke:
+        args.seconds = 2.0
     with tempfile.TemporaryDirectory() as folder:
         base = run(Path(folder), 1.0, args.seconds)
         fast = run(Path(folder), 0.1, args.seconds)

@@ -23,7 +23,10 @@ import numpy as np
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cycles", type=int, default=20)
+    parser.add_argument("--smoke", action="store_true", help="one kill (the test suite's run)")
     args = parser.parse_args()
+    if args.smoke:
+        args.cycles = 1
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
@@ -31,7 +34,7 @@ def main() -> None:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from flutter_ros.bag.reader import read_fin_series
+    from flutter_ros.fin.run_reader import read_fin_series
     from flutter_ros.bag.repair import repair_bag
     from flutter_ros.testing.domains import lease_domain
 

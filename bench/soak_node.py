@@ -16,6 +16,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -33,7 +34,11 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=30.0)
     parser.add_argument("--folder", default="/tmp/flutter_ros_soak")
+    parser.add_argument("--smoke", action="store_true", help="0.2 minutes in a temporary folder (the test suite's run)")
     args = parser.parse_args()
+    if args.smoke:
+        args.minutes = 0.2
+        args.folder = tempfile.mkdtemp(prefix="flutter_ros_soak_smoke_")
 
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

@@ -24,12 +24,15 @@ SMOKE = {
     "bench_map.py": ([], "bench_map.json", "response map"),
     "bench_recorder.py": ([], None, "on/off"),
     "bench_node.py": ([], "bench_node.json", "sim node benchmark"),
+    "bench_flush.py": ([], None, "flush 0.1 s"),
+    "bench_kill.py": ([], None, "kills: states lost"),
+    "soak_node.py": ([], None, "exit code"),
 }
 #: benches without a smoke setting yet, listed so that a new bench without one still fails the first test:
 #: validate_paper.py (restructured meanwhile; regenerates docs/validation.md), bench_monitor.py and
 #: bench_analysis.py (new on main meanwhile)
 NO_SMOKE_YET = {"validate_paper.py", "bench_monitor.py", "bench_analysis.py"}
-NEEDS_ROS = {"bench_node.py"}
+NEEDS_ROS = {"bench_node.py", "bench_kill.py", "soak_node.py"}
 
 
 def test_every_bench_has_a_smoke_run() -> None:
@@ -61,3 +64,10 @@ def test_bench_smoke(script: str, tmp_path: Path) -> None:
 def test_node_bench_smoke(tmp_path: Path) -> None:
     stdout = _run("bench_node.py", tmp_path)
     assert "sim node benchmark" in stdout and "target CPU" in stdout
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+@pytest.mark.parametrize("script", ["bench_kill.py", "soak_node.py"])
+def test_node_fault_bench_smoke(script: str, tmp_path: Path) -> None:
+    assert SMOKE[script][2] in _run(script, tmp_path)

@@ -34,8 +34,8 @@ def main() -> None:
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
-    from flutter_ros.fin.run_reader import read_fin_series
     from flutter_ros.bag.repair import repair_bag
+    from flutter_ros.fin.run_reader import read_fin_series
     from flutter_ros.testing.domains import lease_domain
 
     lease = lease_domain()

@@ -24,7 +24,9 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Conditions", "DenseOutput", "PiecewiseDenseOutput", "Stepper", "StepperStatus"]
+from flutter_ros.model.freeplay import Region
+
+__all__ = ["Conditions", "DenseOutput", "PiecewiseDenseOutput", "SingleTrajectoryState", "Stepper", "StepperStatus"]
 
 
 class StepperStatus(str, enum.Enum):
@@ -165,3 +167,45 @@ class Stepper(Protocol):
             New time t̂; default: keep the current one.
         """
         ...
+
+
+class SingleTrajectoryState:
+    """The state handling that the single-trajectory steppers (exact, Hénon RK4) share: the state as a
+    copy, and :meth:`set_state`, which drops the last step's dense output and re-classifies the region."""
+
+    _x: np.ndarray
+    t: float
+    t_old: float
+    region: Region
+
+    def _classify(self, x: np.ndarray) -> Region:
+        raise NotImplementedError
+
+    def _forget_last_step(self) -> None:
+        """Drop what :meth:`dense_output` would read of the last step."""
+        raise NotImplementedError
+
+    @property
+    def state(self) -> np.ndarray:
+        """[ξ..., ξ'...]: for the paper's modes [α, β, α', β'] (rad, rad per unit ω0 t). A copy."""
+        return self._x.copy()
+
+    def set_state(self, x: np.ndarray, t: float | None = None) -> None:
+        """Replace the state (and the time, if given); the last step's dense output is dropped.
+
+        Parameters
+        ----------
+        x : ndarray, shape (2·n_dof,)
+            Finite state [ξ..., ξ'...] (rad, rad per unit t̂).
+        t : float, optional
+            New time t̂; default: keep the current one.
+        """
+        x = np.asarray(x, dtype=float)
+        if x.shape != self._x.shape or not np.all(np.isfinite(x)):
+            raise ValueError(f"state must be {self._x.shape} finite, got {x!r}")
+        self._x = x.copy()
+        if t is not None:
+            self.t = float(t)
+        self.t_old = self.t
+        self._forget_last_step()
+        self.region = self._classify(self._x)

@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from flutter_ros.integrate.contract import Conditions, PiecewiseDenseOutput, StepperStatus
+from flutter_ros.integrate.contract import Conditions, PiecewiseDenseOutput, SingleTrajectoryState, StepperStatus
 from flutter_ros.integrate.propagator import RegionPropagator
 from flutter_ros.integrate.step_table import StepTable
 from flutter_ros.integrate.switching import first_exit
@@ -32,7 +32,7 @@ class StepperError(RuntimeError):
     """The stepper cannot continue (for example a sliding motion on a band edge with preload)."""
 
 
-class ExactStepper:
+class ExactStepper(SingleTrajectoryState):
     """Stateful exact stepper (the contract of :class:`~flutter_ros.integrate.contract.Stepper`, after
     :class:`scipy.integrate.OdeSolver`): ``step(dt)`` takes any number of switches.
 
@@ -81,30 +81,8 @@ class ExactStepper:
         self._diverged_speed = math.inf
         self.region = self._classify(self._x)
 
-    @property
-    def state(self) -> np.ndarray:
-        """[ξ..., ξ'...]: for the paper's modes [α, β, α', β'] (rad, rad per unit ω0 t). A copy."""
-        return self._x.copy()
-
-    def set_state(self, x: np.ndarray, t: float | None = None) -> None:
-        """Replace the state (and the time, if given); the last step's dense output is dropped.
-
-        Parameters
-        ----------
-        x : ndarray, shape (2·n_dof,)
-            Finite state [ξ..., ξ'...] (rad, rad per unit t̂).
-        t : float, optional
-            New time t̂; default: keep the current one.
-        """
-        x = np.asarray(x, dtype=float)
-        if x.shape != self._x.shape or not np.all(np.isfinite(x)):
-            raise ValueError(f"state must be {self._x.shape} finite, got {x!r}")
-        self._x = x.copy()
-        if t is not None:
-            self.t = float(t)
-        self.t_old = self.t
+    def _forget_last_step(self) -> None:
         self._pieces = []
-        self.region = self._classify(self._x)
 
     @property
     def status(self) -> StepperStatus:

@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from flutter_ros.integrate.contract import Conditions, PiecewiseDenseOutput, StepperStatus
+from flutter_ros.integrate.contract import Conditions, PiecewiseDenseOutput, SingleTrajectoryState, StepperStatus
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring, Region
 from flutter_ros.model.system import AeroelasticSystem
@@ -29,7 +29,7 @@ class HenonError(RuntimeError):
     """The switching point cannot be resolved (a grazing contact below the smallest substep)."""
 
 
-class HenonRK4Stepper:
+class HenonRK4Stepper(SingleTrajectoryState):
     """Fixed-step RK4 with Hénon's switching-point step, on the stepper contract of
     :class:`~flutter_ros.integrate.contract.Stepper` (no divergence hold: ``status`` stays RUNNING).
 
@@ -71,30 +71,8 @@ class HenonRK4Stepper:
         self._switches_this_step = 0
         self.region = self._classify(self._x)
 
-    @property
-    def state(self) -> np.ndarray:
-        """[ξ..., ξ'...]: for the paper's modes [α, β, α', β'] (rad, rad per unit ω0 t). A copy."""
-        return self._x.copy()
-
-    def set_state(self, x: np.ndarray, t: float | None = None) -> None:
-        """Replace the state (and the time, if given); the last step's dense output is dropped.
-
-        Parameters
-        ----------
-        x : ndarray, shape (2·n_dof,)
-            Finite state [ξ..., ξ'...] (rad, rad per unit t̂).
-        t : float, optional
-            New time t̂; default: keep the current one.
-        """
-        x = np.asarray(x, dtype=float)
-        if x.shape != self._x.shape or not np.all(np.isfinite(x)):
-            raise ValueError(f"state must be {self._x.shape} finite, got {x!r}")
-        self._x = x.copy()
-        if t is not None:
-            self.t = float(t)
-        self.t_old = self.t
+    def _forget_last_step(self) -> None:
         self._substeps = []
-        self.region = self._classify(self._x)
 
     @property
     def status(self) -> StepperStatus:

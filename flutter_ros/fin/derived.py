@@ -7,10 +7,10 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from flutter_ros.fin.envelope import linear_flutter
 from flutter_ros.model.config import FinConfig
-from flutter_ros.model.mass_models import identify_static_unbalance, static_unbalance
+from flutter_ros.model.mass_models import static_unbalance
 from flutter_ros.model.system import AeroelasticSystem
-from flutter_ros.studies.flutter import FlutterError, flutter_point
 
 __all__ = ["DerivedQuantity", "derived_quantities"]
 
@@ -26,15 +26,7 @@ def derived_quantities(config: FinConfig, system: AeroelasticSystem) -> dict[str
     inertia = system.inertia
     names = system.mode_names
     a, b = names.index("alpha"), names.index("beta")
-    if config.mass.model == "flutter_speed":
-        ident = identify_static_unbalance(config)
-        v_f, f_f = ident.flutter_speed, ident.flutter_frequency
-    else:
-        try:
-            point = flutter_point(system)
-            v_f, f_f = point.speed, float(point.frequency)
-        except FlutterError:
-            v_f = f_f = float("nan")
+    v_f, f_f = linear_flutter(config)
     scales = config.reference
     identified = config.mass.model == "flutter_speed"
     how = "identified from mass.flutter_speed" if identified else f"mass.model = {config.mass.model}"

@@ -14,11 +14,12 @@ import math
 from dataclasses import dataclass
 
 from flutter_ros.model.config import FinConfig
+from flutter_ros.model.mass_models import identify_static_unbalance
 from flutter_ros.model.system import AeroelasticSystem
 from flutter_ros.studies.flutter import FlutterError, flutter_point
 
-__all__ = ["DISTURBANCE_CEILING", "DIVERGENCE_BOUND_CEILING", "SPEED_CEILING_FLUTTER_MULTIPLE", "Envelope",
-           "envelope"]
+__all__ = ["DISTURBANCE_CEILING", "DIVERGENCE_BOUND_CEILING", "FLUTTER_SEARCH_MAX_ND",
+           "SPEED_CEILING_FLUTTER_MULTIPLE", "Envelope", "envelope", "linear_flutter"]
 
 #: The speed ceiling in linear flutter speeds: commands and ``limits.max_speed`` stop at this many U_F.
 SPEED_CEILING_FLUTTER_MULTIPLE = 5.0
@@ -26,7 +27,8 @@ SPEED_CEILING_FLUTTER_MULTIPLE = 5.0
 DISTURBANCE_CEILING = 1000.0
 #: The largest divergence bound [rad]: past a quarter turn the small-angle model means nothing.
 DIVERGENCE_BOUND_CEILING = math.pi / 2
-_FLUTTER_SEARCH_MAX_ND = 1000.0  # non-dimensional speed searched for the flutter point
+#: The highest non-dimensional speed searched for the linear flutter point.
+FLUTTER_SEARCH_MAX_ND = 1000.0
 
 
 @dataclass(frozen=True)
@@ -44,12 +46,28 @@ class Envelope:
 
 
 @functools.lru_cache(maxsize=8)
-def envelope(config: FinConfig) -> Envelope:
-    """The envelope of ``config`` (its linear flutter point is computed once per configuration)."""
-    system = AeroelasticSystem(config)
+def linear_flutter(config: FinConfig) -> tuple[float, float]:
+    """The linear (eigenvalue) flutter point of ``config``: (speed V_F, frequency f_F), non-dimensional.
+
+    The identified mass model gives it from its identification; otherwise it is searched up to
+    :data:`FLUTTER_SEARCH_MAX_ND`, and (NaN, NaN) means no flutter below that. Computed once per
+    configuration.
+    """
+    if config.mass.model == "flutter_speed":
+        ident = identify_static_unbalance(config)
+        return float(ident.flutter_speed), float(ident.flutter_frequency)
     try:
-        v_flutter = flutter_point(system, v_max=_FLUTTER_SEARCH_MAX_ND).speed
+        point = flutter_point(AeroelasticSystem(config), v_max=FLUTTER_SEARCH_MAX_ND)
     except FlutterError:
-        v_flutter = _FLUTTER_SEARCH_MAX_ND
+        return float("nan"), float("nan")
+    return float(point.speed), float(point.frequency)
+
+
+@functools.lru_cache(maxsize=8)
+def envelope(config: FinConfig) -> Envelope:
+    """The envelope of ``config`` (the search limit stands in for the flutter speed if none was found)."""
+    v_flutter, _ = linear_flutter(config)
+    if math.isnan(v_flutter):
+        v_flutter = FLUTTER_SEARCH_MAX_ND
     u_flutter = config.reference.speed_to_si(v_flutter)
     return Envelope(u_flutter, SPEED_CEILING_FLUTTER_MULTIPLE * u_flutter)

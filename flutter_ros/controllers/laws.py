@@ -1,4 +1,4 @@
-"""Fin control laws as plain objects (numpy only): a measured fin state in, an actuator offset out.
+"""Fin control laws as plain objects (numpy and the pure core only, no rclpy): a measured fin state in, an actuator offset out.
 
 Everything is in the units of the wire (REP-103): time [s], angles [rad], rates [rad/s], moments
 [N·m]. The only actuator is the offset, the centre of the freeplay band ``/fin/offset_cmd`` [rad]:
@@ -8,8 +8,14 @@ the fin is pushed only while it touches a band edge, which is what makes the law
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple, Protocol, runtime_checkable
+
+import numpy as np
+
+from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import Region
+from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = [
     "FinMeasurement",
@@ -19,6 +25,7 @@ __all__ = [
     "LcoSuppressor",
     "FreeplayPreload",
     "clip",
+    "contact_stiffness",
 ]
 
 
@@ -31,6 +38,7 @@ class FinMeasurement(NamedTuple):
     alpha_rate: float  #: dα/dt [rad/s]
     beta_rate: float  #: dβ/dt [rad/s]
     hinge_moment: float  #: structural moment through the actuator [N·m]
+    speed: float = math.nan  #: flight speed U∞ [m/s] (``/fin/flight_condition`` x; NaN: not known)
 
 
 @runtime_checkable
@@ -144,29 +152,68 @@ class LcoSuppressor:
         """Stateless."""
 
 
+def contact_stiffness(system: AeroelasticSystem, speed_nd: float) -> float:
+    """The fin's static aerodynamic hinge stiffness with every other DOF at its static equilibrium, on the
+    freeplay DOF inside the band (non-dimensional moment per rad, m0 L³ ω0² / rad).
+
+    At rest on a band edge the structural (contact) moment balances the aerodynamic one, and the other DOFs
+    (the body pitch on its support) are in static equilibrium, so the contact moment of a fin trimmed at β is
+    ``k_c(V) · β`` with ``k_c`` the Schur complement of the in-band stiffness ``K_struct + K_aero(V)`` on β:
+    ``k_c = K_ββ − K_βo K_oo⁻¹ K_oβ``. Its sign is the stop the fin rests on (negative: the aerodynamic moment
+    pushes the fin away from 0, onto the outer edge; positive: back towards 0, onto the inner edge) and
+    ``|k_c|`` is the contact moment per unit trim. It changes sign where the pitch coupling cancels the fin's
+    own (destabilizing) aerodynamic stiffness: V ≈ 19.2 in the default model, where no trim preloads the stop.
+    """
+    k = system.second_order(speed_nd, Region.INSIDE).stiffness
+    i = system.nonlinear_dof
+    other = [j for j in range(system.n_dof) if j != i]
+    coupling = k[np.ix_(other, [i])]
+    return float(k[i, i] - (k[np.ix_([i], other)] @ np.linalg.solve(k[np.ix_(other, other)], coupling))[0, 0])
+
+
 @dataclass
 class FreeplayPreload:
-    """Freeplay preload: hold the fin at a trim angle off the band centre, so that its aerodynamic hinge
-    moment presses it on one band edge and the limit cycle has no free play to live on.
+    """Freeplay preload: trim the fin off the band centre, at an angle chosen from the model's static hinge
+    stiffness at the live speed, so that its aerodynamic hinge moment presses it on one band edge and the
+    limit cycle has no free play to live on.
 
-    ``c_{k+1} = clip(c_k + k_i (θ − β_k) Δt_k)``: a slow integral trim of the actuator offset c towards the
-    trim angle θ. While the fin rests on an edge, β = c ± δ, so c settles a half width from θ and the fin
+    ``c_{k+1} = clip(c_k + k_i (θ(V) − β_k) Δt_k)``: a slow integral trim of the actuator offset c towards
+    the trim angle θ. While the fin rests on an edge, β = c ± δ, so c settles a half width from θ and the fin
     sees the linear (stiff) spring about it, stable below the linear flutter speed. The loop is slow (time
     constant 1/k_i, default 1/6 s) next to the actuator and the DDS round trip, so delays of tens of
-    milliseconds and the second-order actuator do not matter. What it needs is an aerodynamic hinge
-    moment at the trim angle; where the fin's aerodynamic hinge stiffness changes sign (a narrow speed
-    range, docs/controller-testing.md) there is none and the limit cycle stays. So the law checks itself:
-    it first watches β for ``window`` at its start offset (the open-loop amplitude A0), trims, and after
+    milliseconds and the second-order actuator do not matter.
+
+    The trim angle is what it takes to hold the fin on its stop (docs/controller-testing.md): the contact
+    moment at the trim is ``|k_c(V)| θ`` (:func:`contact_stiffness`), so
+
+        θ(V) = max(θ_min, p K_β δ / |k_c(V)|, κ A0),
+
+    with p = ``min_preload`` the contact moment required as a fraction of the stop's moment at one half width
+    (K_β δ), and κ A0 (``capture_ratio`` times the open-loop amplitude A0) so that a large cycle is trimmed
+    out of the band rather than around it. Where θ(V) exceeds ``max_trim`` (the speeds around the sign change
+    of k_c, V ≈ 18.5-19.9 in the default model, and the largest cycles just below flutter) no reachable trim
+    preloads the stop and the law holds the offset at 0: the open loop.
+
+    The law checks itself: it watches β for ``window`` at zero offset (A0). Below ``rest_amplitude`` δ the
+    fin is at rest and nothing is done (it keeps watching, window after window); otherwise it trims, and after
     ``settle_time`` compares the amplitude over the next ``window`` with A0; above ``give_up_ratio`` A0 it
-    ramps the offset back to zero within ``window`` and holds it there for good (the open loop, never
-    worse). The cost of the preload is the trim: the fin flies at θ instead of 0.
+    ramps the offset back to zero within ``window`` and holds it there for good (the open loop). The cost of
+    the preload is the trim: the fin flies at θ instead of 0.
 
     Parameters
     ----------
-    target : float
-        Trim angle θ [rad] (default 1°, ten Table 1 half widths).
+    config : FinConfig
+        The model the trim is computed from (the sim's; default: the default model).
     integral_gain : float
         k_i [1/s].
+    min_trim, max_trim : float
+        θ_min and the largest trim used [rad] (at most the sim's ``limits.max_offset``, 0.1 rad).
+    min_preload : float
+        p: contact moment required at the stop, as a fraction of K_β δ [-].
+    capture_ratio : float
+        κ: the trim is at least this many open-loop amplitudes [-].
+    rest_amplitude : float
+        Open-loop amplitude below which the fin counts as at rest, in half widths δ [-].
     offset_limit : float
         Actuator saturation |c| ≤ this [rad].
     window : float
@@ -177,33 +224,64 @@ class FreeplayPreload:
         Trimmed amplitude / open-loop amplitude above which the trim is released.
     max_step : float
         Longest Δt integrated at once [s] (a gap in the states does not kick the trim).
+    speed : float
+        Flight speed U∞ [m/s] used when a measurement carries none (NaN: the measurement's).
     """
 
-    target: float = math.radians(1.0)
+    config: FinConfig = field(default_factory=FinConfig)
     integral_gain: float = 6.0
-    offset_limit: float = math.radians(5.0)
+    min_trim: float = math.radians(1.0)
+    max_trim: float = 0.095
+    min_preload: float = 0.021
+    capture_ratio: float = 3.5
+    rest_amplitude: float = 0.05
+    offset_limit: float = 0.1
     window: float = 1.0
     settle_time: float = 2.0
     give_up_ratio: float = 0.5
     max_step: float = 0.05
+    speed: float = math.nan
 
     def __post_init__(self) -> None:
+        self._system = AeroelasticSystem(self.config)
+        self._half_width = self.config.freeplay.half_width
+        self._stop_moment = self._system.spring().outer_stiffness * self._half_width  # K_β δ, non-dimensional
+        self._stiffness_cache: dict[float, float] = {}
         self.reset()
 
     @property
     def phase(self) -> str:
-        """``watching`` (open loop, measuring A0), ``trimming``, ``judging``, ``trimmed`` or ``released``."""
+        """``watching`` (open loop, measuring A0), ``resting`` (the fin at rest: open loop), ``out_of_reach``
+        (no trim within ``max_trim`` preloads the stop: open loop), ``trimming``, ``judging``, ``trimmed`` or
+        ``released``."""
         return self._phase
+
+    @property
+    def target(self) -> float:
+        """The trim angle θ in use [rad] (0 while not trimming)."""
+        return self._target
+
+    def trim_angle(self, speed: float, open_amplitude: float = 0.0) -> float | None:
+        """θ(V) at flight speed ``speed`` [m/s] for an open-loop amplitude [rad]; None: beyond ``max_trim``."""
+        speed_nd = self.config.reference.speed_from_si(speed)
+        key = round(speed_nd, 3)
+        if key not in self._stiffness_cache:
+            self._stiffness_cache[key] = contact_stiffness(self._system, key)
+        k_c = abs(self._stiffness_cache[key])
+        preload = self.min_preload * self._stop_moment / k_c if k_c > 0 else math.inf
+        theta = max(self.min_trim, preload, self.capture_ratio * open_amplitude)
+        return theta if theta <= self.max_trim else None
 
     def __call__(self, m: FinMeasurement) -> float:
         if self._start is None:
             self._start = m.t
-        elapsed = m.t - self._start
-        if self._phase == "watching":
+            self._phase_start = m.t
+        speed = m.speed if math.isfinite(m.speed) else self.speed
+        if self._phase in ("watching", "resting", "out_of_reach"):
             self._track(m.beta)
-            if elapsed >= self.window:
+            if m.t - self._phase_start >= self.window:
                 self._open_amplitude = self._amplitude()
-                self._phase, self._phase_start = "trimming", m.t
+                self._decide(speed, m.t)
         elif self._phase == "trimming" and m.t - self._phase_start >= self.settle_time:
             self._lo, self._hi = math.inf, -math.inf
             self._phase, self._phase_start = "judging", m.t
@@ -211,17 +289,38 @@ class FreeplayPreload:
             self._track(m.beta)
             if m.t - self._phase_start >= self.window:
                 worse = self._amplitude() > self.give_up_ratio * self._open_amplitude
-                self._phase = "released" if worse and self._open_amplitude > 0 else "trimmed"
-        if self._phase != "watching" and self._last_t is not None:
-            dt = min(max(m.t - self._last_t, 0.0), self.max_step)
-            if self._phase == "released":  # back to the start offset in ``window``, then held: the open loop
-                step = abs(self.target) / self.window * dt
-                self._offset = self._offset - max(-step, min(step, self._offset))
+                self._phase = "released" if worse else "trimmed"
+        if self._phase in ("trimming", "judging", "trimmed") and math.isfinite(speed) and speed != self._speed:
+            theta = self.trim_angle(speed, self._open_amplitude)  # a live speed change moves the trim
+            self._speed = speed
+            if theta is None:
+                self._phase = "released"
             else:
-                self._offset = clip(self._offset + self.integral_gain * (self.target - m.beta) * dt,
+                self._target = theta
+        if self._last_t is not None:
+            dt = min(max(m.t - self._last_t, 0.0), self.max_step)
+            if self._phase in ("trimming", "judging", "trimmed"):
+                self._offset = clip(self._offset + self.integral_gain * (self._target - m.beta) * dt,
                                     self.offset_limit)
+            elif self._offset != 0.0:  # back to zero offset in ``window``, then held: the open loop
+                step = abs(self._target) / self.window * dt
+                self._offset = self._offset - max(-step, min(step, self._offset))
         self._last_t = m.t
         return self._offset
+
+    def _decide(self, speed: float, t: float) -> None:
+        """After a watching window: rest, out of reach, or trim."""
+        self._phase_start = t
+        if self._open_amplitude < self.rest_amplitude * self._half_width:
+            self._phase = "resting"
+        else:
+            theta = self.trim_angle(speed, self._open_amplitude) if math.isfinite(speed) else None
+            if theta is None:
+                self._phase = "out_of_reach"
+            else:
+                self._target, self._speed, self._phase = theta, speed, "trimming"
+        if self._phase != "trimming":
+            self._lo, self._hi = math.inf, -math.inf
 
     def _track(self, beta: float) -> None:
         self._lo, self._hi = min(self._lo, beta), max(self._hi, beta)
@@ -232,6 +331,8 @@ class FreeplayPreload:
     def reset(self) -> None:
         """Back to the start: zero offset, watching."""
         self._offset = 0.0
+        self._target = 0.0
+        self._speed = math.nan
         self._last_t: float | None = None
         self._start: float | None = None
         self._phase = "watching"

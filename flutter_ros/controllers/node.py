@@ -22,6 +22,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from rclpy.signals import SignalHandlerOptions
+from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -77,8 +78,9 @@ def measurement_from_joint_state(msg: JointState) -> FinMeasurement:
 class LawNode(Node):
     """Subscribes the state, calls ``law``, publishes the offset; gains are live parameters.
 
-    Parameters (besides the gains): ``state_topic``, ``offset_topic``, ``state_reliability``
-    (``best_effort``, the sim's default, or ``reliable``).
+    Parameters (besides the gains): ``state_topic``, ``offset_topic``, ``flight_condition_topic``,
+    ``state_reliability`` (``best_effort``, the sim's default, or ``reliable``). The flight speed of the
+    latest ``/fin/flight_condition`` (x, U∞ [m/s]) goes into each measurement (NaN until one arrives).
     """
 
     def __init__(self, name: str, make_law: Callable[[Mapping[str, float]], Callable[[FinMeasurement], float]],
@@ -93,6 +95,7 @@ class LawNode(Node):
         text = ParameterDescriptor(read_only=True)
         state_topic = self.declare_parameter("state_topic", topics.JOINT_STATES.name, text).value
         offset_topic = self.declare_parameter("offset_topic", topics.OFFSET_CMD.name, text).value
+        flight_topic = self.declare_parameter("flight_condition_topic", topics.FLIGHT_CONDITION.name, text).value
         reliability = self.declare_parameter("state_reliability", "best_effort", ParameterDescriptor(
             read_only=True, description="reliability requested for the state: best_effort or reliable")).value
         state_qos = QoSProfile(depth=qos_profile_sensor_data.depth, history=qos_profile_sensor_data.history,
@@ -101,6 +104,8 @@ class LawNode(Node):
         self.add_on_set_parameters_callback(self._on_set)
         self._pub = self.create_publisher(Float64, offset_topic, 10)
         self.create_subscription(JointState, state_topic, self._on_state, state_qos)
+        self._speed = float("nan")  #: U∞ of the latest flight condition [m/s]
+        self.create_subscription(Vector3Stamped, flight_topic, self._on_flight_condition, state_qos)
         self._out = Float64()
         max_delay = getattr(self.law, "max_loop_delay", None)
         self._loop_check: LoopCheck | None = LoopCheck() if max_delay is not None else None
@@ -123,10 +128,13 @@ class LawNode(Node):
             return SetParametersResult(successful=False, reason=str(err))
         return SetParametersResult(successful=True)
 
+    def _on_flight_condition(self, msg: Vector3Stamped) -> None:
+        self._speed = msg.vector.x
+
     def _on_state(self, msg: JointState) -> None:
         if self.refused is not None:
             return
-        m = measurement_from_joint_state(msg)
+        m = measurement_from_joint_state(msg)._replace(speed=self._speed)
         if self._loop_check is not None and not self._checked(m.t):
             return
         self._out.data = float(self.law(m))

@@ -96,7 +96,7 @@ def run_core_loop(
     def measure(t: float) -> FinMeasurement:
         x = stepper.state
         return FinMeasurement(t, x[ia], x[ib], x[n_dof + ia] * w0, x[n_dof + ib] * w0,
-                              support_moments(stepper)[1] * moment)
+                              support_moments(stepper)[1] * moment, scales.speed_to_si(stepper.conditions.speed_nd))
 
     def sample(k: int, t: float, u: float) -> None:
         m = measure(t)

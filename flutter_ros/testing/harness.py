@@ -450,7 +450,7 @@ class _Loop:
 
     def _handle_state(self, msg: JointState) -> None:
         self.last_state_wall = time.monotonic()
-        m = measurement_from_joint_state(msg)
+        m = measurement_from_joint_state(msg)._replace(speed=self.current_speed)
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         row = (m.t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment, stamp)
         if self.rows and self.rows[-1][6] == stamp:

@@ -57,6 +57,7 @@ flutter_sim:
       joint_states: /fin/joint_states  # sensor_msgs/JointState: joints alpha, beta (rad, rad/s, N m)
       hinge_moment: /fin/hinge_moment  # geometry_msgs/WrenchStamped: torque.y = structural hinge moment [N m]
       flight_condition: /fin/flight_condition  # geometry_msgs/Vector3Stamped: x = U [m/s], y = U/(omega0 L), z = offset [rad]
+      actuator_states: /fin/actuator/joint_states  # sensor_msgs/JointState: joint fin_actuator, position [rad] = band centre, velocity [rad/s], effort = hinge moment [N m]
       speed_cmd: /fin/speed_cmd  # std_msgs/Float64 (subscribed): flight speed [m/s]
       offset_cmd: /fin/offset_cmd  # std_msgs/Float64 (subscribed): actuator offset = centre of the band [rad]
       commands: /fin_controller/commands  # std_msgs/Float64MultiArray (subscribed): ros2_control, data = [offset rad]
@@ -64,7 +65,7 @@ flutter_sim:
       disturbance: ~/disturbance  # std_msgs/Float64MultiArray (subscribed): [delta alpha_dot, delta beta_dot] rad/s, now
     qos:
       state:
-        reliability: best_effort  # best_effort (sensor data) or reliable; state, hinge moment, flight condition
+        reliability: best_effort  # best_effort (sensor data) or reliable; state, hinge moment, flight condition, actuator state
         depth: 10  # keep-last depth
       commands:
         reliability: reliable  # what the command subscriptions request

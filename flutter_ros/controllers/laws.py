@@ -1,4 +1,4 @@
-"""Fin control laws as plain objects (numpy and the pure core only, no rclpy): a measured fin state in, an actuator offset out.
+"""Fin control laws as plain objects (the pure core, no rclpy): a measured fin state in, an actuator offset out.
 
 Everything is in the units of the wire (REP-103): time [s], angles [rad], rates [rad/s], moments
 [N·m]. The only actuator is the offset, the centre of the freeplay band ``/fin/offset_cmd`` [rad]:

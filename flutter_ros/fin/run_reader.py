@@ -31,6 +31,7 @@ class FinTopicNames:
     joint_states: str = node_topics.JOINT_STATES.name
     hinge_moment: str = node_topics.HINGE_MOMENT.name
     flight_condition: str = node_topics.FLIGHT_CONDITION.name
+    actuator_states: str = node_topics.ACTUATOR_STATES.name
     speed_cmd: str = node_topics.SPEED_CMD.name
     offset_cmd: str = node_topics.OFFSET_CMD.name
     controller_commands: str = node_topics.COMMANDS.name
@@ -46,8 +47,10 @@ class FinSeries:
     from ``t``), or the beta joint effort when that topic was not recorded. ``speed`` [m/s] and
     ``offset`` [rad] come from /fin/flight_condition (header stamps), the commands from
     /fin/speed_cmd, /fin/offset_cmd and /fin_controller/commands ``data[0]`` (log times, since
-    Float64 has no stamp). ``actuator`` [rad] and ``actuator_rate`` [rad/s] are the ``actuator`` joint at
-    ``t`` (empty in bags without it). ``parameters`` are the run's recorded parameters (may be empty),
+    Float64 has no stamp). ``actuator`` [rad] and ``actuator_rate`` [rad/s] are the actuator's actual
+    position and rate at ``t``: the ``fin_actuator`` joint of /fin/actuator/joint_states (interpolated if its
+    stamps differ from ``t``), or an ``actuator`` joint of the state's JointState; empty in bags without either.
+    ``parameters`` are the run's recorded parameters (may be empty),
     ``topics`` every topic found in the bag.
     """
 
@@ -110,13 +113,13 @@ def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> 
                 f"sensor_msgs/msg/JointState); topics found: {listing}"
             )
         wanted = [
-            names.joint_states, names.hinge_moment, names.flight_condition,
+            names.joint_states, names.hinge_moment, names.flight_condition, names.actuator_states,
             names.speed_cmd, names.offset_cmd, names.controller_commands,
         ]
         series: dict[str, array[float]] = {key: array("d") for key in (
             "t", "alpha", "alpha_dot", "beta", "beta_dot", "effort_beta", "hinge_t", "hinge",
             "speed_t", "speed", "offset_t", "offset", "speed_cmd_t", "speed_cmd", "offset_cmd_t", "offset_cmd",
-            "actuator", "actuator_rate",
+            "actuator", "actuator_rate", "act_t", "act", "act_rate",
         )}
         joints_seen: tuple[str, ...] | None = None
         index = (0, 0, -1)
@@ -143,6 +146,12 @@ def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> 
                 if act >= 0:
                     series["actuator"].append(msg.position[act])
                     series["actuator_rate"].append(msg.velocity[act])
+            elif message.topic == names.actuator_states:
+                if node_topics.ACTUATOR_JOINT in msg.name:
+                    k = list(msg.name).index(node_topics.ACTUATOR_JOINT)
+                    series["act_t"].append(_stamp_s(msg))
+                    series["act"].append(msg.position[k])
+                    series["act_rate"].append(msg.velocity[k])
             elif message.topic == names.hinge_moment:
                 series["hinge_t"].append(_stamp_s(msg))
                 series["hinge"].append(msg.wrench.torque.y)
@@ -173,6 +182,11 @@ def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> 
     order = np.argsort(offset_cmd_t, kind="stable")  # two command topics, merged by receive time
     actuator = arrays["actuator"] if arrays["actuator"].size == t.size else np.empty(0)
     actuator_rate = arrays["actuator_rate"] if arrays["actuator_rate"].size == t.size else np.empty(0)
+    act_t = arrays["act_t"]
+    if act_t.size and t.size:
+        same = act_t.shape == t.shape and np.array_equal(act_t, t)
+        actuator = arrays["act"] if same else np.interp(t, act_t, arrays["act"])
+        actuator_rate = arrays["act_rate"] if same else np.interp(t, act_t, arrays["act_rate"])
     return FinSeries(
         t=t,
         alpha=arrays["alpha"],

@@ -1,6 +1,6 @@
 """A :class:`FinSample` as the node's messages, serialized once (the same CDR bytes are published and
 recorded): JointState (joints ``alpha``, ``beta``), WrenchStamped (hinge moment), Vector3Stamped
-(flight condition) and the /clock message.
+(flight condition), the actuator's JointState (joint ``fin_actuator``) and the /clock message.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from flutter_ros.fin.simulation import FinSample
-from flutter_ros.ros.topics import JOINT_NAMES
+from flutter_ros.ros.topics import ACTUATOR_JOINT, JOINT_NAMES
 
 __all__ = ["BODY_FRAME", "HINGE_FRAME", "JOINT_NAMES", "StateEncoder", "stamp"]
 
@@ -33,6 +33,8 @@ class StateEncoder:
     def __init__(self) -> None:
         self._joint = JointState(name=list(JOINT_NAMES))
         self._joint.header.frame_id = BODY_FRAME
+        self._actuator = JointState(name=[ACTUATOR_JOINT])
+        self._actuator.header.frame_id = BODY_FRAME
         self._wrench = WrenchStamped()
         self._wrench.header.frame_id = HINGE_FRAME
         self._flight = Vector3Stamped()
@@ -46,6 +48,16 @@ class StateEncoder:
         m.position = [s.alpha, s.beta]
         m.velocity = [s.alpha_rate, s.beta_rate]
         m.effort = [s.pitch_moment, s.hinge_moment]
+        return serialize_message(m)
+
+    def actuator_state(self, s: FinSample) -> bytes:
+        """The actuator's actual position (the band centre) [rad], rate [rad/s] and the hinge moment it carries
+        [N·m]."""
+        m = self._actuator
+        m.header.stamp = stamp(s.stamp_ns)
+        m.position = [s.offset]
+        m.velocity = [s.offset_rate]
+        m.effort = [s.hinge_moment]
         return serialize_message(m)
 
     def hinge_moment(self, s: FinSample) -> bytes:

@@ -56,6 +56,8 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "topics.hinge_moment": _p(t.HINGE_MOMENT.name, "hinge moment topic (geometry_msgs/WrenchStamped, torque.y)"),
     "topics.flight_condition": _p(t.FLIGHT_CONDITION.name,
                                   "flight condition topic (geometry_msgs/Vector3Stamped: U m/s, V, offset rad)"),
+    "topics.actuator_states": _p(t.ACTUATOR_STATES.name, "actuator state topic (sensor_msgs/JointState: joint "
+                                 "fin_actuator, position rad, velocity rad/s, effort N m)"),
     "topics.speed_cmd": _p(t.SPEED_CMD.name, "speed command topic (std_msgs/Float64, m/s)"),
     "topics.offset_cmd": _p(t.OFFSET_CMD.name, "actuator offset command topic (std_msgs/Float64, rad)"),
     "topics.commands": _p(t.COMMANDS.name,

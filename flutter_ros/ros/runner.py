@@ -228,7 +228,7 @@ class SimRunner:
         return delays
 
     def _publish_state(self, stamp: int) -> None:
-        """The three state topics, one stamp; the decimation restarts here."""
+        """The state topics, one stamp; the decimation restarts here."""
         self._ticks_to_publish = self._publish_every
         if self._commands_pending:
             self._command_delays_ns += [stamp - t for t in self._commands_pending]
@@ -242,4 +242,5 @@ class SimRunner:
         self._emit("joint_states", enc.joint_state(sample), stamp)
         self._emit("hinge_moment", enc.hinge_moment(sample), stamp)
         self._emit("flight_condition", enc.flight_condition(sample), stamp)
+        self._emit("actuator_states", enc.actuator_state(sample), stamp)
         self.publishes += 1

@@ -111,6 +111,7 @@ class FinSimNode(Node):
             "joint_states": self._publisher(JointState, s["topics.joint_states"], state_qos, self._on_state_matched),
             "hinge_moment": self._publisher(WrenchStamped, s["topics.hinge_moment"], state_qos),
             "flight_condition": self._publisher(Vector3Stamped, s["topics.flight_condition"], state_qos),
+            "actuator_states": self._publisher(JointState, s["topics.actuator_states"], state_qos),
             "diagnostics": self._publisher(DiagnosticArray, DIAGNOSTICS.name, DIAGNOSTICS_QOS),
         }
         if self.mode != "real_time":

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 __all__ = [
     "ACTUATED_JOINT",
+    "ACTUATOR_JOINT",
+    "ACTUATOR_STATES",
     "CLOCK",
     "COMMANDS",
     "DIAGNOSTICS",
@@ -32,6 +34,8 @@ __all__ = [
 JOINT_NAMES = ("alpha", "beta")
 #: The joint whose position command is the actuator command (the offset, centre of the freeplay band).
 ACTUATED_JOINT = "beta"
+#: The actuator's joint in :data:`ACTUATOR_STATES` (ros2_control: an actuator state beside the joints' states).
+ACTUATOR_JOINT = "fin_actuator"
 
 
 @dataclass(frozen=True)
@@ -64,6 +68,10 @@ HINGE_MOMENT = Topic("/fin/hinge_moment", "geometry_msgs/msg/WrenchStamped", "ou
                      ("wrench.torque.y",))
 FLIGHT_CONDITION = Topic("/fin/flight_condition", "geometry_msgs/msg/Vector3Stamped", "out",
                          "topics.flight_condition", ("vector.x", "vector.y", "vector.z"))
+#: The actuator's actual state, with the fin's: joint ``fin_actuator``, position = the band centre [rad],
+#: velocity = its rate [rad/s], effort = the hinge moment it carries [N·m].
+ACTUATOR_STATES = Topic("/fin/actuator/joint_states", "sensor_msgs/msg/JointState", "out", "topics.actuator_states",
+                        tuple(f"{array}[{ACTUATOR_JOINT}]" for array in ("position", "velocity", "effort")))
 SPEED_CMD = Topic("/fin/speed_cmd", "std_msgs/msg/Float64", "in", "topics.speed_cmd", ("data",))
 OFFSET_CMD = Topic("/fin/offset_cmd", "std_msgs/msg/Float64", "in", "topics.offset_cmd", ("data",))
 COMMANDS = Topic("/fin_controller/commands", "std_msgs/msg/Float64MultiArray", "in", "topics.commands",
@@ -80,6 +88,7 @@ RESPONSE = Topic("/fin/response", "std_msgs/msg/String", "out", "", ("data",))
 #: Every topic of the interface, by the key the node uses for it.
 TOPICS: dict[str, Topic] = {
     "joint_states": JOINT_STATES, "hinge_moment": HINGE_MOMENT, "flight_condition": FLIGHT_CONDITION,
+    "actuator_states": ACTUATOR_STATES,
     "speed_cmd": SPEED_CMD, "offset_cmd": OFFSET_CMD, "commands": COMMANDS, "joint_commands": JOINT_COMMANDS,
     "disturbance": DISTURBANCE, "diagnostics": DIAGNOSTICS, "clock": CLOCK, "response": RESPONSE,
 }

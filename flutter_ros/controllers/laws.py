@@ -68,14 +68,20 @@ class ZeroOffset:
 
 @dataclass
 class PdHold:
-    """Fin-position hold through the actuator offset: PD on β.
+    """Fin-position hold through the actuator offset: PD on β, low-passed.
 
-    ``offset = target + kp (target − β) − kd β̇``, saturated to ±``offset_limit``. While the fin touches
-    a band edge it follows the band, so ``offset = target`` alone holds it only to within the half
-    width δ; the proportional term cuts the static error to δ/(1 + kp). The derivative term is not
-    optional: the fin's own mode (13.25 cycles per unit ω0 t, 132 Hz at ω0 = 10 rad/s) is lightly
-    damped, and a sampled position feedback without rate feedback destabilizes it at a 1 kHz loop
-    (kd = 0.3 ms or less with kp = 1 diverges; kd = 3 ms with kp = 1 limit-cycles).
+    ``raw = target + kp (target − β) − kd β̇``; the offset is ``raw`` through a first-order filter of corner
+    ``filter_bandwidth`` (``u ← u + a (raw − u)``, ``a = 1 − exp(−2π f_c Δt)``), saturated to
+    ±``offset_limit``. While the fin touches a band edge it follows the band, so ``offset = target`` alone
+    holds it only to within the half width δ; the proportional term cuts the static error to δ/(1 + kp).
+
+    The gains come from the sampled loop of the fin resting on an edge
+    (:func:`flutter_ros.controllers.tuning.hold_loop_decay`): a position feedback that moves the stiff
+    edge spring's zero every sample excites the fin's own mode (132 Hz at ω0 = 10 rad/s) and, near the
+    flutter speed, the coupled pitch-fin mode. Over V = 5-110, states every 1 or 2 ms, zero or one period of
+    extra delay and both actuator presets, no unfiltered gain kp ≥ 0.05 is stable with the ideal actuator,
+    and the defaults (kp = 0.1, kd = 0, f_c = 3 Hz) are the largest filtered gains that keep every case as
+    damped as the open loop's slowest mode (docs/controller-testing.md).
 
     Parameters
     ----------
@@ -87,19 +93,33 @@ class PdHold:
         Derivative gain [s].
     offset_limit : float
         Actuator saturation |offset| ≤ this [rad].
+    filter_bandwidth : float
+        Corner f_c of the output filter [Hz] (0: none).
     """
 
     target: float = 0.0
-    kp: float = 1.0
-    kd: float = 0.001
+    kp: float = 0.1
+    kd: float = 0.0
     offset_limit: float = math.radians(5.0)
+    filter_bandwidth: float = 3.0
+
+    def __post_init__(self) -> None:
+        self.reset()
 
     def __call__(self, m: FinMeasurement) -> float:
-        u = self.target + self.kp * (self.target - m.beta) - self.kd * m.beta_rate
+        raw = self.target + self.kp * (self.target - m.beta) - self.kd * m.beta_rate
+        if self.filter_bandwidth <= 0 or self._last_t is None:
+            u = raw if self.filter_bandwidth <= 0 else self.target
+        else:
+            a = 1.0 - math.exp(-2 * math.pi * self.filter_bandwidth * max(m.t - self._last_t, 0.0))
+            u = self._u + a * (raw - self._u)
+        self._u, self._last_t = u, m.t
         return clip(u, self.offset_limit)
 
     def reset(self) -> None:
-        """Stateless."""
+        """The filter back to the target."""
+        self._u = self.target
+        self._last_t: float | None = None
 
 
 @dataclass
@@ -177,28 +197,36 @@ class FreeplayPreload:
     stiffness at the live speed, so that its aerodynamic hinge moment presses it on one band edge and the
     limit cycle has no free play to live on.
 
-    ``c_{k+1} = clip(c_k + k_i (θ(V) − β_k) Δt_k)``: a slow integral trim of the actuator offset c towards
-    the trim angle θ. While the fin rests on an edge, β = c ± δ, so c settles a half width from θ and the fin
+    ``c_{k+1} = clip(c_k + k_i (θ(V) − β_k) Δt_k)``: an integral trim of the actuator offset c towards the
+    trim angle θ. While the fin rests on an edge, β = c ± δ, so c settles a half width from θ and the fin
     sees the linear (stiff) spring about it, stable below the linear flutter speed. The loop is slow (time
-    constant 1/k_i, default 1/6 s) next to the actuator and the DDS round trip, so delays of tens of
-    milliseconds and the second-order actuator do not matter.
+    constant 1/k_i, default 67 ms; with a delay T it is stable for k_i T < π/2, T < 0.1 s) next to the
+    actuator and the DDS round trip, so delays of tens of milliseconds and the second-order actuator do not
+    matter.
 
     The trim angle is what it takes to hold the fin on its stop (docs/controller-testing.md): the contact
     moment at the trim is ``|k_c(V)| θ`` (:func:`contact_stiffness`), so
 
-        θ(V) = max(θ_min, p K_β δ / |k_c(V)|, κ A0),
+        θ(V) = min(θ_max, max(θ_min, p K_β δ / |k_c(V)|, κ A0)),
 
-    with p = ``min_preload`` the contact moment required as a fraction of the stop's moment at one half width
+    with p = ``preload`` the contact moment wanted as a fraction of the stop's moment at one half width
     (K_β δ), and κ A0 (``capture_ratio`` times the open-loop amplitude A0) so that a large cycle is trimmed
-    out of the band rather than around it. Where θ(V) exceeds ``max_trim`` (the speeds around the sign change
-    of k_c, V ≈ 18.5-19.9 in the default model, and the largest cycles just below flutter) no reachable trim
-    preloads the stop and the law holds the offset at 0: the open loop.
+    out of the band rather than around it. Where even ``min_preload`` K_β δ / |k_c| or κ A0 exceeds
+    θ_max = ``max_trim`` (the speeds around the sign change of k_c, V ≈ 18.5-19.9 in the default model, and
+    the largest cycles just below flutter) no reachable trim preloads the stop and the law holds the offset
+    at 0: the open loop.
 
-    The law checks itself: it watches β for ``window`` at zero offset (A0). Below ``rest_amplitude`` δ the
-    fin is at rest and nothing is done (it keeps watching, window after window); otherwise it trims, and after
-    ``settle_time`` compares the amplitude over the next ``window`` with A0; above ``give_up_ratio`` A0 it
-    ramps the offset back to zero within ``window`` and holds it there for good (the open loop). The cost of
-    the preload is the trim: the fin flies at θ instead of 0.
+    Whether the trim captures the fin on its stop depends on the phase of the cycle when the moving edge
+    meets the fin: near the sign change of k_c, where the contact margin p δ is a few hundredths of δ, about
+    half the approaches end on the stop and the others leave the cycle running about the trim. So the law
+    checks itself and tries again: it watches β for ``window`` at zero offset (A0). Below ``rest_amplitude``
+    δ the fin is at rest and nothing is done (it keeps watching, window after window); otherwise it trims,
+    and after ``settle_time`` compares the amplitude over the next ``judge_window`` with A0. At most
+    ``give_up_ratio`` A0: trimmed. Above it, the next attempt trims to the other stop (−θ), with the
+    integral gain scaled by the next of :attr:`APPROACH_GAINS` (so that it meets the cycle at another phase:
+    the model is symmetric, and the same approach mirrored would end the same way), up to ``attempts``
+    approaches; then it ramps the offset back to zero within ``window`` and holds it there for
+    good (the open loop). The cost of the preload is the trim: the fin flies at ±θ instead of 0.
 
     Parameters
     ----------
@@ -208,8 +236,10 @@ class FreeplayPreload:
         k_i [1/s].
     min_trim, max_trim : float
         θ_min and the largest trim used [rad] (at most the sim's ``limits.max_offset``, 0.1 rad).
+    preload : float
+        p: contact moment wanted at the stop, as a fraction of K_β δ [-].
     min_preload : float
-        p: contact moment required at the stop, as a fraction of K_β δ [-].
+        The least contact moment a trim must give to be used, as a fraction of K_β δ [-].
     capture_ratio : float
         κ: the trim is at least this many open-loop amplitudes [-].
     rest_amplitude : float
@@ -217,9 +247,13 @@ class FreeplayPreload:
     offset_limit : float
         Actuator saturation |c| ≤ this [rad].
     window : float
-        Length of the amplitude windows [s].
+        Length of the open-loop amplitude window [s].
     settle_time : float
-        Time allowed for the trim to act before it is judged [s].
+        Time allowed for a trim to act before it is judged [s].
+    judge_window : float
+        Length of the window a trim is judged over [s].
+    attempts : int
+        Approaches (alternating stops) before the law gives up.
     give_up_ratio : float
         Trimmed amplitude / open-loop amplitude above which the trim is released.
     max_step : float
@@ -229,18 +263,24 @@ class FreeplayPreload:
     """
 
     config: FinConfig = field(default_factory=FinConfig)
-    integral_gain: float = 6.0
+    integral_gain: float = 15.0
     min_trim: float = math.radians(1.0)
     max_trim: float = 0.095
+    preload: float = 0.06
     min_preload: float = 0.021
     capture_ratio: float = 3.5
     rest_amplitude: float = 0.05
     offset_limit: float = 0.1
     window: float = 1.0
-    settle_time: float = 2.0
+    settle_time: float = 1.5
+    judge_window: float = 0.5
+    attempts: int = 4
     give_up_ratio: float = 0.5
     max_step: float = 0.05
     speed: float = math.nan
+
+    #: Integral gain factor of each approach (cycled).
+    APPROACH_GAINS = (1.0, 1.6, 0.7, 2.0)
 
     def __post_init__(self) -> None:
         self._system = AeroelasticSystem(self.config)
@@ -258,8 +298,13 @@ class FreeplayPreload:
 
     @property
     def target(self) -> float:
-        """The trim angle θ in use [rad] (0 while not trimming)."""
+        """The trim angle ±θ in use [rad] (0 before the first trim)."""
         return self._target
+
+    @property
+    def attempt(self) -> int:
+        """Approaches made after the first (0: the first captured or is on its way)."""
+        return self._attempt
 
     def trim_angle(self, speed: float, open_amplitude: float = 0.0) -> float | None:
         """θ(V) at flight speed ``speed`` [m/s] for an open-loop amplitude [rad]; None: beyond ``max_trim``."""
@@ -268,9 +313,11 @@ class FreeplayPreload:
         if key not in self._stiffness_cache:
             self._stiffness_cache[key] = contact_stiffness(self._system, key)
         k_c = abs(self._stiffness_cache[key])
-        preload = self.min_preload * self._stop_moment / k_c if k_c > 0 else math.inf
-        theta = max(self.min_trim, preload, self.capture_ratio * open_amplitude)
-        return theta if theta <= self.max_trim else None
+        per_preload = self._stop_moment / k_c if k_c > 0 else math.inf  # trim per unit p [rad]
+        least = max(self.min_trim, self.min_preload * per_preload, self.capture_ratio * open_amplitude)
+        if least > self.max_trim:
+            return None
+        return min(self.max_trim, max(least, self.preload * per_preload))
 
     def __call__(self, m: FinMeasurement) -> float:
         if self._start is None:
@@ -287,21 +334,27 @@ class FreeplayPreload:
             self._phase, self._phase_start = "judging", m.t
         elif self._phase == "judging":
             self._track(m.beta)
-            if m.t - self._phase_start >= self.window:
-                worse = self._amplitude() > self.give_up_ratio * self._open_amplitude
-                self._phase = "released" if worse else "trimmed"
+            if m.t - self._phase_start >= self.judge_window:
+                if self._amplitude() <= self.give_up_ratio * self._open_amplitude:
+                    self._phase = "trimmed"
+                elif self._attempt + 1 < self.attempts:  # not captured: approach the other stop
+                    self._attempt += 1
+                    self._target = -self._target
+                    self._phase, self._phase_start = "trimming", m.t
+                else:
+                    self._phase = "released"
         if self._phase in ("trimming", "judging", "trimmed") and math.isfinite(speed) and speed != self._speed:
             theta = self.trim_angle(speed, self._open_amplitude)  # a live speed change moves the trim
             self._speed = speed
             if theta is None:
                 self._phase = "released"
             else:
-                self._target = theta
+                self._target = math.copysign(theta, self._target)
         if self._last_t is not None:
             dt = min(max(m.t - self._last_t, 0.0), self.max_step)
             if self._phase in ("trimming", "judging", "trimmed"):
-                self._offset = clip(self._offset + self.integral_gain * (self._target - m.beta) * dt,
-                                    self.offset_limit)
+                gain = self.integral_gain * self.APPROACH_GAINS[self._attempt % len(self.APPROACH_GAINS)]
+                self._offset = clip(self._offset + gain * (self._target - m.beta) * dt, self.offset_limit)
             elif self._offset != 0.0:  # back to zero offset in ``window``, then held: the open loop
                 step = abs(self._target) / self.window * dt
                 self._offset = self._offset - max(-step, min(step, self._offset))
@@ -337,5 +390,6 @@ class FreeplayPreload:
         self._start: float | None = None
         self._phase = "watching"
         self._phase_start = 0.0
+        self._attempt = 0
         self._open_amplitude = 0.0
         self._lo, self._hi = math.inf, -math.inf

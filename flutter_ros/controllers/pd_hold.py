@@ -17,16 +17,17 @@ __all__ = ["GAINS", "make_node", "main"]
 
 GAINS: dict[str, GainSpec] = {
     "target": (0.0, "fin angle to hold [rad]", -0.1, 0.1),
-    "kp": (1.0, "proportional gain [-]", 0.0, 100.0),
-    "kd": (0.001, "derivative gain [s]", 0.0, 1.0),
+    "kp": (0.1, "proportional gain [-]", 0.0, 100.0),
+    "kd": (0.0, "derivative gain [s]", 0.0, 1.0),
     "offset_limit": (math.radians(5.0), "actuator saturation |offset| [rad]", 0.0, 0.5),
+    "filter_bandwidth": (3.0, "corner of the output's first-order filter [Hz] (0: none)", 0.0, 1000.0),
 }
 
 
 def make_node(**kwargs: Any) -> LawNode:
     """The ``pd_hold`` node (``kwargs`` go to rclpy's Node)."""
     def law(v: Mapping[str, float]) -> PdHold:
-        return PdHold(v["target"], v["kp"], v["kd"], v["offset_limit"])
+        return PdHold(v["target"], v["kp"], v["kd"], v["offset_limit"], v["filter_bandwidth"])
     return LawNode("pd_hold", law, GAINS, **kwargs)
 
 

@@ -91,7 +91,7 @@ def test_node_simulation_and_core_loop_agree_bit_for_bit(model):
     cfg = FinConfig()
     period = 0.005
     speed = 20.0 * cfg.reference.omega0 * cfg.reference.length
-    law = PdHold(kp=0.5, kd=0.002)
+    law = PdHold(kp=0.5, kd=0.002, filter_bandwidth=0.0)  # stateless, so it can drive both runs
     core = run_core_loop(law, speed=speed, duration=0.5, period=period, config=cfg, actuator=model)
     sim = FinSimulation(cfg, speed, divergence_bound=0.35, actuator=model)
     beta = [sim.sample(0).beta]

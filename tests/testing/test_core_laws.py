@@ -58,7 +58,7 @@ def test_below_onset_a_pitch_impulse_decays():
 
 
 def test_pd_hold_tracks_a_step_target():
-    pd = PdHold(kp=1.0, kd=0.001)
+    pd = PdHold(kp=1.0, kd=0.001, filter_bandwidth=0.0)  # unfiltered: stable on the 1 kHz lockstep loop (tuning)
     target = math.radians(1.0)
 
     def law(m):

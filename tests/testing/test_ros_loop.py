@@ -130,13 +130,14 @@ def test_pd_hold_node_tracks_a_step_target(fin_sim):
     of the same law called directly."""
     target = math.radians(1.0)
     node = NodeController(lambda ctx: pd_hold.make_node(context=ctx, parameter_overrides=[
-        Parameter("target", value=target)]))
+        Parameter("target", value=target), Parameter("kp", value=1.0), Parameter("kd", value=0.001),
+        Parameter("filter_bandwidth", value=0.0)]))
     gust = [PitchImpulse(0.5, 0.02)]
     r = fin_sim.run(node, speed=QUIET_SPEED, duration=1.0, disturbances=gust)
     assert abs(float(r.window(0.5).beta.mean()) - target) <= 0.55 * DELTA  # δ/(1 + kp) with kp = 1
     assert r.settling_time(target, DELTA) < 0.1
     assert r.commands_sent == r.t.size - 1
-    law = PdHold(kp=1.0, kd=0.001)
+    law = PdHold(kp=1.0, kd=0.001, filter_bandwidth=0.0)
     law.target = target
     assert_same_run(r, run_core_loop(law, speed=QUIET_SPEED, duration=1.0, disturbances=gust))
 

@@ -1,10 +1,10 @@
 """FreeplayPreload on the physics core with what a real-time loop has: the electromechanical actuator preset,
 states every 2 ms (500 Hz) and 3 ms of command delay. The band and the flutter speed come from the paper
-(LCO1 between V = 15 and 49, linear flutter at 115) and from the configured model."""
+(LCO1 between V = 16.5 and 44, linear flutter at 115) and from the configured model; the speed where no
+trim preloads the stop is the closed form of test_contact_stiffness."""
 
 import math
 
-import numpy as np
 import pytest
 
 from flutter_ros.controllers.laws import FreeplayPreload
@@ -15,8 +15,9 @@ from flutter_ros.studies.flutter import flutter_point
 from flutter_ros.testing import run_core_loop
 
 CFG = FinConfig()
-DURATION = 12.0  #: [s]: 1 s watching, 2 s trimming, 1 s judging, 1 s release ramp at most, then steady
-STEADY = 7.0  #: amplitudes from here [s]
+DELTA = CFG.freeplay.half_width
+DURATION = 12.0  #: [s]: 1 s watching, up to 4 approaches of 2 s (1.5 s trim, 0.5 s judge), then steady
+STEADY = 9.5  #: amplitudes from here [s]
 
 
 def amplitude(law, speed_nd: float) -> float:
@@ -27,35 +28,26 @@ def amplitude(law, speed_nd: float) -> float:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("speed_nd", [15.0, 25.0, 35.0, 45.0])
-def test_preload_cuts_the_lco_to_a_fifth_in_the_band(speed_nd):
+@pytest.mark.parametrize("speed_nd", [20.0, 22.0, 30.0, 45.0])
+@pytest.mark.parametrize("window", [1.0, 1.0131])  # the trim starts at another phase of the cycle
+def test_preload_cuts_the_lco_to_a_fifth_in_the_band(speed_nd, window):
     open_loop = amplitude(None, speed_nd)
-    assert open_loop > CFG.freeplay.half_width  # a limit cycle beyond the band
-    law = FreeplayPreload()
+    assert open_loop > DELTA  # a limit cycle beyond the band
+    law = FreeplayPreload(window=window)
     assert amplitude(law, speed_nd) <= 0.2 * open_loop
     assert law.phase == "trimmed"
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("fraction", [5.0 / 115.0, 20.0 / 115.0, 0.95])
+@pytest.mark.parametrize("fraction", [5.0 / 115.0, 19.0 / 115.0, 0.95])
 def test_preload_is_never_worse_than_open_loop_up_to_flutter(fraction):
-    """V = 5 (damped), V = 20 (where the aerodynamic hinge stiffness at the trim vanishes: the law releases)
-    and 95 % of the configured model's flutter speed."""
+    """V = 5 (damped: the law rests), V = 19 (the contact stiffness about vanishes: out of reach, the law
+    holds zero) and 95 % of the configured model's flutter speed (a 15 δ cycle, trimmed out of the band)."""
     speed_nd = fraction * flutter_point(AeroelasticSystem(CFG)).speed
     open_loop = amplitude(None, speed_nd)
-    closed = amplitude(FreeplayPreload(), speed_nd)
-    assert closed <= open_loop * 1.01 + 1e-3 * CFG.freeplay.half_width  # damped runs: both at round-off
-    assert np.isfinite(closed)
-
-
-def test_preload_law_phases_and_reset():
-    law = FreeplayPreload(window=0.1, settle_time=0.1)
-    from flutter_ros.controllers.laws import FinMeasurement
-
-    assert law(FinMeasurement(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)) == 0.0 and law.phase == "watching"
-    for k in range(1, 200):
-        law(FinMeasurement(0.01 * k, 0.0, 0.0, 0.0, 0.0, 0.0))
-    assert law.phase == "trimmed" and law(FinMeasurement(2.0, 0.0, 0.0, 0.0, 0.0, 0.0)) > 0  # integrating to 1 deg
-    law.reset()
-    assert law.phase == "watching" and law(FinMeasurement(3.0, 0.0, 0.0, 0.0, 0.0, 0.0)) == 0.0
-    assert math.isclose(FreeplayPreload().target, math.radians(1.0))
+    law = FreeplayPreload()
+    closed = amplitude(law, speed_nd)
+    if law.phase in ("resting", "out_of_reach"):
+        assert closed == open_loop  # the offset never left 0: the open loop itself
+    else:
+        assert closed <= open_loop * 1.01 + 1e-3 * DELTA

@@ -39,14 +39,14 @@ def test_switching_suppressor_refuses_the_real_time_loop_with_the_numbers(ros: R
 @pytest.mark.slow
 def test_freeplay_preload_cuts_the_lco_in_real_time_over_dds(tmp_path) -> None:
     """V = 25 (the default flight speed, inside the LCO1 band), actuator preset on, default rates: the
-    amplitude from 7 s on (the law watches 1 s, trims 2 s and judges 1 s first) is at most 1/5 of open loop in
-    at least 2 of 3 runs."""
+    amplitude from 9.5 s on (the law watches 1 s and makes up to 4 approaches of 2 s first) is at most 1/5 of
+    open loop in at least 2 of 3 runs."""
     options = {"speed": 250.0, "duration": 12.0, "sim_parameters": {"actuator.preset": "electromechanical"}}
-    open_loop = run_real_time(None, bag_folder=tmp_path, run_name="open", **options).amplitude(7.0)
+    open_loop = run_real_time(None, bag_folder=tmp_path, run_name="open", **options).amplitude(9.5)
     assert open_loop > DELTA  # the limit cycle is there to cut
     runs = repeat_real_time(3, python_module("flutter_ros.controllers.freeplay_preload"),
                             bag_folder=tmp_path / "closed", **options)
-    ratios = np.array([r.amplitude(7.0) / open_loop for r in runs])
+    ratios = np.array([r.amplitude(9.5) / open_loop for r in runs])
     assert np.sum(ratios <= 0.2) >= 2, ratios
     for r in runs:  # the loop was measured: command-to-effect delays of the run, from its bag
         summary = r.response.delay_summary()

@@ -212,7 +212,7 @@ class FreeplayPreload:
     with p = ``preload`` the contact moment wanted as a fraction of the stop's moment at one half width
     (K_β δ), and κ A0 (``capture_ratio`` times the open-loop amplitude A0) so that a large cycle is trimmed
     out of the band rather than around it. Where even ``min_preload`` K_β δ / |k_c| or κ A0 exceeds
-    θ_max = ``max_trim`` (the speeds around the sign change of k_c, V ≈ 18.5-19.9 in the default model, and
+    θ_max = ``max_trim`` (the speeds around the sign change of k_c, V ≈ 18.5-19.97 in the default model, and
     the largest cycles just below flutter) no reachable trim preloads the stop and the law holds the offset
     at 0: the open loop.
 
@@ -342,12 +342,12 @@ class FreeplayPreload:
                     self._target = -self._target
                     self._phase, self._phase_start = "trimming", m.t
                 else:
-                    self._phase = "released"
+                    self._release()
         if self._phase in ("trimming", "judging", "trimmed") and math.isfinite(speed) and speed != self._speed:
             theta = self.trim_angle(speed, self._open_amplitude)  # a live speed change moves the trim
             self._speed = speed
             if theta is None:
-                self._phase = "released"
+                self._release()
             else:
                 self._target = math.copysign(theta, self._target)
         if self._last_t is not None:
@@ -356,10 +356,15 @@ class FreeplayPreload:
                 gain = self.integral_gain * self.APPROACH_GAINS[self._attempt % len(self.APPROACH_GAINS)]
                 self._offset = clip(self._offset + gain * (self._target - m.beta) * dt, self.offset_limit)
             elif self._offset != 0.0:  # back to zero offset in ``window``, then held: the open loop
-                step = abs(self._target) / self.window * dt
+                step = self._release_rate * dt
                 self._offset = self._offset - max(-step, min(step, self._offset))
         self._last_t = m.t
         return self._offset
+
+    def _release(self) -> None:
+        """Give up: back to zero offset within ``window``, then held."""
+        self._phase = "released"
+        self._release_rate = abs(self._offset) / self.window
 
     def _decide(self, speed: float, t: float) -> None:
         """After a watching window: rest, out of reach, or trim."""
@@ -391,5 +396,6 @@ class FreeplayPreload:
         self._phase = "watching"
         self._phase_start = 0.0
         self._attempt = 0
+        self._release_rate = 0.0
         self._open_amplitude = 0.0
         self._lo, self._hi = math.inf, -math.inf

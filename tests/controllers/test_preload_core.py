@@ -3,7 +3,6 @@ states every 2 ms (500 Hz) and 3 ms of command delay. The band and the flutter s
 (LCO1 between V = 16.5 and 44, linear flutter at 115) and from the configured model; the speed where no
 trim preloads the stop is the closed form of test_contact_stiffness."""
 
-import math
 
 import pytest
 

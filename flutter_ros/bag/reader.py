@@ -2,8 +2,9 @@
 recorded parameters (generic: the fin's series are read by :mod:`flutter_ros.fin.run_reader`).
 
 Messages are decoded with rclpy when the type is installed with the same RIHS01 hash as recorded,
-otherwise with ``mcap_ros2``'s dynamic decoder from the schema embedded in the file. Channels that
-neither can decode (e.g. service-event schemas made of ``.srv`` text) are skipped with a warning.
+otherwise with ``mcap_ros2``'s public :class:`mcap_ros2.decoder.DecoderFactory` from the schema
+embedded in the file. Channels that neither can decode (e.g. service-event schemas made of ``.srv``
+text) are skipped with a warning.
 """
 
 from __future__ import annotations
@@ -25,9 +26,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Channel, Schema
 from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
-from mcap_ros2._dynamic import generate_dynamic
-from mcap_ros2._vendor.rosidl_adapter.parser import InvalidSpecification
-from mcap_ros2.decoder import McapROS2DecodeError
+from mcap_ros2.decoder import DecoderFactory
 
 from flutter_ros.bag.errors import BagError, BagReaderError, SchemaError
 from flutter_ros.bag.metadata import METADATA_FILE
@@ -192,10 +191,15 @@ def _scan_summary(stream: io.BufferedReader) -> Summary:
     return summary
 
 
+#: What mcap_ros2's schema parser raises on text it cannot turn into a decoder (its own parse error
+#: class lives in a private module; those are recognised by their module in :func:`_dynamic_decoder`)
+_SCHEMA_PARSE_ERRORS = (McapError, ValueError, KeyError, IndexError, NotImplementedError)
+
+
 class _Decoder:
     """Decodes the messages of one channel, or knows why it cannot."""
 
-    def __init__(self, schema: Schema | None, channel: Channel) -> None:
+    def __init__(self, schema: Schema | None, channel: Channel, factory: DecoderFactory) -> None:
         self.reason = ""
         self.function: Callable[[bytes], Any] | None = None
         if schema is None or channel.message_encoding != "cdr" or schema.encoding not in ("ros2msg", "ros2idl"):
@@ -204,7 +208,7 @@ class _Decoder:
             return
         self.function = self._rclpy(schema.name, channel.metadata.get("topic_type_hash", ""))
         if self.function is None:
-            self.function = self._dynamic(schema)
+            self.function = self._dynamic(schema, channel, factory)
 
     @staticmethod
     def _rclpy(type_name: str, recorded_hash: str) -> Callable[[bytes], Any] | None:
@@ -223,23 +227,33 @@ class _Decoder:
             return None
         return lambda data: deserialize_message(data, message_class)
 
-    def _dynamic(self, schema: Schema) -> Callable[[bytes], Any] | None:
-        text = schema.data.decode("utf-8", errors="replace")
+    def _dynamic(self, schema: Schema, channel: Channel, factory: DecoderFactory) -> Callable[[bytes], Any] | None:
         if schema.encoding != "ros2msg":
             self.reason = f"{schema.encoding} schema for {schema.name} and the type is not installed"
             return None
-        if _SERVICE_SEPARATOR.search(text):
+        if _SERVICE_SEPARATOR.search(schema.data.decode("utf-8", errors="replace")):
             self.reason = f"schema of {schema.name} is service/action text ('---'), not a message definition"
             return None
         try:
-            functions = generate_dynamic(schema.name, text)
-        except (InvalidSpecification, McapROS2DecodeError, ValueError, KeyError, IndexError) as err:
+            function = _dynamic_decoder(factory, schema, channel)
+        except _SCHEMA_PARSE_ERRORS as err:
             self.reason = f"schema of {schema.name} does not parse: {err}"
             return None
-        if schema.name not in functions:
-            self.reason = f"schema text does not define {schema.name}"
-            return None
-        return functions[schema.name]
+        if function is None:
+            self.reason = f"mcap_ros2 has no decoder for {schema.name}"
+        return function
+
+
+def _dynamic_decoder(factory: DecoderFactory, schema: Schema, channel: Channel) -> Callable[[bytes], Any] | None:
+    """mcap_ros2's decoder for a ``ros2msg`` schema; its parser's own errors become ValueError."""
+    try:
+        return factory.decoder_for(channel.message_encoding, schema)
+    except _SCHEMA_PARSE_ERRORS:
+        raise
+    except Exception as err:
+        if not type(err).__module__.startswith("mcap_ros2."):
+            raise
+        raise ValueError(f"{type(err).__name__}: {err}") from err
 
 
 class BagReader:
@@ -254,6 +268,7 @@ class BagReader:
         self.files = tuple(_bag_files(self.path))
         self._stack = ExitStack()
         self._readers: list[tuple[SeekingReader, Summary]] = []
+        self._factories: list[DecoderFactory] = []
         self._decoders: dict[tuple[int, int], _Decoder] = {}
         self._warned: set[tuple[str, str]] = set()
         self.metadata_yaml: dict[str, Any] = {}
@@ -262,6 +277,7 @@ class BagReader:
         try:
             for file in self.files:
                 self._readers.append(self._open(file))
+                self._factories.append(DecoderFactory())  # caches by schema id, which is per file
         except BaseException:
             self._stack.close()
             raise
@@ -368,7 +384,7 @@ class BagReader:
             for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
                 decoder = self._decoders.get((index, channel.id))
                 if decoder is None:
-                    decoder = self._decoders[(index, channel.id)] = _Decoder(schema, channel)
+                    decoder = self._decoders[(index, channel.id)] = _Decoder(schema, channel, self._factories[index])
                 if decoder.function is None:
                     self._warn(channel.topic, f"cannot decode ({decoder.reason}); skipping its messages")
                     continue

@@ -1,4 +1,4 @@
-"""Bag analysis benchmark: time and peak memory of reading a fin run (``read_fin_series``) and analysing it
+"""Bag analysis benchmark: time and peak memory of reading a fin run (``read_fin_run``) and analysing it
 and writing its report (``flutter-ros analyze``), per minute of recording at the node's default state rate.
 
     .venv/bin/python bench/bench_analysis.py [--minutes 2 8] [--rate 500] [--cap N]
@@ -31,17 +31,17 @@ _CHILD = """
 import sys, tempfile, time
 t0 = time.perf_counter()
 import flutter_ros.analysis.bag_report as bag_report
-from flutter_ros.fin.run_reader import read_fin_series
-from flutter_ros.analysis.bag_report import analyze_fin_series, write_report
+from flutter_ros.fin.run_reader import read_fin_run
+from flutter_ros.analysis.bag_report import analyze_fin_run, write_report
 if sys.argv[2] != "default":
     bag_report.MAX_ANALYSED_SAMPLES = int(sys.argv[2])
-series = read_fin_series(sys.argv[1])
+run = read_fin_run(sys.argv[1])
 t1 = time.perf_counter()
-report = analyze_fin_series(series, unit="rad")
+report = analyze_fin_run(run, unit="rad")
 with tempfile.TemporaryDirectory() as out:
     write_report(report, out)
 t2 = time.perf_counter()
-print(f"{t1 - t0:.3f} {t2 - t1:.3f} {series.t.size} {report.channels[0].regime.regime}")
+print(f"{t1 - t0:.3f} {t2 - t1:.3f} {run.t.size} {report.channels[0].regime.regime}")
 """
 
 

@@ -35,7 +35,7 @@ def main() -> None:
     from sensor_msgs.msg import JointState
 
     from flutter_ros.bag.repair import repair_bag
-    from flutter_ros.fin.run_reader import read_fin_series
+    from flutter_ros.fin.run_reader import read_fin_run
     from flutter_ros.testing.domains import lease_domain
 
     lease = lease_domain()
@@ -68,12 +68,12 @@ def main() -> None:
             for _ in range(20):  # states already on the wire
                 executor.spin_once(timeout_sec=0.01)
             repair_bag(Path(folder) / run)
-            series = read_fin_series(Path(folder) / run)
-            last_bag = float(series.t[-1]) if len(series.t) else 0.0
+            run = read_fin_run(Path(folder) / run)
+            last_bag = float(run.t[-1]) if len(run.t) else 0.0
             stamps = np.asarray(received)
             losses.append(max(0.0, stamps.max() - last_bag))
             fractions.append(float(np.mean(stamps > last_bag)))
-            print(f"cycle {cycle}: received {stamps.size}, in the bag {len(series.t)}, lost the last "
+            print(f"cycle {cycle}: received {stamps.size}, in the bag {len(run.t)}, lost the last "
                   f"{losses[-1] * 1e3:.0f} ms", flush=True)
     probe.destroy_node()
     rclpy.shutdown()

@@ -10,7 +10,7 @@ from flutter_ros.analysis.bag_report import (
     ChannelReport,
     FrequencySpeedCurve,
     analyze_fin_arrays,
-    analyze_fin_series,
+    analyze_fin_run,
     frequency_vs_speed,
     write_report,
 )
@@ -61,7 +61,7 @@ __all__ = [
     "TransientRule",
     "ZeroOneResult",
     "analyze_fin_arrays",
-    "analyze_fin_series",
+    "analyze_fin_run",
     "characteristic_frequencies",
     "classify_response",
     "discard_transient",

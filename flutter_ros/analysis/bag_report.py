@@ -2,7 +2,7 @@
 the dominant frequency against flight speed for speed ramps (the paper's Fig. 4).
 
 :func:`analyze_fin_arrays` computes from plain arrays (testable without a bag),
-:func:`analyze_fin_series` takes a :class:`flutter_ros.fin.run_reader.FinSeries`, and
+:func:`analyze_fin_run` takes a recorded run (:func:`flutter_ros.fin.run_reader.read_fin_run`), and
 :func:`write_report` (:mod:`flutter_ros.analysis.report_files`) writes the PNGs, CSVs and JSON summary;
 the speed-ramp curve is :mod:`flutter_ros.analysis.speed_curve`.
 """
@@ -13,7 +13,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
@@ -25,21 +25,18 @@ from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult, classify_r
 from flutter_ros.analysis.resample import ResampledSeries, TransientRule, resample_uniform
 from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.speed_curve import FrequencySpeedCurve, frequency_vs_speed
+from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.fin.sampling import run_config
 from flutter_ros.model.config import FinConfig
 
-if TYPE_CHECKING:
-    pass
-
 __all__ = [
     "AngleUnit",
-    "FinSeriesLike",
     "FrequencySpeedCurve",
     "ChannelReport",
     "BagReport",
     "frequency_vs_speed",
     "analyze_fin_arrays",
-    "analyze_fin_series",
+    "analyze_fin_run",
     "held_state_start",
     "write_report",
 ]
@@ -59,19 +56,6 @@ _CHANNELS: dict[str, tuple[str, bool, str | None]] = {
     "alpha": ("α", True, "alpha_dot"),
     "hinge_moment": ("M_h", False, None),
 }
-
-
-class FinSeriesLike(Protocol):
-    """What :func:`analyze_fin_series` reads from a ``FinSeries`` (docs/INTERFACES.md)."""
-
-    t: npt.ArrayLike
-    alpha: npt.ArrayLike
-    alpha_dot: npt.ArrayLike
-    beta: npt.ArrayLike
-    beta_dot: npt.ArrayLike
-    hinge_moment: npt.ArrayLike
-    speed_t: npt.ArrayLike
-    speed: npt.ArrayLike
 
 
 @dataclass(frozen=True, eq=False)
@@ -434,13 +418,16 @@ def analyze_fin_arrays(
     )
 
 
-def analyze_fin_series(series: FinSeriesLike, **options: Any) -> BagReport:
-    """:func:`analyze_fin_arrays` on the fields of a ``FinSeries`` (empty arrays count as absent).
+def analyze_fin_run(run: Trajectory, **options: Any) -> BagReport:
+    """:func:`analyze_fin_arrays` on a recorded run (SI units; signals it lacks count as absent).
+
+    The flight speed is taken at the state stamps (the ``airspeed_mps`` condition held there), and the
+    model from the recorded parameters (``run.metadata["parameters"]``) unless ``config`` is given.
 
     Parameters
     ----------
-    series : FinSeriesLike
-        Output of :func:`flutter_ros.fin.run_reader.read_fin_series` or any object with its fields.
+    run : Trajectory
+        Output of :func:`flutter_ros.fin.run_reader.read_fin_run`, or any SI record of the fin.
     **options
         Keyword options of :func:`analyze_fin_arrays` (``unit``, ``window_duration``, ...).
 
@@ -448,16 +435,19 @@ def analyze_fin_series(series: FinSeriesLike, **options: Any) -> BagReport:
     -------
     BagReport
     """
+    if run.units != "si":
+        raise ValueError("analyze_fin_run takes an SI record (units='si')")
+    speed = run.airspeed_mps
     return analyze_fin_arrays(
-        series.t,
-        beta=series.beta,
-        alpha=series.alpha,
-        hinge_moment=series.hinge_moment,
-        beta_dot=series.beta_dot,
-        alpha_dot=series.alpha_dot,
-        speed_t=series.speed_t,
-        speed=series.speed,
-        **({"config": run_config(getattr(series, "parameters", {}) or {})} | options),
+        run.t,
+        beta=run.beta,
+        alpha=run.alpha,
+        hinge_moment=run.hinge_moment,
+        beta_dot=run.beta_rate,
+        alpha_dot=run.alpha_rate,
+        speed_t=None if speed is None else run.t,
+        speed=speed,
+        **({"config": run_config(run.metadata.get("parameters", {}) or {})} | options),
     )
 
 

@@ -9,11 +9,18 @@ closed-loop kit, the bag reader, replay) returns a :class:`Trajectory`; the reco
 API (stable; the bag reader and the kit build records through it)
 -----------------------------------------------------------------
 ``Trajectory(t, states, mode_names=("alpha", "beta"), *, units="si", hinge_moment=None, offset=None,
-speed_nd=None, airspeed_mps=None, region=None, diverged=False, switch_count=0, signals={}, metadata={})``
+speed_nd=None, airspeed_mps=None, region=None, diverged=False, switch_count=0, signals={}, conditions=
+Conditions(), metadata={})``
 
 ``Trajectory.from_fin_arrays(t, alpha, alpha_rate, beta, beta_rate, hinge_moment=None, *, speed_t=None,
-airspeed_mps=None, offset_t=None, offset=None, speed_nd=None, signals=None, metadata=None)`` — from the arrays
-of a recorded or closed-loop run in SI units (conditions given at their own stamps are held onto ``t``).
+airspeed_mps=None, offset_t=None, offset=None, speed_nd=None, signals=None, conditions=None, metadata=None)``
+— from the arrays of a recorded or closed-loop run in SI units (conditions given at their own stamps are
+held onto ``t``).
+
+Named views beyond the states: :meth:`~Trajectory.signal` (a series at its own stamps: commands, the
+recorded hinge moment, the actuator joint), :attr:`~Trajectory.conditions` (step functions of time:
+``run.conditions.at(t)``, ``run.conditions["freeplay.half_width"]``) and :meth:`~Trajectory.condition`
+(one condition sampled at ``t``).
 
 Units: with ``units="si"`` time is in s, angles in rad, rates in rad/s, moments in N·m; with
 ``units="nondim"`` time is t̂ = ω0 t, rates in rad per unit t̂, moments in m0 L³ ω0².
@@ -32,6 +39,7 @@ import numpy as np
 import numpy.typing as npt
 
 from flutter_ros.analysis.amplitude import Amplitude
+from flutter_ros.analysis.conditions import Conditions
 from flutter_ros.analysis.portrait import PhasePortrait
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult
 from flutter_ros.analysis.resample import TransientRule
@@ -102,7 +110,9 @@ class Trajectory:
     switch_count : int
         Freeplay switches over the run.
     signals : mapping of str to (stamps, values)
-        Further time series at their own stamps (commands, recorded conditions).
+        Further time series at their own stamps (commands, the recorded hinge moment, the actuator joint).
+    conditions : Conditions
+        The run's conditions as step functions of time (flight speed, offset, live parameters).
     metadata : mapping
         Anything else about the run (recorded parameters, bag path, command counts).
     """
@@ -119,6 +129,7 @@ class Trajectory:
     diverged: bool = False
     switch_count: int = 0
     signals: Mapping[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    conditions: Conditions = field(default_factory=Conditions)
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -158,6 +169,7 @@ class Trajectory:
         offset: npt.ArrayLike | None = None,
         speed_nd: npt.ArrayLike | None = None,
         signals: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+        conditions: Conditions | None = None,
         metadata: Mapping[str, Any] | None = None,
     ) -> Trajectory:
         """A record in SI units from the arrays of a recorded or closed-loop run (α, β first-mode order).
@@ -182,6 +194,8 @@ class Trajectory:
             Non-dimensional speed at ``t``.
         signals : mapping, optional
             Further series at their own stamps (e.g. ``{"speed_cmd": (stamps, values)}``).
+        conditions : Conditions, optional
+            The run's conditions as step functions of time [s].
         metadata : mapping, optional
             Recorded parameters and the like.
         """
@@ -195,21 +209,8 @@ class Trajectory:
                    offset=None if offsets is None else np.asarray(offsets, dtype=float),
                    speed_nd=None if speed_nd is None else np.asarray(speed_nd, dtype=float),
                    airspeed_mps=None if airspeed is None else np.asarray(airspeed, dtype=float),
-                   signals=dict(signals or {}), metadata=dict(metadata or {}))
-
-    @classmethod
-    def from_fin_series(cls, series: Any) -> Trajectory:
-        """From a :class:`flutter_ros.bag.reader.FinSeries` (the bag reader's arrays): the flight
-        condition and offset held onto the joint-state stamps, the commands in ``signals``, the recorded
-        parameters and topics in ``metadata``."""
-        signals = {name: (np.asarray(getattr(series, f"{name}_t")), np.asarray(getattr(series, name)))
-                   for name in ("speed_cmd", "offset_cmd") if hasattr(series, name)}
-        signals["airspeed_mps"] = (np.asarray(series.speed_t), np.asarray(series.speed))
-        signals["offset"] = (np.asarray(series.offset_t), np.asarray(series.offset))
-        return cls.from_fin_arrays(series.t, series.alpha, series.alpha_dot, series.beta, series.beta_dot,
-                                   series.hinge_moment, speed_t=series.speed_t, airspeed_mps=series.speed,
-                                   offset_t=series.offset_t, offset=series.offset, signals=signals,
-                                   metadata={"parameters": dict(series.parameters), "topics": tuple(series.topics)})
+                   signals=dict(signals or {}), conditions=conditions or Conditions(),
+                   metadata=dict(metadata or {}))
 
     # ---- named views ----
     @property
@@ -220,6 +221,24 @@ class Trajectory:
     def dt(self) -> float:
         """Mean sample spacing [time units]."""
         return (float(self.t[-1]) - float(self.t[0])) / (self.t.size - 1)
+
+    @property
+    def state_rate(self) -> float:
+        """The states' rate [1/time unit]: 1 / median sample spacing (NaN with fewer than two samples)."""
+        if self.t.size < 2:
+            return math.nan
+        return float(1.0 / np.median(np.diff(self.t)))
+
+    def signal(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """``(stamps, values)`` of the series ``name`` at its own stamps (see :attr:`signals`)."""
+        try:
+            return self.signals[name]
+        except KeyError:
+            raise KeyError(f"no signal {name!r} in this trajectory (have {sorted(self.signals)})") from None
+
+    def condition(self, name: str) -> np.ndarray:
+        """The condition ``name`` (see :attr:`conditions`) in force at each sample time ``t``."""
+        return np.asarray(self.conditions[name].at(self.t))
 
     @property
     def time_label(self) -> str:

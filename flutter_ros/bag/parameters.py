@@ -6,14 +6,14 @@ record) and every change after it (the ``rcl_interfaces/msg/ParameterEvent`` mes
 from __future__ import annotations
 
 import bisect
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from flutter_ros.bag.reader import BagReader
 
-__all__ = ["PARAMETER_EVENTS_TOPIC", "ParameterTimeline", "parameter_timeline"]
+__all__ = ["PARAMETER_EVENTS_TOPIC", "ParameterEventLog", "ParameterTimeline", "parameter_timeline"]
 
 PARAMETER_EVENTS_TOPIC = "/parameter_events"
 
@@ -53,16 +53,42 @@ class ParameterTimeline:
         return [None, *(t for t, _ in history)], [self.initial.get(name), *(v for _, v in history)]
 
 
+class ParameterEventLog:
+    """Collects the changes of ``rcl_interfaces/msg/ParameterEvent`` messages as they are read (in log-time
+    order), for readers that stream a bag once.
+
+    Parameters
+    ----------
+    node : str, optional
+        Keep only this node's events (fully qualified name); ``None``: every node's.
+    """
+
+    def __init__(self, node: str | None = None) -> None:
+        self._node = node
+        self._changes: dict[str, list[tuple[int, Any]]] = {}
+
+    def add(self, log_time_ns: int, event: Any) -> None:
+        """One event, logged at ``log_time_ns`` [ns]."""
+        if self._node is not None and event.node != self._node:
+            return
+        for parameter in (*event.new_parameters, *event.changed_parameters):
+            self._changes.setdefault(parameter.name, []).append((log_time_ns, _value(parameter.value)))
+
+    def extend(self, messages: Iterable[Any]) -> None:
+        """Every event of ``messages`` (:class:`~flutter_ros.bag.reader.BagMessage` of ParameterEvent)."""
+        for message in messages:
+            self.add(message.log_time, message.msg)
+
+    def timeline(self, initial: Mapping[str, Any]) -> ParameterTimeline:
+        """The timeline from the start values ``initial`` and the events added so far."""
+        return ParameterTimeline(dict(initial), {name: tuple(history) for name, history in self._changes.items()})
+
+
 def parameter_timeline(path: str | Path, node: str | None = None) -> ParameterTimeline:
     """The timeline of ``node``'s parameters (fully qualified name; ``None``: every node in the bag)."""
-    changes: dict[str, list[tuple[int, Any]]] = {}
+    log = ParameterEventLog(node)
     with BagReader(path) as reader:
         initial = reader.parameters()
         if PARAMETER_EVENTS_TOPIC in {t.name for t in reader.info().topics}:
-            for message in reader.messages([PARAMETER_EVENTS_TOPIC]):
-                event = message.msg
-                if node is not None and event.node != node:
-                    continue
-                for parameter in (*event.new_parameters, *event.changed_parameters):
-                    changes.setdefault(parameter.name, []).append((message.log_time, _value(parameter.value)))
-    return ParameterTimeline(initial, {name: tuple(history) for name, history in changes.items()})
+            log.extend(reader.messages([PARAMETER_EVENTS_TOPIC]))
+    return log.timeline(initial)

@@ -33,17 +33,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Read the bag, analyse β, α and the hinge moment, write PNGs, CSVs and summary.json; 0 on success."""
-    from flutter_ros.analysis.bag_report import analyze_fin_series, write_report
+    from flutter_ros.analysis.bag_report import analyze_fin_run, write_report
     from flutter_ros.bag.errors import BagError
-    from flutter_ros.fin.run_reader import read_fin_series
+    from flutter_ros.fin.run_reader import read_fin_run
 
     try:
-        series = read_fin_series(args.bag)
+        run = read_fin_run(args.bag)
     except (BagError, OSError) as exc:
         print(f"flutter-ros analyze: cannot read {args.bag}: {exc}", file=sys.stderr)
         return 1
     try:
-        report = analyze_fin_series(series, unit=args.unit, window_duration=args.window, source=str(args.bag))
+        report = analyze_fin_run(run, unit=args.unit, window_duration=args.window, source=str(args.bag))
     except ValueError as exc:
         print(f"flutter-ros analyze: cannot analyse {args.bag}: {exc}", file=sys.stderr)
         return 1

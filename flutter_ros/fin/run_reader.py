@@ -1,5 +1,6 @@
-"""A recorded fin run as arrays: the fin's topics read from a bag (:class:`flutter_ros.bag.reader.BagReader`,
-which knows no fin topics) into SI time series, with the run's model and state rate.
+"""A recorded fin run as one :class:`~flutter_ros.analysis.trajectory.Trajectory`: the fin's topics read
+from a bag (:class:`flutter_ros.bag.reader.BagReader`, which knows no fin topics) into SI time series, with
+the run's conditions as step functions of time and its recorded parameters.
 
 Memory stays at 8 bytes per recorded value: the series are streamed from the bag into typed buffers
 (``array('d')``), never Python lists of floats, and become numpy arrays without a copy.
@@ -7,21 +8,29 @@ Memory stays at 8 bytes per recorded value: the series are streamed from the bag
 
 from __future__ import annotations
 
+import math
 from array import array
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from flutter_ros.analysis.conditions import Conditions, StepFunction
+from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.bag.errors import BagReaderError
-from flutter_ros.bag.reader import BagReader, TopicInfo
+from flutter_ros.bag.parameters import PARAMETER_EVENTS_TOPIC, ParameterEventLog, ParameterTimeline
+from flutter_ros.bag.reader import BagReader
 from flutter_ros.fin.sampling import run_config
 from flutter_ros.model.config import FinConfig
 from flutter_ros.ros import topics as node_topics
 
-__all__ = ["FinSeries", "FinTopicNames", "read_fin_series"]
+__all__ = ["FinTopicNames", "read_fin_run", "run_model"]
+
+#: the conditions read from /fin/flight_condition: name -> Vector3Stamped field
+FLIGHT_CONDITIONS = {"airspeed_mps": "x", "speed_nd": "y", "offset": "z"}
+#: the node's parameter that gives a condition when /fin/flight_condition was not recorded
+CONDITION_PARAMETERS = {"airspeed_mps": "flight.speed", "offset": "freeplay.offset"}
 
 
 @dataclass(frozen=True)
@@ -37,55 +46,6 @@ class FinTopicNames:
     controller_commands: str = node_topics.COMMANDS.name
 
 
-@dataclass(frozen=True)
-class FinSeries:
-    """The fin's recorded time series, SI units and radians (docs/INTERFACES.md, "Bag reader").
-
-    ``t`` are the /fin/joint_states stamps [s]; ``alpha``, ``beta`` [rad] and ``alpha_dot``,
-    ``beta_dot`` [rad/s] are sampled there. ``hinge_moment`` [N·m] is sampled at ``t`` too: the
-    /fin/hinge_moment ``torque.y`` (linearly interpolated if its stamps ``hinge_moment_t`` differ
-    from ``t``), or the beta joint effort when that topic was not recorded. ``speed`` [m/s] and
-    ``offset`` [rad] come from /fin/flight_condition (header stamps), the commands from
-    /fin/speed_cmd, /fin/offset_cmd and /fin_controller/commands ``data[0]`` (log times, since
-    Float64 has no stamp). ``actuator`` [rad] and ``actuator_rate`` [rad/s] are the actuator's actual
-    position and rate at ``t``: the ``fin_actuator`` joint of /fin/actuator/joint_states (interpolated if its
-    stamps differ from ``t``), or an ``actuator`` joint of the state's JointState; empty in bags without either.
-    ``parameters`` are the run's recorded parameters (may be empty),
-    ``topics`` every topic found in the bag.
-    """
-
-    t: np.ndarray
-    alpha: np.ndarray
-    alpha_dot: np.ndarray
-    beta: np.ndarray
-    beta_dot: np.ndarray
-    hinge_moment: np.ndarray
-    hinge_moment_t: np.ndarray
-    speed_t: np.ndarray
-    speed: np.ndarray
-    offset_t: np.ndarray
-    offset: np.ndarray
-    speed_cmd_t: np.ndarray
-    speed_cmd: np.ndarray
-    offset_cmd_t: np.ndarray
-    offset_cmd: np.ndarray
-    parameters: Mapping[str, Any]
-    topics: tuple[TopicInfo, ...]
-    actuator: np.ndarray = field(default_factory=lambda: np.empty(0))
-    actuator_rate: np.ndarray = field(default_factory=lambda: np.empty(0))
-
-    @property
-    def state_rate(self) -> float:
-        """The states' rate [Hz]: 1 / median stamp spacing (NaN with fewer than two states)."""
-        if self.t.size < 2:
-            return float("nan")
-        return float(1.0 / np.median(np.diff(self.t)))
-
-    def config(self) -> FinConfig | None:
-        """The run's model from its recorded parameters (:func:`flutter_ros.fin.sampling.run_config`)."""
-        return run_config(self.parameters)
-
-
 def _stamp_s(msg: Any) -> float:
     return (msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) / 1e9  # one rounding
 
@@ -94,8 +54,48 @@ def _np(values: array[float]) -> np.ndarray:
     return np.frombuffer(values, dtype=float) if len(values) else np.empty(0)
 
 
-def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> FinSeries:
-    """The fin's time series from a bag (ours or any rosbag2 MCAP bag holding the fin's topics).
+def run_model(run: Trajectory) -> FinConfig | None:
+    """The model a read run was recorded with (:func:`flutter_ros.fin.sampling.run_config` of its
+    ``metadata["parameters"]``); None for a bag without the model's parameters."""
+    return run_config(run.metadata.get("parameters", {}))
+
+
+def _parameter_conditions(timeline: ParameterTimeline) -> dict[str, StepFunction]:
+    """Each recorded parameter as a step function of time [s of the node's clock]; a parameter changed by
+    another node of the same bag but not recorded at start is left out when a start record exists."""
+    functions = {}
+    names = set(timeline.initial) | (set() if timeline.initial else set(timeline.changes))
+    for name in sorted(names):
+        times, values = timeline.steps(name)
+        if name not in timeline.initial:
+            times, values = times[1:], values[1:]
+        seconds = [-math.inf if t is None else t / 1e9 for t in times]
+        if seconds and all(isinstance(v, (bool, int, float, str)) for v in values):
+            functions[name] = StepFunction(np.asarray(seconds), np.asarray(values))
+    return functions
+
+
+def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None) -> Trajectory:
+    """The fin's run from a bag (ours or any rosbag2 MCAP bag holding the fin's topics), SI units and radians.
+
+    The record (docs/INTERFACES.md, "Bag reader"): ``t`` are the /fin/joint_states stamps [s]; the states
+    (α, β [rad], α̇, β̇ [rad/s]) are sampled there. ``hinge_moment`` [N·m] is at ``t`` too: the
+    /fin/hinge_moment ``torque.y`` (linearly interpolated if its stamps differ from ``t``), or the beta
+    joint effort when that topic was not recorded; ``airspeed_mps`` and ``offset`` [rad] are the conditions
+    held onto ``t``.
+
+    ``conditions`` are step functions of time: ``airspeed_mps``, ``speed_nd`` and ``offset`` from
+    /fin/flight_condition (header stamps; without that topic, from the ``flight.speed`` and
+    ``freeplay.offset`` parameters), and every recorded parameter under its own name (``flight.speed``,
+    ``freeplay.half_width``, ...), from the start record and the changes on /parameter_events (log times,
+    the node's clock). ``signals`` hold the series at their own stamps: ``hinge_moment`` (as recorded),
+    ``speed_cmd`` [m/s] and ``offset_cmd`` [rad] (/fin/speed_cmd, /fin/offset_cmd and
+    /fin_controller/commands ``data[0]``, on log times since Float64 has no stamp), and ``actuator`` [rad]
+    and ``actuator_rate`` [rad/s], the actuator's actual position and rate at ``t``: the ``fin_actuator``
+    joint of /fin/actuator/joint_states (interpolated if its stamps differ from ``t``), or an ``actuator``
+    joint of the state's JointState; absent in bags without either.
+    ``metadata`` has ``parameters`` (the recorded start values), ``topics`` (every topic of the bag) and
+    ``bag`` (the path).
 
     Raises:
         BagReaderError: the bag is unreadable or unfinished, or it has no JointState topic
@@ -114,13 +114,14 @@ def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> 
             )
         wanted = [
             names.joint_states, names.hinge_moment, names.flight_condition, names.actuator_states,
-            names.speed_cmd, names.offset_cmd, names.controller_commands,
+            names.speed_cmd, names.offset_cmd, names.controller_commands, PARAMETER_EVENTS_TOPIC,
         ]
         series: dict[str, array[float]] = {key: array("d") for key in (
-            "t", "alpha", "alpha_dot", "beta", "beta_dot", "effort_beta", "hinge_t", "hinge",
-            "speed_t", "speed", "offset_t", "offset", "speed_cmd_t", "speed_cmd", "offset_cmd_t", "offset_cmd",
-            "actuator", "actuator_rate", "act_t", "act", "act_rate",
+            "t", "alpha", "alpha_rate", "beta", "beta_rate", "effort_beta", "hinge_t", "hinge",
+            "flight_t", "airspeed_mps", "speed_nd", "offset", "speed_cmd_t", "speed_cmd", "offset_cmd_t",
+            "offset_cmd", "actuator", "actuator_rate", "actuator_joint_t", "actuator_joint", "actuator_joint_rate",
         )}
+        events = ParameterEventLog()
         joints_seen: tuple[str, ...] | None = None
         index = (0, 0, -1)
         for message in reader.messages([topic for topic in wanted if topic in found]):
@@ -140,8 +141,8 @@ def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> 
                 series["t"].append(_stamp_s(msg))
                 series["alpha"].append(msg.position[a])
                 series["beta"].append(msg.position[b])
-                series["alpha_dot"].append(msg.velocity[a])
-                series["beta_dot"].append(msg.velocity[b])
+                series["alpha_rate"].append(msg.velocity[a])
+                series["beta_rate"].append(msg.velocity[b])
                 series["effort_beta"].append(msg.effort[b] if len(msg.effort) > b else np.nan)
                 if act >= 0:
                     series["actuator"].append(msg.position[act])
@@ -149,24 +150,24 @@ def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> 
             elif message.topic == names.actuator_states:
                 if node_topics.ACTUATOR_JOINT in msg.name:
                     k = list(msg.name).index(node_topics.ACTUATOR_JOINT)
-                    series["act_t"].append(_stamp_s(msg))
-                    series["act"].append(msg.position[k])
-                    series["act_rate"].append(msg.velocity[k])
+                    series["actuator_joint_t"].append(_stamp_s(msg))
+                    series["actuator_joint"].append(msg.position[k])
+                    series["actuator_joint_rate"].append(msg.velocity[k])
             elif message.topic == names.hinge_moment:
                 series["hinge_t"].append(_stamp_s(msg))
                 series["hinge"].append(msg.wrench.torque.y)
             elif message.topic == names.flight_condition:
-                stamp = _stamp_s(msg)
-                series["speed_t"].append(stamp)
-                series["speed"].append(msg.vector.x)
-                series["offset_t"].append(stamp)
-                series["offset"].append(msg.vector.z)
+                series["flight_t"].append(_stamp_s(msg))
+                for name, component in FLIGHT_CONDITIONS.items():
+                    series[name].append(getattr(msg.vector, component))
             elif message.topic == names.speed_cmd:
                 series["speed_cmd_t"].append(message.log_time / 1e9)
                 series["speed_cmd"].append(msg.data)
             elif message.topic == names.offset_cmd or (message.topic == names.controller_commands and len(msg.data)):
                 series["offset_cmd_t"].append(message.log_time / 1e9)
                 series["offset_cmd"].append(msg.data if message.topic == names.offset_cmd else msg.data[0])
+            elif message.topic == PARAMETER_EVENTS_TOPIC:
+                events.add(message.log_time, msg)
         parameters = reader.parameters()
 
     arrays = {key: _np(values) for key, values in series.items()}
@@ -178,33 +179,44 @@ def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> 
         hinge_at_t = hinge
     else:
         hinge_at_t = np.interp(t, hinge_t, hinge)
-    offset_cmd_t = arrays["offset_cmd_t"]
-    order = np.argsort(offset_cmd_t, kind="stable")  # two command topics, merged by receive time
-    actuator = arrays["actuator"] if arrays["actuator"].size == t.size else np.empty(0)
-    actuator_rate = arrays["actuator_rate"] if arrays["actuator_rate"].size == t.size else np.empty(0)
-    act_t = arrays["act_t"]
-    if act_t.size and t.size:
-        same = act_t.shape == t.shape and np.array_equal(act_t, t)
-        actuator = arrays["act"] if same else np.interp(t, act_t, arrays["act"])
-        actuator_rate = arrays["act_rate"] if same else np.interp(t, act_t, arrays["act_rate"])
-    return FinSeries(
-        t=t,
-        alpha=arrays["alpha"],
-        alpha_dot=arrays["alpha_dot"],
-        beta=arrays["beta"],
-        beta_dot=arrays["beta_dot"],
-        hinge_moment=hinge_at_t,
-        hinge_moment_t=hinge_t,
-        speed_t=arrays["speed_t"],
-        speed=arrays["speed"],
-        offset_t=arrays["offset_t"],
-        offset=arrays["offset"],
-        speed_cmd_t=arrays["speed_cmd_t"],
-        speed_cmd=arrays["speed_cmd"],
-        offset_cmd_t=offset_cmd_t[order],
-        offset_cmd=arrays["offset_cmd"][order],
-        parameters=parameters,
-        topics=info.topics,
-        actuator=actuator,
-        actuator_rate=actuator_rate,
+    conditions = _parameter_conditions(events.timeline(parameters))
+    if arrays["flight_t"].size:
+        for name in FLIGHT_CONDITIONS:
+            conditions[name] = StepFunction.from_samples(arrays["flight_t"], arrays[name])
+    else:
+        for name, parameter in CONDITION_PARAMETERS.items():
+            if parameter in conditions:
+                conditions[name] = conditions[parameter]
+    order = np.argsort(arrays["offset_cmd_t"], kind="stable")  # two command topics, merged by receive time
+    signals = {
+        "hinge_moment": (hinge_t, arrays["hinge"] if arrays["hinge_t"].size else hinge_at_t),
+        "speed_cmd": (arrays["speed_cmd_t"], arrays["speed_cmd"]),
+        "offset_cmd": (arrays["offset_cmd_t"][order], arrays["offset_cmd"][order]),
+    }
+    actuator_t = arrays["actuator_joint_t"]
+    if t.size and actuator_t.size:  # the actuator's own topic
+        same = actuator_t.shape == t.shape and np.array_equal(actuator_t, t)
+        signals["actuator"] = (t, arrays["actuator_joint"] if same else np.interp(t, actuator_t,
+                                                                                   arrays["actuator_joint"]))
+        signals["actuator_rate"] = (t, arrays["actuator_joint_rate"] if same else np.interp(
+            t, actuator_t, arrays["actuator_joint_rate"]))
+    elif t.size and arrays["actuator"].size == t.size:  # an actuator joint in the state's JointState
+        signals["actuator"] = (t, arrays["actuator"])
+        signals["actuator_rate"] = (t, arrays["actuator_rate"])
+    held = {name: conditions[name].at(t) if name in conditions and t.size else None
+            for name in ("airspeed_mps", "offset")}
+    return Trajectory.from_fin_arrays(
+        t, arrays["alpha"], arrays["alpha_rate"], arrays["beta"], arrays["beta_rate"], hinge_at_t,
+        airspeed_mps=_numeric(held["airspeed_mps"]), offset=_numeric(held["offset"]), signals=signals,
+        conditions=Conditions(conditions),
+        metadata={"parameters": parameters, "topics": info.topics, "bag": Path(path)},
     )
+
+
+def _numeric(values: Any) -> np.ndarray | None:
+    if values is None:
+        return None
+    try:
+        return np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        return None

@@ -553,9 +553,9 @@ class _Loop:
             cols = np.column_stack([t] + [np.interp(t, cols[:, 0], cols[:, k]) for k in range(1, 8)])
         delays = np.empty(0)
         if bag is not None and bag.exists():  # the relayed commands' receive stamps and the states, as recorded
-            from flutter_ros.fin.run_reader import FinTopicNames, read_fin_series
+            from flutter_ros.fin.run_reader import FinTopicNames, read_fin_run
             from flutter_ros.testing.realtime import command_effect_delays
-            delays = command_effect_delays(read_fin_series(bag, names=FinTopicNames(offset_cmd=FIN_INPUT_TOPIC)))
+            delays = command_effect_delays(read_fin_run(bag, names=FinTopicNames(offset_cmd=FIN_INPUT_TOPIC)))
         return ClosedLoopResponse(*cols.T, commands_sent=self.link.sent, commands_dropped=self.link.dropped, bag=bag,
                                   command_delays=delays)
 

@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from flutter_ros.fin.run_reader import FinSeries, read_fin_series
+from flutter_ros.analysis.trajectory import Trajectory
+from flutter_ros.fin.run_reader import read_fin_run
 from flutter_ros.testing.domains import lease_domain
 from flutter_ros.testing.harness import sim_command
 from flutter_ros.testing.response import ClosedLoopResponse
@@ -46,11 +47,12 @@ class RealTimeRun:
         return float(0.5 * (x.max() - x.min())) if x.size else math.nan
 
 
-def command_effect_delays(series: FinSeries) -> np.ndarray:
-    """For each recorded offset command that changed the actuator's command: the time from its arrival (the
-    sim's receive stamp) to the first state stamped after it [s] (the state that reflects it)."""
-    t_cmd = np.asarray(series.offset_cmd_t, dtype=float)
-    t_state = np.asarray(series.t, dtype=float)
+def command_effect_delays(run: Trajectory) -> np.ndarray:
+    """For each recorded offset command (the run's ``offset_cmd`` signal, :func:`read_fin_run`): the time
+    from its arrival (the sim's receive stamp) to the first state stamped after it [s] (the state that
+    reflects it)."""
+    t_cmd = np.asarray(run.signal("offset_cmd")[0], dtype=float)
+    t_state = run.t
     if t_cmd.size == 0 or t_state.size == 0:
         return np.empty(0)
     first = np.searchsorted(t_state, t_cmd, side="right")
@@ -120,13 +122,12 @@ def run_real_time(controller: Sequence[str] | None, *, speed: float, duration: f
             for p in reversed(procs):
                 _stop(p)
     bag = folder / run_name
-    series = read_fin_series(bag)
+    run = read_fin_run(bag)
+    offset = run.signal("actuator")[1] if "actuator" in run.signals else run.offset
     response = ClosedLoopResponse(
-        t=series.t, alpha=series.alpha, beta=series.beta, alpha_rate=series.alpha_dot, beta_rate=series.beta_dot,
-        hinge_moment=series.hinge_moment,
-        offset=series.actuator if series.actuator.size else np.interp(series.t, series.offset_t, series.offset),
-        speed=np.interp(series.t, series.speed_t, series.speed), commands_sent=int(series.offset_cmd.size),
-        bag=bag, command_delays=command_effect_delays(series))
+        t=run.t, alpha=run.alpha, beta=run.beta, alpha_rate=run.alpha_rate, beta_rate=run.beta_rate,
+        hinge_moment=run.hinge_moment, offset=offset, airspeed_mps=run.airspeed_mps,
+        commands_sent=int(run.signal("offset_cmd")[0].size), bag=bag, command_delays=command_effect_delays(run))
     return RealTimeRun(response, response.command_delays, bag)
 
 

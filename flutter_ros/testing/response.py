@@ -35,8 +35,8 @@ class ClosedLoopResponse(Trajectory):
         Structural moment through the actuator [N·m].
     offset : ndarray
         Actuator offset in force over the step that ends at ``t`` [rad].
-    speed : ndarray
-        Flight speed [m/s] (the record's ``airspeed_mps``).
+    airspeed_mps : ndarray
+        Flight speed U∞ at each state [m/s].
     commands_sent, commands_dropped : int
         Controller commands issued, and dropped by the injected link.
     bag : Path or None
@@ -47,13 +47,13 @@ class ClosedLoopResponse(Trajectory):
     """
 
     def __init__(self, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, alpha_rate: np.ndarray,
-                 beta_rate: np.ndarray, hinge_moment: np.ndarray, offset: np.ndarray, speed: np.ndarray,
+                 beta_rate: np.ndarray, hinge_moment: np.ndarray, offset: np.ndarray, airspeed_mps: np.ndarray,
                  commands_sent: int = 0, commands_dropped: int = 0, bag: Path | None = None,
                  command_delays: np.ndarray | None = None) -> None:
         super().__init__(np.asarray(t, dtype=float),
                          np.column_stack([np.asarray(v, dtype=float) for v in (alpha, beta, alpha_rate, beta_rate)]),
                          ("alpha", "beta"), units="si", hinge_moment=hinge_moment, offset=offset,
-                         airspeed_mps=speed, metadata={"commands_sent": int(commands_sent),
+                         airspeed_mps=airspeed_mps, metadata={"commands_sent": int(commands_sent),
                                                        "commands_dropped": int(commands_dropped), "bag": bag})
         self.command_delays = np.empty(0) if command_delays is None else np.asarray(command_delays, dtype=float)
 
@@ -64,12 +64,6 @@ class ClosedLoopResponse(Trajectory):
             return {"count": 0, "p50": math.nan, "p90": math.nan, "p99": math.nan, "max": math.nan}
         p50, p90, p99 = (float(v) for v in np.percentile(d, (50, 90, 99)))
         return {"count": int(d.size), "p50": p50, "p90": p90, "p99": p99, "max": float(d.max())}
-
-    @property
-    def speed(self) -> np.ndarray:
-        """Flight speed [m/s] (``airspeed_mps``)."""
-        assert self.airspeed_mps is not None
-        return self.airspeed_mps
 
     @property
     def commands_sent(self) -> int:
@@ -87,10 +81,10 @@ class ClosedLoopResponse(Trajectory):
     def window(self, start: float, end: float = math.inf) -> ClosedLoopResponse:
         """The part with ``start <= t <= end`` [s]."""
         keep = (self.t >= start) & (self.t <= end)
-        assert self.hinge_moment is not None and self.offset is not None
+        assert self.hinge_moment is not None and self.offset is not None and self.airspeed_mps is not None
         return ClosedLoopResponse(self.t[keep], self.alpha[keep], self.beta[keep], self.alpha_rate[keep],
                                   self.beta_rate[keep], self.hinge_moment[keep], self.offset[keep],
-                                  self.speed[keep], self.commands_sent, self.commands_dropped, self.bag,
+                                  self.airspeed_mps[keep], self.commands_sent, self.commands_dropped, self.bag,
                                   self.command_delays)
 
     # ---- analysis ----

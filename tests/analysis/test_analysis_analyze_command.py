@@ -1,15 +1,15 @@
-"""``flutter-ros analyze``: argument parsing and run() with a stand-in for flutter_ros.bag.reader."""
+"""``flutter-ros analyze``: argument parsing and run() with a stand-in for the fin run reader."""
 
 import argparse
 import json
 import sys
 import types
 from pathlib import Path
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.bag.errors import BagReaderError
 from flutter_ros.commands import analyze
 
@@ -32,26 +32,24 @@ def test_arguments_and_default_output_dir():
         parse(["bag", "--unit", "grad"])
 
 
-def fin_series(n=8000, dt=0.002):
+def fin_run(n=8000, dt=0.002):
+    """A 4 Hz limit cycle of 0.1° in β (α in phase at half of it) at a constant 200 m/s, in SI units."""
     t = np.arange(n) * dt
-    beta = np.deg2rad(0.1) * np.sin(2 * np.pi * 4.0 * t)
-    empty = np.array([])
-    return SimpleNamespace(
-        t=t, alpha=0.5 * beta, alpha_dot=empty, beta=beta, beta_dot=empty, hinge_moment=np.cos(2 * np.pi * 4.0 * t),
-        hinge_moment_t=t, speed_t=t[::100], speed=np.full(t[::100].size, 200.0), offset_t=empty, offset=empty,
-        speed_cmd_t=empty, speed_cmd=empty, offset_cmd_t=empty, offset_cmd=empty, parameters={}, topics=(),
-    )
+    omega = 2 * np.pi * 4.0
+    beta, beta_rate = np.deg2rad(0.1) * np.sin(omega * t), np.deg2rad(0.1) * omega * np.cos(omega * t)
+    return Trajectory.from_fin_arrays(t, 0.5 * beta, 0.5 * beta_rate, beta, beta_rate, np.cos(omega * t),
+                                      airspeed_mps=np.full(n, 200.0))
 
 
 def install_reader(monkeypatch, read):
     module = types.ModuleType("flutter_ros.fin.run_reader")
-    module.read_fin_series = read
+    module.read_fin_run = read
     monkeypatch.setitem(sys.modules, "flutter_ros.fin.run_reader", module)
 
 
 def test_run_writes_the_report(tmp_path, monkeypatch, capsys):
     seen = []
-    install_reader(monkeypatch, lambda path: seen.append(path) or fin_series())
+    install_reader(monkeypatch, lambda path: seen.append(path) or fin_run())
     bag = tmp_path / "run1"
     assert analyze.run(parse([str(bag)])) == 0
     assert seen == [bag]

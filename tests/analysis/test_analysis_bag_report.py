@@ -2,12 +2,12 @@
 
 import csv
 import json
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-from flutter_ros.analysis.bag_report import analyze_fin_arrays, analyze_fin_series, frequency_vs_speed, write_report
+from flutter_ros.analysis.bag_report import analyze_fin_arrays, analyze_fin_run, frequency_vs_speed, write_report
+from flutter_ros.analysis.trajectory import Trajectory
 
 F0, RATE = 2.0, 0.05  # chirp: instantaneous frequency F0 + RATE * t [Hz]
 V0, ACCEL = 150.0, 2.0  # speed ramp V0 + ACCEL * t [m/s]
@@ -31,7 +31,8 @@ def test_frequency_vs_speed_follows_the_chirp():
 
 
 def synthetic(n_seconds=40.0, dt=0.002, seed=0, ramp=True):
-    """Jittered state stamps; β a period-1 LCO, α a damped oscillation, the hinge moment a tone [SI]."""
+    """Jittered state stamps; β a period-1 LCO, α a damped oscillation, the hinge moment a tone, the speed
+    constant or a ramp, recorded with every state (as the node's flight condition is) [SI]."""
     rng = np.random.default_rng(seed)
     n = int(n_seconds / dt)
     t = 1000.0 + dt * np.arange(n) + rng.uniform(-0.3, 0.3, n) * dt
@@ -39,19 +40,17 @@ def synthetic(n_seconds=40.0, dt=0.002, seed=0, ramp=True):
     th = 2 * np.pi * 3.0 * tr
     beta = np.deg2rad(0.1) * (np.cos(th) + 0.2 * np.cos(2 * th))
     beta_dot = np.deg2rad(0.1) * (-np.sin(th) - 0.4 * np.sin(2 * th)) * 2 * np.pi * 3.0
-    alpha = np.deg2rad(0.2) * np.exp(-0.3 * tr) * np.cos(2 * np.pi * 0.42 * tr)
-    speed_t = 1000.0 + np.arange(0.0, n_seconds, 0.05)
-    speed = V0 + (ACCEL * (speed_t - 1000.0) if ramp else 0.0 * speed_t)
-    return SimpleNamespace(
-        t=t, beta=beta, beta_dot=beta_dot, alpha=alpha, alpha_dot=np.array([]), hinge_moment=1.5 * np.sin(th),
-        speed_t=speed_t, speed=speed,
-    )
+    w_alpha = 2 * np.pi * 0.42
+    alpha = np.deg2rad(0.2) * np.exp(-0.3 * tr) * np.cos(w_alpha * tr)
+    alpha_dot = np.deg2rad(0.2) * np.exp(-0.3 * tr) * (-0.3 * np.cos(w_alpha * tr) - w_alpha * np.sin(w_alpha * tr))
+    speed = V0 + (ACCEL * tr if ramp else 0.0 * tr)
+    return Trajectory.from_fin_arrays(t, alpha, alpha_dot, beta, beta_dot, 1.5 * np.sin(th), airspeed_mps=speed)
 
 
 def test_channels_classified_and_converted():
     s = synthetic(ramp=False)
-    deg = analyze_fin_series(s, unit="deg")
-    rad = analyze_fin_series(s, unit="rad")
+    deg = analyze_fin_run(s, unit="deg")
+    rad = analyze_fin_run(s, unit="rad")
     by_name = {c.name: c for c in deg.channels}
     assert set(by_name) == {"beta", "alpha", "hinge_moment"}
     beta = by_name["beta"].regime
@@ -65,11 +64,13 @@ def test_channels_classified_and_converted():
     assert beta.amplitude.half_peak_to_peak / rad_beta == pytest.approx(180 / np.pi, rel=1e-9)
     assert deg.frequency_vs_speed is None  # constant speed
     assert deg.t0 == pytest.approx(1000.0, abs=0.002)
-    assert by_name["beta"].analysis.xdot is not None and by_name["alpha"].analysis.xdot is None
+    assert by_name["beta"].analysis.xdot is not None and by_name["alpha"].analysis.xdot is not None
+    without_rate = analyze_fin_arrays(s.t, beta=s.beta, alpha=s.alpha, beta_dot=s.beta_rate)
+    assert {c.name: c for c in without_rate.channels}["alpha"].analysis.xdot is None
 
 
 def test_speed_ramp_gives_frequency_against_speed():
-    rep = analyze_fin_series(synthetic(), window_duration=4.0)
+    rep = analyze_fin_run(synthetic(), window_duration=4.0)
     curve = rep.frequency_vs_speed
     assert curve is not None
     np.testing.assert_allclose(curve.frequency, 3.0, atol=curve.resolution / 2)
@@ -84,7 +85,7 @@ def test_speed_ramp_gives_frequency_against_speed():
 
 def test_write_report_files(tmp_path):
     s = synthetic()
-    rep = analyze_fin_series(s, unit="deg", source="synthetic")
+    rep = analyze_fin_run(s, unit="deg", source="synthetic")
     paths = write_report(rep, tmp_path / "out")
     names = sorted(p.name for p in paths)
     assert names == sorted(
@@ -105,7 +106,8 @@ def test_write_report_files(tmp_path):
     assert len(curve_rows) == 1 + rep.frequency_vs_speed.t.size
     with open(tmp_path / "out" / "series.csv", newline="", encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
-    assert rows[0] == ["t [s]", "beta [deg]", "beta_dot [deg/s]", "alpha [deg]", "hinge_moment [N·m]", "speed [m/s]"]
+    assert rows[0] == ["t [s]", "beta [deg]", "beta_dot [deg/s]", "alpha [deg]", "alpha_dot [deg/s]",
+                       "hinge_moment [N·m]", "speed [m/s]"]
     assert len(rows) == 1 + s.t.size
     np.testing.assert_allclose(float(rows[1][1]), np.rad2deg(s.beta[0]), rtol=1e-9)
 
@@ -208,7 +210,7 @@ def test_a_long_record_is_analysed_on_its_last_states_and_kept_whole_in_the_csv(
 
     monkeypatch.setattr(bag_report, "MAX_ANALYSED_SAMPLES", 5000)
     s = synthetic(ramp=False)  # 20000 states
-    report = analyze_fin_series(s, unit="rad")
+    report = analyze_fin_run(s, unit="rad")
     assert report.resampled.n_source == 5000
     assert report.series["t [s]"].size == s.t.size
     assert any("long record" in n for n in report.notes)

@@ -6,8 +6,8 @@ import time
 
 import pytest
 
-from flutter_ros.analysis.bag_report import analyze_fin_series
-from flutter_ros.fin.run_reader import read_fin_series
+from flutter_ros.analysis.bag_report import analyze_fin_run
+from flutter_ros.fin.run_reader import read_fin_run
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
 from flutter_ros.studies.figures import response_regime, simulate_response
@@ -28,11 +28,11 @@ def test_recorded_real_time_run_is_classified_as_the_core_does(ros: RosHarness, 
                       "record.folder": str(tmp_path), "record.run_name": "run"})
     time.sleep(RECORD_S)
     ros.stop_sim(node)
-    series = read_fin_series(tmp_path / "run")
-    report = analyze_fin_series(series, unit="rad")
+    run = read_fin_run(tmp_path / "run")
+    report = analyze_fin_run(run, unit="rad")
     beta = report.channels[0]
     assert report.sampling.resolved  # the default 500 Hz states resolve the model's modes
-    duration = float(series.t[-1] - series.t[0])
+    duration = float(run.t[-1] - run.t[0])
     core = simulate_response(cfg, speed_nd, duration=duration * cfg.reference.omega0, dt=0.01)
     core_result = response_regime(core)
     gap = report.resampled.max_gap

@@ -89,24 +89,24 @@ def test_the_closed_loop_record_is_a_trajectory() -> None:
     run = ClosedLoopResponse(t, 0 * ones, 0.01 * np.sin(40 * t), 0 * ones, 0.4 * np.cos(40 * t), ones, 0 * ones,
                              200 * ones, commands_sent=7)
     assert isinstance(run, Trajectory)
-    np.testing.assert_array_equal(run.speed, run.airspeed_mps)
+    np.testing.assert_array_equal(run.airspeed_mps, 200 * ones)
     assert run.commands_sent == 7 and run.bag is None
     part = run.window(0.5)
     assert isinstance(part, ClosedLoopResponse) and part.commands_sent == 7
 
 
-def test_from_fin_series_of_a_recorded_bag(tmp_path) -> None:
+def test_the_reader_returns_a_trajectory_of_a_recorded_bag(tmp_path) -> None:
     """A bag written with a flight condition every 10th state (speed 300 + k m/s at state k): the record
-    holds the states as read and the speed held onto every state stamp."""
-    from flutter_ros.fin.run_reader import read_fin_series
+    holds the states as read, the speed held onto every state stamp, and the speed as a step function."""
+    from flutter_ros.fin.run_reader import read_fin_run
     from tests.bag.bag_helpers import write_sample_bag
 
     write_sample_bag(tmp_path / "run", n=60)
-    series = read_fin_series(tmp_path / "run")
-    run = Trajectory.from_fin_series(series)
-    np.testing.assert_array_equal(run.t, series.t)
-    np.testing.assert_array_equal(run.beta_rate, series.beta_dot)
-    np.testing.assert_array_equal(run.hinge_moment, series.hinge_moment)
+    run = read_fin_run(tmp_path / "run")
+    assert isinstance(run, Trajectory) and run.units == "si"
+    np.testing.assert_array_equal(run.t, np.arange(60) * 1_000_000 / 1e9)  # the stamps, one rounding
     np.testing.assert_array_equal(run.airspeed_mps, 300.0 + 10 * (np.arange(60) // 10))
-    np.testing.assert_array_equal(run.signals["speed_cmd"][1], series.speed_cmd)
-    assert run.metadata["parameters"] == dict(series.parameters)
+    np.testing.assert_array_equal(run.condition("airspeed_mps"), run.airspeed_mps)
+    assert run.state_rate == pytest.approx(1000.0)
+    assert run.conditions["airspeed_mps"].changes[0] == (pytest.approx(0.01), 310.0)
+    assert run.window(0.02).conditions is run.conditions

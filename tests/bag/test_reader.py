@@ -11,26 +11,32 @@ import pytest
 from flutter_ros.bag import reader as reader_module
 from flutter_ros.bag.errors import BagReaderError
 from flutter_ros.bag.reader import BagReader, bag_info, iter_messages
-from flutter_ros.fin.run_reader import FinTopicNames, read_fin_series
+from flutter_ros.fin.run_reader import FinTopicNames, read_fin_run
 
 
-def test_fin_series_holds_what_was_recorded(sample_bag):
+def test_fin_run_holds_what_was_recorded(sample_bag):
     bag, written = sample_bag
-    series = read_fin_series(bag)
+    run = read_fin_run(bag)
     joints = [m for t, _ty, m, _l in written if t == "/fin/joint_states"]
     n = len(joints)
-    np.testing.assert_array_equal(series.t, np.arange(n) * 1_000_000 / 1e9)
-    np.testing.assert_array_equal(series.alpha, [m.position[0] for m in joints])
-    np.testing.assert_array_equal(series.beta_dot, [m.velocity[1] for m in joints])
-    np.testing.assert_array_equal(series.hinge_moment, 0.1 * np.arange(n) - 2.0)  # /fin/hinge_moment torque.y
-    np.testing.assert_array_equal(series.hinge_moment_t, series.t)
-    np.testing.assert_array_equal(series.speed, 300.0 + np.arange(0, n, 10))
-    np.testing.assert_array_equal(series.offset, 0.001 * np.arange(0, n, 10))
-    np.testing.assert_array_equal(series.speed_cmd, 250.0 + np.arange(0, n, 25))
-    np.testing.assert_array_equal(series.offset_cmd, 0.002 * np.arange(0, n, 25))
-    assert np.all(np.diff(series.offset_cmd_t) > 0)
-    assert series.parameters == {"speed": 13.0, "freeplay_half_width": 0.001745, "name": "t"}
-    assert {t.name for t in series.topics} >= {"/fin/joint_states", "/diagnostics"}
+    np.testing.assert_array_equal(run.t, np.arange(n) * 1_000_000 / 1e9)
+    np.testing.assert_array_equal(run.alpha, [m.position[0] for m in joints])
+    np.testing.assert_array_equal(run.beta_rate, [m.velocity[1] for m in joints])
+    np.testing.assert_array_equal(run.hinge_moment, 0.1 * np.arange(n) - 2.0)  # /fin/hinge_moment torque.y
+    np.testing.assert_array_equal(run.signal("hinge_moment")[0], run.t)
+    # the flight condition every 10th state: speed 300 + k m/s and offset 0.001 k rad from state k on
+    speed = run.conditions["airspeed_mps"]
+    np.testing.assert_array_equal(speed.times, run.t[::10])
+    np.testing.assert_array_equal(speed.values, 300.0 + np.arange(0, n, 10))
+    np.testing.assert_array_equal(run.airspeed_mps, 300.0 + 10 * (np.arange(n) // 10))
+    np.testing.assert_array_equal(run.conditions["offset"].values, 0.001 * np.arange(0, n, 10))
+    assert run.conditions.at(run.t[25])["airspeed_mps"] == 320.0
+    np.testing.assert_array_equal(run.signal("speed_cmd")[1], 250.0 + np.arange(0, n, 25))
+    np.testing.assert_array_equal(run.signal("offset_cmd")[1], 0.002 * np.arange(0, n, 25))
+    assert np.all(np.diff(run.signal("offset_cmd")[0]) > 0)
+    assert run.metadata["parameters"] == {"speed": 13.0, "freeplay_half_width": 0.001745, "name": "t"}
+    assert run.conditions["freeplay_half_width"].initial == 0.001745  # recorded parameters: held from the start
+    assert {t.name for t in run.metadata["topics"]} >= {"/fin/joint_states", "/diagnostics"}
 
 
 def test_hinge_moment_falls_back_to_the_beta_effort(tmp_path):
@@ -38,8 +44,8 @@ def test_hinge_moment_falls_back_to_the_beta_effort(tmp_path):
 
     bag = tmp_path / "no_wrench"
     written = write_sample_bag(bag, n=30)
-    series = read_fin_series(bag, names=FinTopicNames(hinge_moment="/not/recorded"))
-    np.testing.assert_array_equal(series.hinge_moment, [m.effort[1] for t, _ty, m, _l in written
+    run = read_fin_run(bag, names=FinTopicNames(hinge_moment="/not/recorded"))
+    np.testing.assert_array_equal(run.hinge_moment, [m.effort[1] for t, _ty, m, _l in written
                                                          if t == "/fin/joint_states"])
 
 
@@ -47,8 +53,8 @@ def test_dynamic_decoding_from_the_embedded_schema(sample_bag, monkeypatch):
     """Without rclpy types, mcap_ros2 decodes from the schema text the writer embedded."""
     bag, written = sample_bag
     monkeypatch.setattr(reader_module._Decoder, "_rclpy", staticmethod(lambda *args: None))
-    series = read_fin_series(bag)
-    np.testing.assert_array_equal(series.alpha, [m.position[0] for t, _ty, m, _l in written
+    run = read_fin_run(bag)
+    np.testing.assert_array_equal(run.alpha, [m.position[0] for t, _ty, m, _l in written
                                                  if t == "/fin/joint_states"])
     diagnostics = [m.msg for m in iter_messages(bag, ["/diagnostics"])]
     assert type(diagnostics[0]).__module__ != "diagnostic_msgs.msg._diagnostic_array"
@@ -64,13 +70,13 @@ def test_bag_info_and_bare_mcap(sample_bag):
     assert {t.name: t.message_count for t in info.topics}["/fin/speed_cmd"] == 8
     assert "sensor_msgs/msg/JointState" in info.format()
     assert info.custom_data and not bare.custom_data
-    assert read_fin_series(bag / "sample_0.mcap").parameters["speed"] == 13.0
+    assert read_fin_run(bag / "sample_0.mcap").metadata["parameters"]["speed"] == 13.0
 
 
 @pytest.mark.parametrize("name", ["only_topics.mcap", "talker", "bag_with_topics_and_service_events"])
 def test_rosbag2_bags_without_fin_topics_fail_clearly(fixtures_dir, name):
     with pytest.raises(BagReaderError, match="none of the fin's topics") as error:
-        read_fin_series(fixtures_dir / name)
+        read_fin_run(fixtures_dir / name)
     for topic in bag_info(fixtures_dir / name).topics:
         assert topic.name in str(error.value)
 
@@ -105,7 +111,7 @@ def test_truncated_file_suggests_repair(sample_bag, tmp_path):
     mcap = broken / "sample_0.mcap"
     mcap.write_bytes(mcap.read_bytes()[: mcap.stat().st_size // 2])
     with pytest.raises(BagReaderError, match="flutter-ros bag repair"):
-        read_fin_series(broken)
+        read_fin_run(broken)
     with pytest.raises(BagReaderError, match="unfinished"):
         BagReader(mcap)
 

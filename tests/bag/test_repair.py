@@ -21,7 +21,7 @@ from flutter_ros.bag.errors import BagReaderError, BagRepairError
 from flutter_ros.bag.repair import find_unfinished_bags, repair_bag
 from flutter_ros.bag.writer import BagWriter
 from flutter_ros.cli import main as cli_main
-from flutter_ros.fin.run_reader import read_fin_series
+from flutter_ros.fin.run_reader import read_fin_run
 from tests.bag.bag_helpers import python, subprocess_env, write_sample_bag
 from tests.bag.full_disk import fill, remount_read_only, small_tmpfs
 
@@ -76,7 +76,7 @@ def test_killed_bag_is_detected_refused_and_repaired(killed_bag):
     assert not (bag / "metadata.yaml").exists()
     assert find_unfinished_bags(bag.parent) == [bag]
     with pytest.raises(BagReaderError, match="flutter-ros bag repair"):
-        read_fin_series(bag)
+        read_fin_run(bag)
 
     report = repair_bag(bag)
     assert 0 < report.messages <= written_at_most
@@ -85,22 +85,22 @@ def test_killed_bag_is_detected_refused_and_repaired(killed_bag):
     assert find_unfinished_bags(bag.parent) == []
 
     # our reader: the complete chunks are an unbroken prefix of what was written
-    series = read_fin_series(bag)
-    assert list(series.alpha) == [float(i) for i in range(report.messages)]
-    assert series.parameters == {"speed": 13.0}
+    run = read_fin_run(bag)
+    assert list(run.alpha) == [float(i) for i in range(report.messages)]
+    assert run.metadata["parameters"] == {"speed": 13.0}
 
     # rosbags
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
         assert [c.msgcount for c in reader.connections] == [report.messages]
         rosbags_values = [reader.deserialize(raw, c.msgtype).position[0] for c, _t, raw in reader.messages()]
-    assert rosbags_values == list(series.alpha)
+    assert rosbags_values == list(run.alpha)
 
     # mcap + mcap_ros2
     with open(bag / "killed_0.mcap", "rb") as stream:
         reader = make_reader(stream, decoder_factories=[DecoderFactory()])
         assert reader.get_summary().statistics.message_count == report.messages
         mcap_values = [d.decoded_message.position[0] for d in reader.iter_decoded_messages()]
-    assert mcap_values == list(series.alpha)
+    assert mcap_values == list(run.alpha)
 
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["version"] == 9 and info["message_count"] == report.messages

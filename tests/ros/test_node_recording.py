@@ -10,7 +10,7 @@ from std_msgs.msg import Float64
 
 from flutter_ros.bag import bag_info
 from flutter_ros.fin.derived import derived_quantities
-from flutter_ros.fin.run_reader import read_fin_series
+from flutter_ros.fin.run_reader import read_fin_run
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
 from flutter_ros.ros.parameters import all_parameter_defaults, descriptor
@@ -40,16 +40,17 @@ def test_records_every_topic_commands_and_parameters(ros: RosHarness, tmp_path) 
         assert counts[topic] > 0, topic
     assert counts["/fin/speed_cmd"] == 2
     assert {"/fin/offset_cmd", "/fin_controller/commands"} <= set(counts)
-    series = read_fin_series(tmp_path / "run1")
-    assert list(series.speed_cmd[:1]) == [200.0]
-    assert series.speed[-1] == 200.0
-    assert series.parameters["flight.speed"] == 250.0  # the default: V = 25 (paper Fig. 8)
+    run = read_fin_run(tmp_path / "run1")
+    assert list(run.signal("speed_cmd")[1][:1]) == [200.0]
+    assert run.airspeed_mps[-1] == 200.0
+    parameters = run.metadata["parameters"]
+    assert parameters["flight.speed"] == 250.0  # the default: V = 25 (paper Fig. 8)
     # the identified mass model travels with the bag: the paper's flutter speed it was identified from
-    assert series.parameters["derived.flutter_speed"] == pytest.approx(115.0, rel=1e-6)
-    assert series.parameters["derived.fin_static_unbalance"] < 0.0  # centre of mass ahead of the hinge
+    assert parameters["derived.flutter_speed"] == pytest.approx(115.0, rel=1e-6)
+    assert parameters["derived.fin_static_unbalance"] < 0.0  # centre of mass ahead of the hinge
     # every declared parameter, and the read-only model quantities derived from them
-    derived = {n for n in series.parameters if n.startswith("derived.")}
-    assert set(series.parameters) == set(all_parameter_defaults()) | derived
+    derived = {n for n in parameters if n.startswith("derived.")}
+    assert set(parameters) == set(all_parameter_defaults()) | derived
     assert derived == set(derived_quantities(FinConfig(), AeroelasticSystem(FinConfig())))
 
 

@@ -67,7 +67,7 @@ def test_lockstep_run_is_the_core_loop_bit_for_bit(fin_sim):
                 disturbances=[BetaKick(2 * DELTA), PitchImpulse(0.4, 0.03), BetaKick(beta_rate=-0.05, at=0.55)])
     r = fin_sim.run(LcoSuppressor(), **args)
     assert_same_run(r, run_core_loop(LcoSuppressor(), **args))
-    assert r.beta[0] == 2 * DELTA and r.speed[400] == LCO_SPEED
+    assert r.beta[0] == 2 * DELTA and r.airspeed_mps[400] == LCO_SPEED
 
 
 @pytest.mark.fin_sim(launch="executable")

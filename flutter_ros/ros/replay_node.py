@@ -3,6 +3,12 @@
 Messages go out as the recorded CDR bytes (rclpy's serialized publishing), paced by their log
 times divided by ``--rate``, with each topic's recorded offered QoS; ``--clock`` also publishes
 ``/clock`` (at ``--clock-hz``) from the bag's time, for nodes running with ``use_sim_time``.
+
+The recorded conditions (the recorded /parameter_events go out with the other topics) can also be
+applied: ``--apply-conditions NODE`` sets, through NODE's ``set_parameters`` service, every live parameter
+that the recorded node of the same name changed during the run: its value in force at the start of the
+replay first, then each change at its recorded time (paced like the messages), so a live sim re-runs the
+recording's speed, offset and freeplay changes.
 """
 
 from __future__ import annotations
@@ -12,18 +18,22 @@ import importlib
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from flutter_ros.bag.errors import BagError
+from flutter_ros.bag.parameters import ParameterTimeline, parameter_timeline
 from flutter_ros.bag.reader import BagReader, TopicInfo
 from flutter_ros.ros.topics import CLOCK
 
 __all__ = ["BagPlayer", "ReplayOptions", "add_arguments", "main", "replay"]
 
 CLOCK_TOPIC = CLOCK.name
+
+#: sets live parameters to recorded values: ``apply({name: value, ...})``
+ApplyConditions = Callable[[Mapping[str, Any]], None]
 
 
 @dataclass(frozen=True)
@@ -39,6 +49,8 @@ class ReplayOptions:
         clock_hz: ``/clock`` rate [Hz of wall time].
         delay: wait this long before the first message [s], e.g. for discovery.
         topics: replay only these topics (all when empty).
+        apply_conditions: fully qualified name of a node whose live parameters are set to the recorded
+            conditions of the node of that name, at their recorded times (None: not applied).
     """
 
     bag: Path
@@ -49,6 +61,7 @@ class ReplayOptions:
     clock_hz: float = 100.0
     delay: float = 0.0
     topics: tuple[str, ...] = ()
+    apply_conditions: str | None = None
 
     def __post_init__(self) -> None:
         if self.rate <= 0 or self.clock_hz <= 0 or self.start_offset < 0 or self.delay < 0:
@@ -60,6 +73,10 @@ class BagPlayer:
 
     ``publish(topic, data)`` is called for each message; ``bag_time_ns()`` is the bag's log time
     that corresponds to now (what ``/clock`` shows), held at the last message's time at the end.
+
+    With ``conditions`` (the recorded parameter timeline) and ``apply(values)``, the parameters that change
+    in the timeline are applied: ``apply`` gets their values in force at the start of each pass, then each
+    change ``{name: value}`` when the replay reaches its recorded time.
     """
 
     def __init__(
@@ -68,11 +85,16 @@ class BagPlayer:
         topics: Sequence[str],
         publish: Callable[[str, bytes], None],
         stop: threading.Event,
+        conditions: ParameterTimeline | None = None,
+        apply: ApplyConditions | None = None,
     ) -> None:
         self._options = options
         self._topics = list(topics)
         self._publish = publish
         self._stop = stop
+        self._apply = apply
+        self._conditions = conditions if apply is not None else None
+        self.applied = 0
         self._lock = threading.Lock()
         # (bag log time [ns], wall monotonic [s] at that bag time, last log time [ns]) of the current pass
         self._origin: tuple[int, float, int] | None = None
@@ -98,7 +120,6 @@ class BagPlayer:
                 return
 
     def _play_once(self) -> None:
-        rate = self._options.rate
         with BagReader(self._options.bag) as reader:
             info = reader.info()
             if info.start_ns is None:
@@ -107,16 +128,43 @@ class BagPlayer:
             wall_origin = time.monotonic()
             with self._lock:
                 self._origin = (first_ns, wall_origin, info.end_ns if info.end_ns is not None else first_ns)
+            changes = self._start_conditions(first_ns)
             for message in reader.raw_messages(self._topics):
                 if message.log_time < first_ns:
                     continue
-                delay = wall_origin + (message.log_time - first_ns) * 1e-9 / rate - time.monotonic()
-                if delay > 0 and self._stop.wait(delay):
+                if not self._wait_until(wall_origin, first_ns, message.log_time):
                     return
-                if self._stop.is_set():
-                    return
+                while changes and changes[0][0] <= message.log_time:
+                    self._apply_change(changes.pop(0))
                 self._publish(message.topic, message.data)
                 self.published += 1
+            for change in changes:  # changes after the last message, at their times
+                if not self._wait_until(wall_origin, first_ns, change[0]):
+                    return
+                self._apply_change(change)
+
+    def _wait_until(self, wall_origin: float, first_ns: int, log_ns: int) -> bool:
+        """Sleep until the bag time ``log_ns`` is due; False when stopped."""
+        delay = wall_origin + (log_ns - first_ns) * 1e-9 / self._options.rate - time.monotonic()
+        if delay > 0 and self._stop.wait(delay):
+            return False
+        return not self._stop.is_set()
+
+    def _start_conditions(self, first_ns: int) -> list[tuple[int, str, Any]]:
+        """Apply the conditions in force at ``first_ns``; the later changes, in time order."""
+        if self._conditions is None or self._apply is None or not self._conditions.changes:
+            return []
+        timeline = self._conditions
+        start = {name: timeline.value_at(name, first_ns) for name in timeline.changes}
+        self._apply(start)
+        self.applied += 1
+        later = [(t, name, value) for name, history in timeline.changes.items() for t, value in history if t > first_ns]
+        return sorted(later, key=lambda change: change[0])
+
+    def _apply_change(self, change: tuple[int, str, Any]) -> None:
+        assert self._apply is not None
+        self._apply({change[1]: change[2]})
+        self.applied += 1
 
 
 def _message_class(type_name: str) -> type:
@@ -137,6 +185,38 @@ def _publishable(info: Sequence[TopicInfo], options: ReplayOptions, logger: Any)
         except (ImportError, AttributeError, ValueError):
             logger.warning(f"skipping {topic.name}: type {topic.type!r} is not installed")
     return chosen
+
+
+def _condition_applier(node: Any, options: ReplayOptions) -> tuple[ParameterTimeline, ApplyConditions]:
+    """The recorded timeline of ``options.apply_conditions`` and a function that sets those values on the live
+    node of that name (asynchronously; a refused value is logged with the node's reason)."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    target = options.apply_conditions
+    assert target is not None
+    timeline = parameter_timeline(options.bag, target)
+    client = node.create_client(SetParameters, f"{target.rstrip('/')}/set_parameters")
+    if not client.wait_for_service(timeout_sec=max(5.0, options.delay)):
+        node.get_logger().warning(f"{target}/set_parameters is not available: the recorded conditions are not applied")
+    logger = node.get_logger()
+
+    def apply(values: Mapping[str, Any]) -> None:
+        request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()
+                                                    for name, value in values.items()])
+        names = list(values)
+
+        def done(future: Any) -> None:
+            response = future.result()
+            for name, result in zip(names, response.results if response is not None else []):
+                if not result.successful:
+                    logger.warning(f"{target} refused {name} = {values[name]!r}: {result.reason}")
+
+        client.call_async(request).add_done_callback(done)
+
+    if not timeline.changes:
+        logger.info(f"the bag records no parameter change of {target}: no condition to apply")
+    return timeline, apply
 
 
 def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int:
@@ -170,7 +250,10 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
     def publish(name: str, data: bytes) -> None:
         publishers[name].publish(data)
 
-    player = BagPlayer(options, list(publishers), publish, stop)
+    conditions, apply = None, None
+    if options.apply_conditions is not None:
+        conditions, apply = _condition_applier(node, options)
+    player = BagPlayer(options, list(publishers), publish, stop, conditions, apply)
 
     if options.clock:
         # reliable offers match both best-effort (rclpy/rclcpp time sources) and reliable subscribers
@@ -212,7 +295,8 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
     finally:
         stop.set()
         thread.join()
-        node.get_logger().info(f"published {player.published} messages in {player.loops} pass(es)")
+        applied = f", applied {player.applied} condition change(s)" if options.apply_conditions else ""
+        node.get_logger().info(f"published {player.published} messages in {player.loops} pass(es){applied}")
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
@@ -233,12 +317,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--delay", type=float, default=0.0, metavar="S",
                         help="wait S seconds before the first message (discovery)")
     parser.add_argument("--topics", nargs="+", default=(), metavar="TOPIC", help="replay only these topics")
+    parser.add_argument("--apply-conditions", default=None, metavar="NODE",
+                        help="set NODE's live parameters (e.g. /flutter_sim) to the conditions that the node of "
+                             "that name recorded, at their recorded times")
 
 
 def options_from_args(args: argparse.Namespace) -> ReplayOptions:
     return ReplayOptions(
         bag=args.bag, rate=args.rate, start_offset=args.start_offset, loop=args.loop, clock=args.clock,
-        clock_hz=args.clock_hz, delay=args.delay, topics=tuple(args.topics),
+        clock_hz=args.clock_hz, delay=args.delay, topics=tuple(args.topics), apply_conditions=args.apply_conditions,
     )
 
 

@@ -110,3 +110,35 @@ def test_replay_node_republishes_over_dds(tmp_path):
     start = expected.index(received[0])
     assert received == [expected[(start + k) % N] for k in range(len(received))]
     assert clocks and all(T0 <= c <= T0 + N * STEP_NS for c in clocks)
+
+
+def _conditions_played(tmp_path: Path, start_offset: float) -> list[tuple[str, object]]:
+    """What a player applies and publishes, in order, for a recorded speed change at state 20 (log time)."""
+    from flutter_ros.bag.parameters import ParameterTimeline
+
+    _write(tmp_path / "conditions", "/fin/joint_states")
+    timeline = ParameterTimeline({"flight.speed": 250.0, "freeplay.half_width": 0.001},
+                                 {"flight.speed": ((T0 + 20 * STEP_NS, 200.0),)})
+    events: list[tuple[str, object]] = []
+    player = BagPlayer(ReplayOptions(bag=tmp_path / "conditions", rate=10.0, start_offset=start_offset),
+                       ["/fin/joint_states"], lambda _t, d: events.append(("message", d)), threading.Event(),
+                       timeline, lambda values: events.append(("apply", dict(values))))
+    player.run()
+    return events
+
+
+def test_player_applies_the_recorded_conditions_at_their_times(tmp_path):
+    events = _conditions_played(tmp_path, start_offset=0.0)
+    data = [serialize_message(joint_state(i)) for i in range(N)]
+    # the changing parameter's start value first (unchanged ones are not touched), then the change just
+    # before the message logged at the same time
+    assert events[0] == ("apply", {"flight.speed": 250.0})
+    assert events[1:21] == [("message", d) for d in data[:20]]
+    assert events[21] == ("apply", {"flight.speed": 200.0})
+    assert events[22:] == [("message", d) for d in data[20:]]
+
+
+def test_player_starts_from_the_conditions_in_force_at_the_offset(tmp_path):
+    events = _conditions_played(tmp_path, start_offset=0.25)  # 25 steps in: after the change
+    assert events[0] == ("apply", {"flight.speed": 200.0})
+    assert [kind for kind, _ in events[1:]] == ["message"] * (N - 25)

@@ -12,18 +12,19 @@ from flutter_ros.studies.simulate import simulate
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_config_argument(parser)
-    parser.add_argument("--speed", type=float, required=True, help="non-dimensional speed U/(omega0 L)")
+    parser.add_argument("--speed", dest="speed_nd", type=float, required=True,
+                        help="non-dimensional speed V = U/(omega0 L) (not m/s)")
     parser.add_argument("--duration", type=float, required=True, help="duration in units of omega0*t")
     parser.add_argument("--dt", type=float, default=0.01, help="output step in units of omega0*t")
     parser.add_argument("--csv", metavar="FILE", help="write the time history here (default: stdout)")
 
 
 def run(args: argparse.Namespace) -> int:
-    if not (args.speed >= 0 and math.isfinite(args.speed)):
-        raise SystemExit(f"--speed must be finite and >= 0, got {args.speed}")
+    if not (args.speed_nd >= 0 and math.isfinite(args.speed_nd)):
+        raise SystemExit(f"--speed must be finite and >= 0, got {args.speed_nd}")
     if not (args.duration > 0 and args.dt > 0):
         raise SystemExit("--duration and --dt must be > 0")
-    resp = simulate(load_config(args), args.speed, args.duration, args.dt)
+    resp = simulate(load_config(args), args.speed_nd, args.duration, args.dt)
     if args.csv:
         resp.to_csv(args.csv)
         print(f"wrote {len(resp.t)} samples to {args.csv} ({resp.switch_count} freeplay switches"

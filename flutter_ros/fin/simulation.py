@@ -35,7 +35,7 @@ class FinSample(NamedTuple):
     beta_rate: float  #: dβ/dt [rad/s]
     hinge_moment: float  #: moment of the fin's root spring, through the actuator [N·m] (:func:`support_moments`)
     pitch_moment: float  #: moment of the pitch support [N·m] (:func:`support_moments`)
-    speed: float  #: flight speed U∞ [m/s]
+    airspeed_mps: float  #: flight speed U∞ [m/s]
     speed_nd: float  #: non-dimensional speed V = U∞/(ω0 L)
     offset: float  #: actuator offset, the centre of the freeplay band [rad] (the actuator's position)
     offset_rate: float = 0.0  #: the actuator's rate [rad/s] (0 for the ideal actuator)
@@ -99,14 +99,14 @@ class FinSimulation:
             raise OutsideEnvelope(f"speed {speed!r} m/s is outside the model's range [0, "
                                   f"{self.envelope.describe_speed()}]")
 
-    def set_speed(self, speed: float) -> None:
+    def set_airspeed(self, airspeed_mps: float) -> None:
         """Flight speed U∞ [m/s] from the next step; a speed below the one that diverged resumes.
 
         Raises :class:`OutsideEnvelope` beyond the envelope's speed ceiling (nothing changes).
         """
-        self._check_speed(speed)
+        self._check_speed(airspeed_mps)
         with self._lock:
-            self._stepper.set_conditions(speed_nd=self.scales.speed_from_si(speed))
+            self._stepper.set_conditions(speed_nd=self.scales.speed_from_si(airspeed_mps))
 
     def set_offset(self, offset: float) -> None:
         """Actuator offset command [rad] from the next step (the actuator moves the band centre there)."""
@@ -184,7 +184,8 @@ class FinSimulation:
         return self._model_time_before_reset + self._stepper.t / self._omega0
 
     @property
-    def speed(self) -> float:
+    def airspeed_mps(self) -> float:
+        """Flight speed U∞ in force [m/s] (the stepper's non-dimensional ``speed_nd`` in SI)."""
         return self.scales.speed_to_si(self._stepper.conditions.speed_nd)
 
     @property

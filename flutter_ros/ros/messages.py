@@ -71,7 +71,7 @@ class StateEncoder:
         """x = U∞ [m/s], y = V = U∞/(ω0 L), z = actuator offset [rad]."""
         m = self._flight
         m.header.stamp = stamp(s.stamp_ns)
-        m.vector.x, m.vector.y, m.vector.z = s.speed, s.speed_nd, s.offset
+        m.vector.x, m.vector.y, m.vector.z = s.airspeed_mps, s.speed_nd, s.offset
         return serialize_message(m)
 
     def clock(self, ns: int) -> bytes:

@@ -142,7 +142,7 @@ class FinSimNode(Node):
         self.add_post_set_parameters_callback(guard("parameter change", self._apply_parameters))
         self.create_timer(s["diagnostics.period"], guard("diagnostics", self._publish_diagnostics))
         self.get_logger().info(
-            f"{self.mode} mode, U = {self.sim.speed:.6g} m/s (V = {self.sim.sample(0).speed_nd:.4g}), "
+            f"{self.mode} mode, U = {self.sim.airspeed_mps:.6g} m/s (V = {self.sim.sample(0).speed_nd:.4g}), "
             f"physics {s['time.physics_rate']} Hz, state every {self.runner.publish_every} tick(s), recording: "
             f"{self.recorder.path if self.recorder else 'off'}; model: {config.mass.model} mass, S_beta = "
             f"{self._values['derived.fin_static_unbalance']:.6g} m0 L^2, linear flutter at V = "
@@ -262,9 +262,9 @@ class FinSimNode(Node):
         return SetParametersResult(successful=False, reason="internal error while checking (logged)")
 
     def _report_divergence(self) -> None:
-        self.get_logger().error(f"diverged: |alpha| or |beta| passed limits.divergence_bound = "
-                                f"{self._values['limits.divergence_bound']} rad at U = {self.sim.speed:.6g} m/s; "
-                                "state held until ~/reset or a lower speed")
+        bound = self._values["limits.divergence_bound"]
+        self.get_logger().error(f"diverged: |alpha| or |beta| passed limits.divergence_bound = {bound} rad at "
+                                f"U = {self.sim.airspeed_mps:.6g} m/s; state held until ~/reset or a lower speed")
 
     # ---- commands ----
     def _received(self, sub_index: int, data: bytes, msg_type: type) -> Any:
@@ -402,7 +402,7 @@ class FinSimNode(Node):
         for p in changed:
             self._values[p.name] = p.value
             if p.name == "flight.speed":
-                self.sim.set_speed(p.value)
+                self.sim.set_airspeed(p.value)
                 self._check_sampling()
             elif p.name == "freeplay.offset":
                 self.sim.set_offset(p.value)
@@ -443,7 +443,7 @@ class FinSimNode(Node):
             stamp_ns=stamp, wall_ns=time.monotonic_ns(), steps=self.sim.steps, publishes=runner.publishes,
             switches=self.sim.switch_count, overruns=schedule.overruns if schedule else 0,
             periods_ns=schedule.take_periods() if isinstance(schedule, RealTimeSchedule) else [],
-            drift_s=runner.drift_s(), speed=sample.speed, speed_nd=sample.speed_nd, offset=sample.offset,
+            drift_s=runner.drift_s(), speed=sample.airspeed_mps, speed_nd=sample.speed_nd, offset=sample.offset,
             diverged=self.sim.diverged, paused=runner.paused, dropped=self.recorder.dropped if self.recorder else 0,
             command_delays_ns=runner.take_command_delays(),
             requested_rate=runner.requested_rate, fault=runner.fault, physics_alive=runner.thread_error is None,

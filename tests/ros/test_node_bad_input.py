@@ -51,19 +51,19 @@ def _warnings(log, topic: str) -> list[str]:
 ])
 def test_bad_command_is_refused_and_named(sim, topic, message, named) -> None:
     node, log, _, pubs = sim
-    before = (node.sim.speed, node.sim.offset)
+    before = (node.sim.airspeed_mps, node.sim.offset)
     seen = len(_warnings(log, topic))
     refused = sum(node.diagnostics.stats.rejected.values())
     pubs[topic].publish(message)
     wait_until(lambda: sum(node.diagnostics.stats.rejected.values()) > refused, 5.0, "the refusal")
-    assert (node.sim.speed, node.sim.offset) == before
+    assert (node.sim.airspeed_mps, node.sim.offset) == before
     assert not node.sim.diverged
     # warnings are throttled to one per second per kind (nan and inf are one kind): send again until it shows
     deadline = time.monotonic() + 5.0
     while len(_warnings(log, topic)) <= seen and time.monotonic() < deadline:
         time.sleep(0.3)
         pubs[topic].publish(message)
-    assert (node.sim.speed, node.sim.offset) == before
+    assert (node.sim.airspeed_mps, node.sim.offset) == before
     text = _warnings(log, topic)[-1]
     assert named in text and "refused" in text and "state unchanged" in text
 
@@ -84,7 +84,7 @@ def test_warnings_are_throttled_but_every_refusal_counted(sim) -> None:
 def test_command_on_the_wrong_qos_is_reported(ros: RosHarness, sim) -> None:
     """A best-effort speed publisher cannot reach the reliable subscription: named, never silently starved."""
     node, log, diags, _ = sim
-    before = node.sim.speed
+    before = node.sim.airspeed_mps
     pub = ros.probe.create_publisher(Float64, "/fin/speed_cmd",
                                      QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
     wait_until(lambda: "/fin/speed_cmd" in node.diagnostics.stats.incompatible_qos, 10.0, "the QoS event")
@@ -95,5 +95,5 @@ def test_command_on_the_wrong_qos_is_reported(ros: RosHarness, sim) -> None:
                "the warning")
     wait_until(lambda: any(s.name.endswith("commands") and s.level == b"\x01" for s in diags[-1].status), 5.0,
                "a WARN in /diagnostics")
-    assert node.sim.speed == before
+    assert node.sim.airspeed_mps == before
     ros.destroy_publisher(pub)

@@ -121,8 +121,8 @@ def _fuzz(ros: RosHarness, sequence: list[tuple[str, Any]], capfd: pytest.Captur
             assert control.apply(op), f"the control node refused {op!r}, which the fuzzed one took"
         a, b = fuzzed.node, control.node
         assert np.array_equal(a.sim._stepper.state, b.sim._stepper.state), "state differs from the control run"
-        assert (a.sim.sim_ns, a.sim.speed, a.sim.offset, a.sim.half_width, a.sim.diverged) == \
-            (b.sim.sim_ns, b.sim.speed, b.sim.offset, b.sim.half_width, b.sim.diverged)
+        assert (a.sim.sim_ns, a.sim.airspeed_mps, a.sim.offset, a.sim.half_width, a.sim.diverged) == \
+            (b.sim.sim_ns, b.sim.airspeed_mps, b.sim.offset, b.sim.half_width, b.sim.diverged)
         assert a.runner.fault is None and a.diagnostics.stats.faults == 0, a.diagnostics.stats.last_fault
         for key, data in fuzzed.outputs:
             if key == "joint_states":

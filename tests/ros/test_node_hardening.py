@@ -81,7 +81,7 @@ def test_a_command_sets_its_parameter_and_limits_check_the_live_value(ros: RosHa
     try:
         speed.publish(Float64(data=250.0))
         offset.publish(Float64(data=0.02))
-        wait_until(lambda: node.sim.speed == 250.0 and node.sim.offset == 0.02, 5.0, "the commands")
+        wait_until(lambda: node.sim.airspeed_mps == 250.0 and node.sim.offset == 0.02, 5.0, "the commands")
         assert _get(ros, "flight.speed", "freeplay.offset") == [250.0, 0.02]
         (result,) = ros.set_parameters("flutter_sim", **{"limits.max_speed": 200.0})
         assert not result.successful and "flight.speed = 250.0" in result.reason

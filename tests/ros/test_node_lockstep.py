@@ -135,7 +135,7 @@ def test_a_speed_command_changes_the_next_step_without_advancing(loop) -> None:
     lp = loop(**{"flight.speed": 130.0})
     initial = lp.wait_states(1)
     lp.speed.publish(Float64(data=200.0))
-    wait_until(lambda: lp.node.sim.speed == 200.0, 10.0, "the speed applied")
+    wait_until(lambda: lp.node.sim.airspeed_mps == 200.0, 10.0, "the speed applied")
     lp.settled()
     assert len(lp.joints) == 1 and lp.node.sim.sim_ns == 0 and lp.node.sim.steps == 0
     stepped = lp.answer(0.0)

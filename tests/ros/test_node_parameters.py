@@ -74,9 +74,9 @@ def test_live_set_takes_effect(ros: RosHarness, sim) -> None:
 def test_invalid_set_is_refused_with_a_reason_and_changes_nothing(ros: RosHarness, sim, name, value, why) -> None:
     node, flight = sim
     before = node.get_parameter(name).value
-    state_before = (node.sim.speed, node.sim.offset, node.sim._stepper.conditions.half_width)
+    state_before = (node.sim.airspeed_mps, node.sim.offset, node.sim._stepper.conditions.half_width)
     (result,) = ros.set_parameters("flutter_sim", **{name: value})
     assert not result.successful
     assert why in result.reason
     assert node.get_parameter(name).value == before
-    assert (node.sim.speed, node.sim.offset, node.sim._stepper.conditions.half_width) == state_before
+    assert (node.sim.airspeed_mps, node.sim.offset, node.sim._stepper.conditions.half_width) == state_before

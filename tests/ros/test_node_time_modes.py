@@ -73,7 +73,7 @@ def _lockstep_run(ros: RosHarness, commands: list[tuple[str, float]]) -> list[tu
         n = len(joints)
         if kind == "speed":  # a condition of the next step: applied, nothing published
             speed.publish(Float64(data=value))
-            wait_until(lambda v=value: abs(node.sim.speed - v) < 1e-9, 5.0, f"speed command {i} applied")
+            wait_until(lambda v=value: abs(node.sim.airspeed_mps - v) < 1e-9, 5.0, f"speed command {i} applied")
             continue
         if kind == "offset":
             offset.publish(Float64(data=value))

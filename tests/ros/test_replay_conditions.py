@@ -33,7 +33,7 @@ def speed_change_bag(ros: RosHarness, tmp_path: Path) -> Path:
     try:
         wait_until(lambda: len(joints) >= 200, 20.0, "200 states")
         speed.publish(Float64(data=COMMANDED_SPEED))
-        wait_until(lambda: node.sim.speed == COMMANDED_SPEED, 5.0, "the speed command applied")
+        wait_until(lambda: node.sim.airspeed_mps == COMMANDED_SPEED, 5.0, "the speed command applied")
         n = len(joints)
         wait_until(lambda: len(joints) >= n + 200, 20.0, "200 states after the change")
     finally:
@@ -75,7 +75,7 @@ def test_replay_applies_the_recorded_conditions_to_a_live_sim(ros: RosHarness, s
     try:
         deadline = time.monotonic() + 30.0
         while process.poll() is None and time.monotonic() < deadline:
-            speed = live.sim.speed
+            speed = live.sim.airspeed_mps
             if not seen or seen[-1][1] != speed:
                 seen.append((time.monotonic(), speed))
             time.sleep(0.002)

@@ -10,8 +10,14 @@ A stepper is a small stateful object a timer can drive:
   copy anywhere: change them through ``set_conditions(...)`` alone, from the next step on;
 * ``reset()`` and ``set_state(x, t)``.
 
-A batch stepper follows the same contract with one row of ``state`` per trajectory and per-trajectory
-arrays in its conditions.
+A batch stepper (:class:`~flutter_ros.integrate.batch.BatchStepper`,
+:class:`~flutter_ros.integrate.compiled.CompiledBatchStepper`) holds B trajectories on one time grid;
+:class:`BatchAdapter` gives it the :class:`BatchContract` shape of the same contract: ``states`` (one
+row per trajectory), ``status`` per trajectory, ``conditions`` as per-trajectory arrays
+(:class:`BatchConditions`) set through ``set_conditions(...)``. Two parts of the single-trajectory
+contract are not available there yet: ``dense_output()``, and live changes of the offset and half width
+(their region tables are built at construction), which ``set_conditions`` refuses with
+``NotImplementedError``.
 """
 
 from __future__ import annotations
@@ -20,13 +26,23 @@ import enum
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
 from flutter_ros.model.freeplay import Region
 
-__all__ = ["Conditions", "DenseOutput", "PiecewiseDenseOutput", "SingleTrajectoryState", "Stepper", "StepperStatus"]
+__all__ = [
+    "BatchAdapter",
+    "BatchConditions",
+    "BatchContract",
+    "Conditions",
+    "DenseOutput",
+    "PiecewiseDenseOutput",
+    "SingleTrajectoryState",
+    "Stepper",
+    "StepperStatus",
+]
 
 
 class StepperStatus(str, enum.Enum):
@@ -209,3 +225,181 @@ class SingleTrajectoryState:
         self.t_old = self.t
         self._forget_last_step()
         self.region = self._classify(self._x)
+
+
+@dataclass(frozen=True, eq=False)
+class BatchConditions:
+    """Live conditions of a batch, one entry per trajectory (copies), in the core's units.
+
+    Attributes
+    ----------
+    speed_nd : ndarray, shape (B,)
+        Non-dimensional flight speed V = U∞/(ω0 L) of each trajectory.
+    offset : ndarray, shape (B,)
+        Actuator offset, the centre of each trajectory's freeplay band [rad].
+    half_width : ndarray, shape (B,)
+        Freeplay half width δ of each trajectory [rad].
+    """
+
+    speed_nd: np.ndarray
+    offset: np.ndarray
+    half_width: np.ndarray
+
+    def at(self, j: int) -> Conditions:
+        """Trajectory ``j``'s conditions as a single stepper holds them.
+
+        Parameters
+        ----------
+        j : int
+            Trajectory index, 0 <= j < B.
+        """
+        return Conditions(float(self.speed_nd[j]), float(self.offset[j]), float(self.half_width[j]))
+
+
+@runtime_checkable
+class BatchContract(Protocol):
+    """The stepper contract for B trajectories on one time grid (see the module docstring)."""
+
+    @property
+    def t(self) -> float: ...
+
+    @property
+    def t_old(self) -> float: ...
+
+    @property
+    def states(self) -> np.ndarray: ...
+
+    @property
+    def status(self) -> np.ndarray: ...
+
+    @property
+    def conditions(self) -> BatchConditions: ...
+
+    def set_conditions(self, *, speed_nd: Any = None, offset: Any = None, half_width: Any = None) -> BatchConditions:
+        """The live conditions from the next step, per trajectory or one value for all (None keeps one).
+
+        Parameters
+        ----------
+        speed_nd : float or array_like, shape (B,), optional
+            Non-dimensional speeds V, ≥ 0.
+        offset : float or array_like, shape (B,), optional
+            Actuator offsets [rad].
+        half_width : float or array_like, shape (B,), optional
+            Freeplay half widths δ [rad].
+        """
+        ...
+
+    def step(self, dt: float) -> np.ndarray: ...
+
+    def reset(self) -> None: ...
+
+    def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
+        """Replace the states of trajectories ``which`` (default all).
+
+        Parameters
+        ----------
+        x : ndarray, shape (len(which), 2·n_dof) or (2·n_dof,)
+            Finite states [ξ..., ξ'...].
+        which : ndarray of int, optional
+            Trajectory indices; default all.
+        """
+        ...
+
+
+class BatchAdapter:
+    """A :class:`~flutter_ros.integrate.batch.BatchStepper` or
+    :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper` seen through :class:`BatchContract`.
+
+    The wrapped stepper keeps its conditions (``speeds``, ``offsets``, ``half_widths``); the adapter holds
+    no copy of them, only ``t_old``.
+
+    Parameters
+    ----------
+    batch : BatchStepper or CompiledBatchStepper
+        The stepper to drive (its own methods stay usable; :attr:`batch`).
+    """
+
+    def __init__(self, batch: Any) -> None:
+        self.batch = batch
+        self._t_old = float(batch.t)
+
+    @property
+    def t(self) -> float:
+        """Time t̂ of every trajectory."""
+        return float(self.batch.t)
+
+    @property
+    def t_old(self) -> float:
+        """Time t̂ before the last step."""
+        return self._t_old
+
+    @property
+    def states(self) -> np.ndarray:
+        """(B, 2·n_dof) states [ξ..., ξ'...] at :attr:`t` (a copy)."""
+        states: np.ndarray = self.batch.states
+        return states
+
+    @property
+    def status(self) -> np.ndarray:
+        """(B,) :class:`StepperStatus` per trajectory."""
+        diverged = np.asarray(self.batch.diverged, dtype=bool)
+        return np.array([StepperStatus.DIVERGED if d else StepperStatus.RUNNING for d in diverged], dtype=object)
+
+    @property
+    def conditions(self) -> BatchConditions:
+        """Each trajectory's live conditions (copies of the stepper's own arrays)."""
+        b = self.batch
+        return BatchConditions(np.array(b.speeds, dtype=float), np.array(b.offsets, dtype=float),
+                               np.array(b.half_widths, dtype=float))
+
+    def set_conditions(self, *, speed_nd: Any = None, offset: Any = None, half_width: Any = None) -> BatchConditions:
+        """New speeds from the next step (the stepper's ``set_speeds``); returns the conditions.
+
+        Parameters
+        ----------
+        speed_nd : float or array_like, shape (B,), optional
+            Non-dimensional speeds V, ≥ 0 (a speed below the one a trajectory diverged at clears it).
+        offset, half_width : float or array_like, shape (B,), optional
+            Accepted only when equal to the current values: the batch steppers build their region tables
+            from them at construction, so a live change raises ``NotImplementedError``.
+        """
+        b = self.batch
+        for name, value, current in (("offset", offset, b.offsets), ("half_width", half_width, b.half_widths)):
+            if value is not None and not np.array_equal(np.broadcast_to(np.asarray(value, dtype=float),
+                                                                        current.shape), current):
+                raise NotImplementedError(f"a live {name} change on a batch stepper (its region tables are built "
+                                          "at construction); build a new batch with the new values")
+        if speed_nd is not None:
+            b.set_speeds(np.broadcast_to(np.asarray(speed_nd, dtype=float), (b.size,)))
+        return self.conditions
+
+    def step(self, dt: float) -> np.ndarray:
+        """Advance every trajectory by ``dt`` (t̂ units, ≥ 0); returns the switches per trajectory (B,).
+
+        Parameters
+        ----------
+        dt : float
+            Step length in t̂ = ω0 t, finite and ≥ 0.
+        """
+        t_before = self.t
+        switches: np.ndarray = self.batch.step(dt)
+        self._t_old = t_before
+        return switches
+
+    def reset(self) -> None:
+        """Back to t̂ = 0 with the configuration's initial states."""
+        self.batch.reset()
+        self._t_old = 0.0
+
+    def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
+        """Replace the states of trajectories ``which`` (default all); regions are re-classified.
+
+        Parameters
+        ----------
+        x : ndarray, shape (len(which), 2·n_dof) or (2·n_dof,)
+            Finite states [ξ..., ξ'...].
+        which : ndarray of int, optional
+            Trajectory indices; default all.
+        """
+        self.batch.set_states(x, which)
+        self._t_old = self.t

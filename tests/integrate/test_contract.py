@@ -105,3 +105,104 @@ def test_a_lower_speed_releases_the_divergence_hold() -> None:
     np.testing.assert_array_equal(st.dense_output()(st.t - 0.25), held)
     st.set_conditions(speed_nd=20.0)
     assert st.status is StepperStatus.RUNNING
+
+
+# ---- every member of the contract, on both single-trajectory steppers ----
+@pytest.mark.parametrize("kind", [0, 1], ids=["exact", "henon"])
+def test_every_member_of_the_contract(kind: int) -> None:
+    """``state`` is a copy; ``set_conditions`` validates, returns the conditions and leaves them intact on a
+    refusal; ``set_state`` moves ``t`` and ``t_old`` together; ``reset`` goes back to t̂ = 0 and the
+    configuration's initial state with the live conditions kept."""
+    st = _steppers(25.0)[kind]
+    x0 = st.state
+    st.state[0] = 1.0
+    np.testing.assert_array_equal(st.state, x0)
+    assert st.set_conditions(offset=0.001) == st.conditions == Conditions(25.0, 0.001, FinConfig().freeplay.half_width)
+    with pytest.raises(ValueError):
+        st.set_conditions(speed_nd=-1.0)
+    with pytest.raises(ValueError):
+        st.set_conditions(half_width=math.nan)
+    assert st.conditions.speed_nd == 25.0
+    assert st.step(0.25) >= 0 and st.t == 0.25
+    x = np.array([0.0, 0.01, 0.0, 0.0])
+    st.set_state(x, 3.0)
+    assert (st.t_old, st.t) == (3.0, 3.0)
+    np.testing.assert_array_equal(st.state, x)
+    st.reset()
+    assert (st.t_old, st.t) == (0.0, 0.0) and st.status is StepperStatus.RUNNING
+    np.testing.assert_array_equal(st.state, x0)
+    assert st.conditions.offset == 0.001  # the live conditions stay
+
+
+# ---- the batch steppers, through BatchAdapter ----
+def _batches() -> list[tuple[str, object]]:
+    from flutter_ros.integrate.batch import BatchStepper
+    from flutter_ros.integrate.compiled import CompiledBatchStepper
+
+    return [("numpy", BatchStepper), ("compiled", CompiledBatchStepper)]
+
+
+SPEEDS = (5.0, 25.0, 150.0)  # damped, the LCO of Fig. 8, above the linear flutter speed V_F = 115
+
+
+def _stepped_together(name: str, speed_change_at: int | None) -> tuple[object, list[ExactStepper]]:
+    """A batch (through BatchAdapter) and one exact stepper per trajectory, 3000 steps of 0.01 t̂ side by
+    side (the switches of every step compared); at step ``speed_change_at`` the LCO trajectory is slowed
+    to the damped speed, live, on both."""
+    from flutter_ros.integrate.contract import BatchAdapter
+
+    batch = BatchAdapter(dict(_batches())[name](FinConfig(), list(SPEEDS)))
+    exact = [ExactStepper(FinConfig(), v) for v in SPEEDS]
+    for k in range(3000):
+        if k == speed_change_at:
+            assert batch.set_conditions(speed_nd=[SPEEDS[0], SPEEDS[0], SPEEDS[2]]).speed_nd.tolist() == \
+                [SPEEDS[0], SPEEDS[0], SPEEDS[2]]
+            exact[1].set_conditions(speed_nd=SPEEDS[0])
+        assert batch.step(0.01).tolist() == [st.step(0.01) for st in exact]
+    return batch, exact
+
+
+@pytest.mark.parametrize("name", ["numpy", "compiled"])
+def test_batch_steppers_follow_the_batch_contract(name: str) -> None:
+    """Each trajectory of a batch, seen through BatchAdapter, is the exact stepper at its conditions: the
+    same switches step by step, the same states (the bound of tests/integrate/test_batch_compiled), the same
+    status (divergence above flutter) and conditions; ``t_old``/``t`` kept; ``reset`` back to t̂ = 0."""
+    from flutter_ros.integrate.contract import BatchContract
+
+    batch, exact = _stepped_together(name, None)
+    assert isinstance(batch, BatchContract)
+    assert batch.t_old == pytest.approx(29.99, abs=1e-9) and batch.t == pytest.approx(30.0, abs=1e-9)
+    for j, st in enumerate(exact):
+        np.testing.assert_allclose(batch.states[j], st.state, rtol=0, atol=1e-10, err_msg=f"V = {SPEEDS[j]}")
+        assert batch.status[j] is st.status, j
+        assert batch.conditions.at(j) == st.conditions
+    assert batch.status[2] is StepperStatus.DIVERGED
+    assert batch.set_conditions(speed_nd=1.0).speed_nd.tolist() == [1.0] * 3
+    assert batch.status[2] is StepperStatus.RUNNING  # a speed below the one it diverged at clears it
+    batch.reset()
+    assert (batch.t_old, batch.t) == (0.0, 0.0) and all(s is StepperStatus.RUNNING for s in batch.status)
+
+
+@pytest.mark.parametrize("name", ["numpy", "compiled"])
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="batch.py/compiled.py set_speeds: after a live speed change the trajectory is 6e-10 rad "
+                          "off ExactStepper 15 t-hat later (a fresh batch at the new speed from the same state is "
+                          "within 1.3e-11; the exact stepper after set_conditions equals a fresh one bit for bit)")
+def test_batch_live_speed_change_is_the_exact_steppers(name: str) -> None:
+    batch, exact = _stepped_together(name, 1500)
+    np.testing.assert_allclose(batch.states[1], exact[1].state, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("name", ["numpy", "compiled"])
+@pytest.mark.xfail(strict=True, raises=(NotImplementedError, AttributeError),
+                   reason="contract gap of batch.py/compiled.py: no dense_output(), and offsets/half widths are "
+                          "fixed at construction (set_conditions refuses a live change)")
+def test_batch_contract_gap_dense_output_and_live_band(name: str) -> None:
+    from flutter_ros.integrate.contract import BatchAdapter
+
+    batch = BatchAdapter(dict(_batches())[name](FinConfig(), [25.0, 25.0]))
+    batch.step(0.5)
+    try:
+        batch.set_conditions(half_width=[0.003, 0.003])
+    finally:
+        batch.batch.dense_output()  # noqa: B018 (the missing member is the point)

@@ -22,7 +22,7 @@ LCO_SPEED = 200.0
 QUIET_SPEED = 50.0
 SUPPRESSION_RATIO = 0.1  # stated in docs/controller-testing.md; measured 1/43
 DURATION = 3.0
-SIGNALS = ("alpha", "beta", "alpha_rate", "beta_rate", "hinge_moment", "offset", "speed")
+SIGNALS = ("alpha", "beta", "alpha_rate", "beta_rate", "hinge_moment", "offset", "airspeed_mps")
 
 
 @pytest.fixture(scope="module")

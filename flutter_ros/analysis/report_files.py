@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from flutter_ros.analysis.bag_report import BagReport, ChannelReport
+from flutter_ros.analysis.report_records import BagReport, ChannelReport
 from flutter_ros.extras import require
 
 __all__ = ["write_report"]

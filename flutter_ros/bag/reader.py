@@ -9,12 +9,11 @@ text) are skipped with a warning.
 
 from __future__ import annotations
 
-import importlib
 import io
 import json
 import re
 import warnings
-from collections.abc import Callable, Collection, Iterator, Mapping
+from collections.abc import Collection, Iterator, Mapping
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,10 +27,10 @@ from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
 from mcap_ros2.decoder import DecoderFactory
 
-from flutter_ros.bag.errors import BagError, BagReaderError, SchemaError
+from flutter_ros.bag.decoding import Decoder
+from flutter_ros.bag.errors import BagError, BagReaderError
 from flutter_ros.bag.metadata import METADATA_FILE
 from flutter_ros.bag.qos import QosProfile, parse_qos_profiles
-from flutter_ros.bag.schema import split_type_name, type_hash
 from flutter_ros.bag.writer import CUSTOM_PARAMETERS_KEY, PARAMETERS_RECORD
 from flutter_ros.cli import command_hint
 
@@ -47,9 +46,6 @@ __all__ = [
 
 _MAGIC = b"\x89MCAP0\r\n"
 _SPLIT_FILE = re.compile(r".+_(\d+)\.mcap$")
-_SERVICE_SEPARATOR = re.compile(r"^---\s*$", re.MULTILINE)
-
-
 @dataclass(frozen=True)
 class TopicInfo:
     """One recorded topic (an MCAP channel; topics split over several files are merged)."""
@@ -191,71 +187,6 @@ def _scan_summary(stream: io.BufferedReader) -> Summary:
     return summary
 
 
-#: What mcap_ros2's schema parser raises on text it cannot turn into a decoder (its own parse error
-#: class lives in a private module; those are recognised by their module in :func:`_dynamic_decoder`)
-_SCHEMA_PARSE_ERRORS = (McapError, ValueError, KeyError, IndexError, NotImplementedError)
-
-
-class _Decoder:
-    """Decodes the messages of one channel, or knows why it cannot."""
-
-    def __init__(self, schema: Schema | None, channel: Channel, factory: DecoderFactory) -> None:
-        self.reason = ""
-        self.function: Callable[[bytes], Any] | None = None
-        if schema is None or channel.message_encoding != "cdr" or schema.encoding not in ("ros2msg", "ros2idl"):
-            encoding = schema.encoding if schema else "no schema"
-            self.reason = f"message encoding {channel.message_encoding!r} with schema {encoding!r}"
-            return
-        self.function = self._rclpy(schema.name, channel.metadata.get("topic_type_hash", ""))
-        if self.function is None:
-            self.function = self._dynamic(schema, channel, factory)
-
-    @staticmethod
-    def _rclpy(type_name: str, recorded_hash: str) -> Callable[[bytes], Any] | None:
-        try:
-            package, namespace, name = split_type_name(type_name)
-            installed_hash = type_hash(type_name)
-        except SchemaError:
-            return None
-        if recorded_hash and installed_hash and recorded_hash != installed_hash:
-            return None  # the installed type differs from the recorded one: trust the embedded schema
-        try:
-            from rclpy.serialization import deserialize_message
-
-            message_class = getattr(importlib.import_module(f"{package}.{namespace}"), name)
-        except (ImportError, AttributeError):
-            return None
-        return lambda data: deserialize_message(data, message_class)
-
-    def _dynamic(self, schema: Schema, channel: Channel, factory: DecoderFactory) -> Callable[[bytes], Any] | None:
-        if schema.encoding != "ros2msg":
-            self.reason = f"{schema.encoding} schema for {schema.name} and the type is not installed"
-            return None
-        if _SERVICE_SEPARATOR.search(schema.data.decode("utf-8", errors="replace")):
-            self.reason = f"schema of {schema.name} is service/action text ('---'), not a message definition"
-            return None
-        try:
-            function = _dynamic_decoder(factory, schema, channel)
-        except _SCHEMA_PARSE_ERRORS as err:
-            self.reason = f"schema of {schema.name} does not parse: {err}"
-            return None
-        if function is None:
-            self.reason = f"mcap_ros2 has no decoder for {schema.name}"
-        return function
-
-
-def _dynamic_decoder(factory: DecoderFactory, schema: Schema, channel: Channel) -> Callable[[bytes], Any] | None:
-    """mcap_ros2's decoder for a ``ros2msg`` schema; its parser's own errors become ValueError."""
-    try:
-        return factory.decoder_for(channel.message_encoding, schema)
-    except _SCHEMA_PARSE_ERRORS:
-        raise
-    except Exception as err:
-        if not type(err).__module__.startswith("mcap_ros2."):
-            raise
-        raise ValueError(f"{type(err).__name__}: {err}") from err
-
-
 class BagReader:
     """An open bag: a bag directory (metadata.yaml + .mcap files) or a bare ``.mcap`` file.
 
@@ -269,7 +200,7 @@ class BagReader:
         self._stack = ExitStack()
         self._readers: list[tuple[SeekingReader, Summary]] = []
         self._factories: list[DecoderFactory] = []
-        self._decoders: dict[tuple[int, int], _Decoder] = {}
+        self._decoders: dict[tuple[int, int], Decoder] = {}
         self._warned: set[tuple[str, str]] = set()
         self.metadata_yaml: dict[str, Any] = {}
         if self.path.is_dir() and (self.path / METADATA_FILE).is_file():
@@ -384,7 +315,7 @@ class BagReader:
             for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
                 decoder = self._decoders.get((index, channel.id))
                 if decoder is None:
-                    decoder = self._decoders[(index, channel.id)] = _Decoder(schema, channel, self._factories[index])
+                    decoder = self._decoders[(index, channel.id)] = Decoder(schema, channel, self._factories[index])
                 if decoder.function is None:
                     self._warn(channel.topic, f"cannot decode ({decoder.reason}); skipping its messages")
                     continue

@@ -11,14 +11,12 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import fcntl
 import json
 import os
 import threading
 import time
 from collections import deque
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
@@ -29,6 +27,7 @@ from mcap.writer import __version__ as mcap_version
 from flutter_ros import __version__
 from flutter_ros.bag.errors import BagError, BagWriterError
 from flutter_ros.bag.metadata import ROS2_PROFILE, BagMetadata, FileRecord, TopicRecord, write_metadata_yaml
+from flutter_ros.bag.output import FileState, Registration, TopicState, UnbufferedFile
 from flutter_ros.bag.qos import QosLike, QosProfile, parse_qos_profiles, qos_sequence, qos_yaml
 from flutter_ros.bag.schema import message_definition
 
@@ -48,76 +47,6 @@ ParameterValue = bool | int | float | str | list[Any] | None
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 _POLL_S = 0.002  # writer-thread sleep when the queue is empty
 _YIELD_EVERY = 64  # messages between voluntary GIL releases, so the caller's loop keeps its tick
-
-
-@dataclass(frozen=True)
-class _Registration:
-    """A schema or channel to register, queued in order with the messages."""
-
-    kind: Literal["schema", "channel"]
-    expected_id: int
-    args: tuple[Any, ...]
-
-
-@dataclass
-class _FileState:
-    """One MCAP file of the bag: its log-time span and message count."""
-
-    path: Path
-    first_log_time: int | None = None
-    last_log_time: int = 0
-    message_count: int = 0
-
-    def record(self) -> FileRecord:
-        if self.first_log_time is None:
-            return FileRecord(self.path.name, 2**63 - 1, 0, 0)
-        return FileRecord(self.path.name, self.first_log_time, self.last_log_time - self.first_log_time,
-                          self.message_count)
-
-
-@dataclass
-class _TopicState:
-    name: str
-    type: str
-    profiles: tuple[QosProfile, ...]
-    type_hash: str
-    channel_id: int
-    message_count: int = 0
-
-
-class _UnbufferedFile:
-    """The MCAP output: each record batch goes to the OS in one ``write`` (no user-space buffer)."""
-
-    def __init__(self, path: Path) -> None:
-        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-        self._offset = 0
-        try:
-            # Held while recording; repair and find_unfinished_bags skip a locked (live) bag.
-            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(self._fd)
-            raise
-
-    def write(self, data: bytes | bytearray | memoryview) -> int:
-        view = memoryview(data)
-        while view:
-            written = os.write(self._fd, view)
-            view = view[written:]
-        self._offset += len(data)
-        return len(data)
-
-    def tell(self) -> int:
-        return self._offset
-
-    def flush(self) -> None:
-        """Nothing is buffered here."""
-
-    def close(self) -> None:
-        """fsync and close; the descriptor (and its lock) is released even when fsync fails (a full disk)."""
-        try:
-            os.fsync(self._fd)
-        finally:
-            os.close(self._fd)
 
 
 def _custom_string(value: object) -> str:
@@ -174,10 +103,10 @@ class BagWriter:
         self.path = Path(bag_dir)
         self.mcap_path = self.path / f"{self.path.name}_0.mcap"  #: the first file
         self._split_ns = None if split_interval is None else round(split_interval * 1e9)
-        self._files = [_FileState(self.mcap_path)]
+        self._files = [FileState(self.mcap_path)]
         self._chunk_size = chunk_size
         self._compression = _COMPRESSION[compression]
-        self._registered: list[_Registration] = []  # replayed into every new file
+        self._registered: list[Registration] = []  # replayed into every new file
         self._queue_size = queue_size
         self._flush_interval = flush_interval
         self._ros_distro = ros_distro or os.environ.get("ROS_DISTRO") or "jazzy"
@@ -186,12 +115,12 @@ class BagWriter:
         if self._parameters:
             self._custom_data[CUSTOM_PARAMETERS_KEY] = json.dumps(self._parameters, sort_keys=True)
 
-        self._topics: dict[str, _TopicState] = {}
-        self._by_channel: list[_TopicState] = []  # index = channel id - 1
+        self._topics: dict[str, TopicState] = {}
+        self._by_channel: list[TopicState] = []  # index = channel id - 1
         self._schema_ids: dict[str, int] = {}
         self._dropped: dict[str, int] = {}
         self._drop_lock = threading.Lock()  # taken by producers only, never by close()
-        self._queue: deque[tuple[int, bytes, int, int] | _Registration] = deque()
+        self._queue: deque[tuple[int, bytes, int, int] | Registration] = deque()
         self._stopping = False
         self._error: BaseException | None = None
         self._error_reported = False
@@ -212,7 +141,7 @@ class BagWriter:
         self._thread.start()
         atexit.register(self.close)
 
-    def _start_file(self, stream: _UnbufferedFile) -> McapWriter:
+    def _start_file(self, stream: UnbufferedFile) -> McapWriter:
         """A new MCAP writer on ``stream``: header, the open-time ``rosbag2`` record, the parameters."""
         mcap = McapWriter(
             stream,  # type: ignore[arg-type]
@@ -235,13 +164,13 @@ class BagWriter:
         """Finish the current file (summary, indexes: its memory is freed) and go on in ``<bag>_<k+1>.mcap``."""
         self._finish_file()
         path = self.path / f"{self.path.name}_{len(self._files)}.mcap"
-        self._stream = _UnbufferedFile(path)
-        self._files.append(_FileState(path))
+        self._stream = UnbufferedFile(path)
+        self._files.append(FileState(path))
         self._mcap = self._start_file(self._stream)
         for item in self._registered:
             self._register(item, replay=True)
 
-    def _create(self) -> _UnbufferedFile:
+    def _create(self) -> UnbufferedFile:
         parent = self.path.parent
         try:
             parent.mkdir(parents=True, exist_ok=True)
@@ -256,7 +185,7 @@ class BagWriter:
         except OSError as err:
             raise BagWriterError(f"cannot create the bag directory {self.path}: {err.strerror or err}") from None
         try:
-            return _UnbufferedFile(self.mcap_path)
+            return UnbufferedFile(self.mcap_path)
         except OSError as err:
             raise BagWriterError(f"cannot create {self.mcap_path}: {err.strerror or err}") from None
 
@@ -313,14 +242,14 @@ class BagWriter:
             schema_id = len(self._schema_ids) + 1
             self._schema_ids[definition.name] = schema_id
             self._queue.append(
-                _Registration("schema", schema_id, (definition.name, definition.encoding, definition.data))
+                Registration("schema", schema_id, (definition.name, definition.encoding, definition.data))
             )
         channel_id = len(self._topics) + 1
         metadata = {"offered_qos_profiles": qos_yaml(profiles), "topic_type_hash": definition.type_hash}
-        self._queue.append(_Registration("channel", channel_id, (name, "cdr", schema_id, metadata)))
+        self._queue.append(Registration("channel", channel_id, (name, "cdr", schema_id, metadata)))
         # published to write() only now, so no message of this topic can precede its channel record
         self._dropped[name] = 0
-        state = _TopicState(name, definition.name, profiles, definition.type_hash, channel_id)
+        state = TopicState(name, definition.name, profiles, definition.type_hash, channel_id)
         self._by_channel.append(state)
         self._topics[name] = state
 
@@ -404,7 +333,7 @@ class BagWriter:
                     last_flush = time.monotonic()
                 time.sleep(_POLL_S)
                 continue
-            if isinstance(item, _Registration):
+            if isinstance(item, Registration):
                 self._register(item)
                 continue
             channel_id, data, log_time, publish_time = item
@@ -434,7 +363,7 @@ class BagWriter:
                     last_flush = time.monotonic()
                 time.sleep(0)
 
-    def _register(self, item: _Registration, *, replay: bool = False) -> None:
+    def _register(self, item: Registration, *, replay: bool = False) -> None:
         if not replay:
             self._registered.append(item)
         if item.kind == "schema":

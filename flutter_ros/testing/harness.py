@@ -15,121 +15,31 @@ from __future__ import annotations
 
 import os
 import shutil
-import signal
 import subprocess
 import sys
 import threading
-import time
-from collections import deque
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
-import numpy as np
 import rclpy
-from geometry_msgs.msg import Vector3Stamped
-from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
-from std_srvs.srv import SetBool
 
-from flutter_ros.controllers.node import measurement_from_joint_state
-from flutter_ros.model.config import DEFAULT_NODE_NAME, FinConfig
-from flutter_ros.ros import topics
-from flutter_ros.testing.link import CommandLink
-from flutter_ros.testing.profiles import Disturbance, Profile, RateJump, initial_kick, rate_jumps
+from flutter_ros.model.config import FinConfig
+from flutter_ros.testing.loop import FIN_INPUT_TOPIC, STATE_DEPTH, HarnessLoop, spin_until_finished, stop_process
+from flutter_ros.testing.options import ClosedLoopError, Controller, ExternalController, NodeController, SimOptions
+from flutter_ros.testing.profiles import Disturbance, Profile, initial_kick, rate_jumps
 from flutter_ros.testing.response import ClosedLoopResponse
 
-__all__ = ["ClosedLoopError", "ExternalController", "FinSim", "NodeController", "SimOptions"]
-
-#: Topic the controllers publish on (the sim's default offset input, see docs/INTERFACES.md).
-CONTROLLER_TOPIC = topics.OFFSET_CMD.name
-#: The sim's offset input when it runs under the harness; only the harness publishes there.
-FIN_INPUT_TOPIC = f"{topics.OFFSET_CMD.name}_relayed"
-STATE_TOPIC = topics.JOINT_STATES.name
-FLIGHT_TOPIC = topics.FLIGHT_CONDITION.name
-#: The sim's disturbance input (its ``topics.disturbance`` default, ``~/disturbance``).
-DISTURBANCE_TOPIC = f"/{DEFAULT_NODE_NAME}/disturbance"
-#: Keep-last depth of the state topics between sim and harness, writer and reader. Lockstep has one state
-#: in flight; a free-running sim-time sim gets this far (10 s at 1 kHz) ahead of a harness slowed by a
-#: loaded machine before a reliable keep-last writer overwrites states the harness has not taken.
-STATE_DEPTH = 10_000
-
-Mode = Literal["lockstep", "sim_time"]
-Launch = Literal["in_process", "executable"]
-
-
-class ClosedLoopError(RuntimeError):
-    """The closed loop could not run (no discovery, a stalled loop, a sim that exited)."""
-
-
-@dataclass(frozen=True)
-class SimOptions:
-    """How the sim is started.
-
-    Attributes
-    ----------
-    mode : {"lockstep", "sim_time"}
-        Lockstep: one ``period`` per command (deterministic). Sim time: the sim steps on its own at
-        ``real_time_factor`` (0 = as fast as possible) and the controller keeps up or not.
-    period : float
-        Lockstep period, and the physics step in sim-time mode [s].
-    launch : {"in_process", "executable"}
-        :class:`~flutter_ros.ros.sim_node.FinSimNode` in this process, or the installed ``sim``
-        executable (``$PATH``; else ``python -m flutter_ros.ros.sim_node``) as a child process.
-    real_time_factor : float
-        Sim-time mode only.
-    record : bool
-        Record the run's MCAP bag (kept when the test fails).
-    parameters : mapping
-        Any other sim parameter (``"freeplay.half_width": 0.002``, ...).
-    """
-
-    mode: Mode = "lockstep"
-    period: float = 0.001
-    launch: Launch = "in_process"
-    real_time_factor: float = 1.0
-    record: bool = True
-    parameters: Mapping[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class ExternalController:
-    """A controller in its own OS process that only speaks the topics (any language).
-
-    It must subscribe ``/fin/joint_states`` (JointState; reliable, as lockstep cannot lose a state) and
-    publish ``std_msgs/Float64`` on ``/fin/offset_cmd``, one command per state. ``ROS_DOMAIN_ID`` and
-    ``ROS_AUTOMATIC_DISCOVERY_RANGE`` are passed in its environment.
-    """
-
-    argv: Sequence[str]
-    env: Mapping[str, str] = field(default_factory=dict)
-    name: str = "external controller"
-
-
-@dataclass(frozen=True)
-class NodeController:
-    """An rclpy node controller, built by ``make(context)`` in the run's own context and spun by the harness.
-
-    Like an external process it subscribes ``/fin/joint_states`` and publishes ``/fin/offset_cmd``.
-    """
-
-    make: Callable[[rclpy.Context], Node]
-
-
-Controller = Callable[[Any], float] | NodeController | ExternalController | None
+__all__ = ["ClosedLoopError", "ExternalController", "FinSim", "NodeController", "SimOptions", "sim_command"]
 
 
 def sim_command() -> list[str]:
     """argv of the installed ``sim`` executable (or the module fallback), without ``--ros-args``."""
     exe = shutil.which("sim", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
     return [exe] if exe else [sys.executable, "-m", "flutter_ros.ros.sim_node"]
-
 
 class FinSim:
     """Runs closed loops against the sim on one ROS domain; one bag per run under ``bag_folder``.
@@ -181,12 +91,12 @@ class FinSim:
         ext: subprocess.Popen[bytes] | None = None
         sim_node = None
         controller_node: Node | None = None
-        loop: _Loop | None = None
+        loop: HarnessLoop | None = None
         try:
-            loop = _Loop(ctx, opts, controller, speed, offset, rate_jumps(disturbances), delay, drop_rate, seed,
-                         duration)
+            loop = HarnessLoop(ctx, opts, controller, speed, offset, rate_jumps(disturbances), delay, drop_rate, seed,
+                               duration)
             executor.add_node(loop.node)
-            spinner = threading.Thread(target=_spin, args=(executor, loop), daemon=True)
+            spinner = threading.Thread(target=spin_until_finished, args=(executor, loop), daemon=True)
             spinner.start()
             try:
                 # the controller first and the sim last, so the sim's t = 0 state finds everyone subscribed
@@ -213,7 +123,7 @@ class FinSim:
                 loop.stop()
                 spinner.join()  # nothing is destroyed while it spins (rclpy fails on that)
                 if ext is not None:
-                    _stop_process(ext)
+                    stop_process(ext)
         finally:
             if controller_node is not None:
                 executor.remove_node(controller_node)
@@ -226,7 +136,7 @@ class FinSim:
             executor.shutdown()
             rclpy.try_shutdown(context=ctx)
             if process is not None:
-                _stop_process(process)
+                stop_process(process)
         bag = self.bag_folder / run_name if opts.record else None
         if bag is not None:
             self.bags.append(bag)
@@ -271,296 +181,9 @@ class FinSim:
         full_env.update(env or {})
         return subprocess.Popen(argv, env=full_env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
 
-
 def _ros_arg(value: Any) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
         return repr(value)
     return str(value)
-
-
-def _spin(executor: SingleThreadedExecutor, loop: _Loop) -> None:
-    while not loop.finished.is_set():
-        executor.spin_once(timeout_sec=0.05)
-
-
-def _stop_process(p: subprocess.Popen[bytes]) -> None:
-    if p.poll() is None:
-        p.send_signal(signal.SIGINT)
-        try:
-            p.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
-
-
-_UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's name of an endpoint whose node is not discovered yet
-
-
-class _Loop:
-    """The harness node: collects states, calls or relays the controller, sends kicks, drives the speed.
-
-    In lockstep every state gets exactly one command. A relayed controller's commands are paired with
-    the states in order (the n-th command answers the n-th state); the answer to a state that a kick
-    superseded (the sim republishes the kicked state at the same time) is dropped, so the controller's
-    command that steps the sim is its answer to the kicked state.
-    """
-
-    def __init__(self, ctx: rclpy.Context, opts: SimOptions, controller: Controller, speed: Profile | float,
-                 offset: Profile | float | None, jumps: list[RateJump], delay: float, drop_rate: float, seed: int,
-                 duration: float) -> None:
-        self.opts = opts
-        self.lockstep = opts.mode == "lockstep"
-        self.controller = controller
-        self.relayed = isinstance(controller, (NodeController, ExternalController))
-        self.law = None if self.relayed else controller
-        self.speed = speed if isinstance(speed, Profile) else Profile.hold(speed)
-        self.offset = offset if isinstance(offset, Profile) else None if offset is None else Profile.hold(offset)
-        self.jumps = deque(jumps)
-        self.duration = duration
-        self.link = CommandLink(delay, drop_rate, initial=self.offset(0.0) if self.offset else 0.0, seed=seed)
-        self.node = Node("flutter_ros_harness", context=ctx)
-        reliable = QoSProfile(depth=STATE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(JointState, STATE_TOPIC, self._on_state, reliable)
-        self.node.create_subscription(Vector3Stamped, FLIGHT_TOPIC, self._on_flight, reliable)
-        self.pub = self.node.create_publisher(Float64, FIN_INPUT_TOPIC, 10)
-        self.kicks = self.node.create_publisher(Float64MultiArray, DISTURBANCE_TOPIC, 10) if jumps else None
-        self.relay = (self.node.create_subscription(Float64, CONTROLLER_TOPIC, self._on_controller, 10)
-                      if self.relayed else None)
-        self.pause = self.node.create_client(SetBool, f"/{DEFAULT_NODE_NAME}/pause")
-        self.params = self.node.create_client(SetParameters, f"/{DEFAULT_NODE_NAME}/set_parameters")
-        self.rows: list[tuple[float, ...]] = []
-        self.flight: dict[int, tuple[float, float]] = {}
-        self.t_now = 0.0
-        self.current_speed = float(self.speed(0.0))
-        self.finished = threading.Event()
-        self.last_state_wall = time.monotonic()
-        self._out = Float64()
-        # one lock for the callbacks (executor thread) and start() (caller's thread)
-        self._lock = threading.Lock()
-        self._started = False
-        self._early: list[JointState] = []  # states that came before start(): handled by start()
-        self._states: deque[tuple[float, bool]] = deque()  # relayed lockstep: (t, superseded) awaiting answers
-        self._answers: deque[float] = deque()  # relayed lockstep: commands awaiting their state
-        self._final_stamp: int | None = None  # the state at the end: done once its flight condition is in too
-        self._last_sequence: int | None = None  # the sim's state writer numbers its samples 1, 2, 3...
-        self.foreign: str | None = None  # why a received state cannot be from this run's sim
-
-    # ---- set-up ----
-    def wait_for_controller(self, timeout: float, ext: subprocess.Popen[bytes] | None) -> None:
-        """Until the controller's command publisher reaches the relay and its state subscription is on the graph."""
-        node = self.node
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            _check_alive(ext, "controller")
-            if self.relay.get_publisher_count() >= 1 and node.count_subscribers(STATE_TOPIC) >= 2:
-                return
-            time.sleep(0.02)
-        raise ClosedLoopError(f"the controller did not come up within {timeout} s on ROS_DOMAIN_ID "
-                              f"{os.environ.get('ROS_DOMAIN_ID')}: publishers on {CONTROLLER_TOPIC}: "
-                              f"{self.relay.get_publisher_count()}, subscriptions on {STATE_TOPIC} (with the "
-                              f"harness's): {node.count_subscribers(STATE_TOPIC)}")
-
-    def wait_ready(self, timeout: float, process: subprocess.Popen[bytes] | None) -> None:
-        """Until the sim's inputs have matched the harness's writers (so no command or kick is lost)."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            _check_alive(process, "sim")
-            if (self.pub.get_subscription_count() >= 1 and self.params.service_is_ready()
-                    and (self.kicks is None or self.kicks.get_subscription_count() >= 1)
-                    and (self.lockstep or self.pause.service_is_ready())):
-                self._check_state_publishers()
-                return
-            time.sleep(0.02)
-        raise ClosedLoopError(f"no discovery within {timeout} s on ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID')}: "
-                              f"sim input subscriptions {self.pub.get_subscription_count()}, state publishers "
-                              f"{self.node.count_publishers(STATE_TOPIC)}, parameter service "
-                              f"{self.params.service_is_ready()}")
-
-    def _check_state_publishers(self, settle_s: float = 2.0) -> None:
-        """Only this run's sim may publish states: another one on the domain is named and fails the run.
-
-        An endpoint can be on the graph before its node's name is (``_NODE_NAME_UNKNOWN_``): such a name
-        is waited for, and passes if it stays unknown.
-        """
-        deadline = time.monotonic() + settle_s
-        while True:
-            publishers = self.node.get_publishers_info_by_topic(STATE_TOPIC)
-            foreign = [p for p in publishers if p.node_name not in (DEFAULT_NODE_NAME, _UNKNOWN_NODE)]
-            unknown = any(p.node_name == _UNKNOWN_NODE for p in publishers)
-            if len(publishers) <= 1 and not foreign and not unknown:
-                return
-            if time.monotonic() > deadline:
-                if len(publishers) <= 1 and not foreign:
-                    return
-                names = ", ".join(f"{p.node_namespace.rstrip('/')}/{p.node_name}" for p in publishers)
-                raise ClosedLoopError(f"{len(publishers)} publishers on {STATE_TOPIC} ({names}) on "
-                                      f"ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID')}: another process shares "
-                                      "this domain")
-            time.sleep(0.05)
-
-    def start(self) -> None:
-        with self._lock:
-            self._started = True
-            self.last_state_wall = time.monotonic()
-            if not self.lockstep and self.law is None and self.controller is None and self.offset is not None:
-                self._command(0.0, self.offset(0.0))
-            for msg in self._early:
-                self._handle_state(msg)
-            self._early.clear()
-            self._pair()
-
-    def wait_done(self, timeout: float, process: subprocess.Popen[bytes] | None,
-                  ext: subprocess.Popen[bytes] | None) -> None:
-        stall = min(timeout, 10.0)
-        while not self.finished.wait(0.1) or self.foreign is not None:
-            if self.foreign is not None:
-                raise ClosedLoopError(self.foreign)
-            _check_alive(process, "sim")
-            _check_alive(ext, "controller")
-            if time.monotonic() - self.last_state_wall > stall:
-                first = "no state" if not self.rows else f"no state after sim time {self.t_now:.4f} s"
-                raise ClosedLoopError(f"the loop stalled: {first} for {stall} s (in lockstep, the sim publishes "
-                                      "its t = 0 state once the harness and the controller subscribe, and a "
-                                      "controller must answer every state with one command)")
-
-    def stop(self) -> None:
-        self.finished.set()
-
-    # ---- callbacks (executor thread) ----
-    def _on_state(self, msg: JointState, info: Any) -> None:
-        sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
-        with self._lock:
-            if sequence is not None:  # one writer numbers its samples in order; a second writer breaks that
-                if self._last_sequence is not None and sequence <= self._last_sequence and self.foreign is None:
-                    self.foreign = (f"a state with publication sequence number {sequence} after "
-                                    f"{self._last_sequence} on {STATE_TOPIC}: not from this run's sim (another "
-                                    f"publisher on ROS_DOMAIN_ID {os.environ.get('ROS_DOMAIN_ID')})")
-                    self.finished.set()
-                self._last_sequence = sequence
-            if self.foreign is not None:
-                return
-            if self._final_stamp is not None:
-                return
-            if not self._started:
-                self._early.append(msg)
-                return
-            self._handle_state(msg)
-
-    def _handle_state(self, msg: JointState) -> None:
-        self.last_state_wall = time.monotonic()
-        m = measurement_from_joint_state(msg)._replace(speed=self.current_speed)
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        row = (m.t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment, stamp)
-        if self.rows and self.rows[-1][6] == stamp:
-            self.rows[-1] = row  # the kicked state replaces the one it superseded, at the same sim time
-        else:
-            self.rows.append(row)
-        self.t_now = m.t
-        kicked = self._kick(m.t)
-        superseded = kicked and self.lockstep  # the sim answers a kick with the kicked state at this time
-        if m.t >= self.duration - 1e-9 and not superseded:
-            if self.opts.mode == "sim_time":
-                self.pause.call_async(SetBool.Request(data=True))
-            self._final_stamp = stamp
-            self._finish_if_complete()
-            return
-        if self.relayed:
-            if self.lockstep:
-                self._states.append((m.t, superseded))
-                self._pair()
-        elif superseded:
-            return
-        elif self.law is not None:
-            u = float(self.law(m)) + (self.offset(m.t) if self.offset is not None else 0.0)
-            self._command(m.t, u)
-        elif self.lockstep:
-            self._command(m.t, self.offset(m.t) if self.offset is not None else 0.0)
-
-    def _kick(self, t: float) -> bool:
-        """Send the kicks due by sim time ``t`` [s] (summed) to the sim; whether there were any."""
-        alpha_rate = beta_rate = 0.0
-        due = False
-        while self.jumps and self.jumps[0].at <= t + 1e-9:
-            jump = self.jumps.popleft()
-            alpha_rate += jump.alpha_rate
-            beta_rate += jump.beta_rate
-            due = True
-        if due:
-            self.kicks.publish(Float64MultiArray(data=[alpha_rate, beta_rate]))
-        return due
-
-    def _on_controller(self, msg: Float64) -> None:
-        with self._lock:
-            if self._final_stamp is not None:
-                return
-            if self.lockstep:
-                self._answers.append(msg.data)
-                if self._started:
-                    self._pair()
-            elif self._started:
-                self._command(self.t_now, msg.data)
-
-    def _pair(self) -> None:
-        """Relayed lockstep: the n-th command answers the n-th state; a superseded state's answer is dropped."""
-        while self._states and self._answers:
-            t, superseded = self._states.popleft()
-            u = self._answers.popleft()
-            if not superseded:
-                self._command(t, u)
-
-    def _on_flight(self, msg: Vector3Stamped) -> None:
-        ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        with self._lock:
-            self.flight[ns] = (msg.vector.x, msg.vector.z)
-            self._finish_if_complete()
-
-    def _finish_if_complete(self) -> None:
-        """Done when the last state and its flight condition (speed, offset) are both in."""
-        if self._final_stamp is not None and self._final_stamp in self.flight:
-            self.finished.set()
-
-    def _command(self, t: float, u: float) -> None:
-        """Through the link to the fin; a speed change first goes to the ``flight.speed`` parameter.
-
-        The parameter service answers once the speed is set, so the command that steps the sim is sent
-        after it; a speed command on its topic has no answer, and nothing orders it with the offset's.
-        """
-        self.link.send(t, u)
-        self._out.data = self.link.output(t)
-        target = float(self.speed(t))
-        if target != self.current_speed:
-            self.current_speed = target
-            req = SetParameters.Request(parameters=[Parameter("flight.speed", value=target).to_parameter_msg()])
-            out = Float64(data=self._out.data)
-            self.params.call_async(req).add_done_callback(lambda _f: self.pub.publish(out))
-            return
-        self.pub.publish(self._out)
-
-    # ---- result ----
-    def response(self, bag: Path | None) -> ClosedLoopResponse:
-        if len(self.rows) < 2:
-            raise ClosedLoopError(f"only {len(self.rows)} states received")
-        a = np.array(self.rows)
-        stamps = a[:, 6].astype(np.int64)
-        flight = np.array([self.flight.get(int(ns), (np.nan, np.nan)) for ns in stamps])
-        cols = np.column_stack([a[:, :6], flight[:, 1], flight[:, 0]])  # ..., offset, speed
-        if self.opts.mode == "sim_time":
-            # a free-running sim may publish faster than this process takes states: back onto a uniform grid
-            cols = cols[np.all(np.isfinite(cols), axis=1)]
-            t = cols[0, 0] + self.opts.period * np.arange(int(round((cols[-1, 0] - cols[0, 0]) / self.opts.period)) + 1)
-            cols = np.column_stack([t] + [np.interp(t, cols[:, 0], cols[:, k]) for k in range(1, 8)])
-        delays = np.empty(0)
-        if bag is not None and bag.exists():  # the relayed commands' receive stamps and the states, as recorded
-            from flutter_ros.fin.run_reader import FinTopicNames, read_fin_run
-            from flutter_ros.testing.realtime import command_effect_delays
-            delays = command_effect_delays(read_fin_run(bag, names=FinTopicNames(offset_cmd=FIN_INPUT_TOPIC)))
-        return ClosedLoopResponse(*cols.T, commands_sent=self.link.sent, commands_dropped=self.link.dropped, bag=bag,
-                                  command_delays=delays)
-
-
-def _check_alive(p: subprocess.Popen[bytes] | None, what: str) -> None:
-    if p is not None and p.poll() is not None:
-        err = p.stderr.read().decode(errors="replace")[-2000:] if p.stderr else ""
-        raise ClosedLoopError(f"the {what} process exited with code {p.returncode}:\n{err}")

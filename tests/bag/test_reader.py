@@ -8,7 +8,7 @@ import warnings
 import numpy as np
 import pytest
 
-from flutter_ros.bag import reader as reader_module
+from flutter_ros.bag import decoding
 from flutter_ros.bag.errors import BagReaderError
 from flutter_ros.bag.reader import BagReader, bag_info, iter_messages
 from flutter_ros.fin.run_reader import FinTopicNames, read_fin_run
@@ -52,7 +52,7 @@ def test_hinge_moment_falls_back_to_the_beta_effort(tmp_path):
 def test_dynamic_decoding_from_the_embedded_schema(sample_bag, monkeypatch):
     """Without rclpy types, mcap_ros2 decodes from the schema text the writer embedded."""
     bag, written = sample_bag
-    monkeypatch.setattr(reader_module._Decoder, "_rclpy", staticmethod(lambda *args: None))
+    monkeypatch.setattr(decoding.Decoder, "_rclpy", staticmethod(lambda *args: None))
     run = read_fin_run(bag)
     np.testing.assert_array_equal(run.alpha, [m.position[0] for t, _ty, m, _l in written
                                                  if t == "/fin/joint_states"])

@@ -32,13 +32,21 @@ def _value(parameter_value: Any) -> Any:
 
 @dataclass(frozen=True)
 class ParameterTimeline:
-    """Start values and changes of one node's parameters; times are log times [ns] on the node's clock."""
+    """Start values and changes of one node's parameters; times are log times [ns] on the node's clock.
+
+    Attributes
+    ----------
+    initial : mapping
+        Parameter name → value at the start (the ``flutter_ros/parameters`` record).
+    changes : mapping
+        Parameter name → ``((t_ns, value), ...)`` of its changes, in time order.
+    """
 
     initial: Mapping[str, Any]
-    changes: Mapping[str, tuple[tuple[int, Any], ...]] = field(default_factory=dict)  #: name → ((t, value), ...)
+    changes: Mapping[str, tuple[tuple[int, Any], ...]] = field(default_factory=dict)
 
     def value_at(self, name: str, t_ns: int) -> Any:
-        """The value in force at ``t_ns`` (a change at exactly ``t_ns`` counts)."""
+        """The value of parameter ``name`` in force at ``t_ns`` [ns] (a change at exactly ``t_ns`` counts)."""
         history = self.changes.get(name, ())
         k = bisect.bisect_right([t for t, _ in history], t_ns)
         if k:
@@ -85,7 +93,7 @@ class ParameterEventLog:
 
 
 def parameter_timeline(path: str | Path, node: str | None = None) -> ParameterTimeline:
-    """The timeline of ``node``'s parameters (fully qualified name; ``None``: every node in the bag)."""
+    """The timeline of ``node``'s parameters (fully qualified name; ``None``: every node) in the bag at ``path``."""
     log = ParameterEventLog(node)
     with BagReader(path) as reader:
         initial = reader.parameters()

@@ -8,6 +8,7 @@ from flutter_ros.model.config import ConfigError, FinConfig
 
 
 def add_config_argument(parser: argparse.ArgumentParser) -> None:
+    """Add ``--config FILE`` and the repeatable ``--set NAME=VALUE`` to ``parser``."""
     parser.add_argument("--config", metavar="FILE", help="ROS 2 parameter file with the model sections "
                         "(default: the paper's Table 1)")
     parser.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
@@ -15,6 +16,8 @@ def add_config_argument(parser: argparse.ArgumentParser) -> None:
 
 
 def load_config(args: argparse.Namespace) -> FinConfig:
+    """The model of the parsed ``args``: Table 1, or ``--config``'s file, with the ``--set`` overrides;
+    ``SystemExit`` with the reason for an invalid one."""
     import yaml
 
     cfg = FinConfig.from_params_file(args.config) if args.config else FinConfig()

@@ -9,6 +9,7 @@ from flutter_ros.bag.errors import BagError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``flutter-ros bag`` to ``parser``."""
     actions = parser.add_subparsers(dest="bag_action", required=True, metavar="ACTION")
     info = actions.add_parser("info", help="topics, message counts, time range and QoS of a bag")
     info.add_argument("bag", help="bag directory or .mcap file")
@@ -19,6 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``flutter-ros bag`` with the parsed ``args``; returns the exit code."""
     try:
         if args.bag_action == "info":
             from flutter_ros.bag.reader import bag_info

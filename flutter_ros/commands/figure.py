@@ -11,6 +11,7 @@ from flutter_ros.commands._config_arg import add_config_argument, load_config
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``flutter-ros figure`` to ``parser``."""
     add_config_argument(parser)
     parser.add_argument("--speed", dest="speed_nd", type=float, required=True,
                         help="non-dimensional speed V = U/(omega0 L) (not m/s)")
@@ -22,6 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``flutter-ros figure`` with the parsed ``args``; returns the exit code."""
     from flutter_ros.studies.figures import (
         regime_label,
         response_figure,

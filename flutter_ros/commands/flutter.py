@@ -17,12 +17,14 @@ from flutter_ros.studies.flutter import FlutterError, eigen_sweep, flutter_point
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``flutter-ros flutter`` to ``parser``."""
     add_config_argument(parser)
     parser.add_argument("--v-max", type=float, default=1000.0, help="highest non-dimensional speed searched")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of text")
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``flutter-ros flutter`` with the parsed ``args``; returns the exit code."""
     cfg = load_config(args)
     system = AeroelasticSystem(cfg)
     out: dict = {"in_vacuo_frequencies": in_vacuo_frequencies(cfg).tolist(),

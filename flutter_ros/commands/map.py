@@ -13,6 +13,7 @@ from flutter_ros.commands._config_arg import add_config_argument, load_config
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``flutter-ros map`` to ``parser``."""
     add_config_argument(parser)
     parser.add_argument("--speeds", default="1:120:240",
                         help="speed axis U/(omega0 L): start:stop:count (ends included) and/or a comma list "
@@ -45,6 +46,7 @@ def _check_output(folder: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``flutter-ros map`` with the parsed ``args``; returns the exit code."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from flutter_ros.studies.maps import MapError, MapSettings, response_map
     from flutter_ros.studies.sweep_table import SweepError, parse_values

@@ -8,10 +8,12 @@ from flutter_ros.ros import replay_node
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``flutter-ros replay`` to ``parser``."""
     replay_node.add_arguments(parser)
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``flutter-ros replay`` with the parsed ``args``; returns the exit code."""
     try:
         options = replay_node.options_from_args(args)
     except ValueError as err:

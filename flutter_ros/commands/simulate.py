@@ -11,6 +11,7 @@ from flutter_ros.studies.simulate import simulate
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``flutter-ros simulate`` to ``parser``."""
     add_config_argument(parser)
     parser.add_argument("--speed", dest="speed_nd", type=float, required=True,
                         help="non-dimensional speed V = U/(omega0 L) (not m/s)")
@@ -20,6 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``flutter-ros simulate`` with the parsed ``args``; returns the exit code."""
     if not (args.speed_nd >= 0 and math.isfinite(args.speed_nd)):
         raise SystemExit(f"--speed must be finite and >= 0, got {args.speed_nd}")
     if not (args.duration > 0 and args.dt > 0):

@@ -13,6 +13,7 @@ from flutter_ros.commands._config_arg import add_config_argument, load_config
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``flutter-ros sweep`` to ``parser``."""
     add_config_argument(parser)
     parser.add_argument("--speeds", default="1:120:240",
                         help="speeds U/(omega0 L): start:stop:count (ends included) and/or a comma list [1:120:240]")
@@ -38,6 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``flutter-ros sweep`` with the parsed ``args``; returns the exit code."""
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     from flutter_ros.studies.sweep import SweepError, SweepSettings, parse_values, sweep
 

@@ -77,6 +77,21 @@ class BagPlayer:
     With ``conditions`` (the recorded parameter timeline) and ``apply(values)``, the parameters that change
     in the timeline are applied: ``apply`` gets their values in force at the start of each pass, then each
     change ``{name: value}`` when the replay reaches its recorded time.
+
+    Parameters
+    ----------
+    options : ReplayOptions
+        The bag, rate, start offset, loop and delay.
+    topics : sequence of str
+        Topics to play (their raw messages go to ``publish``).
+    publish : callable
+        ``publish(topic, data)`` for each message, CDR bytes.
+    stop : threading.Event
+        Set to end the playback.
+    conditions : ParameterTimeline, optional
+        The recorded parameters to apply.
+    apply : callable, optional
+        ``apply({name: value, ...})``; without it nothing is applied.
     """
 
     def __init__(
@@ -220,7 +235,15 @@ def _condition_applier(node: Any, options: ReplayOptions) -> tuple[ParameterTime
 
 
 def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int:
-    """Run the replay node until the bag ends (or, with ``loop``, until SIGINT); return the exit code."""
+    """Run the replay node until the bag ends (or, with ``loop``, until SIGINT); return the exit code.
+
+    Parameters
+    ----------
+    options : ReplayOptions
+        What to replay and how.
+    ros_args : sequence of str, optional
+        Command line with ``--ros-args`` for ``rclpy.init`` (default: ``sys.argv``).
+    """
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.node import Node
@@ -307,6 +330,7 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the arguments of ``replay`` (and ``flutter-ros replay``) to ``parser``."""
     parser.add_argument("bag", type=Path, help="bag directory or .mcap file")
     parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
     parser.add_argument("--start-offset", type=float, default=0.0, metavar="S",
@@ -323,6 +347,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def options_from_args(args: argparse.Namespace) -> ReplayOptions:
+    """The :class:`ReplayOptions` of the parsed ``args`` (``ValueError`` for invalid ones)."""
     return ReplayOptions(
         bag=args.bag, rate=args.rate, start_offset=args.start_offset, loop=args.loop, clock=args.clock,
         clock_hz=args.clock_hz, delay=args.delay, topics=tuple(args.topics), apply_conditions=args.apply_conditions,

@@ -9,7 +9,6 @@ force at time ``t``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -110,11 +109,6 @@ class Conditions(Mapping[str, StepFunction]):
     def at(self, t: float) -> dict[str, Any]:
         """Every condition's value in force at time ``t``."""
         return {name: function.at(t) for name, function in self._functions.items()}
-
-    def change_times(self) -> list[float]:
-        """Every instant at which some condition changes, sorted (the start, ``-inf``, excluded)."""
-        times = {float(t) for function in self._functions.values() for t in function.times[1:]}
-        return sorted(t for t in times if not math.isinf(t))
 
     def __repr__(self) -> str:
         return f"Conditions({sorted(self._functions)})"

@@ -22,16 +22,15 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rcl_interfaces.msg import ParameterDescriptor, ParameterEvent, ParameterType, SetParametersResult
+from rcl_interfaces.msg import ParameterEvent, SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
-from rclpy.exceptions import InvalidTopicNameException, ParameterException
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
-from rclpy.validate_topic_name import validate_topic_name
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
@@ -42,29 +41,25 @@ from flutter_ros.bag.repair import find_unfinished_bags
 from flutter_ros.cli import command_hint
 from flutter_ros.fin.actuator import ACTUATOR_PRESETS
 from flutter_ros.fin.commands import CommandGate, CommandRejected, WarningThrottle
-from flutter_ros.fin.derived import derived_quantities
 from flutter_ros.fin.envelope import envelope
 from flutter_ros.fin.pacing import RealTimeSchedule
-from flutter_ros.fin.sampling import check_rates, model_modes
 from flutter_ros.fin.simulation import FinSimulation, OutsideEnvelope
 from flutter_ros.model.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
 from flutter_ros.ros.diagnostics import SimDiagnostics
-from flutter_ros.ros.live import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC, Boundary, parameter_event
+from flutter_ros.ros.live import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC, Boundary
 from flutter_ros.ros.parameters import (
-    LIVE_PARAMETERS,
-    SPEED_PARAMETERS,
     USE_SIM_TIME,
     NodeSettings,
     all_parameter_defaults,
     descriptor,
     model_defaults,
-    validate_change,
 )
 from flutter_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, describe_incompatible, keep_last, policy_name
 from flutter_ros.ros.recording import Recorder
 from flutter_ros.ros.runner import SimRunner
 from flutter_ros.ros.signals import install_interrupt_handlers
-from flutter_ros.ros.startup import RosArguments, parse_ros_arguments, unknown_parameters
+from flutter_ros.ros.sim_parameters import SimNodeParameters
+from flutter_ros.ros.startup import RosArguments, parse_ros_arguments
 from flutter_ros.ros.topics import ACTUATED_JOINT, CLOCK, DIAGNOSTICS
 
 __all__ = ["FinSimNode", "main"]
@@ -75,7 +70,7 @@ _TYPES = {JointState: "sensor_msgs/msg/JointState", WrenchStamped: "geometry_msg
           Clock: "rosgraph_msgs/msg/Clock", ParameterEvent: "rcl_interfaces/msg/ParameterEvent"}
 
 
-class FinSimNode(Node):
+class FinSimNode(SimNodeParameters, Node):
     """The ``flutter_sim`` node. ``close()`` stops the physics thread and finishes the bag."""
 
     def __init__(self, ros_arguments: RosArguments | None = None, **kwargs: Any) -> None:
@@ -154,14 +149,6 @@ class FinSimNode(Node):
         self._offer_initial_state(self._pubs["joint_states"].get_subscription_count())
 
     # ---- wiring helpers ----
-    def _declare_derived(self, config: FinConfig) -> None:
-        """The identified / derived model quantities as read-only parameters, recorded with the others."""
-        for name, q in derived_quantities(config, self.sim.system).items():
-            text = f"{q.description} [{q.units}]; read-only (derived from the model parameters)"
-            self.declare_parameter(name, q.value, ParameterDescriptor(
-                name=name, type=ParameterType.PARAMETER_DOUBLE, description=text, read_only=True))
-            self._values[name] = q.value
-
     def _publisher(self, msg_type: type, topic: str, qos: QoSProfile,
                    matched: Callable[[Any], None] | None = None) -> Any:
         def incompatible(event: Any) -> None:
@@ -203,35 +190,6 @@ class FinSimNode(Node):
 
     def _recording_failed(self, reason: str) -> None:
         self.get_logger().error(f"recording is off from now on: {reason}; the simulation goes on")
-
-    def _check_arguments(self, args: RosArguments) -> None:
-        """Undeclared parameters addressed to this node end the start-up; what it ignores is one warning."""
-        declared = set(self._values) | set(self.list_parameters([], 0).names)
-        errors, ignored = unknown_parameters(args, self.get_fully_qualified_name(), declared)
-        if errors:
-            raise ConfigError(f"unknown parameter(s) of {self.get_fully_qualified_name()}: {'; '.join(errors)} "
-                              "('ros2 param list' or docs/node.md name the declared ones)")
-        if ignored:
-            self.get_logger().warning(f"ignored: {'; '.join(ignored)}")
-
-    def _declare_bounded(self, name: str, default: Any) -> None:
-        try:
-            self.declare_parameter(name, default, descriptor(name, default, self.envelope))
-        except ParameterException as err:
-            if name not in SPEED_PARAMETERS:
-                raise
-            raise ConfigError(f"{name} is out of range: must be in [0, {self.envelope.describe_speed()}]"
-                              ) from err
-
-    def _check_topic_names(self) -> None:
-        for name in self.settings.values:
-            if name.startswith("topics."):
-                try:
-                    validate_topic_name(self.settings[name])
-                except InvalidTopicNameException as err:
-                    reason = str(err).splitlines()[0]
-                    raise ConfigError(f"{name} = {self.settings[name][:80]!r} is not a valid topic name: "
-                                      f"{reason}") from None
 
     # ---- output ----
     def _emit(self, key: str, data: bytes, stamp: int) -> None:
@@ -363,73 +321,6 @@ class FinSimNode(Node):
         response.success = reason is None
         response.message = reason or f"sim time {self.sim.sim_ns * 1e-9:.6f} s"
         return response
-
-    # ---- parameters ----
-    def _check_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        current = {**self._values, USE_SIM_TIME: self._use_sim_time}
-        current.update({p.name: p.value for p in params if p.name != USE_SIM_TIME})
-        for p in params:
-            if p.name in current:
-                reason = validate_change(p.name, p.value, current, self.envelope)
-                if reason is not None:
-                    return SetParametersResult(successful=False, reason=reason)
-        return SetParametersResult(successful=True)
-
-    def _log_refusals(self, params: list[Parameter]) -> list[Parameter]:
-        """Before rclpy's own checks (type, range, read-only), which answer the caller but log nothing: one
-        line per refused parameter, throttled per name. The list goes on unchanged."""
-        current = {**self._values, USE_SIM_TIME: self._use_sim_time}
-        for p in params:
-            if p.name not in current:
-                reason: str | None = "not a parameter of this node"
-            elif p.name not in LIVE_PARAMETERS and p.name != USE_SIM_TIME:
-                reason = "read-only (restart the node to change it)"
-            elif p.type_ != Parameter.Type.from_parameter_value(current[p.name]):
-                reason = f"a {p.type_.name.lower()} for a {type(current[p.name]).__name__} parameter"
-            else:
-                reason = validate_change(p.name, p.value, current, self.envelope)
-            if reason is not None and self._throttle.take(f"parameter {p.name}", time.monotonic()) is not None:
-                self.get_logger().info(f"parameter {p.name[:80]} refused: {reason[:300]}")
-        return params
-
-    def _apply_parameters(self, params: list[Parameter]) -> None:
-        changed = [p for p in params if p.name in self._values]
-        if changed and self.recorder is not None:
-            stamp = self.runner.clock_ns()
-            event = parameter_event(self.get_fully_qualified_name(), changed, stamp)
-            self.recorder.write(PARAMETER_EVENTS_TOPIC, serialize_message(event), stamp,
-                                stamp if self.mode == "real_time" else time.time_ns())
-        for p in changed:
-            self._values[p.name] = p.value
-            if p.name == "flight.speed":
-                self.sim.set_airspeed(p.value)
-                self._check_sampling()
-            elif p.name == "freeplay.offset":
-                self.sim.set_offset(p.value)
-            elif p.name == "freeplay.half_width":
-                self.sim.set_half_width(p.value)
-            elif p.name == "limits.max_speed":
-                self.gate.max_speed = p.value
-            elif p.name == "limits.max_offset":
-                self.gate.max_offset = p.value
-            elif p.name == "limits.max_disturbance":
-                self.gate.max_disturbance = p.value
-            elif p.name == "limits.divergence_bound":
-                self.sim.set_divergence_bound(p.value)
-        self.runner.publish_next()
-
-    def _check_sampling(self, log_ok: bool = False) -> None:
-        """The rates against the model's modes at the current speed (flutter_ros.fin.sampling): warn with the
-        numbers when they do not resolve them (again only when that changes)."""
-        physics, publish = self.settings.sampling_rates()
-        modes = model_modes(self.sim.config, self.sim.sample(0).speed_nd)
-        check = check_rates(modes, physics, publish)
-        if log_ok:
-            self.get_logger().info(f"sampling: {check.summary()}")
-        if check.problems != self._sampling_problems:
-            for problem in check.problems:
-                self.get_logger().warning(f"sampling: {problem}")
-        self._sampling_problems = check.problems
 
     # ---- diagnostics ----
     def _publish_diagnostics(self) -> None:

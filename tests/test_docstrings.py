@@ -68,7 +68,10 @@ def _callables() -> Iterator[tuple[str, Callable[..., Any]]]:
         if inspect.isfunction(obj):
             yield name, obj
         elif inspect.isclass(obj):
-            if "__init__" in vars(obj) and Protocol not in obj.__mro__ and inspect.isfunction(vars(obj)["__init__"]):
+            init = vars(obj).get("__init__")
+            # a record's generated __init__ (code from "<string>") takes its fields: the fields check covers it
+            written = inspect.isfunction(init) and init.__code__.co_filename != "<string>"
+            if written and Protocol not in obj.__mro__:
                 yield name, obj
             for meth_name, meth in vars(obj).items():
                 function = meth.__func__ if isinstance(meth, (staticmethod, classmethod)) else meth
@@ -118,3 +121,13 @@ def test_record_fields_are_documented(name: str, cls: type) -> None:
     missing = [f.name for f in dataclasses.fields(cls)
                if not re.search(rf"\b{re.escape(f.name)}\b", doc) and not commented(f.name)]
     assert not missing, f"{name}: undocumented fields {missing}"
+
+
+def test_every_listed_gap_is_a_case() -> None:
+    """A line of the gaps file that names nothing the checks see (a renamed or removed object) is stale."""
+    cases = {f"module:{m.__name__}" for m in MODULES}
+    cases |= {f"docstring:{name}" for name, _ in _public()}
+    cases |= {f"arguments:{name}" for name, _ in _callables()}
+    cases |= {f"fields:{name}" for name, obj in _public() if dataclasses.is_dataclass(obj)}
+    stale = sorted(KNOWN_GAPS - cases)
+    assert not stale, f"remove from {GAPS_FILE.name}: {stale}"

@@ -20,19 +20,19 @@ __all__ = ["FileState", "Registration", "TopicState", "UnbufferedFile"]
 class Registration:
     """A schema or channel to register, queued in order with the messages."""
 
-    kind: Literal["schema", "channel"]
-    expected_id: int
-    args: tuple[Any, ...]
+    kind: Literal["schema", "channel"]  #: what to register
+    expected_id: int  #: the id the writer assigned when it was queued
+    args: tuple[Any, ...]  #: the arguments of mcap's ``register_schema`` / ``register_channel``
 
 
 @dataclass
 class FileState:
     """One MCAP file of the bag: its log-time span and message count."""
 
-    path: Path
-    first_log_time: int | None = None
-    last_log_time: int = 0
-    message_count: int = 0
+    path: Path  #: the file
+    first_log_time: int | None = None  #: [ns]; None before its first message
+    last_log_time: int = 0  #: [ns]
+    message_count: int = 0  #: messages written to it
 
     def record(self) -> FileRecord:
         """This file's entry of metadata.yaml."""
@@ -46,12 +46,12 @@ class FileState:
 class TopicState:
     """One recorded topic: its type, offered QoS, type hash, channel and message count."""
 
-    name: str
-    type: str
-    profiles: tuple[QosProfile, ...]
-    type_hash: str
-    channel_id: int
-    message_count: int = 0
+    name: str  #: topic name
+    type: str  #: message type
+    profiles: tuple[QosProfile, ...]  #: offered QoS
+    type_hash: str  #: RIHS01 hash ("" when unknown)
+    channel_id: int  #: its MCAP channel in the current file
+    message_count: int = 0  #: messages written
 
 
 class UnbufferedFile:

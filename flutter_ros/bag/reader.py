@@ -50,28 +50,28 @@ _SPLIT_FILE = re.compile(r".+_(\d+)\.mcap$")
 class TopicInfo:
     """One recorded topic (an MCAP channel; topics split over several files are merged)."""
 
-    name: str
-    type: str
-    message_count: int
-    offered_qos_profiles: tuple[QosProfile, ...]
-    type_hash: str
-    schema_encoding: str
+    name: str  #: topic name
+    type: str  #: message type, e.g. ``sensor_msgs/msg/JointState``
+    message_count: int  #: messages over all files
+    offered_qos_profiles: tuple[QosProfile, ...]  #: the publisher's offered QoS as recorded
+    type_hash: str  #: RIHS01 type hash recorded with the channel ("" when absent)
+    schema_encoding: str  #: ``ros2msg``, ``ros2idl``, ...
 
 
 @dataclass(frozen=True)
 class BagInfo:
     """What :func:`bag_info` reports; times are MCAP log times [ns since the epoch]."""
 
-    path: Path
-    files: tuple[Path, ...]
-    profile: str
-    library: str
-    message_count: int
-    start_ns: int | None
-    end_ns: int | None
-    topics: tuple[TopicInfo, ...]
-    metadata_records: tuple[str, ...]
-    custom_data: Mapping[str, str] = field(default_factory=dict)
+    path: Path  #: the bag directory or ``.mcap`` file
+    files: tuple[Path, ...]  #: its MCAP files, in order
+    profile: str  #: the MCAP header's profile (``ros2``)
+    library: str  #: the writer named in the MCAP header
+    message_count: int  #: messages over all files
+    start_ns: int | None  #: first log time (None: no message)
+    end_ns: int | None  #: last log time (None: no message)
+    topics: tuple[TopicInfo, ...]  #: one entry per topic
+    metadata_records: tuple[str, ...]  #: names of the MCAP metadata records
+    custom_data: Mapping[str, str] = field(default_factory=dict)  #: metadata.yaml ``custom_data``
 
     @property
     def duration_s(self) -> float:

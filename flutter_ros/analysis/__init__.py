@@ -21,6 +21,7 @@ from flutter_ros.analysis.chaos import (
     zero_one_stride,
     zero_one_test,
 )
+from flutter_ros.analysis.conditions import Conditions, StepFunction
 from flutter_ros.analysis.peaks import CharacteristicFrequencies, characteristic_frequencies, slowest_period
 from flutter_ros.analysis.portrait import PhasePortrait, phase_portrait
 from flutter_ros.analysis.regime import EnvelopeFit, RegimeCriteria, RegimeResult, classify_response, envelope_fit
@@ -47,6 +48,7 @@ __all__ = [
     "BagReport",
     "ChannelReport",
     "CharacteristicFrequencies",
+    "Conditions",
     "EnvelopeFit",
     "FrequencySpeedCurve",
     "LyapunovFit",
@@ -57,6 +59,7 @@ __all__ = [
     "RegimeResult",
     "ResampledSeries",
     "ResponseAnalysis",
+    "StepFunction",
     "Trajectory",
     "TransientRule",
     "ZeroOneResult",

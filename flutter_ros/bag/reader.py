@@ -347,6 +347,7 @@ def bag_info(path: str | Path) -> BagInfo:
 
 
 def iter_messages(path: str | Path, topics: Collection[str] | None = None) -> Iterator[BagMessage]:
-    """Yield ``(topic, type, log_time, publish_time, msg)`` for every decodable message."""
+    """Yield ``(topic, type, log_time, publish_time, msg)`` for every decodable message of the bag at
+    ``path`` (of ``topics`` only, when given)."""
     with BagReader(path) as reader:
         yield from reader.messages(topics)

@@ -121,7 +121,8 @@ class HarnessLoop:
 
     # ---- set-up ----
     def wait_for_controller(self, timeout: float, ext: subprocess.Popen[bytes] | None) -> None:
-        """Until the controller's command publisher reaches the relay and its state subscription is on the graph."""
+        """Until the controller's command publisher reaches the relay and its state subscription is on the graph
+        (``ClosedLoopError`` after ``timeout`` [s], or when its process ``ext`` exits)."""
         node = self.node
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -135,7 +136,8 @@ class HarnessLoop:
                               f"harness's): {node.count_subscribers(STATE_TOPIC)}")
 
     def wait_ready(self, timeout: float, process: subprocess.Popen[bytes] | None) -> None:
-        """Until the sim's inputs have matched the harness's writers (so no command or kick is lost)."""
+        """Until the sim's inputs have matched the harness's writers (so no command or kick is lost);
+        ``ClosedLoopError`` after ``timeout`` [s], or when the sim's ``process`` exits."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             check_alive(process, "sim")
@@ -185,6 +187,8 @@ class HarnessLoop:
 
     def wait_done(self, timeout: float, process: subprocess.Popen[bytes] | None,
                   ext: subprocess.Popen[bytes] | None) -> None:
+        """Until the run's duration is reached; ``ClosedLoopError`` when no state came for ``timeout`` [s] (at
+        most 10 s), or when the sim's ``process`` or the controller's ``ext`` exits."""
         stall = min(timeout, 10.0)
         while not self.finished.wait(0.1) or self.foreign is not None:
             if self.foreign is not None:
@@ -332,7 +336,8 @@ class HarnessLoop:
                                   command_delays=delays)
 
 def check_alive(p: subprocess.Popen[bytes] | None, what: str) -> None:
-    """Raise :class:`ClosedLoopError` with the tail of its stderr if the process ``p`` has exited."""
+    """Raise :class:`ClosedLoopError` with the tail of its stderr if the process ``p`` (the ``what``, for the
+    message) has exited."""
     if p is not None and p.poll() is not None:
         err = p.stderr.read().decode(errors="replace")[-2000:] if p.stderr else ""
         raise ClosedLoopError(f"the {what} process exited with code {p.returncode}:\n{err}")

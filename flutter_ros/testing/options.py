@@ -58,9 +58,9 @@ class ExternalController:
     ``ROS_AUTOMATIC_DISCOVERY_RANGE`` are passed in its environment.
     """
 
-    argv: Sequence[str]
-    env: Mapping[str, str] = field(default_factory=dict)
-    name: str = "external controller"
+    argv: Sequence[str]  #: the command line of the process
+    env: Mapping[str, str] = field(default_factory=dict)  #: extra environment variables
+    name: str = "external controller"  #: how errors name it
 
 
 @dataclass(frozen=True)

@@ -31,12 +31,14 @@ _BAGS_KEY = pytest.StashKey[list]()
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
+    """Add ``--flutter-ros-keep-bags`` (keep the bags of passing tests too) to pytest's ``parser``."""
     group = parser.getgroup("flutter_ros")
     group.addoption("--flutter-ros-keep-bags", action="store_true",
                     help="keep the MCAP bags of passing tests too")
 
 
 def pytest_configure(config: pytest.Config) -> None:
+    """Register the ``fin_sim(**options)`` marker in pytest's ``config``."""
     config.addinivalue_line("markers", "fin_sim(**options): SimOptions of the fin_sim fixture")
 
 

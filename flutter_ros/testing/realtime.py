@@ -37,9 +37,9 @@ __all__ = ["RealTimeRun", "command_effect_delays", "repeat_real_time", "run_real
 class RealTimeRun:
     """One real-time run: the record (states at the recorded stamps), its delays and the bag."""
 
-    response: ClosedLoopResponse
+    response: ClosedLoopResponse  #: the record read back from the bag
     command_delays: np.ndarray  #: command arrival → first state reflecting it [s], one per effective command
-    bag: Path
+    bag: Path  #: the run's bag
 
     def amplitude(self, after: float, signal: str = "beta") -> float:
         """Half peak-to-peak of ``signal`` from ``after`` [s] of the run to its end [rad]."""

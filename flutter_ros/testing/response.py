@@ -90,7 +90,8 @@ class ClosedLoopResponse(Trajectory):
     # ---- analysis ----
     def analysis(self, signal: str = "beta", *, transient: TransientRule | None = None,
                  angle_unit: Literal["rad", "deg"] = "rad") -> ResponseAnalysis:
-        """:class:`~flutter_ros.analysis.ResponseAnalysis` of α, β [rad], the hinge moment [N·m] or the offset."""
+        """:class:`~flutter_ros.analysis.ResponseAnalysis` of ``signal``: α, β [rad], the hinge moment [N·m] or
+        the offset (``transient`` and ``angle_unit`` as in :meth:`Trajectory.analysis`)."""
         if signal not in _SIGNALS:
             raise ValueError(f"signal must be one of {_SIGNALS}, got {signal!r}")
         return super().analysis(signal, transient=transient, angle_unit=angle_unit)
@@ -110,14 +111,16 @@ class ClosedLoopResponse(Trajectory):
         return a.characteristic_frequencies().dominant_frequency
 
     def regime(self, signal: str = "beta", *, criteria: RegimeCriteria | None = None) -> RegimeResult:
-        """damped / limit_cycle / chaotic / divergent (:func:`~flutter_ros.analysis.classify_response`)."""
+        """damped / limit_cycle / chaotic / divergent of ``signal`` (:func:`~flutter_ros.analysis.classify_response`
+        with the thresholds ``criteria``)."""
         a = self._beta if signal == "beta" else self.analysis(signal)
         return a.regime(criteria=criteria)
 
     def monitor_summary(self, window_s: float = 10.0, divergence_bound: float = math.inf) -> ResponseSummary | None:
         """What the live response monitor (``response_monitor``, /fin/response) reports for the last
         ``window_s`` [s] of this run: the same :class:`~flutter_ros.fin.monitor.ResponseWindow`; None when
-        the run is shorter than half a window."""
+        the run is shorter than half a window. ``divergence_bound`` [rad] is the monitor's parameter of that
+        name."""
         window = ResponseWindow(window_s, capacity=max(16, self.t.size), divergence_bound=divergence_bound)
         for row in zip(self.t, self.alpha, self.beta, self.beta_rate):
             window.add(*(float(v) for v in row))

@@ -36,8 +36,8 @@ CONDITION_PARAMETERS = {"airspeed_mps": "flight.speed", "offset": "freeplay.offs
 @dataclass(frozen=True)
 class FinTopicNames:
     """The node's topic names (defaults of docs/INTERFACES.md): ``joint_states``, ``hinge_moment``,
-    ``flight_condition``, ``speed_cmd``, ``offset_cmd`` and ``controller_commands`` (the controller's
-    Float64MultiArray, whose ``data[0]`` counts as an offset command)."""
+    ``flight_condition``, ``actuator_states``, ``speed_cmd``, ``offset_cmd`` and ``controller_commands``
+    (the controller's Float64MultiArray, whose ``data[0]`` counts as an offset command)."""
 
     joint_states: str = node_topics.JOINT_STATES.name
     hinge_moment: str = node_topics.HINGE_MOMENT.name

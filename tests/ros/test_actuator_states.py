@@ -13,7 +13,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from flutter_ros.bag import bag_info
-from flutter_ros.fin.run_reader import read_fin_series
+from flutter_ros.fin.run_reader import read_fin_run
 from flutter_ros.ros import topics
 from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 
@@ -54,10 +54,10 @@ def test_actuator_position_and_rate_are_published_and_recorded(ros: RosHarness, 
     # recorded with every state (the subscription above is best effort and may miss some under load)
     counts = {i.name: i.message_count for i in bag_info(tmp_path / "run").topics}
     assert counts[topics.ACTUATOR_STATES.name] == counts[topics.JOINT_STATES.name] > 0
-    series = read_fin_series(tmp_path / "run")
-    t, p, v = series.t, series.actuator, series.actuator_rate
+    run = read_fin_run(tmp_path / "run")
+    t, p, v = run.t, run.signal("actuator")[1], run.signal("actuator_rate")[1]
     assert p.size == t.size and v.size == t.size
-    np.testing.assert_array_equal(p, np.interp(t, series.offset_t, series.offset))
+    np.testing.assert_array_equal(p, run.offset)  # the flight condition's offset, held onto the state stamps
     assert abs(p[-1] - STEP) < 1e-5
     # position and rate lie on the closed-form step response of the second-order servo,
     # p(τ) = u [1 − e^{−ζωτ} (cos ω_d τ + ζ/√(1−ζ²) sin ω_d τ)], ṗ(τ) = u ω/√(1−ζ²) e^{−ζωτ} sin ω_d τ, whatever

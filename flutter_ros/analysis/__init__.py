@@ -10,7 +10,7 @@ from flutter_ros.analysis.bag_report import (
     ChannelReport,
     FrequencySpeedCurve,
     analyze_fin_arrays,
-    analyze_fin_series,
+    analyze_fin_run,
     frequency_vs_speed,
     write_report,
 )
@@ -21,6 +21,7 @@ from flutter_ros.analysis.chaos import (
     zero_one_stride,
     zero_one_test,
 )
+from flutter_ros.analysis.conditions import Conditions, StepFunction
 from flutter_ros.analysis.peaks import CharacteristicFrequencies, characteristic_frequencies, slowest_period
 from flutter_ros.analysis.portrait import PhasePortrait, phase_portrait
 from flutter_ros.analysis.regime import EnvelopeFit, RegimeCriteria, RegimeResult, classify_response, envelope_fit
@@ -47,6 +48,7 @@ __all__ = [
     "BagReport",
     "ChannelReport",
     "CharacteristicFrequencies",
+    "Conditions",
     "EnvelopeFit",
     "FrequencySpeedCurve",
     "LyapunovFit",
@@ -57,11 +59,12 @@ __all__ = [
     "RegimeResult",
     "ResampledSeries",
     "ResponseAnalysis",
+    "StepFunction",
     "Trajectory",
     "TransientRule",
     "ZeroOneResult",
     "analyze_fin_arrays",
-    "analyze_fin_series",
+    "analyze_fin_run",
     "characteristic_frequencies",
     "classify_response",
     "discard_transient",

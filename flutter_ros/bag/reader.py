@@ -2,18 +2,18 @@
 recorded parameters (generic: the fin's series are read by :mod:`flutter_ros.fin.run_reader`).
 
 Messages are decoded with rclpy when the type is installed with the same RIHS01 hash as recorded,
-otherwise with ``mcap_ros2``'s dynamic decoder from the schema embedded in the file. Channels that
-neither can decode (e.g. service-event schemas made of ``.srv`` text) are skipped with a warning.
+otherwise with ``mcap_ros2``'s public :class:`mcap_ros2.decoder.DecoderFactory` from the schema
+embedded in the file. Channels that neither can decode (e.g. service-event schemas made of ``.srv``
+text) are skipped with a warning.
 """
 
 from __future__ import annotations
 
-import importlib
 import io
 import json
 import re
 import warnings
-from collections.abc import Callable, Collection, Iterator, Mapping
+from collections.abc import Collection, Iterator, Mapping
 from contextlib import ExitStack
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,14 +25,12 @@ from mcap.reader import SeekingReader
 from mcap.records import Channel, Schema
 from mcap.stream_reader import StreamReader
 from mcap.summary import Summary
-from mcap_ros2._dynamic import generate_dynamic
-from mcap_ros2._vendor.rosidl_adapter.parser import InvalidSpecification
-from mcap_ros2.decoder import McapROS2DecodeError
+from mcap_ros2.decoder import DecoderFactory
 
-from flutter_ros.bag.errors import BagError, BagReaderError, SchemaError
+from flutter_ros.bag.decoding import Decoder
+from flutter_ros.bag.errors import BagError, BagReaderError
 from flutter_ros.bag.metadata import METADATA_FILE
 from flutter_ros.bag.qos import QosProfile, parse_qos_profiles
-from flutter_ros.bag.schema import split_type_name, type_hash
 from flutter_ros.bag.writer import CUSTOM_PARAMETERS_KEY, PARAMETERS_RECORD
 from flutter_ros.cli import command_hint
 
@@ -48,35 +46,32 @@ __all__ = [
 
 _MAGIC = b"\x89MCAP0\r\n"
 _SPLIT_FILE = re.compile(r".+_(\d+)\.mcap$")
-_SERVICE_SEPARATOR = re.compile(r"^---\s*$", re.MULTILINE)
-
-
 @dataclass(frozen=True)
 class TopicInfo:
     """One recorded topic (an MCAP channel; topics split over several files are merged)."""
 
-    name: str
-    type: str
-    message_count: int
-    offered_qos_profiles: tuple[QosProfile, ...]
-    type_hash: str
-    schema_encoding: str
+    name: str  #: topic name
+    type: str  #: message type, e.g. ``sensor_msgs/msg/JointState``
+    message_count: int  #: messages over all files
+    offered_qos_profiles: tuple[QosProfile, ...]  #: the publisher's offered QoS as recorded
+    type_hash: str  #: RIHS01 type hash recorded with the channel ("" when absent)
+    schema_encoding: str  #: ``ros2msg``, ``ros2idl``, ...
 
 
 @dataclass(frozen=True)
 class BagInfo:
     """What :func:`bag_info` reports; times are MCAP log times [ns since the epoch]."""
 
-    path: Path
-    files: tuple[Path, ...]
-    profile: str
-    library: str
-    message_count: int
-    start_ns: int | None
-    end_ns: int | None
-    topics: tuple[TopicInfo, ...]
-    metadata_records: tuple[str, ...]
-    custom_data: Mapping[str, str] = field(default_factory=dict)
+    path: Path  #: the bag directory or ``.mcap`` file
+    files: tuple[Path, ...]  #: its MCAP files, in order
+    profile: str  #: the MCAP header's profile (``ros2``)
+    library: str  #: the writer named in the MCAP header
+    message_count: int  #: messages over all files
+    start_ns: int | None  #: first log time (None: no message)
+    end_ns: int | None  #: last log time (None: no message)
+    topics: tuple[TopicInfo, ...]  #: one entry per topic
+    metadata_records: tuple[str, ...]  #: names of the MCAP metadata records
+    custom_data: Mapping[str, str] = field(default_factory=dict)  #: metadata.yaml ``custom_data``
 
     @property
     def duration_s(self) -> float:
@@ -192,56 +187,6 @@ def _scan_summary(stream: io.BufferedReader) -> Summary:
     return summary
 
 
-class _Decoder:
-    """Decodes the messages of one channel, or knows why it cannot."""
-
-    def __init__(self, schema: Schema | None, channel: Channel) -> None:
-        self.reason = ""
-        self.function: Callable[[bytes], Any] | None = None
-        if schema is None or channel.message_encoding != "cdr" or schema.encoding not in ("ros2msg", "ros2idl"):
-            encoding = schema.encoding if schema else "no schema"
-            self.reason = f"message encoding {channel.message_encoding!r} with schema {encoding!r}"
-            return
-        self.function = self._rclpy(schema.name, channel.metadata.get("topic_type_hash", ""))
-        if self.function is None:
-            self.function = self._dynamic(schema)
-
-    @staticmethod
-    def _rclpy(type_name: str, recorded_hash: str) -> Callable[[bytes], Any] | None:
-        try:
-            package, namespace, name = split_type_name(type_name)
-            installed_hash = type_hash(type_name)
-        except SchemaError:
-            return None
-        if recorded_hash and installed_hash and recorded_hash != installed_hash:
-            return None  # the installed type differs from the recorded one: trust the embedded schema
-        try:
-            from rclpy.serialization import deserialize_message
-
-            message_class = getattr(importlib.import_module(f"{package}.{namespace}"), name)
-        except (ImportError, AttributeError):
-            return None
-        return lambda data: deserialize_message(data, message_class)
-
-    def _dynamic(self, schema: Schema) -> Callable[[bytes], Any] | None:
-        text = schema.data.decode("utf-8", errors="replace")
-        if schema.encoding != "ros2msg":
-            self.reason = f"{schema.encoding} schema for {schema.name} and the type is not installed"
-            return None
-        if _SERVICE_SEPARATOR.search(text):
-            self.reason = f"schema of {schema.name} is service/action text ('---'), not a message definition"
-            return None
-        try:
-            functions = generate_dynamic(schema.name, text)
-        except (InvalidSpecification, McapROS2DecodeError, ValueError, KeyError, IndexError) as err:
-            self.reason = f"schema of {schema.name} does not parse: {err}"
-            return None
-        if schema.name not in functions:
-            self.reason = f"schema text does not define {schema.name}"
-            return None
-        return functions[schema.name]
-
-
 class BagReader:
     """An open bag: a bag directory (metadata.yaml + .mcap files) or a bare ``.mcap`` file.
 
@@ -254,7 +199,8 @@ class BagReader:
         self.files = tuple(_bag_files(self.path))
         self._stack = ExitStack()
         self._readers: list[tuple[SeekingReader, Summary]] = []
-        self._decoders: dict[tuple[int, int], _Decoder] = {}
+        self._factories: list[DecoderFactory] = []
+        self._decoders: dict[tuple[int, int], Decoder] = {}
         self._warned: set[tuple[str, str]] = set()
         self.metadata_yaml: dict[str, Any] = {}
         if self.path.is_dir() and (self.path / METADATA_FILE).is_file():
@@ -262,6 +208,7 @@ class BagReader:
         try:
             for file in self.files:
                 self._readers.append(self._open(file))
+                self._factories.append(DecoderFactory())  # caches by schema id, which is per file
         except BaseException:
             self._stack.close()
             raise
@@ -368,7 +315,7 @@ class BagReader:
             for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
                 decoder = self._decoders.get((index, channel.id))
                 if decoder is None:
-                    decoder = self._decoders[(index, channel.id)] = _Decoder(schema, channel)
+                    decoder = self._decoders[(index, channel.id)] = Decoder(schema, channel, self._factories[index])
                 if decoder.function is None:
                     self._warn(channel.topic, f"cannot decode ({decoder.reason}); skipping its messages")
                     continue
@@ -400,6 +347,7 @@ def bag_info(path: str | Path) -> BagInfo:
 
 
 def iter_messages(path: str | Path, topics: Collection[str] | None = None) -> Iterator[BagMessage]:
-    """Yield ``(topic, type, log_time, publish_time, msg)`` for every decodable message."""
+    """Yield ``(topic, type, log_time, publish_time, msg)`` for every decodable message of the bag at
+    ``path`` (of ``topics`` only, when given)."""
     with BagReader(path) as reader:
         yield from reader.messages(topics)

@@ -22,7 +22,7 @@ LCO_SPEED = 200.0
 QUIET_SPEED = 50.0
 SUPPRESSION_RATIO = 0.1  # stated in docs/controller-testing.md; measured 1/43
 DURATION = 3.0
-SIGNALS = ("alpha", "beta", "alpha_rate", "beta_rate", "hinge_moment", "offset", "speed")
+SIGNALS = ("alpha", "beta", "alpha_rate", "beta_rate", "hinge_moment", "offset", "airspeed_mps")
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +67,7 @@ def test_lockstep_run_is_the_core_loop_bit_for_bit(fin_sim):
                 disturbances=[BetaKick(2 * DELTA), PitchImpulse(0.4, 0.03), BetaKick(beta_rate=-0.05, at=0.55)])
     r = fin_sim.run(LcoSuppressor(), **args)
     assert_same_run(r, run_core_loop(LcoSuppressor(), **args))
-    assert r.beta[0] == 2 * DELTA and r.speed[400] == LCO_SPEED
+    assert r.beta[0] == 2 * DELTA and r.airspeed_mps[400] == LCO_SPEED
 
 
 @pytest.mark.fin_sim(launch="executable")

@@ -154,7 +154,7 @@ class FinSim:
             "time.physics_rate": 1.0 / opts.period,
             "time.publish_rate": 1.0 / opts.period,
             "time.real_time_factor": opts.real_time_factor,
-            "qos.state.reliability": "reliable",
+            "qos.state.reliability": "reliable" if opts.mode == "lockstep" else "best_effort",
             "qos.state.depth": STATE_DEPTH,
             "topics.offset_cmd": FIN_INPUT_TOPIC,
             "flight.speed": float(speed_p(0.0)),

@@ -93,9 +93,12 @@ class HarnessLoop:
         self.duration = duration
         self.link = CommandLink(delay, drop_rate, initial=self.offset(0.0) if self.offset else 0.0, seed=seed)
         self.node = Node("flutter_ros_harness", context=ctx)
-        reliable = QoSProfile(depth=STATE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
-        self.node.create_subscription(JointState, STATE_TOPIC, self._on_state, reliable)
-        self.node.create_subscription(Vector3Stamped, FLIGHT_TOPIC, self._on_flight, reliable)
+        # lockstep: every state must arrive (each is answered); sim time: best effort, as in real time (a
+        # reliable reader of a free-running 1 kHz writer stalled Fast DDS under load; lost states are gaps)
+        state_qos = QoSProfile(depth=STATE_DEPTH, reliability=ReliabilityPolicy.RELIABLE if self.lockstep
+                               else ReliabilityPolicy.BEST_EFFORT)
+        self.node.create_subscription(JointState, STATE_TOPIC, self._on_state, state_qos)
+        self.node.create_subscription(Vector3Stamped, FLIGHT_TOPIC, self._on_flight, state_qos)
         self.pub = self.node.create_publisher(Float64, FIN_INPUT_TOPIC, 10)
         self.kicks = self.node.create_publisher(Float64MultiArray, DISTURBANCE_TOPIC, 10) if jumps else None
         self.relay = (self.node.create_subscription(Float64, CONTROLLER_TOPIC, self._on_controller, 10)
@@ -104,6 +107,7 @@ class HarnessLoop:
         self.params = self.node.create_client(SetParameters, f"/{DEFAULT_NODE_NAME}/set_parameters")
         self.rows: list[tuple[float, ...]] = []
         self.flight: dict[int, tuple[float, float]] = {}
+        self._last_flight_ns = -1  # the latest flight stamp [ns] (sim time: the last state's own may be lost)
         self.t_now = 0.0
         self.current_speed = float(self.speed(0.0))
         self.finished = threading.Event()
@@ -290,11 +294,15 @@ class HarnessLoop:
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         with self._lock:
             self.flight[ns] = (msg.vector.x, msg.vector.z)
+            self._last_flight_ns = max(self._last_flight_ns, ns)
             self._finish_if_complete()
 
     def _finish_if_complete(self) -> None:
-        """Done when the last state and its flight condition (speed, offset) are both in."""
-        if self._final_stamp is not None and self._final_stamp in self.flight:
+        """Done when the last state and its flight condition (speed, offset) are both in (sim time: the
+        last state's own flight condition or a later one, as a best-effort sample may be lost)."""
+        if self._final_stamp is None:
+            return
+        if self._final_stamp in self.flight or (not self.lockstep and self._last_flight_ns >= self._final_stamp):
             self.finished.set()
 
     def _command(self, t: float, u: float) -> None:

@@ -148,3 +148,17 @@ def test_sim_time_mode_free_running_below_onset_decays(fin_sim):
     r = fin_sim.run(ZeroOffset(), speed=QUIET_SPEED, duration=1.0)
     assert r.t.size > 500 and (r.t[1:] > r.t[:-1]).all()
     assert r.regime().regime == "damped"
+
+
+@pytest.mark.slow
+@pytest.mark.fin_sim(mode="sim_time", real_time_factor=1.0)
+def test_sim_time_mode_long_free_run_does_not_stall(fin_sim):
+    """Ten seconds of a free-running 1 kHz sim reach the end (a reliable state reader once stalled after ~8 s).
+
+    V = 25 (250 m/s) is inside the default model's first limit-cycle band, so the record must show β
+    oscillating through the freeplay (half peak-to-peak at least the half width δ = 0.1°).
+    """
+    r = fin_sim.run(ZeroOffset(), speed=250.0, duration=10.0)
+    assert r.t[-1] >= 10.0 - 1e-9 and (np.diff(r.t) > 0).all()
+    late = r.t >= 5.0
+    assert 0.5 * (r.beta[late].max() - r.beta[late].min()) >= math.radians(0.1)

@@ -18,9 +18,13 @@ Measured, each at a fixed output step dt = 0.01 (ω0·t; the node's 1 kHz tick a
     setting DOP853 sustains; the exact steppers are at round-off).
 
 (d) the compiled batch (:class:`flutter_ros.integrate.compiled.CompiledBatchStepper`, numba, one
-    trajectory per thread on both cores): ``run`` over the same speeds, with the switches, against
-    (c) and against the numpy batch's ``run`` in the same run; and the first call's cost in a fresh
-    process, with an empty JIT cache (compilation) and with the cache filled (loading).
+    trajectory per thread on both cores, and on one for the thread scaling): ``run`` over the same
+    speeds, with the switches, against (c) and against the numpy batch's ``run`` in the same run; and
+    the first call's cost in a fresh process, with an empty JIT cache (compilation) and with the cache
+    filled (loading).
+
+The machine's load average is printed with the figures (a shared machine: the ratios, measured in
+the same run, are what compare).
 
 Ratios are against (c) measured in the same run. ``--quick`` shortens every run (~1 min with the
 compilation); ``--smoke`` runs every part on tiny sizes in seconds (the test suite's check that the
@@ -189,7 +193,8 @@ def main() -> int:
     cfg = FinConfig()
     system = AeroelasticSystem(cfg)
     speed = args.speed
-    results: dict = {"dt": DT, "speed_single": speed, "quick": quick, "smoke": smoke}
+    results: dict = {"dt": DT, "speed_single": speed, "quick": quick, "smoke": smoke,
+                     "load_average_at_start": os.getloadavg(), "cores": os.cpu_count()}
 
     # (c) solve_ivp baseline, and its accuracy against the exact stepper on the same grid
     ivp_duration = 1.0 if smoke else 10.0 if quick else 40.0
@@ -276,15 +281,20 @@ def main() -> int:
     n_compiled = 10 * n_batch
     for size in sizes:
         speeds = np.linspace(10.0, 88.0, size)
-        cb = CompiledBatchStepper(cfg, speeds, systems=[system] * size)
-        cb.run(20, DT)
-        sw0 = cb.switch_count.sum()
-        el = _time(lambda cb=cb: cb.run(n_compiled, DT), repeat=1 if quick else 2)
+        rates = {}
+        for threads in (os.cpu_count() or 1, 1):
+            cb = CompiledBatchStepper(cfg, speeds, systems=[system] * size, threads=threads)
+            cb.run(20, DT)
+            sw0 = cb.switch_count.sum()
+            repeat = 1 if quick or threads == 1 else 2
+            el = _time(lambda cb=cb: cb.run(n_compiled, DT), repeat=repeat)
+            rates[threads] = size * n_compiled / el
+            switch_rate = float(cb.switch_count.sum() - sw0) / (size * n_compiled * repeat)
         numpy_rate = next(r["run_trajectory_steps_per_s"] for r in batch_results if r["trajectories"] == size)
-        rate = size * n_compiled / el
+        rate = rates[os.cpu_count() or 1]
         compiled_results.append({"trajectories": size, "run_trajectory_steps_per_s": rate, "threads": os.cpu_count(),
-                                 "switches_per_trajectory_step": float(cb.switch_count.sum() - sw0)
-                                 / (size * n_compiled * (1 if quick else 2)),
+                                 "run_trajectory_steps_per_s_1_thread": rates[1],
+                                 "switches_per_trajectory_step": switch_rate,
                                  "ratio_vs_solve_ivp": rate / ivp_rate, "ratio_vs_numpy_batch": rate / numpy_rate})
     results["compiled"] = compiled_results
     first_call = {}
@@ -296,6 +306,9 @@ def main() -> int:
             first_call = {"cold_cache_seconds": cold, "warm_cache_seconds": first_call_seconds(cache)}
     results["compiled_first_call"] = first_call
 
+    results["load_average_at_end"] = os.getloadavg()
+    print(f"load average (1 min) {results['load_average_at_start'][0]:.2f} at the start, "
+          f"{results['load_average_at_end'][0]:.2f} at the end, on {os.cpu_count()} cores: ratios are within this run")
     print(f"solve_ivp route (DOP853 rtol 1e-12, events, restarts), V = {speed:g}, dt = {DT}: "
           f"{ivp_rate:,.0f} steps/s; {sw_ivp} switches in {ivp_duration:g} (exact stepper: {st.switch_count}); "
           f"max |error| vs exact = {ivp_err:.1e} rad")
@@ -321,7 +334,9 @@ def main() -> int:
         print(f"(d) CompiledBatchStepper, B = {r['trajectories']:>5d}, {r['threads']} threads "
               f"({r['switches_per_trajectory_step']:.3f} switches per trajectory-step): run() "
               f"{r['run_trajectory_steps_per_s']:,.0f} trajectory-steps/s = {r['ratio_vs_solve_ivp']:,.0f}x solve_ivp, "
-              f"{r['ratio_vs_numpy_batch']:.1f}x the numpy batch")
+              f"{r['ratio_vs_numpy_batch']:.1f}x the numpy batch; 1 thread "
+              f"{r['run_trajectory_steps_per_s_1_thread']:,.0f}/s (thread scaling "
+              f"{r['run_trajectory_steps_per_s'] / r['run_trajectory_steps_per_s_1_thread']:.2f}x)")
     best_c = max(compiled_results, key=lambda r: r["run_trajectory_steps_per_s"])
     print(f"best compiled batch: {best_c['run_trajectory_steps_per_s']:,.0f} trajectory-steps/s with switches "
           f"(target >= 1e7: {'met' if best_c['run_trajectory_steps_per_s'] >= 1e7 else 'NOT met'}); "

@@ -12,6 +12,13 @@ each speed, with this project's sweep against the solve_ivp route, and its scali
   × number of points / 2 workers, i.e. assuming perfect parallel scaling of the baseline).
 
 - The cost growth: the 2-worker sweep again with half the points and with half the duration.
+- Where the time goes, in this process: the compiled integration of all points (both threads), the
+  same integration by the numpy :class:`flutter_ros.integrate.batch.BatchStepper` (the baseline of the
+  compiled kernel), and the classification per point.
+
+The first sweep of a process also loads the compiled kernels and identifies the configuration's
+mass model (once per process, inherited by the forked workers): it is timed apart from a repeated
+sweep. The machine's load average is printed with the figures.
 
 ``--quick``: 60 speeds × 200 units and a 3-speed baseline subset. ``--smoke``: 8 speeds × 40 units,
 a 1-speed baseline, no growth runs (seconds: the test suite's check that the bench runs). Figures go
@@ -58,6 +65,39 @@ def _ivp_point(cfg: FinConfig, system: AeroelasticSystem, speed: float, settings
     return classify_response(t, beta, beta_dot, criteria=criteria).regime
 
 
+def _stages(cfg: FinConfig, speeds: np.ndarray, settings: SweepSettings) -> dict:
+    """Integration (compiled on both threads; the numpy batch) and classification of the sweep's points."""
+    from flutter_ros.integrate.batch import BatchStepper
+    from flutter_ros.integrate.compiled import CompiledBatchStepper
+    from flutter_ros.studies.lyapunov import run_with_lyapunov
+    from flutter_ros.studies.sweep import SweepPoint, _criteria, _row
+
+    system = AeroelasticSystem(cfg)
+    bound = math.radians(settings.divergence_bound_deg)
+    out = {}
+    for name, make in (("compiled", lambda: CompiledBatchStepper(cfg, speeds, systems=[system] * speeds.size,
+                                                                 divergence_bound=bound, tangent=True)),
+                       ("numpy", lambda: BatchStepper(cfg, speeds, systems=[system] * speeds.size,
+                                                      divergence_bound=bound, tangent=True))):
+        t0 = time.perf_counter()
+        run, lyap = run_with_lyapunov(make(), settings.n_steps, settings.dt, transient_time=settings.transient)
+        out[f"{name}_seconds"] = time.perf_counter() - t0
+        if name == "compiled":
+            kept = run, lyap
+    out["compiled_trajectory_steps_per_s"] = speeds.size * settings.n_steps / out["compiled_seconds"]
+    run, lyap = kept
+    criteria = _criteria(settings)
+    t0 = time.perf_counter()
+    for j, v in enumerate(speeds.tolist()):
+        point = SweepPoint(j, "independent", None, math.nan, v, cfg)
+        states = np.degrees(run.states[:, j])
+        _row(point, run.t, states[:, 0], states[:, 1], states[:, 3], bool(run.diverged[j]), int(run.switch_count[j]),
+             float(lyap.exponent[j]), criteria, settings)
+    out["classify_seconds"] = time.perf_counter() - t0
+    out["classify_seconds_per_point"] = out["classify_seconds"] / speeds.size
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="60 speeds x 200 units, 3 baseline points")
@@ -75,17 +115,20 @@ def main() -> int:
     settings = SweepSettings(duration=duration, dt=args.dt)
     results: dict = {"speeds": n_speeds, "duration": duration, "dt": args.dt, "cores": os.cpu_count()}
 
+    results["load_average_at_start"] = os.getloadavg()
     timings = {}
     tables = {}
-    for workers in (2, 1):
+    for label, workers in (("first_2", 2), (2, 2), (1, 1)):
         t0 = time.perf_counter()
-        tables[workers] = sweep(cfg, speeds, settings=settings, workers=workers)
-        timings[workers] = time.perf_counter() - t0
-    same = all(a["regime"] == b["regime"] for a, b in zip(tables[1].rows, tables[2].rows))
+        tables[label] = sweep(cfg, speeds, settings=settings, workers=workers)
+        timings[label] = time.perf_counter() - t0
+    same = all(a["regime"] == b["regime"] == c["regime"]
+               for a, b, c in zip(tables[1].rows, tables[2].rows, tables["first_2"].rows))
     counts: dict[str, int] = {}
     for r in tables[2].rows:
         counts[r["regime"]] = counts.get(r["regime"], 0) + 1
-    results["sweep_seconds"] = {"workers_2": timings[2], "workers_1": timings[1]}
+    results["sweep_seconds"] = {"first_in_process_workers_2": timings["first_2"], "workers_2": timings[2],
+                                "workers_1": timings[1]}
     results["speedup_2_workers"] = timings[1] / timings[2]
     results["regime_counts"] = counts
     results["regimes_equal_1_vs_2_workers"] = same
@@ -96,6 +139,8 @@ def main() -> int:
             sweep(cfg, np.linspace(1.0, 120.0, n), settings=SweepSettings(duration=dur, dt=args.dt), workers=2)
             growth[label] = {"points": n, "duration": dur, "seconds": time.perf_counter() - t0}
     results["growth_2_workers"] = growth
+
+    results["stages"] = _stages(cfg, speeds, settings)
 
     system = AeroelasticSystem(cfg)
     subset = speeds[np.linspace(0, n_speeds - 1, n_base + 2).astype(int)[1:-1]]
@@ -115,9 +160,18 @@ def main() -> int:
 
     print(f"Fig. 4 sweep: {n_speeds} speeds x {duration:g} units of omega0*t at dt = {args.dt} "
           f"(integration + Lyapunov tangent + classification), Table 1 configuration")
+    results["load_average_at_end"] = os.getloadavg()
+    print(f"  load average (1 min) {results['load_average_at_start'][0]:.2f} at the start, "
+          f"{results['load_average_at_end'][0]:.2f} at the end, on {os.cpu_count()} cores")
     met = ("met" if timings[2] <= 3.0 else "NOT met") if (n_speeds, duration) == (240, 400.0) else "n/a"
-    print(f"  2 workers: {timings[2]:.2f} s (target <= 3 s for 240 x 400: {met}); "
-          f"1 worker: {timings[1]:.2f} s; speed-up {timings[1] / timings[2]:.2f}x; regimes identical: {same}")
+    print(f"  2 workers: {timings[2]:.2f} s (target <= 3 s for 240 x 400: {met}); first sweep of the process "
+          f"(+ kernel load, identification): {timings['first_2']:.2f} s; 1 worker: {timings[1]:.2f} s; "
+          f"speed-up {timings[1] / timings[2]:.2f}x; regimes identical: {same}")
+    st = results["stages"]
+    print(f"  stages in one process: compiled integration (2 threads) {st['compiled_seconds']:.2f} s "
+          f"({st['compiled_trajectory_steps_per_s']:,.0f} trajectory-steps/s) vs the numpy batch "
+          f"{st['numpy_seconds']:.2f} s ({st['numpy_seconds'] / st['compiled_seconds']:.1f}x); classification "
+          f"{1e3 * st['classify_seconds_per_point']:.1f} ms per point ({st['classify_seconds']:.2f} s on one core)")
     for label, g in growth.items():
         print(f"  {label.replace('_', ' ')}: {g['points']} points x {g['duration']:g} units: {g['seconds']:.2f} s "
               f"({g['seconds'] / timings[2]:.2f} of the full sweep)")

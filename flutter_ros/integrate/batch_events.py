@@ -9,7 +9,8 @@ import math
 
 import numpy as np
 
-from flutter_ros.integrate.batch_support import _N_SLOTS, _WINDOW_PIECES, BatchRun, _matvec, _row_norm2
+from flutter_ros.integrate.batch_setup import N_SLOTS
+from flutter_ros.integrate.batch_support import _WINDOW_PIECES, BatchRun, _matvec, _row_norm2
 from flutter_ros.integrate.exact import StepperError
 
 __all__ = ["EventRecorder", "LyapunovFit"]
@@ -211,7 +212,7 @@ class EventRecorder:
         self._x[j] = held
         idx = np.array([j])
         self._region[idx] = self._classify(idx, held[None, :])
-        self._slot[idx] = idx * _N_SLOTS + self._region[idx] + 1
+        self._slot[idx] = idx * N_SLOTS + self._region[idx] + 1
 
 
 class LyapunovFit:

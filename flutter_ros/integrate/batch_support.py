@@ -7,11 +7,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE
-
-#: region of each table slot; slot = region + 1
-_SLOT_REGIONS = (BELOW, INSIDE, ABOVE)
-_N_SLOTS = 3
 _MAX_PASSES_PER_STEP = 100_000
 _NEWTON_ITERATIONS = 100
 #: relative depth (in units of the state scale) below which an interior minimum is round-off
@@ -24,9 +19,6 @@ _GUARDS = np.array([0, 1])
 _WINDOW_PIECES = 8
 #: longest piece where a region has no oscillation (rate 0) [ω0·t]
 _MAX_PIECE_CAP = 1.0
-# same acceptance as RegionPropagator: a well-conditioned eigenbasis and a regular A
-_MAX_COND_W = 1e7
-_MAX_COND_A = 1e12
 
 @dataclass(frozen=True)
 class BatchRun:

@@ -27,20 +27,14 @@ import numba
 import numpy as np
 
 from flutter_ros.integrate import compiled_kernels as kernels
-from flutter_ros.integrate.batch import BatchRun
-from flutter_ros.integrate.contract import StepperStatus
+from flutter_ros.integrate.batch_setup import N_SLOTS, BatchSetup
+from flutter_ros.integrate.batch_support import BatchRun
 from flutter_ros.integrate.exact import ExactStepper, StepperError
 from flutter_ros.model.config import FinConfig
-from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE
-from flutter_ros.model.system import LINEAR, AeroelasticSystem, initial_state
+from flutter_ros.model.system import LINEAR, AeroelasticSystem
 
-__all__ = ["CompiledBatchStepper", "STATUS_NAMES"]
+__all__ = ["CompiledBatchStepper", "STATUS_NAMES", "load_kernels"]
 
-#: region of each slot of a trajectory's three table rows
-_SLOT_REGIONS = (BELOW, INSIDE, ABOVE)
-_N_SLOTS = 3
-_MAX_COND_W = 1e7
-_MAX_COND_A = 1e12
 #: :attr:`CompiledBatchStepper.status` values by kernel status code
 STATUS_NAMES = ("running", "diverged", "failed")
 #: batches from this size on spread a single step() over the threads (below it the start-up of the
@@ -48,7 +42,7 @@ STATUS_NAMES = ("running", "diverged", "failed")
 _PARALLEL_STEP_SIZE = 8192
 
 
-class CompiledBatchStepper:
+class CompiledBatchStepper(BatchSetup):
     """B exact piecewise-linear trajectories, compiled: :meth:`step` by a common dt, :meth:`run` on a grid.
 
     Parameters
@@ -80,105 +74,39 @@ class CompiledBatchStepper:
                  systems: Sequence[AeroelasticSystem] | None = None,
                  divergence_bound: float = math.radians(20.0),
                  tangent: bool = False, threads: int | None = None) -> None:
-        self.config = config
-        speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
-        if speeds.ndim != 1 or speeds.size == 0 or not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
-            raise ValueError("speeds must be a non-empty 1-D array of finite values >= 0")
-        self.size = b = speeds.size
-        if systems is None:
-            self._systems = [AeroelasticSystem(config)] * b
-        else:
-            if len(systems) != b:
-                raise ValueError(f"systems must have one entry per trajectory ({b}), got {len(systems)}")
-            self._systems = list(systems)
-        first = self._systems[0]
-        self.n_dof = first.n_dof
-        self.dof = first.nonlinear_dof
-        for system in self._systems:
-            if system.n_dof != self.n_dof or system.nonlinear_dof != self.dof:
-                raise ValueError("all systems of a batch must have the same modes and freeplay degree of freedom")
-        if not (divergence_bound > 0 and math.isfinite(divergence_bound)):
-            raise ValueError(f"divergence_bound must be finite and > 0, got {divergence_bound!r}")
         if threads is not None and threads < 1:
             raise ValueError(f"threads must be >= 1, got {threads!r}")
+        self._configure(config, speeds, offsets, half_widths, systems, divergence_bound, tangent)
         self.threads = threads
-        self.enabled = np.array([s.config.freeplay.enabled for s in self._systems])
-        self.offsets = self._per_trajectory(offsets, [s.config.freeplay.offset for s in self._systems], "offsets")
-        self.half_widths = self._per_trajectory(half_widths, [s.config.freeplay.half_width for s in self._systems],
-                                                "half_widths")
-        if np.any(self.half_widths < 0):
-            raise ValueError("half_widths must be >= 0")
-        self.divergence_bound = float(divergence_bound)
-        self.speeds = speeds.copy()
-        self.track_tangent = bool(tangent)
-        self._allocate()
-        self._build_tables(np.arange(b))
-        if initial_states is None:
-            x0 = np.stack([initial_state(s.config, self.n_dof) for s in self._systems])
-        else:
-            x0 = np.broadcast_to(np.asarray(initial_states, dtype=float), (b, 2 * self.n_dof)).copy()
-        self.reset(x0)
-
-    # ---- construction ----
-    def _per_trajectory(self, values: Sequence[float] | np.ndarray | None, default: list[float],
-                        name: str) -> np.ndarray:
-        if values is None:
-            return np.array(default, dtype=float)
-        arr = np.broadcast_to(np.asarray(values, dtype=float), (self.size,)).copy()
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} must be finite")
-        return arr
-
-    def _allocate(self) -> None:
-        slots, n2 = self.size * _N_SLOTS, 2 * self.n_dof
-        self._a = np.zeros((slots, n2, n2))
-        self._bv = np.zeros((slots, n2))
-        self._lam = np.zeros((slots, n2), dtype=complex)
-        self._w = np.zeros((slots, n2, n2), dtype=complex)
-        self._winv = np.zeros((slots, n2, n2), dtype=complex)
-        self._xp = np.zeros((slots, n2))
-        self._max_piece = np.full(slots, math.inf)
-        self._modal = np.zeros(slots, dtype=bool)
+        slots, n2 = self.size * N_SLOTS, 2 * self.n_dof
         self._guard_sign = np.zeros((slots, 2))
         self._guard_edge = np.zeros((slots, 2))
         self._n_guards = np.zeros(slots, dtype=np.int64)
         self._mode_weight = np.ones((slots, n2))
         self._table_dt = math.nan
         self._last_dt = math.nan
+        self._build_tables(np.arange(self.size))
+        self.reset(self._initial_states(initial_states))
 
+    # ---- construction ----
     def _build_tables(self, traj: np.ndarray) -> None:
-        """Region matrices, eigen-decompositions and guards of the trajectories ``traj``."""
-        for j in traj:
-            system = self._systems[j]
-            up = float(self.offsets[j] + self.half_widths[j])
-            lo = float(self.offsets[j] - self.half_widths[j])
-            spring = system.spring(float(self.offsets[j]), float(self.half_widths[j]))
-            for s, region in enumerate(_SLOT_REGIONS):
-                k = j * _N_SLOTS + s
-                if self.enabled[j]:
-                    a, bv = system.state_space(float(self.speeds[j]), region, spring)
-                else:
-                    a, bv = system.state_space(float(self.speeds[j]), LINEAR)
-                self._a[k], self._bv[k] = a, bv
-                lam, w = np.linalg.eig(a)
-                rate = float(np.max(np.abs(lam)))
-                self._max_piece[k] = math.pi / (4.0 * rate) if rate > 0 else math.inf
-                self._modal[k] = bool(np.linalg.cond(w) < _MAX_COND_W and np.linalg.cond(a) < _MAX_COND_A)
-                self._lam[k], self._w[k] = lam, w
-                if self._modal[k]:
-                    self._winv[k] = np.linalg.inv(w)
-                    self._xp[k] = -np.linalg.solve(a, bv)
-                    self._mode_weight[k] = _conjugate_pair_weights(lam, w)
-            # ExactStepper's guards (freeplay.PiecewiseLinearSpring.guards), in its order
-            base = j * _N_SLOTS
+        """Region tables (:class:`BatchSetup`), conjugate-pair weights and guards of the trajectories ``traj``."""
+        built = self._build_region_tables(traj)
+        for k in built[self._slot_modal[built]].tolist():
+            self._mode_weight[k] = _conjugate_pair_weights(self._lam[k], self._w[k])
+        copied, source = self._copied_slots
+        self._mode_weight[copied] = self._mode_weight[source]
+        # ExactStepper's guards (freeplay.PiecewiseLinearSpring.guards), in its order
+        for j in np.asarray(traj).tolist():
+            base = j * N_SLOTS
             if self.enabled[j]:
+                upper = float(self.offsets[j] + self.half_widths[j])
+                lower = float(self.offsets[j] - self.half_widths[j])
                 self._guard_sign[base: base + 3] = ((-1.0, 0.0), (-1.0, 1.0), (1.0, 0.0))
-                self._guard_edge[base: base + 3] = ((lo, 0.0), (up, lo), (up, 0.0))
+                self._guard_edge[base: base + 3] = ((lower, 0.0), (upper, lower), (upper, 0.0))
                 self._n_guards[base: base + 3] = (1, 2, 1)
             else:
                 self._n_guards[base: base + 3] = 0
-        modal = self._modal.reshape(self.size, _N_SLOTS)
-        self._modal_traj = np.where(self.enabled, modal.all(axis=1), modal[:, 1])
         self._table_dt = math.nan
 
     def _build_step_tables(self, dt: float) -> None:
@@ -188,7 +116,7 @@ class CompiledBatchStepper:
         pieces = np.maximum(pieces, 1).astype(np.int64)
         rows = n2 + 2 * (int(pieces.max()) - 1)
         matrix = np.zeros((self._a.shape[0], rows, n2))
-        for k in np.flatnonzero(self._modal):
+        for k in np.flatnonzero(self._slot_modal):
             p = int(pieces[k])
             taus = np.append(np.arange(1, p) * (dt / p), dt)
             e = np.exp(self._lam[k][None, :] * taus[:, None])                       # (P, 2n)
@@ -206,60 +134,28 @@ class CompiledBatchStepper:
     # ---- state ----
     def reset(self, initial_states: np.ndarray | None = None) -> None:
         """Back to t = 0 with ``initial_states`` (default: the configurations' initial conditions)."""
-        n = self.n_dof
-        if initial_states is None:
-            initial_states = np.stack([initial_state(s.config, n) for s in self._systems])
-        x = np.broadcast_to(np.asarray(initial_states, dtype=float), (self.size, 2 * n)).copy()
-        if not np.all(np.isfinite(x)):
-            raise ValueError("initial states must be finite")
-        self._x = x
+        self._x = self._initial_states(initial_states)
         self.t = 0.0
         self.switch_count = np.zeros(self.size, dtype=np.int64)
         self._status = np.zeros(self.size, dtype=np.int64)
         self._diverged_speed = np.full(self.size, math.inf)
         self._slot = np.zeros(self.size, dtype=np.int64)
         self._classify_all(np.arange(self.size))
-        self._v = np.zeros((self.size, 2 * n))
-        if self.track_tangent:
-            self._v[:] = 1.0 / math.sqrt(2 * n)
+        self._v = self._initial_tangent()
         self._fallback: dict[int, ExactStepper] = {}
         self._sync_fallback()
 
     def _classify_all(self, traj: np.ndarray) -> None:
         for j in traj:
-            self._slot[j] = j * _N_SLOTS + kernels.classify(
+            self._slot[j] = j * N_SLOTS + kernels.classify(
                 self._x[j], self.dof, bool(self.enabled[j]), float(self.offsets[j] + self.half_widths[j]),
                 float(self.offsets[j] - self.half_widths[j]), float(self.half_widths[j]), float(self.offsets[j]),
-                self._a, self._bv, int(j * _N_SLOTS))
+                self._a, self._bv, int(j * N_SLOTS))
 
     def _sync_fallback(self) -> None:
-        for j in (int(k) for k in np.flatnonzero(~self._modal_traj)):
-            stepper = self._fallback.get(j)
-            if stepper is None:
-                system = self._systems[j]
-                stepper = ExactStepper(system.config, float(self.speeds[j]), divergence_bound=self.divergence_bound,
-                                       system=system)
-                self._fallback[j] = stepper
-            stepper.set_conditions(speed_nd=float(self.speeds[j]), offset=float(self.offsets[j]),
-                                   half_width=float(self.half_widths[j]))
-            stepper.set_state(self._x[j], self.t)
-            stepper.set_status(StepperStatus.DIVERGED if self._status[j] == kernels.DIVERGED else StepperStatus.RUNNING)
-        for j in list(self._fallback):
-            if self._modal_traj[j]:
-                del self._fallback[j]
-
-    @property
-    def systems(self) -> list[AeroelasticSystem]:
-        return list(self._systems)
-
-    @property
-    def mode_names(self) -> tuple[str, ...]:
-        return self._systems[0].mode_names
-
-    @property
-    def states(self) -> np.ndarray:
-        """(B, 2n) array [ξ..., ξ'...] per trajectory (a copy)."""
-        return self._x.copy()
+        for j in np.flatnonzero(~self._modal_traj).tolist():
+            self._delegate(j, bool(self._status[j] == kernels.DIVERGED))
+        self._drop_delegates()
 
     @property
     def state(self) -> np.ndarray:
@@ -279,29 +175,10 @@ class CompiledBatchStepper:
     @property
     def regions(self) -> np.ndarray:
         """(B,) region per trajectory: −1 below the band, 0 inside, +1 above, 2 linear (freeplay disabled)."""
-        region = self._slot % _N_SLOTS - 1
+        region = self._slot % N_SLOTS - 1
         for j, stepper in self._fallback.items():
             region[j] = stepper.region
         return np.where(self.enabled, region, LINEAR)
-
-    @property
-    def tangent(self) -> np.ndarray:
-        """(B, 2n) tangent vectors δx (NaN for delegated trajectories)."""
-        v = self._v.copy()
-        v[~self._modal_traj] = np.nan
-        return v
-
-    def set_tangent(self, v: np.ndarray) -> None:
-        self._v = np.broadcast_to(np.asarray(v, dtype=float), self._x.shape).copy()
-
-    def renormalize_tangent(self) -> np.ndarray:
-        """Scale every tangent vector to unit length; returns the log of the lengths before (B,)."""
-        norm = np.linalg.norm(self._v, axis=1)
-        self._v /= np.where(norm > 0, norm, 1.0)[:, None]
-        with np.errstate(divide="ignore"):
-            out = np.log(norm)
-        out[~self._modal_traj] = np.nan
-        return out
 
     def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
         """Replace the states of trajectories ``which`` (default all); regions are re-classified."""
@@ -412,7 +289,9 @@ class CompiledBatchStepper:
                 previous = numba.get_num_threads()
                 numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
                 try:
-                    kernels.advance_parallel(*args)
+                    # dynamic scheduling in small chunks: trajectories differ widely in cost (switches)
+                    with numba.parallel_chunksize(max(1, active.size // (64 * threads))):
+                        kernels.advance_parallel(*args)
                 finally:
                     numba.set_num_threads(previous)
             else:
@@ -432,11 +311,11 @@ class CompiledBatchStepper:
         cap = 2 + (int(math.ceil(longest_step / finite.min())) if finite.size else 1)
         rows = self._step_matrix.shape[1]
         ws = getattr(self, "_ws", None)
-        if ws is None or ws[6].shape[1] < cap or ws[9].shape[1] != rows:
+        if ws is None or ws[5].shape[1] < cap or ws[8].shape[1] != rows:
             b, n2 = self.size, 2 * self.n_dof
-            # modes, C, C_v, z, Re/Im(e^{λτ} − 1), grid q/q', tangent scratch, table output, step start
+            # modes, C, C_v, Re/Im(e^{λτ} − 1), grid q/q', tangent scratch, table output, step start
             ws = (np.zeros((b, 8, n2)), np.zeros((b, n2, n2), dtype=complex), np.zeros((b, n2, n2), dtype=complex),
-                  np.zeros((b, n2), dtype=complex), np.zeros((b, n2)), np.zeros((b, n2)), np.zeros((b, cap)),
+                  np.zeros((b, n2)), np.zeros((b, n2)), np.zeros((b, cap)),
                   np.zeros((b, cap)), np.zeros((b, n2)), np.zeros((b, rows)), np.zeros((b, n2)))
             self._ws = ws
         return ws
@@ -453,6 +332,15 @@ class CompiledBatchStepper:
         self._x[j] = stepper.state
         if stepper.diverged:
             self._status[j] = kernels.DIVERGED
+
+
+def load_kernels(config: FinConfig, system: AeroelasticSystem | None = None) -> None:
+    """Compile or load (from the cache) the serial kernels now, by a short tangent run of two trajectories
+    (a process that will fork workers does it once for them all)."""
+    systems = None if system is None else [system, system]
+    stepper = CompiledBatchStepper(config, [40.0, 60.0],
+                                   systems=systems, tangent=True, threads=1)
+    stepper.run(8, 0.01, lyapunov_transient=0.0)
 
 
 def _conjugate_pair_weights(lam: np.ndarray, w: np.ndarray) -> np.ndarray:

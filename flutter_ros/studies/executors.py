@@ -1,11 +1,14 @@
 """Running a study's tasks: in this process, on a local process pool or on a Dask cluster, with progress.
 
 A task is ``(function, argument, n_points)``; :func:`execute` returns the rows of all tasks in task
-order whatever the executor, so results do not depend on where they ran.
+order whatever the executor, so results do not depend on where they ran. The local pool forks its
+workers (where the platform can) after a warm-up in this process: what the warm-up loaded (the compiled
+kernels, the identified systems) the workers inherit instead of repeating it each.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import sys
 from collections.abc import Callable
@@ -16,7 +19,7 @@ import numpy as np
 
 from flutter_ros.extras import require
 
-__all__ = ["Progress", "Task", "execute", "chunks"]
+__all__ = ["Progress", "Task", "execute", "chunks", "interleaved"]
 
 #: (function(argument, settings) -> rows, argument, number of points)
 Task = tuple[Callable[..., list[dict[str, Any]]], Any, int]
@@ -53,9 +56,12 @@ class Progress:
             print(file=sys.stderr)
 
 
-def execute(tasks: list[Task], settings: Any,
-             workers: int, scheduler: str | None, client: Any, progress: Progress) -> list[dict[str, Any]]:
-    """Run ``(function, argument, n_points)`` tasks in process, on a pool or on Dask; rows in task order."""
+def execute(tasks: list[Task], settings: Any, workers: int, scheduler: str | None, client: Any, progress: Progress,
+            warm_up: Callable[[], None] | None = None) -> list[dict[str, Any]]:
+    """Run ``(function, argument, n_points)`` tasks in process, on a pool or on Dask; rows in task order.
+
+    ``warm_up`` runs in this process before a local pool is forked (not for Dask, whose workers are
+    processes of their own)."""
     results: list[list[dict[str, Any]] | None] = [None] * len(tasks)
     if client is not None or scheduler is not None:
         require("dask", extra="sweep", purpose="a sweep or map on a Dask scheduler")
@@ -79,7 +85,9 @@ def execute(tasks: list[Task], settings: Any,
             progress.update(n)
     else:
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        if warm_up is not None:
+            warm_up()
+        with ProcessPoolExecutor(max_workers=workers, mp_context=_fork_context()) as pool:
             _submit_all(pool, tasks, settings, results, progress)
     return [row for chunk in results for row in (chunk or [])]
 
@@ -91,6 +99,21 @@ def _submit_all(pool: Executor, tasks: list[Task],
         i = futures[fut]
         results[i] = fut.result()
         progress.update(tasks[i][2])
+
+
+def _fork_context() -> Any:
+    """The fork start method where the platform has it (the workers inherit this process's memory),
+    else the platform's default."""
+    if "fork" in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("fork")
+    return None
+
+
+def interleaved(points: list[Any], n_chunks: int) -> list[list[Any]]:
+    """Split into ``n_chunks`` parts taking every n-th point: each part samples the whole range (cheap
+    damped and costly chaotic points alike), so that parts run in parallel take about the same time."""
+    n_chunks = max(1, min(n_chunks, len(points)))
+    return [points[k::n_chunks] for k in range(n_chunks)]
 
 
 def chunks(points: list[Any], n_chunks: int) -> list[list[Any]]:

@@ -3,8 +3,9 @@
 Every grid point (speed V, value p of a dotted configuration name such as ``initial.alpha``,
 ``freeplay.half_width``, ``wing.x_leading`` or ``wing.hinge_fraction``) is integrated from the
 configuration's initial conditions by :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper`
-with the tangent vector, in chunks on a local process pool or a Dask cluster (results do not depend
-on the executor). Each point is classified by a map classifier built for thousands of points (a
+with the tangent vector, in chunks: in this process over ``workers`` threads (the compiled kernel
+runs one trajectory per thread), or on a Dask cluster, one chunk per task (results do not depend on
+the executor). Each point is classified by a map classifier built for thousands of points (a
 fraction of a millisecond each, against tens for :func:`flutter_ros.analysis.classify_response`):
 
 - ``divergent``: the stepper passed the divergence bound and held the state;
@@ -77,7 +78,7 @@ class MapSettings:
     settled_deg, decay_ratio : float
         The damped rule (see the module docstring).
     chunk_size : int
-        Points per task (memory: about 32·duration/dt bytes per point).
+        Points integrated together (memory: about 32·duration/dt bytes per point).
     """
 
     duration: float = 400.0
@@ -247,18 +248,26 @@ class _Chunk:
     configs: tuple[FinConfig, ...]
 
 
-def _map_chunk(chunk: _Chunk, settings: MapSettings) -> list[dict[str, Any]]:
+def _system_key(cfg: FinConfig) -> FinConfig:
+    """The configuration without its initial state: points differing only there share one system (and,
+    at one speed, one set of region tables)."""
+    return replace(cfg, initial=type(cfg.initial)())
+
+
+def _map_chunk(chunk: _Chunk, settings: MapSettings, threads: int = 1) -> list[dict[str, Any]]:
+    """Integrate and classify one chunk of grid points (``threads`` threads: 1 in a worker process)."""
     systems: dict[FinConfig, AeroelasticSystem] = {}
     per_point = []
     for cfg in chunk.configs:
-        if cfg not in systems:
-            systems[cfg] = AeroelasticSystem(cfg)
-        per_point.append(systems[cfg])
+        key = _system_key(cfg)
+        if key not in systems:
+            systems[key] = AeroelasticSystem(cfg)
+        per_point.append(systems[key])
     n = per_point[0].n_dof
     x0 = np.stack([initial_state(cfg, n) for cfg in chunk.configs])
     stepper = CompiledBatchStepper(chunk.configs[0], chunk.speeds, systems=per_point, initial_states=x0,
                                    divergence_bound=math.radians(settings.divergence_bound_deg), tangent=True,
-                                   threads=1)
+                                   threads=threads)
     run = stepper.run(settings.n_steps, settings.dt, lyapunov_transient=settings.transient)
     if run.lyapunov is None:
         raise RuntimeError("the compiled batch returned no Lyapunov exponents although a transient was given")
@@ -331,9 +340,10 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
         The parameter axis (monotonic, no repeats); every value must give a valid configuration.
     settings : MapSettings
     workers : int, optional
-        Local worker processes (default: the CPU count); 1 runs in this process.
+        Threads of this process the points are integrated on (default: the CPU count).
     scheduler, client
-        A Dask distributed scheduler address or client: the same tasks run there.
+        A Dask distributed scheduler address or client: the chunks run there as tasks instead, one
+        thread each.
     progress : bool
         A progress bar on stderr.
     """
@@ -349,8 +359,12 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
     flutter = flutter_boundary(configs)
     workers = os.cpu_count() or 1 if workers is None else max(1, int(workers))
     n_v, n_s = values_arr.size, speeds_arr.size
-    vi, si = np.divmod(np.arange(n_v * n_s), n_s)
-    size = min(settings.chunk_size, max(1, math.ceil(n_v * n_s / workers)))
+    # chunks in speed-major order (the values fastest): a chunk holds few speeds, so points that differ
+    # only in an initial condition share their region tables
+    si, vi = np.divmod(np.arange(n_v * n_s), n_v)
+    distributed = scheduler is not None or client is not None
+    size = settings.chunk_size if not distributed else min(settings.chunk_size,
+                                                           max(1, math.ceil(n_v * n_s / workers)))
     tasks: list[executors.Task] = []
     for start in range(0, n_v * n_s, size):
         sl = slice(start, min(start + size, n_v * n_s))
@@ -358,7 +372,15 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
         tasks.append((_map_chunk, chunk, sl.stop - sl.start))
     bar = executors.Progress(n_v * n_s, progress, "map")
     try:
-        rows = executors.execute(tasks, settings, workers, scheduler, client, bar)
+        if distributed:
+            rows = executors.execute(tasks, settings, workers, scheduler, client, bar)
+        else:
+            # one process, each chunk over ``workers`` threads: no worker start-up, kernel load or
+            # identification per process
+            rows = []
+            for _, chunk, n_points in tasks:
+                rows.extend(_map_chunk(chunk, settings, threads=workers))
+                bar.update(n_points)
     finally:
         bar.close()
     shape = (n_v, n_s)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from flutter_ros.analysis import RegimeCriteria, classify_response
-from flutter_ros.integrate.compiled import CompiledBatchStepper
+from flutter_ros.integrate.compiled import CompiledBatchStepper, load_kernels
 from flutter_ros.model.config import FIELD_SPECS, ConfigError, FinConfig
 from flutter_ros.model.system import AeroelasticSystem, initial_state
 from flutter_ros.studies import executors
@@ -251,6 +251,18 @@ def _row(p: SweepPoint, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, beta
     return row
 
 
+def _task_points(task: Task) -> list[SweepPoint]:
+    fn, arg, _ = task
+    return list(arg) if fn is _run_chunk else [p for path in arg for p in path]
+
+
+def _warm_up(points: list[SweepPoint]) -> None:
+    """Identify the points' systems and load the compiled kernels in this process (the forked workers
+    inherit both)."""
+    systems = _systems_for(points)
+    load_kernels(points[0].config, systems[0])
+
+
 def _run_chunk(points: list[SweepPoint], settings: SweepSettings) -> list[dict[str, Any]]:
     """Independent points: one batch from each point's initial conditions."""
     systems = _systems_for(points)
@@ -338,7 +350,7 @@ def sweep(config: FinConfig, speeds: Iterable[float] | np.ndarray, *, parameter:
     if "independent" in directions:
         pts = _independent_points(config, speeds_arr, parameter, values_arr)
         n_independent = len(pts)
-        for chunk in executors.chunks(pts, chunks or workers):
+        for chunk in executors.interleaved(pts, chunks or workers):
             tasks.append((_run_chunk, chunk, len(chunk)))
     continuation = [d for d in directions if d != "independent"]
     if continuation:
@@ -348,7 +360,8 @@ def sweep(config: FinConfig, speeds: Iterable[float] | np.ndarray, *, parameter:
             tasks.append((_run_paths, group, sum(len(p) for p in group)))
     bar = Progress(sum(t[2] for t in tasks), progress, "sweep")
     try:
-        rows = execute(tasks, settings, workers, scheduler, client, bar)
+        rows = execute(tasks, settings, workers, scheduler, client, bar,
+                       warm_up=lambda: _warm_up([p for task in tasks for p in _task_points(task)]))
     finally:
         bar.close()
     rows.sort(key=lambda r: r["index"])

@@ -1,0 +1,229 @@
+"""numba kernels of one closed-form segment: the modal solution of a region and the search of its first exit.
+
+In a region x' = A x + b the trajectory from x is x(τ) = x + Σ_k Re(C_k (e^{λ_k τ} − 1)) (modal form,
+one mode of each complex-conjugate pair kept with weight 2). e^{λτ} − 1 is written with real
+expm1/cos/sin, accurate for small τ. The first exit of the region over a horizon is bracketed on a grid
+of pieces of at most an eighth of the fastest period (an edge distance below zero at a grid point,
+or an approach-then-recede between two) and found by safeguarded Newton started at the root of the
+cubic Hermite interpolant: :func:`flutter_ros.integrate.switching.first_exit`'s algorithm over plain
+arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from flutter_ros.integrate.jit_cache import CACHE
+
+NEWTON_ITERATIONS = 100
+
+
+@njit(cache=CACHE)
+def segment_modes(lam, w, winv, particular, mode_weight, slot, x, dof, modes, coef, tangent, v, coef_v):
+    """Modal form of the trajectory from ``x`` in ``slot``: x(τ) = x + Σ_k Re(C_rk (e^{λ_k τ} − 1)) with
+    C_rk = w_k W_rk z_k, z = W⁻¹(x − x_p), into ``coef`` (2n, 2n) and, for the freeplay row i, per kept
+    mode (Re λ, Im λ, Re C_ik, Im C_ik, Re λC_ik, Im λC_ik, Re λ²C_ik, Im λ²C_ik) into ``modes`` (8, 2n);
+    with ``tangent`` the same for the tangent vector v (no particular solution) into ``coef_v``.
+
+    Of a complex-conjugate pair only one mode is kept, with weight w_k = 2 (the pair's contributions to
+    the real solution are conjugate); returns the number of kept modes."""
+    size = x.size
+    count = 0
+    for k in range(size):
+        weight = mode_weight[slot, k]
+        if weight == 0.0:
+            continue
+        acc = 0j
+        for col in range(size):
+            acc += winv[slot, k, col] * (x[col] - particular[slot, col])
+        for row in range(size):
+            coef[row, count] = weight * w[slot, row, k] * acc
+        rate = lam[slot, k]
+        amplitude = coef[dof, count]
+        rate_coef = rate * amplitude
+        curvature_coef = rate * rate_coef
+        modes[0, count] = rate.real
+        modes[1, count] = rate.imag
+        modes[2, count] = amplitude.real
+        modes[3, count] = amplitude.imag
+        modes[4, count] = rate_coef.real
+        modes[5, count] = rate_coef.imag
+        modes[6, count] = curvature_coef.real
+        modes[7, count] = curvature_coef.imag
+        if tangent:
+            acc = 0j
+            for col in range(size):
+                acc += winv[slot, k, col] * v[col]
+            for row in range(size):
+                coef_v[row, count] = weight * w[slot, row, k] * acc
+        count += 1
+    return count
+
+
+@njit(cache=CACHE)
+def mode_increments(modes, count, tau, inc_re, inc_im):
+    """e^{λ_k τ} − 1 per kept mode = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ, with
+    cos ωτ − 1 = −2 sin²(ωτ/2) (accurate for small τ)."""
+    for k in range(count):
+        growth_m1 = math.expm1(modes[0, k] * tau)
+        half = 0.5 * modes[1, k] * tau
+        half_sin = math.sin(half)
+        cos_m1 = -2.0 * half_sin * half_sin
+        inc_re[k] = growth_m1 * (1.0 + cos_m1) + cos_m1
+        inc_im[k] = (growth_m1 + 1.0) * 2.0 * half_sin * math.cos(half)
+
+
+@njit(cache=CACHE)
+def apply_increments(coef, count, inc_re, inc_im, x):
+    """x_r += Σ_k Re(C_rk (e^{λ_k τ} − 1)) in place (x holds the segment's start)."""
+    for row in range(x.size):
+        acc = 0.0
+        for k in range(count):
+            acc += coef[row, k].real * inc_re[k] - coef[row, k].imag * inc_im[k]
+        x[row] += acc
+
+
+@njit(cache=CACHE)
+def segment_component(modes, count, coord0, rate0, tau):
+    """x_i, x_i', x_i'' at τ: e^{λτ} − 1 = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ."""
+    value = 0.0
+    rate = 0.0
+    curvature = 0.0
+    for k in range(count):
+        growth_m1 = math.expm1(modes[0, k] * tau)
+        half = 0.5 * modes[1, k] * tau
+        half_sin = math.sin(half)
+        cos_m1 = -2.0 * half_sin * half_sin
+        sine = 2.0 * half_sin * math.cos(half)
+        real_part = growth_m1 * (1.0 + cos_m1) + cos_m1
+        imag_part = (growth_m1 + 1.0) * sine
+        value += modes[2, k] * real_part - modes[3, k] * imag_part
+        rate += modes[4, k] * real_part - modes[5, k] * imag_part
+        curvature += modes[6, k] * (real_part + 1.0) - modes[7, k] * imag_part
+    return coord0 + value, rate0 + rate, curvature
+
+
+@njit(cache=CACHE)
+def hermite_start(dist0, dist1, slope0, slope1):
+    """Root u in (0, 1) of the cubic Hermite interpolant with p(0) = h0 > 0 > p(1) = h1, slopes d0, d1."""
+    cubic = 2.0 * dist0 + slope0 - 2.0 * dist1 + slope1
+    quadratic = -3.0 * dist0 - 2.0 * slope0 + 3.0 * dist1 - slope1
+    u = dist0 / (dist0 - dist1)
+    for _ in range(4):
+        slope = (3.0 * cubic * u + 2.0 * quadratic) * u + slope0
+        if slope == 0.0:
+            break
+        u = min(1.0, max(0.0, u - (((cubic * u + quadratic) * u + slope0) * u + dist0) / slope))
+    return u if math.isfinite(u) else 1.0
+
+
+@njit(cache=CACHE)
+def guard_value(modes, count, coord0, rate0, sign, edge, t, derivative):
+    value, rate, curvature = segment_component(modes, count, coord0, rate0, t)
+    if derivative:
+        return sign * rate, sign * curvature
+    return sign * (value - edge), sign * rate
+
+
+@njit(cache=CACHE)
+def safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, derivative, start):
+    """Safeguarded Newton on h = sign·(x_i − edge) (or on h') in [lo, hi], from ``start`` if inside."""
+    low_side = -1.0 if derivative else 1.0
+    t = start if low < start < high else high
+    value_t, slope_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative)
+    for _ in range(NEWTON_ITERATIONS):
+        if value_t == 0.0:
+            return t
+        if low_side * value_t > 0:
+            low = t
+        else:
+            high = t
+        t_new = t - value_t / slope_t if slope_t != 0.0 else 0.5 * (low + high)
+        if not (low < t_new < high):
+            t_new = 0.5 * (low + high)
+        if abs(t_new - t) <= 4e-16 * max(1.0, abs(t)) or high - low <= 4e-16 * max(1.0, high):
+            return t_new
+        t = t_new
+        value_t, slope_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative)
+    return t
+
+
+@njit(cache=CACHE)
+def segment_grid(modes, count, coord0, rate0, horizon, max_piece, grid_q, grid_qd, inc_re, inc_im):
+    """x_i, x_i' on the piece grid k·horizon/pieces (k = 0..pieces) into ``grid_q``, ``grid_qd``; returns
+    the number of pieces, with ``inc_re``, ``inc_im`` left holding e^{λ·horizon} − 1 (the end point).
+
+    The same arithmetic as :func:`segment_component` (values) and :func:`mode_increments` (increments)
+    from one evaluation of expm1, sin and cos per mode and grid point."""
+    pieces = 1
+    if math.isfinite(max_piece):
+        pieces = max(1, int(math.ceil(horizon / max_piece)))
+    piece = horizon / pieces
+    grid_q[0] = coord0
+    grid_qd[0] = rate0
+    for point in range(1, pieces + 1):
+        tau = horizon if point == pieces else point * piece
+        value = 0.0
+        rate = 0.0
+        for k in range(count):
+            growth_m1 = math.expm1(modes[0, k] * tau)
+            half = 0.5 * modes[1, k] * tau
+            half_sin = math.sin(half)
+            half_cos = math.cos(half)
+            cos_m1 = -2.0 * half_sin * half_sin
+            real_part = growth_m1 * (1.0 + cos_m1) + cos_m1
+            imag_part = (growth_m1 + 1.0) * (2.0 * half_sin * half_cos)
+            value += modes[2, k] * real_part - modes[3, k] * imag_part
+            rate += modes[4, k] * real_part - modes[5, k] * imag_part
+            if point == pieces:
+                inc_re[k] = real_part
+                inc_im[k] = (growth_m1 + 1.0) * 2.0 * half_sin * half_cos
+        grid_q[point] = coord0 + value
+        grid_qd[point] = rate0 + rate
+    return pieces
+
+
+@njit(cache=CACHE)
+def first_exit(modes, count, coord0, rate0, guard_sign, guard_edge, slot, n_guards, horizon, pieces, grid_q,
+               grid_qd):
+    """Earliest τ in (0, horizon] at which a guard's h = sign·(x_i − edge) < 0, on the grid of ``pieces``
+    pieces held in ``grid_q``, ``grid_qd`` (:func:`segment_grid`): (found, τ, guard)."""
+    piece = horizon / pieces
+    found = False
+    best = math.inf
+    best_guard = 0
+    for g in range(n_guards):
+        sign = guard_sign[slot, g]
+        edge = guard_edge[slot, g]
+        for k in range(pieces):
+            low = k * piece
+            high = horizon if k + 1 == pieces else (k + 1) * piece
+            if found and low >= best:
+                break
+            dist_low = sign * (grid_q[k] - edge)
+            dist_high = sign * (grid_q[k + 1] - edge)
+            dist_rate_low = sign * grid_qd[k]
+            dist_rate_high = sign * grid_qd[k + 1]
+            if dist_high < 0:
+                start = -1.0
+                if dist_low > 1e-9 * (abs(dist_high) + abs(dist_rate_low) * (high - low)):
+                    width = high - low
+                    start = low + width * hermite_start(dist_low, dist_high, dist_rate_low * width,
+                                                        dist_rate_high * width)
+                tau = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, False, start)
+            elif dist_rate_low < 0 < dist_rate_high:
+                t_min = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, True, -1.0)
+                value, _, _ = segment_component(modes, count, coord0, rate0, t_min)
+                if sign * (value - edge) >= 0:
+                    continue
+                tau = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, t_min, False, -1.0)
+            else:
+                continue
+            if not found or tau < best:
+                found = True
+                best = tau
+                best_guard = g
+            break
+    return found, best, best_guard

@@ -7,7 +7,12 @@
 - The baseline measured in the same run: the Fig. 4 sweep's per-point route (the compiled batch
   plus :func:`flutter_ros.analysis.classify_response`, :func:`flutter_ros.studies.sweep.sweep`) on
   one row of the map, extrapolated to the map's points.
+- The numpy batch measured in the same run: :class:`flutter_ros.integrate.batch.BatchStepper` (with the
+  tangent) integrating the same row, extrapolated to the map's points, against the compiled
+  integration of that row (both threads): the kernel's own ratio.
 - The same map on a Dask LocalCluster (2 worker processes): identical cells, and its time.
+
+The machine's load average is printed with the figures (the ratios are measured in the same run).
 
 ``--smoke``: 8 × 3 points × 40 units, no Dask (seconds: the test suite's check that the bench runs).
 Figures go to stdout and bench/results/bench_map.json.
@@ -34,6 +39,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from flutter_ros.model.config import FinConfig  # noqa: E402
+from flutter_ros.model.system import initial_state  # noqa: E402
 from flutter_ros.studies.maps import MapSettings, response_map  # noqa: E402
 from flutter_ros.studies.sweep import SweepSettings, sweep  # noqa: E402
 
@@ -73,6 +79,21 @@ def main() -> int:
     agree = sum(a == b["regime"] for a, b in zip([r["regime"] for r in local.rows()[-n_s:]], row.rows))
     results["row_regimes_agree_with_sweep"] = agree
 
+    # the kernel alone on the last row: compiled (both threads) against the numpy batch
+    from flutter_ros.integrate.batch import BatchStepper
+    from flutter_ros.integrate.compiled import CompiledBatchStepper
+
+    x0 = initial_state(cfg.replace_dotted(**{"initial.alpha": float(alphas[-1])}), 2)
+    integration = {}
+    for name, cls in (("compiled", CompiledBatchStepper), ("numpy", BatchStepper)):
+        stepper = cls(cfg, speeds, initial_states=x0, tangent=True,
+                      divergence_bound=math.radians(settings.divergence_bound_deg))
+        t0 = time.perf_counter()
+        stepper.run(settings.n_steps, settings.dt, lyapunov_transient=settings.transient)
+        integration[name] = time.perf_counter() - t0
+    results["row_integration_seconds"] = integration
+    results["compiled_vs_numpy_integration"] = integration["numpy"] / integration["compiled"]
+
     dask_same = None
     if not (args.smoke or args.no_dask):
         from dask.distributed import Client, LocalCluster
@@ -86,9 +107,11 @@ def main() -> int:
         results["dask_identical"] = dask_same
 
     points = n_s * n_v
+    results["load_average_at_end"] = os.getloadavg()
     print(f"response map: {n_v} alpha(0) x {n_s} speeds = {points} points x {duration:g} units of omega0*t at "
           f"dt = {settings.dt} (compiled integration + Lyapunov tangent + map classifier); "
-          f"load average at start {results['load_average_at_start'][0]:.2f} on {os.cpu_count()} cores")
+          f"load average {results['load_average_at_start'][0]:.2f} at the start, "
+          f"{results['load_average_at_end'][0]:.2f} at the end, on {os.cpu_count()} cores")
     target = ("met" if t_map <= 60.0 else "NOT met") if (n_s, n_v, duration) == (240, 64, 400.0) else "n/a"
     print(f"  2 workers: {t_map:.1f} s = {1e3 * t_map / points:.2f} ms per point (target <= 60 s for "
           f"240 x 64 x 400: {target})")
@@ -96,6 +119,9 @@ def main() -> int:
     print(f"  baseline, the sweep route (classify_response per point) on one row of {n_s}: {t_row:.1f} s -> "
           f"{sweep_full:.0f} s for the map: the map is {sweep_full / t_map:.1f}x faster; the row's regimes agree "
           f"on {agree}/{n_s}")
+    print(f"  integration of one row of {n_s} (tangent): compiled (both threads) {integration['compiled']:.2f} s, "
+          f"the numpy batch {integration['numpy']:.2f} s -> {results['compiled_vs_numpy_integration']:.1f}x; "
+          f"the numpy batch extrapolated to the map: {integration['numpy'] * n_v:.0f} s")
     if dask_same is not None:
         print(f"  Dask LocalCluster (2 processes): {results['dask_seconds']:.1f} s; identical cells: {dask_same}")
     out = REPO / "bench" / "results"

@@ -130,7 +130,7 @@ class BatchSetup:
         traj = np.asarray(traj, dtype=np.int64)
         keys = [(id(self._systems[j]), float(self.speeds[j]), float(self.offsets[j]), float(self.half_widths[j]),
                  bool(self.enabled[j])) for j in traj.tolist()]
-        first: dict[tuple, int] = {}
+        first: dict[tuple[int, float, float, float, bool], int] = {}
         source = np.array([first.setdefault(key, j) for key, j in zip(keys, traj.tolist())], dtype=np.int64)
         unique = np.array(sorted(first.values()), dtype=np.int64)
         for j in unique.tolist():

@@ -146,14 +146,17 @@ def saltation(a, affine, old, new, x, dof, v):
 
 
 @njit(cache=CACHE)
-def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offset, tables, tangent, v, work):
+def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offset, lam, w, winv, particular, a,
+               affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight, tangent, v, modes, coef, coef_v,
+               inc_re, inc_im, grid_q, grid_qd):
     """ExactStepper's switch-by-switch path over one step from x in ``slot``; returns (slot, switches)
     with x (and v) updated in place, switches = −1 past MAX_SWITCHES_PER_STEP (sliding).
 
     The piece grid of each segment is evaluated in closed form (as ExactStepper does: not the step
-    table's values, which differ in the last bits), its end point kept for the propagation."""
-    lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
-    modes, coef, coef_v, inc_re, inc_im, grid_q, grid_qd = work
+    table's values, which differ in the last bits), its end point kept for the propagation.
+
+    The tables and the workspace come as separate arrays, not tuples: unpacking a tuple of arrays costs
+    reference counting at every call (a third of a switch-free call's time)."""
     n = x.size // 2
     remaining = step
     switches = 0
@@ -213,13 +216,13 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
                        enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
                        step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, workspace):
     """Trajectory j over the steps ``dts``: ExactStepper.step for each, recorded every ``every``."""
-    a, affine, n_guards = tables[4], tables[5], tables[9]
+    lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
     size = x_all.shape[1]
     modes_ws, coef_ws, coef_v_ws, inc_re_ws, inc_im_ws, grid_q_ws, grid_qd_ws, v_real_ws, out_ws, x_start_ws = \
         workspace
+    modes, coef, coef_v, inc_re, inc_im = modes_ws[j], coef_ws[j], coef_v_ws[j], inc_re_ws[j], inc_im_ws[j]
     grid_q = grid_q_ws[j]
     grid_qd = grid_qd_ws[j]
-    work = (modes_ws[j], coef_ws[j], coef_v_ws[j], inc_re_ws[j], inc_im_ws[j], grid_q, grid_qd)
     v_real = v_real_ws[j]
     out = out_ws[j]
     x_start = x_start_ws[j]
@@ -240,7 +243,7 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
         if running and step > 0:
             done = False
             if step == table_dt:
-                done = table_step(step_matrix, step_offset, step_pieces, tables[7], tables[8], guards_here, slot,
+                done = table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, guards_here, slot,
                                   dof, x, out, tangent, v, v_real)
                 if done:
                     if out_of_bounds(out, size, bound):
@@ -256,7 +259,9 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
                 for r in range(size):
                     x_start[r] = x[r]
                 slot, switches = exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offset,
-                                            tables, tangent, v, work)
+                                            lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge,
+                                            n_guards, mode_weight, tangent, v, modes, coef, coef_v, inc_re, inc_im,
+                                            grid_q, grid_qd)
                 if switches < 0:
                     running = False
                     status[j] = STUCK

@@ -216,11 +216,7 @@ class BatchStepper(BatchSetup, SwitchPath, CrossingSearch, EventRecorder):
 
     def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
         """Replace the states of trajectories ``which`` (default all); regions are re-classified."""
-        idx = np.arange(self.size) if which is None else np.atleast_1d(np.asarray(which, dtype=int))
-        x = np.broadcast_to(np.asarray(x, dtype=float), (idx.size, 2 * self.n_dof))
-        if not np.all(np.isfinite(x)):
-            raise ValueError("states must be finite")
-        self._x[idx] = x
+        idx = self._store_states(x, which)
         self._region[idx] = self._classify(idx, self._x[idx])
         self._slot[idx] = idx * N_SLOTS + self._region[idx] + 1
         self._refresh_current(idx)
@@ -231,14 +227,10 @@ class BatchStepper(BatchSetup, SwitchPath, CrossingSearch, EventRecorder):
 
         As in ExactStepper, a speed below the one at which a trajectory diverged clears its divergence.
         """
-        speeds = np.broadcast_to(np.asarray(speeds, dtype=float), (self.size,))
-        if not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
-            raise ValueError("speeds must be finite and >= 0")
-        changed = np.flatnonzero(speeds != self.speeds)
+        changed, new = self._store_speeds(speeds)
         if changed.size == 0:
             return
-        self.speeds[changed] = speeds[changed]
-        self.diverged[changed] &= ~(speeds[changed] < self._diverged_speed[changed])
+        self.diverged[changed] &= ~(new < self._diverged_speed[changed])
         self._build_tables(changed)
         self._sync_fallback()
 

@@ -108,6 +108,24 @@ class BatchSetup:
             raise ValueError("initial states must be finite")
         return x
 
+    def _store_states(self, x: np.ndarray, which: np.ndarray | None) -> np.ndarray:
+        """Checked new states of trajectories ``which`` (default all), stored; returns their indices."""
+        idx = np.arange(self.size) if which is None else np.atleast_1d(np.asarray(which, dtype=int))
+        x = np.broadcast_to(np.asarray(x, dtype=float), (idx.size, 2 * self.n_dof))
+        if not np.all(np.isfinite(x)):
+            raise ValueError("states must be finite")
+        self._x[idx] = x
+        return idx
+
+    def _store_speeds(self, speeds: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Checked new speeds, stored; returns the trajectories whose speed changed and their new speeds."""
+        speeds = np.broadcast_to(np.asarray(speeds, dtype=float), (self.size,))
+        if not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
+            raise ValueError("speeds must be finite and >= 0")
+        changed = np.flatnonzero(speeds != self.speeds)
+        self.speeds[changed] = speeds[changed]
+        return changed, self.speeds[changed]
+
     # ---- region tables ----
     def _allocate_region_tables(self) -> None:
         slots, n2 = self.size * N_SLOTS, 2 * self.n_dof

@@ -182,25 +182,16 @@ class CompiledBatchStepper(BatchSetup):
 
     def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
         """Replace the states of trajectories ``which`` (default all); regions are re-classified."""
-        idx = np.arange(self.size) if which is None else np.atleast_1d(np.asarray(which, dtype=int))
-        x = np.broadcast_to(np.asarray(x, dtype=float), (idx.size, 2 * self.n_dof))
-        if not np.all(np.isfinite(x)):
-            raise ValueError("states must be finite")
-        self._x[idx] = x
+        idx = self._store_states(x, which)
         self._classify_all(idx)
         self._sync_fallback()
 
     def set_speeds(self, speeds: Sequence[float] | np.ndarray) -> None:
         """New speeds from the next step; a speed below the one a trajectory diverged at clears it."""
-        speeds = np.broadcast_to(np.asarray(speeds, dtype=float), (self.size,))
-        if not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
-            raise ValueError("speeds must be finite and >= 0")
-        changed = np.flatnonzero(speeds != self.speeds)
+        changed, new = self._store_speeds(speeds)
         if changed.size == 0:
             return
-        self.speeds[changed] = speeds[changed]
-        cleared = changed[(self._status[changed] == kernels.DIVERGED)
-                          & (speeds[changed] < self._diverged_speed[changed])]
+        cleared = changed[(self._status[changed] == kernels.DIVERGED) & (new < self._diverged_speed[changed])]
         self._status[cleared] = kernels.RUNNING
         self._build_tables(changed)
         self._classify_all(changed)

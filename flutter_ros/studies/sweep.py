@@ -3,8 +3,9 @@
 Points are integrated in batches by :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper` (tangent
 carried for the Lyapunov exponent) and classified by :func:`flutter_ros.analysis.classify_response` on β in
 degrees. Independent points (each from the configuration's initial conditions, as the paper's
-Fig. 4) run in chunks on a local process pool or, given a scheduler address, on a Dask
-distributed cluster; continuation paths (up, down) carry the final state of one point into the
+Fig. 4) run in interleaved chunks (every n-th speed: chunks alike in cost) on a local process pool
+forked after this process has loaded the kernels and identified the systems, or, given a scheduler
+address, on a Dask distributed cluster; continuation paths (up, down) carry the final state of one point into the
 next, so that hysteresis shows. Results come back in point order whatever the executor.
 """
 

@@ -29,7 +29,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--chaos-exponent", type=float, default=0.005,
                         help="Lyapunov exponent per unit omega0*t above which a sustained response is chaotic "
                         "[0.005]")
-    parser.add_argument("--workers", type=int, default=None, help="local threads [CPU count]")
+    parser.add_argument("--workers", type=int, default=None, help="local worker processes [CPU count]")
     parser.add_argument("--scheduler", metavar="ADDR", help="Dask distributed scheduler address (tcp://host:8786)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-figure", action="store_true", help="tables only")

@@ -3,10 +3,11 @@
 Every grid point (speed V, value p of a dotted configuration name such as ``initial.alpha``,
 ``freeplay.half_width``, ``wing.x_leading`` or ``wing.hinge_fraction``) is integrated from the
 configuration's initial conditions by :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper`
-with the tangent vector, in chunks: in this process over ``workers`` threads (the compiled kernel
-runs one trajectory per thread), or on a Dask cluster, one chunk per task (results do not depend on
-the executor). Each point is classified by a map classifier built for thousands of points (a
-fraction of a millisecond each, against tens for :func:`flutter_ros.analysis.classify_response`):
+with the tangent vector, in chunks on a local process pool (forked after the kernels are loaded and
+the system identified here) or on a Dask cluster (results do not depend on the executor). Chunks
+run speed-major: points that differ only in an initial condition share their region tables. Each
+point is classified by a map classifier built for thousands of points (a fraction of a millisecond
+each, against tens for :func:`flutter_ros.analysis.classify_response`):
 
 - ``divergent``: the stepper passed the divergence bound and held the state;
 - ``damped``: β's half peak-to-peak over the last quarter is below ``settled_deg``, or below
@@ -36,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from flutter_ros.integrate.compiled import CompiledBatchStepper
+from flutter_ros.integrate.compiled import CompiledBatchStepper, load_kernels
 from flutter_ros.model.config import FIELD_SPECS, ConfigError, FinConfig
 from flutter_ros.model.system import AeroelasticSystem, initial_state
 from flutter_ros.studies import executors
@@ -254,8 +255,14 @@ def _system_key(cfg: FinConfig) -> FinConfig:
     return replace(cfg, initial=type(cfg.initial)())
 
 
+def _warm_up(config: FinConfig) -> None:
+    """Identify the configuration's system and load the compiled kernels in this process (forked
+    workers inherit both)."""
+    load_kernels(config, AeroelasticSystem(config))
+
+
 def _map_chunk(chunk: _Chunk, settings: MapSettings, threads: int = 1) -> list[dict[str, Any]]:
-    """Integrate and classify one chunk of grid points (``threads`` threads: 1 in a worker process)."""
+    """Integrate and classify one chunk of grid points (on ``threads`` threads)."""
     systems: dict[FinConfig, AeroelasticSystem] = {}
     per_point = []
     for cfg in chunk.configs:
@@ -340,10 +347,9 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
         The parameter axis (monotonic, no repeats); every value must give a valid configuration.
     settings : MapSettings
     workers : int, optional
-        Threads of this process the points are integrated on (default: the CPU count).
+        Local worker processes (default: the CPU count); 1 runs in this process.
     scheduler, client
-        A Dask distributed scheduler address or client: the chunks run there as tasks instead, one
-        thread each.
+        A Dask distributed scheduler address or client: the same tasks run there.
     progress : bool
         A progress bar on stderr.
     """
@@ -362,9 +368,7 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
     # chunks in speed-major order (the values fastest): a chunk holds few speeds, so points that differ
     # only in an initial condition share their region tables
     si, vi = np.divmod(np.arange(n_v * n_s), n_v)
-    distributed = scheduler is not None or client is not None
-    size = settings.chunk_size if not distributed else min(settings.chunk_size,
-                                                           max(1, math.ceil(n_v * n_s / workers)))
+    size = min(settings.chunk_size, max(1, math.ceil(n_v * n_s / workers)))
     tasks: list[executors.Task] = []
     for start in range(0, n_v * n_s, size):
         sl = slice(start, min(start + size, n_v * n_s))
@@ -372,15 +376,10 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
         tasks.append((_map_chunk, chunk, sl.stop - sl.start))
     bar = executors.Progress(n_v * n_s, progress, "map")
     try:
-        if distributed:
-            rows = executors.execute(tasks, settings, workers, scheduler, client, bar)
-        else:
-            # one process, each chunk over ``workers`` threads: no worker start-up, kernel load or
-            # identification per process
-            rows = []
-            for _, chunk, n_points in tasks:
-                rows.extend(_map_chunk(chunk, settings, threads=workers))
-                bar.update(n_points)
+        # a local pool is forked after the kernels are loaded and the systems identified here; measured
+        # on a loaded machine, worker processes beat the threads of one process (no barrier per chunk)
+        rows = executors.execute(tasks, settings, workers, scheduler, client, bar,
+                                 warm_up=lambda: _warm_up(configs[0]))
     finally:
         bar.close()
     shape = (n_v, n_s)

@@ -39,7 +39,7 @@ FIT_COLUMNS = 10
 RUNNING, DIVERGED, STUCK = 0, 1, 2
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base):
     """Region slot of x (0 below, 1 inside, 2 above; 1 when the freeplay is disabled), with
     ExactStepper's rule on an edge: where the velocity points, else the outer region's acceleration."""
@@ -126,7 +126,7 @@ def table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, n_
     return True
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def saltation(a, affine, old, new, x, dof, v):
     """v ← S v with S = I + (f⁺ − f⁻) e_iᵀ / f⁻_i at the landed state x."""
     size = x.size
@@ -145,7 +145,7 @@ def saltation(a, affine, old, new, x, dof, v):
         v[r] += (f_plus - f_minus) * scale
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offset, lam, w, winv, particular, a,
                affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight, tangent, v, modes, coef, coef_v,
                inc_re, inc_im, grid_q, grid_qd):

@@ -20,7 +20,7 @@ from flutter_ros.integrate.jit_cache import CACHE
 NEWTON_ITERATIONS = 100
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def segment_modes(lam, w, winv, particular, mode_weight, slot, x, dof, modes, coef, tangent, v, coef_v):
     """Modal form of the trajectory from ``x`` in ``slot``: x(τ) = x + Σ_k Re(C_rk (e^{λ_k τ} − 1)) with
     C_rk = w_k W_rk z_k, z = W⁻¹(x − x_p), into ``coef`` (2n, 2n) and, for the freeplay row i, per kept
@@ -62,7 +62,7 @@ def segment_modes(lam, w, winv, particular, mode_weight, slot, x, dof, modes, co
     return count
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def mode_increments(modes, count, tau, inc_re, inc_im):
     """e^{λ_k τ} − 1 per kept mode = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ, with
     cos ωτ − 1 = −2 sin²(ωτ/2) (accurate for small τ)."""
@@ -75,7 +75,7 @@ def mode_increments(modes, count, tau, inc_re, inc_im):
         inc_im[k] = (growth_m1 + 1.0) * 2.0 * half_sin * math.cos(half)
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def apply_increments(coef, count, inc_re, inc_im, x):
     """x_r += Σ_k Re(C_rk (e^{λ_k τ} − 1)) in place (x holds the segment's start)."""
     for row in range(x.size):
@@ -85,7 +85,7 @@ def apply_increments(coef, count, inc_re, inc_im, x):
         x[row] += acc
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def segment_component(modes, count, coord0, rate0, tau):
     """x_i, x_i', x_i'' at τ: e^{λτ} − 1 = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ."""
     value = 0.0
@@ -105,7 +105,7 @@ def segment_component(modes, count, coord0, rate0, tau):
     return coord0 + value, rate0 + rate, curvature
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def hermite_start(dist0, dist1, slope0, slope1):
     """Root u in (0, 1) of the cubic Hermite interpolant with p(0) = h0 > 0 > p(1) = h1, slopes d0, d1."""
     cubic = 2.0 * dist0 + slope0 - 2.0 * dist1 + slope1
@@ -119,7 +119,7 @@ def hermite_start(dist0, dist1, slope0, slope1):
     return u if math.isfinite(u) else 1.0
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def guard_value(modes, count, coord0, rate0, sign, edge, t, derivative):
     value, rate, curvature = segment_component(modes, count, coord0, rate0, t)
     if derivative:
@@ -127,7 +127,7 @@ def guard_value(modes, count, coord0, rate0, sign, edge, t, derivative):
     return sign * (value - edge), sign * rate
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, derivative, start):
     """Safeguarded Newton on h = sign·(x_i − edge) (or on h') in [lo, hi], from ``start`` if inside."""
     low_side = -1.0 if derivative else 1.0
@@ -150,7 +150,7 @@ def safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, derivat
     return t
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def segment_grid(modes, count, coord0, rate0, horizon, max_piece, grid_q, grid_qd, inc_re, inc_im):
     """x_i, x_i' on the piece grid k·horizon/pieces (k = 0..pieces) into ``grid_q``, ``grid_qd``; returns
     the number of pieces, with ``inc_re``, ``inc_im`` left holding e^{λ·horizon} − 1 (the end point).
@@ -185,7 +185,7 @@ def segment_grid(modes, count, coord0, rate0, horizon, max_piece, grid_q, grid_q
     return pieces
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def first_exit(modes, count, coord0, rate0, guard_sign, guard_edge, slot, n_guards, horizon, pieces, grid_q,
                grid_qd):
     """Earliest τ in (0, horizon] at which a guard's h = sign·(x_i − edge) < 0, on the grid of ``pieces``

@@ -3,9 +3,11 @@
 Every grid point (speed V, value p of a dotted configuration name such as ``initial.alpha``,
 ``freeplay.half_width``, ``wing.x_leading`` or ``wing.hinge_fraction``) is integrated from the
 configuration's initial conditions by :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper`
-with the tangent vector, in chunks on a local process pool or a Dask cluster (results do not depend
-on the executor). Each point is classified by a map classifier built for thousands of points (a
-fraction of a millisecond each, against tens for :func:`flutter_ros.analysis.classify_response`):
+with the tangent vector, in chunks on a local process pool (forked after the kernels are loaded and
+the system identified here) or on a Dask cluster (results do not depend on the executor). Chunks
+run speed-major: points that differ only in an initial condition share their region tables. Each
+point is classified by a map classifier built for thousands of points (a fraction of a millisecond
+each, against tens for :func:`flutter_ros.analysis.classify_response`):
 
 - ``divergent``: the stepper passed the divergence bound and held the state;
 - ``damped``: β's half peak-to-peak over the last quarter is below ``settled_deg``, or below
@@ -35,7 +37,7 @@ from typing import Any
 
 import numpy as np
 
-from flutter_ros.integrate.compiled import CompiledBatchStepper
+from flutter_ros.integrate.compiled import CompiledBatchStepper, load_kernels
 from flutter_ros.model.config import FIELD_SPECS, ConfigError, FinConfig
 from flutter_ros.model.system import AeroelasticSystem, initial_state
 from flutter_ros.studies import executors
@@ -77,7 +79,7 @@ class MapSettings:
     settled_deg, decay_ratio : float
         The damped rule (see the module docstring).
     chunk_size : int
-        Points per task (memory: about 32·duration/dt bytes per point).
+        Points integrated together (memory: about 32·duration/dt bytes per point).
     """
 
     duration: float = 400.0
@@ -247,18 +249,32 @@ class _Chunk:
     configs: tuple[FinConfig, ...]
 
 
-def _map_chunk(chunk: _Chunk, settings: MapSettings) -> list[dict[str, Any]]:
+def _system_key(cfg: FinConfig) -> FinConfig:
+    """The configuration without its initial state: points differing only there share one system (and,
+    at one speed, one set of region tables)."""
+    return replace(cfg, initial=type(cfg.initial)())
+
+
+def _warm_up(config: FinConfig) -> None:
+    """Identify the configuration's system and load the compiled kernels in this process (forked
+    workers inherit both)."""
+    load_kernels(config, AeroelasticSystem(config))
+
+
+def _map_chunk(chunk: _Chunk, settings: MapSettings, threads: int = 1) -> list[dict[str, Any]]:
+    """Integrate and classify one chunk of grid points (on ``threads`` threads)."""
     systems: dict[FinConfig, AeroelasticSystem] = {}
     per_point = []
     for cfg in chunk.configs:
-        if cfg not in systems:
-            systems[cfg] = AeroelasticSystem(cfg)
-        per_point.append(systems[cfg])
+        key = _system_key(cfg)
+        if key not in systems:
+            systems[key] = AeroelasticSystem(cfg)
+        per_point.append(systems[key])
     n = per_point[0].n_dof
     x0 = np.stack([initial_state(cfg, n) for cfg in chunk.configs])
     stepper = CompiledBatchStepper(chunk.configs[0], chunk.speeds, systems=per_point, initial_states=x0,
                                    divergence_bound=math.radians(settings.divergence_bound_deg), tangent=True,
-                                   threads=1)
+                                   threads=threads)
     run = stepper.run(settings.n_steps, settings.dt, lyapunov_transient=settings.transient)
     if run.lyapunov is None:
         raise RuntimeError("the compiled batch returned no Lyapunov exponents although a transient was given")
@@ -349,7 +365,9 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
     flutter = flutter_boundary(configs)
     workers = os.cpu_count() or 1 if workers is None else max(1, int(workers))
     n_v, n_s = values_arr.size, speeds_arr.size
-    vi, si = np.divmod(np.arange(n_v * n_s), n_s)
+    # chunks in speed-major order (the values fastest): a chunk holds few speeds, so points that differ
+    # only in an initial condition share their region tables
+    si, vi = np.divmod(np.arange(n_v * n_s), n_v)
     size = min(settings.chunk_size, max(1, math.ceil(n_v * n_s / workers)))
     tasks: list[executors.Task] = []
     for start in range(0, n_v * n_s, size):
@@ -358,7 +376,10 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
         tasks.append((_map_chunk, chunk, sl.stop - sl.start))
     bar = executors.Progress(n_v * n_s, progress, "map")
     try:
-        rows = executors.execute(tasks, settings, workers, scheduler, client, bar)
+        # a local pool is forked after the kernels are loaded and the systems identified here; measured
+        # on a loaded machine, worker processes beat the threads of one process (no barrier per chunk)
+        rows = executors.execute(tasks, settings, workers, scheduler, client, bar,
+                                 warm_up=lambda: _warm_up(configs[0]))
     finally:
         bar.close()
     shape = (n_v, n_s)

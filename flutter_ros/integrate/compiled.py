@@ -327,7 +327,15 @@ class CompiledBatchStepper(BatchSetup):
 
 def load_kernels(config: FinConfig, system: AeroelasticSystem | None = None) -> None:
     """Compile or load (from the cache) the serial kernels now, by a short tangent run of two trajectories
-    (a process that will fork workers does it once for them all)."""
+    (a process that will fork workers does it once for them all).
+
+    Parameters
+    ----------
+    config : FinConfig
+        The model configuration the warm-up run uses.
+    system : AeroelasticSystem or None
+        Its matrices, when already built (else built from ``config``).
+    """
     systems = None if system is None else [system, system]
     stepper = CompiledBatchStepper(config, [40.0, 60.0],
                                    systems=systems, tangent=True, threads=1)

@@ -22,6 +22,7 @@ import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
@@ -36,6 +37,7 @@ from flutter_ros.model.structure import in_vacuo_frequencies  # noqa: E402
 from flutter_ros.model.system import AeroelasticSystem  # noqa: E402
 from flutter_ros.studies.figures import frequency_speed_figure, save  # noqa: E402
 from flutter_ros.studies.flutter import flutter_point  # noqa: E402
+from flutter_ros.studies.maps import REGIMES, MapSettings, ResponseMap, response_map  # noqa: E402
 from flutter_ros.studies.sweep import SweepSettings, SweepTable, sweep  # noqa: E402
 
 #: the paper's Figs. 5-11: speed -> (regime as described in the text, characteristic frequencies of the caption)
@@ -67,10 +69,31 @@ CHAOS_LAMBDA_MIN = 1e-3
 CHAOS_K_MIN = 0.8
 #: the forward wing: one root chord (0.2 L) ahead, chord and hinge fraction kept (on the cylinder, x ≥ 0.5)
 FORWARD_SHIFT = 0.2
+#: the response maps (section 9): speed × α(0) at a 0.25 speed step (half the Fig. 4 sweep's), α(0) from 0 to twice the
+#: paper's threshold at half the α(0) table's step; the map classifier's settings (flutter_ros.studies.maps)
+MAP_SPEEDS = (1.0, 120.0, 477)
+MAP_ALPHAS_DEG = (0.0, 0.3, 25)
+MAP_NAMES = ("alpha_rear", "alpha_forward")
 
 
-def _speeds() -> np.ndarray:
-    return np.round(np.arange(1.0, 120.0 + 1e-9, 0.5), 6)
+@dataclass(frozen=True)
+class Plan:
+    """What is integrated: the full generation, or the smoke run's handful of points (same code paths)."""
+
+    speeds: tuple[float, ...] = tuple(np.round(np.arange(1.0, 120.0 + 1e-9, 0.5), 6).tolist())
+    duration: float = 400.0  #: units of ω0·t per sweep point
+    long_duration: float = 1000.0  #: the sustained-chaos re-runs
+    alphas_deg: tuple[float, ...] = tuple(np.round(np.arange(0.0, 0.3 + 1e-9, 0.025), 4).tolist())
+    betas_deg: tuple[float, ...] = (-0.1, -0.05, 0.05, 0.1, 0.15, 0.2)
+    map_speeds: tuple[float, float, int] = MAP_SPEEDS
+    map_alphas_deg: tuple[float, float, int] = MAP_ALPHAS_DEG
+    map_settings: MapSettings = MapSettings()
+
+
+#: ``--smoke``: seconds, not minutes; the speeds keep one point of each regime the rendering needs
+SMOKE_PLAN = Plan(speeds=(2.0, 13.0, 14.0, 15.5, 25.0, 47.0, 50.0, 60.0, 118.0), duration=100.0, long_duration=150.0,
+                  alphas_deg=(0.0, 0.3), betas_deg=(0.1,), map_speeds=(6.0, 118.0, 2), map_alphas_deg=(0.0, 0.3, 2),
+                  map_settings=MapSettings(duration=60.0))
 
 
 def _forward_configs(cfg: FinConfig, s_beta_rear: float) -> dict[str, FinConfig]:
@@ -85,7 +108,7 @@ def _forward_configs(cfg: FinConfig, s_beta_rear: float) -> dict[str, FinConfig]
 
 # ---------------------------------------------------------------- computation
 def compute(cache: Path, workers: int | None, continuation_duration: float,
-            continuation_range: tuple[float, float]) -> dict[str, Any]:
+            continuation_range: tuple[float, float], plan: Plan = Plan()) -> dict[str, Any]:
     """Integrate everything; each table is written to ``cache`` as soon as it exists and reused from
     there on a later call (delete the directory to start afresh)."""
     cache.mkdir(parents=True, exist_ok=True)
@@ -94,8 +117,8 @@ def compute(cache: Path, workers: int | None, continuation_duration: float,
     meta: dict[str, Any] = json.loads(run_file.read_text()) if run_file.exists() else {"timings": {}}
     meta.update(continuation_duration=continuation_duration, continuation_range=list(continuation_range),
                 workers=workers or os.cpu_count())
-    speeds = _speeds()
-    long = SweepSettings(duration=400.0)
+    speeds = np.asarray(plan.speeds)
+    long = SweepSettings(duration=plan.duration)
 
     def table(name: str, fn) -> SweepTable:
         path = cache / f"{name}.json"
@@ -109,21 +132,22 @@ def compute(cache: Path, workers: int | None, continuation_duration: float,
         print(f"{name}: {meta['timings'][name]:.0f} s", file=sys.stderr)
         return out
 
-    table("points", lambda: sweep(cfg, list(PAPER_POINTS), settings=SweepSettings(duration=400.0, dt=0.01),
+    table("points", lambda: sweep(cfg, list(PAPER_POINTS), settings=SweepSettings(duration=plan.duration, dt=0.01),
                                   workers=workers))
     fig4 = table("fig4", lambda: sweep(cfg, speeds, settings=long, workers=workers))
     bands = _chaotic_bands(fig4)
     # sustained? the middle point of each chaotic band, 1000 units
     mids = [b[len(b) // 2] for b in bands]
     if mids:
-        table("chaos_long", lambda: sweep(cfg, mids, settings=SweepSettings(duration=1000.0, lyapunov_transient=300.0),
+        table("chaos_long", lambda: sweep(cfg, mids, settings=SweepSettings(
+            duration=plan.long_duration, lyapunov_transient=0.3 * plan.long_duration),
                                           workers=workers))
     # alpha(0): at the paper's V = 50 and in the middle of the model's own second chaotic band
     second = [b for b in bands if b[0] > 30.0]
     v_band = second[0][len(second[0]) // 2] if second else 50.0
     meta["v_band"] = v_band
-    alphas = np.radians(np.round(np.arange(0.0, 0.3 + 1e-9, 0.025), 4))
-    betas = np.radians([-0.1, -0.05, 0.05, 0.1, 0.15, 0.2])
+    alphas = np.radians(plan.alphas_deg)
+    betas = np.radians(plan.betas_deg)
     for name, v in (("V50", 50.0), ("band", v_band)):
         table(f"alpha_{name}", lambda v=v: sweep(cfg, [v], parameter="initial.alpha", values=alphas, settings=long,
                                                  workers=workers))
@@ -136,9 +160,64 @@ def compute(cache: Path, workers: int | None, continuation_duration: float,
     on_path = speeds[(speeds >= lo) & (speeds <= hi)]
     table("continuation", lambda: sweep(cfg, on_path, directions=("up", "down"),
                                         settings=SweepSettings(duration=continuation_duration), workers=workers))
+    compute_maps(cache, workers, plan.map_speeds, plan.map_alphas_deg, plan.map_settings, meta)
     meta["elapsed"] = sum(meta["timings"].values())
     run_file.write_text(json.dumps(meta, indent=1))
     return meta
+
+
+def _map_configs(cfg: FinConfig) -> dict[str, FinConfig]:
+    """The rear wing (the default) and the forward wing with the same fin (section 6)."""
+    return {"alpha_rear": cfg, "alpha_forward": _forward_configs(cfg, identify_static_unbalance(cfg).static_unbalance)
+            ["same_fin"]}
+
+
+def _grid(spec: tuple[float, float, int]) -> np.ndarray:
+    return np.round(np.linspace(spec[0], spec[1], int(spec[2])), 9)
+
+
+def compute_maps(cache: Path, workers: int | None, speeds: tuple[float, float, int],
+                 alphas_deg: tuple[float, float, int], settings: MapSettings, meta: dict[str, Any]) -> None:
+    """The two speed × α(0) maps, each written to ``cache``/maps/NAME.json (reused when present)."""
+    folder = cache / "maps"
+    folder.mkdir(parents=True, exist_ok=True)
+    meta["maps"] = {"speeds": list(speeds), "alphas_deg": list(alphas_deg), "duration": settings.duration,
+                    "dt": settings.dt, "chaos_exponent": settings.chaos_exponent}
+    for name, mcfg in _map_configs(FinConfig()).items():
+        path = folder / f"{name}.json"
+        if path.exists():
+            continue
+        t0 = time.perf_counter()
+        load = os.getloadavg()[0]
+        out = response_map(mcfg, _grid(speeds), "initial.alpha", np.radians(_grid(alphas_deg)), settings=settings,
+                           workers=workers, progress=sys.stderr.isatty())
+        out.metadata["elapsed_s"] = time.perf_counter() - t0
+        out.metadata["load_average_at_start"] = load
+        out.to_json(path)
+        meta["timings"][f"map_{name}"] = out.metadata["elapsed_s"]
+        (cache / "run.json").write_text(json.dumps(meta, indent=1))
+        print(f"map {name}: {out.metadata['elapsed_s']:.0f} s (load {load:.1f})", file=sys.stderr)
+
+
+def load_map(path: Path) -> ResponseMap:
+    """A map back from its JSON table (flutter_ros.studies.maps.ResponseMap.to_json)."""
+    data = json.loads(path.read_text())
+    meta = data["metadata"]
+    values, speeds = np.asarray(meta["values"], float), np.asarray(meta["speeds"], float)
+    shape = (values.size, speeds.size)
+    arrays = {"regime": np.zeros(shape, np.int64), "lyapunov": np.full(shape, np.nan),
+              "beta_amplitude_deg": np.full(shape, np.nan), "beta_mean_deg": np.full(shape, np.nan),
+              "period_multiple": np.zeros(shape, np.int64), "frequency": np.full(shape, np.nan),
+              "switch_count": np.zeros(shape, np.int64), "diverged": np.zeros(shape, bool)}
+    for row in data["rows"]:
+        i, k = row["value_index"], row["speed_index"]
+        arrays["regime"][i, k] = REGIMES.index(row["regime"])
+        for name in arrays:
+            if name != "regime" and row[name] is not None:
+                arrays[name][i, k] = row[name]
+    flutter = np.array([math.nan if v is None else v for v in meta["flutter_speed"]])
+    return ResponseMap(parameter=meta["parameter"], values=values, speeds=speeds, flutter_speed=flutter,
+                       metadata=meta, **arrays)
 
 
 def _chaotic(r: dict[str, Any]) -> bool:
@@ -267,7 +346,7 @@ def fig4_figure(table: SweepTable, cfg: FinConfig, title: str, paper_points: boo
 
 def render(cache: Path, output: Path, figures: Path) -> None:
     meta = json.loads((cache / "run.json").read_text())
-    tab = {p.stem: SweepTable.from_json(p) for p in cache.glob("*.json") if p.stem != "run"}
+    tab = {p.stem: SweepTable.from_json(p) for p in cache.glob("*.json") if p.stem != "run"}  # maps/ apart
     cfg = FinConfig()
     ident = identify_static_unbalance(cfg)
     system = AeroelasticSystem(cfg)
@@ -289,8 +368,201 @@ def render(cache: Path, output: Path, figures: Path) -> None:
                      f"Forward wing (x0 = {fwd_cfgs['same_fin'].wing.x_leading:g}, same fin); bars on top: the "
                      "paper's rear-wing bands", False), fig_fwd)
     md = _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_main, fig_fwd)
+    if (cache / "maps").is_dir():
+        md = splice_maps_section(md, render_maps(cache, output, figures))
     output.write_text(md)
     print(f"wrote {output}, {fig_main}, {fig_fwd}", file=sys.stderr)
+
+
+MAPS_BEGIN = "<!-- section 9 (response maps): generated by bench/validate_paper.py --maps-only -->"
+MAPS_END = "<!-- end of section 9 -->"
+MAPS_DISCUSSION = ""
+CHAOTIC_CODE = REGIMES.index("chaotic")
+SUSTAINED_CODES = (REGIMES.index("limit_cycle"), CHAOTIC_CODE)
+
+
+def map_picture(response: ResponseMap, title: str, paper_marks: bool):
+    """The map's regime picture with α(0) in degrees, and the paper's observations drawn on the rear wing's."""
+    from dataclasses import replace
+
+    from flutter_ros.studies.map_figure import map_figure
+
+    shown = replace(response, parameter="α(0) = initial.alpha", values=np.degrees(response.values),
+                    metadata=dict(response.metadata, parameter_units="deg"))
+    fig = map_figure(shown, title=title)
+    ax = fig.axes[0]
+    if paper_marks:
+        y0 = ax.get_ylim()[0]
+        for lo, hi in ((13.5, 15.0), (49.0, 51.0)):
+            ax.plot([lo, hi], [y0, y0], color="magenta", lw=6, solid_capstyle="butt", clip_on=False, zorder=5)
+        ax.plot([], [], color="magenta", lw=6, label="paper: chaotic bands at α(0) = 0 (Fig. 4)")
+        ax.vlines(50.0, 0.0, PAPER_ALPHA0_THRESHOLD_DEG, colors="magenta", lw=2.5, zorder=5,
+                  label=f"paper: chaos at V = 50 for α(0) < {PAPER_ALPHA0_THRESHOLD_DEG}°")
+        ax.plot([50.0], [PAPER_ALPHA0_THRESHOLD_DEG], marker="_", color="magenta", ms=14, mew=2.5, zorder=5)
+        fig.legends[0].remove()
+        handles, _ = ax.get_legend_handles_labels()
+        from matplotlib.patches import Patch
+
+        from flutter_ros.studies.map_figure import _COLORS
+
+        patches = [Patch(color=_COLORS[name], label=name.replace("_", " ")) for name in REGIMES]
+        fig.legend(handles=patches + handles, loc="outside right upper", fontsize=8)
+    return fig
+
+
+def _runs(speeds: np.ndarray, mask: np.ndarray) -> list[tuple[float, float]]:
+    """Runs of consecutive grid speeds where ``mask`` holds: (first, last)."""
+    out: list[tuple[float, float]] = []
+    prev = False
+    for v, m in zip(speeds.tolist(), mask.tolist()):
+        if m and prev:
+            out[-1] = (out[-1][0], v)
+        elif m:
+            out.append((v, v))
+        prev = m
+    return out
+
+
+def _runs_text(runs: list[tuple[float, float]], min_points: int = 1, step: float = 0.25) -> str:
+    kept = [r for r in runs if round((r[1] - r[0]) / step) + 1 >= min_points]
+    return ", ".join(f"{a:g}–{b:g}" if b > a else f"{a:g}" for a, b in kept) if kept else "none"
+
+
+def _band_alpha_limit(m: ResponseMap, lo: float, hi: float) -> tuple[float, float, int, int]:
+    """Within speeds [lo, hi]: the largest α(0) [deg] of a row with chaos in at least a third of the band's
+    speeds, and the chaotic cells below / above the paper's 0.15°."""
+    cols = (m.speeds >= lo) & (m.speeds <= hi)
+    alphas = np.degrees(m.values)
+    chaotic = m.regime[:, cols] == CHAOTIC_CODE
+    share = chaotic.mean(axis=1)
+    rows = alphas[share >= 1 / 3]
+    below = int(chaotic[alphas < PAPER_ALPHA0_THRESHOLD_DEG - 1e-9].sum())
+    above = int(chaotic[alphas > PAPER_ALPHA0_THRESHOLD_DEG + 1e-9].sum())
+    return (float(rows.max()) if rows.size else math.nan, float(share[0]), below, above)
+
+
+def settings_duration(m: ResponseMap) -> float:
+    return float(m.metadata["settings"]["duration"])
+
+
+def render_maps(cache: Path, output: Path, figures: Path) -> str:
+    """Draw the two map figures and return section 9 of the markdown (between its markers)."""
+    maps = {name: load_map(cache / "maps" / f"{name}.json") for name in MAP_NAMES}
+    figures.mkdir(parents=True, exist_ok=True)
+    rear, fwd = maps["alpha_rear"], maps["alpha_forward"]
+    cfgs = _map_configs(FinConfig())
+    n_v, n_s = rear.values.size, rear.speeds.size
+    paths = {"alpha_rear": figures / "map_alpha0_rear_wing.png",
+             "alpha_forward": figures / "map_alpha0_forward_wing.png"}
+    fw = cfgs["alpha_forward"].wing
+    titles = {"alpha_rear": f"Rear wing (default, x0 = {cfgs['alpha_rear'].wing.x_leading:g}): regime over "
+                            f"speed × α(0), {n_v} × {n_s} points, {settings_duration(rear):g} units each",
+              "alpha_forward": f"Forward wing (x0 = {fw.x_leading:g}, same fin): regime over speed × α(0), "
+                               f"{n_v} × {n_s} points"}
+    for name, m in maps.items():
+        save(map_picture(m, titles[name], name == "alpha_rear"), paths[name], dpi=90)
+    settings = rear.metadata["settings"]
+    step = float(rear.speeds[1] - rear.speeds[0]) if n_s > 1 else 1.0
+    alphas = np.degrees(rear.values)
+    a_step = float(alphas[1] - alphas[0]) if n_v > 1 else 0.0
+    sb = cfgs["alpha_forward"].mass.fin_static_unbalance
+    out: list[str] = []
+    w = out.append
+    w(MAPS_BEGIN)
+    w("## 9. Response maps: speed × α(0), rear and forward wing")
+    w("")
+    w("The paper's two sensitivity observations as maps (`flutter-ros map`, `flutter_ros.studies.maps`): every")
+    w(f"cell one run of {settings['duration']:g} units from α(0) on the axis and the rest of Table 1's start "
+      f"(β(0) = 0.1°), speeds {rear.speeds[0]:g}–{rear.speeds[-1]:g} at a {step:g} step, α(0) = "
+      f"{alphas[0]:g}–{alphas[-1]:g}° at a {a_step:g}° step. The map")
+    w("classifier (not the sweep's `classify_response` of sections 2–6): divergent past the bound; damped when β's")
+    w("half peak-to-peak over the last quarter is below 1e-4° or still falling; otherwise **chaotic** when the")
+    w(f"largest Lyapunov exponent exceeds {settings['chaos_exponent']:g} (black dots), else a limit cycle. The "
+      "black line is the linear")
+    w("flutter speed V_F. The same maps from the command line (the forward wing: the position and mass model of")
+    w("section 6):")
+    w("")
+    w("```")
+    speeds_arg = f"{rear.speeds[0]:g}:{rear.speeds[-1]:g}:{n_s}"
+    values_arg = f"{alphas[0]:g}:{alphas[-1]:g}:{n_v}"
+    w(f"flutter-ros map --speeds {speeds_arg} --param initial.alpha --values {values_arg} --values-deg -o map_rear")
+    w(f"flutter-ros map --speeds {speeds_arg} --param initial.alpha --values {values_arg} --values-deg "
+      "-o map_forward \\")
+    w(f"    --set wing.x_leading={fw.x_leading:g} --set wing.x_trailing={fw.x_trailing:g} "
+      f"--set mass.model=in_vacuo_frequencies --set mass.fin_static_unbalance={sb!r}")
+    w("```")
+    w("")
+    elapsed = ", ".join(f"{name.split('_')[1]} {m.metadata.get('elapsed_s', math.nan):.0f} s (load average "
+                        f"{m.metadata.get('load_average_at_start', math.nan):.1f} at start)"
+                        for name, m in maps.items())
+    w(f"Time on this machine's 2 cores, shared with other jobs: {elapsed}.")
+    w("")
+    w(f"![speed × α(0) map, rear wing]({_rel(paths['alpha_rear'], output)})")
+    w("")
+    w("Rear wing. Magenta: the paper's observations — its chaotic bands at α(0) = 0 (Fig. 4, bars under the")
+    w(f"axis) and its α(0) experiment at V = 50 (chaos below {PAPER_ALPHA0_THRESHOLD_DEG}°, a limit cycle above).")
+    w("")
+    w(f"![speed × α(0) map, forward wing]({_rel(paths['alpha_forward'], output)})")
+    w("")
+    w("Forward wing, same fin (section 6). The paper publishes no numbers for it.")
+    w("")
+    w("Chaotic speeds (runs of at least two grid speeds; isolated chaotic cells are left out here) row by row:")
+    w("")
+    w("| α(0) [deg] | rear: chaotic speeds | rear: sustained from V = | forward: chaotic speeds | "
+      "forward: sustained from V = |")
+    w("|---|---|---|---|---|")
+    for i, a in enumerate(alphas):
+        cells = []
+        for m in (rear, fwd):
+            sustained = np.isin(m.regime[i], SUSTAINED_CODES)
+            first = m.speeds[sustained]
+            cells += [_runs_text(_runs(m.speeds, m.regime[i] == CHAOTIC_CODE), 2, step),
+                      f"{first[0]:g}" if first.size else "–"]
+        w(f"| {a:.4g} | " + " | ".join(cells) + " |")
+    w("")
+    # the findings, from the numbers
+    rear_bands = _runs(rear.speeds, rear.regime[0] == CHAOTIC_CODE)
+    rear_bands = [b for b in rear_bands if b[1] > b[0]]
+    fwd_bands = [b for b in _runs(fwd.speeds, fwd.regime[0] == CHAOTIC_CODE) if b[1] > b[0]]
+    w("What the maps show against the paper:")
+    w("")
+    lines = [f"- At α(0) = 0 the rear wing's chaotic bands are {_runs_text(rear_bands)} (paper: 13.5–15 and 49–51; "
+             "section 3's sweep finds the same two bands with its own classifier)."]
+    for lo, hi in rear_bands:
+        top, share0, below, above = _band_alpha_limit(rear, lo, hi)
+        lines.append(f"- Band {lo:g}–{hi:g}: chaotic in {100 * share0:.0f} % of its speeds at α(0) = 0; rows with "
+                     f"chaos in at least a third of its speeds up to α(0) = {top:.4g}°; chaotic cells "
+                     f"{below} below and {above} above the paper's {PAPER_ALPHA0_THRESHOLD_DEG}°.")
+    k50 = int(np.argmin(np.abs(rear.speeds - 50.0)))
+    reg50 = sorted({REGIMES[r] for r in rear.regime[:, k50]})
+    lines.append(f"- V = 50 itself: {', '.join(r.replace('_', ' ') for r in reg50)} for every α(0) (section 5): the "
+                 "model's second band ends below 50, so the paper's experiment is compared in the model's band.")
+    vf_r, vf_f = float(np.nanmax(rear.flutter_speed)), float(np.nanmax(fwd.flutter_speed))
+    div_r = rear.speeds[np.all(rear.regime == REGIMES.index("divergent"), axis=0)]
+    div_f = fwd.speeds[np.all(fwd.regime == REGIMES.index("divergent"), axis=0)]
+    lines.append(f"- Divergence starts at the linear flutter speed for every α(0): rear V_F = {vf_r:.2f}, divergent "
+                 f"for all α(0) from V = {div_r[0]:g}; forward V_F = {vf_f:.2f}, from V = {div_f[0]:g}."
+                 if div_r.size and div_f.size else "- Divergence: see the maps.")
+    lines.append(f"- Forward wing at α(0) = 0: chaotic bands {_runs_text(fwd_bands)}, against the rear wing's "
+                 f"{_runs_text(rear_bands)}: the bands move to other speeds, as the paper says.")
+    w("\n".join(lines))
+    w("")
+    w(MAPS_DISCUSSION)
+    w(MAPS_END)
+    return "\n".join(out) + "\n"
+
+
+def splice_maps_section(text: str, section: str) -> str:
+    """``text`` with section 9 replaced by ``section`` (or inserted before the appendix, or appended)."""
+    if MAPS_BEGIN in text and MAPS_END in text:
+        head, rest = text.split(MAPS_BEGIN, 1)
+        tail = rest.split(MAPS_END, 1)[1].lstrip("\n")
+        return head + section + "\n" + tail
+    marker = "## Appendix"
+    if marker in text:
+        head, tail = text.split(marker, 1)
+        return head + section + "\n" + marker + tail
+    return text + ("\n" if text and not text.endswith("\n") else "") + section
 
 
 def _rel(path: Path, start: Path) -> str:
@@ -727,12 +999,64 @@ def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, n
     return "\n".join(lines)
 
 
+def maps_only(cache: Path | None, output: Path, figures: Path, workers: int | None,
+              speeds: tuple[float, float, int], alphas_deg: tuple[float, float, int], settings: MapSettings) -> int:
+    """Compute the maps (into ``cache``, or a temporary directory) and splice section 9 into ``output``."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = cache or Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        run_file = folder / "run.json"
+        meta: dict[str, Any] = json.loads(run_file.read_text()) if run_file.exists() else {"timings": {}}
+        meta.setdefault("timings", {})
+        compute_maps(folder, workers, speeds, alphas_deg, settings, meta)
+        section = render_maps(folder, output, figures)
+    text = output.read_text() if output.exists() else ""
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text(splice_maps_section(text, section))
+    print(f"wrote section 9 of {output}", file=sys.stderr)
+    return 0
+
+
+def _smoke_check(output: Path, figures: Path, cache: Path) -> list[str]:
+    """What the smoke run must have produced: every section, the four figures, the regimes physics fixes."""
+    problems = []
+    md = output.read_text()
+    for head in [f"## {k}. " for k in range(1, 10)] + ["## Appendix", MAPS_BEGIN, MAPS_END]:
+        if head not in md:
+            problems.append(f"{output} lacks {head!r}")
+    for name in ("fig4_frequency_speed.png", "fig4_forward_wing.png", "map_alpha0_rear_wing.png",
+                 "map_alpha0_forward_wing.png"):
+        path = figures / name
+        if not path.exists() or path.read_bytes()[:8] != b"\x89PNG\r\n\x1a\n":
+            problems.append(f"{path} is not a PNG")
+    rows = {r["speed"]: r["regime"] for r in SweepTable.from_json(cache / "fig4.json").rows}
+    rear = load_map(cache / "maps" / "alpha_rear.json")
+    # far below the onset the freeplay response decays; above the linear flutter speed it diverges
+    if rows.get(2.0) != "damped" or rows.get(118.0) != "divergent":
+        problems.append(f"sweep: V = 2 {rows.get(2.0)}, V = 118 {rows.get(118.0)} (expected damped, divergent)")
+    first, last = rear.regime[:, 0], rear.regime[:, -1]
+    if not (np.all(first == REGIMES.index("damped")) and np.all(last == REGIMES.index("divergent"))):
+        problems.append(f"map: V = {rear.speeds[0]:g} {first.tolist()}, V = {rear.speeds[-1]:g} {last.tolist()} "
+                        "(expected all damped, all divergent)")
+    return problems
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("-o", "--output", default=str(REPO / "docs" / "validation.md"), help="markdown file written")
-    parser.add_argument("--figures", default=str(REPO / "docs" / "figures"), help="directory of the PNG figures")
+    parser.add_argument("-o", "--output", default=None,
+                        help="markdown file written [docs/validation.md; --smoke: bench/results/validate_paper_smoke/]")
+    parser.add_argument("--figures", default=None,
+                        help="directory of the PNG figures [docs/figures; --smoke: beside the markdown]")
+    parser.add_argument("--smoke", action="store_true",
+                        help="a handful of points and two tiny maps through the same code (seconds); writes only "
+                        "under bench/results/ or --output, never docs/")
     parser.add_argument("--cache", default=None, help="keep the raw sweep tables (JSON) here [a temporary directory]")
     parser.add_argument("--render-only", action="store_true", help="render from --cache without integrating")
+    parser.add_argument("--maps-only", action="store_true",
+                        help="compute (or reuse from --cache) only the two speed × α(0) maps, draw their figures "
+                        "and replace section 9 of the existing --output in place")
     parser.add_argument("--workers", type=int, default=None, help="sweep worker processes [CPU count]")
     parser.add_argument("--continuation-duration", type=float, default=100.0,
                         help="units of ω0·t per point on the up/down paths [100]")
@@ -741,18 +1065,52 @@ def main() -> int:
     args = parser.parse_args()
     if args.render_only and not args.cache:
         parser.error("--render-only needs --cache")
+    if args.smoke:
+        return smoke(args)
+    output = Path(args.output or REPO / "docs" / "validation.md")
+    figures = Path(args.figures or REPO / "docs" / "figures")
+    if args.maps_only:
+        return maps_only(Path(args.cache) if args.cache else None, output, figures, args.workers, MAP_SPEEDS,
+                         MAP_ALPHAS_DEG, MapSettings())
     if args.cache:
         cache = Path(args.cache)
         if not args.render_only:
             compute(cache, args.workers, args.continuation_duration, tuple(args.continuation_range))
-        render(cache, Path(args.output), Path(args.figures))
+        render(cache, output, figures)
     else:
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
             compute(Path(tmp), args.workers, args.continuation_duration, tuple(args.continuation_range))
-            render(Path(tmp), Path(args.output), Path(args.figures))
+            render(Path(tmp), output, figures)
     return 0
+
+
+def smoke(args: argparse.Namespace) -> int:
+    """The whole generation on :data:`SMOKE_PLAN`, into bench/results/ (or --output), then checked."""
+    import shutil
+    import tempfile
+
+    output = Path(args.output or REPO / "bench" / "results" / "validate_paper_smoke" / "validation.md").resolve()
+    figures = Path(args.figures or output.parent / "figures").resolve()
+    docs = (REPO / "docs").resolve()
+    if docs in (output.parent, *output.parents) or docs in (figures, *figures.parents):
+        raise SystemExit("validate_paper.py --smoke: refusing to write under docs/ (give --output elsewhere)")
+    t0 = time.perf_counter()
+    cache = Path(args.cache) if args.cache else Path(tempfile.mkdtemp(prefix="validate_paper_smoke_"))
+    try:
+        compute(cache, args.workers or 1, 40.0, (13.0, 16.0), SMOKE_PLAN)
+        output.parent.mkdir(parents=True, exist_ok=True)
+        render(cache, output, figures)
+        problems = _smoke_check(output, figures, cache)
+    finally:
+        if not args.cache:
+            shutil.rmtree(cache, ignore_errors=True)
+    for p in problems:
+        print(f"validate_paper smoke: {p}", file=sys.stderr)
+    print(f"validate_paper smoke: {'ok' if not problems else 'FAILED'} in {time.perf_counter() - t0:.0f} s, wrote "
+          f"{output} and {figures}")
+    return 1 if problems else 0
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@ frequency-vs-speed PNG and CSV, the series CSV and ``summary.json`` (:func:`writ
 
 from __future__ import annotations
 
+import gc
 import json
 from pathlib import Path
 
@@ -58,6 +59,10 @@ def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> t
         path = out / f"{c.name}.png"
         fig.savefig(path, dpi=dpi)
         written.append(path)
+        # a figure's axes and artists hold reference cycles: free its render buffers (about 1 kB per plotted
+        # state) before the next one is drawn, so only one is ever in memory
+        del fig, axes
+        gc.collect()
     curve = report.frequency_vs_speed
     if curve is not None:
         fig = Figure(figsize=(7.5, 5.0), layout="constrained")

@@ -7,6 +7,7 @@ Memory stays at 8 bytes per recorded value: the series are streamed from the bag
 
 from __future__ import annotations
 
+import struct
 from array import array
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -17,7 +18,9 @@ import numpy as np
 
 from flutter_ros.bag.errors import BagReaderError
 from flutter_ros.bag.reader import BagReader, TopicInfo
+from flutter_ros.fin import state_cdr
 from flutter_ros.fin.sampling import run_config
+from flutter_ros.fin.state_cdr import JOINT_STATE, VECTOR3_STAMPED, WRENCH_STAMPED, NotLittleEndianCdr
 from flutter_ros.model.config import FinConfig
 from flutter_ros.ros import topics as node_topics
 
@@ -94,6 +97,104 @@ def _np(values: array[float]) -> np.ndarray:
     return np.frombuffer(values, dtype=float) if len(values) else np.empty(0)
 
 
+def _joint_index(joints: tuple[str, ...], topic: str) -> tuple[int, int, int]:
+    try:
+        a, b = joints.index("alpha"), joints.index("beta")
+    except ValueError:
+        raise BagReaderError(f"{topic} message without joints 'alpha' and 'beta': {list(joints)}") from None
+    return a, b, joints.index("actuator") if "actuator" in joints else -1
+
+
+def _read_states_raw(reader: BagReader, topics: list[str], names: FinTopicNames,
+                     series: dict[str, array[float]]) -> None:
+    """Append the state topics decoded straight from their CDR bytes (:mod:`flutter_ros.fin.state_cdr`)."""
+    if not topics:
+        return
+    joints_seen: tuple[str, ...] | None = None
+    index = (0, 0, -1)
+    t, alpha, beta, alpha_dot, beta_dot, effort_beta = (series[k] for k in (
+        "t", "alpha", "beta", "alpha_dot", "beta_dot", "effort_beta"))
+    nan = float("nan")
+    for message in reader.raw_messages(topics):
+        if message.topic == names.joint_states:
+            stamp, joints, position, velocity, effort = state_cdr.joint_state(message.data)
+            if joints != joints_seen:
+                index = _joint_index(joints, names.joint_states)
+                joints_seen = joints
+            a, b, act = index
+            t.append(stamp / 1e9)
+            alpha.append(position[a])
+            beta.append(position[b])
+            alpha_dot.append(velocity[a])
+            beta_dot.append(velocity[b])
+            effort_beta.append(effort[b] if len(effort) > b else nan)
+            if act >= 0:
+                series["actuator"].append(position[act])
+                series["actuator_rate"].append(velocity[act])
+        elif message.topic == names.actuator_states:
+            stamp, joints, position, velocity, _ = state_cdr.joint_state(message.data)
+            if node_topics.ACTUATOR_JOINT in joints:
+                k = joints.index(node_topics.ACTUATOR_JOINT)
+                series["act_t"].append(stamp / 1e9)
+                series["act"].append(position[k])
+                series["act_rate"].append(velocity[k])
+        elif message.topic == names.hinge_moment:
+            stamp, wrench = state_cdr.wrench_stamped(message.data)
+            series["hinge_t"].append(stamp / 1e9)
+            series["hinge"].append(wrench[4])
+        else:
+            stamp, vector = state_cdr.vector3_stamped(message.data)
+            series["speed_t"].append(stamp / 1e9)
+            series["speed"].append(vector[0])
+            series["offset_t"].append(stamp / 1e9)
+            series["offset"].append(vector[2])
+
+
+def _read_decoded(reader: BagReader, topics: list[str], names: FinTopicNames,
+                  series: dict[str, array[float]]) -> None:
+    """Append the messages of ``topics``, decoded the general way (rclpy or the recorded schema)."""
+    joints_seen: tuple[str, ...] | None = None
+    index = (0, 0, -1)
+    for message in reader.messages(topics):
+        msg = message.msg
+        if message.topic == names.joint_states:
+            joints = tuple(msg.name)
+            if joints != joints_seen:
+                index = _joint_index(joints, names.joint_states)
+                joints_seen = joints
+            a, b, act = index
+            series["t"].append(_stamp_s(msg))
+            series["alpha"].append(msg.position[a])
+            series["beta"].append(msg.position[b])
+            series["alpha_dot"].append(msg.velocity[a])
+            series["beta_dot"].append(msg.velocity[b])
+            series["effort_beta"].append(msg.effort[b] if len(msg.effort) > b else np.nan)
+            if act >= 0:
+                series["actuator"].append(msg.position[act])
+                series["actuator_rate"].append(msg.velocity[act])
+        elif message.topic == names.actuator_states:
+            if node_topics.ACTUATOR_JOINT in msg.name:
+                k = list(msg.name).index(node_topics.ACTUATOR_JOINT)
+                series["act_t"].append(_stamp_s(msg))
+                series["act"].append(msg.position[k])
+                series["act_rate"].append(msg.velocity[k])
+        elif message.topic == names.hinge_moment:
+            series["hinge_t"].append(_stamp_s(msg))
+            series["hinge"].append(msg.wrench.torque.y)
+        elif message.topic == names.flight_condition:
+            stamp = _stamp_s(msg)
+            series["speed_t"].append(stamp)
+            series["speed"].append(msg.vector.x)
+            series["offset_t"].append(stamp)
+            series["offset"].append(msg.vector.z)
+        elif message.topic == names.speed_cmd:
+            series["speed_cmd_t"].append(message.log_time / 1e9)
+            series["speed_cmd"].append(msg.data)
+        elif message.topic == names.offset_cmd or (message.topic == names.controller_commands and len(msg.data)):
+            series["offset_cmd_t"].append(message.log_time / 1e9)
+            series["offset_cmd"].append(msg.data if message.topic == names.offset_cmd else msg.data[0])
+
+
 def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> FinSeries:
     """The fin's time series from a bag (ours or any rosbag2 MCAP bag holding the fin's topics).
 
@@ -121,52 +222,20 @@ def read_fin_series(path: str | Path, *, names: FinTopicNames | None = None) -> 
             "speed_t", "speed", "offset_t", "offset", "speed_cmd_t", "speed_cmd", "offset_cmd_t", "offset_cmd",
             "actuator", "actuator_rate", "act_t", "act", "act_rate",
         )}
-        joints_seen: tuple[str, ...] | None = None
-        index = (0, 0, -1)
-        for message in reader.messages([topic for topic in wanted if topic in found]):
-            msg = message.msg
-            if message.topic == names.joint_states:
-                joints = tuple(msg.name)
-                if joints != joints_seen:
-                    try:
-                        a, b = joints.index("alpha"), joints.index("beta")
-                    except ValueError:
-                        raise BagReaderError(
-                            f"{names.joint_states} message without joints 'alpha' and 'beta': {list(joints)}"
-                        ) from None
-                    index = (a, b, joints.index("actuator") if "actuator" in joints else -1)
-                    joints_seen = joints
-                a, b, act = index
-                series["t"].append(_stamp_s(msg))
-                series["alpha"].append(msg.position[a])
-                series["beta"].append(msg.position[b])
-                series["alpha_dot"].append(msg.velocity[a])
-                series["beta_dot"].append(msg.velocity[b])
-                series["effort_beta"].append(msg.effort[b] if len(msg.effort) > b else np.nan)
-                if act >= 0:
-                    series["actuator"].append(msg.position[act])
-                    series["actuator_rate"].append(msg.velocity[act])
-            elif message.topic == names.actuator_states:
-                if node_topics.ACTUATOR_JOINT in msg.name:
-                    k = list(msg.name).index(node_topics.ACTUATOR_JOINT)
-                    series["act_t"].append(_stamp_s(msg))
-                    series["act"].append(msg.position[k])
-                    series["act_rate"].append(msg.velocity[k])
-            elif message.topic == names.hinge_moment:
-                series["hinge_t"].append(_stamp_s(msg))
-                series["hinge"].append(msg.wrench.torque.y)
-            elif message.topic == names.flight_condition:
-                stamp = _stamp_s(msg)
-                series["speed_t"].append(stamp)
-                series["speed"].append(msg.vector.x)
-                series["offset_t"].append(stamp)
-                series["offset"].append(msg.vector.z)
-            elif message.topic == names.speed_cmd:
-                series["speed_cmd_t"].append(message.log_time / 1e9)
-                series["speed_cmd"].append(msg.data)
-            elif message.topic == names.offset_cmd or (message.topic == names.controller_commands and len(msg.data)):
-                series["offset_cmd_t"].append(message.log_time / 1e9)
-                series["offset_cmd"].append(msg.data if message.topic == names.offset_cmd else msg.data[0])
+        state_topics = {names.joint_states: JOINT_STATE, names.hinge_moment: WRENCH_STAMPED,
+                        names.flight_condition: VECTOR3_STAMPED, names.actuator_states: JOINT_STATE}
+        fast = [t for t, type_name in state_topics.items() if t in found and found[t].type == type_name]
+        others = [topic for topic in wanted if topic in found and topic not in fast]
+        try:
+            _read_states_raw(reader, fast, names, series)
+        except (NotLittleEndianCdr, struct.error, UnicodeDecodeError):
+            for key in ("t", "alpha", "alpha_dot", "beta", "beta_dot", "effort_beta", "hinge_t", "hinge",
+                        "speed_t", "speed", "offset_t", "offset", "actuator", "actuator_rate", "act_t", "act",
+                        "act_rate"):
+                series[key] = array("d")
+            others = [topic for topic in wanted if topic in found]
+        if others:
+            _read_decoded(reader, others, names, series)
         parameters = reader.parameters()
 
     arrays = {key: _np(values) for key, values in series.items()}

@@ -136,9 +136,10 @@ def write_simulated_bag(path: Path, seconds: float, start_ns: int = 1_800_000_00
     config = FinConfig.from_flat_dict({name: params[name] for name in model_defaults()})
     sim = FinSimulation(config, params["flight.speed"], params["limits.divergence_bound"],
                         ACTUATOR_PRESETS[params["actuator.preset"]])
-    # a backlog of at most ~10 s of states; the writer thread keeps up (checked: dropped must stay 0)
+    # the writer thread records ~50 000 messages/s, this loop makes a few thousand: a backlog of up to ~1 min of
+    # states is allowed (a few tens of MB) and the caller checks that nothing was dropped
     rec = Recorder.open(str(path.parent), path.name, topics, parameters=params,
-                        compression=params["record.compression"], queue_size=20_000)
+                        compression=params["record.compression"], queue_size=100_000)
     enc = StateEncoder()
     period_ns, every = settings.physics_period_ns, settings.publish_every
     ticks = int(round(seconds * 1e9 / period_ns))
@@ -154,18 +155,9 @@ def write_simulated_bag(path: Path, seconds: float, start_ns: int = 1_800_000_00
         rec.write(hm, enc.hinge_moment(sample), stamp, stamp)
         rec.write(fc, enc.flight_condition(sample), stamp, stamp)
         states += 1
-        if states % 2000 == 0:
-            _wait_for_writer(rec)
     rec.close()
     return {"states": states, "ticks": ticks, "dropped": rec.dropped, "diverged": sim.diverged,
             "bytes": sum(f.stat().st_size for f in path.glob("*.mcap"))}
-
-
-def _wait_for_writer(rec) -> None:
-    """Let the writer thread drain when it lags (the lockstep loop outruns real time)."""
-    writer = rec._writer
-    while writer is not None and len(writer._queue) > 10_000:
-        time.sleep(0.01)
 
 
 def measure_analyze(bag: Path, out: Path) -> tuple[float, float, str]:
@@ -197,8 +189,8 @@ def measure(bag: Path, cap: str) -> tuple[float, float, float, int, str]:
     return wall, rss, float(read_s) + float(analyse_s), int(n), regime
 
 
-#: the paper's Fig. 8 (V = 25, the node's default 250 m/s at ω0 = 10 rad/s, L = 1 m): LCO₁ at 1.300 cycles per unit
-#: ω0·t, i.e. 1.300 × ω0 [rad/s] ... in Hz: 1.300 × 10 = 13.0 Hz (docs/node.md: frequencies × ω0 are Hz here)
+#: the paper's Fig. 8 (V = 25: the node's default 250 m/s at ω0 = 10 rad/s, L = 1 m): LCO₁ at 1.300 cycles per unit
+#: ω0·t; cycles per unit ω0·t times ω0 [1/s] are Hz: 1.300 × 10 = 13.0 Hz
 PAPER_LCO1_HZ = 13.0
 
 

@@ -79,13 +79,14 @@ def test_validate_paper_smoke_writes_outside_docs(tmp_path: Path) -> None:
     assert {p: p.stat().st_mtime_ns for p in before} == before
 
 
-def test_maps_section_splices_in_place() -> None:
+def test_maps_section_splices_in_place(monkeypatch: pytest.MonkeyPatch) -> None:
     """--maps-only replaces section 9 between its markers, or inserts it before the appendix once."""
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("validate_paper", BENCH / "validate_paper.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "validate_paper", module)  # its dataclasses look their module up there
     spec.loader.exec_module(module)
     section = f"{module.MAPS_BEGIN}\n## 9. maps\nnew\n{module.MAPS_END}\n"
     doc = "# t\n## 8. x\ntext\n## Appendix: rows\n| 1 |\n"

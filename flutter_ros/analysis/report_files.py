@@ -14,6 +14,8 @@ from flutter_ros.extras import require
 
 __all__ = ["write_report"]
 
+_CSV_BLOCK_ROWS = 65536
+
 
 def _channel_title(c: ChannelReport) -> str:
     r = c.regime
@@ -81,10 +83,13 @@ def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> t
         written.append(path)
     path = out / "series.csv"
     names = list(report.series)
-    np.savetxt(
-        path, np.column_stack([report.series[k] for k in names]), delimiter=",",
-        header=",".join(names), comments="", fmt="%.10g",
-    )
+    n = len(report.series[names[0]]) if names else 0
+    with path.open("w", encoding="utf-8") as fh:
+        fh.write(",".join(names) + "\n")
+        # in blocks of rows: a long record's table is never stacked whole in memory (8 bytes a value per column)
+        for start in range(0, n, _CSV_BLOCK_ROWS):
+            block = np.column_stack([report.series[k][start:start + _CSV_BLOCK_ROWS] for k in names])
+            np.savetxt(fh, block, delimiter=",", fmt="%.10g")
     written.append(path)
     path = out / "summary.json"
     summary = report.summary()

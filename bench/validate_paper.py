@@ -460,12 +460,21 @@ def _runs_text(runs: list[tuple[float, float]]) -> str:
     return ", ".join(f"{a:g}–{b:g}" if b > a else f"{a:g}" for a, b in runs) if runs else "none"
 
 
-def _bands(m: ResponseMap, row: int = 0) -> list[tuple[float, float]]:
-    """Chaotic bands of one row: runs bridged over single non-chaotic grid speeds, two points at least."""
+def _bands(m: ResponseMap, row: int = 0, bridge: bool = True) -> list[tuple[float, float]]:
+    """Chaotic runs of one row, two grid speeds at least; ``bridge``: over single non-chaotic speeds inside
+    runs of two or more (the bands at α(0) = 0), never between isolated cells."""
     mask = m.regime[row] == CHAOTIC_CODE
-    bridged = mask.copy()
-    bridged[1:-1] |= mask[:-2] & mask[2:]
-    return [(a, b) for a, b in _runs(m.speeds, bridged) if b > a]
+    if bridge:
+        runs = [(a, b) for a, b in _runs(m.speeds, mask) if b > a]
+        merged: list[tuple[float, float]] = []
+        step = float(m.speeds[1] - m.speeds[0]) if m.speeds.size > 1 else 1.0
+        for a, b in runs:
+            if merged and a - merged[-1][1] <= 2 * step + 1e-9:
+                merged[-1] = (merged[-1][0], b)
+            else:
+                merged.append((a, b))
+        return merged
+    return [(a, b) for a, b in _runs(m.speeds, mask) if b > a]
 
 
 def _band_text(m: ResponseMap, lo: float, hi: float) -> str:
@@ -558,8 +567,8 @@ def render_maps(cache: Path, output: Path, figures: Path) -> str:
     w("")
     w("Forward wing, same fin (section 6). The paper publishes no numbers for it.")
     w("")
-    w("Chaotic speeds row by row (every other row of the maps; runs bridged over single non-chaotic speeds, two "
-      "grid speeds at least, so isolated cells are left out):")
+    w("Chaotic speeds row by row (every other row of the maps; runs of two grid speeds or more, so isolated "
+      "cells are left out):")
     w("")
     w("| α(0) [deg] | rear: chaotic speeds | rear: sustained from V = | forward: chaotic speeds | "
       "forward: sustained from V = |")
@@ -571,7 +580,7 @@ def render_maps(cache: Path, output: Path, figures: Path) -> str:
         for m in (rear, fwd):
             sustained = np.isin(m.regime[i], SUSTAINED_CODES)
             first = m.speeds[sustained]
-            cells += [_runs_text(_bands(m, i)),
+            cells += [_runs_text(_bands(m, i, bridge=False)),
                       f"{first[0]:g}" if first.size else "–"]
         w(f"| {a:.4g} | " + " | ".join(cells) + " |")
     w("")

@@ -15,6 +15,7 @@ from flutter_ros.extras import require
 __all__ = ["write_report"]
 
 _CSV_BLOCK_ROWS = 65536
+_AGG_CHUNK_VERTICES = 10_000
 
 
 def _channel_title(c: ChannelReport) -> str:
@@ -46,6 +47,7 @@ def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> t
         Files written.
     """
     require("matplotlib", extra="plot", purpose="writing the report's figures")
+    from matplotlib import rc_context
     from matplotlib.figure import Figure
 
     out = Path(out_dir)
@@ -59,10 +61,12 @@ def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> t
         fig.subplots_adjust(left=0.07, right=0.99, bottom=0.11, top=0.78, wspace=0.32)
         c.analysis.plot(list(axes), regime=c.regime, peaks=c.characteristic, title=_channel_title(c))
         path = out / f"{c.name}.png"
-        fig.savefig(path, dpi=dpi)
+        # Agg renders a long line in chunks of vertices instead of in one path: the time history and phase
+        # diagram of 2^17 states otherwise take about 1 kB per state while the PNG is drawn
+        with rc_context({"agg.path.chunksize": _AGG_CHUNK_VERTICES}):
+            fig.savefig(path, dpi=dpi)
         written.append(path)
-        # a figure's axes and artists hold reference cycles: free its render buffers (about 1 kB per plotted
-        # state) before the next one is drawn, so only one is ever in memory
+        # a figure's axes and artists hold reference cycles: free it before the next one is drawn
         del fig, axes
         gc.collect()
     curve = report.frequency_vs_speed

@@ -5,7 +5,7 @@ and writing its report (``flutter-ros analyze``), per minute of recording at the
     .venv/bin/python bench/bench_analysis.py --hours 1 [--keep-bag DIR]
     .venv/bin/python bench/bench_analysis.py --smoke
 
-``--minutes``: a bag of each length is written with the node's own encoder and recorder (the three state
+``--minutes``: a bag of each length is written with the node's own encoder and recorder (three state
 topics at ``--rate``, flight speed 250 m/s, a period-1 limit cycle in β with the fin's mode on top), then
 read and analysed in a fresh child process whose peak RSS (``ru_maxrss``) and wall time are printed, with
 the ratios between the lengths (so memory and time per hour follow from the slope: the baseline is the
@@ -104,6 +104,7 @@ def node_recording_setup(rate: float | None = None) -> tuple[dict, list]:
     topics = [(params["topics.joint_states"], "sensor_msgs/msg/JointState", state_qos),
               (params["topics.hinge_moment"], "geometry_msgs/msg/WrenchStamped", state_qos),
               (params["topics.flight_condition"], "geometry_msgs/msg/Vector3Stamped", state_qos),
+              (params["topics.actuator_states"], "sensor_msgs/msg/JointState", state_qos),
               (DIAGNOSTICS.name, "diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTICS_QOS)]
     def resolved(name: str) -> str:  # the node's private names (~/disturbance) as rclpy resolves them
         return f"/{DEFAULT_NODE_NAME}/{name[2:]}" if name.startswith("~/") else name
@@ -120,9 +121,9 @@ def node_recording_setup(rate: float | None = None) -> tuple[dict, list]:
 def write_simulated_bag(path: Path, seconds: float, start_ns: int = 1_800_000_000 * 10**9) -> dict:
     """A recording of ``seconds`` of the node's default run, stepped in lockstep (not in real time).
 
-    The node's tick: ``FinSimulation.advance(physics period)``, every ``publish_every``-th tick the three
-    state messages from its :class:`StateEncoder`, stamped like a real-time run (wall clock from
-    ``start_ns``). Returns counts and the recorder's dropped messages (must be 0).
+    The node's tick: ``FinSimulation.advance(physics period)``, every ``publish_every``-th tick the four
+    state messages from its :class:`StateEncoder` (as ``SimRunner`` emits them), stamped like a real-time run
+    (wall clock from ``start_ns``). Returns counts and the recorder's dropped messages (must be 0).
     """
     from flutter_ros.fin.actuator import ACTUATOR_PRESETS
     from flutter_ros.fin.simulation import FinSimulation
@@ -136,14 +137,15 @@ def write_simulated_bag(path: Path, seconds: float, start_ns: int = 1_800_000_00
     config = FinConfig.from_flat_dict({name: params[name] for name in model_defaults()})
     sim = FinSimulation(config, params["flight.speed"], params["limits.divergence_bound"],
                         ACTUATOR_PRESETS[params["actuator.preset"]])
-    # the writer thread records ~50 000 messages/s, this loop makes a few thousand: a backlog of up to ~1 min of
+    # the writer thread records ~50 000 messages/s, this loop makes a few thousand: a backlog of up to ~1/2 min of
     # states is allowed (a few tens of MB) and the caller checks that nothing was dropped
     rec = Recorder.open(str(path.parent), path.name, topics, parameters=params,
                         compression=params["record.compression"], queue_size=100_000)
     enc = StateEncoder()
     period_ns, every = settings.physics_period_ns, settings.publish_every
     ticks = int(round(seconds * 1e9 / period_ns))
-    js, hm, fc = params["topics.joint_states"], params["topics.hinge_moment"], params["topics.flight_condition"]
+    js, hm, fc, act = (params[f"topics.{k}"] for k in ("joint_states", "hinge_moment", "flight_condition",
+                                                      "actuator_states"))
     states = 0
     for tick in range(1, ticks + 1):
         sim.advance(period_ns)
@@ -154,6 +156,7 @@ def write_simulated_bag(path: Path, seconds: float, start_ns: int = 1_800_000_00
         rec.write(js, enc.joint_state(sample), stamp, stamp)
         rec.write(hm, enc.hinge_moment(sample), stamp, stamp)
         rec.write(fc, enc.flight_condition(sample), stamp, stamp)
+        rec.write(act, enc.actuator_state(sample), stamp, stamp)
         states += 1
     rec.close()
     return {"states": states, "ticks": ticks, "dropped": rec.dropped, "diverged": sim.diverged,

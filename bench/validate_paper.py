@@ -401,9 +401,9 @@ MAPS_DISCUSSION = """In words:
   speeds. The paper's Fig. 4 is at α(0) = 0 only, where the model's onset agrees (section 8).
 - **Differences (open):** the forward wing is not 'similar' to the rear wing as the paper puts it: it has
   more and wider chaotic bands (the list above: about three times the rear wing's share of the speeds
-  below flutter), and none of them reacts to α(0) the way the rear wing's second band does. The forward position and mass
-  of the paper's test are unpublished (section 6), so this compares one plausible forward wing, not the
-  paper's.
+  below flutter), and none of them reacts to α(0) the way the rear wing's second band does. The forward
+  position and mass of the paper's test are unpublished (section 6), so this compares one plausible
+  forward wing, not the paper's.
 - **Caveat of the map classifier:** 400 units per cell. At V ≤ 1.5 the aerodynamic damping (proportional to
   V) is so small that the forward wing's response to α(0) ≥ 0.05° has not decayed by then and its exponent
   is positive: those cells are marked chaotic or sustained, but the motion is a long transient (V = 1,

@@ -118,6 +118,9 @@ def node_recording_setup(rate: float | None = None) -> tuple[dict, list]:
     return params, topics
 
 
+_BACKLOG_HIGH, _BACKLOG_LOW = 40_000, 5_000  # messages queued for the recorder's writer thread (queue: 100 000)
+
+
 def write_simulated_bag(path: Path, seconds: float, start_ns: int = 1_800_000_000 * 10**9) -> dict:
     """A recording of ``seconds`` of the node's default run, stepped in lockstep (not in real time).
 
@@ -137,8 +140,7 @@ def write_simulated_bag(path: Path, seconds: float, start_ns: int = 1_800_000_00
     config = FinConfig.from_flat_dict({name: params[name] for name in model_defaults()})
     sim = FinSimulation(config, params["flight.speed"], params["limits.divergence_bound"],
                         ACTUATOR_PRESETS[params["actuator.preset"]])
-    # the writer thread records ~50 000 messages/s, this loop makes a few thousand: a backlog of up to ~1/2 min of
-    # states is allowed (a few tens of MB) and the caller checks that nothing was dropped
+    # the loop pauses while the writer's backlog is high; the caller checks that nothing was dropped
     rec = Recorder.open(str(path.parent), path.name, topics, parameters=params,
                         compression=params["record.compression"], queue_size=100_000)
     enc = StateEncoder()
@@ -158,6 +160,9 @@ def write_simulated_bag(path: Path, seconds: float, start_ns: int = 1_800_000_00
         rec.write(fc, enc.flight_condition(sample), stamp, stamp)
         rec.write(act, enc.actuator_state(sample), stamp, stamp)
         states += 1
+        if rec.backlog > _BACKLOG_HIGH:  # lockstep outruns the writer thread (the GIL): let it drain
+            while rec.backlog > _BACKLOG_LOW:
+                time.sleep(0.01)
     rec.close()
     return {"states": states, "ticks": ticks, "dropped": rec.dropped, "diverged": sim.diverged,
             "bytes": sum(f.stat().st_size for f in path.glob("*.mcap"))}

@@ -283,6 +283,11 @@ class BagWriter:
         return tuple(f.path for f in self._files)
 
     @property
+    def backlog(self) -> int:
+        """Messages (and registrations) queued and not yet written by the writer thread."""
+        return len(self._queue)
+
+    @property
     def dropped(self) -> dict[str, int]:
         """Messages dropped per topic because the queue was full."""
         return dict(self._dropped)

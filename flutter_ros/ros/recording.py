@@ -98,6 +98,12 @@ class Recorder:
             self._stop(str(err))
 
     @property
+    def backlog(self) -> int:
+        """Messages queued for the writer thread and not yet written (0 once closed)."""
+        writer = self._writer
+        return writer.backlog if writer is not None else 0
+
+    @property
     def dropped(self) -> int:
         """Messages dropped because the writer fell behind (the bag is then incomplete)."""
         writer = self._writer

@@ -3,6 +3,7 @@ frequency-vs-speed PNG and CSV, the series CSV and ``summary.json`` (:func:`writ
 
 from __future__ import annotations
 
+import gc
 import json
 from pathlib import Path
 
@@ -12,6 +13,9 @@ from flutter_ros.analysis.report_records import BagReport, ChannelReport
 from flutter_ros.extras import require
 
 __all__ = ["write_report"]
+
+_CSV_BLOCK_ROWS = 65536
+_AGG_CHUNK_VERTICES = 10_000
 
 
 def _channel_title(c: ChannelReport) -> str:
@@ -43,6 +47,7 @@ def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> t
         Files written.
     """
     require("matplotlib", extra="plot", purpose="writing the report's figures")
+    from matplotlib import rc_context
     from matplotlib.figure import Figure
 
     out = Path(out_dir)
@@ -56,8 +61,14 @@ def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> t
         fig.subplots_adjust(left=0.07, right=0.99, bottom=0.11, top=0.78, wspace=0.32)
         c.analysis.plot(list(axes), regime=c.regime, peaks=c.characteristic, title=_channel_title(c))
         path = out / f"{c.name}.png"
-        fig.savefig(path, dpi=dpi)
+        # Agg renders a long line in chunks of vertices instead of in one path: the time history and phase
+        # diagram of 2^17 states otherwise take about 1 kB per state while the PNG is drawn
+        with rc_context({"agg.path.chunksize": _AGG_CHUNK_VERTICES}):
+            fig.savefig(path, dpi=dpi)
         written.append(path)
+        # a figure's axes and artists hold reference cycles: free it before the next one is drawn
+        del fig, axes
+        gc.collect()
     curve = report.frequency_vs_speed
     if curve is not None:
         fig = Figure(figsize=(7.5, 5.0), layout="constrained")
@@ -76,10 +87,13 @@ def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> t
         written.append(path)
     path = out / "series.csv"
     names = list(report.series)
-    np.savetxt(
-        path, np.column_stack([report.series[k] for k in names]), delimiter=",",
-        header=",".join(names), comments="", fmt="%.10g",
-    )
+    n = len(report.series[names[0]]) if names else 0
+    with path.open("w", encoding="utf-8") as fh:
+        fh.write(",".join(names) + "\n")
+        # in blocks of rows: a long record's table is never stacked whole in memory (8 bytes a value per column)
+        for start in range(0, n, _CSV_BLOCK_ROWS):
+            block = np.column_stack([report.series[k][start:start + _CSV_BLOCK_ROWS] for k in names])
+            np.savetxt(fh, block, delimiter=",", fmt="%.10g")
     written.append(path)
     path = out / "summary.json"
     summary = report.summary()

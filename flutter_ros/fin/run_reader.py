@@ -9,6 +9,7 @@ Memory stays at 8 bytes per recorded value: the series are streamed from the bag
 from __future__ import annotations
 
 import math
+import struct
 from array import array
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +22,9 @@ from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.bag.errors import BagReaderError
 from flutter_ros.bag.parameters import PARAMETER_EVENTS_TOPIC, ParameterEventLog, ParameterTimeline
 from flutter_ros.bag.reader import BagReader
+from flutter_ros.fin import state_cdr
 from flutter_ros.fin.sampling import run_config
+from flutter_ros.fin.state_cdr import JOINT_STATE, VECTOR3_STAMPED, WRENCH_STAMPED, NotLittleEndianCdr
 from flutter_ros.model.config import FinConfig
 from flutter_ros.ros import topics as node_topics
 
@@ -54,6 +57,105 @@ def _stamp_s(msg: Any) -> float:
 
 def _np(values: array[float]) -> np.ndarray:
     return np.frombuffer(values, dtype=float) if len(values) else np.empty(0)
+
+#: the series the state topics fill (emptied again when their fast decoding has to give way)
+_STATE_SERIES = ("t", "alpha", "alpha_rate", "beta", "beta_rate", "effort_beta", "hinge_t", "hinge", "flight_t",
+                 "airspeed_mps", "speed_nd", "offset", "actuator", "actuator_rate", "actuator_joint_t",
+                 "actuator_joint", "actuator_joint_rate")
+
+
+def _joint_index(joints: tuple[str, ...], topic: str) -> tuple[int, int, int]:
+    """Positions of α, β and the optional ``actuator`` joint in a JointState's names."""
+    try:
+        a, b = joints.index("alpha"), joints.index("beta")
+    except ValueError:
+        raise BagReaderError(f"{topic} message without joints 'alpha' and 'beta': {list(joints)}") from None
+    return a, b, joints.index("actuator") if "actuator" in joints else -1
+
+
+def _append_joint_state(series: dict[str, array[float]], index: tuple[int, int, int], stamp_s: float,
+                        position: Any, velocity: Any, effort: Any) -> None:
+    a, b, act = index
+    series["t"].append(stamp_s)
+    series["alpha"].append(position[a])
+    series["beta"].append(position[b])
+    series["alpha_rate"].append(velocity[a])
+    series["beta_rate"].append(velocity[b])
+    series["effort_beta"].append(effort[b] if len(effort) > b else math.nan)
+    if act >= 0:
+        series["actuator"].append(position[act])
+        series["actuator_rate"].append(velocity[act])
+
+
+def _append_actuator_joint(series: dict[str, array[float]], stamp_s: float, joints: Any, position: Any,
+                           velocity: Any) -> None:
+    if node_topics.ACTUATOR_JOINT in joints:
+        k = list(joints).index(node_topics.ACTUATOR_JOINT)
+        series["actuator_joint_t"].append(stamp_s)
+        series["actuator_joint"].append(position[k])
+        series["actuator_joint_rate"].append(velocity[k])
+
+
+def _read_states_raw(reader: BagReader, topics: list[str], names: FinTopicNames,
+                     series: dict[str, array[float]]) -> None:
+    """Append the state topics decoded straight from their CDR bytes (:mod:`flutter_ros.fin.state_cdr`):
+    the bulk of a recording, several times faster than building a message object per sample."""
+    if not topics:
+        return
+    joints_seen: tuple[str, ...] | None = None
+    index = (0, 0, -1)
+    for message in reader.raw_messages(topics):
+        if message.topic == names.joint_states:
+            stamp, joints, position, velocity, effort = state_cdr.joint_state(message.data)
+            if joints != joints_seen:
+                index, joints_seen = _joint_index(joints, names.joint_states), joints
+            _append_joint_state(series, index, stamp / 1e9, position, velocity, effort)
+        elif message.topic == names.actuator_states:
+            stamp, joints, position, velocity, _ = state_cdr.joint_state(message.data)
+            _append_actuator_joint(series, stamp / 1e9, joints, position, velocity)
+        elif message.topic == names.hinge_moment:
+            stamp, wrench = state_cdr.wrench_stamped(message.data)
+            series["hinge_t"].append(stamp / 1e9)
+            series["hinge"].append(wrench[4])  # torque.y
+        else:
+            stamp, vector = state_cdr.vector3_stamped(message.data)
+            series["flight_t"].append(stamp / 1e9)
+            for name, component in FLIGHT_CONDITIONS.items():
+                series[name].append(vector["xyz".index(component)])
+
+
+def _read_decoded(reader: BagReader, topics: list[str], names: FinTopicNames, series: dict[str, array[float]],
+                  events: ParameterEventLog) -> None:
+    """Append the messages of ``topics`` decoded the general way (rclpy or the recorded schema): the
+    commands, the parameter events, and the state topics of a bag the fast path cannot read."""
+    if not topics:
+        return
+    joints_seen: tuple[str, ...] | None = None
+    index = (0, 0, -1)
+    for message in reader.messages(topics):
+        msg = message.msg
+        if message.topic == names.joint_states:
+            joints = tuple(msg.name)
+            if joints != joints_seen:
+                index, joints_seen = _joint_index(joints, names.joint_states), joints
+            _append_joint_state(series, index, _stamp_s(msg), msg.position, msg.velocity, msg.effort)
+        elif message.topic == names.actuator_states:
+            _append_actuator_joint(series, _stamp_s(msg), msg.name, msg.position, msg.velocity)
+        elif message.topic == names.hinge_moment:
+            series["hinge_t"].append(_stamp_s(msg))
+            series["hinge"].append(msg.wrench.torque.y)
+        elif message.topic == names.flight_condition:
+            series["flight_t"].append(_stamp_s(msg))
+            for name, component in FLIGHT_CONDITIONS.items():
+                series[name].append(getattr(msg.vector, component))
+        elif message.topic == names.speed_cmd:
+            series["speed_cmd_t"].append(message.log_time / 1e9)
+            series["speed_cmd"].append(msg.data)
+        elif message.topic == names.offset_cmd or (message.topic == names.controller_commands and len(msg.data)):
+            series["offset_cmd_t"].append(message.log_time / 1e9)
+            series["offset_cmd"].append(msg.data if message.topic == names.offset_cmd else msg.data[0])
+        elif message.topic == PARAMETER_EVENTS_TOPIC:
+            events.add(message.log_time, msg)
 
 
 def run_model(run: Trajectory) -> FinConfig | None:
@@ -124,52 +226,17 @@ def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None) -> Tra
             "offset_cmd", "actuator", "actuator_rate", "actuator_joint_t", "actuator_joint", "actuator_joint_rate",
         )}
         events = ParameterEventLog()
-        joints_seen: tuple[str, ...] | None = None
-        index = (0, 0, -1)
-        for message in reader.messages([topic for topic in wanted if topic in found]):
-            msg = message.msg
-            if message.topic == names.joint_states:
-                joints = tuple(msg.name)
-                if joints != joints_seen:
-                    try:
-                        a, b = joints.index("alpha"), joints.index("beta")
-                    except ValueError:
-                        raise BagReaderError(
-                            f"{names.joint_states} message without joints 'alpha' and 'beta': {list(joints)}"
-                        ) from None
-                    index = (a, b, joints.index("actuator") if "actuator" in joints else -1)
-                    joints_seen = joints
-                a, b, act = index
-                series["t"].append(_stamp_s(msg))
-                series["alpha"].append(msg.position[a])
-                series["beta"].append(msg.position[b])
-                series["alpha_rate"].append(msg.velocity[a])
-                series["beta_rate"].append(msg.velocity[b])
-                series["effort_beta"].append(msg.effort[b] if len(msg.effort) > b else np.nan)
-                if act >= 0:
-                    series["actuator"].append(msg.position[act])
-                    series["actuator_rate"].append(msg.velocity[act])
-            elif message.topic == names.actuator_states:
-                if node_topics.ACTUATOR_JOINT in msg.name:
-                    k = list(msg.name).index(node_topics.ACTUATOR_JOINT)
-                    series["actuator_joint_t"].append(_stamp_s(msg))
-                    series["actuator_joint"].append(msg.position[k])
-                    series["actuator_joint_rate"].append(msg.velocity[k])
-            elif message.topic == names.hinge_moment:
-                series["hinge_t"].append(_stamp_s(msg))
-                series["hinge"].append(msg.wrench.torque.y)
-            elif message.topic == names.flight_condition:
-                series["flight_t"].append(_stamp_s(msg))
-                for name, component in FLIGHT_CONDITIONS.items():
-                    series[name].append(getattr(msg.vector, component))
-            elif message.topic == names.speed_cmd:
-                series["speed_cmd_t"].append(message.log_time / 1e9)
-                series["speed_cmd"].append(msg.data)
-            elif message.topic == names.offset_cmd or (message.topic == names.controller_commands and len(msg.data)):
-                series["offset_cmd_t"].append(message.log_time / 1e9)
-                series["offset_cmd"].append(msg.data if message.topic == names.offset_cmd else msg.data[0])
-            elif message.topic == PARAMETER_EVENTS_TOPIC:
-                events.add(message.log_time, msg)
+        state_topics = {names.joint_states: JOINT_STATE, names.hinge_moment: WRENCH_STAMPED,
+                        names.flight_condition: VECTOR3_STAMPED, names.actuator_states: JOINT_STATE}
+        fast = [topic for topic, type_name in state_topics.items() if topic in found and found[topic].type == type_name]
+        others = [topic for topic in wanted if topic in found and topic not in fast]
+        try:
+            _read_states_raw(reader, fast, names, series)
+        except (NotLittleEndianCdr, struct.error, UnicodeDecodeError):  # not this node's encoding: the general way
+            for key in _STATE_SERIES:
+                series[key] = array("d")
+            others = [topic for topic in wanted if topic in found]
+        _read_decoded(reader, others, names, series, events)
         parameters = reader.parameters()
 
     arrays = {key: _np(values) for key, values in series.items()}

@@ -184,13 +184,34 @@ def test_batch_steppers_follow_the_batch_contract(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", ["numpy", "compiled"])
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="batch.py/compiled.py set_speeds: after a live speed change the trajectory is 6e-10 rad "
-                          "off ExactStepper 15 t-hat later (a fresh batch at the new speed from the same state is "
-                          "within 1.3e-11; the exact stepper after set_conditions equals a fresh one bit for bit)")
 def test_batch_live_speed_change_is_the_exact_steppers(name: str) -> None:
-    batch, exact = _stepped_together(name, 1500)
-    np.testing.assert_allclose(batch.states[1], exact[1].state, rtol=0, atol=1e-10)
+    """After a live speed change (the LCO at V = 25 slowed to V = 5 at t̂ = 15) each trajectory of the batch
+    is the exact stepper started there from the batch's own state at the new speed: same switches, states
+    within the bound of tests/integrate/test_batch_compiled over the next 15 t̂.
+
+    The comparison starts from the batch's state because this transient amplifies any difference by about
+    1e5: two exact steppers 8e-15 apart at the change (the round-off the batch and the exact stepper gather
+    in 1500 steps of the limit cycle) end 6e-10 apart, which says nothing about the batch (asserted too).
+    """
+    from flutter_ros.integrate.contract import BatchAdapter
+
+    batch = BatchAdapter(dict(_batches())[name](FinConfig(), list(SPEEDS)))
+    through = ExactStepper(FinConfig(), SPEEDS[1])  # the exact stepper that lives through the change
+    for _ in range(1500):
+        batch.step(0.01)
+        through.step(0.01)
+    gathered = np.abs(batch.states[1] - through.state).max()
+    assert gathered < 1e-12
+    batch.set_conditions(speed_nd=[SPEEDS[0], SPEEDS[0], SPEEDS[2]])
+    through.set_conditions(speed_nd=SPEEDS[0])
+    exact = ExactStepper(FinConfig(), SPEEDS[0])
+    exact.set_state(batch.states[1])
+    for _ in range(1500):
+        assert batch.step(0.01)[1] == exact.step(0.01)
+        through.step(0.01)
+    np.testing.assert_allclose(batch.states[1], exact.state, rtol=0, atol=1e-10)
+    # why from the batch's state: two exact steppers `gathered` apart at the change end far more apart
+    assert np.abs(through.state - exact.state).max() > 1e3 * gathered
 
 
 @pytest.mark.parametrize("name", ["numpy", "compiled"])

@@ -35,11 +35,20 @@ __all__ = ["RealTimeRun", "command_effect_delays", "repeat_real_time", "run_real
 
 @dataclass(frozen=True, eq=False)
 class RealTimeRun:
-    """One real-time run: the record (states at the recorded stamps), its delays and the bag."""
+    """One real-time run: the record read back from its bag (states at the recorded stamps), which holds
+    the run's command-to-effect delays and the bag's path too."""
 
     response: ClosedLoopResponse  #: the record read back from the bag
-    command_delays: np.ndarray  #: command arrival → first state reflecting it [s], one per effective command
-    bag: Path  #: the run's bag
+
+    @property
+    def command_delays(self) -> np.ndarray:
+        """Command arrival → first state reflecting it [s], one per effective command (the record's)."""
+        return self.response.command_delays
+
+    @property
+    def bag(self) -> Path | None:
+        """The run's bag (a real-time run is always recorded)."""
+        return self.response.bag
 
     def amplitude(self, after: float, signal: str = "beta") -> float:
         """Half peak-to-peak of ``signal`` from ``after`` [s] of the run to its end [rad]."""
@@ -128,7 +137,7 @@ def run_real_time(controller: Sequence[str] | None, *, speed: float, duration: f
         t=run.t, alpha=run.alpha, beta=run.beta, alpha_rate=run.alpha_rate, beta_rate=run.beta_rate,
         hinge_moment=run.hinge_moment, offset=offset, airspeed_mps=run.airspeed_mps,
         commands_sent=int(run.signal("offset_cmd")[0].size), bag=bag, command_delays=command_effect_delays(run))
-    return RealTimeRun(response, response.command_delays, bag)
+    return RealTimeRun(response)
 
 
 def repeat_real_time(n: int, controller: Sequence[str] | None, **options: Any) -> list[RealTimeRun]:

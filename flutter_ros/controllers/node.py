@@ -9,26 +9,22 @@ and in the next state). Over a slower loop the node refuses, with the numbers, a
 
 from __future__ import annotations
 
-import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from flutter_ros.controllers.laws import FinMeasurement
 from flutter_ros.ros import topics
-from flutter_ros.ros.signals import install_interrupt_handlers
+from flutter_ros.ros.signals import spin_until_interrupted
 
 __all__ = ["LawNode", "GainSpec", "LoopCheck", "measurement_from_joint_state", "run_law_node"]
 
@@ -166,21 +162,6 @@ class LawNode(Node):
 
 
 def run_law_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
-    """``rclpy.init`` / spin / clean shutdown; exit code 0 on SIGINT or SIGTERM, also on a second one
-    (flutter_ros.ros.signals: ``ros2 launch`` sends its own SIGINT after the terminal's)."""
-    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    interrupt = install_interrupt_handlers()  # a second signal (ros2 launch sends its own) is ignored
-    node = None
-    try:
-        node = make_node()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not interrupt.received:
-            executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Spin the law's node until SIGINT/SIGTERM (:func:`flutter_ros.ros.signals.spin_until_interrupted`:
+    exit code 0, also on the second signal ``ros2 launch`` sends after the terminal's)."""
+    return spin_until_interrupted(make_node, args)

@@ -17,20 +17,17 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import sys
 from typing import Any
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from flutter_ros.fin.monitor import ResponseSummary, ResponseWindow
 from flutter_ros.ros import topics
 from flutter_ros.ros.qos import DIAGNOSTICS_QOS
-from flutter_ros.ros.signals import install_interrupt_handlers
+from flutter_ros.ros.signals import spin_until_interrupted
 
 __all__ = ["RESPONSE_QOS", "ResponseMonitorNode", "main"]
 
@@ -109,22 +106,7 @@ class ResponseMonitorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """Run until SIGINT/SIGTERM (exit code 0)."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    interrupt = install_interrupt_handlers()  # a second signal (ros2 launch sends its own) is ignored
-    node = None
-    try:
-        node = ResponseMonitorNode()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not interrupt.received:
-            executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return spin_until_interrupted(ResponseMonitorNode, args)
 
 
 if __name__ == "__main__":

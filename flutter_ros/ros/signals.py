@@ -14,9 +14,15 @@ from __future__ import annotations
 
 import os
 import signal
+from collections.abc import Callable
 from types import FrameType
 
-__all__ = ["InterruptOnce", "install_interrupt_handlers", "leave_quietly_until_running"]
+import rclpy
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+__all__ = ["InterruptOnce", "install_interrupt_handlers", "leave_quietly_until_running", "spin_until_interrupted"]
 
 
 class InterruptOnce:
@@ -56,3 +62,32 @@ def install_interrupt_handlers() -> InterruptOnce:
     ``signal_handler_options=SignalHandlerOptions.NO``). A signal already taken before (by
     :func:`leave_quietly_until_running`) has ended the process."""
     return _install(InterruptOnce())
+
+
+def spin_until_interrupted(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
+    """``rclpy.init`` (without rclpy's signal handler), the node from ``make_node``, a spin loop that ends
+    within 0.1 s of the first SIGINT/SIGTERM, then a clean shutdown; exit code 0, also on a second signal.
+
+    Parameters
+    ----------
+    make_node : callable
+        Builds the node once rclpy is initialised.
+    args : list of str, optional
+        Command-line arguments for ``rclpy.init`` (default ``sys.argv``).
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    interrupt = install_interrupt_handlers()  # a second signal (ros2 launch sends its own) is ignored
+    node = None
+    try:
+        node = make_node()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not interrupt.received:
+            executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

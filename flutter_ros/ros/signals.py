@@ -16,11 +16,10 @@ import os
 import signal
 from collections.abc import Callable
 from types import FrameType
+from typing import TYPE_CHECKING
 
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
+if TYPE_CHECKING:
+    from rclpy.node import Node
 
 __all__ = ["InterruptOnce", "install_interrupt_handlers", "leave_quietly_until_running", "spin_until_interrupted"]
 
@@ -75,6 +74,12 @@ def spin_until_interrupted(make_node: Callable[[], Node], args: list[str] | None
     args : list of str, optional
         Command-line arguments for ``rclpy.init`` (default ``sys.argv``).
     """
+    # rclpy imported here: this module is imported by the console scripts before anything heavy
+    # (leave_quietly_until_running must be in place while rclpy, numpy and the model load)
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
+
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     interrupt = install_interrupt_handlers()  # a second signal (ros2 launch sends its own) is ignored
     node = None

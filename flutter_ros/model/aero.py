@@ -45,7 +45,8 @@ class Mode:
     """A mode shape w = ψ(x) ξ acting on the body (``body``) and on the panels (``wing``) separately.
 
     Each of ``body``, ``wing``, ``body_slope``, ``wing_slope`` maps x [L] to ψ or dψ/dx; a mode that
-    does not move a component has zero there (fin rotation: ψ^B = 0).
+    does not move a component has zero there (fin rotation: ψ^B = 0). ``name`` labels the generalized
+    coordinate ("plunge", "alpha", "beta") in :attr:`AeroMatrices.mode_names` and the state names.
     """
 
     name: str
@@ -97,7 +98,8 @@ def config_modes(cfg: FinConfig) -> list[Mode]:
 class AeroMatrices:
     """Non-dimensional generalized aerodynamic matrices of eq. (14): Q = q∞ L³ (A ξ + A_dot ξ' + A_ddot ξ'').
 
-    Derivatives are with respect to t U∞/L. ``stiffness`` = A_ξξ, ``damping`` = A_ξξ̇, ``mass`` = A_ξξ̈.
+    Derivatives are with respect to t U∞/L. ``stiffness`` = A_ξξ, ``damping`` = A_ξξ̇, ``mass`` = A_ξξ̈,
+    each (n, n) with n modes in the order of ``mode_names`` (the :attr:`Mode.name` of each).
     """
 
     stiffness: np.ndarray
@@ -107,7 +109,11 @@ class AeroMatrices:
 
 
 def section_matrix(geometry: Geometry, region: Region, x: np.ndarray) -> np.ndarray:
-    """Apparent-mass matrix (…, 2, 2) of the stations x inside ``region`` (wake region: isolated body)."""
+    """Apparent-mass matrix (…, 2, 2) of the stations x [L] inside ``region`` (wake region: isolated body).
+
+    The radius a(x) and semi-span s(x) are those of ``geometry``; on a region without wing the section
+    is the body alone (s = a), see :func:`~flutter_ros.model.crossflow.sectional_apparent_mass` [L²].
+    """
     a = geometry.radius(x)
     if region.has_wing:
         return sectional_apparent_mass(a, geometry.semi_span(x))
@@ -134,6 +140,21 @@ def generalized_matrices(geometry: Geometry, modes: Sequence[Mode], order: int =
     A_ij      = −2 Σ_r { [ψ_i M ψ_j'] − ∫ ψ_i' M ψ_j' dx }
 
     (the integrated-by-parts forms of −2 ∫ ψ_i (M ψ_j')' etc.; ρ = 2 q∞ with U = 1).
+
+    Parameters
+    ----------
+    geometry : Geometry
+        Radius, semi-span and smooth regions of the configuration (lengths in L).
+    modes : sequence of Mode
+        The generalized coordinates ξ, in the order of the matrices' rows and columns.
+    order : int
+        Gauss-Legendre points per region (exact for polynomial integrands of degree 2·order − 1;
+        ``aero.quadrature_order`` of the configuration, default 64).
+
+    Returns
+    -------
+    AeroMatrices
+        A_ξξ, A_ξξ̇, A_ξξ̈, each (n_modes, n_modes), with the modes' names.
     """
     n = len(modes)
     a_ddot = np.zeros((n, n))

@@ -43,7 +43,9 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class FieldSpec:
-    """What a configuration field means: description, units, allowed range or choices."""
+    """What a configuration field means: ``description``, ``units`` (``"-"``: a ratio or a choice), the
+    allowed range [``minimum``, ``maximum``] (``None``: unbounded that side; ``min_exclusive``: the minimum
+    itself is not allowed) or, for a string field, its ``choices``."""
 
     description: str
     units: str = "-"
@@ -62,6 +64,8 @@ class FieldSpec:
         return f"{left}{lo}, {hi}{right}"
 
     def check(self, name: str, value: Any) -> None:
+        """Raise :class:`ConfigError` (quoting the dotted field ``name``) unless ``value`` is one of the
+        choices or a finite number in the range; a bool always passes (bool fields carry no range)."""
         if self.choices is not None:
             if value not in self.choices:
                 raise ConfigError(f"{name} = {value!r} is not allowed: must be {self.range_text()}")
@@ -90,7 +94,11 @@ def _validate_section(section: Any, prefix: str) -> None:
 
 @dataclass(frozen=True)
 class BodyConfig:
-    """Body of revolution R(x). ``paper_ogive``: R = 2τx(1−x) for x ≤ 0.5, τ/2 behind (Table 1)."""
+    """Body of revolution R(x). ``paper_ogive``: R = 2τx(1−x) for x ≤ 0.5, τ/2 behind (Table 1).
+
+    ``radius_law``: paper_ogive, cylinder (R = τ/2) or cone (R = τx/2); ``tau``: τ [L] in (0, 0.5];
+    ``pitch_axis``: x_α, the station of the rigid pitching mode's axis [L].
+    """
 
     radius_law: str = _f("paper_ogive", FieldSpec(
         "body radius law: paper_ogive (Table 1), cylinder (R = tau/2), cone (R = tau/2 * x)",
@@ -105,7 +113,12 @@ class BodyConfig:
 
 @dataclass(frozen=True)
 class WingConfig:
-    """All-movable wing (fin) panels: delta planform from x0 to xf, unswept trailing edge."""
+    """All-movable wing (fin) panels: delta planform from x0 to xf, unswept trailing edge.
+
+    ``x_leading`` x0 < ``x_trailing`` xf, root stations [L] in [0, 1]; ``sweep_deg``, leading-edge sweep
+    [deg] in (0, 89] from the axis ``sweep_reference`` names (body_axis: ds/dx = tan, span_normal: ds/dx =
+    cot); ``hinge_fraction`` f: hinge x_β = x0 + f (xf − x0). Raises :class:`ConfigError` if x0 ≥ xf.
+    """
 
     x_leading: float = _f(0.75, FieldSpec("x0, wing root leading edge station", "L", 0.0, 1.0))
     x_trailing: float = _f(0.95, FieldSpec("xf, wing trailing edge station (maximum span)", "L", 0.0, 1.0))
@@ -137,7 +150,12 @@ class WingConfig:
 
 @dataclass(frozen=True)
 class StructureConfig:
-    """Support springs and density ratio (Table 1)."""
+    """Support springs and density ratio (Table 1).
+
+    ``omega_h_ratio``, ``omega_alpha_ratio``, ``omega_beta_ratio``: plunge (with ``plunge`` only), pitch and
+    fin-root support frequencies over ω0 [-]; ``mu`` = m0/(π ρ L²) > 0; ``stiffness_convention``: K̂ =
+    diag((ω_i/ω0)²) (stiffness_parameter) or K_ii = J_ii ω_i²; ``plunge``: include the rigid plunge ψ = 1.
+    """
 
     omega_h_ratio: float = _f(1.0, FieldSpec("omega_h/omega0, plunge support (used only with modes.plunge)",
                                              "-", 0.0, None))
@@ -164,6 +182,10 @@ class MassConfig:
     so that the linear (eigenvalue) flutter speed is ``flutter_speed`` (the paper's 115).
     ``in_vacuo_frequencies``: the same two frequencies with the given ``fin_static_unbalance``.
     ``explicit``: J_alpha, J_alpha_beta, J_beta as given.
+
+    ``pitch_frequency`` < ``fin_frequency``: in-vacuo f_α, f_β [cycles per unit ω0 t]; ``j_alpha``,
+    ``j_alpha_beta``, ``j_beta``: explicit Ĵ [m0 L³]; ``j_plunge`` [m0 L] and ``plunge_alpha_coupling``
+    (static moment about the pitch axis [m0 L²]): the plunge row, with ``structure.plunge`` only.
     """
 
     model: str = _f("flutter_speed", FieldSpec(
@@ -203,6 +225,8 @@ class FreeplayConfig:
     stiffness, inside it ``inner_stiffness_ratio`` times it (0: freeplay; > 0: bilinear), and
     ``preload`` is a moment step at the band edges. A state exactly on an edge starts in the region its
     velocity points into, or, at zero velocity, the one its acceleration points into (inside on a tie).
+    ``dof``: "beta" or "alpha"; ``half_width`` δ [rad] in [0, 0.5]; ``offset`` [rad]; ``preload``
+    [m0 L³ ω0²]; ``enabled`` false: the linear system (support stiffness everywhere).
     """
 
     dof: str = _f("beta", FieldSpec("degree of freedom carrying the nonlinearity", choices=("beta", "alpha")))
@@ -223,7 +247,8 @@ class FreeplayConfig:
 
 @dataclass(frozen=True)
 class InitialConditions:
-    """Initial state (Table 1: α = α̇ = β̇ = 0, β = 0.1°)."""
+    """Initial state (Table 1: α = α̇ = β̇ = 0, β = 0.1°): ``alpha``, ``beta`` [rad] in [−0.5, 0.5],
+    ``alpha_dot``, ``beta_dot`` [rad per unit ω0 t]; ``plunge`` h/L, ``plunge_dot`` (``structure.plunge``)."""
 
     alpha: float = _f(0.0, FieldSpec("alpha(0)", "rad", -0.5, 0.5))
     alpha_dot: float = _f(0.0, FieldSpec("d alpha/d(omega0 t) at 0", "rad per unit omega0 t", -10.0, 10.0))
@@ -238,7 +263,7 @@ class InitialConditions:
 
 @dataclass(frozen=True)
 class AeroConfig:
-    """Numerics of the generalized-force integration."""
+    """Numerics of the generalized-force integration: ``quadrature_order``, Gauss-Legendre points per region."""
 
     quadrature_order: int = _f(64, FieldSpec("Gauss-Legendre points per smooth region", "-", 8, 2048))
 
@@ -248,7 +273,10 @@ class AeroConfig:
 
 @dataclass(frozen=True)
 class ReferenceScales:
-    """SI reference scales: U∞ = V ω0 L, t = t̂/ω0, moments in m0 L³ ω0² with m0 = μ π ρ L²."""
+    """SI reference scales: U∞ = V ω0 L, t = t̂/ω0, moments in m0 L³ ω0² with m0 = μ π ρ L².
+
+    ``length`` L [m] (body length), ``omega0`` ω0 [rad/s], ``air_density`` ρ [kg/m³]; all > 0.
+    """
 
     length: float = _f(1.0, FieldSpec("reference length L (body length)", "m", 0.0, None, min_exclusive=True))
     omega0: float = _f(10.0, FieldSpec("reference frequency omega0 (in-vacuo pitch scale)", "rad/s", 0.0, None,
@@ -290,7 +318,11 @@ _SECTIONS: dict[str, type] = {
 
 @dataclass(frozen=True)
 class FinConfig:
-    """The whole model configuration (Table 1 by default). Immutable; use :meth:`replace_dotted`."""
+    """The whole model configuration (Table 1 by default). Immutable; use :meth:`replace_dotted`.
+
+    One field per parameter-file section: ``body``, ``wing``, ``structure``, ``mass``, ``freeplay``,
+    ``initial``, ``aero``, ``reference`` (:class:`BodyConfig` ... :class:`ReferenceScales`).
+    """
 
     body: BodyConfig = field(default_factory=BodyConfig)
     wing: WingConfig = field(default_factory=WingConfig)
@@ -312,7 +344,11 @@ class FinConfig:
 
     @classmethod
     def from_flat_dict(cls, values: Mapping[str, Any], base: FinConfig | None = None) -> FinConfig:
-        """Build from dotted names; unknown names raise :class:`ConfigError`; missing ones keep ``base``."""
+        """Build from dotted names; unknown names raise :class:`ConfigError`; missing ones keep ``base``.
+
+        ``values`` maps ``"section.field"`` to a value (an int for a float field, an integral float for an
+        int field; bools only for bool fields); a wrong type or a value out of range raises too.
+        """
         base = base or cls()
         grouped: dict[str, dict[str, Any]] = {}
         for key, value in values.items():
@@ -333,6 +369,8 @@ class FinConfig:
 
     @classmethod
     def from_nested_dict(cls, data: Mapping[str, Any], *, ignore_unknown_sections: bool = True) -> FinConfig:
+        """Build from ``data`` = ``{"section": {"field": value}}`` (a node's ``ros__parameters``); other
+        top-level keys are skipped, or raise :class:`ConfigError` if not ``ignore_unknown_sections``."""
         flat: dict[str, Any] = {}
         for section, values in data.items():
             if section not in _SECTIONS:
@@ -347,13 +385,21 @@ class FinConfig:
 
     @classmethod
     def from_params_file(cls, path: str | Path, node_name: str = DEFAULT_NODE_NAME) -> FinConfig:
-        """Read the model sections of a ROS 2 parameter file (``<node>: ros__parameters:`` or ``/**``)."""
+        """Read the model sections of a ROS 2 parameter file (``<node>: ros__parameters:`` or ``/**``).
+
+        The file at ``path`` is searched for ``node_name``, ``/node_name``, then ``/**``; no such section
+        or an invalid value raises :class:`ConfigError`.
+        """
         data = yaml.safe_load(Path(path).read_text())
         return cls.from_nested_dict(_ros_parameters(data, node_name, path))
 
     def write_params_file(self, path: str | Path, node_name: str = DEFAULT_NODE_NAME,
                           extra: Mapping[str, Any] | None = None) -> None:
-        """Write the model sections (plus ``extra`` node sections) as a ROS 2 parameter file."""
+        """Write the model sections (plus ``extra`` node sections) as a ROS 2 parameter file.
+
+        ``path`` is replaced; its top key is ``node_name``. ``extra`` entries come first; a model section
+        of the same name is replaced by the configuration's.
+        """
         params: dict[str, Any] = dict(extra or {})
         params.update(self.to_nested_dict())
         Path(path).write_text(yaml.safe_dump({node_name: {"ros__parameters": params}}, sort_keys=False))

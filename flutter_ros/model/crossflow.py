@@ -83,7 +83,11 @@ def sectional_apparent_mass(a: np.ndarray | float, s: np.ndarray | float) -> np.
 
 
 def total_apparent_mass(a: np.ndarray | float, s: np.ndarray | float) -> np.ndarray:
-    """Apparent mass of the whole section translating as one, π(s² − a² + a⁴/s²) (Spreiter)."""
+    """Apparent mass of the whole section translating as one, π(s² − a² + a⁴/s²) (Spreiter).
+
+    ``a`` is the body radius and ``s`` the semi-span (any length unit; broadcast together, s < a is
+    taken as s = a, the body alone, π a²); the result is per unit fluid density [length²], 0 where s = 0.
+    """
     a = np.asarray(a, dtype=float)
     s = np.maximum(np.asarray(s, dtype=float), a)
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -42,7 +42,12 @@ class Guard:
 
 @dataclass(frozen=True)
 class PiecewiseLinearSpring:
-    """Restoring moment of DOF ``dof`` (index into ξ); stiffness values already in units of K̂."""
+    """Restoring moment of DOF ``dof`` (index into ξ); stiffness values already in units of K̂.
+
+    ``half_width`` δ ≥ 0 and ``offset`` (the band centre) are in the coordinate's units [rad];
+    ``inner_stiffness`` k_in and ``outer_stiffness`` k_out are the slopes inside and outside the band
+    [m0 L³ ω0² per rad], ``preload`` p the moment step at the band edges [m0 L³ ω0²] (module docstring).
+    """
 
     dof: int
     half_width: float
@@ -53,10 +58,12 @@ class PiecewiseLinearSpring:
 
     @property
     def upper_edge(self) -> float:
+        """offset + δ [rad]."""
         return self.offset + self.half_width
 
     @property
     def lower_edge(self) -> float:
+        """offset − δ [rad]."""
         return self.offset - self.half_width
 
     def affine(self, region: int) -> tuple[float, float]:
@@ -82,6 +89,7 @@ class PiecewiseLinearSpring:
         return INSIDE if self.half_width > 0 else (ABOVE if q >= self.offset else BELOW)
 
     def guards(self, region: Region) -> tuple[Guard, ...]:
+        """The edges that end ``region`` (two for INSIDE, one for ABOVE/BELOW) and where each leads."""
         if region == INSIDE:
             return (Guard(-1.0, self.upper_edge, ABOVE), Guard(1.0, self.lower_edge, BELOW))
         if region == ABOVE:
@@ -97,7 +105,7 @@ class PiecewiseLinearSpring:
         return None
 
     def start_region(self, q: float, qdot: float, outer_acceleration: Callable[[Region], float]) -> Region:
-        """Region of a state at coordinate q with rate q'; the one rule for a state exactly on an edge.
+        """Region of a state at coordinate q with rate q' (``qdot``); the one rule for a state on an edge.
 
         Off the edges: :meth:`region_of`. On an edge: the region the velocity points into; at q' = 0, the
         outer region if the acceleration there (``outer_acceleration(region)`` gives q'' in that region)

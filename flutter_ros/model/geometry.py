@@ -20,7 +20,8 @@ ArrayFn = Callable[[np.ndarray], np.ndarray]
 
 @dataclass(frozen=True)
 class Region:
-    """A stretch [x1, x2] of the configuration on which the cross-section varies smoothly."""
+    """A stretch [x1, x2] [L] of the configuration on which the cross-section varies smoothly;
+    ``has_wing``: the panels lie on all of it (the section is the wing/body, else the body alone)."""
 
     x1: float
     x2: float
@@ -31,7 +32,13 @@ class Region:
 
 @dataclass(frozen=True)
 class Geometry:
-    """Body radius ``radius(x)`` and local total semi-span ``semi_span(x)`` on the wing."""
+    """Body radius ``radius(x)`` and local total semi-span ``semi_span(x)`` on the wing.
+
+    Both map stations x [L] to lengths [L]; ``semi_span`` is used between ``x_leading`` and
+    ``x_trailing`` (the wing's root stations), the body radius elsewhere. ``breakpoints`` are further
+    stations where a(x) or s(x) has a kink (the ogive's shoulder); ``length`` is the body length
+    (1 in units of L: nose at 0, base at 1).
+    """
 
     radius: ArrayFn
     semi_span: ArrayFn
@@ -41,6 +48,7 @@ class Geometry:
     length: float = 1.0
 
     def regions(self) -> list[Region]:
+        """The smooth stretches between 0, the wing edges, the breakpoints and ``length``, nose to base."""
         pts = sorted({0.0, self.length, self.x_leading, self.x_trailing, *self.breakpoints})
         pts = [p for p in pts if 0.0 <= p <= self.length]
         out = []
@@ -58,6 +66,7 @@ class Geometry:
         return np.where(on, self.semi_span(x), self.radius(x))
 
     def base_radius(self) -> float:
+        """a(length), the body radius at the base [L]."""
         return float(self.radius(np.array([self.length]))[0])
 
 
@@ -94,7 +103,11 @@ def geometry_from_config(cfg: FinConfig) -> Geometry:
 
 
 def conical_geometry(sigma: float, semi_span_base: float = 0.1) -> Geometry:
-    """Cone of base radius σ·s0 and a delta wing of semi-span s0, both from the apex (Sacks' Θ case)."""
+    """Cone of base radius σ·s0 and a delta wing of semi-span s0, both from the apex (Sacks' Θ case).
+
+    ``sigma`` = a0/s0 in [0, 1] is the base radius over the base semi-span, ``semi_span_base`` s0 [L];
+    both grow linearly from the apex at x = 0 to the base at x = 1 (wing over the whole length).
+    """
     s0 = semi_span_base
     a0 = sigma * s0
 

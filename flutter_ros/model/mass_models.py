@@ -61,6 +61,28 @@ def solve_inertia_from_frequencies(k_alpha: float, k_beta: float, f_alpha: float
     hinge). With λ1,2 = (2π f)², det(K − λJ) = 0 gives D = J_αα J_ββ − J_αβ² = k_α k_β/(λ1 λ2) and
     k_α J_ββ + k_β J_αα = (λ1 + λ2) D, a quadratic in J_ββ; the root with the lighter fin
     (pitch-dominated lower mode) is taken.
+
+    Parameters
+    ----------
+    k_alpha, k_beta : float
+        Diagonal support stiffnesses K̂_αα, K̂_ββ [m0 L³ ω0²], > 0.
+    f_alpha, f_beta : float
+        In-vacuo natural frequencies of the lower (pitch) and upper (fin) mode [cycles per unit ω0 t].
+    lever : float
+        x_β − x_α, hinge minus pitch-axis station [L].
+    static_unbalance : float
+        S_β, the fin's static moment about its hinge [m0 L²] (+ when its centre of mass is aft).
+
+    Returns
+    -------
+    numpy.ndarray
+        Ĵ = [[J_αα, J_αβ], [J_αβ, J_ββ]] [m0 L³], positive definite.
+
+    Raises
+    ------
+    ConfigError
+        If f_alpha ≥ f_beta, or no positive-definite Ĵ has these frequencies with this S_β (see
+        :func:`admissible_static_unbalance`).
     """
     l1, l2 = _eigenvalue_pair(f_alpha, f_beta)
     det = k_alpha * k_beta / (l1 * l2)

@@ -23,14 +23,30 @@ class InstabilityNotFound(RuntimeError):
 
 def aeroelastic_damping_stiffness(aero_damping: np.ndarray, aero_stiffness: np.ndarray, support: np.ndarray,
                                   two_pi_mu: float, speed: float) -> tuple[np.ndarray, np.ndarray]:
-    """(C, K) of M ξ'' + C ξ' + K ξ = 0 at non-dimensional speed V: C = −V A_ξξ̇/(2πμ), K = K̂ − V² A_ξξ/(2πμ)."""
+    """(C, K) of M ξ'' + C ξ' + K ξ = 0 at non-dimensional speed V: C = −V A_ξξ̇/(2πμ), K = K̂ − V² A_ξξ/(2πμ).
+
+    Parameters
+    ----------
+    aero_damping, aero_stiffness : numpy.ndarray
+        A_ξξ̇ and A_ξξ of :class:`~flutter_ros.model.aero.AeroMatrices`, (n, n).
+    support : numpy.ndarray
+        K̂, the structural support stiffness [m0 L³ ω0²], (n, n).
+    two_pi_mu : float
+        2πμ, μ = m0/(π ρ L²) the mass parameter.
+    speed : float
+        V = U∞/(ω0 L).
+    """
     damping = -speed * aero_damping / two_pi_mu
     stiffness = support - speed * speed * aero_stiffness / two_pi_mu
     return damping, stiffness
 
 
 def state_matrix_of(mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
-    """A of x' = A x for x = [ξ, ξ'] and M ξ'' + C ξ' + K ξ = 0."""
+    """A of x' = A x for x = [ξ, ξ'] and M ξ'' + C ξ' + K ξ = 0.
+
+    ``mass`` M (invertible), ``damping`` C and ``stiffness`` K are (n, n), in time ω0 t; A is (2n, 2n):
+    [[0, I], [−M⁻¹K, −M⁻¹C]]. A singular M raises :class:`numpy.linalg.LinAlgError`.
+    """
     n = mass.shape[0]
     minv = np.linalg.inv(mass)
     a = np.zeros((2 * n, 2 * n))

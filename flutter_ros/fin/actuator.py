@@ -104,7 +104,7 @@ ACTUATOR_PRESETS: dict[str, ActuatorModel] = {"ideal": IDEAL, "electromechanical
 
 @dataclass(frozen=True)
 class ActuatorState:
-    """The actuator now: commanded and actual position [rad], rate [rad/s]."""
+    """The actuator now: ``command`` the commanded and ``position`` the actual position [rad], ``rate`` ṗ [rad/s]."""
 
     command: float
     position: float
@@ -115,6 +115,14 @@ class Actuator:
     """One actuator: :meth:`command` sets its input, :meth:`substeps` advances it and yields what the fin sees.
 
     Not thread-safe on its own (the owner, :class:`~flutter_ros.fin.simulation.FinSimulation`, locks).
+
+    Parameters
+    ----------
+    model : ActuatorModel
+        Dynamics and limits (:data:`IDEAL`: the position is the command at once).
+    position : float
+        Initial position [rad], at rest and commanded there (clamped to the travel limit); :meth:`reset`
+        without an argument returns to it. The simulation starts it at ``freeplay.offset``.
     """
 
     def __init__(self, model: ActuatorModel, position: float = 0.0) -> None:
@@ -132,14 +140,17 @@ class Actuator:
 
     @property
     def state(self) -> ActuatorState:
+        """Command, position and rate now."""
         return ActuatorState(self._command, self._position, self._rate)
 
     @property
     def position(self) -> float:
+        """Actual position p [rad] (the freeplay band centre the fin sees at the end of the last sub-step)."""
         return self._position
 
     @property
     def rate(self) -> float:
+        """ṗ [rad/s] (0 for an ideal actuator)."""
         return self._rate
 
     def command(self, value: float) -> None:

@@ -34,7 +34,11 @@ class CommandRejected(ValueError):
 
 @dataclass
 class CommandGate:
-    """Limits for commands [m/s, rad, rad/s]; updated live from the ``limits.*`` parameters."""
+    """Limits for commands [m/s, rad, rad/s]; updated live from the ``limits.*`` parameters.
+
+    ``max_speed`` bounds the flight speed U∞ [m/s], ``max_offset`` the actuator offset |offset| [rad] and
+    ``max_disturbance`` each rate jump |Δα̇|, |Δβ̇| [rad/s] of a disturbance.
+    """
 
     max_speed: float
     max_offset: float
@@ -71,7 +75,25 @@ class CommandGate:
                       effort: Sequence[float], actuated_joint: str) -> float:
         """A JointState command (ros2_control's joint_state_topic_hardware_interface): the position of
         ``actuated_joint`` [rad] is the offset. Refused: any other joint, a repeated name, a position array
-        not one per name, velocity or effort commands (the actuator is position-controlled)."""
+        not one per name, velocity or effort commands (the actuator is position-controlled).
+
+        Parameters
+        ----------
+        names : sequence of str
+            The message's joint names: exactly ``[actuated_joint]``.
+        position : sequence of float
+            One position [rad] per name: the offset command, checked as :meth:`offset`.
+        velocity, effort : sequence of float
+            Must be empty.
+        actuated_joint : str
+            Name of the joint whose position is the offset (the node passes
+            :data:`~flutter_ros.ros.topics.ACTUATED_JOINT`, "beta").
+
+        Raises
+        ------
+        CommandRejected
+            For any of the refusals above, or an offset beyond ``max_offset``.
+        """
         names = list(names)
         if names != [actuated_joint]:
             raise CommandRejected("joint command wrong joints",
@@ -111,7 +133,11 @@ class WarningThrottle:
         self._held: dict[str, int] = {}
 
     def take(self, kind: str, now_s: float) -> int | None:
-        """``None`` to stay silent, else how many of this kind were held back since the last warning."""
+        """``None`` to stay silent, else how many of this kind were held back since the last warning.
+
+        ``kind`` groups the warnings (:attr:`CommandRejected.kind`); ``now_s`` is the caller's clock [s]
+        (any monotonic one). A warning is let through when none of its kind was in the last ``period_s``.
+        """
         last = self._last.get(kind)
         if last is not None and now_s - last < self.period_s:
             self._held[kind] = self._held.get(kind, 0) + 1

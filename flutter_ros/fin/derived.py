@@ -16,13 +16,19 @@ __all__ = ["DerivedQuantity", "derived_quantities"]
 
 
 class DerivedQuantity(NamedTuple):
+    """One derived value, in ``units``, with its one-line ``description`` (the parameter descriptor's)."""
+
     value: float
     description: str
     units: str
 
 
 def derived_quantities(config: FinConfig, system: AeroelasticSystem) -> dict[str, DerivedQuantity]:
-    """``derived.*`` name → value with its description and units (NaN flutter values: none up to V = 1000)."""
+    """``derived.*`` name → value with its description and units (NaN flutter values: none up to V = 1000).
+
+    ``config`` gives the mass model and the SI scales, ``system`` (built from it) the inertia in effect;
+    the linear flutter point is solved from ``config`` (:func:`~flutter_ros.fin.envelope.linear_flutter`).
+    """
     inertia = system.inertia
     names = system.mode_names
     a, b = names.index("alpha"), names.index("beta")

@@ -66,6 +66,7 @@ class ResponseSummary:
 
     @classmethod
     def from_json(cls, text: str) -> ResponseSummary:
+        """The summary :meth:`to_json` wrote to ``text`` (null back to NaN)."""
         values: dict[str, Any] = json.loads(text)
         restored: dict[str, Any] = {k: (math.nan if v is None else v) for k, v in values.items()}
         return cls(**restored)
@@ -87,7 +88,24 @@ def _hermite_grid(t: np.ndarray, x: np.ndarray, xdot: np.ndarray) -> tuple[np.nd
 
 
 class ResponseWindow:
-    """The last ``window_s`` seconds of state, at most ``capacity`` samples."""
+    """The last ``window_s`` seconds of state, at most ``capacity`` samples.
+
+    Parameters
+    ----------
+    window_s : float
+        Length of the window in sim time [s], > 0; :meth:`classify` waits for half of it.
+    capacity : int
+        Ring-buffer size [samples], ≥ 16; at a higher sample rate than ``capacity / window_s`` the window
+        is the last ``capacity`` samples instead.
+    divergence_bound : float
+        |β| beyond this [rad] classifies as divergent (the node's ``sim.divergence_bound``; ``inf``: only
+        non-finite values do).
+
+    Raises
+    ------
+    ValueError
+        If ``window_s`` ≤ 0 or ``capacity`` < 16.
+    """
 
     def __init__(self, window_s: float, capacity: int = 20_000, divergence_bound: float = math.inf) -> None:
         if not window_s > 0 or capacity < 16:
@@ -99,8 +117,8 @@ class ResponseWindow:
         self._count = 0
 
     def add(self, t_s: float, alpha: float, beta: float, beta_rate: float) -> None:
-        """One state sample: sim time [s], α, β [rad], β̇ [rad/s]. A time going back (reset, replay loop)
-        starts a new window."""
+        """One state sample: ``t_s`` sim time [s], ``alpha``, ``beta`` [rad], ``beta_rate`` β̇ [rad/s].
+        A time going back (reset, replay loop) starts a new window."""
         if self._count and t_s < self._data[(self._next - 1) % len(self._data), 0]:
             self.clear()
         self._data[self._next] = (t_s, alpha, beta, beta_rate)
@@ -108,6 +126,7 @@ class ResponseWindow:
         self._count = min(self._count + 1, len(self._data))
 
     def clear(self) -> None:
+        """Forget every sample (the next one starts a new window)."""
         self._next = self._count = 0
 
     def samples(self) -> np.ndarray:

@@ -22,6 +22,15 @@ class PacedThread:
     deadlines instead of bursting to catch up. ``period_ns = 0`` calls back to back, yielding the GIL
     between calls. An exception out of ``tick()`` ends the thread and is kept in :attr:`error`
     (the caller's tick is expected to catch its own faults; this is the last boundary).
+
+    Parameters
+    ----------
+    period_ns : int
+        Tick period [ns] of monotonic time, ≥ 0 (0: back to back).
+    tick : callable
+        Called with no arguments on the thread; its duration counts against the period.
+    name : str
+        Name of the thread (shown by debuggers and ``threading.enumerate``).
     """
 
     def __init__(self, period_ns: int, tick: Callable[[], None], name: str) -> None:
@@ -32,6 +41,7 @@ class PacedThread:
         self.error: BaseException | None = None  #: what ended the thread early, if anything
 
     def start(self) -> None:
+        """Start the thread; the first tick is one period from now."""
         self._thread.start()
 
     @property
@@ -72,6 +82,13 @@ class RealTimeSchedule:
 
     A tick later than ``(1 + tolerance)`` periods after the previous one is counted as an overrun; its
     whole elapsed time is still simulated (never absorbed by stretching sim time).
+
+    Parameters
+    ----------
+    period_ns : int
+        Nominal tick period [ns] (1/``time.physics_rate``).
+    tolerance : float
+        Lateness beyond one period, as a fraction of it, before a tick counts as an overrun (≥ 0).
     """
 
     def __init__(self, period_ns: int, tolerance: float) -> None:
@@ -98,6 +115,7 @@ class RealTimeSchedule:
         return dt
 
     def take_periods(self) -> list[int]:
+        """The tick periods [ns] measured since the last call (for the diagnostics), and forget them."""
         periods, self.periods_ns = self.periods_ns, []
         return periods
 
@@ -121,12 +139,17 @@ class SimTimeSchedule:
         self._anchor_sim_ns = 0
 
     def restart(self, wall_ns: int, sim_ns: int) -> None:
-        """Anchor the schedule (at start and on every tick while paused)."""
+        """Anchor the schedule (at start and on every tick while paused): wall time ``wall_ns`` [ns] on the
+        schedule's clock corresponds to sim time ``sim_ns`` [ns]; the factor is counted from there."""
         self._anchor_wall_ns = wall_ns
         self._anchor_sim_ns = sim_ns
 
     def steps_due(self, wall_ns: int, sim_ns: int) -> int:
-        """How many steps bring the sim to where the factor wants it at ``wall_ns`` (not for factor 0)."""
+        """How many steps bring the sim to where the factor wants it at ``wall_ns`` (not for factor 0).
+
+        ``sim_ns`` is the sim time reached [ns]. More than ``max_lag_steps`` due counts an overrun,
+        re-anchors at (``wall_ns``, ``sim_ns``) and returns 1; a sim ahead of the factor gets 0.
+        """
         target = self._anchor_sim_ns + (wall_ns - self._anchor_wall_ns) * self._factor
         due = int((target - sim_ns) // self.step_ns)
         if due > self.max_lag_steps:
@@ -136,7 +159,8 @@ class SimTimeSchedule:
         return max(due, 0)
 
     def lag_s(self, wall_ns: int, sim_ns: int) -> float:
-        """Requested minus achieved sim time since the anchor [s] (0 for as fast as possible)."""
+        """Requested minus achieved sim time since the anchor [s] (0 for as fast as possible), at wall time
+        ``wall_ns`` with the sim at ``sim_ns`` [ns] (> 0: the sim is behind)."""
         if self._factor == 0:
             return 0.0
         return ((wall_ns - self._anchor_wall_ns) * self._factor - (sim_ns - self._anchor_sim_ns)) * 1e-9

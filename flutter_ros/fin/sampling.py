@@ -58,6 +58,7 @@ class ModeFrequencies:
 
     @property
     def frequencies_hz(self) -> tuple[float, ...]:
+        """:attr:`frequencies` in Hz (f̂ ω0)."""
         return tuple(f * self.omega0 for f in self.frequencies)
 
     @property
@@ -67,11 +68,16 @@ class ModeFrequencies:
 
     @property
     def highest_hz(self) -> float:
+        """:attr:`highest` in Hz."""
         return self.highest * self.omega0
 
 
 def model_modes(config: FinConfig, speed: float = 0.0, system: AeroelasticSystem | None = None) -> ModeFrequencies:
-    """The modes of ``config`` at V = 0 and at the non-dimensional ``speed``, every freeplay region."""
+    """The modes of ``config`` at V = 0 and at the non-dimensional ``speed``, every freeplay region.
+
+    ``system`` is ``config``'s :class:`~flutter_ros.model.system.AeroelasticSystem` if the caller has it
+    already (default: built here).
+    """
     system = system or AeroelasticSystem(config)
     found: list[float] = []
     for v in sorted({0.0, float(speed)}):
@@ -88,7 +94,10 @@ def model_modes(config: FinConfig, speed: float = 0.0, system: AeroelasticSystem
 
 @dataclass(frozen=True)
 class RateCheck:
-    """physics_rate and publish_rate [Hz] against the highest mode [Hz]; ``problems`` in words (empty: ok)."""
+    """physics_rate and publish_rate [Hz] against the highest mode [Hz]; ``problems`` in words (empty: ok).
+
+    ``highest_mode_hz`` is :attr:`ModeFrequencies.highest_hz` (0: no oscillatory mode, nothing to resolve).
+    """
 
     physics_rate: float
     publish_rate: float
@@ -97,6 +106,7 @@ class RateCheck:
 
     @property
     def ok(self) -> bool:
+        """Both rates resolve the highest mode."""
         return not self.problems
 
     def summary(self) -> str:
@@ -108,7 +118,11 @@ class RateCheck:
 
 
 def check_rates(modes: ModeFrequencies, physics_rate: float, publish_rate: float) -> RateCheck:
-    """Whether the rates [Hz] resolve ``modes`` (module docstring), with the numbers of what does not."""
+    """Whether the rates [Hz] resolve ``modes`` (module docstring), with the numbers of what does not.
+
+    ``physics_rate`` must be ≥ ``PHYSICS_FACTOR`` × the highest mode, ``publish_rate`` > ``PUBLISH_FACTOR``
+    × it (else the message says where the published states alias it to).
+    """
     f = modes.highest_hz
     problems = []
     if f > 0 and physics_rate < PHYSICS_FACTOR * f:

@@ -55,6 +55,9 @@ def support_moments(stepper: ExactStepper) -> tuple[float, float]:
 def advance_fin(stepper: ExactStepper, actuator: Actuator, dt: float, omega0: float) -> None:
     """Step the fin by ``dt`` [s] with the band centre where ``actuator`` puts it (ideal: one stepper step).
 
+    ``stepper`` runs in non-dimensional time, so each step is h·``omega0`` (ω0 [rad/s] of
+    ``config.reference``); a non-ideal actuator's sub-steps each set the stepper's offset first.
+
     The one stepping rule of the node and the core loop, so that they agree bit for bit for the same steps.
     """
     if actuator.model.ideal:
@@ -73,6 +76,23 @@ class FinSimulation:
 
     Offset commands go through ``actuator`` (:mod:`flutter_ros.fin.actuator`; default ideal: the band centre is
     the command at once); :func:`advance_fin` steps the fin and the actuator together.
+
+    Parameters
+    ----------
+    config : FinConfig
+        The model; its ``initial`` section is the state at start and after :meth:`reset`, its ``reference``
+        section the SI scales.
+    speed : float
+        Flight speed U∞ at start [m/s], within the envelope's speed ceiling.
+    divergence_bound : float
+        |α| or |β| beyond this [rad] is divergence.
+    actuator : ActuatorModel
+        What drives the band centre (default :data:`~flutter_ros.fin.actuator.IDEAL`).
+
+    Raises
+    ------
+    OutsideEnvelope
+        If ``speed`` is not finite, negative or above the envelope's ceiling.
     """
 
     def __init__(self, config: FinConfig, speed: float, divergence_bound: float,
@@ -121,13 +141,22 @@ class FinSimulation:
             self._stepper.set_conditions(half_width=half_width)
 
     def set_divergence_bound(self, bound: float) -> None:
+        """Divergence bound on |α|, |β| [rad] from the next step."""
         with self._lock:
             self._stepper.divergence_bound = bound
 
     def disturb(self, alpha_rate: float, beta_rate: float) -> None:
         """Add Δα̇, Δβ̇ [rad/s] to the rates at the current sim time (what an impulse leaves); positions unchanged.
 
-        Raises :class:`OutsideEnvelope` for a jump beyond the envelope or a state it would make non-finite.
+        Parameters
+        ----------
+        alpha_rate, beta_rate : float
+            Δα̇, Δβ̇ [rad/s], each finite and within ± the envelope's ``disturbance_ceiling``.
+
+        Raises
+        ------
+        OutsideEnvelope
+            For a jump beyond the envelope or one that would make the state non-finite (nothing changes).
         """
         ceiling = self.envelope.disturbance_ceiling
         if not all(math.isfinite(v) and abs(v) <= ceiling for v in (alpha_rate, beta_rate)):
@@ -171,6 +200,7 @@ class FinSimulation:
 
     @property
     def diverged(self) -> bool:
+        """The response is past the divergence bound (held at its last state inside it)."""
         return self._stepper.diverged
 
     @property

@@ -26,7 +26,17 @@ Task = tuple[Callable[..., list[dict[str, Any]]], Any, int]
 
 
 class Progress:
-    """A tqdm bar on stderr (a plain counter without tqdm), or nothing when not enabled."""
+    """A tqdm bar on stderr (a plain counter without tqdm), or nothing when not enabled.
+
+    Parameters
+    ----------
+    total : int
+        Points the study will compute (the bar's 100 %).
+    enabled : bool
+        Show progress at all (``False``: :meth:`update` only counts).
+    desc : str
+        Label in front of the bar or counter, e.g. ``"sweep"``.
+    """
 
     def __init__(self, total: int, enabled: bool, desc: str) -> None:
         self._bar = None
@@ -43,6 +53,7 @@ class Progress:
                 self._bar = tqdm(total=total, desc=desc, unit="pt", file=sys.stderr)
 
     def update(self, n: int) -> None:
+        """``n`` more points done."""
         self._done += n
         if self._bar is not None:
             self._bar.update(n)
@@ -50,6 +61,7 @@ class Progress:
             print(f"\r{self._desc}: {self._done}/{self._total} points", end="", file=sys.stderr, flush=True)
 
     def close(self) -> None:
+        """End the bar (or the counter's line)."""
         if self._bar is not None:
             self._bar.close()
         elif self._enabled:
@@ -60,8 +72,30 @@ def execute(tasks: list[Task], settings: Any, workers: int, scheduler: str | Non
             warm_up: Callable[[], None] | None = None) -> list[dict[str, Any]]:
     """Run ``(function, argument, n_points)`` tasks in process, on a pool or on Dask; rows in task order.
 
-    ``warm_up`` runs in this process before a local pool is forked (not for Dask, whose workers are
-    processes of their own)."""
+    Parameters
+    ----------
+    tasks : list of Task
+        ``(function, argument, n_points)``: ``function(argument, settings)`` returns ``n_points`` rows.
+    settings : Any
+        The study's settings, passed to every task (picklable for a pool or Dask).
+    workers : int
+        Local worker processes; ≤ 1 (or a single task) runs the tasks here, one after the other.
+    scheduler : str or None
+        Address of a Dask scheduler (``"tcp://host:8786"``) to run the tasks on (needs the ``sweep``
+        extra); takes precedence over ``workers``.
+    client : dask.distributed.Client or None
+        An open Dask client to use instead (not closed here); takes precedence over ``scheduler``.
+    progress : Progress
+        Advanced by each task's ``n_points`` as it completes.
+    warm_up : callable, optional
+        Runs in this process before a local pool is forked (not for Dask, whose workers are
+        processes of their own).
+
+    Returns
+    -------
+    list of dict
+        All tasks' rows, in task order.
+    """
     results: list[list[dict[str, Any]] | None] = [None] * len(tasks)
     if client is not None or scheduler is not None:
         require("dask", extra="sweep", purpose="a sweep or map on a Dask scheduler")
@@ -117,7 +151,7 @@ def interleaved(points: list[Any], n_chunks: int) -> list[list[Any]]:
 
 
 def chunks(points: list[Any], n_chunks: int) -> list[list[Any]]:
-    """Contiguous split into ``n_chunks`` near-equal parts.
+    """Contiguous split of ``points`` into ``n_chunks`` near-equal parts (at most one per point, none empty).
 
     A batch costs about one pass per switch of its busiest trajectory, so neighbouring speeds (alike
     in switching rate) belong together: the low-speed chunk then needs fewer passes.

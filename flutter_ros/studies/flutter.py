@@ -51,7 +51,7 @@ class FlutterPoint:
 
 @dataclass(frozen=True)
 class EigenSweep:
-    """Eigenvalues λ (per unit ω0 t) of the state matrix at each speed, tracked branch by branch.
+    """Eigenvalues λ (per unit ω0 t) of the state matrix at each of ``speeds`` V = U∞/(ω0 L), tracked branch by branch.
 
     ``eigenvalues`` has shape (n_speeds, n_branches) with only Im λ ≥ 0 members of each pair kept
     (real roots included), ordered to follow each branch continuously.
@@ -78,7 +78,12 @@ class EigenSweep:
 
 @dataclass(frozen=True)
 class VgSweep:
-    """V-g results per reduced frequency k = ω/V: speed V, frequency [cycles per unit ω0 t] and g per branch."""
+    """V-g results per reduced frequency k = ω/V: speed V, frequency [cycles per unit ω0 t] and g per branch.
+
+    ``reduced_frequency`` has shape (n_k,) (ω in rad per unit ω0 t over V: k = ω L/U∞); ``speed``,
+    ``frequency`` and the artificial structural damping ``g`` (> 0: flutter) have shape (n_k, n_branches);
+    speed and frequency are NaN where a branch has no positive ω² at that k.
+    """
 
     reduced_frequency: np.ndarray
     speed: np.ndarray
@@ -87,7 +92,11 @@ class VgSweep:
 
 
 def state_matrix(system: AeroelasticSystem, speed: float, region: int = LINEAR) -> np.ndarray:
-    """A of x' = A x + b (the affine part does not change stability)."""
+    """A of x' = A x + b (the affine part does not change stability).
+
+    ``system`` at non-dimensional ``speed`` V = U∞/(ω0 L) in ``region`` (a
+    :class:`~flutter_ros.model.freeplay.Region`; default LINEAR, the system without freeplay).
+    """
     return system.state_space(speed, region)[0]
 
 
@@ -104,7 +113,19 @@ def _upper_eigs(a: np.ndarray, n: int) -> np.ndarray:
 
 
 def eigen_sweep(system: AeroelasticSystem, speeds: np.ndarray, region: int = LINEAR) -> EigenSweep:
-    """Eigenvalues against speed with nearest-neighbour branch tracking."""
+    """Eigenvalues against speed with nearest-neighbour branch tracking.
+
+    Parameters
+    ----------
+    system : AeroelasticSystem
+        The model.
+    speeds : array_like
+        Non-dimensional speeds V = U∞/(ω0 L), in the order the branches are tracked (ascending or
+        descending; steps small enough that no two branches swap between neighbours).
+    region : int
+        The affine region whose state matrix is used (default LINEAR; INSIDE: the fin inside the
+        freeplay band).
+    """
     speeds = np.asarray(speeds, dtype=float)
     n = system.n_dof
     rows = []
@@ -130,7 +151,26 @@ def _max_growth(system: AeroelasticSystem, v: float, region: int) -> float:
 
 def flutter_point(system: AeroelasticSystem, v_max: float = 1000.0, n_grid: int = 2000,
                   region: int = LINEAR) -> FlutterPoint:
-    """Lowest speed where max Re λ crosses zero, bracketed on a grid and refined by Brent's method."""
+    """Lowest speed where max Re λ crosses zero, bracketed on a grid and refined by Brent's method.
+
+    Parameters
+    ----------
+    system : AeroelasticSystem
+        The model.
+    v_max : float
+        Highest speed V searched.
+    n_grid : int
+        Grid points on (0, v_max] (step v_max/n_grid, 0.5 by default: a narrower instability window
+        can be missed).
+    region : int
+        Region of the state matrix (default LINEAR).
+
+    Raises
+    ------
+    FlutterError
+        If no eigenvalue crosses into Re λ > 0 up to ``v_max``, or one is unstable already at the
+        first grid speed.
+    """
     try:
         v = lowest_instability_speed(lambda s: _max_growth(system, s, region), v_max, n_grid)
     except InstabilityNotFound as exc:
@@ -153,7 +193,22 @@ def _vg_stiffness(system: AeroelasticSystem, region: int) -> np.ndarray:
 
 
 def vg_sweep(system: AeroelasticSystem, reduced_frequencies: np.ndarray, region: int = LINEAR) -> VgSweep:
-    """V, f, g per branch at each k (branches tracked by nearest Z = (1 + i g)/ω²)."""
+    """V, f, g per branch at each k (branches tracked by nearest Z = (1 + i g)/ω²).
+
+    Parameters
+    ----------
+    system : AeroelasticSystem
+        The model.
+    reduced_frequencies : array_like
+        k = ω/V values (> 0), in tracking order (small steps; descending k is ascending speed).
+    region : int
+        Region whose structural stiffness is used (default LINEAR).
+
+    Raises
+    ------
+    FlutterError
+        If the region's structural stiffness is singular (inside the freeplay band).
+    """
     kinv = _vg_stiffness(system, region)
     ks = np.asarray(reduced_frequencies, dtype=float)
     zs = []
@@ -180,7 +235,24 @@ def vg_sweep(system: AeroelasticSystem, reduced_frequencies: np.ndarray, region:
 
 def vg_flutter_point(system: AeroelasticSystem, k_min: float = 1e-3, k_max: float = 50.0, n_grid: int = 4000,
                      region: int = LINEAR) -> FlutterPoint:
-    """Lowest speed at which a V-g branch's g crosses from negative to positive (refined by Brent)."""
+    """Lowest speed at which a V-g branch's g crosses from negative to positive (refined by Brent).
+
+    Parameters
+    ----------
+    system : AeroelasticSystem
+        The model.
+    k_min, k_max : float
+        Range of reduced frequency k = ω/V searched, 0 < k_min < k_max (k_min bounds the speeds reached).
+    n_grid : int
+        Geometrically spaced k values on which the crossings are bracketed.
+    region : int
+        Region whose structural stiffness is used (default LINEAR; not INSIDE, where it is singular).
+
+    Raises
+    ------
+    FlutterError
+        If no branch's g crosses zero on the grid, or the stiffness is singular.
+    """
     ks = np.geomspace(k_max, k_min, n_grid)  # speed increases along the sweep
     sweep = vg_sweep(system, ks, region)
     kinv = _vg_stiffness(system, region)

@@ -65,6 +65,29 @@ def run_with_lyapunov(stepper: BatchStepper | CompiledBatchStepper, n_steps: int
     The tangent vector is renormalised (at every output sample by the compiled batch, at every event
     by the numpy batch: the same product of maps) and its log growth fitted from ``transient_time``
     [ω0·t after the start] on; see the steppers' ``run``.
+
+    Parameters
+    ----------
+    stepper : BatchStepper or CompiledBatchStepper
+        A batch built with ``tangent=True``, at its start (or wherever the caller left it).
+    n_steps : int
+        Steps to run, ≥ 1.
+    dt : float
+        Step length [ω0·t].
+    transient_time : float
+        Start of the fit [ω0·t], in [0, n_steps·dt).
+    every : int
+        Record the states every this many steps, ≥ 1.
+
+    Returns
+    -------
+    BatchRun, LyapunovResult
+        The recorded states and the exponents per trajectory.
+
+    Raises
+    ------
+    ValueError
+        If the stepper tracks no tangent, or an argument is out of range.
     """
     if not stepper.track_tangent:
         raise ValueError("run_with_lyapunov needs a batch stepper built with tangent=True")
@@ -83,7 +106,30 @@ def run_with_lyapunov(stepper: BatchStepper | CompiledBatchStepper, n_steps: int
 def largest_lyapunov(config: FinConfig, speeds_nd: float | Sequence[float] | np.ndarray, *, duration: float = 400.0,
                      dt: float = 0.02, transient_time: float = 100.0, initial_states: np.ndarray | None = None,
                      system: AeroelasticSystem | None = None) -> np.ndarray:
-    """λ_max [per unit ω0·t] at each non-dimensional speed, from the configuration's initial conditions (B,)."""
+    """λ_max [per unit ω0·t] at each non-dimensional speed, from the configuration's initial conditions (B,).
+
+    Parameters
+    ----------
+    config : FinConfig
+        The model.
+    speeds_nd : float or sequence of float
+        Non-dimensional speeds V = U∞/(ω0 L), one trajectory each (B of them).
+    duration : float
+        Length of each run [ω0·t].
+    dt : float
+        Step (and tangent renormalisation) interval [ω0·t].
+    transient_time : float
+        Start of the slope fit [ω0·t], in [0, duration).
+    initial_states : ndarray, shape (B, 2n) or (2n,), optional
+        Initial [ξ, ξ'] (rad, rad per unit ω0·t); default the configuration's ``initial`` section.
+    system : AeroelasticSystem, optional
+        ``config``'s system if the caller has it (shared by all trajectories).
+
+    Returns
+    -------
+    ndarray, shape (B,)
+        :attr:`LyapunovResult.exponent` (NaN for a trajectory that diverged).
+    """
     speeds_arr = np.atleast_1d(np.asarray(speeds_nd, dtype=float))
     systems = None if system is None else [system] * speeds_arr.size
     stepper = CompiledBatchStepper(config, speeds_arr, initial_states=initial_states, systems=systems, tangent=True)
@@ -101,6 +147,22 @@ def separation_lyapunov(config: FinConfig, speed_nd: float, *, duration: float =
     separation d is measured, log(d/ε) accumulated, and the companion pulled back to distance ε
     along the current separation. The exponent is the least-squares slope of the accumulated log
     over [transient_time, duration], as in :func:`run_with_lyapunov`. NaN if a trajectory diverges.
+
+    Parameters
+    ----------
+    config : FinConfig
+        The model.
+    speed_nd : float
+        Non-dimensional speed V = U∞/(ω0 L).
+    duration, dt, transient_time : float
+        Run length, step and start of the fit [ω0·t].
+    epsilon : float
+        Separation kept between the trajectories [state norm: rad and rad per unit ω0·t].
+    renormalize_time : float
+        Interval between renormalisations [ω0·t] (rounded to whole steps).
+    initial_state : ndarray, shape (2n,), optional
+        Initial [ξ, ξ'] of the reference trajectory (default the configuration's); the companion
+        starts ε away along (1, ..., 1)/√(2n).
     """
     stepper = CompiledBatchStepper(config, [speed_nd, speed_nd], initial_states=initial_state, threads=1)
     x = stepper.states
@@ -133,6 +195,10 @@ def separation_lyapunov(config: FinConfig, speed_nd: float, *, duration: float =
 
 def region_exponent(system: AeroelasticSystem, speed_nd: float, region: int) -> float:
     """max Re λ of the region's state matrix at non-dimensional speed ``speed_nd``: the exact exponent of
-    motion that stays in that region."""
+    motion that stays in that region [per unit ω0·t].
+
+    ``system`` is the model, ``region`` a :class:`~flutter_ros.model.freeplay.Region` (INSIDE, ABOVE,
+    BELOW or LINEAR).
+    """
     a, _ = system.state_space(speed_nd, region)
     return float(np.max(np.linalg.eigvals(a).real))

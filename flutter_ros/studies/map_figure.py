@@ -31,7 +31,11 @@ def _edges(axis: np.ndarray) -> np.ndarray:
 
 
 def map_figure(response: ResponseMap, *, title: str | None = None) -> Figure:
-    """Regimes as colours, chaos (λ > threshold) as black dots, divergence grey, V_F(p) as a line."""
+    """Regimes as colours, chaos (λ > threshold) as black dots, divergence grey, V_F(p) as a line.
+
+    ``response`` is the map drawn (threshold: its metadata's ``settings.chaos_exponent``, default 0);
+    ``title`` replaces the default "response map: <parameter> × speed (<n> × <m> points)".
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -73,7 +77,11 @@ def map_figure(response: ResponseMap, *, title: str | None = None) -> Figure:
 
 
 def save_map_figure(response: ResponseMap, path: str | Path, dpi: int = 130) -> Path:
-    """Draw and write the picture (PNG, PDF or SVG by the suffix) through a temporary file."""
+    """Draw and write the picture (PNG, PDF or SVG by the suffix) through a temporary file.
+
+    ``response`` is drawn by :func:`map_figure` and written to ``path`` (replaced at once: a reader
+    never sees half a file) at ``dpi`` dots per inch (raster formats). Returns ``path`` as a Path.
+    """
     path = Path(path)
     buffer = io.BytesIO()
     map_figure(response).savefig(buffer, format=path.suffix.lstrip(".") or "png", dpi=dpi)

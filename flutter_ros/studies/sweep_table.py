@@ -33,7 +33,7 @@ class SweepError(ValueError):
 
 @dataclass
 class SweepTable:
-    """Rows and the sweep's metadata.
+    """``rows`` and the sweep's ``metadata`` (settings, configuration, provenance).
 
     Each row has the keys :data:`COLUMNS` plus, in JSON only, ``poincare_beta_deg`` (maxima of β,
     deg) and ``initial_state`` / ``final_state`` ([α, β, α', β'] in rad and rad per unit ω0·t: on a
@@ -69,6 +69,7 @@ class SweepTable:
 
     @classmethod
     def from_json(cls, path: str | Path) -> SweepTable:
+        """The table :meth:`to_json` wrote to ``path`` (JSON nulls as ``None``)."""
         data = json.loads(Path(path).read_text())
         return cls(rows=data["rows"], metadata=data["metadata"])
 
@@ -94,6 +95,7 @@ def _json_default(o: Any) -> Any:
 
 
 def finite_or_none(v: float | None) -> float | None:
+    """``v`` as a float, or None if it is None, NaN or infinite (the tables' empty cell / JSON null)."""
     return None if v is None or not math.isfinite(v) else float(v)
 
 
@@ -120,6 +122,10 @@ def parse_values(text: str) -> np.ndarray:
 
 
 def hold_start(alpha: np.ndarray, beta: np.ndarray) -> int:
-    """Index from which a divergent record is held constant (its length if it never is)."""
+    """Index from which a divergent record is held constant (its length if it never is).
+
+    ``alpha`` and ``beta`` are the record's samples (same length, ≥ 1); the held sample is the first of
+    the constant tail, the samples before it the motion (1 if the record never moves).
+    """
     moving = np.flatnonzero((np.diff(alpha) != 0) | (np.diff(beta) != 0))
     return int(moving[-1]) + 2 if moving.size else 1

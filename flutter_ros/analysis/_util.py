@@ -21,7 +21,11 @@ _LABEL_RE = re.compile(r"^\s*(?P<symbol>.*?)\s*\[(?P<unit>[^\]]*)\]\s*$")
 
 
 def as_1d(name: str, values: npt.ArrayLike, *, min_size: int = 1, finite: bool = True) -> np.ndarray:
-    """``values`` as a 1-D float64 array, with a ValueError naming ``name`` if it is not one."""
+    """``values`` as a 1-D float64 array, with a ValueError naming ``name`` if it is not one.
+
+    Also raised if it has fewer than ``min_size`` samples, or, with ``finite`` (the default), if any
+    value is NaN or infinite.
+    """
     a = np.asarray(values, dtype=float)
     if a.ndim != 1:
         raise ValueError(f"{name} must be one-dimensional, got shape {a.shape}")
@@ -40,7 +44,7 @@ def same_length(**arrays: np.ndarray | None) -> None:
 
 
 def uniform_step(t: np.ndarray, *, rtol: float = UNIFORM_RTOL) -> float:
-    """The sample spacing of a uniformly sampled, increasing time vector.
+    """The sample spacing of ``t``, a uniformly sampled, increasing time vector (same units as ``t``).
 
     Raises ValueError if the spacing varies by more than ``rtol`` times the mean step, pointing
     to :func:`flutter_ros.analysis.resample.resample_uniform`.
@@ -75,7 +79,11 @@ def split_label(label: str) -> tuple[str, str]:
 
 
 def derivative_label(x_label: str, time_label: str) -> str:
-    """Axis label of dx/dt built from the labels of x and t, e.g. ``"dβ/dt [deg/s]"``."""
+    """Axis label of dx/dt built from the labels of x and t, e.g. ``"dβ/dt [deg/s]"``.
+
+    ``x_label`` and ``time_label`` are ``"symbol [unit]"`` labels (a missing unit is left out of the
+    result's; a time symbol longer than two characters is parenthesised, ``d(ω0 t)``).
+    """
     xs, xu = split_label(x_label)
     ts, tu = split_label(time_label)
     tsym = ts if len(ts) <= 2 else f"({ts})"
@@ -128,7 +136,11 @@ def increasing_t(t: npt.ArrayLike) -> np.ndarray:
 
 
 def interpolant(t: np.ndarray, x: np.ndarray, xdot: np.ndarray | None) -> PPoly:
-    """C2 not-a-knot cubic spline of x, or the C1 cubic Hermite interpolant of (x, ẋ) if ẋ is known."""
+    """C2 not-a-knot cubic spline of x, or the C1 cubic Hermite interpolant of (x, ẋ) if ẋ is known.
+
+    ``t`` are the (strictly increasing) sample times, ``x`` the samples and ``xdot`` their derivative
+    with respect to ``t`` (None if not measured); the result is a piecewise polynomial in ``t``.
+    """
     if xdot is None:
         return CubicSpline(t, x, bc_type="not-a-knot")
     return CubicHermiteSpline(t, x, xdot)

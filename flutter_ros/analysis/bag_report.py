@@ -74,6 +74,9 @@ def held_state_start(t: np.ndarray, positions: list[np.ndarray], rates: list[np.
     After a divergence the node publishes the last state inside the bound again and again: positions that
     stay bit-identical while a rate is not zero, which no moving fin does. The hold is the tail run of
     identical samples (at least three) whose rates are not all zero.
+
+    ``t`` are the sample times (its length is the record's), ``positions`` and ``rates`` the state's
+    position and rate channels, each of that length (None if a length differs or there are no rates).
     """
     n = t.size
     if n < 3 or not rates or any(r.size != n for r in rates + positions):

@@ -26,7 +26,23 @@ _SCHEMA_PARSE_ERRORS = (McapError, ValueError, KeyError, IndexError, NotImplemen
 
 
 class Decoder:
-    """Decodes the messages of one channel, or knows why it cannot."""
+    """Decodes the messages of one channel, or knows why it cannot.
+
+    :attr:`function` maps a message's CDR bytes to the message object (None if the channel cannot be
+    decoded, :attr:`reason` then says why).
+
+    Parameters
+    ----------
+    schema : mcap.records.Schema or None
+        The channel's schema record (None: the file has none for it); only ``ros2msg`` and ``ros2idl``
+        schemas of ``cdr`` channels are decoded.
+    channel : mcap.records.Channel
+        The channel; its ``topic_type_hash`` metadata (RIHS01) decides whether an installed type may
+        be used (it must match the recorded hash, when both are known).
+    factory : mcap_ros2.decoder.DecoderFactory
+        Builds a decoder from the embedded ``ros2msg`` text when the type is not installed (one factory
+        per file: it caches decoders by schema id, which is unique within a file only).
+    """
 
     def __init__(self, schema: Schema | None, channel: Channel, factory: DecoderFactory) -> None:
         self.reason = ""

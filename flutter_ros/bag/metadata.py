@@ -32,7 +32,13 @@ _INT64_MAX = 2**63 - 1
 
 @dataclass(frozen=True)
 class TopicRecord:
-    """One entry of ``topics_with_message_count``."""
+    """One entry of ``topics_with_message_count``.
+
+    ``name`` the topic (``/fin/state``), ``type`` its message type (``pkg/msg/Name``),
+    ``offered_qos_profiles`` the QoS of each publisher recorded, ``type_description_hash`` the type's
+    RIHS01 hash (``"RIHS01_<64 hex digits>"``, empty if unknown), ``message_count`` the messages of the
+    topic in the bag, ``serialization_format`` their encoding (``cdr``).
+    """
 
     name: str
     type: str
@@ -42,6 +48,7 @@ class TopicRecord:
     serialization_format: str = "cdr"
 
     def to_dict(self) -> dict[str, Any]:
+        """The entry as rosbag2 writes it (``topic_metadata`` and ``message_count``)."""
         return {
             "topic_metadata": {
                 "name": self.name,
@@ -56,7 +63,11 @@ class TopicRecord:
 
 @dataclass(frozen=True)
 class FileRecord:
-    """One entry of ``files``: a storage file and what it holds (times are log times in ns)."""
+    """One entry of ``files``: a storage file and what it holds (times are log times in ns).
+
+    ``path`` is relative to the bag folder, ``starting_time_ns`` the file's earliest log time [ns since
+    the epoch], ``duration_ns`` its latest minus earliest [ns], ``message_count`` its messages.
+    """
 
     path: str
     starting_time_ns: int
@@ -64,6 +75,7 @@ class FileRecord:
     message_count: int
 
     def to_dict(self) -> dict[str, Any]:
+        """The entry as rosbag2 writes it (times as ``nanoseconds_since_epoch`` / ``nanoseconds``)."""
         return {
             "path": self.path,
             "starting_time": {"nanoseconds_since_epoch": self.starting_time_ns},
@@ -77,7 +89,9 @@ class BagMetadata:
     """What rosbag2 knows about a bag; ``custom_data`` values are strings, as in rosbag2.
 
     ``starting_time_ns`` is the smallest log time (INT64_MAX for an empty bag, as rosbag2 writes
-    at open), ``duration_ns`` the largest minus the smallest.
+    at open), ``duration_ns`` the largest minus the smallest. ``topics`` and ``files`` are the entries
+    of ``topics_with_message_count`` and ``files``; ``ros_distro``, ``version`` (of the metadata format)
+    and ``storage_identifier`` (the storage plugin) are written as given.
     """
 
     topics: tuple[TopicRecord, ...] = ()
@@ -91,6 +105,7 @@ class BagMetadata:
 
     @property
     def message_count(self) -> int:
+        """Messages in the bag: the sum over its topics."""
         return sum(topic.message_count for topic in self.topics)
 
     def to_dict(self) -> dict[str, Any]:

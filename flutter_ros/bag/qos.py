@@ -73,6 +73,12 @@ class QosProfile:
     """One offered QoS profile, as rosbag2 v9 records it.
 
     Policies are rmw's lower-case names; durations are ``(sec, nsec)``.
+
+    ``history`` (keep_last, keep_all) with ``depth`` (messages kept under keep_last), ``reliability``
+    (reliable, best_effort), ``durability`` (volatile, transient_local), ``deadline`` and ``lifespan``
+    (:data:`INFINITE`: none), ``liveliness`` (automatic, manual_by_topic) with its
+    ``liveliness_lease_duration``, and ``avoid_ros_namespace_conventions``; each may also be
+    ``system_default``, ``unknown`` or ``best_available`` where rmw has it.
     """
 
     history: str = "keep_last"

@@ -52,6 +52,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run ``flutter-ros <command> ...`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code.
+
+    The command's own code (0 when it returns nothing), or 2 for a configuration that cannot be built (the
+    error on stderr); arguments argparse refuses raise SystemExit(2) after its usage message.
+    """
     argv = sys.argv[1:] if argv is None else argv
     command = argv[0] if argv and argv[0] in COMMANDS else None
     args = build_parser(command or "").parse_args(argv)

@@ -39,6 +39,8 @@ def make_node(**kwargs: Any) -> LawNode:
 
 
 def main(args: list[str] | None = None) -> int:
+    """Run the ``freeplay_preload`` node until SIGINT/SIGTERM (exit code 0); ``args`` are rclpy's
+    (default ``sys.argv``)."""
     return run_law_node(make_node, args)
 
 

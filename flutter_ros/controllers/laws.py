@@ -183,6 +183,9 @@ def contact_stiffness(system: AeroelasticSystem, speed_nd: float) -> float:
     pushes the fin away from 0, onto the outer edge; positive: back towards 0, onto the inner edge) and
     ``|k_c|`` is the contact moment per unit trim. It changes sign where the pitch coupling cancels the fin's
     own (destabilizing) aerodynamic stiffness: V ≈ 19.2 in the default model, where no trim preloads the stop.
+
+    ``system`` is the model (its freeplay DOF is the one condensed onto), ``speed_nd`` the non-dimensional
+    flight speed V = U∞/(ω0 L).
     """
     k = system.second_order(speed_nd, Region.INSIDE).stiffness
     i = system.nonlinear_dof
@@ -307,7 +310,11 @@ class FreeplayPreload:
         return self._attempt
 
     def trim_angle(self, speed: float, open_amplitude: float = 0.0) -> float | None:
-        """θ(V) at flight speed ``speed`` [m/s] for an open-loop amplitude [rad]; None: beyond ``max_trim``."""
+        """θ(V) at flight speed ``speed`` [m/s] for an open-loop amplitude [rad]; None: beyond ``max_trim``.
+
+        ``open_amplitude`` is the half peak-to-peak of β measured open loop [rad] (0: not measured); the
+        trim is at least ``capture_ratio`` times it, at least ``min_trim`` and enough for ``min_preload``.
+        """
         speed_nd = self.config.reference.speed_from_si(speed)
         key = round(speed_nd, 3)
         if key not in self._stiffness_cache:

@@ -33,6 +33,8 @@ def make_node(**kwargs: Any) -> LawNode:
 
 
 def main(args: list[str] | None = None) -> int:
+    """Run the ``lco_suppressor`` node until SIGINT/SIGTERM (exit code 0); ``args`` are rclpy's
+    (default ``sys.argv``)."""
     return run_law_node(make_node, args)
 
 

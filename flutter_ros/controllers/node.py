@@ -44,13 +44,15 @@ class LoopCheck:
         self._ages: list[float] = []
 
     def add(self, stamp_s: float, wall_s: float) -> bool:
-        """One state (its stamp, the wall time it arrived); True once enough are in."""
+        """One state: ``stamp_s`` its header stamp and ``wall_s`` the wall time it arrived [s since the
+        epoch]; True once ``n_states`` are in."""
         self._stamps.append(stamp_s)
         self._ages.append(wall_s - stamp_s)
         return len(self._stamps) >= self.n_states
 
     @property
     def sim_time(self) -> bool:
+        """The median state age is beyond ``SIM_TIME_OFFSET``: the stamps are sim time, not wall clock."""
         return bool(self._ages) and abs(float(np.median(self._ages))) > SIM_TIME_OFFSET
 
     def figures(self) -> dict[str, float]:
@@ -74,9 +76,21 @@ def measurement_from_joint_state(msg: JointState) -> FinMeasurement:
 class LawNode(Node):
     """Subscribes the state, calls ``law``, publishes the offset; gains are live parameters.
 
-    Parameters (besides the gains): ``state_topic``, ``offset_topic``, ``flight_condition_topic``,
+    ROS parameters (besides the gains): ``state_topic``, ``offset_topic``, ``flight_condition_topic``,
     ``state_reliability`` (``best_effort``, the sim's default, or ``reliable``). The flight speed of the
     latest ``/fin/flight_condition`` (x, U∞ [m/s]) goes into each measurement (NaN until one arrives).
+
+    Parameters
+    ----------
+    name : str
+        Node name (also the law's name in the logs' first line).
+    make_law : callable
+        ``make_law(gains)`` builds the law from ``{gain name: value}``; called at start and on every gain
+        change (a ValueError refuses the change, its message the reason).
+    gains : Mapping[str, GainSpec]
+        Gain parameters: name → (default, description with units, minimum, maximum).
+    **kwargs
+        Passed to rclpy's Node (``context``, ``parameter_overrides``, ...).
     """
 
     def __init__(self, name: str, make_law: Callable[[Mapping[str, float]], Callable[[FinMeasurement], float]],
@@ -163,5 +177,9 @@ class LawNode(Node):
 
 def run_law_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
     """Spin the law's node until SIGINT/SIGTERM (:func:`flutter_ros.ros.signals.spin_until_interrupted`:
-    exit code 0, also on the second signal ``ros2 launch`` sends after the terminal's)."""
+    exit code 0, also on the second signal ``ros2 launch`` sends after the terminal's).
+
+    ``make_node`` builds the node once rclpy is initialised; ``args`` are rclpy's command-line arguments
+    (default ``sys.argv``: ``--ros-args -p kp:=0.2`` sets a gain).
+    """
     return spin_until_interrupted(make_node, args)

@@ -32,6 +32,8 @@ def make_node(**kwargs: Any) -> LawNode:
 
 
 def main(args: list[str] | None = None) -> int:
+    """Run the ``pd_hold`` node until SIGINT/SIGTERM (exit code 0); ``args`` are rclpy's
+    (default ``sys.argv``)."""
     return run_law_node(make_node, args)
 
 

@@ -23,6 +23,7 @@ BODY_FRAME = "fin_body"
 
 
 def stamp(ns: int) -> Time:
+    """``ns`` [ns, ≥ 0] as a builtin_interfaces Time (whole seconds and the nanoseconds left over)."""
     sec, nanosec = divmod(ns, 1_000_000_000)
     return Time(sec=sec, nanosec=nanosec)
 
@@ -75,5 +76,6 @@ class StateEncoder:
         return serialize_message(m)
 
     def clock(self, ns: int) -> bytes:
+        """The /clock message at sim time ``ns`` [ns]."""
         self._clock.clock = stamp(ns)
         return serialize_message(self._clock)

@@ -36,11 +36,15 @@ class WindowStats:
     last_fault: str = ""  #: the reason of the latest one
     incompatible_qos: dict[str, str] = field(default_factory=dict)  #: topic → last incompatible policy
     recording: str = "off"  #: recorder state: "off", "<bag dir>", or "failed: <why>"
-    recording_ok: bool = True
+    recording_ok: bool = True  #: False once the recorder failed (``recording`` says why)
 
 
 class SimDiagnostics:
-    """Builds one ``DiagnosticArray`` per window from counters sampled at the window's ends."""
+    """Builds one ``DiagnosticArray`` per window from counters sampled at the window's ends.
+
+    ``node_name`` (the node's fully qualified name) names the statuses (``<node>: timing`` ...) and is
+    their hardware id; ``mode`` is the clock mode shown (real_time, sim_time or lockstep).
+    """
 
     def __init__(self, node_name: str, mode: str) -> None:
         self.name = node_name
@@ -56,8 +60,35 @@ class SimDiagnostics:
                 half_width: float | None = None) -> DiagnosticArray:
         """The array for the window since the previous call (the first call only starts the window).
 
-        ``requested_rate`` [Hz] arms the watchdog; ``fault`` is why stepping is held; ``physics_alive``
-        is False once the physics thread has ended.
+        Parameters
+        ----------
+        stamp_ns : int
+            Header stamp of the array, on the sim clock [ns].
+        wall_ns : int
+            Monotonic wall time now [ns]: the window's rates are per second of it.
+        steps, publishes, switches, overruns : int
+            Totals since start of physics steps, state publications, freeplay switches and schedule
+            overruns; the window's share is the difference from the previous call.
+        periods_ns : list of int
+            Tick periods of the window [ns] (real-time mode; empty otherwise).
+        drift_s : float
+            Sim-wall drift [s] (:meth:`~flutter_ros.ros.runner.SimRunner.drift_s`).
+        speed, speed_nd, offset : float
+            Flight speed U∞ [m/s], V = U∞/(ω0 L) and actuator offset [rad] now.
+        diverged, paused : bool
+            The response is held after a divergence; stepping is paused (the watchdog then stays quiet).
+        dropped : int
+            Messages the recorder dropped so far (> 0: the recording status is WARN).
+        command_delays_ns : list of int, optional
+            Command-to-effect delays of the window [ns].
+        requested_rate : float, optional
+            Physics steps per second of wall time asked for [Hz]: arms the watchdog (None: on demand).
+        fault : str, optional
+            Why stepping is held (the model status is then ERROR).
+        physics_alive : bool
+            False once the physics thread has ended (the timing status is then ERROR).
+        half_width : float, optional
+            Freeplay half width δ in force [rad] (shown when given).
         """
         first = self._last is None
         last = self._last or (wall_ns, steps, publishes, switches, overruns)

@@ -45,7 +45,12 @@ def _split_joint(field: str) -> tuple[str, str] | None:
 
 
 def foxglove_path(topic: Topic, field: str) -> str:
-    """Foxglove's message path: ``/fin/joint_states.position[1]`` (JointState arrays by index)."""
+    """Foxglove's message path: ``/fin/joint_states.position[1]`` (JointState arrays by index).
+
+    ``field`` is a dotted path in the message of ``topic`` (``wrench.torque.y``), or a JointState array
+    with a joint name (``position[beta]``), which becomes the joint's index in
+    :data:`~flutter_ros.ros.topics.JOINT_NAMES`.
+    """
     joint = _split_joint(field)
     if joint is not None:
         return f"{topic.name}.{joint[0]}[{topics.JOINT_NAMES.index(joint[1])}]"
@@ -53,7 +58,10 @@ def foxglove_path(topic: Topic, field: str) -> str:
 
 
 def plotjuggler_path(topic: Topic, field: str) -> str:
-    """PlotJuggler's series name: ``/fin/joint_states/beta/position`` (its JointState parser names joints)."""
+    """PlotJuggler's series name: ``/fin/joint_states/beta/position`` (its JointState parser names joints).
+
+    ``field`` as in :func:`foxglove_path`, in the message of ``topic``; dots become slashes.
+    """
     joint = _split_joint(field)
     if joint is not None:
         return f"{topic.name}/{joint[1]}/{joint[0]}"

@@ -31,7 +31,8 @@ _R = TypeVar("_R")
 
 
 def parameter_event(node_fqn: str, changed: Sequence[Parameter], stamp_ns: int) -> ParameterEvent:
-    """The event rclpy publishes for ``changed``, stamped ``stamp_ns`` (the sim clock)."""
+    """The event rclpy publishes for ``changed``, stamped ``stamp_ns`` (the sim clock), from the node
+    whose fully qualified name is ``node_fqn`` (``/flutter_sim``)."""
     event = ParameterEvent(node=node_fqn, changed_parameters=[p.to_parameter_msg() for p in changed])
     event.stamp = stamp(stamp_ns)
     return event
@@ -39,7 +40,11 @@ def parameter_event(node_fqn: str, changed: Sequence[Parameter], stamp_ns: int) 
 
 class Boundary:
     """Wraps callbacks so that an exception ends there: logged (once per second per callback, with the
-    reason), counted through ``on_fault(where, reason)``, and answered by ``refused(*args)`` if given."""
+    reason), counted through ``on_fault(where, reason)``, and answered by ``refused(*args)`` if given.
+
+    ``logger`` is the node's (its ``error`` is called), ``period_s`` the shortest interval between two
+    reports of one callback [s] (the faults in between are counted in the next report).
+    """
 
     def __init__(self, logger: Any, on_fault: Callable[[str, str], None], period_s: float = 1.0) -> None:
         self._logger = logger
@@ -48,6 +53,18 @@ class Boundary:
 
     def wrap(self, where: str, callback: Callable[..., _R],
              refused: Callable[..., _R] | None = None) -> Callable[..., _R | None]:
+        """``callback`` behind the boundary.
+
+        Parameters
+        ----------
+        where : str
+            Name of the callback in the log and in ``on_fault`` (e.g. ``"offset command"``).
+        callback : callable
+            The callback; called with the wrapper's arguments, its result returned.
+        refused : callable, optional
+            Called with the same arguments when ``callback`` raised; its result is returned instead (a
+            service's refusal response). Without it the wrapper returns None.
+        """
         def guarded(*args: Any) -> _R | None:
             try:
                 return callback(*args)

@@ -36,7 +36,11 @@ _RELIABILITY = ("best_effort", "reliable")
 
 @dataclass(frozen=True)
 class NodeParameter:
-    """One node parameter: its default (which fixes its ROS type), what it means, whether it is live."""
+    """One node parameter: its default (which fixes its ROS type), what it means, whether it is live.
+
+    ``spec`` gives the description, units and allowed range; ``read_only`` False means the parameter
+    may be set while the node runs (taking effect from the next step).
+    """
 
     default: Any
     spec: FieldSpec
@@ -152,7 +156,8 @@ _ROS_TYPES = ((bool, ParameterType.PARAMETER_BOOL), (int, ParameterType.PARAMETE
 
 def descriptor(name: str, default: Any, env: Envelope | None = None) -> ParameterDescriptor:
     """The ROS descriptor of parameter ``name``: type, description with units and range, read-only flag
-    (the speeds bounded by ``env``'s ceiling when given)."""
+    (the speeds bounded by ``env``'s ceiling when given). ``default`` is the value declared: its Python
+    type (bool, int, float, str) fixes the ROS parameter type."""
     spec = _spec(name, env)
     ros_type = next(t for py_type, t in _ROS_TYPES if isinstance(default, py_type))
     live = name in LIVE_PARAMETERS

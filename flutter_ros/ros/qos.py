@@ -16,7 +16,7 @@ DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliabil
 
 
 def keep_last(reliability: str, depth: int) -> QoSProfile:
-    """A volatile keep-last profile; ``reliability`` is ``"best_effort"`` or ``"reliable"``."""
+    """A volatile keep-last profile of ``depth`` messages; ``reliability`` is ``"best_effort"`` or ``"reliable"``."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy[reliability.upper()], durability=DurabilityPolicy.VOLATILE)
 
@@ -27,7 +27,11 @@ def policy_name(kind: QoSPolicyKind | int) -> str:
 
 
 def describe_incompatible(topic: str, ours: QoSProfile, peer: str, policy: str) -> str:
-    """The log line for an incompatible ``peer`` ("publisher"/"subscription") on ``topic``."""
+    """The log line for an incompatible ``peer`` ("publisher"/"subscription") on ``topic``.
+
+    ``ours`` is this node's profile on the topic (its reliability, durability and depth are quoted),
+    ``policy`` the name of the policy the event reports (:func:`policy_name`).
+    """
     return (f"{topic}: a {peer} with incompatible QoS ({policy}) was discovered; no messages flow between it "
             f"and this node (ours: {ours.reliability.name.lower()}, {ours.durability.name.lower()}, "
             f"depth {ours.depth})")

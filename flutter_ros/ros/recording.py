@@ -49,7 +49,11 @@ def default_run_name(now: dt.datetime | None = None) -> str:
 
 
 class Recorder:
-    """Records every topic of the node into ``<folder>/<run_name>/``; never raises once open."""
+    """Records every topic of the node into ``<folder>/<run_name>/``; never raises once open.
+
+    Made by :meth:`open`. ``writer`` is the open bag, its topics added; ``on_failure(reason)`` is called
+    once if recording stops early (:attr:`failure` keeps the reason).
+    """
 
     def __init__(self, writer: BagWriter, on_failure: Callable[[str], None] | None = None) -> None:
         self._writer: BagWriter | None = writer
@@ -68,6 +72,23 @@ class Recorder:
         Raises :class:`BagWriterError` for a run name that is not one path component, an existing bag
         directory, an unwritable folder or a full disk. ``on_failure(reason)`` is called once if
         recording stops later (the disk fills, the writer fails).
+
+        Parameters
+        ----------
+        folder : str
+            The record folder (``record.folder``); the bag is the directory ``<folder>/<run name>``.
+        run_name : str
+            One path component, or empty for :func:`default_run_name`.
+        topics : iterable of (str, str, QoSProfile)
+            Topic name, message type (``pkg/msg/Type``) and the QoS it is published (or received) with.
+        parameters : Mapping[str, Any]
+            The run's parameters, stored in the bag's metadata.
+        compression : str
+            Chunk compression: ``"zstd"``, ``"lz4"`` or ``"none"``.
+        queue_size : int
+            Messages the writer thread may lag behind (> 0); beyond it messages are dropped and counted.
+        on_failure : callable, optional
+            Told the reason once if recording stops later.
         """
         if run_name and (problem := run_name_problem(run_name)) is not None:
             raise BagWriterError(problem)
@@ -89,6 +110,12 @@ class Recorder:
         return cls(writer, on_failure)
 
     def write(self, topic: str, data: bytes, log_ns: int, publish_ns: int | None = None) -> None:
+        """Queue one message (never blocks; nothing once recording stopped).
+
+        ``topic`` is one given to :meth:`open`, ``data`` its CDR bytes, ``log_ns`` the node-clock time it
+        was published or received [ns] and ``publish_ns`` its own stamp [ns] (None: ``log_ns``). A writer
+        error stops the recording (``on_failure`` hears why).
+        """
         writer = self._writer
         if writer is None:
             return

@@ -36,7 +36,24 @@ Emit = Callable[[str, bytes, int], None]
 
 
 class SimRunner:
-    """Advances the model and publishes through ``emit``; ``now_ns`` is the node clock [ns]."""
+    """Advances the model and publishes through ``emit``; ``now_ns`` is the node clock [ns].
+
+    Parameters
+    ----------
+    sim : FinSimulation
+        The model it steps.
+    settings : NodeSettings
+        The node's parameters: ``time.mode``, the physics and publish rates, the lockstep period, the
+        real-time factor and overrun tolerance.
+    now_ns : callable
+        The node clock now [ns] (stamps in real-time mode).
+    emit : Emit
+        ``emit(topic key, CDR bytes, stamp ns)`` for /clock and each state message.
+    on_diverged : callable
+        Called (from the stepping thread) when a step made the response diverge.
+    on_fault : callable, optional
+        Told the reason of the first fault that puts the runner in its fault hold.
+    """
 
     def __init__(self, sim: FinSimulation, settings: NodeSettings, now_ns: Callable[[], int], emit: Emit,
                  on_diverged: Callable[[], None], on_fault: Callable[[str], None] | None = None) -> None:
@@ -76,13 +93,16 @@ class SimRunner:
 
     @property
     def publish_every(self) -> int:
+        """Physics steps per state publication (1 in lockstep)."""
         return self._publish_every
 
     def start(self) -> None:
+        """Start the physics thread (real_time and sim_time; lockstep has none)."""
         if self._thread is not None:
             self._thread.start()
 
     def stop(self) -> None:
+        """Stop the physics thread and wait for the tick in progress."""
         if self._thread is not None:
             self._thread.stop()
 
@@ -129,6 +149,7 @@ class SimRunner:
 
     @property
     def paused(self) -> bool:
+        """Stepping and publishing are paused (:meth:`set_paused`)."""
         return self._paused
 
     def set_paused(self, paused: bool) -> None:

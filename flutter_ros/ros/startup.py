@@ -134,7 +134,11 @@ def _applies(section: str, node_fqn: str) -> bool:
 
 def unknown_parameters(args: RosArguments, node_fqn: str, declared: set[str]) -> tuple[list[str], list[str]]:
     """``(errors, ignored)``: undeclared names addressed to this node, and what it ignores (other nodes'
-    sections; unknown names in wildcard sections), each as ``name (origin)`` text."""
+    sections; unknown names in wildcard sections), each as ``name (origin)`` text.
+
+    ``args`` is what the command line gave (parameter files and ``-p`` names), ``node_fqn`` the node's
+    fully qualified name (which sections apply), ``declared`` the names the node declared.
+    """
     errors: list[str] = []
     ignored: list[str] = []
     node_name = node_fqn.rsplit("/", 1)[-1]

@@ -33,13 +33,18 @@ def _lock_dir() -> Path:
 
 
 class DomainLease:
-    """One leased domain id; release it (or leave the ``with`` block) when done."""
+    """One leased domain id; release it (or leave the ``with`` block) when done.
+
+    Made by :func:`lease_domain`: ``domain_id`` is the leased ROS_DOMAIN_ID, ``fd`` the open descriptor
+    of its lock file holding the ``flock`` (closed on release, which drops the lock).
+    """
 
     def __init__(self, domain_id: int, fd: int) -> None:
         self.domain_id = domain_id
         self._fd: int | None = fd
 
     def release(self) -> None:
+        """Drop the lease (idempotent); another process may then take the domain."""
         if self._fd is not None:
             os.close(self._fd)  # closing the descriptor drops the flock
             self._fd = None
@@ -60,7 +65,11 @@ GRAPH_CHECK_S = 3.0
 
 
 def graph_is_empty(domain_id: int, listen_s: float = GRAPH_CHECK_S) -> bool:
-    """No ROS node on ``domain_id`` (loopback discovery) other than the probe this call makes."""
+    """No ROS node on ``domain_id`` (loopback discovery) other than the probe this call makes.
+
+    The probe listens for ``listen_s`` seconds (a node takes that long to show on a loaded machine)
+    and returns False as soon as it sees another node.
+    """
     import rclpy  # a ROS import only for the check: leasing itself is plain file locking
 
     context = rclpy.Context()
@@ -87,6 +96,14 @@ def lease_domain(candidates: Iterable[int] = USABLE_DOMAINS, *, start: int | Non
 
     ``check_empty``: also skip a domain on which :func:`graph_is_empty` sees a node (a process that took
     its domain without a lease: a user's own node, a test run of another checkout without this module).
+    ``start`` fixes the offset into ``candidates`` (default the process id), for a reproducible choice.
+
+    Raises
+    ------
+    ValueError
+        If ``candidates`` is empty.
+    DomainsExhausted
+        If every candidate is leased (or, with ``check_empty``, in use).
     """
     ids = list(candidates)
     if not ids:

@@ -45,6 +45,18 @@ class FinSim:
     """Runs closed loops against the sim on one ROS domain; one bag per run under ``bag_folder``.
 
     Made by the ``fin_sim`` fixture; usable directly: ``FinSim(domain_id=101, bag_folder=tmp)``.
+
+    Parameters
+    ----------
+    domain_id : int
+        ROS_DOMAIN_ID of the runs (lease one with :func:`~flutter_ros.testing.domains.lease_domain`).
+    bag_folder : Path
+        Where each run's bag goes (``run1``, ``run2``, ... ; :attr:`bags` lists them).
+    options : SimOptions, optional
+        How the sim is started, for every run unless :meth:`run` is given others (default lockstep,
+        in process, recorded).
+    timeout : float
+        Wall time allowed for the controller and the sim to come up, and for a run to make progress [s].
     """
 
     def __init__(self, domain_id: int, bag_folder: Path, options: SimOptions | None = None,
@@ -63,6 +75,9 @@ class FinSim:
             options: SimOptions | None = None) -> ClosedLoopResponse:
         """One closed-loop run of ``duration`` [s] sim time; returns the sampled response.
 
+        Raises :class:`ClosedLoopError` if the sim or the controller does not come up, or the loop
+        stalls, within the ``timeout``.
+
         Parameters
         ----------
         controller : callable, NodeController, ExternalController or None
@@ -78,6 +93,10 @@ class FinSim:
             sim-time mode when the harness sees that state).
         delay, drop_rate, seed
             Injected between controller and fin (:class:`CommandLink`), in sim time.
+        duration : float
+            Sim time run [s] (from the sim's t = 0 state).
+        options : SimOptions, optional
+            This run's options instead of the harness's.
         """
         opts = options or self.options
         self._runs += 1

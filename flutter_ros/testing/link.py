@@ -14,6 +14,10 @@ class CommandLink:
     :meth:`send` queues a command issued at sim time t; :meth:`output` gives the command the fin
     sees at t: the newest one whose issue time + delay ≤ t, or the previous value (the actuator holds
     its last command) when nothing new has arrived or the newest was dropped.
+
+    ``delay`` ≥ 0 [s], ``drop_rate`` in [0, 1) (ValueError otherwise); ``initial`` is the command in
+    force before any arrives [rad]; ``seed`` seeds the drops (the same seed drops the same commands).
+    :attr:`sent` and :attr:`dropped` count the commands.
     """
 
     def __init__(self, delay: float = 0.0, drop_rate: float = 0.0, *, initial: float = 0.0, seed: int = 0) -> None:

@@ -77,6 +77,25 @@ class HarnessLoop:
     the states in order (the n-th command answers the n-th state); the answer to a state that a kick
     superseded (the sim republishes the kicked state at the same time) is dropped, so the controller's
     command that steps the sim is its answer to the kicked state.
+
+    Parameters
+    ----------
+    ctx : rclpy.Context
+        The run's context (on its leased domain); the harness node is created in it.
+    opts : SimOptions
+        How the sim runs (lockstep or sim time, the period).
+    controller : Controller
+        A callable law (called here), a NodeController or ExternalController (relayed), or None.
+    speed : Profile or float
+        Flight speed [m/s] against sim time, set on the sim through ``flight.speed``.
+    offset : Profile or float or None
+        Offset [rad] with no controller, or added to a callable law's output.
+    jumps : list of RateJump
+        The kicks after t = 0, in time order, sent to the sim's disturbance topic.
+    delay, drop_rate, seed
+        The :class:`~flutter_ros.testing.link.CommandLink` between controller and fin (sim time).
+    duration : float
+        Sim time of the run [s]; the loop finishes at the first state at or after it.
     """
 
     def __init__(self, ctx: rclpy.Context, opts: SimOptions, controller: Controller, speed: Profile | float,

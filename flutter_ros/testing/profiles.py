@@ -45,7 +45,10 @@ class Profile:
 
     @classmethod
     def ramp_up_down(cls, low: float, high: float, start: float, ramp: float, dwell: float) -> Profile:
-        """``low`` → ramp up to ``high`` → hold ``dwell`` [s] → ramp back down to ``low``."""
+        """``low`` → ramp up to ``high`` → hold ``dwell`` [s] → ramp back down to ``low``.
+
+        The first ramp begins at ``start`` [s] (``low`` before it); each ramp takes ``ramp`` [s].
+        """
         t1 = start + ramp
         t2 = t1 + dwell
         return cls(((start, low), (t1, high), (t2, high), (t2 + ramp, low)))

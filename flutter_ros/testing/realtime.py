@@ -98,10 +98,23 @@ def run_real_time(controller: Sequence[str] | None, *, speed: float, duration: f
     controller : sequence of str or None
         argv of the controller process (e.g. ``[sys.executable, "-m", "flutter_ros.controllers.freeplay_preload"]``);
         None: open loop.
+    speed : float
+        Flight speed U∞ [m/s] (the sim's ``flight.speed``).
+    duration : float
+        Wall time the run lasts once the bag is open [s].
     sim_parameters, controller_parameters : mapping
         Extra ``-p name:=value`` for each process (``flight.speed`` and recording are set here).
     bag_folder : path, optional
         Where the sim's bag goes (default: a fresh temporary folder).
+    run_name : str
+        The bag's directory name inside ``bag_folder``.
+    startup_timeout : float
+        Longest wait for the sim's bag to appear [s] (the run then goes on for ``duration`` anyway).
+
+    Raises
+    ------
+    RuntimeError
+        If the sim exits before the run's end (its stderr's tail in the message).
     """
     folder = Path(bag_folder) if bag_folder is not None else Path(tempfile.mkdtemp(prefix="flutter_rt_"))
     params = {"flight.speed": float(speed), "record.enabled": True, "record.folder": str(folder),
@@ -141,7 +154,11 @@ def run_real_time(controller: Sequence[str] | None, *, speed: float, duration: f
 
 
 def repeat_real_time(n: int, controller: Sequence[str] | None, **options: Any) -> list[RealTimeRun]:
-    """``n`` runs of :func:`run_real_time` (the same options; each in its own bag ``run_<k>``)."""
+    """``n`` runs of :func:`run_real_time` (the same options; each in its own bag ``run_<k>``).
+
+    ``controller`` is the controller process's argv (None: open loop); ``options`` are
+    :func:`run_real_time`'s keyword arguments (its ``bag_folder`` holds all the bags).
+    """
     folder = Path(options.pop("bag_folder", None) or tempfile.mkdtemp(prefix="flutter_rt_"))
     return [run_real_time(controller, bag_folder=folder, run_name=f"run_{k}", **options) for k in range(n)]
 

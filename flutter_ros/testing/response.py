@@ -44,6 +44,11 @@ class ClosedLoopResponse(Trajectory):
     command_delays : ndarray, optional
         Command-to-effect delay of each command that reached the fin: from its arrival at the sim to the first
         state that reflects it [s] (:meth:`delay_summary`); empty when not measured.
+
+    The record's fields are the :class:`~flutter_ros.analysis.trajectory.Trajectory`'s: ``states`` is
+    [α, β, α̇, β̇] per sample, ``mode_names`` ("alpha", "beta"); ``speed_nd`` and ``region`` are None
+    (not measured through ROS), ``diverged`` False and ``switch_count`` 0, ``signals`` and ``conditions``
+    empty; ``metadata`` holds the command counts and the bag.
     """
 
     def __init__(self, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, alpha_rate: np.ndarray,
@@ -67,14 +72,17 @@ class ClosedLoopResponse(Trajectory):
 
     @property
     def commands_sent(self) -> int:
+        """Controller commands issued."""
         return int(self.metadata["commands_sent"])
 
     @property
     def commands_dropped(self) -> int:
+        """Commands dropped by the injected link."""
         return int(self.metadata["commands_dropped"])
 
     @property
     def bag(self) -> Path | None:
+        """The run's bag (None: not recorded)."""
         bag: Path | None = self.metadata["bag"]
         return bag
 

@@ -66,7 +66,8 @@ class FileRecord:
     """One entry of ``files``: a storage file and what it holds (times are log times in ns).
 
     ``path`` is relative to the bag folder, ``starting_time_ns`` the file's earliest log time [ns since
-    the epoch], ``duration_ns`` its latest minus earliest [ns], ``message_count`` its messages.
+    the epoch; INT64_MAX for an empty file], ``duration_ns`` its latest minus earliest [ns], ``message_count`` its
+    messages.
     """
 
     path: str

@@ -34,7 +34,7 @@ _INT64_MAX = 2**63 - 1
 class TopicRecord:
     """One entry of ``topics_with_message_count``.
 
-    ``name`` the topic (``/fin/state``), ``type`` its message type (``pkg/msg/Name``),
+    ``name`` the topic (``/fin/joint_states``), ``type`` its message type (``pkg/msg/Name``),
     ``offered_qos_profiles`` the QoS of each publisher recorded, ``type_description_hash`` the type's
     RIHS01 hash (``"RIHS01_<64 hex digits>"``, empty if unknown), ``message_count`` the messages of the
     topic in the bag, ``serialization_format`` their encoding (``cdr``).

@@ -98,7 +98,7 @@ class ResponseWindow:
         Ring-buffer size [samples], ≥ 16; at a higher sample rate than ``capacity / window_s`` the window
         is the last ``capacity`` samples instead.
     divergence_bound : float
-        |β| beyond this [rad] classifies as divergent (the node's ``sim.divergence_bound``; ``inf``: only
+        |β| beyond this [rad] classifies as divergent (the monitor node's ``divergence_bound``; ``inf``: only
         non-finite values do).
 
     Raises

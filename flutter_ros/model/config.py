@@ -346,8 +346,8 @@ class FinConfig:
     def from_flat_dict(cls, values: Mapping[str, Any], base: FinConfig | None = None) -> FinConfig:
         """Build from dotted names; unknown names raise :class:`ConfigError`; missing ones keep ``base``.
 
-        ``values`` maps ``"section.field"`` to a value (an int for a float field, an integral float for an
-        int field; bools only for bool fields); a wrong type or a value out of range raises too.
+        ``values`` maps ``"section.field"`` to a value (a float field also takes an int, an int field an
+        integral float; a bool field only a bool); a wrong type or a value out of range raises too.
         """
         base = base or cls()
         grouped: dict[str, dict[str, Any]] = {}

@@ -33,7 +33,7 @@ class SweepError(ValueError):
 
 @dataclass
 class SweepTable:
-    """``rows`` and the sweep's ``metadata`` (settings, configuration, provenance).
+    """``rows`` and the sweep's ``metadata`` (parameter, values, speeds, settings, configuration, units).
 
     Each row has the keys :data:`COLUMNS` plus, in JSON only, ``poincare_beta_deg`` (maxima of β,
     deg) and ``initial_state`` / ``final_state`` ([α, β, α', β'] in rad and rad per unit ω0·t: on a

@@ -15,6 +15,9 @@ from typing import Any
 
 import yaml
 
+from flutter_ros.model.config_fields import ConfigError, FieldSpec, validate_section
+from flutter_ros.model.config_fields import spec_field as _f
+
 __all__ = [
     "ConfigError",
     "FieldSpec",
@@ -37,61 +40,6 @@ DEFAULT_NODE_NAME = "flutter_sim"
 RAD_PER_DEG = math.pi / 180.0
 
 
-class ConfigError(ValueError):
-    """An invalid configuration value; the message names the field and the allowed range."""
-
-
-@dataclass(frozen=True)
-class FieldSpec:
-    """What a configuration field means: ``description``, ``units`` (``"-"``: a ratio or a choice), the
-    allowed range [``minimum``, ``maximum``] (``None``: unbounded that side; ``min_exclusive``: the minimum
-    itself is not allowed) or, for a string field, its ``choices``."""
-
-    description: str
-    units: str = "-"
-    minimum: float | None = None
-    maximum: float | None = None
-    min_exclusive: bool = False
-    choices: tuple[str, ...] | None = None
-
-    def range_text(self) -> str:
-        if self.choices is not None:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        lo = "-inf" if self.minimum is None else repr(self.minimum)
-        hi = "inf" if self.maximum is None else repr(self.maximum)
-        left = "(" if self.min_exclusive or self.minimum is None else "["
-        right = "]" if self.maximum is not None else ")"
-        return f"{left}{lo}, {hi}{right}"
-
-    def check(self, name: str, value: Any) -> None:
-        """Raise :class:`ConfigError` (quoting the dotted field ``name``) unless ``value`` is one of the
-        choices or a finite number in the range; a bool always passes (bool fields carry no range)."""
-        if self.choices is not None:
-            if value not in self.choices:
-                raise ConfigError(f"{name} = {value!r} is not allowed: must be {self.range_text()}")
-            return
-        if isinstance(value, bool):
-            return
-        if not isinstance(value, (int, float)):
-            raise ConfigError(f"{name} = {value!r} must be a number in {self.range_text()}")
-        v = float(value)
-        if not math.isfinite(v):
-            raise ConfigError(f"{name} = {value!r} must be finite, in {self.range_text()}")
-        if self.minimum is not None and (v < self.minimum or (self.min_exclusive and v == self.minimum)):
-            raise ConfigError(f"{name} = {value!r} is out of range: must be in {self.range_text()} [{self.units}]")
-        if self.maximum is not None and v > self.maximum:
-            raise ConfigError(f"{name} = {value!r} is out of range: must be in {self.range_text()} [{self.units}]")
-
-
-def _f(default: Any, spec: FieldSpec) -> Any:
-    return field(default=default, metadata={"spec": spec})
-
-
-def _validate_section(section: Any, prefix: str) -> None:
-    for f in fields(section):
-        f.metadata["spec"].check(f"{prefix}.{f.name}", getattr(section, f.name))
-
-
 @dataclass(frozen=True)
 class BodyConfig:
     """Body of revolution R(x). ``paper_ogive``: R = 2τx(1−x) for x ≤ 0.5, τ/2 behind (Table 1).
@@ -108,7 +56,7 @@ class BodyConfig:
     pitch_axis: float = _f(0.5, FieldSpec("x_alpha, centre of the rigid pitching mode", "L", 0.0, 1.0))
 
     def __post_init__(self) -> None:
-        _validate_section(self, "body")
+        validate_section(self, "body")
 
 
 @dataclass(frozen=True)
@@ -131,7 +79,7 @@ class WingConfig:
         "hinge position as a fraction of the root chord: x_beta = x0 + f (xf - x0) (Table 1: 3/4)", "-", 0.0, 1.0))
 
     def __post_init__(self) -> None:
-        _validate_section(self, "wing")
+        validate_section(self, "wing")
         if not self.x_leading < self.x_trailing:
             raise ConfigError(
                 f"wing.x_leading = {self.x_leading} must be < wing.x_trailing = {self.x_trailing} (both in [0, 1])")
@@ -169,7 +117,7 @@ class StructureConfig:
     plunge: bool = _f(False, FieldSpec("include the rigid plunge mode psi = 1 (not in the paper's results)"))
 
     def __post_init__(self) -> None:
-        _validate_section(self, "structure")
+        validate_section(self, "structure")
 
 
 @dataclass(frozen=True)
@@ -214,7 +162,7 @@ class MassConfig:
         "int m (x - x_alpha) dx over body and wing (static moment about the pitch axis)", "m0 L^2", None, None))
 
     def __post_init__(self) -> None:
-        _validate_section(self, "mass")
+        validate_section(self, "mass")
 
 
 @dataclass(frozen=True)
@@ -242,7 +190,7 @@ class FreeplayConfig:
     enabled: bool = _f(True, FieldSpec("false: the linear system (no band, support stiffness everywhere)"))
 
     def __post_init__(self) -> None:
-        _validate_section(self, "freeplay")
+        validate_section(self, "freeplay")
 
 
 @dataclass(frozen=True)
@@ -258,7 +206,7 @@ class InitialConditions:
     plunge_dot: float = _f(0.0, FieldSpec("dh/d(omega0 t)/L at 0", "L per unit omega0 t", -10.0, 10.0))
 
     def __post_init__(self) -> None:
-        _validate_section(self, "initial")
+        validate_section(self, "initial")
 
 
 @dataclass(frozen=True)
@@ -268,7 +216,7 @@ class AeroConfig:
     quadrature_order: int = _f(64, FieldSpec("Gauss-Legendre points per smooth region", "-", 8, 2048))
 
     def __post_init__(self) -> None:
-        _validate_section(self, "aero")
+        validate_section(self, "aero")
 
 
 @dataclass(frozen=True)
@@ -285,7 +233,7 @@ class ReferenceScales:
                                              min_exclusive=True))
 
     def __post_init__(self) -> None:
-        _validate_section(self, "reference")
+        validate_section(self, "reference")
 
     def reference_mass_per_length(self, mu: float) -> float:
         """m0 = μ π ρ L² [kg/m]."""

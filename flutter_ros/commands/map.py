@@ -4,12 +4,12 @@ CSV/JSON tables and a regime picture (see :mod:`flutter_ros.studies.maps`)."""
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 from pathlib import Path
 
 from flutter_ros.commands._config_arg import add_config_argument, load_config
+from flutter_ros.model.config import RAD_PER_DEG
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         speeds = parse_values(args.speeds)
         values = parse_values(args.values)
         if args.values_deg:
-            values = values * math.pi / 180.0
+            values = values * RAD_PER_DEG
         settings = MapSettings(duration=args.duration, dt=args.dt, chaos_exponent=args.chaos_exponent)
         cfg = load_config(args)
         _check_output(out)

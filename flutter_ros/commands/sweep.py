@@ -4,12 +4,12 @@
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 from pathlib import Path
 
 from flutter_ros.commands._config_arg import add_config_argument, load_config
+from flutter_ros.model.config import RAD_PER_DEG
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
                 raise SweepError("--param needs --values")
             values = parse_values(args.values)
             if args.values_deg:
-                values = values * math.pi / 180.0
+                values = values * RAD_PER_DEG
         elif args.values is not None:
             raise SweepError("--values needs --param")
         directions: list[str] = []

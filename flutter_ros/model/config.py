@@ -33,11 +33,14 @@ __all__ = [
     "FinConfig",
     "DEFAULT_NODE_NAME",
     "RAD_PER_DEG",
+    "DEG_PER_RAD",
 ]
 
 DEFAULT_NODE_NAME = "flutter_sim"
 #: radians per degree (multiply an angle in degrees by it)
 RAD_PER_DEG = math.pi / 180.0
+#: degrees per radian (multiply an angle in radians by it)
+DEG_PER_RAD = 180.0 / math.pi
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from flutter_ros.analysis import RegimeCriteria, RegimeResult
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.extras import require
 from flutter_ros.integrate.batch import BatchStepper
-from flutter_ros.model.config import FinConfig
+from flutter_ros.model.config import DEG_PER_RAD, FinConfig
 from flutter_ros.model.structure import in_vacuo_frequencies
 from flutter_ros.studies.sweep_table import SweepTable, hold_start
 
@@ -36,8 +36,6 @@ __all__ = [
     "save",
 ]
 
-#: degrees per radian (multiply an angle in rad by it)
-DEG_PER_RAD = 180.0 / math.pi
 
 #: shading of the regimes in the sweep figures
 REGIME_COLORS: dict[str, str] = {

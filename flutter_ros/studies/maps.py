@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from flutter_ros.integrate.compiled import CompiledBatchStepper, load_kernels
-from flutter_ros.model.config import FIELD_SPECS, ConfigError, FinConfig
+from flutter_ros.model.config import DEG_PER_RAD, FIELD_SPECS, ConfigError, FinConfig
 from flutter_ros.model.system import AeroelasticSystem, initial_state
 from flutter_ros.studies import executors
 from flutter_ros.studies.flutter import FlutterError, flutter_point
@@ -46,7 +46,6 @@ from flutter_ros.studies.sweep_table import SweepError
 
 __all__ = ["MapSettings", "ResponseMap", "MapError", "REGIMES", "MAP_COLUMNS", "response_map", "write_atomically"]
 
-DEG = 180.0 / math.pi
 #: regime codes of :attr:`ResponseMap.regime`
 REGIMES: tuple[str, ...] = ("damped", "limit_cycle", "chaotic", "divergent")
 DAMPED, LIMIT_CYCLE, CHAOTIC, DIVERGENT = range(4)
@@ -279,7 +278,7 @@ def _map_chunk(chunk: _Chunk, settings: MapSettings, threads: int = 1) -> list[d
     if run.lyapunov is None:
         raise RuntimeError("the compiled batch returned no Lyapunov exponents although a transient was given")
     ib = per_point[0].mode_names.index("beta")
-    stats = classify_map_points(run.t, run.states[:, :, ib] * DEG, run.diverged, run.lyapunov, settings)
+    stats = classify_map_points(run.t, run.states[:, :, ib] * DEG_PER_RAD, run.diverged, run.lyapunov, settings)
     rows = []
     for j in range(chunk.speeds.size):
         row = {name: values[j] for name, values in stats.items()}

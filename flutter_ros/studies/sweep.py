@@ -21,7 +21,7 @@ import numpy as np
 
 from flutter_ros.analysis import RegimeCriteria, classify_response
 from flutter_ros.integrate.compiled import CompiledBatchStepper, load_kernels
-from flutter_ros.model.config import FIELD_SPECS, ConfigError, FinConfig
+from flutter_ros.model.config import DEG_PER_RAD, FIELD_SPECS, ConfigError, FinConfig
 from flutter_ros.model.system import AeroelasticSystem, initial_state
 from flutter_ros.studies import executors
 from flutter_ros.studies.executors import Progress, Task, execute
@@ -39,8 +39,6 @@ __all__ = [
     "integrate_points",
 ]
 
-#: degrees per radian (multiply an angle in rad by it)
-DEG_PER_RAD = 180.0 / math.pi
 
 
 @dataclass(frozen=True)

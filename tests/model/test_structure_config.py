@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import yaml
 
-from flutter_ros.model.config import RAD_PER_DEG, ConfigError, FinConfig
+from flutter_ros.model.config import DEG_PER_RAD, RAD_PER_DEG, ConfigError, FinConfig
 from flutter_ros.model.structure import in_vacuo_frequencies, inertia_matrix, support_stiffness
 
 
@@ -82,6 +82,12 @@ def test_table_1_defaults() -> None:
     assert (ic.alpha, ic.alpha_dot, ic.beta_dot) == (0.0, 0.0, 0.0)
     assert ic.beta == pytest.approx(0.1 * RAD_PER_DEG, rel=1e-15)
     assert ic.beta == c.freeplay.half_width  # the paper starts exactly on the band edge
+
+
+def test_angle_factors_say_which_way_they_convert() -> None:
+    # 180 degrees are pi radians: RAD_PER_DEG takes degrees to radians (as math.radians), DEG_PER_RAD back
+    assert 180.0 * RAD_PER_DEG == math.pi and math.radians(1.0) == RAD_PER_DEG
+    assert math.pi * DEG_PER_RAD == 180.0 and math.degrees(1.0) == DEG_PER_RAD
 
 
 @pytest.mark.parametrize(("name", "value", "allowed"), [

@@ -65,10 +65,9 @@ def write_bag(path: Path, minutes: float, rate: float) -> None:
     from flutter_ros.ros.messages import StateEncoder
     from flutter_ros.ros.parameters import all_parameter_defaults
     from flutter_ros.ros.recording import Recorder
+    from flutter_ros.ros.topics import FLIGHT_CONDITION, HINGE_MOMENT, JOINT_STATES
 
-    topics = [("/fin/joint_states", "sensor_msgs/msg/JointState", None),
-              ("/fin/hinge_moment", "geometry_msgs/msg/WrenchStamped", None),
-              ("/fin/flight_condition", "geometry_msgs/msg/Vector3Stamped", None)]
+    topics = [(topic.name, topic.type, None) for topic in (JOINT_STATES, HINGE_MOMENT, FLIGHT_CONDITION)]
     params = {**all_parameter_defaults(), "flight.speed": 250.0, "time.publish_rate": rate}
     rec = Recorder.open(str(path.parent), path.name, topics, parameters=params, compression="zstd",
                         queue_size=10_000_000)
@@ -82,9 +81,9 @@ def write_bag(path: Path, minutes: float, rate: float) -> None:
         beta = d * (np.sin(w) + 0.2 * np.sin(2 * w) + 0.05 * np.sin(2 * np.pi * 132.0 * t))
         s = FinSample(k * dt_ns, 0.3 * beta, float(beta), 0.0, float(d * 2 * np.pi * 13.0 * np.cos(w)),
                       1e-2 * beta, 0.0, 250.0, 25.0, 0.0)
-        rec.write("/fin/joint_states", enc.joint_state(s), s.stamp_ns, s.stamp_ns)
-        rec.write("/fin/hinge_moment", enc.hinge_moment(s), s.stamp_ns, s.stamp_ns)
-        rec.write("/fin/flight_condition", enc.flight_condition(s), s.stamp_ns, s.stamp_ns)
+        rec.write(JOINT_STATES.name, enc.joint_state(s), s.stamp_ns, s.stamp_ns)
+        rec.write(HINGE_MOMENT.name, enc.hinge_moment(s), s.stamp_ns, s.stamp_ns)
+        rec.write(FLIGHT_CONDITION.name, enc.flight_condition(s), s.stamp_ns, s.stamp_ns)
     rec.close()
 
 

@@ -21,6 +21,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from flutter_ros.bag.writer import BagWriter
+from flutter_ros.ros import topics
 
 
 def run(folder: Path, flush_interval: float, seconds: float) -> dict[str, float]:
@@ -31,10 +32,10 @@ def run(folder: Path, flush_interval: float, seconds: float) -> dict[str, float]
     bag = folder / f"flush_{flush_interval:g}"
     cpu0 = resource.getrusage(resource.RUSAGE_SELF)
     writer = BagWriter(bag, flush_interval=flush_interval)
-    for topic, type_name in (("/fin/joint_states", "sensor_msgs/msg/JointState"),
-                             ("/fin/hinge_moment", "geometry_msgs/msg/WrenchStamped"),
-                             ("/fin/flight_condition", "geometry_msgs/msg/Vector3Stamped"),
-                             ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")):
+    for topic, type_name in ((topics.JOINT_STATES.name, topics.JOINT_STATES.type),
+                             (topics.HINGE_MOMENT.name, topics.HINGE_MOMENT.type),
+                             (topics.FLIGHT_CONDITION.name, topics.FLIGHT_CONDITION.type),
+                             (topics.DIAGNOSTICS.name, topics.DIAGNOSTICS.type)):
         writer.add_topic(topic, type_name)
     start = time.monotonic()
     k = 0
@@ -42,11 +43,11 @@ def run(folder: Path, flush_interval: float, seconds: float) -> dict[str, float]
         stamp = time.time_ns()
         joint.header.stamp.sec, joint.header.stamp.nanosec = divmod(stamp, 1_000_000_000)
         joint.position = [0.01 * (k % 100), 0.02]
-        writer.write("/fin/joint_states", serialize_message(joint), stamp)
-        writer.write("/fin/hinge_moment", serialize_message(wrench), stamp)
-        writer.write("/fin/flight_condition", serialize_message(flight), stamp)
+        writer.write(topics.JOINT_STATES.name, serialize_message(joint), stamp)
+        writer.write(topics.HINGE_MOMENT.name, serialize_message(wrench), stamp)
+        writer.write(topics.FLIGHT_CONDITION.name, serialize_message(flight), stamp)
         if k % 200 == 0:
-            writer.write("/diagnostics", serialize_message(diag), stamp)
+            writer.write(topics.DIAGNOSTICS.name, serialize_message(diag), stamp)
         k += 1
         time.sleep(max(0.0, start + k * 0.005 - now))
     writer.close()

@@ -36,6 +36,7 @@ def main() -> None:
 
     from flutter_ros.bag.repair import repair_bag
     from flutter_ros.fin.run_reader import read_fin_run
+    from flutter_ros.ros import topics
     from flutter_ros.testing.domains import lease_domain
 
     lease = lease_domain()
@@ -44,7 +45,7 @@ def main() -> None:
     executor = SingleThreadedExecutor()
     executor.add_node(probe)
     received: list[float] = []
-    probe.create_subscription(JointState, "/fin/joint_states",
+    probe.create_subscription(JointState, topics.JOINT_STATES.name,
                               lambda m: received.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9),
                               QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
     env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id))

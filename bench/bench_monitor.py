@@ -58,6 +58,8 @@ def _run(domain: int, duration: float, with_monitor: bool, monitor_window: float
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
+    from flutter_ros.ros import topics
+
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONPATH=str(REPO))
     procs = [subprocess.Popen([sys.executable, "-m", "flutter_ros.ros.sim_node", "--ros-args", "-p",
                                "record.enabled:=false"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)]
@@ -81,7 +83,7 @@ def _run(domain: int, duration: float, with_monitor: bool, monitor_window: float
             if status.name.endswith("fin response"):
                 figures["monitor_reports"].append(1.0)
 
-    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
+    node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diag, 100)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     # the run's duration counts from the first report of every process started (the sim's timing window and,

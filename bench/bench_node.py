@@ -92,6 +92,8 @@ def run_sim(seconds: float, extra: list[str], domain_id: int) -> dict:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
+    from flutter_ros.ros import topics
+
     rclpy.init(domain_id=domain_id)
     probe = Node("bench_probe")
     states: list[tuple[int, int]] = []  # (stamp ns, receive wall ns)
@@ -106,11 +108,11 @@ def run_sim(seconds: float, extra: list[str], domain_id: int) -> dict:
         values["_wall_ns"] = str(time.time_ns())
         diags.append(values)
 
-    probe.create_subscription(JointState, "/fin/joint_states", on_state, qos_profile_sensor_data)
-    probe.create_subscription(Vector3Stamped, "/fin/flight_condition",
+    probe.create_subscription(JointState, topics.JOINT_STATES.name, on_state, qos_profile_sensor_data)
+    probe.create_subscription(Vector3Stamped, topics.FLIGHT_CONDITION.name,
                               lambda m: flight.append((m.vector.x, time.time_ns())), qos_profile_sensor_data)
-    probe.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
-    speed_pub = probe.create_publisher(Float64, "/fin/speed_cmd",
+    probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diag, 100)
+    speed_pub = probe.create_publisher(Float64, topics.SPEED_CMD.name,
                                        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     executor = SingleThreadedExecutor()
     executor.add_node(probe)

@@ -25,8 +25,9 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from flutter_ros.bag.writer import BagWriter  # noqa: E402
+from flutter_ros.ros import topics  # noqa: E402
 
-TOPIC = "/fin/joint_states"
+TOPIC = topics.JOINT_STATES.name
 
 
 def _payloads(count: int) -> list[bytes]:

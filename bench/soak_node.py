@@ -46,6 +46,7 @@ def main() -> int:
     from std_msgs.msg import Float64
 
     from flutter_ros.bag.reader import bag_info
+    from flutter_ros.ros import topics
     from flutter_ros.testing.domains import lease_domain
 
     lease = lease_domain()
@@ -56,7 +57,7 @@ def main() -> int:
          "-p", f"record.folder:={args.folder}", "-p", f"record.run_name:={run}"], env=env)
     rclpy.init(domain_id=lease.domain_id)
     probe = rclpy.create_node("soak_probe")
-    speed = probe.create_publisher(Float64, "/fin/speed_cmd", 10)
+    speed = probe.create_publisher(Float64, topics.SPEED_CMD.name, 10)
     samples: list[tuple[float, float]] = []
     start = time.monotonic()
     next_sample = start + 5.0

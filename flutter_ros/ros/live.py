@@ -18,13 +18,13 @@ from rcl_interfaces.msg import ParameterEvent
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_parameter_events
 
+from flutter_ros.bag.parameters import PARAMETER_EVENTS_TOPIC
 from flutter_ros.fin.commands import WarningThrottle
 from flutter_ros.ros.messages import stamp
 from flutter_ros.ros.runner import describe_exception
 
 __all__ = ["PARAMETER_EVENTS_QOS", "PARAMETER_EVENTS_TOPIC", "Boundary", "parameter_event"]
 
-PARAMETER_EVENTS_TOPIC = "/parameter_events"
 PARAMETER_EVENTS_QOS = qos_profile_parameter_events
 
 _R = TypeVar("_R")

@@ -8,13 +8,11 @@ purely imaginary pair; a linear system decays below V_F and grows above it.
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
 import pytest
 
-from flutter_ros.cli import main as cli_main
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import INSIDE
@@ -124,21 +122,3 @@ def test_dead_band_system_eigenvalues_work_where_vg_fails(system: AeroelasticSys
     positive = roots[(np.abs(roots.imag) < 1e-9) & (roots.real > 0)].real
     assert positive.size == 1
     assert real_pos[0].real == pytest.approx(positive[0], rel=1e-9)
-
-
-def test_flutter_command_prints_both_methods(capsys: pytest.CaptureFixture[str]) -> None:
-    assert cli_main(["flutter", "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    assert out["eigenvalue"]["flutter_speed"] == pytest.approx(out["vg"]["flutter_speed"], rel=1e-9)
-    assert out["in_vacuo_frequencies"] == pytest.approx([0.42, 13.25], rel=1e-10)
-
-
-def test_simulate_command_writes_the_time_history(tmp_path) -> None:
-    path = tmp_path / "v13.csv"
-    assert cli_main(["simulate", "--speed", "13", "--duration", "2", "--dt", "0.01", "--csv", str(path)]) == 0
-    rows = path.read_text().splitlines()
-    assert rows[0].split(",") == ["t_hat", "alpha_rad", "alpha_dot_rad", "beta_rad", "beta_dot_rad",
-                                  "hinge_moment_nondim", "region"]
-    assert len(rows) == 1 + 201
-    first = rows[1].split(",")
-    assert float(first[3]) == pytest.approx(math.radians(0.1), rel=1e-15)  # Table 1: beta(0) = 0.1 deg

@@ -1,13 +1,11 @@
-"""Two-parameter response maps: physics of the divergence boundary, executors, bad input, the command."""
+"""Two-parameter response maps: physics of the divergence boundary, executors, bad input (the command:
+tests/commands)."""
 
 from __future__ import annotations
-
-import json
 
 import numpy as np
 import pytest
 
-from flutter_ros.cli import main
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
 from flutter_ros.studies.flutter import flutter_point
@@ -85,33 +83,3 @@ def test_bad_settings_are_refused() -> None:
         MapSettings(duration=1.0, dt=0.1)
     with pytest.raises(MapError):
         MapSettings(chaos_exponent=0.0)
-
-
-def test_command_writes_tables_and_picture(tmp_path, capsys) -> None:
-    out = tmp_path / "map"
-    assert main(["map", "--speeds", "20,60,100", "--param", "freeplay.half_width", "--values", "0.05,0.1,0.2",
-                 "--values-deg", "--duration", "40", "--workers", "1", "--no-progress", "-o", str(out)]) == 0
-    assert sorted(p.name for p in out.iterdir()) == ["map.csv", "map.json", "map.png"]
-    data = json.loads((out / "map.json").read_text())
-    assert len(data["rows"]) == 9 and data["metadata"]["parameter"] == "freeplay.half_width"
-    lines = (out / "map.csv").read_text().splitlines()
-    assert lines[0].startswith("value_index,speed_index,value,speed,regime") and len(lines) == 10
-    assert "3 x 3 points" in capsys.readouterr().err
-
-
-def test_command_refuses_invalid_values_and_writes_nothing(tmp_path) -> None:
-    out = tmp_path / "map"
-    with pytest.raises(SystemExit) as info:
-        main(["map", "--speeds", "20,60", "--param", "wing.hinge_fraction", "--values", "0.5,2.0",
-              "--duration", "40", "--no-progress", "-o", str(out)])
-    assert "2.0" in str(info.value)
-    assert not out.exists() or not any(out.iterdir())
-
-
-def test_command_refuses_an_unwritable_output_directory(tmp_path) -> None:
-    blocker = tmp_path / "file"
-    blocker.write_text("")
-    with pytest.raises(SystemExit) as info:
-        main(["map", "--speeds", "20,60", "--param", "initial.alpha", "--values", "0,0.01", "--duration", "40",
-              "--no-progress", "-o", str(blocker / "map")])
-    assert "cannot write to the output directory" in str(info.value)

@@ -1,4 +1,5 @@
-"""Closed loop on the physics core directly (no ROS): the same laws, profiles, link and response record.
+"""Closed loop on the node's model without ROS (:class:`~flutter_ros.fin.simulation.FinSimulation`, the SI adapter the
+node steps): the same laws, profiles, link and response record.
 
 Fast and exact, for designing a law and for tests that need no middleware. One control period per
 step: the law sees the state at t_k, its command (through the link) acts over [t_k, t_k + period]. A
@@ -7,14 +8,15 @@ kick at t_k is in the state at t_k (the law sees it), as in the lockstep run ove
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 
 from flutter_ros.controllers.laws import FinMeasurement
-from flutter_ros.fin.actuator import IDEAL, Actuator, ActuatorModel
-from flutter_ros.fin.simulation import advance_fin, support_moments
-from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.fin.actuator import IDEAL, ActuatorModel
+from flutter_ros.fin.simulation import FinSimulation
 from flutter_ros.model.config import FinConfig
 from flutter_ros.testing.link import CommandLink
 from flutter_ros.testing.profiles import Disturbance, Profile, initial_kick, rate_jumps
@@ -36,8 +38,9 @@ def run_core_loop(
     drop_rate: float = 0.0,
     seed: int = 0,
     actuator: ActuatorModel = IDEAL,
+    divergence_bound: float = math.radians(20.0),
 ) -> ClosedLoopResponse:
-    """Run ``law`` (None: the ``offset`` profile alone) against the exact stepper.
+    """Run ``law`` (None: the ``offset`` profile alone) against the node's model, :class:`FinSimulation`.
 
     Parameters
     ----------
@@ -60,50 +63,47 @@ def run_core_loop(
     actuator : ActuatorModel
         Between the command and the band centre (:mod:`flutter_ros.fin.actuator`; default ideal), stepped as
         the node steps it (:func:`~flutter_ros.fin.simulation.advance_fin`).
+    divergence_bound : float
+        |α| or |β| beyond this [rad] is divergence (the state is held inside it, as in the node).
+
+    Returns
+    -------
+    ClosedLoopResponse
+        The states at t = 0, period, ..., duration, the offsets, the flight speed and the command record.
+
+    Raises
+    ------
+    OutsideEnvelope
+        For a speed or a kick the node would refuse (beyond the model's
+        :class:`~flutter_ros.fin.envelope.Envelope`).
     """
     cfg = config or FinConfig()
-    scales = cfg.reference
-    w0 = scales.omega0
-    moment = scales.moment_scale(cfg.structure.mu)
     speed_p = speed if isinstance(speed, Profile) else Profile.hold(speed)
     offset_p = offset if isinstance(offset, Profile) else Profile.hold(offset or 0.0)
-    stepper = ExactStepper(cfg, scales.speed_from_si(speed_p(0.0)))
-    names = stepper.system.mode_names
-    n_dof = stepper.system.n_dof
-    ia, ib = names.index("alpha"), names.index("beta")
-    x0 = stepper.state
     beta0, alpha_rate0, beta_rate0 = initial_kick(disturbances)
-    if beta0 is not None:
-        x0[ib] = beta0
-    x0[n_dof + ia] += alpha_rate0 / w0
-    x0[n_dof + ib] += beta_rate0 / w0
-    stepper.set_state(x0, 0.0)
-    jumps = rate_jumps(disturbances)
     link = CommandLink(delay, drop_rate, initial=offset_p(0.0), seed=seed)
-    drive = Actuator(actuator, link.output(0.0))
+    # the run starts as the node does: β(0) and the band centre from its parameters, kicks at t = 0 as
+    # rate jumps at sim time 0 (the harness sets the same through initial.* and freeplay.offset)
+    start = replace(cfg, freeplay=replace(cfg.freeplay, offset=link.output(0.0)),
+                    initial=cfg.initial if beta0 is None else replace(cfg.initial, beta=beta0))
+    sim = FinSimulation(start, speed_p(0.0), divergence_bound, actuator)
+    if alpha_rate0 or beta_rate0:
+        sim.disturb(alpha_rate0, beta_rate0)
+    jumps = rate_jumps(disturbances)
+    period_ns = round(period * 1e9)
     n = int(round(duration / period))
     out = np.empty((n + 1, 8))
     arrivals: list[float] = []
 
-    def kick(t: float) -> None:
-        while jumps and jumps[0].at <= t + 1e-12:
-            jump = jumps.pop(0)
-            x = stepper.state
-            x[n_dof + ia] += jump.alpha_rate / w0
-            x[n_dof + ib] += jump.beta_rate / w0
-            stepper.set_state(x)
-
     def measure(t: float) -> FinMeasurement:
-        x = stepper.state
-        return FinMeasurement(t, x[ia], x[ib], x[n_dof + ia] * w0, x[n_dof + ib] * w0,
-                              support_moments(stepper)[1] * moment, scales.speed_to_si(stepper.conditions.speed_nd))
+        s = sim.sample(0)
+        return FinMeasurement(t, s.alpha, s.beta, s.alpha_rate, s.beta_rate, s.hinge_moment, s.airspeed_mps)
 
-    def sample(k: int, t: float, u: float) -> None:
-        m = measure(t)
-        airspeed_mps = scales.speed_to_si(stepper.conditions.speed_nd)
-        out[k] = (t, m.alpha, m.beta, m.alpha_rate, m.beta_rate, m.hinge_moment, u, airspeed_mps)
+    def record(k: int, t: float) -> None:
+        s = sim.sample(0)
+        out[k] = (t, s.alpha, s.beta, s.alpha_rate, s.beta_rate, s.hinge_moment, s.offset, s.airspeed_mps)
 
-    sample(0, 0.0, drive.position)
+    record(0, 0.0)
     for k in range(n):
         t = k * period
         dropped = link.dropped
@@ -113,15 +113,14 @@ def run_core_loop(
             link.send(t, offset_p(t))
         if link.dropped == dropped:
             arrivals.append(t + delay)
-        drive.command(link.output(t))
-        if actuator.ideal:
-            stepper.set_conditions(speed_nd=scales.speed_from_si(speed_p(t)), offset=drive.position)
-        else:
-            stepper.set_conditions(speed_nd=scales.speed_from_si(speed_p(t)))
-        advance_fin(stepper, drive, period, w0)
+        sim.set_airspeed(speed_p(t))
+        sim.set_offset(link.output(t))
+        sim.advance(period_ns)
         t_next = (k + 1) * period
-        kick(t_next)
-        sample(k + 1, t_next, drive.position)
+        while jumps and jumps[0].at <= t_next + 1e-12:
+            jump = jumps.pop(0)
+            sim.disturb(jump.alpha_rate, jump.beta_rate)
+        record(k + 1, t_next)
     cols = out.T
     # a command arriving at t_a acts from the first step that starts at or after it; the state at that step's
     # end is the first to reflect it (1 ns tolerance: sim stamps are integer nanoseconds)

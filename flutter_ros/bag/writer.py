@@ -207,11 +207,6 @@ class BagWriter:
         return tuple(self._topics)
 
     @property
-    def mcap_paths(self) -> tuple[Path, ...]:
-        """The bag's MCAP files so far, in order (more than one with ``split_interval``)."""
-        return tuple(f.path for f in self._files)
-
-    @property
     def backlog(self) -> int:
         """Messages (and registrations) queued and not yet written by the writer thread."""
         return len(self._queue)

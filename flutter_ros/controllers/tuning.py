@@ -27,8 +27,8 @@ __all__ = ["hold_loop_decay"]
 
 
 def _plant(system: AeroelasticSystem, speed_nd: float, actuator: ActuatorModel, omega0: float,
-           ) -> tuple[np.ndarray, np.ndarray, int]:
-    """(A, B, n_fin) of the on-edge fin (+ actuator states) in non-dimensional time, input: the command."""
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of the on-edge fin (+ actuator states) in non-dimensional time, input: the command."""
     m = system.second_order(speed_nd, Region.ABOVE)
     n = system.n_dof
     i = system.nonlinear_dof
@@ -41,7 +41,7 @@ def _plant(system: AeroelasticSystem, speed_nd: float, actuator: ActuatorModel, 
     fin[n:, n:] = -minv @ m.damping
     drive = np.concatenate([np.zeros(n), minv @ b])
     if actuator.bandwidth == 0:
-        return fin, drive[:, None], 2 * n
+        return fin, drive[:, None]
     wa = actuator.natural_frequency / omega0  # per unit ω0 t
     za = actuator.damping
     a = np.zeros((2 * n + 2, 2 * n + 2))
@@ -52,7 +52,7 @@ def _plant(system: AeroelasticSystem, speed_nd: float, actuator: ActuatorModel, 
     a[2 * n + 1, 2 * n + 1] = -2 * za * wa
     bb = np.zeros((2 * n + 2, 1))
     bb[2 * n + 1, 0] = wa * wa
-    return a, bb, 2 * n
+    return a, bb
 
 
 def hold_loop_decay(system: AeroelasticSystem, speed_nd: float, kp: float, kd: float, period: float,
@@ -82,7 +82,7 @@ def hold_loop_decay(system: AeroelasticSystem, speed_nd: float, kp: float, kd: f
         ``a = 1 − exp(−2π f_c h)``.
     """
     omega0 = system.config.reference.omega0
-    a, b, n_fin = _plant(system, speed_nd, actuator or ActuatorModel(), omega0)
+    a, b = _plant(system, speed_nd, actuator or ActuatorModel(), omega0)
     n = a.shape[0]
     h = period * omega0
     big = np.zeros((n + 1, n + 1))

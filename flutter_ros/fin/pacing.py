@@ -44,11 +44,6 @@ class PacedThread:
         """Start the thread; the first tick is one period from now."""
         self._thread.start()
 
-    @property
-    def alive(self) -> bool:
-        """Started and not ended (stopped or failed)."""
-        return self._thread.is_alive()
-
     def _guarded_run(self) -> None:
         try:
             self._run()

@@ -228,11 +228,6 @@ class FinSimulation:
         """Freeplay half width δ [rad] in force (the configuration's until a live change)."""
         return self._stepper.conditions.half_width
 
-    def state_is_finite(self) -> bool:
-        """Every component of the model state is finite (the invariant every output relies on)."""
-        with self._lock:
-            return bool(np.all(np.isfinite(self._stepper.state)))
-
     def sample(self, stamp_ns: int) -> FinSample:
         """The current state in SI units, stamped ``stamp_ns``."""
         with self._lock:

@@ -65,10 +65,6 @@ class Geometry:
         on = (x >= self.x_leading) & (x <= self.x_trailing)
         return np.where(on, self.semi_span(x), self.radius(x))
 
-    def base_radius(self) -> float:
-        """a(length), the body radius at the base [L]."""
-        return float(self.radius(np.array([self.length]))[0])
-
 
 def _paper_ogive(tau: float) -> ArrayFn:
     def r(x: np.ndarray) -> np.ndarray:

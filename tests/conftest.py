@@ -28,6 +28,8 @@ _FOLDER_MARKERS = {
     "ros": ("ros",),
     "testing": ("ros",),
     "packaging": ("packaging", "slow"),
+    # each bench's --smoke run is a subprocess of its own (imports, JIT cache, often ROS): seconds to a minute
+    "bench": ("slow",),
 }
 
 

@@ -18,6 +18,7 @@ def chirp_phase(t):
     return 2 * np.pi * (F0 * t + 0.5 * RATE * t**2)
 
 
+@pytest.mark.slow
 def test_frequency_vs_speed_follows_the_chirp():
     dt = 0.005
     t = np.arange(0.0, DURATION, dt)
@@ -83,6 +84,7 @@ def test_speed_ramp_gives_frequency_against_speed():
     assert any("speed ramp" in note for note in rep.notes)
 
 
+@pytest.mark.slow
 def test_write_report_files(tmp_path):
     s = synthetic()
     rep = analyze_fin_run(s, unit="deg", source="synthetic")

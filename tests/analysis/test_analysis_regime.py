@@ -69,6 +69,7 @@ def lorenz():
     return t, sol.y, np.array(rhs(0.0, sol.y))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("component", [0, 2])
 def test_lorenz_is_chaotic(lorenz, component):
     t, y, dy = lorenz

@@ -71,6 +71,7 @@ def killed_bag(tmp_path: Path) -> tuple[Path, int]:
     return bag, last + BATCH
 
 
+@pytest.mark.slow
 def test_killed_bag_is_detected_refused_and_repaired(killed_bag):
     bag, written_at_most = killed_bag
     assert not (bag / "metadata.yaml").exists()
@@ -119,6 +120,7 @@ def test_killed_bag_is_detected_refused_and_repaired(killed_bag):
     assert not again.rewritten and again.messages == report.messages
 
 
+@pytest.mark.slow
 def test_cli_repair_and_info(killed_bag, capsys):
     bag, _ = killed_bag
     assert cli_main(["bag", "repair", str(bag)]) == 0
@@ -169,6 +171,7 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("disk", ["full", "read-only"])
 def test_repair_on_a_full_or_read_only_disk_says_so_and_leaves_the_original(killed_bag, tmp_path, capsys, disk):
     source, _ = killed_bag

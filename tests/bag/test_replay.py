@@ -64,6 +64,7 @@ def test_options_are_validated():
         ReplayOptions(bag=Path("x"), rate=0.0)
 
 
+@pytest.mark.ros
 def test_replay_node_republishes_over_dds(tmp_path):
     """The replay node (a subprocess) -> DDS -> an rclpy subscriber here; SIGINT ends it with 0."""
     import rclpy

@@ -47,6 +47,7 @@ def install_reader(monkeypatch, read):
     monkeypatch.setitem(sys.modules, "flutter_ros.fin.run_reader", module)
 
 
+@pytest.mark.slow
 def test_run_writes_the_report(tmp_path, monkeypatch, capsys):
     seen = []
     install_reader(monkeypatch, lambda path: seen.append(path) or fin_run())

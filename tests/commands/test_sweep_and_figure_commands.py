@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from flutter_ros.cli import main
 
 
@@ -25,6 +27,7 @@ def test_sweep_command_parameter_values_in_degrees(tmp_path):
     assert [round(r["value"], 6) for r in rows] == [0.001745, 0.003491]
 
 
+@pytest.mark.slow
 def test_figure_command_writes_the_three_panel_png(tmp_path):
     out = tmp_path / "fig"
     assert main(["figure", "--speed", "25", "--duration", "60", "--dt", "0.02", "-o", str(out)]) == 0

@@ -70,6 +70,7 @@ def test_step_matches_exact_stepper_and_reports_switches_per_step() -> None:
     assert batch.t == pytest.approx(2000 * DT)
 
 
+@pytest.mark.slow
 def test_randomised_step_lengths_take_the_exact_path() -> None:
     """Jittering ticks (one-off lengths, no table): the switch-by-switch path alone, against ExactStepper."""
     cfg = FinConfig()
@@ -137,6 +138,7 @@ def test_speed_change_clears_divergence_like_exact_stepper() -> None:
     np.testing.assert_allclose(batch.states, np.array([r.state for r in refs]), rtol=0, atol=TOL)
 
 
+@pytest.mark.slow
 def test_zero_speed_is_delegated_and_exact() -> None:
     """V = 0: inside the band the fin has no stiffness (no eigenbasis), so the trajectory runs on ExactStepper."""
     cfg = FinConfig().replace_dotted(**{"initial.beta": 0.003, "initial.beta_dot": 0.01})
@@ -166,6 +168,7 @@ def test_output_every_and_time_bookkeeping() -> None:
     assert batch.t == pytest.approx(1000 * DT)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("overrides", [{}, PRELOAD_PITCH], ids=["paper", "pitch-bilinear-preload"])
 def test_lyapunov_exponents_equal_the_numpy_batch(overrides: dict) -> None:
     """Same tangent flow (transition matrices, saltation at switches), same least-squares fit."""
@@ -209,6 +212,7 @@ def test_bad_steps_are_refused_and_leave_the_state() -> None:
     assert batch.t == 0.0
 
 
+@pytest.mark.slow
 def test_unwritable_cache_directory_gives_a_warning_not_a_crash(tmp_path) -> None:
     """NUMBA_CACHE_DIR under a regular file cannot be created (even by root): a JitCacheWarning names it
     and the kernels still run (cached elsewhere, or compiled in memory)."""

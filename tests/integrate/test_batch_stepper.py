@@ -26,6 +26,7 @@ def _scalar_history(cfg, speed, n_steps, system, offset=None, state=None):
     return np.array(xs), st
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("engine", ["run", "step"])
 def test_batch_matches_exact_stepper_over_hundreds_of_switches(engine):
     """``run`` (event by event) and ``step`` (step-synchronous) against the scalar stepper, sample by sample."""
@@ -50,6 +51,7 @@ def test_batch_matches_exact_stepper_over_hundreds_of_switches(engine):
         np.testing.assert_allclose(states[:, j], xs, rtol=0, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_per_trajectory_offsets_and_initial_states():
     cfg = FinConfig()
     offsets = np.array([0.0, math.radians(0.05), math.radians(-0.3)])
@@ -65,6 +67,7 @@ def test_per_trajectory_offsets_and_initial_states():
         np.testing.assert_allclose(run.states[:, j], xs, rtol=0, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_speed_change_and_divergence_follow_exact_stepper():
     cfg = FinConfig()
     batch = BatchStepper(cfg, [40.0, 130.0])

@@ -20,6 +20,7 @@ def _norm(x: np.ndarray) -> float:
     return float(np.max(np.abs(np.r_[x[:n], x[n:] / OMEGA_FIN])))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("speed", (25.0, 60.0))
 def test_one_big_step_equals_many_small_steps(speed: float) -> None:
     big = ExactStepper(FinConfig(), speed_nd=speed)
@@ -113,6 +114,7 @@ def test_speed_change_between_steps_takes_effect() -> None:
     assert _norm(stay.state - st.state) > 1e-3 * _norm(st.state)
 
 
+@pytest.mark.slow
 def test_henon_speed_change_between_steps_takes_effect() -> None:
     hn = HenonRK4Stepper(FinConfig(), speed_nd=20.0, step_size=2e-4)
     hn.step(2.0)
@@ -125,6 +127,7 @@ def test_henon_speed_change_between_steps_takes_effect() -> None:
     np.testing.assert_array_equal(fresh.state, hn.state)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("offset", "side"), [(0.5 * RAD_PER_DEG, ABOVE), (-0.5 * RAD_PER_DEG, BELOW)])
 def test_offset_moves_the_equilibrium_onto_the_shifted_band_edge(offset: float, side: int) -> None:
     """V = 2 is damped outside the band; inside, the free fin is statically divergent (real eigenvalue

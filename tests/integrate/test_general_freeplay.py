@@ -8,6 +8,7 @@ paper's continuous freeplay) and a switching-time error would show at first orde
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.integrate.henon import HenonRK4Stepper
@@ -32,6 +33,7 @@ def test_pitch_freeplay_with_preload_conserves_energy_at_zero_speed() -> None:
     assert worst < 1e-11, worst
 
 
+@pytest.mark.slow
 def test_pitch_freeplay_with_preload_agrees_with_dop853_and_henon() -> None:
     speed = 5.0
     st = ExactStepper(CONFIG, speed_nd=speed)

@@ -45,6 +45,7 @@ def exact_runs() -> dict[float, tuple[ExactStepper, np.ndarray, np.ndarray]]:
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("speed", sorted(RUNS))
 def test_exact_stepper_matches_restarted_dop853(speed: float, exact_runs) -> None:
     st, times, exact = exact_runs[speed]
@@ -55,6 +56,7 @@ def test_exact_stepper_matches_restarted_dop853(speed: float, exact_runs) -> Non
     assert len(events) == st.switch_count
 
 
+@pytest.mark.slow
 def test_dop853_converges_towards_the_exact_stepper(exact_runs) -> None:
     """The residual difference above is solve_ivp's own error: it shrinks with solve_ivp's tolerance
     (V = 25, where the band's unstable real eigenvalue ≈ +13 amplifies integration errors most)."""
@@ -68,6 +70,7 @@ def test_dop853_converges_towards_the_exact_stepper(exact_runs) -> None:
     assert errors[1] < errors[0] / 100 and errors[1] < 2e-11, errors
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("speed", sorted(RUNS))
 def test_henon_rk4_matches_exact_stepper(speed: float, exact_runs) -> None:
     st, times, exact = exact_runs[speed]

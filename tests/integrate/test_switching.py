@@ -24,6 +24,7 @@ EPS = np.finfo(float).eps
 RATTLE = {"initial.beta": 0.0, "initial.beta_dot": 0.3, "initial.alpha": 0.001}
 
 
+@pytest.mark.slow
 def test_energy_conserved_over_thousands_of_switches_at_zero_speed() -> None:
     """V = 0: no aerodynamic stiffness or damping, only the apparent mass; the fin rattles in the band."""
     st = ExactStepper(FinConfig().replace_dotted(**RATTLE), speed_nd=0.0)

@@ -38,6 +38,7 @@ def test_periodic_limit_cycle_has_zero_exponent():
     assert np.all(np.abs(lam) < 2e-4)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("speed", [2.0, 25.0])
 def test_tangent_and_two_trajectory_estimates_agree(speed):
     cfg = FinConfig()

@@ -66,7 +66,7 @@ class PiecewiseLinearSpring:
         """offset − δ [rad]."""
         return self.offset - self.half_width
 
-    def affine(self, region: int) -> tuple[float, float]:
+    def affine(self, region: Region) -> tuple[float, float]:
         """(k, c) with M = k q + c in ``region``."""
         d, c0, ki, ko, p = self.half_width, self.offset, self.inner_stiffness, self.outer_stiffness, self.preload
         if region == INSIDE:

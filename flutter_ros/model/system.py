@@ -88,7 +88,7 @@ class AeroelasticSystem:
             preload=fp.preload,
         )
 
-    def second_order(self, speed_nd: float, region: int, spring: PiecewiseLinearSpring | None = None,
+    def second_order(self, speed_nd: float, region: Region, spring: PiecewiseLinearSpring | None = None,
                      ) -> SecondOrderMatrices:
         """M, C, K, f of ``region`` at non-dimensional speed V.
 
@@ -96,7 +96,7 @@ class AeroelasticSystem:
         ----------
         speed_nd : float
             Non-dimensional speed V = U∞/(ω0 L).
-        region : int
+        region : Region
             A :class:`~flutter_ros.model.freeplay.Region` (BELOW, INSIDE, ABOVE or LINEAR).
         spring : PiecewiseLinearSpring, optional
             The freeplay spring (default :meth:`spring`).
@@ -113,7 +113,7 @@ class AeroelasticSystem:
             f[i] = -cs
         return SecondOrderMatrices(self.mass_eff, c, k, f)
 
-    def state_space(self, speed_nd: float, region: int, spring: PiecewiseLinearSpring | None = None,
+    def state_space(self, speed_nd: float, region: Region, spring: PiecewiseLinearSpring | None = None,
                     ) -> tuple[np.ndarray, np.ndarray]:
         """(A, b) of x' = A x + b for the region.
 
@@ -121,7 +121,7 @@ class AeroelasticSystem:
         ----------
         speed_nd : float
             Non-dimensional speed V = U∞/(ω0 L).
-        region : int
+        region : Region
             A :class:`~flutter_ros.model.freeplay.Region` (BELOW, INSIDE, ABOVE or LINEAR).
         spring : PiecewiseLinearSpring, optional
             The freeplay spring (default :meth:`spring`).

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from flutter_ros.model.freeplay import Region
 from flutter_ros.model.stability import (
     InstabilityNotFound,
     critical_frequency,
@@ -91,7 +92,7 @@ class VgSweep:
     g: np.ndarray
 
 
-def state_matrix(system: AeroelasticSystem, speed: float, region: int = LINEAR) -> np.ndarray:
+def state_matrix(system: AeroelasticSystem, speed: float, region: Region = LINEAR) -> np.ndarray:
     """A of x' = A x + b (the affine part does not change stability).
 
     ``system`` at non-dimensional ``speed`` V = U∞/(ω0 L) in ``region`` (a
@@ -112,7 +113,7 @@ def _upper_eigs(a: np.ndarray, n: int) -> np.ndarray:
     return np.array(merged[:n] if len(merged) >= n else out[:n], dtype=complex)
 
 
-def eigen_sweep(system: AeroelasticSystem, speeds: np.ndarray, region: int = LINEAR) -> EigenSweep:
+def eigen_sweep(system: AeroelasticSystem, speeds: np.ndarray, region: Region = LINEAR) -> EigenSweep:
     """Eigenvalues against speed with nearest-neighbour branch tracking.
 
     Parameters
@@ -122,7 +123,7 @@ def eigen_sweep(system: AeroelasticSystem, speeds: np.ndarray, region: int = LIN
     speeds : array_like
         Non-dimensional speeds V = U∞/(ω0 L), in the order the branches are tracked (ascending or
         descending; steps small enough that no two branches swap between neighbours).
-    region : int
+    region : Region
         The affine region whose state matrix is used (default LINEAR; INSIDE: the fin inside the
         freeplay band).
     """
@@ -145,12 +146,12 @@ def eigen_sweep(system: AeroelasticSystem, speeds: np.ndarray, region: int = LIN
     return EigenSweep(speeds, np.array(rows))
 
 
-def _max_growth(system: AeroelasticSystem, v: float, region: int) -> float:
+def _max_growth(system: AeroelasticSystem, v: float, region: Region) -> float:
     return max_growth_rate(state_matrix(system, v, region))
 
 
 def flutter_point(system: AeroelasticSystem, v_max: float = 1000.0, n_grid: int = 2000,
-                  region: int = LINEAR) -> FlutterPoint:
+                  region: Region = LINEAR) -> FlutterPoint:
     """Lowest speed where max Re λ crosses zero, bracketed on a grid and refined by Brent's method.
 
     Parameters
@@ -162,7 +163,7 @@ def flutter_point(system: AeroelasticSystem, v_max: float = 1000.0, n_grid: int 
     n_grid : int
         Grid points on (0, v_max] (step v_max/n_grid, 0.5 by default: a narrower instability window
         can be missed).
-    region : int
+    region : Region
         Region of the state matrix (default LINEAR).
 
     Raises
@@ -184,7 +185,7 @@ def _vg_eigs(system: AeroelasticSystem, k: float, kinv: np.ndarray) -> np.ndarra
     return np.linalg.eigvals(kinv @ b)
 
 
-def _vg_stiffness(system: AeroelasticSystem, region: int) -> np.ndarray:
+def _vg_stiffness(system: AeroelasticSystem, region: Region) -> np.ndarray:
     k = system.second_order(0.0, region).stiffness
     if np.linalg.cond(k) > 1e12:
         raise FlutterError("V-g needs an invertible structural stiffness: inside the freeplay band K_beta = 0 "
@@ -192,7 +193,7 @@ def _vg_stiffness(system: AeroelasticSystem, region: int) -> np.ndarray:
     return np.linalg.inv(k)
 
 
-def vg_sweep(system: AeroelasticSystem, reduced_frequencies: np.ndarray, region: int = LINEAR) -> VgSweep:
+def vg_sweep(system: AeroelasticSystem, reduced_frequencies: np.ndarray, region: Region = LINEAR) -> VgSweep:
     """V, f, g per branch at each k (branches tracked by nearest Z = (1 + i g)/ω²).
 
     Parameters
@@ -201,7 +202,7 @@ def vg_sweep(system: AeroelasticSystem, reduced_frequencies: np.ndarray, region:
         The model.
     reduced_frequencies : array_like
         k = ω/V values (> 0), in tracking order (small steps; descending k is ascending speed).
-    region : int
+    region : Region
         Region whose structural stiffness is used (default LINEAR).
 
     Raises
@@ -234,7 +235,7 @@ def vg_sweep(system: AeroelasticSystem, reduced_frequencies: np.ndarray, region:
 
 
 def vg_flutter_point(system: AeroelasticSystem, k_min: float = 1e-3, k_max: float = 50.0, n_grid: int = 4000,
-                     region: int = LINEAR) -> FlutterPoint:
+                     region: Region = LINEAR) -> FlutterPoint:
     """Lowest speed at which a V-g branch's g crosses from negative to positive (refined by Brent).
 
     Parameters
@@ -245,7 +246,7 @@ def vg_flutter_point(system: AeroelasticSystem, k_min: float = 1e-3, k_max: floa
         Range of reduced frequency k = ω/V searched, 0 < k_min < k_max (k_min bounds the speeds reached).
     n_grid : int
         Geometrically spaced k values on which the crossings are bracketed.
-    region : int
+    region : Region
         Region whose structural stiffness is used (default LINEAR; not INSIDE, where it is singular).
 
     Raises

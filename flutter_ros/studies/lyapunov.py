@@ -22,6 +22,7 @@ import numpy as np
 from flutter_ros.integrate.batch import BatchRun, BatchStepper
 from flutter_ros.integrate.compiled import CompiledBatchStepper
 from flutter_ros.model.config import FinConfig
+from flutter_ros.model.freeplay import Region
 from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = [
@@ -193,7 +194,7 @@ def separation_lyapunov(config: FinConfig, speed_nd: float, *, duration: float =
     return float(tc @ (l_arr - l_arr.mean()) / (tc @ tc))
 
 
-def region_exponent(system: AeroelasticSystem, speed_nd: float, region: int) -> float:
+def region_exponent(system: AeroelasticSystem, speed_nd: float, region: Region) -> float:
     """max Re λ of the region's state matrix at non-dimensional speed ``speed_nd``: the exact exponent of
     motion that stays in that region [per unit ω0·t].
 

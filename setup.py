@@ -85,7 +85,7 @@ setup(
     # Dask (sweep); flutter_ros.extras.require names the extra when one is missing
     extras_require={
         "plot": ["matplotlib>=3.11,<4"],
-        "sweep": ["tqdm>=4.70,<5", "dask[distributed]>=2026.11"],
+        "sweep": ["tqdm>=4.70,<5", "dask[distributed]>=2026.11,<2027"],
     },
     zip_safe=False,
     maintainer="flutter_ros developers",

@@ -62,10 +62,10 @@ print(f"{t1 - t0:.3f} {t2 - t1:.3f} {run.t.size} {report.channels[0].regime.regi
 
 def write_bag(path: Path, minutes: float, rate: float) -> None:
     from flutter_ros.fin.simulation import FinSample
+    from flutter_ros.fin.topics import FLIGHT_CONDITION, HINGE_MOMENT, JOINT_STATES
     from flutter_ros.ros.messages import StateEncoder
     from flutter_ros.ros.parameters import all_parameter_defaults
     from flutter_ros.ros.recording import Recorder
-    from flutter_ros.ros.topics import FLIGHT_CONDITION, HINGE_MOMENT, JOINT_STATES
 
     topics = [(topic.name, topic.type, None) for topic in (JOINT_STATES, HINGE_MOMENT, FLIGHT_CONDITION)]
     params = {**all_parameter_defaults(), "flight.speed": 250.0, "time.publish_rate": rate}
@@ -89,11 +89,11 @@ def write_bag(path: Path, minutes: float, rate: float) -> None:
 
 def node_recording_setup(rate: float | None = None) -> tuple[dict, list]:
     """The node's recorded parameters and its recorder's topic list (name, type, QoS) at its defaults."""
+    from flutter_ros.fin.topics import DIAGNOSTICS
     from flutter_ros.model.config import DEFAULT_NODE_NAME
     from flutter_ros.ros.live import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC
     from flutter_ros.ros.parameters import all_parameter_defaults
     from flutter_ros.ros.qos import DIAGNOSTICS_QOS, keep_last
-    from flutter_ros.ros.topics import DIAGNOSTICS
 
     params = dict(all_parameter_defaults())
     if rate is not None:

@@ -58,7 +58,7 @@ def _run(domain: int, duration: float, with_monitor: bool, monitor_window: float
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from flutter_ros.ros import topics
+    from flutter_ros.fin import topics
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONPATH=str(REPO))
     procs = [subprocess.Popen([sys.executable, "-m", "flutter_ros.ros.sim_node", "--ros-args", "-p",

@@ -92,7 +92,7 @@ def run_sim(seconds: float, extra: list[str], domain_id: int) -> dict:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
-    from flutter_ros.ros import topics
+    from flutter_ros.fin import topics
 
     rclpy.init(domain_id=domain_id)
     probe = Node("bench_probe")

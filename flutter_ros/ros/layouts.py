@@ -1,5 +1,5 @@
 """The Foxglove and PlotJuggler layouts of share/flutter_ros/layouts, generated from the topic names of
-:mod:`flutter_ros.ros.topics`: β, α and the hinge moment against time, the β phase portrait (β̇ against
+:mod:`flutter_ros.fin.topics`: β, α and the hinge moment against time, the β phase portrait (β̇ against
 β) and the flight condition (U, V, offset). One layout serves a live sim and a bag.
 
 Regenerate after a change of the interface: ``python -m flutter_ros.ros.layouts layouts/`` (a test
@@ -13,8 +13,8 @@ import sys
 from pathlib import Path
 from xml.etree import ElementTree
 
-from flutter_ros.ros import topics
-from flutter_ros.ros.topics import Topic
+from flutter_ros.fin import topics
+from flutter_ros.fin.topics import Topic
 
 __all__ = ["FOXGLOVE_FILE", "PANELS", "PLOTJUGGLER_FILE", "foxglove_layout", "foxglove_path", "main",
            "plotjuggler_layout", "plotjuggler_path"]
@@ -49,7 +49,7 @@ def foxglove_path(topic: Topic, field: str) -> str:
 
     ``field`` is a dotted path in the message of ``topic`` (``wrench.torque.y``), or a JointState array
     with a joint name (``position[beta]``), which becomes the joint's index in
-    :data:`~flutter_ros.ros.topics.JOINT_NAMES`.
+    :data:`~flutter_ros.fin.topics.JOINT_NAMES`.
     """
     joint = _split_joint(field)
     if joint is not None:

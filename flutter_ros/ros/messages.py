@@ -12,7 +12,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from flutter_ros.fin.simulation import FinSample
-from flutter_ros.ros.topics import ACTUATOR_JOINT, JOINT_NAMES
+from flutter_ros.fin.topics import ACTUATOR_JOINT, JOINT_NAMES
 
 __all__ = ["BODY_FRAME", "HINGE_FRAME", "JOINT_NAMES", "StateEncoder", "stamp"]
 

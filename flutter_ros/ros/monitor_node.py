@@ -24,8 +24,8 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
+from flutter_ros.fin import topics
 from flutter_ros.fin.monitor import ResponseSummary, ResponseWindow
-from flutter_ros.ros import topics
 from flutter_ros.ros.qos import DIAGNOSTICS_QOS
 from flutter_ros.ros.signals import spin_until_interrupted
 

@@ -12,9 +12,9 @@ from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
+from flutter_ros.fin import topics as t
 from flutter_ros.fin.envelope import DISTURBANCE_CEILING, DIVERGENCE_BOUND_CEILING, Envelope
 from flutter_ros.model.config import FIELD_SPECS, ConfigError, FieldSpec, FinConfig
-from flutter_ros.ros import topics as t
 
 __all__ = [
     "LIVE_PARAMETERS",

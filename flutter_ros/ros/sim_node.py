@@ -44,6 +44,7 @@ from flutter_ros.fin.commands import CommandGate, CommandRejected, WarningThrott
 from flutter_ros.fin.envelope import envelope
 from flutter_ros.fin.pacing import RealTimeSchedule
 from flutter_ros.fin.simulation import FinSimulation, OutsideEnvelope
+from flutter_ros.fin.topics import ACTUATED_JOINT, CLOCK, DIAGNOSTICS
 from flutter_ros.model.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
 from flutter_ros.ros.diagnostics import SimDiagnostics
 from flutter_ros.ros.live import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC, Boundary
@@ -60,7 +61,6 @@ from flutter_ros.ros.runner import SimRunner
 from flutter_ros.ros.signals import install_interrupt_handlers
 from flutter_ros.ros.sim_parameters import SimNodeParameters
 from flutter_ros.ros.startup import RosArguments, parse_ros_arguments
-from flutter_ros.ros.topics import ACTUATED_JOINT, CLOCK, DIAGNOSTICS
 
 __all__ = ["FinSimNode", "main"]
 

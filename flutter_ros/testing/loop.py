@@ -27,8 +27,8 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool
 
 from flutter_ros.controllers.node import measurement_from_joint_state
+from flutter_ros.fin import topics
 from flutter_ros.model.config import DEFAULT_NODE_NAME
-from flutter_ros.ros import topics
 from flutter_ros.testing.link import CommandLink
 from flutter_ros.testing.options import ClosedLoopError, Controller, ExternalController, NodeController, SimOptions
 from flutter_ros.testing.profiles import Profile, RateJump

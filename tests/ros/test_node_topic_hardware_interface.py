@@ -11,7 +11,7 @@ import pytest
 from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import JointState
 
-from flutter_ros.ros import topics
+from flutter_ros.fin import topics
 from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 from tests.ros.topic_system import HardwareJoint, TopicSystem
 

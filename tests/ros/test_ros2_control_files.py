@@ -10,7 +10,7 @@ from xml.etree import ElementTree
 
 import yaml
 
-from flutter_ros.ros import topics
+from flutter_ros.fin import topics
 from flutter_ros.ros.parameters import all_parameter_defaults
 
 REPO = Path(__file__).resolve().parents[2]

@@ -3,7 +3,7 @@ default model's static hinge stiffness at the live flight speed (``/fin/flight_c
 aerodynamic hinge moment preloads the freeplay; removes the limit cycle over the real-time loop, with the
 actuator preset.
 
-Law and tuning: :class:`flutter_ros.controllers.laws.FreeplayPreload`, docs/controller-testing.md.
+Law and tuning: :class:`flutter_ros.controllers.preload.FreeplayPreload`, docs/controller-testing.md.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ import sys
 from collections.abc import Mapping
 from typing import Any
 
-from flutter_ros.controllers.laws import FreeplayPreload
 from flutter_ros.controllers.node import GainSpec, LawNode, run_law_node
+from flutter_ros.controllers.preload import FreeplayPreload
 
 __all__ = ["GAINS", "make_node", "main"]
 

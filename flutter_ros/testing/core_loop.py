@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from flutter_ros.controllers.laws import FinMeasurement
+from flutter_ros.controllers.measurement import FinMeasurement
 from flutter_ros.fin.actuator import IDEAL, ActuatorModel
 from flutter_ros.fin.simulation import FinSimulation
 from flutter_ros.model.config import FinConfig

@@ -185,7 +185,7 @@ def render_maps(cache: Path, output: Path, figures: Path) -> str:
     elapsed = ", ".join(f"{name.split('_')[1]} {m.metadata.get('elapsed_s', math.nan):.0f} s (load average "
                         f"{m.metadata.get('load_average_at_start', math.nan):.1f} at start)"
                         for name, m in maps.items())
-    w(f"Time on this machine's 2 cores, shared with other jobs: {elapsed}.")
+    w(f"Time on 2 cores shared with other jobs: {elapsed}.")
     w("")
     w(f"![speed × α(0) map, rear wing]({_rel(paths['alpha_rear'], output)})")
     w("")

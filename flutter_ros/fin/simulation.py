@@ -18,7 +18,8 @@ from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig, ReferenceScales
 from flutter_ros.model.system import AeroelasticSystem
 
-__all__ = ["FinSample", "FinSimulation", "OutsideEnvelope", "advance_fin", "support_moments"]
+__all__ = ["FinSample", "FinSimulation", "OutsideEnvelope", "advance_fin", "initial_rates_with_jumps",
+           "support_moments"]
 
 
 class OutsideEnvelope(ValueError):
@@ -50,6 +51,26 @@ def support_moments(stepper: ExactStepper) -> tuple[float, float]:
     its linear support K̂_ii ξ_i (eq. 25). With the paper's β freeplay: (K̂_α α, M̂_h of the band).
     """
     return stepper.support_moment("alpha"), stepper.support_moment("beta")
+
+
+def initial_rates_with_jumps(config: FinConfig, alpha_rate: float, beta_rate: float) -> tuple[float, float]:
+    """``config``'s initial rates with the jumps Δα̇, Δβ̇ of a kick at t = 0 added, in the configuration's units.
+
+    Parameters
+    ----------
+    config : FinConfig
+        The model; its ``initial.alpha_dot`` / ``initial.beta_dot`` are rad per unit ω0 t, ω0 its
+        ``reference.omega0`` [rad/s].
+    alpha_rate, beta_rate : float
+        Δα̇, Δβ̇ [rad/s].
+
+    Returns
+    -------
+    tuple of float
+        (``initial.alpha_dot``, ``initial.beta_dot``) that start the model with the kick in its state.
+    """
+    omega0 = config.reference.omega0
+    return config.initial.alpha_dot + alpha_rate / omega0, config.initial.beta_dot + beta_rate / omega0
 
 
 def advance_fin(stepper: ExactStepper, actuator: Actuator, dt: float, omega0: float) -> None:

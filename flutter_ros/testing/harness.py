@@ -27,6 +27,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from flutter_ros.fin.simulation import initial_rates_with_jumps
 from flutter_ros.model.config import FinConfig
 from flutter_ros.testing.loop import FIN_INPUT_TOPIC, STATE_DEPTH, HarnessLoop, spin_until_finished, stop_process
 from flutter_ros.testing.options import ClosedLoopError, Controller, ExternalController, NodeController, SimOptions
@@ -187,11 +188,11 @@ class FinSim:
         if beta0 is not None:
             params["initial.beta"] = float(beta0)
         if alpha_rate0 or beta_rate0:
-            # kicks at t = 0 add to the configured initial rates, which are in rad per unit ω0 t
-            value = {**FinConfig().to_flat_dict(), **params}
-            omega0 = float(value["reference.omega0"])
-            params["initial.alpha_dot"] = float(value["initial.alpha_dot"]) + alpha_rate0 / omega0
-            params["initial.beta_dot"] = float(value["initial.beta_dot"]) + beta_rate0 / omega0
+            # kicks at t = 0 add to the configured initial rates (the SI adapter converts them)
+            model_fields = FinConfig().to_flat_dict()
+            config = FinConfig.from_flat_dict({k: v for k, v in params.items() if k in model_fields})
+            params["initial.alpha_dot"], params["initial.beta_dot"] = initial_rates_with_jumps(
+                config, alpha_rate0, beta_rate0)
         return params
 
     def _spawn(self, argv: list[str], env: Mapping[str, str] | None = None) -> subprocess.Popen[bytes]:

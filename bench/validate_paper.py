@@ -39,6 +39,8 @@ import numpy as np  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+# its pieces (bench/paper_validation), also when the script is loaded from a path rather than run
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from paper_validation.maps_section import MAPS_BEGIN, MAPS_END, render_maps, splice_maps_section  # noqa: E402
 from paper_validation.markdown import _markdown  # noqa: E402

@@ -135,9 +135,10 @@ def test_a_physics_fault_is_held_reported_once_and_reset(ros: RosHarness, sim, m
 
     monkeypatch.setattr(node.sim, "advance", failing)
     wait_until(lambda: node.runner.fault is not None, 5.0, "the fault")
-    n = len(joints)
     wait_until(lambda: _status(diags, "model").level == DiagnosticStatus.ERROR, 5.0, "diagnostics ERROR")
     assert "MemoryError" in _status(diags, "model").message
+    # counted once the diagnostics report the fault: states published before it may still be on their way
+    n = len(joints)
     time.sleep(0.3)
     assert len(joints) == n, "no states while held"
     assert node.runner.thread_error is None

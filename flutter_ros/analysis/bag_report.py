@@ -22,7 +22,6 @@ from flutter_ros.analysis.aliasing import assess_sampling
 from flutter_ros.analysis.regime import RegimeCriteria, classify_response
 from flutter_ros.analysis.report_records import AngleUnit, BagReport, ChannelReport
 from flutter_ros.analysis.resample import TransientRule, resample_uniform
-from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.speed_curve import FrequencySpeedCurve, frequency_vs_speed
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.fin.sampling import run_config
@@ -177,14 +176,14 @@ def analyze_fin_arrays(
     rates = {"beta_dot": beta_dot, "alpha_dot": alpha_dot}
     values: dict[str, np.ndarray] = {}
     derivs: dict[str, np.ndarray] = {}
-    for name, (_, is_angle, rate_name) in _CHANNELS.items():
+    for name, (_, _, rate_name) in _CHANNELS.items():
         a = _optional(name, given[name], n, notes)
         if a is None:
             continue
-        values[name] = a * (scale if is_angle else 1.0)
+        values[name] = a  # SI: rad, rad/s, N·m (the analyses convert to ``unit``)
         r = _optional(rate_name, rates[rate_name], n, notes) if rate_name else None
         if r is not None:
-            derivs[name] = r * scale
+            derivs[name] = r
     if "beta" not in values:
         raise ValueError("beta is required (n samples at the state stamps)")
 
@@ -192,9 +191,9 @@ def analyze_fin_arrays(
     for name, (_, is_angle, rate_name) in _CHANNELS.items():
         if name in values:
             u = unit if is_angle else "N·m"
-            columns[f"{name} [{u}]"] = values[name]
+            columns[f"{name} [{u}]"] = values[name] * (scale if is_angle else 1.0)
             if name in derivs and rate_name is not None:
-                columns[f"{rate_name} [{unit}/s]"] = derivs[name]
+                columns[f"{rate_name} [{unit}/s]"] = derivs[name] * scale
 
     # memory stays bounded: the regimes and figures come from the last MAX_ANALYSED_SAMPLES states (the steady
     # part of a long run); the CSV keeps every state and a speed ramp's curve uses the whole record
@@ -226,6 +225,11 @@ def analyze_fin_arrays(
     tg = grid.t - t0
     col = {k: grid.x[:, i] for i, k in enumerate(names)}
     rate_col = {k: grid.x[:, len(names) + i] for i, k in enumerate(rate_names)}
+    # the grid as one SI record: each channel's analysis is a view of it (a rate not recorded is NaN)
+    modes = tuple(k for k in ("alpha", "beta") if k in col)
+    unrecorded = np.full(tg.size, np.nan)
+    grid_run = Trajectory(tg, np.column_stack([col[k] for k in modes] + [rate_col.get(k, unrecorded) for k in modes])
+                          if modes else np.empty((tg.size, 0)), modes, units="si", hinge_moment=col.get("hinge_moment"))
 
     channels: list[ChannelReport] = []
     for name, (symbol, is_angle, _) in _CHANNELS.items():
@@ -235,14 +239,12 @@ def analyze_fin_arrays(
         label = f"{symbol} [{u}]"
         if name not in col:
             order = np.argsort(tt, kind="stable")
-            raw = np.interp(grid.t, tt[order], values[name][order])
+            raw = np.interp(grid.t, tt[order], values[name][order]) * (scale if is_angle else 1.0)
             result = classify_response(tg, raw, criteria=criteria, transient=rule, seed=seed)
             notes.append(f"{name}: non-finite samples; no figure")
             channels.append(ChannelReport(name, label, u, result, None, None))
             continue
-        analysis = ResponseAnalysis(
-            t=tg, x=col[name], xdot=rate_col.get(name), x_label=label, time_label="t [s]", transient=rule
-        )
+        analysis = grid_run.analysis(name, transient=rule, angle_unit=unit, label=label)
         result = analysis.regime(criteria=criteria, seed=seed)
         if diverged_at is not None and is_angle:
             result = replace(result, regime="divergent", reason=f"the sim reported divergence (|alpha| or |beta| "
@@ -272,11 +274,11 @@ def analyze_fin_arrays(
             columns["speed [m/s]"] = np.interp(tt_all, st, sv, left=np.nan, right=np.nan)
             magnitude = max(abs(speed_range[0]), abs(speed_range[1]))
             if st.size >= 2 and speed_range[1] - speed_range[0] > SPEED_RAMP_TOLERANCE * magnitude and "beta" in col:
-                curve_t, curve_beta = tg, col["beta"]
+                curve_t, curve_beta = tg, col["beta"] * scale
                 if a0:  # the whole record, linearly onto the median step (one channel)
                     curve_t = tt_all[0] + grid.median_interval * np.arange(
                         int((tt_all[-1] - tt_all[0]) / grid.median_interval) + 1)
-                    curve_beta = np.interp(curve_t, tt_all, values_all["beta"])
+                    curve_beta = np.interp(curve_t, tt_all, values_all["beta"]) * scale
                     curve_t = curve_t - t0
                 curve = frequency_vs_speed(
                     curve_t, curve_beta, st - t0, sv, window_duration=window_duration, criteria=criteria

@@ -40,7 +40,9 @@ class ChannelReport:
         Peaks of the spectrum the regime was decided on (steady part, or the whole record for
         damped and divergent responses; None if the channel is not finite).
     analysis : ResponseAnalysis or None
-        Resampled record with its figure (None if the channel is not finite).
+        The channel on the resampled record (a view of that SI
+        :class:`~flutter_ros.analysis.trajectory.Trajectory`, in the report's unit) with its figure (None if the
+        channel is not finite).
     alias_of : float or None
         The model's mode above Nyquist [Hz] whose alias the dominant frequency may be (None: no such mode
         folds there, or the model is unknown); such a frequency is not reported as real.
@@ -84,7 +86,8 @@ class BagReport:
     t0 : float
         Stamp of the first state sample [s]; figure time axes start there.
     resampled : ResampledSeries
-        Uniform grid the analyses ran on (cubic spline, step = median stamp spacing).
+        Uniform grid the analyses ran on (cubic spline, step = median stamp spacing), in SI units (rad, rad/s,
+        N·m); the channels' analyses are views of it converted to :attr:`unit`.
     speed_range : (float, float) or None
         Minimum and maximum recorded speed [m/s].
     source : str or None

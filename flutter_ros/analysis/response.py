@@ -1,12 +1,13 @@
-"""The analyses of one uniformly sampled signal and the paper's three-panel figure: the engine behind
-:meth:`flutter_ros.analysis.trajectory.Trajectory.analysis`."""
+"""One signal of a :class:`~flutter_ros.analysis.trajectory.Trajectory` with its analyses and the paper's
+three-panel figure: what :meth:`Trajectory.analysis <flutter_ros.analysis.trajectory.Trajectory.analysis>`
+returns, a view of the record (no second record of the run)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -14,8 +15,6 @@ from flutter_ros.analysis._util import (
     as_1d,
     derivative_label,
     frequency_label,
-    readonly,
-    same_length,
     split_label,
     uniform_step,
 )
@@ -31,49 +30,86 @@ from flutter_ros.extras import require
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
+    from flutter_ros.analysis.trajectory import Trajectory
+
 __all__ = ["ResponseAnalysis"]
+
+
+def _read_only_view(a: np.ndarray) -> np.ndarray:
+    """``a`` itself seen read-only (no copy): the view cannot change the record it looks at."""
+    view = a.view()
+    view.setflags(write=False)
+    return view
 
 
 @dataclass(frozen=True, eq=False)
 class ResponseAnalysis:
-    """One uniformly sampled response with its analyses (compute methods) and its figure (:meth:`plot`).
+    """One signal of a uniformly sampled trajectory with its analyses (compute methods) and its figure
+    (:meth:`plot`): a view that holds the :class:`~flutter_ros.analysis.trajectory.Trajectory`, not a copy
+    of its arrays (:attr:`t` and, for a signal in its own units, :attr:`x` and :attr:`xdot` are read-only
+    views of the record's; an angle in degrees is the record's radians scaled).
+
+    Usually obtained as ``trajectory.analysis(signal)``.
 
     Parameters
     ----------
-    t : array_like, shape (n,)
-        Uniform sample times [time units], n >= 64 (see
-        :func:`~flutter_ros.analysis.resample.resample_uniform`).
-    x : array_like, shape (n,)
-        Finite response [x units], e.g. β in degrees.
-    xdot : array_like, shape (n,), optional
-        Recorded derivative [x units per time unit]; estimated from a cubic spline when omitted.
-    x_label : str
-        Label with unit, e.g. ``"β [deg]"``.
-    time_label : str
-        Label of the time axis with unit, e.g. ``"t [s]"``, or ``"t ω0"`` for non-dimensional time.
-    xdot_label : str, optional
-        Label of ẋ; default built from ``x_label`` and ``time_label`` (``"dβ/dt [deg/s]"``).
+    trajectory : Trajectory
+        The record; its ``t`` must be uniform with n >= 64 samples (see
+        :func:`~flutter_ros.analysis.resample.resample_uniform`) and the signal finite.
+    signal : str
+        A DOF name of the record (``"alpha"``, ``"beta"``, ...), ``"hinge_moment"`` or ``"offset"``. A DOF's
+        recorded rate is its ẋ; a rate that is not finite throughout (NaN: not recorded), and the moments,
+        have ẋ estimated from a cubic spline of x.
+    angle_unit : {"rad", "deg"}
+        Unit of an angle signal (DOF or offset) in the analyses and labels.
     transient : TransientRule
         Transient discarded by the steady-state analyses.
+    label : str, optional
+        Axis label of x with unit; default from the signal, e.g. ``"β [deg]"``, ``"hinge moment [N·m]"``.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,)
+        The record's sample times [time units], read-only.
+    x : ndarray, shape (n,)
+        The signal [x units], read-only.
+    xdot : ndarray, shape (n,) or None
+        Its recorded derivative [x units per time unit], or None (estimated by the analyses).
+    x_label, xdot_label, time_label : str
+        Axis labels with units (``"β [deg]"``, ``"dβ/dt [deg/s]"``, ``"t [s]"`` or ``"t ω0"``).
     """
 
-    t: np.ndarray
-    x: np.ndarray
-    xdot: np.ndarray | None = None
-    x_label: str = "x"
-    time_label: str = "t"
-    xdot_label: str | None = None
+    trajectory: Trajectory
+    signal: str = "beta"
+    angle_unit: Literal["rad", "deg"] = "rad"
     transient: TransientRule = field(default_factory=TransientRule)
+    label: str | None = None
+    t: np.ndarray = field(init=False, repr=False)
+    x: np.ndarray = field(init=False, repr=False)
+    xdot: np.ndarray | None = field(init=False, repr=False)
+    x_label: str = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        t = as_1d("t", self.t, min_size=64)
-        x = as_1d("x", self.x)
-        xdot = None if self.xdot is None else as_1d("xdot", self.xdot)
-        same_length(t=t, x=x, xdot=xdot)
+        values, rates, default_label = self.trajectory._analysed_signal(self.signal, self.angle_unit)
+        t = as_1d("t", self.trajectory.t, min_size=64)
+        as_1d("x", values)
+        if rates is not None and not np.all(np.isfinite(rates)):
+            rates = None
         uniform_step(t)
-        object.__setattr__(self, "t", readonly(t))
-        object.__setattr__(self, "x", readonly(x))
-        object.__setattr__(self, "xdot", None if xdot is None else readonly(xdot))
+        object.__setattr__(self, "t", _read_only_view(t))
+        object.__setattr__(self, "x", _read_only_view(values))
+        object.__setattr__(self, "xdot", None if rates is None else _read_only_view(rates))
+        object.__setattr__(self, "x_label", self.label or default_label)
+
+    @property
+    def time_label(self) -> str:
+        """Label of the time axis with unit: ``"t [s]"``, or ``"t ω0"`` for non-dimensional time."""
+        return self.trajectory.time_label
+
+    @property
+    def xdot_label(self) -> str:
+        """Label of ẋ built from :attr:`x_label` and :attr:`time_label` (``"dβ/dt [deg/s]"``)."""
+        return derivative_label(self.x_label, self.time_label)
 
     @property
     def dt(self) -> float:
@@ -253,7 +289,7 @@ class ResponseAnalysis:
         self.phase_portrait().plot(
             ax_p,
             x_label=self.x_label,
-            xdot_label=self.xdot_label or derivative_label(self.x_label, self.time_label),
+            xdot_label=self.xdot_label,
             time_label=self.time_label,
             transient_time=t_cut,
         )

@@ -288,23 +288,29 @@ class Trajectory:
         return np.ascontiguousarray(np.column_stack(cols), dtype="<f8").tobytes()
 
     # ---- analyses ----
-    def _signal(self, signal: str, angle_unit: str) -> tuple[np.ndarray, np.ndarray | None, str]:
-        scale = _DEG_PER_RAD if angle_unit == "deg" else 1.0
+    def _analysed_signal(self, signal: str, angle_unit: str) -> tuple[np.ndarray, np.ndarray | None, str]:
+        """(x, its recorded rate or None, label) of ``signal`` for :class:`ResponseAnalysis`: the record's
+        own arrays for a DOF or moment in its units (no copy), angles scaled for ``angle_unit="deg"``."""
         if angle_unit not in ("rad", "deg"):
             raise ValueError(f"angle_unit must be 'rad' or 'deg', got {angle_unit!r}")
+        scale = _DEG_PER_RAD if angle_unit == "deg" else 1.0
+
+        def scaled(values: np.ndarray) -> np.ndarray:
+            return values * scale if scale != 1.0 else values
+
         if signal in self.mode_names:
             symbol = _ANGLE_SYMBOL.get(signal, signal)
-            return self.coordinate(signal) * scale, self.rate(signal) * scale, f"{symbol} [{angle_unit}]"
+            return scaled(self.coordinate(signal)), scaled(self.rate(signal)), f"{symbol} [{angle_unit}]"
         if signal == "hinge_moment" and self.hinge_moment is not None:
             unit = "N\u00b7m" if self.units == "si" else "m0 L\u00b3 \u03c90\u00b2"
             return self.hinge_moment, None, f"hinge moment [{unit}]"
         if signal == "offset" and self.offset is not None:
-            return self.offset * scale, None, f"offset [{angle_unit}]"
+            return scaled(self.offset), None, f"offset [{angle_unit}]"
         raise ValueError(f"no signal {signal!r} in this trajectory (have {self.mode_names} and the recorded moments)")
 
     def analysis(self, signal: str = "beta", *, transient: TransientRule | None = None,
-                 angle_unit: Literal["rad", "deg"] = "rad") -> ResponseAnalysis:
-        """The :class:`~flutter_ros.analysis.response.ResponseAnalysis` of one signal.
+                 angle_unit: Literal["rad", "deg"] = "rad", label: str | None = None) -> ResponseAnalysis:
+        """The :class:`~flutter_ros.analysis.response.ResponseAnalysis` of one signal: a view of this record.
 
         Parameters
         ----------
@@ -314,10 +320,15 @@ class Trajectory:
             Transient discarded by the steady-state analyses.
         angle_unit : {"rad", "deg"}
             Unit of angle signals in the analysis (and its labels).
+        label : str, optional
+            Axis label of the signal with unit (default e.g. ``"β [deg]"``).
+
+        Returns
+        -------
+        ResponseAnalysis
+            Holds this record (``t`` uniform, n >= 64) and the signal's name, not a copy of the arrays.
         """
-        values, rates, label = self._signal(signal, angle_unit)
-        return ResponseAnalysis(self.t, values, rates, x_label=label, time_label=self.time_label,
-                                transient=transient or TransientRule())
+        return ResponseAnalysis(self, signal, angle_unit, transient or TransientRule(), label)
 
     def psd(self, signal: str = "beta", **options: Any) -> PowerSpectrum:
         """Power spectral density of the steady part of ``signal``.

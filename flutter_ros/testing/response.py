@@ -89,12 +89,12 @@ class ClosedLoopResponse(Trajectory):
 
     # ---- analysis ----
     def analysis(self, signal: str = "beta", *, transient: TransientRule | None = None,
-                 angle_unit: Literal["rad", "deg"] = "rad") -> ResponseAnalysis:
+                 angle_unit: Literal["rad", "deg"] = "rad", label: str | None = None) -> ResponseAnalysis:
         """:class:`~flutter_ros.analysis.ResponseAnalysis` of ``signal``: α, β [rad], the hinge moment [N·m] or
-        the offset (``transient`` and ``angle_unit`` as in :meth:`Trajectory.analysis`)."""
+        the offset (``transient``, ``angle_unit`` and ``label`` as in :meth:`Trajectory.analysis`)."""
         if signal not in _SIGNALS:
             raise ValueError(f"signal must be one of {_SIGNALS}, got {signal!r}")
-        return super().analysis(signal, transient=transient, angle_unit=angle_unit)
+        return super().analysis(signal, transient=transient, angle_unit=angle_unit, label=label)
 
     @cached_property
     def _beta(self) -> ResponseAnalysis:

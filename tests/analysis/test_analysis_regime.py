@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from flutter_ros.analysis import RegimeCriteria, ResponseAnalysis, classify_response
+from flutter_ros.analysis import RegimeCriteria, ResponseAnalysis, Trajectory, classify_response
 
 DT = 0.01
 T = np.arange(0.0, 40.0, DT)
@@ -124,7 +124,13 @@ def test_response_analysis_record_and_figure():
 
     f = 1.25
     th = 2 * np.pi * f * T
-    rec = ResponseAnalysis(T, np.cos(th) + 0.2 * np.cos(2 * th), x_label="β [deg]", time_label="t ω0")
+    beta_deg = np.cos(th) + 0.2 * np.cos(2 * th)
+    not_recorded = np.full(T.size, np.nan)  # no rate: ẋ from a cubic spline of x
+    run = Trajectory(T, np.column_stack([np.radians(beta_deg), not_recorded]), ("beta",), units="nondim")
+    rec = run.analysis("beta", angle_unit="deg")
+    assert isinstance(rec, ResponseAnalysis) and rec.trajectory is run and rec.xdot is None
+    assert rec.x_label == "β [deg]" and rec.time_label == "t ω0"
+    assert np.shares_memory(rec.t, run.t)  # a view of the record, not a copy
     peaks = rec.characteristic_frequencies()
     np.testing.assert_allclose(peaks.frequency, [f, 2 * f], atol=peaks.resolution / 2)
     assert rec.regime().period_multiple == 1
@@ -135,5 +141,5 @@ def test_response_analysis_record_and_figure():
     assert axes[1].get_ylabel() == "dβ/d(t ω0) [deg]"
     assert "characteristic frequencies:\n1.25, 2.5" in axes[2].get_title()
     plt.close("all")
-    with pytest.raises(ValueError):
-        ResponseAnalysis(T[:10], np.zeros(10))
+    with pytest.raises(ValueError, match="at least 64"):
+        Trajectory(T[:10], np.zeros((10, 2)), ("beta",)).analysis("beta")

@@ -71,6 +71,25 @@ class StepFunction:
         held = self.values[index]
         return held.item() if np.ndim(held) == 0 else held
 
+    def restricted(self, start: float, end: float) -> StepFunction:
+        """The part over ``start <= t <= end``: the value in force at ``start`` (from ``start`` on), then the
+        changes after ``start`` up to and including ``end``.
+
+        Parameters
+        ----------
+        start, end : float
+            The span [time units of the record].
+
+        Returns
+        -------
+        StepFunction
+            Equal to this one at every ``t`` in the span.
+        """
+        at_start = int(np.clip(np.searchsorted(self.times, start, side="right") - 1, 0, self.values.size - 1))
+        inside = np.flatnonzero((self.times > start) & (self.times <= end))
+        index = np.concatenate([[at_start], inside])
+        return StepFunction(np.concatenate([[start], self.times[inside]]), self.values[index])
+
     @property
     def initial(self) -> Any:
         """The value in force at the start."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import struct
 from array import array
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -21,14 +22,14 @@ from flutter_ros.analysis.conditions import Conditions, StepFunction
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.bag.errors import BagReaderError
 from flutter_ros.bag.parameters import PARAMETER_EVENTS_TOPIC, ParameterEventLog, ParameterTimeline
-from flutter_ros.bag.reader import BagReader
+from flutter_ros.bag.reader import BagReader, TopicInfo
 from flutter_ros.fin import state_cdr
 from flutter_ros.fin.sampling import run_config
 from flutter_ros.fin.state_cdr import JOINT_STATE, VECTOR3_STAMPED, WRENCH_STAMPED, NotLittleEndianCdr
 from flutter_ros.model.config import FinConfig
 from flutter_ros.ros import topics as node_topics
 
-__all__ = ["FinTopicNames", "read_fin_run", "run_model"]
+__all__ = ["FinTopicNames", "read_fin_run", "require_fin_topics", "run_model"]
 
 #: the conditions read from /fin/flight_condition: name -> Vector3Stamped field
 FLIGHT_CONDITIONS = {"airspeed_mps": "x", "speed_nd": "y", "offset": "z"}
@@ -96,8 +97,26 @@ def _append_actuator_joint(series: dict[str, array[float]], stamp_s: float, join
         series["actuator_joint_rate"].append(velocity[k])
 
 
+#: a log-time span [ns], both ends included
+LogSpan = tuple[int, int]
+
+
+def _skipped(span: LogSpan | None, log_time: int, topic: str, names: FinTopicNames,
+             series: dict[str, array[float]]) -> bool:
+    """Whether a message outside ``span`` is left out. The parameter events are all kept (the parameters'
+    history from the start record), and of the flight conditions before the span the last one (the condition
+    in force at its start): each one before the span replaces the one before it."""
+    if span is None or span[0] <= log_time <= span[1] or topic == PARAMETER_EVENTS_TOPIC:
+        return False
+    if topic == names.flight_condition and log_time < span[0]:
+        for key in ("flight_t", *FLIGHT_CONDITIONS):
+            del series[key][:]
+        return False
+    return True
+
+
 def _read_states_raw(reader: BagReader, topics: list[str], names: FinTopicNames,
-                     series: dict[str, array[float]]) -> None:
+                     series: dict[str, array[float]], span: LogSpan | None) -> None:
     """Append the state topics decoded straight from their CDR bytes (:mod:`flutter_ros.fin.state_cdr`):
     the bulk of a recording, several times faster than building a message object per sample."""
     if not topics:
@@ -105,6 +124,8 @@ def _read_states_raw(reader: BagReader, topics: list[str], names: FinTopicNames,
     joints_seen: tuple[str, ...] | None = None
     index = (0, 0, -1)
     for message in reader.raw_messages(topics):
+        if span is not None and _skipped(span, message.log_time, message.topic, names, series):
+            continue
         if message.topic == names.joint_states:
             stamp, joints, position, velocity, effort = state_cdr.joint_state(message.data)
             if joints != joints_seen:
@@ -125,7 +146,7 @@ def _read_states_raw(reader: BagReader, topics: list[str], names: FinTopicNames,
 
 
 def _read_decoded(reader: BagReader, topics: list[str], names: FinTopicNames, series: dict[str, array[float]],
-                  events: ParameterEventLog) -> None:
+                  events: ParameterEventLog, span: LogSpan | None) -> None:
     """Append the messages of ``topics`` decoded the general way (rclpy or the recorded schema): the
     commands, the parameter events, and the state topics of a bag the fast path cannot read."""
     if not topics:
@@ -133,6 +154,8 @@ def _read_decoded(reader: BagReader, topics: list[str], names: FinTopicNames, se
     joints_seen: tuple[str, ...] | None = None
     index = (0, 0, -1)
     for message in reader.messages(topics):
+        if span is not None and _skipped(span, message.log_time, message.topic, names, series):
+            continue
         msg = message.msg
         if message.topic == names.joint_states:
             joints = tuple(msg.name)
@@ -179,7 +202,35 @@ def _parameter_conditions(timeline: ParameterTimeline) -> dict[str, StepFunction
     return functions
 
 
-def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None) -> Trajectory:
+def require_fin_topics(path: str | Path, topics: Sequence[TopicInfo], names: FinTopicNames | None = None) -> None:
+    """Raise unless ``topics`` (a bag's) hold the fin's state: a ``sensor_msgs/msg/JointState`` topic
+    ``names.joint_states``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The bag, named in the message.
+    topics : sequence of TopicInfo
+        The bag's topics (``BagReader.info().topics``).
+    names : FinTopicNames, optional
+        The fin's topic names (default: the node's).
+
+    Raises
+    ------
+    BagReaderError
+        No such topic; the message lists the topics the bag has.
+    """
+    names = names or FinTopicNames()
+    if not any(topic.name == names.joint_states and topic.type == "sensor_msgs/msg/JointState" for topic in topics):
+        listing = ", ".join(f"{t.name} ({t.type})" for t in topics) or "none"
+        raise BagReaderError(
+            f"{path} holds none of the fin's topics (no {names.joint_states} of type "
+            f"sensor_msgs/msg/JointState); topics found: {listing}"
+        )
+
+
+def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None,
+                 log_span: LogSpan | None = None) -> Trajectory:
     """The fin's run from a bag (ours or any rosbag2 MCAP bag holding the fin's topics), SI units and radians.
 
     The record (docs/INTERFACES.md, "Bag reader"): ``t`` are the /fin/joint_states stamps [s]; the states
@@ -198,24 +249,39 @@ def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None) -> Tra
     and ``actuator_rate`` [rad/s], the actuator's actual position and rate at ``t``: the ``fin_actuator``
     joint of /fin/actuator/joint_states (interpolated if its stamps differ from ``t``), or an ``actuator``
     joint of the state's JointState; absent in bags without either.
-    ``metadata`` has ``parameters`` (the recorded start values), ``topics`` (every topic of the bag) and
-    ``bag`` (the path).
+    ``metadata`` has ``parameters`` (the recorded start values), ``topics`` (every topic of the bag),
+    ``bag`` (the path) and ``log_span``.
 
-    Raises:
-        BagReaderError: the bag is unreadable or unfinished, or it has no JointState topic
-            ``names.joint_states`` (the message names the topics it has).
+    With ``log_span`` the record is of a part of the bag (what a replay of that part publishes): the states,
+    moments, actuator and commands from the messages logged within the span only, and the conditions
+    restricted to it: each in force at the span's start (the last flight condition logged before it, the
+    parameters' history from the start record), then their changes within the span.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory or ``.mcap`` file.
+    names : FinTopicNames, optional
+        The fin's topic names in the bag (default: the node's).
+    log_span : (int, int), optional
+        ``(start, end)`` log times [ns], both included (default: the whole bag).
+
+    Returns
+    -------
+    Trajectory
+        The run in SI units (``units="si"``).
+
+    Raises
+    ------
+    BagReaderError
+        The bag is unreadable or unfinished, or it has no JointState topic ``names.joint_states`` (the
+        message names the topics it has).
     """
     names = names or FinTopicNames()
     with BagReader(path) as reader:
         info = reader.info()
         found = {topic.name: topic for topic in info.topics}
-        joint_topic = found.get(names.joint_states)
-        if joint_topic is None or joint_topic.type != "sensor_msgs/msg/JointState":
-            listing = ", ".join(f"{t.name} ({t.type})" for t in info.topics) or "none"
-            raise BagReaderError(
-                f"{path} holds none of the fin's topics (no {names.joint_states} of type "
-                f"sensor_msgs/msg/JointState); topics found: {listing}"
-            )
+        require_fin_topics(path, info.topics, names)
         wanted = [
             names.joint_states, names.hinge_moment, names.flight_condition, names.actuator_states,
             names.speed_cmd, names.offset_cmd, names.controller_commands, PARAMETER_EVENTS_TOPIC,
@@ -231,12 +297,12 @@ def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None) -> Tra
         fast = [topic for topic, type_name in state_topics.items() if topic in found and found[topic].type == type_name]
         others = [topic for topic in wanted if topic in found and topic not in fast]
         try:
-            _read_states_raw(reader, fast, names, series)
+            _read_states_raw(reader, fast, names, series, log_span)
         except (NotLittleEndianCdr, struct.error, UnicodeDecodeError):  # not this node's encoding: the general way
             for key in _STATE_SERIES:
                 series[key] = array("d")
             others = [topic for topic in wanted if topic in found]
-        _read_decoded(reader, others, names, series, events)
+        _read_decoded(reader, others, names, series, events, log_span)
         parameters = reader.parameters()
 
     arrays = {key: _np(values) for key, values in series.items()}
@@ -249,6 +315,9 @@ def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None) -> Tra
     else:
         hinge_at_t = np.interp(t, hinge_t, hinge)
     conditions = _parameter_conditions(events.timeline(parameters))
+    if log_span is not None:  # the parameters are on log times
+        conditions = {name: function.restricted(log_span[0] / 1e9, log_span[1] / 1e9)
+                      for name, function in conditions.items()}
     if arrays["flight_t"].size:
         for name in FLIGHT_CONDITIONS:
             conditions[name] = StepFunction.from_samples(arrays["flight_t"], arrays[name])
@@ -278,7 +347,7 @@ def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None) -> Tra
         t, arrays["alpha"], arrays["alpha_rate"], arrays["beta"], arrays["beta_rate"], hinge_at_t,
         airspeed_mps=_numeric(held["airspeed_mps"]), offset=_numeric(held["offset"]), signals=signals,
         conditions=Conditions(conditions),
-        metadata={"parameters": parameters, "topics": info.topics, "bag": Path(path)},
+        metadata={"parameters": parameters, "topics": info.topics, "bag": Path(path), "log_span": log_span},
     )
 
 

@@ -17,170 +17,24 @@ import argparse
 import importlib
 import sys
 import threading
-import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from flutter_ros.bag.errors import BagError
 from flutter_ros.bag.parameters import ParameterTimeline, parameter_timeline
 from flutter_ros.bag.reader import BagReader, TopicInfo
+from flutter_ros.ros.bag_player import ApplyConditions, BagPlayer, ReplayOptions
 from flutter_ros.ros.topics import CLOCK
 
-__all__ = ["BagPlayer", "ReplayOptions", "add_arguments", "main", "replay"]
+if TYPE_CHECKING:  # the record's modules (numpy, scipy) load only for replay_run, not for the console script
+    from flutter_ros.analysis.trajectory import Trajectory
+    from flutter_ros.fin.run_reader import FinTopicNames
+
+__all__ = ["BagPlayer", "ReplayOptions", "add_arguments", "main", "replay", "replay_run"]
 
 CLOCK_TOPIC = CLOCK.name
-
-#: sets live parameters to recorded values: ``apply({name: value, ...})``
-ApplyConditions = Callable[[Mapping[str, Any]], None]
-
-
-@dataclass(frozen=True)
-class ReplayOptions:
-    """What to replay and how.
-
-    Attributes:
-        bag: bag directory or ``.mcap`` file.
-        rate: playback speed factor (2.0 = twice as fast).
-        start_offset: skip this much of the bag's beginning [s of log time].
-        loop: start again at the end, until interrupted.
-        clock: publish ``/clock`` from the bag's time.
-        clock_hz: ``/clock`` rate [Hz of wall time].
-        delay: wait this long before the first message [s], e.g. for discovery.
-        topics: replay only these topics (all when empty).
-        apply_conditions: fully qualified name of a node whose live parameters are set to the recorded
-            conditions of the node of that name, at their recorded times (None: not applied).
-    """
-
-    bag: Path
-    rate: float = 1.0
-    start_offset: float = 0.0
-    loop: bool = False
-    clock: bool = False
-    clock_hz: float = 100.0
-    delay: float = 0.0
-    topics: tuple[str, ...] = ()
-    apply_conditions: str | None = None
-
-    def __post_init__(self) -> None:
-        if self.rate <= 0 or self.clock_hz <= 0 or self.start_offset < 0 or self.delay < 0:
-            raise ValueError("rate and clock_hz must be positive, start_offset and delay non-negative")
-
-
-class BagPlayer:
-    """Paces a bag's raw messages in wall time; ROS-free, so the timing is testable on its own.
-
-    ``publish(topic, data)`` is called for each message; ``bag_time_ns()`` is the bag's log time
-    that corresponds to now (what ``/clock`` shows), held at the last message's time at the end.
-
-    With ``conditions`` (the recorded parameter timeline) and ``apply(values)``, the parameters that change
-    in the timeline are applied: ``apply`` gets their values in force at the start of each pass, then each
-    change ``{name: value}`` when the replay reaches its recorded time.
-
-    Parameters
-    ----------
-    options : ReplayOptions
-        The bag, rate, start offset, loop and delay.
-    topics : sequence of str
-        Topics to play (their raw messages go to ``publish``).
-    publish : callable
-        ``publish(topic, data)`` for each message, CDR bytes.
-    stop : threading.Event
-        Set to end the playback.
-    conditions : ParameterTimeline, optional
-        The recorded parameters to apply.
-    apply : callable, optional
-        ``apply({name: value, ...})``; without it nothing is applied.
-    """
-
-    def __init__(
-        self,
-        options: ReplayOptions,
-        topics: Sequence[str],
-        publish: Callable[[str, bytes], None],
-        stop: threading.Event,
-        conditions: ParameterTimeline | None = None,
-        apply: ApplyConditions | None = None,
-    ) -> None:
-        self._options = options
-        self._topics = list(topics)
-        self._publish = publish
-        self._stop = stop
-        self._apply = apply
-        self._conditions = conditions if apply is not None else None
-        self.applied = 0
-        self._lock = threading.Lock()
-        # (bag log time [ns], wall monotonic [s] at that bag time, last log time [ns]) of the current pass
-        self._origin: tuple[int, float, int] | None = None
-        self.published = 0
-        self.loops = 0
-
-    def bag_time_ns(self) -> int | None:
-        with self._lock:
-            origin = self._origin
-        if origin is None:
-            return None
-        bag_ns, wall_s, end_ns = origin
-        return min(end_ns, bag_ns + int((time.monotonic() - wall_s) * self._options.rate * 1e9))
-
-    def run(self) -> None:
-        """Play once, or until ``stop`` is set when looping."""
-        if self._options.delay and self._stop.wait(self._options.delay):
-            return
-        while not self._stop.is_set():
-            self._play_once()
-            self.loops += 1
-            if not self._options.loop:
-                return
-
-    def _play_once(self) -> None:
-        with BagReader(self._options.bag) as reader:
-            info = reader.info()
-            if info.start_ns is None:
-                return
-            first_ns = info.start_ns + int(self._options.start_offset * 1e9)
-            wall_origin = time.monotonic()
-            with self._lock:
-                self._origin = (first_ns, wall_origin, info.end_ns if info.end_ns is not None else first_ns)
-            changes = self._start_conditions(first_ns)
-            for message in reader.raw_messages(self._topics):
-                if message.log_time < first_ns:
-                    continue
-                if not self._wait_until(wall_origin, first_ns, message.log_time):
-                    return
-                while changes and changes[0][0] <= message.log_time:
-                    self._apply_change(changes.pop(0))
-                self._publish(message.topic, message.data)
-                self.published += 1
-            for change in changes:  # changes after the last message, at their times
-                if not self._wait_until(wall_origin, first_ns, change[0]):
-                    return
-                self._apply_change(change)
-
-    def _wait_until(self, wall_origin: float, first_ns: int, log_ns: int) -> bool:
-        """Sleep until the bag time ``log_ns`` is due; False when stopped."""
-        delay = wall_origin + (log_ns - first_ns) * 1e-9 / self._options.rate - time.monotonic()
-        if delay > 0 and self._stop.wait(delay):
-            return False
-        return not self._stop.is_set()
-
-    def _start_conditions(self, first_ns: int) -> list[tuple[int, str, Any]]:
-        """Apply the conditions in force at ``first_ns``; the later changes, in time order."""
-        if self._conditions is None or self._apply is None or not self._conditions.changes:
-            return []
-        timeline = self._conditions
-        start = {name: timeline.value_at(name, first_ns) for name in timeline.changes}
-        self._apply(start)
-        self.applied += 1
-        later = [(t, name, value) for name, history in timeline.changes.items() for t, value in history if t > first_ns]
-        return sorted(later, key=lambda change: change[0])
-
-    def _apply_change(self, change: tuple[int, str, Any]) -> None:
-        assert self._apply is not None
-        self._apply({change[1]: change[2]})
-        self.applied += 1
-
 
 def _message_class(type_name: str) -> type:
     package, namespace, name = type_name.split("/")
@@ -234,36 +88,22 @@ def _condition_applier(node: Any, options: ReplayOptions) -> tuple[ParameterTime
     return timeline, apply
 
 
-def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int:
-    """Run the replay node until the bag ends (or, with ``loop``, until SIGINT); return the exit code.
+def _bag_topics(bag: Path) -> list[TopicInfo]:
+    with BagReader(bag) as reader:
+        return list(reader.info().topics)
 
-    Parameters
-    ----------
-    options : ReplayOptions
-        What to replay and how.
-    ros_args : sequence of str, optional
-        Command line with ``--ros-args`` for ``rclpy.init`` (default: ``sys.argv``).
-    """
+
+def _play(options: ReplayOptions, topics: Sequence[TopicInfo], context: Any,
+          interrupted: Callable[[], bool]) -> tuple[BagPlayer, BaseException | None]:
+    """The replay node on ``context`` (rclpy initialised on it) until the bag ends or ``interrupted()``; the
+    player (what was played) and the error that ended the playback, if any. Shuts ``context`` down."""
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rclpy.signals import SignalHandlerOptions
     from rosgraph_msgs.msg import Clock
 
-    from flutter_ros.ros.signals import install_interrupt_handlers
-
-    try:
-        with BagReader(options.bag) as reader:
-            topics = reader.info().topics
-    except BagError as err:
-        print(f"replay: {err}", file=sys.stderr)
-        return 1
-
-    # our handlers, not rclpy's: the context stays valid until the node has logged its summary and closed
-    rclpy.init(args=list(ros_args) if ros_args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
-    interrupt = install_interrupt_handlers()
-    node = Node("flutter_ros_replay")
+    node = Node("flutter_ros_replay", context=context)
     stop = threading.Event()
     publishers = {}
     for topic, message_class in _publishable(topics, options, node.get_logger()):
@@ -307,11 +147,11 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
         f"offset {options.start_offset} s{', loop' if options.loop else ''}{', /clock' if options.clock else ''}"
     )
     thread = threading.Thread(target=play, name="replay", daemon=True)
-    executor = SingleThreadedExecutor()
+    executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     thread.start()
     try:
-        while not stop.is_set() and not interrupt.received:
+        while not stop.is_set() and not interrupted():
             executor.spin_once(timeout_sec=0.05)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -322,11 +162,119 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
         node.get_logger().info(f"published {player.published} messages in {player.loops} pass(es){applied}")
         executor.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown()
-    if failure:
-        print(f"replay: {failure[0]}", file=sys.stderr)
+        rclpy.try_shutdown(context=context)
+    return player, failure[0] if failure else None
+
+
+def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int:
+    """Run the replay node until the bag ends (or, with ``loop``, until SIGINT); return the exit code.
+
+    Parameters
+    ----------
+    options : ReplayOptions
+        What to replay and how.
+    ros_args : sequence of str, optional
+        Command line with ``--ros-args`` for ``rclpy.init`` (default: ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0 when the bag was played, 1 when it could not be read.
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from flutter_ros.ros.signals import install_interrupt_handlers
+
+    try:
+        topics = _bag_topics(options.bag)
+    except BagError as err:
+        print(f"replay: {err}", file=sys.stderr)
+        return 1
+
+    # our handlers, not rclpy's: the context stays valid until the node has logged its summary and closed
+    rclpy.init(args=list(ros_args) if ros_args is not None else None, signal_handler_options=SignalHandlerOptions.NO)
+    interrupt = install_interrupt_handlers()
+    _player, failure = _play(options, topics, None, lambda: interrupt.received)
+    if failure is not None:
+        print(f"replay: {failure}", file=sys.stderr)
         return 1
     return 0
+
+
+def replay_run(options: ReplayOptions, ros_args: Sequence[str] | None = None, *, domain_id: int | None = None,
+               stop: threading.Event | None = None, names: FinTopicNames | None = None) -> Trajectory:
+    """Replay a fin run as :func:`replay` does and return what was played as a
+    :class:`~flutter_ros.analysis.trajectory.Trajectory`.
+
+    The node runs on an rclpy context of its own (the caller may use rclpy too) until the bag ends, ``stop``
+    is set, or (called from the main thread) SIGINT/SIGTERM, whose handlers are restored afterwards.
+
+    The record is :func:`~flutter_ros.fin.run_reader.read_fin_run` of the bag over the log-time span that was
+    played (:attr:`BagPlayer.played_span_ns`): from the start offset to the last message published, so the
+    states, moments and signals come from exactly the messages the replay sent on the fin's topics, and the
+    conditions are the run's, restricted to the span. With ``loop`` every pass plays the same span, so the
+    record holds it once: from the start offset to the furthest message any pass published (``passes`` in
+    the metadata says how many passes there were). A replay stopped before its first message gives an empty
+    record (no samples).
+
+    Parameters
+    ----------
+    options : ReplayOptions
+        What to replay and how (``topics`` selects what is published; the record is of the fin's topics
+        over the span played).
+    ros_args : sequence of str, optional
+        Arguments with ``--ros-args`` for ``rclpy.init`` (default: none).
+    domain_id : int, optional
+        ROS domain to publish on (default: ``ROS_DOMAIN_ID``).
+    stop : threading.Event, optional
+        Set (from another thread) to end the playback, e.g. of a ``loop``.
+    names : FinTopicNames, optional
+        The fin's topic names in the bag (default: the node's).
+
+    Returns
+    -------
+    Trajectory
+        The played run in SI units; ``metadata["replay"]`` holds ``start_ns`` and ``end_ns`` (the log-time
+        span [ns], None when nothing was played), ``passes``, ``published`` (messages sent) and ``rate``.
+
+    Raises
+    ------
+    BagError
+        The bag cannot be read, or reading it failed during the playback.
+    BagReaderError
+        The bag holds none of the fin's topics (checked before anything is played).
+    """
+    import signal
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from flutter_ros.fin.run_reader import FinTopicNames, read_fin_run, require_fin_topics
+    from flutter_ros.ros.signals import InterruptOnce
+
+    names = names or FinTopicNames()
+    topics = _bag_topics(options.bag)
+    require_fin_topics(options.bag, topics, names)
+    context = rclpy.Context()
+    rclpy.init(args=list(ros_args or ()), context=context, domain_id=domain_id,
+               signal_handler_options=SignalHandlerOptions.NO)
+    interrupt = InterruptOnce()
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)} if main_thread else {}
+    try:
+        player, failure = _play(options, topics, context,
+                                lambda: interrupt.received or (stop is not None and stop.is_set()))
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+    if failure is not None:
+        raise failure
+    span = player.played_span_ns
+    run = read_fin_run(options.bag, names=names, log_span=span if span is not None else (1, 0))
+    played = {"start_ns": None if span is None else span[0], "end_ns": None if span is None else span[1],
+              "passes": player.loops, "published": player.published, "rate": options.rate}
+    return replace(run, metadata={**run.metadata, "replay": played})
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

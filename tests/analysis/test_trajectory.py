@@ -110,3 +110,40 @@ def test_the_reader_returns_a_trajectory_of_a_recorded_bag(tmp_path) -> None:
     assert run.state_rate == pytest.approx(1000.0)
     assert run.conditions["airspeed_mps"].changes[0] == (pytest.approx(0.01), 310.0)
     assert run.window(0.02).conditions is run.conditions
+
+
+def test_the_reader_over_a_log_time_span_keeps_what_was_logged_within_it(tmp_path) -> None:
+    """The sample bag: state k logged at t0 + k ms (its moment 1 ns later), a flight condition at every 10th
+    state (speed 300 + k m/s), commands at every 25th. Over the log times of states 15..44: those states,
+    their moments, the speed in force at state 15 (that of state 10, logged before the span) and its changes,
+    and the commands logged within the span only."""
+    from flutter_ros.fin.run_reader import read_fin_run
+    from tests.bag.bag_helpers import write_sample_bag
+
+    t0 = 1_700_000_000_000_000_000
+    write_sample_bag(tmp_path / "run", n=60)
+    span = (t0 + 15_000_000, t0 + 44_000_000 + 1)
+    run = read_fin_run(tmp_path / "run", log_span=span)
+    k = np.arange(15, 45)
+    np.testing.assert_array_equal(run.t, k * 1_000_000 / 1e9)
+    np.testing.assert_array_equal(run.beta, -0.002 * k)
+    np.testing.assert_array_equal(run.hinge_moment, 0.1 * k - 2.0)
+    np.testing.assert_array_equal(run.airspeed_mps, 300.0 + 10 * (k // 10))
+    airspeed = run.conditions["airspeed_mps"]
+    assert airspeed.initial == 310.0 and [v for _t, v in airspeed.changes] == [320.0, 330.0, 340.0]
+    assert run.signal("speed_cmd")[1].tolist() == [275.0]
+    assert run.signal("offset_cmd")[1].tolist() == [pytest.approx(0.05)]
+    assert run.metadata["log_span"] == span
+    assert read_fin_run(tmp_path / "run", log_span=(1, 0)).t.size == 0  # an empty span: no samples
+
+
+def test_a_step_function_restricted_to_a_span_equals_it_there() -> None:
+    from flutter_ros.analysis.conditions import StepFunction
+
+    speed = StepFunction(np.array([-math.inf, 1.0, 2.0, 3.0]), np.array([100.0, 110.0, 120.0, 130.0]))
+    part = speed.restricted(1.5, 2.5)
+    assert part.initial == 110.0 and part.changes == [(2.0, 120.0)] and part.times[0] == 1.5
+    grid = np.linspace(1.5, 2.5, 11)
+    np.testing.assert_array_equal(part.at(grid), speed.at(grid))
+    assert speed.restricted(2.0, 3.0).changes == [(3.0, 130.0)]  # a change at the start is its value there
+    assert speed.restricted(-5.0, 0.5).initial == 100.0

@@ -39,6 +39,7 @@ def test_player_paces_by_log_time_rate_and_offset(tmp_path):
                        threading.Event())
     player.run()
     assert [d for _t, d in sent] == data[20:]  # 0.2 s of 10 ms steps skipped
+    assert player.played_span_ns == (T0 + 20 * STEP_NS, T0 + (N - 1) * STEP_NS)
     gaps = np.diff([t for t, _d in sent])
     assert abs(np.median(gaps) - 0.005) < 0.001  # 10 ms recorded, twice as fast
     assert 0.12 < sent[-1][0] - sent[0][0] < 0.3  # 29 steps * 5 ms = 0.145 s
@@ -54,9 +55,12 @@ def test_player_loops_until_stopped(tmp_path):
         if len(count) == 2 * N + 5:
             stop.set()
 
-    BagPlayer(ReplayOptions(bag=tmp_path / "looped", rate=20.0, loop=True), ["/fin/joint_states"], publish,
-              stop).run()
+    player = BagPlayer(ReplayOptions(bag=tmp_path / "looped", rate=20.0, loop=True), ["/fin/joint_states"], publish,
+                       stop)
+    assert player.played_span_ns is None
+    player.run()
     assert len(count) == 2 * N + 5
+    assert player.loops == 3 and player.played_span_ns == (T0, T0 + (N - 1) * STEP_NS)  # each pass, the same span
 
 
 def test_options_are_validated():

@@ -90,7 +90,8 @@ class Trajectory:
     t : ndarray, shape (n,)
         Sample times, increasing [s, or t̂ with ``units="nondim"``].
     states : ndarray, shape (n, 2·n_dof)
-        [ξ..., ξ'...] per sample in the order of ``mode_names`` (rad, and rad/s or rad per unit t̂).
+        [ξ..., ξ'...] per sample in the order of ``mode_names`` (rad, and rad/s or rad per unit t̂); a rate
+        not recorded is NaN (the analyses then estimate it from a spline of its coordinate).
     mode_names : tuple of str
         Degrees of freedom, e.g. ("alpha", "beta") or ("plunge", "alpha", "beta").
     units : {"si", "nondim"}

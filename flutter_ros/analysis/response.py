@@ -10,6 +10,7 @@ from functools import cached_property
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
+import numpy.typing as npt
 
 from flutter_ros.analysis._util import (
     as_1d,
@@ -100,6 +101,49 @@ class ResponseAnalysis:
         object.__setattr__(self, "x", _read_only_view(values))
         object.__setattr__(self, "xdot", None if rates is None else _read_only_view(rates))
         object.__setattr__(self, "x_label", self.label or default_label)
+
+    @classmethod
+    def from_signal(
+        cls,
+        t: npt.ArrayLike,
+        x: npt.ArrayLike,
+        xdot: npt.ArrayLike | None = None,
+        *,
+        x_label: str = "x",
+        units: Literal["si", "nondim"] = "si",
+        transient: TransientRule | None = None,
+    ) -> ResponseAnalysis:
+        """A bare signal as a one-DOF :class:`~flutter_ros.analysis.trajectory.Trajectory` (DOF ``"x"``, in
+        the signal's own units) and its view.
+
+        Parameters
+        ----------
+        t : array_like, shape (n,)
+            Uniform sample times, n >= 64 [s, or t̂ = ω0 t with ``units="nondim"``].
+        x : array_like, shape (n,)
+            Finite signal [x units].
+        xdot : array_like, shape (n,), optional
+            Its recorded derivative [x units per time unit]; estimated from a cubic spline when omitted.
+        x_label : str
+            Label of x with unit, e.g. ``"β [deg]"``.
+        units : {"si", "nondim"}
+            Units of time: labels ``"t [s]"`` or ``"t ω0"``.
+        transient : TransientRule, optional
+            Transient discarded by the steady-state analyses.
+
+        Returns
+        -------
+        ResponseAnalysis
+            The view of signal ``"x"`` of that record (``.trajectory``).
+        """
+        from flutter_ros.analysis.trajectory import Trajectory
+
+        values = np.asarray(x, dtype=float)
+        rates = np.full(values.shape, np.nan) if xdot is None else np.asarray(xdot, dtype=float)
+        if rates.shape != values.shape:
+            raise ValueError(f"lengths differ: x={values.shape}, xdot={rates.shape}")
+        run = Trajectory(np.asarray(t, dtype=float), np.column_stack([values, rates]), ("x",), units=units)
+        return cls(run, "x", "rad", transient or TransientRule(), x_label)
 
     @property
     def time_label(self) -> str:

@@ -141,5 +141,10 @@ def test_response_analysis_record_and_figure():
     assert axes[1].get_ylabel() == "dβ/d(t ω0) [deg]"
     assert "characteristic frequencies:\n1.25, 2.5" in axes[2].get_title()
     plt.close("all")
+    # a bare signal, in its own units: the same view of a one-DOF record
+    bare = ResponseAnalysis.from_signal(T, beta_deg, x_label="β [deg]", units="nondim")
+    assert bare.trajectory.mode_names == ("x",) and bare.xdot is None and bare.x_label == "β [deg]"
+    assert bare.poincare().x == pytest.approx(1.2, abs=1e-6)
+    assert bare.amplitude().half_peak_to_peak == pytest.approx(1.0, abs=1e-6)
     with pytest.raises(ValueError, match="at least 64"):
         Trajectory(T[:10], np.zeros((10, 2)), ("beta",)).analysis("beta")

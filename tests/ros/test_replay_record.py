@@ -1,6 +1,6 @@
 """A real recording replayed in-process with ``replay_run``: the record it returns is the fin's run over the
 log-time span that was played, sample for sample what ``read_fin_run`` reads from the bag over that span,
-and the states a live subscriber received from the replay are among its samples."""
+and the states a live subscriber received from a looped replay are among its samples."""
 
 from __future__ import annotations
 
@@ -76,8 +76,7 @@ def _expected_part(bag: Path, start_ns: int, end_ns: int) -> tuple[object, np.nd
 def test_replay_run_returns_what_was_played(ros: RosHarness, recorded: Path) -> None:
     every, states = _log_times(recorded)
     offset = _offset_between_ticks(every, states, 0.25)
-    received = ros.collect(JointState, JOINT_STATES.name, BEST_EFFORT)
-    played = replay_run(ReplayOptions(bag=recorded, rate=4.0, start_offset=offset, delay=2.0),
+    played = replay_run(ReplayOptions(bag=recorded, rate=4.0, start_offset=offset, delay=0.5),
                         domain_id=ros.domain_id)
 
     info = played.metadata["replay"]
@@ -100,12 +99,6 @@ def test_replay_run_returns_what_was_played(ros: RosHarness, recorded: Path) -> 
     assert speed.times[0] == info["start_ns"] / 1e9
     for name in ("flight.speed", "airspeed_mps", "offset"):
         np.testing.assert_array_equal(played.conditions[name].at(played.t), whole.conditions[name].at(played.t))
-
-    # what a live subscriber got from the replay are samples of the record (best effort: some may be lost)
-    wait_until(lambda: len(received) > 0, 5.0, "replayed states")
-    stamps = np.array([(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) / 1e9 for m in received])
-    assert np.all(np.isin(stamps, played.t))
-    assert stamps.min() >= played.t[0]
 
 
 def test_replay_run_with_loop_holds_the_span_once(ros: RosHarness, recorded: Path) -> None:
@@ -135,3 +128,8 @@ def test_replay_run_with_loop_holds_the_span_once(ros: RosHarness, recorded: Pat
     whole, inside = _expected_part(recorded, info["start_ns"], info["end_ns"])
     np.testing.assert_array_equal(played.t, whole.t[inside])
     np.testing.assert_array_equal(played.states, whole.states[inside])
+    # what a live subscriber got from the replay (each pass) are samples of the record (best effort: some
+    # may be lost; the first pass may start before discovery)
+    stamps = np.array([(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec) / 1e9 for m in received])
+    assert stamps.size > 2 * per_pass
+    assert np.all(np.isin(stamps, played.t))

@@ -34,6 +34,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from flutter_ros.integrate.batch_dense import ModalPieces
 from flutter_ros.integrate.batch_events import EventRecorder
 from flutter_ros.integrate.batch_roots import CrossingSearch
 from flutter_ros.integrate.batch_setup import N_SLOTS, BatchSetup
@@ -86,6 +87,8 @@ class BatchStepper(BatchSetup, SwitchPath, CrossingSearch, EventRecorder):
                  tangent: bool = False) -> None:
         self._configure(config, speeds, offsets, half_widths, systems, divergence_bound, tangent)
         self._dt: float | None = None
+        #: (trajectories, time left in the step, slots, landed states) of each pass of landings in a step
+        self._landings: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         self._build_tables(np.arange(self.size))
         self.reset(self._initial_states(initial_states))
 
@@ -192,6 +195,7 @@ class BatchStepper(BatchSetup, SwitchPath, CrossingSearch, EventRecorder):
         """Back to t = 0 with ``initial_states`` (default: the configuration's initial conditions)."""
         x = self._x = self._initial_states(initial_states)
         self.t = 0.0
+        self._forget_last_step()
         self.switch_count = np.zeros(self.size, dtype=np.int64)
         self.diverged = np.zeros(self.size, dtype=bool)
         self._diverged_speed = np.full(self.size, math.inf)
@@ -215,24 +219,29 @@ class BatchStepper(BatchSetup, SwitchPath, CrossingSearch, EventRecorder):
         return np.where(self.enabled, self._region, LINEAR)
 
     def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
-        """Replace the states of trajectories ``which`` (default all); regions are re-classified."""
-        idx = self._store_states(x, which)
-        self._region[idx] = self._classify(idx, self._x[idx])
-        self._slot[idx] = idx * N_SLOTS + self._region[idx] + 1
-        self._refresh_current(idx)
-        self._sync_fallback()
+        """Replace the states of trajectories ``which`` (default all); regions are re-classified, and the
+        last step is dropped (``t_old`` = ``t``).
 
-    def set_speeds(self, speeds: Sequence[float] | np.ndarray) -> None:
-        """New speeds from the next step (tables rebuilt for the trajectories that changed).
-
-        As in ExactStepper, a speed below the one at which a trajectory diverged clears its divergence.
+        Parameters
+        ----------
+        x : ndarray, shape (len(which), 2n) or (2n,)
+            Finite states [ξ..., ξ'...].
+        which : ndarray of int, optional
+            Trajectory indices; default all.
         """
-        changed, new = self._store_speeds(speeds)
-        if changed.size == 0:
-            return
-        self.diverged[changed] &= ~(new < self._diverged_speed[changed])
-        self._build_tables(changed)
+        idx = self._store_states(x, which)
+        self._reclassify(idx)
+        self._forget_last_step()
         self._sync_fallback()
+
+    def _diverged_mask(self) -> np.ndarray:
+        return self.diverged
+
+    def _release(self, traj: np.ndarray) -> None:
+        self.diverged[traj] = False
+
+    def _reclassify(self, traj: np.ndarray) -> None:
+        self._set_regions(traj, self._classify(traj, self._x[traj]))
 
     # ---- region logic ----
     def _classify(self, traj: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -267,11 +276,22 @@ class BatchStepper(BatchSetup, SwitchPath, CrossingSearch, EventRecorder):
         if not (dt >= 0 and math.isfinite(dt)):
             raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
         switches = np.zeros(self.size, dtype=np.int64)
-        if dt == 0:
-            return switches
+        t_old, x_start, slot_start = self.t, self._x.copy(), self._slot.copy()
+        self._landings = []
+        if dt > 0:
+            self._advance(float(dt), x_start, switches)
+        self.t += dt
+        self.switch_count += switches
+        delegated = {j: st.dense_output() for j, st in self._fallback.items()}
+        landings = [(traj, dt - left, slots, x) for traj, left, slots, x in self._landings]
+        self._record_step(t_old, x_start, slot_start,
+                          ModalPieces((self._lam, self._w, self._winv, self._xp), x_start, slot_start, landings),
+                          delegated)
+        return switches
+
+    def _advance(self, dt: float, x_start: np.ndarray, switches: np.ndarray) -> None:
         if self._dt != dt:
-            self._build_step_tables(float(dt))
-        x_start = self._x.copy()
+            self._build_step_tables(dt)
         for j, st in self._fallback.items():
             if not self.diverged[j]:
                 switches[j] = st.step(dt)
@@ -283,11 +303,8 @@ class BatchStepper(BatchSetup, SwitchPath, CrossingSearch, EventRecorder):
         active = self._modal_traj & ~self.diverged
         if active.any():
             with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-                self._step_active(active, float(dt), switches)
+                self._step_active(active, dt, switches)
             self._check_divergence(active, x_start)
-        self.t += dt
-        self.switch_count += switches
-        return switches
 
     def _check_divergence(self, active: np.ndarray, x_start: np.ndarray) -> None:
         """Active trajectories with |ξ| above the bound (or a non-finite state) after this step are

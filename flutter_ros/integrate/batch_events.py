@@ -61,6 +61,7 @@ class EventRecorder:
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             self._run_events(states, total, h_out, n_out, lyap)
         self.t += total
+        self._forget_last_step()
         self._refresh_current(np.arange(self.size))
         lam = lam_end = None
         if lyap is not None:

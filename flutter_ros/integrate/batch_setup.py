@@ -17,11 +17,12 @@ computed once and copied.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
-from flutter_ros.integrate.contract import StepperStatus
+from flutter_ros.integrate.batch_dense import BatchDenseOutput, Evaluator, LastStep
+from flutter_ros.integrate.contract import BatchConditions, DenseOutput, StepperStatus
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE
@@ -35,6 +36,10 @@ N_SLOTS = 3
 # the same acceptance as RegionPropagator: a well-conditioned eigenbasis and a regular A
 MAX_COND_W = 1e7
 MAX_COND_A = 1e12
+#: the per-slot region tables (replaced, never written in place, after construction)
+_REGION_TABLES = ("_a", "_bv", "_lam", "_w", "_winv", "_xp", "_max_piece", "_slot_modal")
+#: StepperStatus by ``diverged`` (False, True)
+_STATUS = np.array([StepperStatus.RUNNING, StepperStatus.DIVERGED], dtype=object)
 
 
 class BatchSetup:
@@ -51,6 +56,16 @@ class BatchSetup:
     divergence_bound: float
     track_tangent: bool
     t: float
+    t_old: float
+    _diverged_speed: np.ndarray
+    # each stepper's own: its divergence mask (B,); clearing the divergence of some trajectories (a lower
+    # speed); (re)building every table of some trajectories; re-classifying their regions (a moved band);
+    # delegating the trajectories without a well-conditioned eigenbasis (and dropping the others' delegates)
+    _diverged_mask: Callable[[], np.ndarray]
+    _release: Callable[[np.ndarray], None]
+    _build_tables: Callable[[np.ndarray], None]
+    _reclassify: Callable[[np.ndarray], None]
+    _sync_fallback: Callable[[], None]
     _systems: list[AeroelasticSystem]
     _x: np.ndarray
     _v: np.ndarray
@@ -80,22 +95,30 @@ class BatchSetup:
         if not (divergence_bound > 0 and math.isfinite(divergence_bound)):
             raise ValueError(f"divergence_bound must be finite and > 0, got {divergence_bound!r}")
         self.enabled = np.array([s.config.freeplay.enabled for s in self._systems])
-        self.offsets = self._per_trajectory(offsets, [s.config.freeplay.offset for s in self._systems], "offsets")
-        self.half_widths = self._per_trajectory(half_widths, [s.config.freeplay.half_width for s in self._systems],
-                                                "half_widths")
-        if np.any(self.half_widths < 0):
-            raise ValueError("half_widths must be >= 0")
+        self.offsets = self._per_trajectory(offsets, "offsets", [s.config.freeplay.offset for s in self._systems])
+        self.half_widths = self._per_trajectory(half_widths, "half_widths",
+                                                [s.config.freeplay.half_width for s in self._systems],
+                                                nonnegative=True)
         self.divergence_bound = float(divergence_bound)
         self.speeds = speeds.copy()
         self.track_tangent = bool(tangent)
+        self.t_old = 0.0
+        self._last_step: LastStep | None = None
 
-    def _per_trajectory(self, values: Sequence[float] | np.ndarray | None, default: list[float],
-                        name: str) -> np.ndarray:
+    def _per_trajectory(self, values: float | Sequence[float] | np.ndarray | None, name: str,
+                        current: Sequence[float] | np.ndarray, *, nonnegative: bool = False) -> np.ndarray:
+        """A new (B,) array of ``values`` (one value for all, or one per trajectory), checked finite (and
+        ≥ 0 with ``nonnegative``); ``current`` (copied) when None. A refusal raises ValueError."""
         if values is None:
-            return np.array(default, dtype=float)
-        arr = np.broadcast_to(np.asarray(values, dtype=float), (self.size,)).copy()
+            return np.array(current, dtype=float)
+        arr = np.asarray(values, dtype=float)
+        if arr.ndim > 1 or (arr.ndim == 1 and arr.size != self.size):
+            raise ValueError(f"{name} must be one value or one per trajectory ({self.size}), got shape {arr.shape}")
+        arr = np.broadcast_to(arr, (self.size,)).copy()
         if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{name} must be finite")
+            raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+        if nonnegative and np.any(arr < 0):
+            raise ValueError(f"{name} must be >= 0, got {arr.tolist()}")
         return arr
 
     def _initial_states(self, initial_states: np.ndarray | None) -> np.ndarray:
@@ -117,14 +140,98 @@ class BatchSetup:
         self._x[idx] = x
         return idx
 
-    def _store_speeds(self, speeds: Sequence[float] | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Checked new speeds, stored; returns the trajectories whose speed changed and their new speeds."""
-        speeds = np.broadcast_to(np.asarray(speeds, dtype=float), (self.size,))
-        if not np.all(np.isfinite(speeds)) or np.any(speeds < 0):
-            raise ValueError("speeds must be finite and >= 0")
-        changed = np.flatnonzero(speeds != self.speeds)
-        self.speeds[changed] = speeds[changed]
-        return changed, self.speeds[changed]
+    # ---- the stepper contract (integrate/contract.py) ----
+    @property
+    def status(self) -> np.ndarray:
+        """(B,) :class:`~flutter_ros.integrate.contract.StepperStatus` per trajectory, as ExactStepper's:
+        RUNNING, or DIVERGED while the last state inside the divergence bound is held."""
+        return _STATUS[self._diverged_mask().astype(np.int64)]
+
+    @property
+    def conditions(self) -> BatchConditions:
+        """Each trajectory's live speed, offset and half width (copies; change them with :meth:`set_conditions`)."""
+        return BatchConditions(self.speeds.copy(), self.offsets.copy(), self.half_widths.copy())
+
+    def set_conditions(self, *, speed_nd: float | Sequence[float] | np.ndarray | None = None,
+                       offset: float | Sequence[float] | np.ndarray | None = None,
+                       half_width: float | Sequence[float] | np.ndarray | None = None) -> BatchConditions:
+        """New conditions from the next step, as ExactStepper.set_conditions per trajectory; returns them.
+
+        The states stay; the trajectories whose band moved are re-classified with the edge rules
+        (on an edge: where the velocity, else the acceleration, points) and their region tables
+        rebuilt, as are those of the trajectories whose speed changed. A speed below the one a
+        trajectory diverged at clears its divergence. Invalid values raise ValueError and change
+        nothing. The last step's :meth:`dense_output` stays that of the step taken.
+
+        Parameters
+        ----------
+        speed_nd : float or array_like, shape (B,), optional
+            Non-dimensional speeds V = U∞/(ω0 L), finite and ≥ 0 (one for all, or one per trajectory).
+        offset : float or array_like, shape (B,), optional
+            Actuator offsets, the centres of the bands [rad], finite.
+        half_width : float or array_like, shape (B,), optional
+            Freeplay half widths δ [rad], finite and ≥ 0.
+
+        Returns
+        -------
+        BatchConditions
+            The live conditions after the change.
+        """
+        speeds = self._per_trajectory(speed_nd, "speed_nd", self.speeds, nonnegative=True)
+        offsets = self._per_trajectory(offset, "offset", self.offsets)
+        half_widths = self._per_trajectory(half_width, "half_width", self.half_widths, nonnegative=True)
+        faster = np.flatnonzero(speeds != self.speeds)
+        moved = np.flatnonzero((offsets != self.offsets) | (half_widths != self.half_widths))
+        if faster.size or moved.size:
+            diverged = self._diverged_mask()
+            released = faster[diverged[faster] & (speeds[faster] < self._diverged_speed[faster])]
+            # new arrays, not writes in place: the last step's dense output keeps the ones it ran with
+            self.speeds, self.offsets, self.half_widths = speeds, offsets, half_widths
+            self._diverged_speed[released] = math.inf
+            self._release(released)
+            self._build_tables(np.union1d(faster, moved))
+            self._reclassify(moved)
+            self._sync_fallback()
+        return self.conditions
+
+    def set_speeds(self, speeds: Sequence[float] | np.ndarray) -> None:
+        """New speeds from the next step: :meth:`set_conditions` with ``speed_nd`` alone.
+
+        Parameters
+        ----------
+        speeds : float or array_like, shape (B,)
+            Non-dimensional speeds V, finite and ≥ 0 (a speed below the one a trajectory diverged at
+            clears its divergence).
+        """
+        self.set_conditions(speed_nd=speeds)
+
+    def dense_output(self) -> BatchDenseOutput:
+        """Every trajectory's solution within the last :meth:`step` [``t_old``, ``t``], from the closed
+        form of each region it crossed (the constant held state for a held trajectory; a delegated
+        trajectory's ExactStepper dense output). After a reset, new states or a ``run`` the interval is
+        [t, t] and the states are the current ones.
+
+        Returns
+        -------
+        BatchDenseOutput
+            ``dense(t)`` is the (B, 2n) states at t̂ = ``t``; ``dense.trajectory(j)`` one trajectory's.
+        """
+        step = self._last_step
+        if step is None:
+            step = LastStep.held(self.t, self._x)
+        return BatchDenseOutput(step)
+
+    def _forget_last_step(self) -> None:
+        """No last step after a reset, new states or a run: ``t_old`` = ``t``, the dense output constant."""
+        self.t_old = self.t
+        self._last_step = None
+
+    def _record_step(self, t_old: float, starts: np.ndarray, slots: np.ndarray, evaluate: Evaluator | None,
+                     delegated: Mapping[int, DenseOutput]) -> None:
+        """Keep the step just taken from ``t_old`` (states ``starts`` and region slots ``slots`` there)."""
+        constant = self._diverged_mask().copy() if self.t > t_old else np.ones(self.size, dtype=bool)
+        self.t_old = t_old
+        self._last_step = LastStep(t_old, self.t, starts, slots, constant, delegated, evaluate)
 
     # ---- region tables ----
     def _allocate_region_tables(self) -> None:
@@ -145,6 +252,10 @@ class BatchSetup:
         ``_copied_slots`` (destination, source) are the slots copied from them."""
         if not hasattr(self, "_a"):
             self._allocate_region_tables()
+        else:
+            # copies, not writes in place: the last step's dense output reads the tables it ran with
+            for name in _REGION_TABLES:
+                setattr(self, name, getattr(self, name).copy())
         traj = np.asarray(traj, dtype=np.int64)
         keys = [(id(self._systems[j]), float(self.speeds[j]), float(self.offsets[j]), float(self.half_widths[j]),
                  bool(self.enabled[j])) for j in traj.tolist()]
@@ -175,9 +286,8 @@ class BatchSetup:
         if copies.size:
             dst = (copies[:, None] * N_SLOTS + np.arange(N_SLOTS)).ravel()
             src = (source[source != traj][:, None] * N_SLOTS + np.arange(N_SLOTS)).ravel()
-            for table in (self._a, self._bv, self._lam, self._w, self._winv, self._xp, self._max_piece,
-                          self._slot_modal):
-                table[dst] = table[src]
+            for name in _REGION_TABLES:
+                getattr(self, name)[dst] = getattr(self, name)[src]
         slot_ok = self._slot_modal.reshape(self.size, N_SLOTS)
         # linear trajectories use the middle slot only
         self._modal_traj = np.where(self.enabled, slot_ok.all(axis=1), slot_ok[:, 1])

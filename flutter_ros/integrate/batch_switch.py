@@ -80,6 +80,7 @@ class SwitchPath:
         self._slot[traj] = new_slots
         switches[traj] += 1
         remaining = remaining - tau
+        self._landings.append((traj, remaining, new_slots, x))
         more = remaining > 0
         if not more.all():
             done = (~more).nonzero()[0]

@@ -29,14 +29,13 @@ import numpy as np
 from flutter_ros.integrate import compiled_kernels as kernels
 from flutter_ros.integrate.batch_setup import N_SLOTS, BatchSetup
 from flutter_ros.integrate.batch_support import BatchRun
+from flutter_ros.integrate.compiled_dense import ClosedFormReplay
 from flutter_ros.integrate.exact import ExactStepper, StepperError
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import LINEAR, AeroelasticSystem
 
-__all__ = ["CompiledBatchStepper", "STATUS_NAMES", "load_kernels"]
+__all__ = ["CompiledBatchStepper", "load_kernels"]
 
-#: :attr:`CompiledBatchStepper.status` values by kernel status code
-STATUS_NAMES = ("running", "diverged", "failed")
 #: batches from this size on spread a single step() over the threads (below it the start-up of the
 #: threads costs more than the step)
 _PARALLEL_STEP_SIZE = 8192
@@ -92,6 +91,9 @@ class CompiledBatchStepper(BatchSetup):
     def _build_tables(self, traj: np.ndarray) -> None:
         """Region tables (:class:`BatchSetup`), conjugate-pair weights and guards of the trajectories ``traj``."""
         built = self._build_region_tables(traj)
+        # copies, not writes in place: the last step's dense output reads the tables it ran with
+        self._mode_weight, self._guard_sign = self._mode_weight.copy(), self._guard_sign.copy()
+        self._guard_edge, self._n_guards = self._guard_edge.copy(), self._n_guards.copy()
         for k in built[self._slot_modal[built]].tolist():
             self._mode_weight[k] = _conjugate_pair_weights(self._lam[k], self._w[k])
         copied, source = self._copied_slots
@@ -136,6 +138,7 @@ class CompiledBatchStepper(BatchSetup):
         """Back to t = 0 with ``initial_states`` (default: the configurations' initial conditions)."""
         self._x = self._initial_states(initial_states)
         self.t = 0.0
+        self._forget_last_step()
         self.switch_count = np.zeros(self.size, dtype=np.int64)
         self._status = np.zeros(self.size, dtype=np.int64)
         self._diverged_speed = np.full(self.size, math.inf)
@@ -167,10 +170,14 @@ class CompiledBatchStepper(BatchSetup):
         """(B,) True where the trajectory passed the divergence bound and is held."""
         return self._status == kernels.DIVERGED
 
-    @property
-    def status(self) -> np.ndarray:
-        """(B,) ``"running"`` or ``"diverged"`` per trajectory."""
-        return np.array(STATUS_NAMES, dtype=object)[self._status]
+    def _diverged_mask(self) -> np.ndarray:
+        return self.diverged
+
+    def _release(self, traj: np.ndarray) -> None:
+        self._status[traj] = kernels.RUNNING
+
+    def _reclassify(self, traj: np.ndarray) -> None:
+        self._classify_all(traj)
 
     @property
     def regions(self) -> np.ndarray:
@@ -181,20 +188,19 @@ class CompiledBatchStepper(BatchSetup):
         return np.where(self.enabled, region, LINEAR)
 
     def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
-        """Replace the states of trajectories ``which`` (default all); regions are re-classified."""
+        """Replace the states of trajectories ``which`` (default all); regions are re-classified, and the
+        last step is dropped (``t_old`` = ``t``).
+
+        Parameters
+        ----------
+        x : ndarray, shape (len(which), 2n) or (2n,)
+            Finite states [ξ..., ξ'...].
+        which : ndarray of int, optional
+            Trajectory indices; default all.
+        """
         idx = self._store_states(x, which)
         self._classify_all(idx)
-        self._sync_fallback()
-
-    def set_speeds(self, speeds: Sequence[float] | np.ndarray) -> None:
-        """New speeds from the next step; a speed below the one a trajectory diverged at clears it."""
-        changed, new = self._store_speeds(speeds)
-        if changed.size == 0:
-            return
-        cleared = changed[(self._status[changed] == kernels.DIVERGED) & (new < self._diverged_speed[changed])]
-        self._status[cleared] = kernels.RUNNING
-        self._build_tables(changed)
-        self._classify_all(changed)
+        self._forget_last_step()
         self._sync_fallback()
 
     # ---- stepping ----
@@ -203,6 +209,7 @@ class CompiledBatchStepper(BatchSetup):
         if not (dt >= 0 and math.isfinite(dt)):
             raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
         before = self.switch_count.copy()
+        t_old, starts, slots = self.t, self._x.copy(), self._slot.copy()
         if dt > 0:
             # a table for a step length seen twice in a row (a one-off length takes the exact path)
             if dt != self._table_dt and (dt == self._last_dt or math.isnan(self._table_dt)):
@@ -210,6 +217,8 @@ class CompiledBatchStepper(BatchSetup):
             self._last_dt = dt
             self._advance(np.array([float(dt)]), 1, None, None, parallel=self.size >= _PARALLEL_STEP_SIZE)
         self.t += dt
+        self._record_step(t_old, starts, slots, ClosedFormReplay(self, starts, slots),
+                          {j: stepper.dense_output() for j, stepper in self._fallback.items()})
         return self.switch_count - before
 
     def run(self, n_steps: int, dt: float, *, every: int = 1, lyapunov_transient: float | None = None) -> BatchRun:
@@ -244,6 +253,8 @@ class CompiledBatchStepper(BatchSetup):
             else times[::every][: n_out + 1].copy()
         fit = self._advance(dts, every, states, transient, sample_times)
         self.t += float(times[-1])
+        if dts.size:
+            self._forget_last_step()
         lam = lam_end = None
         if fit is not None:
             lam, lam_end = _fit_result(fit, self.diverged | ~self._modal_traj)

@@ -11,13 +11,13 @@ A stepper is a small stateful object a timer can drive:
 * ``reset()`` and ``set_state(x, t)``.
 
 A batch stepper (:class:`~flutter_ros.integrate.batch.BatchStepper`,
-:class:`~flutter_ros.integrate.compiled.CompiledBatchStepper`) holds B trajectories on one time grid;
-:class:`BatchAdapter` gives it the :class:`BatchContract` shape of the same contract: ``states`` (one
-row per trajectory), ``status`` per trajectory, ``conditions`` as per-trajectory arrays
-(:class:`BatchConditions`) set through ``set_conditions(...)``. Two parts of the single-trajectory
-contract are not available there yet: ``dense_output()``, and live changes of the offset and half width
-(their region tables are built at construction), which ``set_conditions`` refuses with
-``NotImplementedError``.
+:class:`~flutter_ros.integrate.compiled.CompiledBatchStepper`) holds B trajectories on one time grid and
+follows the same contract in its :class:`BatchContract` shape: ``states`` (one row per trajectory),
+``status`` per trajectory, ``dense_output()`` for every trajectory
+(:class:`~flutter_ros.integrate.batch_dense.BatchDenseOutput`), ``conditions`` as per-trajectory arrays
+(:class:`BatchConditions`) set through ``set_conditions(...)``, the band's offset and half width too:
+each trajectory then behaves as an exact stepper given the same change. :class:`BatchAdapter` is a batch
+stepper seen through that contract alone.
 """
 
 from __future__ import annotations
@@ -291,6 +291,8 @@ class BatchContract(Protocol):
 
     def step(self, dt: float) -> np.ndarray: ...
 
+    def dense_output(self) -> Any: ...
+
     def reset(self) -> None: ...
 
     def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
@@ -308,10 +310,10 @@ class BatchContract(Protocol):
 
 class BatchAdapter:
     """A :class:`~flutter_ros.integrate.batch.BatchStepper` or
-    :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper` seen through :class:`BatchContract`.
+    :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper` seen through :class:`BatchContract` alone.
 
-    The wrapped stepper keeps its conditions (``speeds``, ``offsets``, ``half_widths``); the adapter holds
-    no copy of them, only ``t_old``.
+    Every member is the wrapped stepper's own (it holds its conditions and its last step); the adapter holds
+    no copy of anything.
 
     Parameters
     ----------
@@ -321,7 +323,6 @@ class BatchAdapter:
 
     def __init__(self, batch: Any) -> None:
         self.batch = batch
-        self._t_old = float(batch.t)
 
     @property
     def t(self) -> float:
@@ -331,7 +332,7 @@ class BatchAdapter:
     @property
     def t_old(self) -> float:
         """Time t̂ before the last step."""
-        return self._t_old
+        return float(self.batch.t_old)
 
     @property
     def states(self) -> np.ndarray:
@@ -342,36 +343,30 @@ class BatchAdapter:
     @property
     def status(self) -> np.ndarray:
         """(B,) :class:`StepperStatus` per trajectory."""
-        diverged = np.asarray(self.batch.diverged, dtype=bool)
-        return np.array([StepperStatus.DIVERGED if d else StepperStatus.RUNNING for d in diverged], dtype=object)
+        status: np.ndarray = self.batch.status
+        return status
 
     @property
     def conditions(self) -> BatchConditions:
         """Each trajectory's live conditions (copies of the stepper's own arrays)."""
-        b = self.batch
-        return BatchConditions(np.array(b.speeds, dtype=float), np.array(b.offsets, dtype=float),
-                               np.array(b.half_widths, dtype=float))
+        conditions: BatchConditions = self.batch.conditions
+        return conditions
 
     def set_conditions(self, *, speed_nd: Any = None, offset: Any = None, half_width: Any = None) -> BatchConditions:
-        """New speeds from the next step (the stepper's ``set_speeds``); returns the conditions.
+        """New conditions from the next step (the stepper's ``set_conditions``); returns them.
 
         Parameters
         ----------
         speed_nd : float or array_like, shape (B,), optional
             Non-dimensional speeds V, ≥ 0 (a speed below the one a trajectory diverged at clears it).
-        offset, half_width : float or array_like, shape (B,), optional
-            Accepted only when equal to the current values: the batch steppers build their region tables
-            from them at construction, so a live change raises ``NotImplementedError``.
+        offset : float or array_like, shape (B,), optional
+            Actuator offsets, the centres of the bands [rad].
+        half_width : float or array_like, shape (B,), optional
+            Freeplay half widths δ [rad], ≥ 0.
         """
-        b = self.batch
-        for name, value, current in (("offset", offset, b.offsets), ("half_width", half_width, b.half_widths)):
-            if value is not None and not np.array_equal(np.broadcast_to(np.asarray(value, dtype=float),
-                                                                        current.shape), current):
-                raise NotImplementedError(f"a live {name} change on a batch stepper (its region tables are built "
-                                          "at construction); build a new batch with the new values")
-        if speed_nd is not None:
-            b.set_speeds(np.broadcast_to(np.asarray(speed_nd, dtype=float), (b.size,)))
-        return self.conditions
+        conditions: BatchConditions = self.batch.set_conditions(speed_nd=speed_nd, offset=offset,
+                                                                half_width=half_width)
+        return conditions
 
     def step(self, dt: float) -> np.ndarray:
         """Advance every trajectory by ``dt`` (t̂ units, ≥ 0); returns the switches per trajectory (B,).
@@ -381,15 +376,22 @@ class BatchAdapter:
         dt : float
             Step length in t̂ = ω0 t, finite and ≥ 0.
         """
-        t_before = self.t
         switches: np.ndarray = self.batch.step(dt)
-        self._t_old = t_before
         return switches
+
+    def dense_output(self) -> Any:
+        """Every trajectory's solution within the last step (the stepper's ``dense_output()``).
+
+        Returns
+        -------
+        BatchDenseOutput
+            ``dense(t)`` is the (B, 2·n_dof) states at t̂ = ``t`` in [:attr:`t_old`, :attr:`t`].
+        """
+        return self.batch.dense_output()
 
     def reset(self) -> None:
         """Back to t̂ = 0 with the configuration's initial states."""
         self.batch.reset()
-        self._t_old = 0.0
 
     def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
         """Replace the states of trajectories ``which`` (default all); regions are re-classified.
@@ -402,4 +404,3 @@ class BatchAdapter:
             Trajectory indices; default all.
         """
         self.batch.set_states(x, which)
-        self._t_old = self.t

@@ -212,18 +212,3 @@ def test_batch_live_speed_change_is_the_exact_steppers(name: str) -> None:
     np.testing.assert_allclose(batch.states[1], exact.state, rtol=0, atol=1e-10)
     # why from the batch's state: two exact steppers `gathered` apart at the change end far more apart
     assert np.abs(through.state - exact.state).max() > 1e3 * gathered
-
-
-@pytest.mark.parametrize("name", ["numpy", "compiled"])
-@pytest.mark.xfail(strict=True, raises=(NotImplementedError, AttributeError),
-                   reason="contract gap of batch.py/compiled.py: no dense_output(), and offsets/half widths are "
-                          "fixed at construction (set_conditions refuses a live change)")
-def test_batch_contract_gap_dense_output_and_live_band(name: str) -> None:
-    from flutter_ros.integrate.contract import BatchAdapter
-
-    batch = BatchAdapter(dict(_batches())[name](FinConfig(), [25.0, 25.0]))
-    batch.step(0.5)
-    try:
-        batch.set_conditions(half_width=[0.003, 0.003])
-    finally:
-        batch.batch.dense_output()  # noqa: B018 (the missing member is the point)

@@ -16,7 +16,9 @@ event-driven :meth:`BatchStepper.run` (:mod:`~flutter_ros.integrate.batch_events
 cross-check of the compiled batch (:mod:`flutter_ros.integrate.compiled`) in the tests.
 
 Two drivers share these pieces. :meth:`BatchStepper.step` advances every trajectory by one common
-dt, looping until all have finished the step (the node-like interface). :meth:`BatchStepper.run`
+dt, looping until all have finished the step (the node-like interface, the batch form of the stepper
+contract; its landings on the edges are kept for :meth:`~BatchSetup.dense_output`, the modal closed
+form of each region crossed: :class:`~flutter_ros.integrate.batch_dense.ModalPieces`). :meth:`BatchStepper.run`
 records a fixed output grid event by event: each trajectory goes on from switch to switch (or by
 a window of 8 pieces) and the samples are evaluated in closed form inside the segments, which
 needs about one vectorized pass per switch of the busiest trajectory. Optionally a tangent vector
@@ -217,22 +219,6 @@ class BatchStepper(BatchSetup, SwitchPath, CrossingSearch, EventRecorder):
     def regions(self) -> np.ndarray:
         """(B,) region per trajectory: −1 below the band, 0 inside, +1 above, 2 linear (freeplay disabled)."""
         return np.where(self.enabled, self._region, LINEAR)
-
-    def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
-        """Replace the states of trajectories ``which`` (default all); regions are re-classified, and the
-        last step is dropped (``t_old`` = ``t``).
-
-        Parameters
-        ----------
-        x : ndarray, shape (len(which), 2n) or (2n,)
-            Finite states [ξ..., ξ'...].
-        which : ndarray of int, optional
-            Trajectory indices; default all.
-        """
-        idx = self._store_states(x, which)
-        self._reclassify(idx)
-        self._forget_last_step()
-        self._sync_fallback()
 
     def _diverged_mask(self) -> np.ndarray:
         return self.diverged

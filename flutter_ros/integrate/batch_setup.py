@@ -9,6 +9,13 @@ and keeps the tangent vectors and the trajectories delegated to an
 :class:`~flutter_ros.integrate.exact.ExactStepper` (no well-conditioned eigenbasis in some region:
 V = 0 inside the band, or exactly at a divergence speed).
 
+It also holds what the two share of the stepper contract (:mod:`flutter_ros.integrate.contract`): the
+live conditions, one array each, set through :meth:`BatchSetup.set_conditions` alone (a speed or band
+change rebuilds the tables of the trajectories it changes; a moved band re-classifies their regions with
+ExactStepper's edge rules), ``status``, ``t_old`` and the last step behind :meth:`BatchSetup.dense_output`
+(:mod:`flutter_ros.integrate.batch_dense`). After construction the tables and condition arrays are
+replaced, never written in place, so that a dense output keeps those of its step.
+
 Trajectories with the same system, speed, offset, band half width and freeplay switch (a map over an
 initial condition, a sweep repeated from other initial states) share one decomposition: it is
 computed once and copied.
@@ -131,14 +138,25 @@ class BatchSetup:
             raise ValueError("initial states must be finite")
         return x
 
-    def _store_states(self, x: np.ndarray, which: np.ndarray | None) -> np.ndarray:
-        """Checked new states of trajectories ``which`` (default all), stored; returns their indices."""
+    def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
+        """Replace the states of trajectories ``which`` (default all); regions are re-classified, and the
+        last step is dropped (``t_old`` = ``t``, as ExactStepper.set_state).
+
+        Parameters
+        ----------
+        x : ndarray, shape (len(which), 2n) or (2n,)
+            Finite states [ξ..., ξ'...].
+        which : ndarray of int, optional
+            Trajectory indices; default all.
+        """
         idx = np.arange(self.size) if which is None else np.atleast_1d(np.asarray(which, dtype=int))
         x = np.broadcast_to(np.asarray(x, dtype=float), (idx.size, 2 * self.n_dof))
         if not np.all(np.isfinite(x)):
             raise ValueError("states must be finite")
         self._x[idx] = x
-        return idx
+        self._reclassify(idx)
+        self._forget_last_step()
+        self._sync_fallback()
 
     # ---- the stepper contract (integrate/contract.py) ----
     @property

@@ -1,9 +1,10 @@
 """The batch stepper compiled: ExactStepper's algorithm per trajectory, in numba, over all cores.
 
 :class:`CompiledBatchStepper` has the interface of :class:`~flutter_ros.integrate.batch.BatchStepper`
-(``t``, ``states``, ``status``, ``step(dt)``, ``run(...)``, ``set_states``, ``set_speeds``) and the
-results of :class:`~flutter_ros.integrate.exact.ExactStepper` stepped trajectory by trajectory: the
-kernels (:mod:`flutter_ros.integrate.compiled_kernels`) run its event loop — table step, switch-by-
+(the batch form of the stepper contract, :class:`~flutter_ros.integrate.contract.BatchContract`: ``t``,
+``t_old``, ``states``, ``status``, ``step(dt)``, ``dense_output()``, ``set_conditions``, ``set_states``;
+and ``run(...)``) and the results of :class:`~flutter_ros.integrate.exact.ExactStepper` stepped trajectory
+by trajectory: the kernels (:mod:`flutter_ros.integrate.compiled_kernels`) run its event loop — table step, switch-by-
 switch closed form, landing on the edge, divergence hold — over plain arrays, one trajectory per
 thread. The numpy :class:`BatchStepper` stays as the independent implementation the tests compare
 it with (and with ExactStepper directly).
@@ -13,6 +14,9 @@ The region tables (matrices, eigen-decompositions, guards) are built here with n
 a step once per step length. Trajectories without a well-conditioned eigenbasis in some region
 (V = 0 inside the band, or exactly at a divergence speed) are delegated to an ExactStepper each, as
 in BatchStepper; they carry no tangent vector.
+
+A dense output replays the last step in closed form up to the time asked
+(:mod:`flutter_ros.integrate.compiled_dense`): the step loop records nothing for it.
 
 The first call in a process compiles the kernels (or loads them from the cache: see
 :mod:`flutter_ros.integrate.jit_cache`).
@@ -186,22 +190,6 @@ class CompiledBatchStepper(BatchSetup):
         for j, stepper in self._fallback.items():
             region[j] = stepper.region
         return np.where(self.enabled, region, LINEAR)
-
-    def set_states(self, x: np.ndarray, which: np.ndarray | None = None) -> None:
-        """Replace the states of trajectories ``which`` (default all); regions are re-classified, and the
-        last step is dropped (``t_old`` = ``t``).
-
-        Parameters
-        ----------
-        x : ndarray, shape (len(which), 2n) or (2n,)
-            Finite states [ξ..., ξ'...].
-        which : ndarray of int, optional
-            Trajectory indices; default all.
-        """
-        idx = self._store_states(x, which)
-        self._classify_all(idx)
-        self._forget_last_step()
-        self._sync_fallback()
 
     # ---- stepping ----
     def step(self, dt: float) -> np.ndarray:

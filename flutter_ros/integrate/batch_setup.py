@@ -198,21 +198,21 @@ class BatchSetup:
         speeds = self._per_trajectory(speed_nd, "speed_nd", self.speeds, nonnegative=True)
         offsets = self._per_trajectory(offset, "offset", self.offsets)
         half_widths = self._per_trajectory(half_width, "half_width", self.half_widths, nonnegative=True)
-        faster = np.flatnonzero(speeds != self.speeds)
+        new_speed = np.flatnonzero(speeds != self.speeds)
         moved = np.flatnonzero((offsets != self.offsets) | (half_widths != self.half_widths))
-        if faster.size or moved.size:
+        if new_speed.size or moved.size:
             diverged = self._diverged_mask()
-            released = faster[diverged[faster] & (speeds[faster] < self._diverged_speed[faster])]
+            released = new_speed[diverged[new_speed] & (speeds[new_speed] < self._diverged_speed[new_speed])]
             # new arrays, not writes in place: the last step's dense output keeps the ones it ran with
             self.speeds, self.offsets, self.half_widths = speeds, offsets, half_widths
             self._diverged_speed[released] = math.inf
             self._release(released)
-            self._build_tables(np.union1d(faster, moved))
+            self._build_tables(np.union1d(new_speed, moved))
             self._reclassify(moved)
             self._sync_fallback()
         return self.conditions
 
-    def set_speeds(self, speeds: Sequence[float] | np.ndarray) -> None:
+    def set_speeds(self, speeds: float | Sequence[float] | np.ndarray) -> None:
         """New speeds from the next step: :meth:`set_conditions` with ``speed_nd`` alone.
 
         Parameters

@@ -291,7 +291,7 @@ class BatchContract(Protocol):
 
     def step(self, dt: float) -> np.ndarray: ...
 
-    def dense_output(self) -> Any: ...
+    def dense_output(self) -> DenseOutput: ...
 
     def reset(self) -> None: ...
 
@@ -379,7 +379,7 @@ class BatchAdapter:
         switches: np.ndarray = self.batch.step(dt)
         return switches
 
-    def dense_output(self) -> Any:
+    def dense_output(self) -> DenseOutput:
         """Every trajectory's solution within the last step (the stepper's ``dense_output()``).
 
         Returns
@@ -387,7 +387,8 @@ class BatchAdapter:
         BatchDenseOutput
             ``dense(t)`` is the (B, 2·n_dof) states at t̂ = ``t`` in [:attr:`t_old`, :attr:`t`].
         """
-        return self.batch.dense_output()
+        dense: DenseOutput = self.batch.dense_output()
+        return dense
 
     def reset(self) -> None:
         """Back to t̂ = 0 with the configuration's initial states."""

@@ -226,3 +226,27 @@ def test_unwritable_cache_directory_gives_a_warning_not_a_crash(tmp_path) -> Non
     assert out.returncode == 0, out.stderr
     assert "is not writable" in out.stdout and str(blocker / "cache") in out.stdout
     assert "(11, 1, 4)" in out.stdout
+
+
+def test_jit_cache_directory_is_named_after_every_kernel_source(tmp_path) -> None:
+    """numba keys a cached function on its own file only, so the cache directory carries a digest of all
+    the kernel sources: every file of the package that defines a numba function is in KERNEL_SOURCES, the
+    chosen directory is named after their digest, and the digest changes with any one file's content."""
+    from pathlib import Path
+
+    from flutter_ros.integrate import jit_cache
+
+    package = Path(jit_cache.__file__).resolve().parent
+    defining = {p.name for p in package.glob("*.py") if "@njit" in p.read_text()}
+    assert defining and defining <= set(jit_cache.KERNEL_SOURCES)
+    digest = jit_cache.sources_digest(tuple(package / name for name in jit_cache.KERNEL_SOURCES))
+    if jit_cache.CACHE:
+        assert jit_cache.CACHE_DIR is not None and jit_cache.CACHE_DIR.name == f"kernels-{digest}"
+    files = [tmp_path / "a.py", tmp_path / "b.py"]
+    for f in files:
+        f.write_text("x = 1\n")
+    before = jit_cache.sources_digest(files)
+    files[1].write_text("x = 2\n")
+    assert jit_cache.sources_digest(files) != before
+    files[1].write_text("x = 1\n")
+    assert jit_cache.sources_digest(files) == before

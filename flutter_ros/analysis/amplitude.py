@@ -76,10 +76,29 @@ def lco_amplitude(
     i0 = (transient or TransientRule()).start_index(tt, slowest_period)
     i0 = min(i0, tt.size - 4)
     ts, xs = tt[i0:], xx[i0:]
-    hi, lo = float(xs.max()), float(xs.min())
     ext = poincare_section(ts, xs, None if xd is None else xd[i0:], direction="both")
-    if ext.n_points:
-        hi, lo = max(hi, float(ext.x.max())), min(lo, float(ext.x.min()))
+    return amplitude_from_extrema(ts, xs, ext.x)
+
+
+def amplitude_from_extrema(ts: np.ndarray, xs: np.ndarray, extrema: np.ndarray) -> Amplitude:
+    """:class:`Amplitude` of the steady samples ``xs`` (times ``ts``) and the interpolated extrema of x
+    between them (the ``x`` of their ``direction="both"`` Poincaré section), checked inputs: the step
+    :func:`lco_amplitude` and :func:`~flutter_ros.analysis.regime.classify_response` share.
+
+    Parameters
+    ----------
+    ts, xs : ndarray, shape (n,)
+        Steady-part times [time units] and samples [x units].
+    extrema : ndarray, shape (k,)
+        Values of x at the zeros of ẋ of the interpolant [x units].
+
+    Returns
+    -------
+    Amplitude
+    """
+    hi, lo = float(xs.max()), float(xs.min())
+    if extrema.size:
+        hi, lo = max(hi, float(extrema.max())), min(lo, float(extrema.min()))
     mean = float(xs.mean())
     return Amplitude(
         half_peak_to_peak=0.5 * (hi - lo),

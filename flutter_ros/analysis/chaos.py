@@ -69,19 +69,28 @@ class ZeroOneResult:
 def _mean_square_displacement(z: np.ndarray, n_cut: int) -> np.ndarray:
     """M(n) = mean_j |z[j+n] - z[j]|**2 over j = 0..N-n-1 for n = 1..n_cut, per row of z (n_c, N).
 
-    The lag sums come from one zero-padded FFT pair per row (any length ≥ N + n_cut avoids the
-    circular wrap for lags up to n_cut; a 5-smooth length is the cheapest)."""
+    M(n) (N - n) = sum_{j<N-n} |z_j|**2 + sum_{j>=n} |z_j|**2 - 2 Re sum_j z[j+n] conj z[j]. The lag sums
+    (lag 0: the total of |z_j|**2) are the real part of the inverse transform of |Z|**2, i.e. the inverse
+    real transform of its even part (|Z_k|**2 + |Z_-k|**2) / 2, from one zero-padded complex FFT per row
+    (any length >= N + n_cut avoids the circular wrap for lags up to n_cut; a 5-smooth length is the
+    cheapest); the two partial sums are the total less the n last (first) terms."""
     n_total = z.shape[1]
-    power = np.zeros((z.shape[0], n_total + 1))
-    np.cumsum(z.real**2 + z.imag**2, axis=1, out=power[:, 1:])
     nfft = scipy.fft.next_fast_len(n_total + n_cut + 1)
     spec = scipy.fft.fft(z, nfft, axis=1)
-    power_spectrum = spec.real**2 + spec.imag**2
-    cross = scipy.fft.ifft(power_spectrum, axis=1, overwrite_x=True)[:, 1 : n_cut + 1].real  # Re z[j+n] conj z[j]
+    power = np.square(spec.real)
+    power += np.square(spec.imag)
+    half = nfft // 2 + 1
+    even = power[:, :half]
+    even[:, 1:] += power[:, : nfft - half : -1]
+    even[:, 1:] *= 0.5
+    lags = scipy.fft.irfft(even, nfft, axis=1, overwrite_x=True)[:, : n_cut + 1]  # Re z[j+n] conj z[j]
+    total = lags[:, :1]
+    first = z[:, :n_cut]
+    last = z[:, : n_total - n_cut - 1 : -1]
+    tail = total - np.cumsum(np.square(first.real) + np.square(first.imag), axis=1)  # sum_{j >= n} |z_j|**2
+    head = total - np.cumsum(np.square(last.real) + np.square(last.imag), axis=1)  # sum_{j < N-n} |z_j|**2
     n = np.arange(1, n_cut + 1)
-    head = power[:, n_total - n]  # sum_{j < N-n} |z_j|**2
-    tail = power[:, -1][:, None] - power[:, n]  # sum_{j >= n} |z_j|**2
-    return (head + tail - 2.0 * cross) / (n_total - n)
+    return (head + tail - 2.0 * lags[:, 1:]) / (n_total - n)
 
 
 def _phasors(c: np.ndarray, n_total: int, block: int = 128) -> np.ndarray:
@@ -146,7 +155,8 @@ def zero_one_test(
     k_c = np.empty(c.size)
     for s in range(0, c.size, _C_CHUNK):
         cc = c[s : s + _C_CHUNK]
-        z = np.cumsum(x[None, :] * _phasors(cc, n_total), axis=1)
+        terms = _phasors(cc, n_total)
+        z = np.cumsum(np.multiply(terms, x, out=terms), axis=1, out=terms)
         m = _mean_square_displacement(z, cut)
         v_osc = mean_phi**2 * (1.0 - np.cos(np.outer(cc, n))) / (1.0 - np.cos(cc))[:, None]
         d = m - v_osc

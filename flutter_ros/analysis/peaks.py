@@ -103,22 +103,32 @@ class CharacteristicFrequencies:
 
 
 def _harmonics(freq: np.ndarray, tolerance: float, max_harmonic: int) -> tuple[float, np.ndarray]:
-    """Fundamental and harmonic numbers: the peak of which most peaks are integer multiples."""
-    best_count, best_f0, best_n = 1, float("nan"), np.zeros(freq.size, dtype=int)
-    for cand in freq:
-        f0 = float(cand)
-        for _ in range(2):
-            n = np.rint(freq / f0).astype(int)
-            ok = (n >= 1) & (n <= max_harmonic) & (np.abs(freq - n * f0) <= tolerance * f0)
-            if not ok.any():
-                break
-            f0 = float(np.sum(n[ok] * freq[ok]) / np.sum(n[ok] ** 2))
-        n = np.rint(freq / f0).astype(int)
-        ok = (n >= 1) & (n <= max_harmonic) & (np.abs(freq - n * f0) <= tolerance * f0)
-        count = int(ok.sum())
-        if count > best_count:
-            best_count, best_f0, best_n = count, f0, np.where(ok, n, 0)
-    return best_f0, best_n
+    """Fundamental and harmonic numbers: the peak of which most peaks are integer multiples.
+
+    Every peak is a candidate fundamental, refitted twice by least squares over the peaks it makes
+    harmonics (all candidates at once, one row each); the first candidate with the largest count (at
+    least two) wins."""
+    if freq.size == 0:
+        return float("nan"), np.zeros(0, dtype=int)
+
+    def harmonic(f0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = np.rint(freq[None, :] / f0[:, None]).astype(int)
+        ok = (n >= 1) & (n <= max_harmonic) & (np.abs(freq[None, :] - n * f0[:, None]) <= tolerance * f0[:, None])
+        return n, ok
+
+    f0 = freq.astype(float)
+    for _ in range(2):
+        n, ok = harmonic(f0)
+        found = ok.any(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            fit = np.sum(np.where(ok, n * freq[None, :], 0.0), axis=1) / np.sum(np.where(ok, n**2, 0), axis=1)
+        f0 = np.where(found, fit, f0)
+    n, ok = harmonic(f0)
+    counts = ok.sum(axis=1)
+    best = int(np.argmax(counts))
+    if counts[best] <= 1:
+        return float("nan"), np.zeros(freq.size, dtype=int)
+    return float(f0[best]), np.where(ok[best], n[best], 0)
 
 
 def characteristic_frequencies(

@@ -9,13 +9,13 @@ import numpy as np
 import numpy.typing as npt
 
 from flutter_ros.analysis._util import as_1d, readonly, same_length, uniform_step
-from flutter_ros.analysis.amplitude import lco_amplitude
+from flutter_ros.analysis.amplitude import amplitude_from_extrema
 from flutter_ros.analysis.chaos import zero_one_stride, zero_one_test
 from flutter_ros.analysis.peaks import characteristic_frequencies
 from flutter_ros.analysis.portrait import phase_portrait
 from flutter_ros.analysis.regime_records import EnvelopeFit, Regime, RegimeCriteria, RegimeResult
 from flutter_ros.analysis.resample import TransientRule
-from flutter_ros.analysis.sections import level_crossing_section, poincare_section
+from flutter_ros.analysis.sections import PoincareSection, extrema, level_section
 from flutter_ros.analysis.spectral import power_spectral_density
 
 __all__ = ["Regime", "RegimeCriteria", "EnvelopeFit", "RegimeResult", "classify_response", "envelope_fit"]
@@ -72,9 +72,9 @@ def envelope_fit(
     count = max(n_span // length, 6)
     length = n_span // count
     idx = start_index + length * np.arange(count)
-    blocks = np.stack([xx[i : i + length] for i in idx])
+    blocks = xx[start_index : start_index + count * length].reshape(count, length)
     amp = 0.5 * (blocks.max(axis=1) - blocks.min(axis=1))
-    centres = np.array([0.5 * (tt[i] + tt[i + length - 1]) for i in idx])
+    centres = 0.5 * (tt[idx] + tt[idx + length - 1])
     top = float(amp.max())
     logs = np.log(np.maximum(amp, _LOG_FLOOR * top)) if top > 0.0 else np.zeros_like(amp)
     s, se = _line_fit(centres, logs)
@@ -174,7 +174,11 @@ def classify_response(
     p_dom = 1.0 / whole.dominant_frequency if whole.dominant_frequency > 0.0 else nan
     min_len = int(np.ceil(crit.min_window_periods * p_dom / dt)) if np.isfinite(p_dom) else 1
     env = envelope_fit(tt, xx, start_index=i0, n_windows=crit.n_windows, min_window_samples=min_len)
-    amp = lco_amplitude(tt[i0:], xx[i0:], xdot=None if xd is None else xd[i0:], transient=TransientRule(0, 0, 0))
+    ts, xs = tt[i0:], xx[i0:]
+    xds = None if xd is None else xd[i0:]
+    # the extrema of the steady part's interpolant: its amplitude, and its maxima (the ẋ = 0 section)
+    ext_t, ext_x, ext_curvature = extrema(ts, xs, xds)
+    amp = amplitude_from_extrema(ts, xs, ext_x[ext_curvature != 0.0])
     common: dict[str, Any] = {"envelope": env, "amplitude": amp, "transient_time": t_start}
 
     peak = float(np.max(np.abs(xx)))
@@ -213,17 +217,17 @@ def classify_response(
             dominant_frequency=whole.dominant_frequency, characteristic=whole, **common,
         )
 
-    ts, xs = tt[i0:], xx[i0:]
     steady = characteristic_frequencies(power_spectral_density(xs, dt))
-    xds = None if xd is None else xd[i0:]
-    section = level_crossing_section(ts, xs, xds, direction="increasing")
-    maxima = poincare_section(ts, xs, xds, direction="decreasing")
+    section = level_section(ts, xs, xds, level=None, direction="increasing", method="cubic")
+    top = ext_curvature < 0.0
+    maxima = PoincareSection(t=readonly(ext_t[top]), x=readonly(ext_x[top]), xdot=readonly(np.zeros(int(top.sum()))),
+                             kind="xdot=0", direction="decreasing", method="cubic")
     common.update(
         dominant_frequency=steady.dominant_frequency, characteristic=steady, poincare=section, maxima=maxima
     )
     if section.n_points < 2:
         return result("damped", "no sustained oscillation after the transient", **common)
-    rate = phase_portrait(ts, xs, xds).xdot
+    rate = phase_portrait(ts, xs, None).xdot if xds is None else xds
     tolerance = crit.cluster_tolerance * float(np.ptp(rate))
     m = section.period_multiple(tolerance, max_period=crit.max_period)
     common["maxima_clusters"] = maxima.period_multiple(

@@ -8,6 +8,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 import numpy.typing as npt
 
+from flutter_ros.analysis._hermite import hermite_extrema, hermite_level_crossings, unique_sorted
 from flutter_ros.analysis._util import as_1d, get_axes, increasing_t, interpolant, readonly, same_length
 from flutter_ros.analysis.resample import InterpolationMethod
 
@@ -111,11 +112,15 @@ class PoincareSection:
         return ax
 
 
-def _unique_sorted(r: np.ndarray, scale: float) -> np.ndarray:
-    r = np.sort(r[np.isfinite(r)])
-    if r.size < 2:
-        return r
-    return r[np.concatenate(([True], np.diff(r) > 1e-9 * scale))]
+def extrema(t: np.ndarray, x: np.ndarray, xdot: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Zeros of the derivative of the cubic interpolant of :func:`poincare_section` (``method="cubic"``):
+    times, values and second derivatives (checked inputs; private to the analysis package)."""
+    if xdot is not None:
+        return hermite_extrema(t, x, xdot)
+    pp = interpolant(t, x, None)
+    roots = unique_sorted(pp.derivative().roots(discontinuity=False, extrapolate=False), t[-1] - t[0])
+    roots = roots[(roots >= t[0]) & (roots <= t[-1])]
+    return roots, pp(roots), pp.derivative(2)(roots)
 
 
 def poincare_section(
@@ -157,18 +162,14 @@ def poincare_section(
     if direction not in ("decreasing", "increasing", "both"):
         raise ValueError(f"direction must be 'decreasing', 'increasing' or 'both', got {direction!r}")
     if method == "cubic":
-        pp = interpolant(tt, xx, xd)
-        roots = _unique_sorted(pp.derivative().roots(discontinuity=False, extrapolate=False), tt[-1] - tt[0])
-        roots = roots[(roots >= tt[0]) & (roots <= tt[-1])]
-        curvature = pp.derivative(2)(roots)
+        roots, values, curvature = extrema(tt, xx, xd)
         if direction == "decreasing":
             sel = curvature < 0.0
         elif direction == "increasing":
             sel = curvature > 0.0
         else:
             sel = curvature != 0.0
-        tc = roots[sel]
-        xc = pp(tc)
+        tc, xc = roots[sel], values[sel]
     elif method == "linear":
         v = np.gradient(xx, tt) if xd is None else xd
         a, b = v[:-1], v[1:]
@@ -232,14 +233,20 @@ def level_crossing_section(
     xx = as_1d("x", x)
     xd = None if xdot is None else as_1d("xdot", xdot)
     same_length(t=tt, x=xx, xdot=xd)
+    return level_section(tt, xx, xd, level=level, direction=direction, method=method)
+
+
+def level_section(tt: np.ndarray, xx: np.ndarray, xd: np.ndarray | None, *, level: float | None,
+                  direction: SectionDirection, method: InterpolationMethod) -> PoincareSection:
+    """:func:`level_crossing_section` of checked inputs (private to the analysis package)."""
     if direction not in ("decreasing", "increasing", "both"):
         raise ValueError(f"direction must be 'decreasing', 'increasing' or 'both', got {direction!r}")
     y = float(np.mean(xx)) if level is None else float(level)
     if method == "cubic" and xd is not None:
-        tc, vc = _hermite_level_crossings(tt, xx, xd, y)
+        tc, vc = hermite_level_crossings(tt, xx, xd, y)
     elif method == "cubic":
         pp = interpolant(tt, xx, xd)
-        roots = _unique_sorted(pp.solve(y, discontinuity=False, extrapolate=False), tt[-1] - tt[0])
+        roots = unique_sorted(pp.solve(y, discontinuity=False, extrapolate=False), tt[-1] - tt[0])
         tc = roots[(roots >= tt[0]) & (roots <= tt[-1])]
         vc = pp.derivative()(tc)
     elif method == "linear":
@@ -261,42 +268,6 @@ def level_crossing_section(
         method=method,
         level=y,
     )
-
-
-def _hermite_level_crossings(t: np.ndarray, x: np.ndarray, xd: np.ndarray, y: float
-                             ) -> tuple[np.ndarray, np.ndarray]:
-    """Roots of the cubic Hermite interpolant of (x, ẋ) minus ``y`` in the sample intervals whose ends
-    straddle ``y`` (the same roots as the global interpolant's there, found interval by interval with a
-    vectorized safeguarded Newton iteration, so a long record costs O(crossings), not O(samples));
-    a double root inside one interval (a graze of the level) is not a crossing."""
-    a, b = x[:-1] - y, x[1:] - y
-    i = np.flatnonzero(((a < 0.0) & (b >= 0.0)) | ((a > 0.0) & (b <= 0.0)))
-    h = t[i + 1] - t[i]
-    f0, f1, m0, m1 = a[i], b[i], xd[i] * h, xd[i + 1] * h
-    # p(s) = c0 + c1 s + c2 s² + c3 s³ on s ∈ [0, 1]
-    c0, c1 = f0, m0
-    c2 = -3 * f0 + 3 * f1 - 2 * m0 - m1
-    c3 = 2 * f0 - 2 * f1 + m0 + m1
-    lo, hi = np.zeros_like(h), np.ones_like(h)
-    s = np.where(f0 != f1, f0 / np.where(f0 != f1, f0 - f1, 1.0), 0.5)
-    sign0 = np.sign(f0)
-    for _ in range(60):
-        ps = ((c3 * s + c2) * s + c1) * s + c0
-        dps = (3 * c3 * s + 2 * c2) * s + c1
-        same = np.sign(ps) == sign0
-        lo = np.where(same & (ps != 0), s, lo)
-        hi = np.where(~same | (ps == 0), s, hi)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            newton = s - ps / dps
-        s_new = np.where((newton > lo) & (newton < hi), newton, 0.5 * (lo + hi))
-        s_new = np.where(ps == 0, s, s_new)
-        if np.all(np.abs(s_new - s) <= 4e-16):
-            s = s_new
-            break
-        s = s_new
-    tc = t[i] + s * h
-    vc = ((3 * c3 * s + 2 * c2) * s + c1) / h
-    return tc, vc
 
 
 def stroboscopic_section(
@@ -391,11 +362,11 @@ def period_multiple(
     if p.size == 0 or not tolerance >= 0.0:
         return None
     breaks = np.flatnonzero(np.diff(p) > tolerance) + 1
-    clusters = np.split(p, breaks)
-    if len(clusters) > max_period:
+    if breaks.size + 1 > max_period:
         return None
-    for c in clusters:
-        if c[-1] - c[0] > tolerance or c.size < min_repeats:
-            return None
-    return len(clusters)
+    first = np.concatenate(([0], breaks))
+    last = np.concatenate((breaks, [p.size])) - 1
+    if np.any(p[last] - p[first] > tolerance) or np.any(last - first + 1 < min_repeats):
+        return None
+    return int(breaks.size + 1)
 

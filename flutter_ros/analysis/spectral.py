@@ -7,10 +7,12 @@ for the non-dimensional model); multiply by 2π for angular frequencies.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import numpy.typing as npt
+import scipy.fft
 from scipy import signal
 
 from flutter_ros.analysis._util import as_1d, get_axes, readonly
@@ -229,7 +231,11 @@ def power_spectral_density(
     if nfft < nperseg:
         raise ValueError(f"n_fft = {nfft} must be >= segment_length = {nperseg}")
     detrend_arg: Any = False if detrend is None else detrend
-    if method == "welch":
+    w = _window(window, nperseg)
+    if method == "welch" and detrend in ("constant", None):
+        f, p = _welch(xx, fs, w, noverlap, nfft, detrend == "constant")
+        n_segments = 1 + (n - nperseg) // (nperseg - noverlap)
+    elif method == "welch":
         f, p = signal.welch(
             xx, fs=fs, window=window, nperseg=nperseg, noverlap=noverlap, nfft=nfft,
             detrend=detrend_arg, scaling="density",
@@ -238,7 +244,6 @@ def power_spectral_density(
     else:
         f, p = signal.periodogram(xx, fs=fs, window=window, nfft=nfft, detrend=detrend_arg, scaling="density")
         n_segments = 1
-    w = signal.get_window(window, nperseg)
     enbw = fs * float(np.sum(w**2) / np.sum(w) ** 2)
     return PowerSpectrum(
         frequency=readonly(f),
@@ -253,6 +258,29 @@ def power_spectral_density(
         resolution=fs / nperseg,
         enbw=enbw,
     )
+
+
+@lru_cache(maxsize=32)
+def _window(window: str, n: int) -> np.ndarray:
+    """:func:`scipy.signal.get_window` (periodic form), read-only and cached: records of one sweep share it."""
+    return readonly(signal.get_window(window, n))
+
+
+def _welch(x: np.ndarray, fs: float, w: np.ndarray, noverlap: int, nfft: int, remove_mean: bool
+           ) -> tuple[np.ndarray, np.ndarray]:
+    """Welch's density estimate as :func:`scipy.signal.welch` computes it (mean of the one-sided periodograms
+    of the complete segments, each detrended by its mean or not, tapered by ``w``), without its
+    general-purpose set-up; the figures agree with scipy's to round-off."""
+    nperseg = w.size
+    step = nperseg - noverlap
+    count = 1 + (x.size - nperseg) // step
+    seg = np.lib.stride_tricks.as_strided(x, shape=(count, nperseg), strides=(step * x.strides[0], x.strides[0]))
+    if remove_mean:
+        seg = seg - seg.mean(axis=1, keepdims=True)
+    spec = scipy.fft.rfft(seg * w, n=nfft, axis=1)
+    p = (spec.real**2 + spec.imag**2).mean(axis=0) / (fs * float(np.sum(w * w)))
+    p[1 : nfft // 2 + 1 if nfft % 2 else nfft // 2] *= 2.0
+    return np.fft.rfftfreq(nfft, 1.0 / fs), p
 
 
 def refine_peak(frequency: np.ndarray, level: np.ndarray, k: int) -> tuple[float, float]:

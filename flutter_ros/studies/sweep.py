@@ -218,8 +218,8 @@ def _row(p: SweepPoint, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, beta
             classify_response(t, np.full(t.size, np.inf), criteria=held)
     else:
         res = classify_response(t, beta, beta_dot, criteria=criteria)
-    d = res.as_dict()
-    amp = d["amplitude"] or {}
+    amp = {} if res.amplitude is None else {k: finite_or_none(v) for k, v in vars(res.amplitude).items()}
+    env = res.envelope
     ch = res.characteristic
     alpha_amp = None
     if not diverged and res.amplitude is not None:
@@ -242,11 +242,11 @@ def _row(p: SweepPoint, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, beta
         "beta_min_deg": amp.get("minimum"),
         "alpha_amplitude_deg": alpha_amp,
         "lyapunov": finite_or_none(lyapunov),
-        "k_01": d["k_01"],
-        "growth_rate": d["growth_rate"],
+        "k_01": finite_or_none(res.k_01),
+        "growth_rate": None if env is None else finite_or_none(env.growth_rate),
         "switch_count": switches,
         "diverged": diverged,
-        "transient_time": d["transient_time"],
+        "transient_time": finite_or_none(res.transient_time),
         "poincare_beta_deg": maxima,
     })
     return row

@@ -52,9 +52,17 @@ def hermite_extrema(t: np.ndarray, x: np.ndarray, xd: np.ndarray) -> tuple[np.nd
     """
     c3, c2, c1, c0 = hermite_coefficients(t, x, xd)
     h = np.diff(t)
+    # the derivative q(u) = a u² + b u + c can vanish in [0, h] only where it changes sign between the ends
+    # (q(0) = ẋ_i; q(h) = ẋ_{i+1}, also as the coefficients give it) or where it has real roots and its
+    # vertex lies in [0, h]; only those intervals (a few per oscillation) go through the closed form
     a, b, c = 3.0 * c3, 2.0 * c2, c1
     with np.errstate(invalid="ignore", divide="ignore"):
         disc = b * b - 4.0 * a * c
+        vertex = -b / (2.0 * a)
+        q_end = (a * h + b) * h + c
+        k = np.flatnonzero((c * xd[1:] <= 0.0) | (c * q_end <= 0.0) | (a == 0.0)
+                           | ((vertex >= 0.0) & (vertex <= h) & (disc >= 0.0)))
+        a, b, c, disc, h, start = a[k], b[k], c[k], disc[k], h[k], t[:-1][k]
         quad = (a != 0.0) & (disc >= 0.0)
         sq = np.sqrt(np.where(quad, disc, 0.0))
         q = -0.5 * (b + np.copysign(sq, b))
@@ -63,7 +71,9 @@ def hermite_extrema(t: np.ndarray, x: np.ndarray, xd: np.ndarray) -> tuple[np.nd
     roots = []
     for r in (r1, r2):
         inside = (r >= 0.0) & (r <= h)
-        roots.append(t[:-1][inside] + r[inside])
+        roots.append(start[inside] + r[inside])
+    if xd[-1] == 0.0:  # a root at the end of the last interval (elsewhere u = 0 of the next one finds it)
+        roots.append(t[-1:])
     tc = unique_sorted(np.concatenate(roots), float(t[-1] - t[0]))
     tc = tc[(tc >= t[0]) & (tc <= t[-1])]
     i = np.clip(np.searchsorted(t, tc, side="right") - 1, 0, t.size - 2)

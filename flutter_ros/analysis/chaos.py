@@ -66,17 +66,43 @@ class ZeroOneResult:
         return ax
 
 
-def _mean_square_displacement(z: np.ndarray, n_cut: int) -> np.ndarray:
-    """M(n) = mean_j |z[j+n] - z[j]|**2 over j = 0..N-n-1 for n = 1..n_cut, per row of z (n_c, N).
+def _translation_sums(x: np.ndarray, c: np.ndarray, width: int, block: int = 128) -> np.ndarray:
+    """z_c[j] = sum_{k<=j} x[k] exp(i (k+1) c) per row c, in the first N columns of a zero-padded
+    (n_c, >= width) buffer (the padding of :func:`_mean_square_displacement`'s transform).
+
+    The phasors exp(i j c), j = a·block + b + 1, are the products exp(i (a·block + 1) c)·exp(i b c) of two small
+    tables of exponentials (round-off ~1e-16: an exponential per entry costs more than the FFTs of the
+    test), written straight into the buffer."""
+    n_total = x.size
+    rows = n_total // block + 1
+    buf = np.empty((c.size, max(width, rows * block)), dtype=complex)
+    table = buf[:, : rows * block]
+    table.shape = (c.size, rows, block)  # a view (raises rather than copy)
+    coarse = np.exp(1j * np.outer(c, block * np.arange(rows) + 1))  # (n_c, rows)
+    fine = np.exp(1j * np.outer(c, np.arange(block)))  # (n_c, block)
+    np.multiply(coarse[:, :, None], fine[:, None, :], out=table)
+    z = buf[:, :n_total]
+    z *= x
+    np.cumsum(z, axis=1, out=z)
+    buf[:, n_total:] = 0.0
+    return buf
+
+
+def _mean_square_displacement(padded: np.ndarray, n_total: int, n_cut: int) -> np.ndarray:
+    """M(n) = mean_j |z[j+n] - z[j]|**2 over j = 0..N-n-1 for n = 1..n_cut, per row of z (n_c, N), given as
+    the first N columns of ``padded`` (zeros after them; ``padded`` is overwritten).
 
     M(n) (N - n) = sum_{j<N-n} |z_j|**2 + sum_{j>=n} |z_j|**2 - 2 Re sum_j z[j+n] conj z[j]. The lag sums
     (lag 0: the total of |z_j|**2) are the real part of the inverse transform of |Z|**2, i.e. the inverse
-    real transform of its even part (|Z_k|**2 + |Z_-k|**2) / 2, from one zero-padded complex FFT per row
-    (any length >= N + n_cut avoids the circular wrap for lags up to n_cut; a 5-smooth length is the
-    cheapest); the two partial sums are the total less the n last (first) terms."""
-    n_total = z.shape[1]
-    nfft = scipy.fft.next_fast_len(n_total + n_cut + 1)
-    spec = scipy.fft.fft(z, nfft, axis=1)
+    real transform of its even part (|Z_k|**2 + |Z_-k|**2) / 2, from one complex FFT per row of the
+    zero-padded z (any length >= N + n_cut avoids the circular wrap for lags up to n_cut; a 5-smooth length
+    is the cheapest); the two partial sums are the total less the n last (first) terms."""
+    nfft = padded.shape[1]
+    first = padded[:, :n_cut]
+    last = padded[:, n_total - 1 : n_total - n_cut - 1 : -1]  # n_cut < N
+    first_power = np.cumsum(np.square(first.real) + np.square(first.imag), axis=1)
+    last_power = np.cumsum(np.square(last.real) + np.square(last.imag), axis=1)
+    spec = scipy.fft.fft(padded, axis=1, overwrite_x=True)
     power = np.square(spec.real)
     power += np.square(spec.imag)
     half = nfft // 2 + 1
@@ -85,22 +111,10 @@ def _mean_square_displacement(z: np.ndarray, n_cut: int) -> np.ndarray:
     even[:, 1:] *= 0.5
     lags = scipy.fft.irfft(even, nfft, axis=1, overwrite_x=True)[:, : n_cut + 1]  # Re z[j+n] conj z[j]
     total = lags[:, :1]
-    first = z[:, :n_cut]
-    last = z[:, : n_total - n_cut - 1 : -1]
-    tail = total - np.cumsum(np.square(first.real) + np.square(first.imag), axis=1)  # sum_{j >= n} |z_j|**2
-    head = total - np.cumsum(np.square(last.real) + np.square(last.imag), axis=1)  # sum_{j < N-n} |z_j|**2
+    tail = total - first_power  # sum_{j >= n} |z_j|**2
+    head = total - last_power  # sum_{j < N-n} |z_j|**2
     n = np.arange(1, n_cut + 1)
     return (head + tail - 2.0 * lags[:, 1:]) / (n_total - n)
-
-
-def _phasors(c: np.ndarray, n_total: int, block: int = 128) -> np.ndarray:
-    """exp(i j c) for j = 1..n_total per row c, as products exp(i a·block·c)·exp(i b c) with
-    j = a·block + b (two small tables of exponentials and one complex product per entry, round-off
-    ~1e-16: an exponential per entry costs more than the FFTs of the test)."""
-    coarse = np.exp(1j * np.outer(c, block * np.arange(n_total // block + 1)))     # (n_c, A)
-    fine = np.exp(1j * np.outer(c, np.arange(block)))                               # (n_c, block)
-    table = (coarse[:, :, None] * fine[:, None, :]).reshape(c.size, -1)             # j' = 0, 1, ...
-    return table[:, 1 : n_total + 1]
 
 
 def zero_one_test(
@@ -153,11 +167,10 @@ def zero_one_test(
     xi = n - n.mean()
     mean_phi = float(x.mean())
     k_c = np.empty(c.size)
+    width = scipy.fft.next_fast_len(n_total + cut + 1)
     for s in range(0, c.size, _C_CHUNK):
         cc = c[s : s + _C_CHUNK]
-        terms = _phasors(cc, n_total)
-        z = np.cumsum(np.multiply(terms, x, out=terms), axis=1, out=terms)
-        m = _mean_square_displacement(z, cut)
+        m = _mean_square_displacement(_translation_sums(x, cc, width), n_total, cut)
         v_osc = mean_phi**2 * (1.0 - np.cos(np.outer(cc, n))) / (1.0 - np.cos(cc))[:, None]
         d = m - v_osc
         d = d - d.mean(axis=1, keepdims=True)

@@ -108,8 +108,8 @@ def _harmonics(freq: np.ndarray, tolerance: float, max_harmonic: int) -> tuple[f
     Every peak is a candidate fundamental, refitted twice by least squares over the peaks it makes
     harmonics (all candidates at once, one row each); the first candidate with the largest count (at
     least two) wins."""
-    if freq.size == 0:
-        return float("nan"), np.zeros(0, dtype=int)
+    if freq.size < 2:  # a fundamental needs two peaks
+        return float("nan"), np.zeros(freq.size, dtype=int)
 
     def harmonic(f0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = np.rint(freq[None, :] / f0[:, None]).astype(int)

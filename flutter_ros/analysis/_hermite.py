@@ -14,8 +14,18 @@ import numpy as np
 
 def hermite_coefficients(t: np.ndarray, x: np.ndarray, xd: np.ndarray
                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """c3, c2, c1, c0 of p_i(u) = c3 u³ + c2 u² + c1 u + c0 on each interval [t_i, t_{i+1}], u = t - t_i,
-    computed as :class:`scipy.interpolate.CubicHermiteSpline` does."""
+    """Coefficients of p_i(u) = c3 u³ + c2 u² + c1 u + c0 on each interval [t_i, t_{i+1}], u = t - t_i,
+    computed as :class:`scipy.interpolate.CubicHermiteSpline` does.
+
+    Parameters
+    ----------
+    t, x, xd : ndarray, shape (n,)
+        Strictly increasing times, samples and recorded derivative.
+
+    Returns
+    -------
+    c3, c2, c1, c0 : ndarray, shape (n - 1,)
+    """
     dx = np.diff(t)
     slope = np.diff(x) / dx
     k = (xd[:-1] + xd[1:] - 2 * slope) / dx
@@ -23,7 +33,19 @@ def hermite_coefficients(t: np.ndarray, x: np.ndarray, xd: np.ndarray
 
 
 def unique_sorted(r: np.ndarray, scale: float) -> np.ndarray:
-    """Sorted finite values of ``r`` with values within 1e-9 ``scale`` of the previous one dropped."""
+    """Sorted finite values of ``r``, each value within 1e-9 ``scale`` of the previous one dropped.
+
+    Parameters
+    ----------
+    r : ndarray, shape (k,)
+        Values (roots), NaN allowed.
+    scale : float
+        Length the tolerance is relative to (the record's duration).
+
+    Returns
+    -------
+    ndarray
+    """
     r = np.sort(r[np.isfinite(r)])
     if r.size < 2:
         return r
@@ -88,8 +110,20 @@ def hermite_level_crossings(t: np.ndarray, x: np.ndarray, xd: np.ndarray, y: flo
     """Roots of the cubic Hermite interpolant of (x, ẋ) minus ``y`` in the sample intervals whose ends
     straddle ``y`` (the same roots as the global interpolant's there, found interval by interval with a
     vectorized safeguarded Newton iteration, so a long record costs O(crossings), not O(samples));
-    a double root inside one interval (a graze of the level) is not a crossing. Returns the crossing
-    times and the interpolant's derivative there."""
+    a double root inside one interval (a graze of the level) is not a crossing.
+
+    Parameters
+    ----------
+    t, x, xd : ndarray, shape (n,)
+        Strictly increasing times, finite samples and recorded derivative.
+    y : float
+        Level.
+
+    Returns
+    -------
+    tc, vc : ndarray, shape (k,)
+        Crossing times and the interpolant's derivative there.
+    """
     a, b = x[:-1] - y, x[1:] - y
     i = np.flatnonzero(((a < 0.0) & (b >= 0.0)) | ((a > 0.0) & (b <= 0.0)))
     h = t[i + 1] - t[i]

@@ -167,7 +167,7 @@ def zero_one_test(
     xi = n - n.mean()
     mean_phi = float(x.mean())
     k_c = np.empty(c.size)
-    width = scipy.fft.next_fast_len(n_total + cut + 1)
+    width = scipy.fft.next_fast_len(n_total + cut + 1, real=True)  # 5-smooth: the inverse transform is real
     for s in range(0, c.size, _C_CHUNK):
         cc = c[s : s + _C_CHUNK]
         m = _mean_square_displacement(_translation_sums(x, cc, width), n_total, cut)

@@ -44,8 +44,6 @@ def test_core_layer_imports_no_ros(layer: str) -> None:
     assert not found, found
 
 
-@pytest.mark.xfail(strict=True, reason="flutter_ros/fin/run_reader.py imports the topic names from "
-                   "flutter_ros.ros.topics; they are defined in flutter_ros.fin.topics")
 def test_fin_imports_no_ros() -> None:
     found = {str(p.relative_to(ROOT)): bad for p in sorted((ROOT / "flutter_ros" / "fin").rglob("*.py"))
              if (bad := _offending(p))}

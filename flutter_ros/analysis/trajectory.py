@@ -46,6 +46,7 @@ from flutter_ros.analysis.resample import TransientRule
 from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.sections import PoincareSection
 from flutter_ros.analysis.spectral import PowerSpectrum
+from flutter_ros.model.config import DEG_PER_RAD
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -55,7 +56,6 @@ __all__ = ["Trajectory", "Units"]
 #: "si": s, rad, rad/s, N·m; "nondim": t̂ = ω0 t, rad, rad per unit t̂, m0 L³ ω0²
 Units = Literal["si", "nondim"]
 
-_DEG_PER_RAD = 180.0 / math.pi
 _ANGLE_SYMBOL = {"alpha": "\u03b1", "beta": "\u03b2"}
 
 
@@ -294,7 +294,7 @@ class Trajectory:
         own arrays for a DOF or moment in its units (no copy), angles scaled for ``angle_unit="deg"``."""
         if angle_unit not in ("rad", "deg"):
             raise ValueError(f"angle_unit must be 'rad' or 'deg', got {angle_unit!r}")
-        scale = _DEG_PER_RAD if angle_unit == "deg" else 1.0
+        scale = DEG_PER_RAD if angle_unit == "deg" else 1.0
 
         def scaled(values: np.ndarray) -> np.ndarray:
             return values * scale if scale != 1.0 else values

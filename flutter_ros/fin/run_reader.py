@@ -24,10 +24,10 @@ from flutter_ros.bag.errors import BagReaderError
 from flutter_ros.bag.parameters import PARAMETER_EVENTS_TOPIC, ParameterEventLog, ParameterTimeline
 from flutter_ros.bag.reader import BagReader, TopicInfo
 from flutter_ros.fin import state_cdr
+from flutter_ros.fin import topics as node_topics
 from flutter_ros.fin.sampling import run_config
 from flutter_ros.fin.state_cdr import JOINT_STATE, VECTOR3_STAMPED, WRENCH_STAMPED, NotLittleEndianCdr
 from flutter_ros.model.config import FinConfig
-from flutter_ros.ros import topics as node_topics
 
 __all__ = ["FinTopicNames", "read_fin_run", "require_fin_topics", "run_model"]
 

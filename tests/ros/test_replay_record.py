@@ -15,8 +15,8 @@ from std_msgs.msg import Float64
 
 from flutter_ros.bag.reader import BagReader
 from flutter_ros.fin.run_reader import read_fin_run
+from flutter_ros.fin.topics import JOINT_STATES
 from flutter_ros.ros.replay_node import ReplayOptions, replay_run
-from flutter_ros.ros.topics import JOINT_STATES
 from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

@@ -219,7 +219,15 @@ class EventRecorder:
 class LyapunovFit:
     """Streaming least-squares slope of the accumulated log growth L(t) of each trajectory, sampled on
     the uniform output grid from a transient time on (uniform sampling keeps the oscillation of the
-    tangent norm along an orbit from biasing the slope)."""
+    tangent norm along an orbit from biasing the slope).
+
+    Parameters
+    ----------
+    size : int
+        Number of trajectories B.
+    transient : float
+        Samples before this time [ω0·t after the run's start] are not fitted.
+    """
 
     def __init__(self, size: int, transient: float) -> None:
         self.transient = float(transient)
@@ -239,7 +247,17 @@ class LyapunovFit:
         self.total[traj] += log_norm
 
     def sample(self, traj: np.ndarray, t: np.ndarray, log_norm: np.ndarray) -> None:
-        """L(t) = accumulated log growth + log of the current (unrenormalised) tangent length."""
+        """Add the samples L(t) = accumulated log growth + log of the current (unrenormalised) tangent length.
+
+        Parameters
+        ----------
+        traj : ndarray of int, shape (m,)
+            Trajectory indices sampled (several samples of one trajectory may appear).
+        t : ndarray, shape (m,)
+            Their sample times [ω0·t after the run's start]; those before the transient are skipped.
+        log_norm : ndarray, shape (m,)
+            Log of each tangent vector's current length.
+        """
         use = t >= self.transient
         if not use.any():
             return

@@ -226,7 +226,22 @@ class CompiledBatchStepper(BatchSetup):
     def run_steps(self, step_lengths: np.ndarray, *, every: int = 1,
                   lyapunov_transient: float | None = None) -> BatchRun:
         """As :meth:`run` over steps of the given lengths (any ≥ 0, e.g. a real-time node's jittering ticks);
-        steps of the current table's length go through the table, the others through the exact path."""
+        steps of the current table's length go through the table, the others through the exact path.
+
+        Parameters
+        ----------
+        step_lengths : array_like, shape (N,)
+            Step lengths [ω0·t], finite and ≥ 0; refused otherwise (:class:`ValueError`, state unchanged).
+        every : int
+            Record the states every ``every`` steps (the start included), ≥ 1.
+        lyapunov_transient : float, optional
+            With ``tangent=True``: fit the Lyapunov exponents from this time [ω0·t after the run's start].
+
+        Returns
+        -------
+        BatchRun
+            The recorded states, switch counts, divergence flags and (if fitted) the exponents.
+        """
         dts = np.ascontiguousarray(step_lengths, dtype=float).ravel()
         if every < 1 or not np.all(np.isfinite(dts)) or np.any(dts < 0):
             raise ValueError("step lengths must be finite and >= 0, every >= 1")

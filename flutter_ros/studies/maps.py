@@ -7,7 +7,7 @@ with the tangent vector, in chunks on a local process pool (forked after the ker
 the system identified here) or on a Dask cluster (results do not depend on the executor). Chunks
 run speed-major: points that differ only in an initial condition share their region tables. Each
 point is classified by a map classifier built for thousands of points (a fraction of a millisecond
-each, against tens for :func:`flutter_ros.analysis.classify_response`):
+each, against several milliseconds for :func:`flutter_ros.analysis.classify_response`):
 
 - ``divergent``: the stepper passed the divergence bound and held the state;
 - ``damped``: β's half peak-to-peak over the last quarter is below ``settled_deg``, or below
@@ -117,6 +117,33 @@ class ResponseMap:
     not a limit cycle); ``frequency`` is the rate of upward mean-level crossings of β over the last
     half [cycles per unit ω0·t]; ``flutter_speed`` (values,) is NaN where the linear system has no
     flutter up to V = 1000.
+
+    Attributes
+    ----------
+    parameter : str
+        Dotted configuration name of the second axis (e.g. ``initial.alpha``).
+    values : ndarray, shape (n_values,)
+        Its values, in configuration units (angles in rad).
+    speeds : ndarray, shape (n_speeds,)
+        Non-dimensional speeds V = U∞/(ω0 L).
+    regime : ndarray of int, shape (n_values, n_speeds)
+        Codes into :data:`REGIMES` (damped, limit_cycle, chaotic, divergent).
+    lyapunov : ndarray, shape (n_values, n_speeds)
+        Largest Lyapunov exponent [per unit ω0·t]; NaN where the point diverged.
+    beta_amplitude_deg, beta_mean_deg : ndarray, shape (n_values, n_speeds)
+        Half peak-to-peak of β over the last quarter and its mean over the last half [deg]; NaN if divergent.
+    period_multiple : ndarray of int, shape (n_values, n_speeds)
+        Clusters of β's maxima over the last half of a limit cycle (1 to 16); 0 otherwise.
+    frequency : ndarray, shape (n_values, n_speeds)
+        Upward mean-level crossings of β per unit ω0·t over the last half; NaN where damped.
+    switch_count : ndarray of int, shape (n_values, n_speeds)
+        Freeplay edge crossings over the whole run.
+    diverged : ndarray of bool, shape (n_values, n_speeds)
+        The stepper passed the divergence bound and held the state.
+    flutter_speed : ndarray, shape (n_values,)
+        Linear flutter speed V_F at each value (no freeplay); NaN where none up to V = 1000.
+    metadata : dict
+        Axes, settings, configuration and units, as written to the JSON file.
     """
 
     parameter: str
@@ -175,7 +202,21 @@ def _finite(v: float) -> float | None:
 
 
 def write_atomically(path: Path, text: str | bytes) -> None:
-    """Write ``path`` through a temporary file in its folder and a rename: never half-written."""
+    """Write ``path`` through a temporary file in its folder and a rename: never half-written.
+
+    Parameters
+    ----------
+    path : Path
+        Destination; its folder is created if missing. An existing file is replaced only once the new
+        content is complete (``os.replace``), so a reader sees the old file or the new one, never a part.
+    text : str or bytes
+        Content (a str is written as UTF-8).
+
+    Raises
+    ------
+    OSError
+        The folder cannot be created or written; the temporary file is removed and ``path`` is untouched.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:

@@ -94,7 +94,23 @@ class SweepSettings:
 
 @dataclass(frozen=True)
 class SweepPoint:
-    """One point to integrate: its speed, the parameter value and the configuration it implies."""
+    """One point to integrate: its speed, the parameter value and the configuration it implies.
+
+    Attributes
+    ----------
+    index : int
+        Position of the point in the sweep's table (rows come back in this order).
+    direction : {"independent", "up", "down"}
+        From the configuration's initial conditions, or continued from the previous point of its path.
+    parameter : str or None
+        Dotted configuration name swept besides the speed (None: speed only).
+    value : float
+        Its value at this point [configuration units, angles in rad]; NaN without a parameter.
+    speed : float
+        Non-dimensional speed V = U∞/(ω0 L), ≥ 0.
+    config : FinConfig
+        The base configuration with ``parameter`` set to ``value``.
+    """
 
     index: int
     direction: str
@@ -178,8 +194,30 @@ def _systems_for(points: Sequence[SweepPoint]) -> list[AeroelasticSystem]:
 def integrate_points(points: Sequence[SweepPoint], settings: SweepSettings, initial_states: np.ndarray | None,
                      systems: list[AeroelasticSystem], threads: int = 1,
                      ) -> tuple[list[dict[str, Any]], np.ndarray, np.ndarray]:
-    """Integrate (compiled batch, ``threads`` threads) and classify a batch of points; returns rows,
-    final states and divergence flags."""
+    """Integrate (compiled batch, ``threads`` threads) and classify a batch of points.
+
+    Parameters
+    ----------
+    points : sequence of SweepPoint
+        The batch, all of one configuration layout (the first point's configuration builds the stepper).
+    settings : SweepSettings
+        Duration, output step, Lyapunov transient, divergence bound and classification settings.
+    initial_states : ndarray, shape (B, 2n), or None
+        Start state of each point [rad, rad per unit ω0·t]; None: each configuration's initial conditions.
+    systems : list of AeroelasticSystem
+        The identified system of each point (one per point, shared where configurations are equal).
+    threads : int
+        Kernel threads (1 inside a worker process).
+
+    Returns
+    -------
+    rows : list of dict
+        One table row per point (columns :data:`COLUMNS`, plus its initial and final state).
+    final : ndarray, shape (B, 2n)
+        States at the end (held at the last state inside the bound for diverged points).
+    diverged : ndarray of bool, shape (B,)
+        Which points passed the divergence bound.
+    """
     stepper = CompiledBatchStepper(points[0].config, [p.speed for p in points], systems=systems,
                                    initial_states=initial_states,
                                    divergence_bound=math.radians(settings.divergence_bound_deg), tangent=True,

@@ -151,6 +151,48 @@ def safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, derivat
 
 
 @njit(cache=CACHE, inline="always")
+def stays_clear(modes, count, coord0, edge, high, dist_low, dist_high, dist_rate_low, dist_rate_high, width):
+    """Whether the edge distance h = sign·(x_i − edge) provably stays > 0 on a grid piece [high − width, high]
+    where it approaches and recedes (h'(low) < 0 < h'(high), h ≥ 0 at both ends): the interior-minimum
+    search of :func:`first_exit` would then find no crossing, and is skipped.
+
+    The bound: h − p = h⁗(ξ) (t − low)² (t − high)² / 24 for the cubic Hermite interpolant p of h on the
+    piece (the ends' values and slopes), so min h ≥ min p − M₄ width⁴ / 384 with
+    M₄ = Σ_k |λ_k|⁴ |C_ik| max(1, e^{σ_k·high}) ≥ |x_i⁗| on the piece (the modal form, τ ≤ high).
+    min p is p at the one root u* of p' in (0, 1) (p'(0) < 0 < p'(1)). Clear when min p − M₄ width⁴/384
+    exceeds a margin of 1e-12 of the state's scale (|x_i(0)| + |edge| + Σ_k |C_ik| max(1, e^{σ_k·high}))
+    plus 1e-9 of the piece's values and slopes — a thousand times the round-off of the closed-form
+    values the skipped search would compare with zero. False (search) when in doubt."""
+    fourth = 0.0
+    scale = abs(coord0) + abs(edge)
+    for k in range(count):
+        sigma = modes[0, k]
+        omega = modes[1, k]
+        magnitude = math.hypot(modes[2, k], modes[3, k])
+        if sigma > 0:
+            magnitude *= math.exp(sigma * high)
+        rate2 = sigma * sigma + omega * omega
+        fourth += rate2 * rate2 * magnitude
+        scale += magnitude
+    slope0 = dist_rate_low * width
+    slope1 = dist_rate_high * width
+    cubic = 2.0 * dist_low + slope0 - 2.0 * dist_high + slope1
+    quadratic = -3.0 * dist_low - 2.0 * slope0 + 3.0 * dist_high - slope1
+    # p'(u) = slope0 + 2 quadratic u + 3 cubic u²: its root in (0, 1) in the cancellation-free form
+    disc = quadratic * quadratic - 3.0 * cubic * slope0
+    if not disc >= 0.0:
+        return False
+    den = quadratic + math.sqrt(disc)
+    if not den > 0.0:
+        return False
+    u = min(1.0, max(0.0, -slope0 / den))
+    lowest = min(((cubic * u + quadratic) * u + slope0) * u + dist_low, dist_low, dist_high)
+    width2 = width * width
+    margin = 1e-12 * scale + 1e-9 * (abs(dist_low) + abs(dist_high) + abs(slope0) + abs(slope1))
+    return lowest - fourth * width2 * width2 / 384.0 > margin
+
+
+@njit(cache=CACHE, inline="always")
 def segment_grid(modes, count, coord0, rate0, horizon, max_piece, grid_q, grid_qd, inc_re, inc_im):
     """x_i, x_i' on the piece grid k·horizon/pieces (k = 0..pieces) into ``grid_q``, ``grid_qd``; returns
     the number of pieces, with ``inc_re``, ``inc_im`` left holding e^{λ·horizon} − 1 (the end point).
@@ -214,6 +256,9 @@ def first_exit(modes, count, coord0, rate0, guard_sign, guard_edge, slot, n_guar
                                                         dist_rate_high * width)
                 tau = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, False, start)
             elif dist_rate_low < 0 < dist_rate_high:
+                if stays_clear(modes, count, coord0, edge, high, dist_low, dist_high, dist_rate_low,
+                               dist_rate_high, high - low):
+                    continue
                 t_min = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, True, -1.0)
                 value, _, _ = segment_component(modes, count, coord0, rate0, t_min)
                 if sign * (value - edge) >= 0:

@@ -13,6 +13,10 @@ landed on the edge, any number of times per step. After a step
 The tangent vector (Lyapunov exponents) is carried by the same maps: Φ in a region, the
 saltation matrix S = I + (f⁺ − f⁻) e_iᵀ / f⁻_i at a switch; at each output sample it is
 renormalised and the log growth is accumulated into a streaming least-squares fit.
+
+Inside the per-trajectory loop every array is a borrowed view (:func:`borrowed`): the helpers are
+inlined, and numba's reference counting of the arrays bound to their arguments would otherwise be
+tens of atomic operations per step on the shared tables' counters, contended between the threads.
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ from __future__ import annotations
 import math
 
 from numba import njit, prange
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 from flutter_ros.integrate.compiled_segment import (
     apply_increments,
@@ -37,6 +43,22 @@ FIT_COUNT, FIT_T, FIT_T2, FIT_L, FIT_TL, FIT_T_FIRST, FIT_L_FIRST, FIT_T_LAST, F
 FIT_COLUMNS = 10
 #: status codes per trajectory
 RUNNING, DIVERGED, STUCK = 0, 1, 2
+
+
+@intrinsic
+def borrowed(typingctx, arr):
+    """The array ``arr`` as a view without its reference count (a null meminfo), for the caller's lifetime.
+
+    The kernels' arrays are shared by all threads (the tables) or views of shared blocks (the
+    per-trajectory rows); every use numba binds to a new variable (the inlined helpers' arguments)
+    increfs and decrefs their meminfo, an atomic operation on a cache line both threads write: tens per
+    step. A borrowed view's reference counting is a test of a null pointer. The arrays it views are
+    the kernel's arguments, alive until the kernel returns; a borrowed view must never be returned or stored."""
+    def codegen(context, builder, signature, args):
+        view = context.make_array(signature.args[0])(context, builder, value=args[0])
+        view.meminfo = cgutils.get_null_value(view.meminfo.type)
+        return view._getvalue()
+    return arr(arr), codegen
 
 
 @njit(cache=CACHE, inline="always")
@@ -216,18 +238,27 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
                        enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
                        step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, workspace):
     """Trajectory j over the steps ``dts``: ExactStepper.step for each, recorded every ``every``."""
+    # every array of the loop as a borrowed view (see :func:`borrowed`): no atomic reference counting per step
     lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
+    lam, w, winv, particular, a = borrowed(lam), borrowed(w), borrowed(winv), borrowed(particular), borrowed(a)
+    affine, max_piece, guard_sign, guard_edge = borrowed(affine), borrowed(max_piece), borrowed(guard_sign), \
+        borrowed(guard_edge)
+    n_guards, mode_weight = borrowed(n_guards), borrowed(mode_weight)
+    step_matrix, step_offset, step_pieces = borrowed(step_matrix), borrowed(step_offset), borrowed(step_pieces)
+    dts, fit, sample_times = borrowed(dts), borrowed(fit), borrowed(sample_times)
+    slot_all, switch_count, status = borrowed(slot_all), borrowed(switch_count), borrowed(status)
     size = x_all.shape[1]
     modes_ws, coef_ws, coef_v_ws, inc_re_ws, inc_im_ws, grid_q_ws, grid_qd_ws, v_real_ws, out_ws, x_start_ws = \
         workspace
-    modes, coef, coef_v, inc_re, inc_im = modes_ws[j], coef_ws[j], coef_v_ws[j], inc_re_ws[j], inc_im_ws[j]
-    grid_q = grid_q_ws[j]
-    grid_qd = grid_qd_ws[j]
-    v_real = v_real_ws[j]
-    out = out_ws[j]
-    x_start = x_start_ws[j]
-    x = x_all[j]
-    v = v_all[j]
+    modes, coef, coef_v = borrowed(modes_ws[j]), borrowed(coef_ws[j]), borrowed(coef_v_ws[j])
+    inc_re, inc_im = borrowed(inc_re_ws[j]), borrowed(inc_im_ws[j])
+    grid_q = borrowed(grid_q_ws[j])
+    grid_qd = borrowed(grid_qd_ws[j])
+    v_real = borrowed(v_real_ws[j])
+    out = borrowed(out_ws[j])
+    x_start = borrowed(x_start_ws[j])
+    x = borrowed(x_all[j])
+    v = borrowed(v_all[j])
     slot = slot_all[j]
     base = 3 * j
     enabled = enabled_all[j]
@@ -235,7 +266,7 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     total_switches = 0
     k_out = 0
     since_sample = 0
-    traj_out = states_out[j if record else 0]
+    traj_out = borrowed(states_out[j if record else 0])
     guards_here = n_guards[slot] if enabled else 0
     running = status[j] == RUNNING
     for k in range(dts.size):

@@ -6,7 +6,8 @@ expm1/cos/sin, accurate for small τ. The first exit of the region over a horizo
 of pieces of at most an eighth of the fastest period (an edge distance below zero at a grid point,
 or an approach-then-recede between two) and found by safeguarded Newton started at the root of the
 cubic Hermite interpolant: :func:`flutter_ros.integrate.switching.first_exit`'s algorithm over plain
-arrays.
+arrays. The search for the interior minimum of an approach-then-recede is skipped where a bound proves
+that minimum positive (:func:`stays_clear`): it could only conclude "no crossing", so the result is the same.
 """
 
 from __future__ import annotations

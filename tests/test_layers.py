@@ -4,10 +4,11 @@ commands, cli). Read from the source with :mod:`ast`, imports inside functions i
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
 
 import pytest
+
+from tests.source_imports import absolute_imports
 
 ROOT = Path(__file__).resolve().parents[1]
 CORE = ("model", "integrate", "studies", "analysis", "fin")
@@ -18,19 +19,9 @@ ROS_PACKAGES = {"rclpy", "rcl_interfaces", "std_msgs", "sensor_msgs", "geometry_
 ABOVE_CORE = {"ros", "testing", "controllers", "commands", "cli"}
 
 
-def _imports(path: Path) -> list[str]:
-    names: list[str] = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.Import):
-            names += [alias.name for alias in node.names]
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.append(node.module)
-    return names
-
-
 def _offending(path: Path) -> list[str]:
     out = []
-    for name in _imports(path):
+    for name in absolute_imports(path):
         parts = name.split(".")
         if parts[0] in ROS_PACKAGES or (parts[0] == "flutter_ros" and len(parts) > 1 and parts[1] in ABOVE_CORE):
             out.append(name)

@@ -4,8 +4,9 @@ by a bare module name that works only when pytest happens to put that folder on 
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
+
+from tests.source_imports import absolute_imports
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -31,12 +32,6 @@ def test_helpers_are_imported_by_their_full_name() -> None:
     helpers = _helper_modules()
     bare = []
     for path in sorted((ROOT / "tests").rglob("*.py")):
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.Import):
-                names = [alias.name for alias in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                names = [node.module]
-            else:
-                continue
-            bare += [f"{path.relative_to(ROOT)}: {name}" for name in names if name.split(".")[0] in helpers]
+        names = absolute_imports(path)
+        bare += [f"{path.relative_to(ROOT)}: {name}" for name in names if name.split(".")[0] in helpers]
     assert not bare, bare

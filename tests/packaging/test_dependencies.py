@@ -19,6 +19,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.source_imports import absolute_imports
+
 REPO = Path(__file__).resolve().parents[2]
 PACKAGE = REPO / "flutter_ros"
 
@@ -40,17 +42,10 @@ def _imports() -> dict[str, set[str]]:
     found: dict[str, set[str]] = {}
     for path in sorted(PACKAGE.rglob("*.py")):
         relative = path.relative_to(REPO).as_posix()
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-            if isinstance(node, ast.Import):
-                names = [alias.name for alias in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-                names = [node.module]
-            else:
-                continue
-            for name in names:
-                top = name.split(".")[0]
-                if top != "flutter_ros" and top not in sys.stdlib_module_names:
-                    found.setdefault(name, set()).add(relative)
+        for name in absolute_imports(path):
+            top = name.split(".")[0]
+            if top != "flutter_ros" and top not in sys.stdlib_module_names:
+                found.setdefault(name, set()).add(relative)
     return found
 
 

@@ -17,6 +17,7 @@ import threading  # noqa: E402
 import time  # noqa: E402
 from collections.abc import Callable, Iterator  # noqa: E402
 from contextlib import contextmanager  # noqa: E402
+from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
 import pytest  # noqa: E402
@@ -138,6 +139,30 @@ class RosHarness:
         response = self.call(DescribeParameters, f"/{node_name}/describe_parameters",
                              DescribeParameters.Request(names=list(names)))
         return list(response.descriptors)
+
+    def record_speed_change(self, folder: Path, run_name: str, start_speed: float, commanded_speed: float,
+                            states: int) -> Path:
+        """Record a run of the sim at ``start_speed`` [m/s] with a command to ``commanded_speed`` once it has
+        published ``states`` states, then ``states`` more; return the bag's folder."""
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64
+
+        from flutter_ros.fin.topics import JOINT_STATES, SPEED_CMD
+
+        joints = self.collect(JointState, JOINT_STATES.name, BEST_EFFORT)
+        node = self.sim(**{"flight.speed": start_speed, "record.enabled": True, "record.folder": str(folder),
+                           "record.run_name": run_name})
+        speed = self.publisher(Float64, SPEED_CMD.name)
+        try:
+            wait_until(lambda: len(joints) >= states, 20.0, f"{states} states")
+            speed.publish(Float64(data=commanded_speed))
+            wait_until(lambda: node.sim.airspeed_mps == commanded_speed, 5.0, "the speed command applied")
+            n = len(joints)
+            wait_until(lambda: len(joints) >= n + states, 20.0, f"{states} states after the change")
+        finally:
+            self.destroy_publisher(speed)
+            self.stop_sim(node)
+        return folder / run_name
 
     def rosout(self) -> list[Log]:
         return self.collect(Log, "/rosout", QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))

@@ -9,12 +9,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
 
 from flutter_ros.fin.run_reader import read_fin_run
 from tests.bag.bag_helpers import python, subprocess_env
-from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
+from tests.ros.rosharness import RosHarness, harness_fixture
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -26,20 +24,7 @@ START_SPEED, COMMANDED_SPEED = 250.0, 200.0  # m/s
 @pytest.fixture
 def speed_change_bag(ros: RosHarness, tmp_path: Path) -> Path:
     """A run of the sim at 250 m/s with a speed command of 200 m/s once it has published 200 states."""
-    joints = ros.collect(JointState, "/fin/joint_states", BEST_EFFORT)
-    node = ros.sim(**{"flight.speed": START_SPEED, "record.enabled": True, "record.folder": str(tmp_path),
-                      "record.run_name": "speed_change"})
-    speed = ros.publisher(Float64, "/fin/speed_cmd")
-    try:
-        wait_until(lambda: len(joints) >= 200, 20.0, "200 states")
-        speed.publish(Float64(data=COMMANDED_SPEED))
-        wait_until(lambda: node.sim.airspeed_mps == COMMANDED_SPEED, 5.0, "the speed command applied")
-        n = len(joints)
-        wait_until(lambda: len(joints) >= n + 200, 20.0, "200 states after the change")
-    finally:
-        ros.destroy_publisher(speed)
-        ros.stop_sim(node)
-    return tmp_path / "speed_change"
+    return ros.record_speed_change(tmp_path, "speed_change", START_SPEED, COMMANDED_SPEED, 200)
 
 
 def test_reader_gives_the_recorded_speed_change_as_a_step_function(speed_change_bag: Path) -> None:

@@ -11,13 +11,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
 
 from flutter_ros.bag.reader import BagReader
 from flutter_ros.fin.run_reader import read_fin_run
 from flutter_ros.fin.topics import JOINT_STATES
 from flutter_ros.ros.replay_node import ReplayOptions, replay_run
-from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
+from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -30,20 +29,7 @@ START_SPEED, COMMANDED_SPEED = 250.0, 200.0  # m/s
 def recorded(ros: RosHarness, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A run of the sim with a speed command (a signal and a condition change) after 300 states."""
     folder = tmp_path_factory.mktemp("replay_record")
-    joints = ros.collect(JointState, JOINT_STATES.name, BEST_EFFORT)
-    node = ros.sim(**{"flight.speed": START_SPEED, "record.enabled": True, "record.folder": str(folder),
-                      "record.run_name": "played"})
-    speed = ros.publisher(Float64, "/fin/speed_cmd")
-    try:
-        wait_until(lambda: len(joints) >= 300, 20.0, "300 states")
-        speed.publish(Float64(data=COMMANDED_SPEED))
-        wait_until(lambda: node.sim.airspeed_mps == COMMANDED_SPEED, 5.0, "the speed command applied")
-        n = len(joints)
-        wait_until(lambda: len(joints) >= n + 300, 20.0, "300 states after the change")
-    finally:
-        ros.destroy_publisher(speed)
-        ros.stop_sim(node)
-    return folder / "played"
+    return ros.record_speed_change(folder, "played", START_SPEED, COMMANDED_SPEED, 300)
 
 
 def _log_times(bag: Path) -> tuple[np.ndarray, np.ndarray]:

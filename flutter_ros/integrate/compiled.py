@@ -34,6 +34,7 @@ from flutter_ros.integrate import compiled_kernels as kernels
 from flutter_ros.integrate.batch_setup import N_SLOTS, BatchSetup
 from flutter_ros.integrate.batch_support import BatchRun
 from flutter_ros.integrate.compiled_dense import ClosedFormReplay
+from flutter_ros.integrate.compiled_step import MAX_SWITCHES_PER_STEP, classify
 from flutter_ros.integrate.exact import ExactStepper, StepperError
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import LINEAR, AeroelasticSystem
@@ -154,7 +155,7 @@ class CompiledBatchStepper(BatchSetup):
 
     def _classify_all(self, traj: np.ndarray) -> None:
         for j in traj:
-            self._slot[j] = j * N_SLOTS + kernels.classify(
+            self._slot[j] = j * N_SLOTS + classify(
                 self._x[j], self.dof, bool(self.enabled[j]), float(self.offsets[j] + self.half_widths[j]),
                 float(self.offsets[j] - self.half_widths[j]), float(self.half_widths[j]), float(self.offsets[j]),
                 self._a, self._bv, int(j * N_SLOTS))
@@ -288,7 +289,7 @@ class CompiledBatchStepper(BatchSetup):
                      self._guard_sign, self._guard_edge, self._n_guards, self._mode_weight),
                     self._step_matrix, self._step_offset, self._step_pieces, self.track_tangent, self._v, fit,
                     -math.inf if transient is None else float(transient),
-                    np.zeros(1) if sample_times is None else sample_times, self._workspace(float(dts.max())))
+                    np.zeros(1) if sample_times is None else sample_times, self._grid_capacity(float(dts.max())))
             threads = self.threads or numba.config.NUMBA_NUM_THREADS
             if parallel and threads > 1 and active.size > 1:
                 previous = numba.get_num_threads()
@@ -304,26 +305,16 @@ class CompiledBatchStepper(BatchSetup):
             stuck = np.flatnonzero(self._status == kernels.STUCK)
             if stuck.size:
                 self._status[stuck] = kernels.RUNNING
-                raise StepperError(f"more than {kernels.MAX_SWITCHES_PER_STEP} switches in one step "
+                raise StepperError(f"more than {MAX_SWITCHES_PER_STEP} switches in one step "
                                    f"(trajectories {stuck.tolist()}): sliding on a band edge (preload?)")
         newly = (self._status == kernels.DIVERGED) & ~np.isfinite(self._diverged_speed)
         self._diverged_speed[newly] = self.speeds[newly]
         return fit if track else None
 
-    def _workspace(self, longest_step: float) -> tuple[np.ndarray, ...]:
-        """Per-trajectory scratch arrays of the kernels, kept between calls (grid long enough for ``longest_step``)."""
+    def _grid_capacity(self, longest_step: float) -> int:
+        """Points of the longest piece grid a step of ``longest_step`` can need (the kernels' scratch size)."""
         finite = self._max_piece[np.isfinite(self._max_piece)]
-        cap = 2 + (int(math.ceil(longest_step / finite.min())) if finite.size else 1)
-        rows = self._step_matrix.shape[1]
-        ws = getattr(self, "_ws", None)
-        if ws is None or ws[5].shape[1] < cap or ws[8].shape[1] != rows:
-            b, n2 = self.size, 2 * self.n_dof
-            # modes, C, C_v, Re/Im(e^{λτ} − 1), grid q/q', tangent scratch, table output, step start
-            ws = (np.zeros((b, 8, n2)), np.zeros((b, n2, n2), dtype=complex), np.zeros((b, n2, n2), dtype=complex),
-                  np.zeros((b, n2)), np.zeros((b, n2)), np.zeros((b, cap)),
-                  np.zeros((b, cap)), np.zeros((b, n2)), np.zeros((b, rows)), np.zeros((b, n2)))
-            self._ws = ws
-        return ws
+        return 2 + (int(math.ceil(longest_step / finite.min())) if finite.size else 1)
 
     def _advance_delegated(self, j: int, stepper: ExactStepper, dts: np.ndarray, every: int,
                            states: np.ndarray | None) -> None:

@@ -1,7 +1,7 @@
 """The dense output of the compiled batch stepper: its last step replayed in closed form up to any time in it.
 
 The state of a trajectory at τ after the step's start is the kernels' own switch-by-switch closed form
-(:func:`flutter_ros.integrate.compiled_kernels.exact_step`) from the step's start over τ: the region's
+(:func:`flutter_ros.integrate.compiled_step.exact_step`) from the step's start over τ: the region's
 modal solution, the same crossing search and landing on the edges, with the tables of that step. No
 record is kept in the step loop (its throughput stays); a dense output costs one such replay per call
 and trajectory.
@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from flutter_ros.integrate.compiled_kernels import exact_step
+from flutter_ros.integrate.compiled_step import exact_step
 from flutter_ros.integrate.exact import StepperError
 from flutter_ros.integrate.jit_cache import CACHE
 
@@ -26,7 +26,7 @@ __all__ = ["ClosedFormReplay", "replay"]
 def replay(which, tau, starts, slots, dof, enabled, upper, lower, half_width, offset, lam, w, winv, particular, a,
            affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight, out):
     """States ``out[m]`` of trajectories ``which[m]`` at ``tau`` after the step's start (``starts``, ``slots``)
-    by :func:`~flutter_ros.integrate.compiled_kernels.exact_step`; returns the index m of a trajectory that
+    by :func:`~flutter_ros.integrate.compiled_step.exact_step`; returns the index m of a trajectory that
     slid on an edge (more switches than the kernels allow), or −1."""
     size = starts.shape[1]
     cap = 2

@@ -122,18 +122,24 @@ def hermite_start(dist0, dist1, slope0, slope1):
 
 @njit(cache=CACHE, inline="always")
 def guard_value(modes, count, coord0, rate0, sign, edge, t, derivative):
+    """h, h' and h'' of h = sign·(x_i − edge) at t (with ``derivative``: h', h'' and 0)."""
     value, rate, curvature = segment_component(modes, count, coord0, rate0, t)
     if derivative:
-        return sign * rate, sign * curvature
-    return sign * (value - edge), sign * rate
+        return sign * rate, sign * curvature, 0.0
+    return sign * (value - edge), sign * rate, sign * curvature
 
 
 @njit(cache=CACHE, inline="always")
 def safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, derivative, start):
-    """Safeguarded Newton on h = sign·(x_i − edge) (or on h') in [lo, hi], from ``start`` if inside."""
+    """Safeguarded Newton on h = sign·(x_i − edge) (or on h') in [lo, hi], from ``start`` if inside.
+
+    On h itself the Newton step is given Halley's correction (the curvature comes with the closed form
+    at no cost): cubic convergence, one closed-form evaluation fewer from the Hermite start. The
+    correction is used only while it changes the Newton step by less than half; otherwise, and outside
+    the bracket, the step is Newton's or the bisection's."""
     low_side = -1.0 if derivative else 1.0
     t = start if low < start < high else high
-    value_t, slope_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative)
+    value_t, slope_t, curvature_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative)
     for _ in range(NEWTON_ITERATIONS):
         if value_t == 0.0:
             return t
@@ -141,13 +147,18 @@ def safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, derivat
             low = t
         else:
             high = t
-        t_new = t - value_t / slope_t if slope_t != 0.0 else 0.5 * (low + high)
+        if slope_t != 0.0:
+            newton = value_t / slope_t
+            correction = 1.0 - 0.5 * newton * curvature_t / slope_t
+            t_new = t - (newton / correction if 0.5 < correction < 1.5 else newton)
+        else:
+            t_new = 0.5 * (low + high)
         if not (low < t_new < high):
             t_new = 0.5 * (low + high)
         if abs(t_new - t) <= 4e-16 * max(1.0, abs(t)) or high - low <= 4e-16 * max(1.0, high):
             return t_new
         t = t_new
-        value_t, slope_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative)
+        value_t, slope_t, curvature_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative)
     return t
 
 

@@ -1,7 +1,7 @@
 """Where the compiled kernels' machine code is cached, decided once before they are defined.
 
 numba's ``cache=True`` keys a cached function on its own source file only: a kernel that calls into
-another file (``compiled_dense`` replays ``compiled_kernels.exact_step``, which inlines
+another file (``compiled_dense`` replays ``compiled_step.exact_step``, which inlines
 ``compiled_segment``) would load stale machine code after that other file changed. So every kernel is
 cached in one directory named after a hash of all the kernel sources (:data:`KERNEL_SOURCES`), and a
 change to any of them starts a fresh directory. The base directory is chosen up front, with a clear
@@ -32,7 +32,8 @@ import numba
 __all__ = ["CACHE", "CACHE_DIR", "KERNEL_SOURCES", "JitCacheWarning", "writable", "sources_digest"]
 
 #: the modules whose numba functions are cached (every file of this package that defines one)
-KERNEL_SOURCES: tuple[str, ...] = ("compiled_kernels.py", "compiled_segment.py", "compiled_dense.py", "jit_cache.py")
+KERNEL_SOURCES: tuple[str, ...] = ("compiled_kernels.py", "compiled_step.py", "compiled_segment.py",
+                                   "compiled_dense.py", "jit_cache.py")
 
 
 class JitCacheWarning(UserWarning):

@@ -290,14 +290,17 @@ class CompiledBatchStepper(BatchSetup):
                     self._step_matrix, self._step_offset, self._step_pieces, self.track_tangent, self._v, fit,
                     -math.inf if transient is None else float(transient),
                     np.zeros(1) if sample_times is None else sample_times, self._grid_capacity(float(dts.max())))
-            threads = self.threads or numba.config.NUMBA_NUM_THREADS
+            threads = min(self.threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS)
             if parallel and threads > 1 and active.size > 1:
                 previous = numba.get_num_threads()
-                numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+                numba.set_num_threads(threads)
                 try:
-                    # dynamic scheduling in small chunks: trajectories differ widely in cost (switches)
-                    with numba.parallel_chunksize(max(1, active.size // (64 * threads))):
-                        kernels.advance_parallel(*args)
+                    # static scheduling (each thread one contiguous part of the iteration space) over an
+                    # interleaved order: every thread gets every threads-th trajectory, so neighbours in speed
+                    # (alike in cost: switches) are spread evenly. Measured faster than numba's dynamic
+                    # chunks, whose scheduling cost the threads' scaling.
+                    order = np.concatenate([active[t::threads] for t in range(threads)])
+                    kernels.advance_parallel(order, *args[1:])
                 finally:
                     numba.set_num_threads(previous)
             else:

@@ -209,33 +209,33 @@ def segment_grid(modes, count, coord0, rate0, horizon, max_piece, grid_q, grid_q
     """x_i, x_i' on the piece grid k·horizon/pieces (k = 0..pieces) into ``grid_q``, ``grid_qd``; returns
     the number of pieces, with ``inc_re``, ``inc_im`` left holding e^{λ·horizon} − 1 (the end point).
 
-    The same arithmetic as :func:`segment_component` (values) and :func:`mode_increments` (increments)
-    from one evaluation of expm1, sin and cos per mode and grid point."""
+    One evaluation of expm1, sin and cos per mode (:func:`mode_increments`' arithmetic, for one piece
+    h): u = e^{λh} − 1; the grid points follow from E_k = e^{λkh} − 1 = E_{k−1} + u + u·E_{k−1}, free of
+    cancellation (k ulps at most, against 1e-10 asked of the stepper)."""
     pieces = 1
     if math.isfinite(max_piece):
         pieces = max(1, int(math.ceil(horizon / max_piece)))
     piece = horizon / pieces
-    grid_q[0] = coord0
-    grid_qd[0] = rate0
-    for point in range(1, pieces + 1):
-        tau = horizon if point == pieces else point * piece
-        value = 0.0
-        rate = 0.0
-        for k in range(count):
-            growth_m1 = math.expm1(modes[0, k] * tau)
-            half = 0.5 * modes[1, k] * tau
-            half_sin = math.sin(half)
-            half_cos = math.cos(half)
-            cos_m1 = -2.0 * half_sin * half_sin
-            real_part = growth_m1 * (1.0 + cos_m1) + cos_m1
-            imag_part = (growth_m1 + 1.0) * (2.0 * half_sin * half_cos)
-            value += modes[2, k] * real_part - modes[3, k] * imag_part
-            rate += modes[4, k] * real_part - modes[5, k] * imag_part
-            if point == pieces:
-                inc_re[k] = real_part
-                inc_im[k] = (growth_m1 + 1.0) * 2.0 * half_sin * half_cos
-        grid_q[point] = coord0 + value
-        grid_qd[point] = rate0 + rate
+    for point in range(pieces + 1):
+        grid_q[point] = coord0
+        grid_qd[point] = rate0
+    for k in range(count):
+        growth_m1 = math.expm1(modes[0, k] * piece)
+        half = 0.5 * modes[1, k] * piece
+        half_sin = math.sin(half)
+        cos_m1 = -2.0 * half_sin * half_sin
+        step_re = growth_m1 * (1.0 + cos_m1) + cos_m1
+        step_im = (growth_m1 + 1.0) * (2.0 * half_sin * math.cos(half))
+        real_part = step_re
+        imag_part = step_im
+        for point in range(1, pieces + 1):
+            if point > 1:
+                real_part, imag_part = (real_part + step_re + (step_re * real_part - step_im * imag_part),
+                                        imag_part + step_im + (step_re * imag_part + step_im * real_part))
+            grid_q[point] += modes[2, k] * real_part - modes[3, k] * imag_part
+            grid_qd[point] += modes[4, k] * real_part - modes[5, k] * imag_part
+        inc_re[k] = real_part
+        inc_im[k] = imag_part
     return pieces
 
 

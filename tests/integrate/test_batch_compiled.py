@@ -185,6 +185,25 @@ def test_lyapunov_exponents_equal_the_numpy_batch(overrides: dict) -> None:
     assert compiled.switch_count.tolist() == numpy_run.switch_count.tolist()
 
 
+def test_a_trajectory_does_not_depend_on_the_threads_or_its_batch() -> None:
+    """Each trajectory's arithmetic is its own (one private block of working arrays, the work split over
+    the threads in an interleaved order): one thread, two threads, and the trajectory alone in a batch of
+    one give the same bits — states, switches, status and Lyapunov fit — across damped, limit-cycle,
+    chaotic and divergent speeds."""
+    cfg = FinConfig()
+    speeds = np.linspace(5.0, 130.0, 37)
+    runs = [CompiledBatchStepper(cfg, speeds, tangent=True, threads=threads).run(3000, 0.025,
+                                                                                  lyapunov_transient=20.0)
+            for threads in (1, 2)]
+    assert runs[0].diverged.any() and not runs[0].diverged.all()
+    for field in ("states", "switch_count", "diverged", "lyapunov", "lyapunov_endpoint"):
+        np.testing.assert_array_equal(getattr(runs[0], field), getattr(runs[1], field), err_msg=field)
+    for j in (0, 17, 36):
+        alone = CompiledBatchStepper(cfg, [speeds[j]], tangent=True).run(3000, 0.025, lyapunov_transient=20.0)
+        np.testing.assert_array_equal(alone.states[:, 0], runs[1].states[:, j])
+        assert alone.switch_count[0] == runs[1].switch_count[j]
+
+
 def test_linear_region_exponent_is_the_largest_real_eigenvalue() -> None:
     cfg = FinConfig().replace_dotted(**{"freeplay.enabled": False})
     system = AeroelasticSystem(cfg)

@@ -233,9 +233,12 @@ def main() -> int:
         for _ in range(n_single):
             b.step(DT)
 
-    t_exact = _time(exact_run, repeat=2)
+    # best of three, the fixed and the jittered runs interleaved: both see the same state of the machine
+    t_exact = t_jitter = math.inf
+    for _ in range(1 if smoke else 3):
+        t_exact = min(t_exact, _time(exact_run, repeat=1))
+        t_jitter = min(t_jitter, _time(exact_jitter_run, repeat=1))
     t_b1 = _time(batch1_run, repeat=2)
-    t_jitter = _time(exact_jitter_run, repeat=2)
     exact_rate = n_single / t_exact
     jitter_rate = n_single / t_jitter
     results["exact_single_jittered_dt"] = {"steps_per_s": jitter_rate, "core_share_at_1kHz": NODE_RATE_HZ / jitter_rate}
@@ -286,7 +289,8 @@ def main() -> int:
             cb = CompiledBatchStepper(cfg, speeds, systems=[system] * size, threads=threads)
             cb.run(20, DT)
             sw0 = cb.switch_count.sum()
-            repeat = 1 if quick or threads == 1 else 2
+            # best of three: the shortest time is the one least disturbed by the shared machine
+            repeat = 1 if smoke else 3
             el = _time(lambda cb=cb: cb.run(n_compiled, DT), repeat=repeat)
             rates[threads] = size * n_compiled / el
             switch_rate = float(cb.switch_count.sum() - sw0) / (size * n_compiled * repeat)

@@ -9,8 +9,8 @@ paper's numbers are transcribed from its text and figure captions (Figs. 4-11).
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py --maps-only [--cache DIR]
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py --smoke [--output FILE]
 
-About 12 minutes on 2 free cores, plus the two response maps of section 9 (speed × α(0) for the rear and
-the forward wing, 25 × 477 points each: a few minutes each on 2 free cores). ``--cache DIR`` keeps the raw
+About 20 seconds on 2 free cores, plus the two response maps of section 9 (speed × α(0) for the rear and
+the forward wing, 25 × 477 points each: under a minute each on 2 free cores). ``--cache DIR`` keeps the raw
 sweep tables and maps (JSON) there, and ``--render-only`` rewrites the markdown and the figures from them
 without integrating again. ``--maps-only`` computes (or reuses from ``--cache``) just the maps, draws their
 figures and replaces section 9 of the existing markdown in place. ``--smoke`` runs the whole generation on

@@ -169,6 +169,13 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
          f"{max(by_v[v]['lyapunov'] for b in bands for v in b):.2f}" if bands else "–")
       + ". The full per-point table is in the appendix.")
     w("")
+    w("The band edges are known to about one grid step only: a point at an edge (a long chaotic transient,")
+    w("or intermittency) can change sides when the integration's last bits change — the order of the")
+    w("arithmetic, not its accuracy (the compiled kernel stays within 1e-10 of ExactStepper, switch for")
+    w("switch, over a few hundred switches): edge points such as V = 16.5 and 44.5–45 do, after 400 units")
+    w("(a chaotic trajectory amplifies a 1e-16 difference e^{λt}-fold). The bands' existence, their positions")
+    w("to a step and the regimes inside them do not change.")
+    w("")
     if "chaos_long" in tab:
         w("Is the chaos sustained? The middle point of each chaotic band run again for 1000 units (λ fitted")
         w("after t = 300):")

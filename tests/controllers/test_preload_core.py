@@ -1,7 +1,7 @@
 """FreeplayPreload on the physics core with what a real-time loop has: the electromechanical actuator preset,
 states every 2 ms (500 Hz) and 3 ms of command delay. The band and the flutter speed come from the paper
-(LCO1 between V = 15 and 49, linear flutter at 115) and from the configured model (LCO1 from 17 to 45); the speed where no
-trim preloads the stop is the closed form of test_contact_stiffness."""
+(LCO1 between V = 15 and 49, linear flutter at 115) and from the configured model (LCO1 from 17 to 45); the
+speed where no trim preloads the stop is the closed form of test_contact_stiffness."""
 
 
 import pytest

@@ -75,7 +75,8 @@ def out_of_bounds(x, size, bound):
 def table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, n_guards, slot, dof, x, out, tangent,
                v, v_work):
     """A step through the slot's table, out = M x + m0 (x(dt), then q, q' at the interior grid points):
-    True, or False (``out`` then meaningless) if a guard may be crossed."""
+    True (with ``tangent``, v advanced by Φ(dt); the caller copies ``out`` into x), or False if a guard may
+    be crossed (``out`` then holds the grid :func:`table_first_segment` searches; v untouched)."""
     size = x.size
     n = size // 2
     pieces = step_pieces[slot]
@@ -102,14 +103,21 @@ def table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, n_
                 return False
             hd_prev = dist_rate
     if tangent:
-        for r in range(size):
-            acc = 0.0
-            for col in range(size):
-                acc += step_matrix[slot, r, col] * v[col]
-            v_work[r] = acc
-        for r in range(size):
-            v[r] = v_work[r]
+        table_tangent(step_matrix, slot, v, v_work)
     return True
+
+
+@njit(cache=CACHE, inline="always")
+def table_tangent(step_matrix, slot, v, v_work):
+    """v ← Φ(dt) v through the slot's table (its first 2n rows)."""
+    size = v.size
+    for r in range(size):
+        acc = 0.0
+        for col in range(size):
+            acc += step_matrix[slot, r, col] * v[col]
+        v_work[r] = acc
+    for r in range(size):
+        v[r] = v_work[r]
 
 
 @njit(cache=CACHE, inline="always")
@@ -208,13 +216,7 @@ def table_first_segment(step, x, slot, base, dof, upper, lower, half_width, offs
         for r in range(size):
             x[r] = out[r]
         if tangent:
-            for r in range(size):
-                acc = 0.0
-                for col in range(size):
-                    acc += step_matrix[slot, r, col] * v[col]
-                v_work[r] = acc
-            for r in range(size):
-                v[r] = v_work[r]
+            table_tangent(step_matrix, slot, v, v_work)
         return slot, 0.0, True
     mode_increments(modes, count, tau, inc_re, inc_im)
     apply_increments(coef, count, inc_re, inc_im, x)

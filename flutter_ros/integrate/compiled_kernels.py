@@ -98,8 +98,8 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     size = x_all.shape[1]
     # the trajectory's working state in one private block, copied in and out: x, v, the step start,
     # the tangent scratch, the table output, the piece grid q/q', Re/Im(e^{λτ} − 1), the modes, the
-    # Lyapunov fit row, then C and C_v (complex). Rows of shared (B, ...) arrays instead put the two
-    # threads' data side by side in memory and the same hot offsets 4 KiB apart.
+    # Lyapunov fit row, then C and C_v (complex). Rows of shared (B, ...) arrays would put trajectories
+    # j and j + 1 side by side in memory, written at the same time by the two threads (interleaved order).
     rows = step_matrix.shape[1]
     n_real = 4 * size + rows + 2 * grid_cap + 2 * size + 8 * size + FIT_COLUMNS
     n_real += n_real % 2

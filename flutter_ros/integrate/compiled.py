@@ -41,6 +41,9 @@ from flutter_ros.model.system import LINEAR, AeroelasticSystem
 
 __all__ = ["CompiledBatchStepper", "load_kernels"]
 
+#: float64 entries per cache line (the kernels' working blocks start on one)
+CACHE_LINE_FLOATS = 8
+
 #: batches from this size on spread a single step() over the threads (below it the start-up of the
 #: threads costs more than the step)
 _PARALLEL_STEP_SIZE = 8192
@@ -89,6 +92,8 @@ class CompiledBatchStepper(BatchSetup):
         self._mode_weight = np.ones((slots, n2))
         self._table_dt = math.nan
         self._last_dt = math.nan
+        self._block: np.ndarray | None = None
+        self._block_cap = self._block_rows = 0
         self._build_tables(np.arange(self.size))
         self.reset(self._initial_states(initial_states))
 
@@ -289,7 +294,7 @@ class CompiledBatchStepper(BatchSetup):
                      self._guard_sign, self._guard_edge, self._n_guards, self._mode_weight),
                     self._step_matrix, self._step_offset, self._step_pieces, self.track_tangent, self._v, fit,
                     -math.inf if transient is None else float(transient),
-                    np.zeros(1) if sample_times is None else sample_times, self._grid_capacity(float(dts.max())))
+                    np.zeros(1) if sample_times is None else sample_times, *self._scratch(float(dts.max())))
             threads = min(self.threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS)
             if parallel and threads > 1 and active.size > 1:
                 previous = numba.get_num_threads()
@@ -314,10 +319,19 @@ class CompiledBatchStepper(BatchSetup):
         self._diverged_speed[newly] = self.speeds[newly]
         return fit if track else None
 
-    def _grid_capacity(self, longest_step: float) -> int:
-        """Points of the longest piece grid a step of ``longest_step`` can need (the kernels' scratch size)."""
+    def _scratch(self, longest_step: float) -> tuple[np.ndarray, int]:
+        """The kernels' per-trajectory working blocks (B, L), kept between calls and on 64-byte boundaries,
+        and the piece-grid capacity they hold (enough points for a step of ``longest_step``)."""
         finite = self._max_piece[np.isfinite(self._max_piece)]
-        return 2 + (int(math.ceil(longest_step / finite.min())) if finite.size else 1)
+        cap = 2 + (int(math.ceil(longest_step / finite.min())) if finite.size else 1)
+        block = self._block
+        if block is None or self._block_cap < cap or self._block_rows != self._step_matrix.shape[1]:
+            length = int(kernels.block_length(2 * self.n_dof, self._step_matrix.shape[1], cap))
+            buffer = np.empty(self.size * length + CACHE_LINE_FLOATS)
+            start = (-buffer.ctypes.data % (8 * CACHE_LINE_FLOATS)) // 8
+            block = buffer[start:start + self.size * length].reshape(self.size, length)
+            self._block, self._block_cap, self._block_rows = block, cap, self._step_matrix.shape[1]
+        return block, self._block_cap
 
     def _advance_delegated(self, j: int, stepper: ExactStepper, dts: np.ndarray, every: int,
                            states: np.ndarray | None) -> None:

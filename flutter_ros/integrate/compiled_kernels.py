@@ -19,7 +19,7 @@ Inside the per-trajectory loop every array is a borrowed view (:func:`borrowed`)
 inlined, and numba's reference counting of the arrays bound to their arguments would otherwise be
 tens of atomic operations per step on the shared tables' counters, contended between the threads.
 The trajectory's own working arrays (state, tangent, table output, grid, modes, fit row) live in one
-private block for the length of the call, copied in and out.
+block of its own (a cache-line-aligned row kept by the stepper between calls), copied in and out.
 """
 
 from __future__ import annotations
@@ -64,6 +64,23 @@ def borrowed(typingctx, arr):
     return arr(arr), codegen
 
 
+@njit(cache=CACHE)
+def real_length(size, rows, grid_cap):
+    """Real entries at the head of a trajectory's block (an even count: the complex part follows)."""
+    n_real = 4 * size + rows + 2 * grid_cap + 2 * size + 8 * size + FIT_COLUMNS
+    return n_real + n_real % 2
+
+
+@njit(cache=CACHE)
+def block_length(size, rows, grid_cap):
+    """Length (float64 entries) of a trajectory's working block for a state of ``size`` entries, a table of
+    ``rows`` rows and a piece grid of ``grid_cap`` points, rounded up to whole 64-byte cache lines: the
+    blocks of trajectories j and j + 1, which the two threads write at the same time (interleaved order),
+    never share a line."""
+    length = real_length(size, rows, grid_cap) + 4 * size * size
+    return length + (-length) % 8
+
+
 @njit(cache=CACHE, inline="always")
 def lyapunov_sample(fit, j, t, log_growth, transient):
     """Add L(t) of trajectory j to its streaming least-squares fit (from ``transient`` on)."""
@@ -84,7 +101,8 @@ def lyapunov_sample(fit, j, t, log_growth, transient):
 @njit(cache=CACHE)
 def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
                        enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
-                       step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, grid_cap):
+                       step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, scratch_all,
+                       grid_cap):
     """Trajectory j over the steps ``dts``: ExactStepper.step for each, recorded every ``every``."""
     # every array of the loop as a borrowed view (see :func:`borrowed`): no atomic reference counting per step
     lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
@@ -96,14 +114,12 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     dts, fit, sample_times = borrowed(dts), borrowed(fit), borrowed(sample_times)
     slot_all, switch_count, status = borrowed(slot_all), borrowed(switch_count), borrowed(status)
     size = x_all.shape[1]
-    # the trajectory's working state in one private block, copied in and out: x, v, the step start,
-    # the tangent scratch, the table output, the piece grid q/q', Re/Im(e^{λτ} − 1), the modes, the
-    # Lyapunov fit row, then C and C_v (complex). Rows of shared (B, ...) arrays would put trajectories
-    # j and j + 1 side by side in memory, written at the same time by the two threads (interleaved order).
+    # the trajectory's working state in its own block (a row of ``scratch_all``, :func:`block_length`),
+    # copied in and out: x, v, the step start, the tangent scratch, the table output, the piece grid q/q',
+    # Re/Im(e^{λτ} − 1), the modes, the Lyapunov fit row, then C and C_v (complex)
     rows = step_matrix.shape[1]
-    n_real = 4 * size + rows + 2 * grid_cap + 2 * size + 8 * size + FIT_COLUMNS
-    n_real += n_real % 2
-    scratch = np.empty(n_real + 4 * size * size)
+    n_real = real_length(size, rows, grid_cap)
+    scratch = borrowed(scratch_all[j])
     o = 0
     x = borrowed(scratch[o:o + size])
     o += size
@@ -128,7 +144,7 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     fit_row = borrowed(scratch[o:o + FIT_COLUMNS].reshape((1, FIT_COLUMNS)))
     cplx = scratch[n_real:].view(np.complex128)
     coef = borrowed(cplx[:size * size].reshape((size, size)))
-    coef_v = borrowed(cplx[size * size:].reshape((size, size)))
+    coef_v = borrowed(cplx[size * size:2 * size * size].reshape((size, size)))
     x_home = borrowed(x_all[j])
     v_home = borrowed(v_all[j])
     for r in range(size):
@@ -226,22 +242,24 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
 @njit(cache=CACHE, parallel=True)
 def advance_parallel(active, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
                      enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
-                     step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, grid_cap):
+                     step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, scratch_all,
+                     grid_cap):
     """:func:`advance_trajectory` for every trajectory in ``active``, one per thread."""
     for m in prange(active.size):
         advance_trajectory(active[m], dts, table_dt, every, record, states_out, x_all, slot_all, switch_count,
                            status, enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound,
                            tables, step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times,
-                           grid_cap)
+                           scratch_all, grid_cap)
 
 
 @njit(cache=CACHE)
 def advance_serial(active, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
                    enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
-                   step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, grid_cap):
+                   step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, scratch_all,
+                   grid_cap):
     """:func:`advance_trajectory` for every trajectory in ``active``, in this thread."""
     for m in range(active.size):
         advance_trajectory(active[m], dts, table_dt, every, record, states_out, x_all, slot_all, switch_count,
                            status, enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound,
                            tables, step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times,
-                           grid_cap)
+                           scratch_all, grid_cap)

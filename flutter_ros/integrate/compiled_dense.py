@@ -36,8 +36,7 @@ def replay(which, tau, starts, slots, dof, enabled, upper, lower, half_width, of
     modes = np.zeros((8, size))
     coef = np.zeros((size, size), dtype=np.complex128)
     coef_v = np.zeros((size, size), dtype=np.complex128)
-    inc_re = np.zeros(size)
-    inc_im = np.zeros(size)
+    increments = np.zeros((4, size))
     grid_q = np.zeros(cap)
     grid_qd = np.zeros(cap)
     v = np.zeros(size)
@@ -48,7 +47,7 @@ def replay(which, tau, starts, slots, dof, enabled, upper, lower, half_width, of
             x[r] = starts[j, r]
         _, switches = exact_step(tau, x, slots[j], 3 * j, dof, enabled[j], upper[j], lower[j], half_width[j],
                                  offset[j], lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge,
-                                 n_guards, mode_weight, False, v, modes, coef, coef_v, inc_re, inc_im, grid_q, grid_qd)
+                                 n_guards, mode_weight, False, v, modes, coef, coef_v, increments, grid_q, grid_qd)
         if switches < 0:
             return m
     return -1

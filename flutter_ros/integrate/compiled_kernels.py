@@ -67,7 +67,7 @@ def borrowed(typingctx, arr):
 @njit(cache=CACHE)
 def real_length(size, rows, grid_cap):
     """Real entries at the head of a trajectory's block (an even count: the complex part follows)."""
-    n_real = 4 * size + rows + 2 * grid_cap + 2 * size + 8 * size + FIT_COLUMNS
+    n_real = 4 * size + rows + 2 * grid_cap + 4 * size + 8 * size + FIT_COLUMNS
     return n_real + n_real % 2
 
 
@@ -116,7 +116,7 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     size = x_all.shape[1]
     # the trajectory's working state in its own block (a row of ``scratch_all``, :func:`block_length`),
     # copied in and out: x, v, the step start, the tangent scratch, the table output, the piece grid q/q',
-    # Re/Im(e^{λτ} − 1), the modes, the Lyapunov fit row, then C and C_v (complex)
+    # Re/Im(e^{λτ} − 1) at a segment's end and at a crossing, the modes, the Lyapunov fit row, then C and C_v (complex)
     rows = step_matrix.shape[1]
     n_real = real_length(size, rows, grid_cap)
     scratch = borrowed(scratch_all[j])
@@ -135,10 +135,10 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     o += grid_cap
     grid_qd = borrowed(scratch[o:o + grid_cap])
     o += grid_cap
-    inc_re = borrowed(scratch[o:o + size])
-    o += size
-    inc_im = borrowed(scratch[o:o + size])
-    o += size
+    increments = borrowed(scratch[o:o + 4 * size].reshape((4, size)))
+    root_re = borrowed(increments[2])
+    root_im = borrowed(increments[3])
+    o += 4 * size
     modes = borrowed(scratch[o:o + 8 * size].reshape((8, size)))
     o += 8 * size
     fit_row = borrowed(scratch[o:o + FIT_COLUMNS].reshape((1, FIT_COLUMNS)))
@@ -191,13 +191,13 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
                                           v, coef_v)
                     slot, remaining, finished = table_first_segment(
                         step, x, slot, base, dof, upper, lower, half_width, offset, a, affine, guard_sign, guard_edge,
-                        n_guards, tangent, v, count, modes, coef, coef_v, inc_re, inc_im, grid_q, grid_qd, out,
+                        n_guards, tangent, v, count, modes, coef, coef_v, grid_q, grid_qd, root_re, root_im, out,
                         step_matrix, step_pieces, v_real)
                     switches = 0 if finished else 1
                 if not finished:
                     slot, more = exact_step(remaining, x, slot, base, dof, enabled, upper, lower, half_width, offset,
                                             lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge,
-                                            n_guards, mode_weight, tangent, v, modes, coef, coef_v, inc_re, inc_im,
+                                            n_guards, mode_weight, tangent, v, modes, coef, coef_v, increments,
                                             grid_q, grid_qd)
                     switches = -1 if more < 0 else switches + more
                 if switches < 0:

@@ -87,8 +87,10 @@ def apply_increments(coef, count, inc_re, inc_im, x):
 
 
 @njit(cache=CACHE, inline="always")
-def segment_component(modes, count, coord0, rate0, tau):
-    """x_i, x_i', x_i'' at τ: e^{λτ} − 1 = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ."""
+def segment_component(modes, count, coord0, rate0, tau, inc_re, inc_im):
+    """x_i, x_i', x_i'' at τ: e^{λτ} − 1 = expm1(στ)·cos ωτ + (cos ωτ − 1) + i e^{στ} sin ωτ, left in
+    ``inc_re``, ``inc_im`` (:func:`mode_increments`' arithmetic: the landing at a root found by Newton
+    reuses the root's last evaluation)."""
     value = 0.0
     rate = 0.0
     curvature = 0.0
@@ -100,6 +102,8 @@ def segment_component(modes, count, coord0, rate0, tau):
         sine = 2.0 * half_sin * math.cos(half)
         real_part = growth_m1 * (1.0 + cos_m1) + cos_m1
         imag_part = (growth_m1 + 1.0) * sine
+        inc_re[k] = real_part
+        inc_im[k] = imag_part
         value += modes[2, k] * real_part - modes[3, k] * imag_part
         rate += modes[4, k] * real_part - modes[5, k] * imag_part
         curvature += modes[6, k] * (real_part + 1.0) - modes[7, k] * imag_part
@@ -121,28 +125,33 @@ def hermite_start(dist0, dist1, slope0, slope1):
 
 
 @njit(cache=CACHE, inline="always")
-def guard_value(modes, count, coord0, rate0, sign, edge, t, derivative):
-    """h, h' and h'' of h = sign·(x_i − edge) at t (with ``derivative``: h', h'' and 0)."""
-    value, rate, curvature = segment_component(modes, count, coord0, rate0, t)
+def guard_value(modes, count, coord0, rate0, sign, edge, t, derivative, inc_re, inc_im):
+    """h, h' and h'' of h = sign·(x_i − edge) at t (with ``derivative``: h', h'' and 0); e^{λt} − 1 left
+    in ``inc_re``, ``inc_im``."""
+    value, rate, curvature = segment_component(modes, count, coord0, rate0, t, inc_re, inc_im)
     if derivative:
         return sign * rate, sign * curvature, 0.0
     return sign * (value - edge), sign * rate, sign * curvature
 
 
 @njit(cache=CACHE, inline="always")
-def safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, derivative, start):
-    """Safeguarded Newton on h = sign·(x_i − edge) (or on h') in [lo, hi], from ``start`` if inside.
+def safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, derivative, start, inc_re, inc_im):
+    """Safeguarded Newton on h = sign·(x_i − edge) (or on h') in [lo, hi], from ``start`` if inside:
+    (τ, evaluated), with ``evaluated`` when ``inc_re``, ``inc_im`` hold e^{λτ} − 1 (the last evaluation).
 
     On h itself the Newton step is given Halley's correction (the curvature comes with the closed form
     at no cost): cubic convergence, one closed-form evaluation fewer from the Hermite start. The
     correction is used only while it changes the Newton step by less than half; otherwise, and outside
-    the bracket, the step is Newton's or the bisection's."""
+    the bracket, the step is Newton's or the bisection's. Converged (the step below 4e-16 of max(1, τ)),
+    the root returned is the last point evaluated, not the step's end: within that tolerance of it, and
+    the landing there reuses its e^{λτ} − 1."""
     low_side = -1.0 if derivative else 1.0
     t = start if low < start < high else high
-    value_t, slope_t, curvature_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative)
+    value_t, slope_t, curvature_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative, inc_re,
+                                                inc_im)
     for _ in range(NEWTON_ITERATIONS):
         if value_t == 0.0:
-            return t
+            return t, True
         if low_side * value_t > 0:
             low = t
         else:
@@ -155,11 +164,14 @@ def safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, derivat
             t_new = 0.5 * (low + high)
         if not (low < t_new < high):
             t_new = 0.5 * (low + high)
-        if abs(t_new - t) <= 4e-16 * max(1.0, abs(t)) or high - low <= 4e-16 * max(1.0, high):
-            return t_new
+        if abs(t_new - t) <= 4e-16 * max(1.0, abs(t)):
+            return t, True
+        if high - low <= 4e-16 * max(1.0, high):
+            return t_new, False
         t = t_new
-        value_t, slope_t, curvature_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative)
-    return t
+        value_t, slope_t, curvature_t = guard_value(modes, count, coord0, rate0, sign, edge, t, derivative, inc_re,
+                                                    inc_im)
+    return t, True
 
 
 @njit(cache=CACHE, inline="always")
@@ -241,13 +253,15 @@ def segment_grid(modes, count, coord0, rate0, horizon, max_piece, grid_q, grid_q
 
 @njit(cache=CACHE, inline="always")
 def first_exit(modes, count, coord0, rate0, guard_sign, guard_edge, slot, n_guards, horizon, pieces, grid_q,
-               grid_qd):
+               grid_qd, root_re, root_im):
     """Earliest τ in (0, horizon] at which a guard's h = sign·(x_i − edge) < 0, on the grid of ``pieces``
-    pieces held in ``grid_q``, ``grid_qd`` (:func:`segment_grid`): (found, τ, guard)."""
+    pieces held in ``grid_q``, ``grid_qd`` (:func:`segment_grid`): (found, τ, guard, landed), with
+    ``landed`` when ``root_re``, ``root_im`` hold e^{λτ} − 1 (Newton's last evaluation, no other since)."""
     piece = horizon / pieces
     found = False
     best = math.inf
     best_guard = 0
+    landed = False
     for g in range(n_guards):
         sign = guard_sign[slot, g]
         edge = guard_edge[slot, g]
@@ -266,21 +280,29 @@ def first_exit(modes, count, coord0, rate0, guard_sign, guard_edge, slot, n_guar
                     width = high - low
                     start = low + width * hermite_start(dist_low, dist_high, dist_rate_low * width,
                                                         dist_rate_high * width)
-                tau = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, False, start)
+                tau, evaluated = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, False, start,
+                                                  root_re, root_im)
             elif dist_rate_low < 0 < dist_rate_high:
                 if stays_clear(modes, count, coord0, edge, high, dist_low, dist_high, dist_rate_low,
                                dist_rate_high, high - low):
                     continue
-                t_min = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, True, -1.0)
-                value, _, _ = segment_component(modes, count, coord0, rate0, t_min)
+                # the searches below overwrite root_re, root_im
+                landed = False
+                t_min, _ = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, high, True, -1.0, root_re,
+                                            root_im)
+                value, _, _ = segment_component(modes, count, coord0, rate0, t_min, root_re, root_im)
                 if sign * (value - edge) >= 0:
                     continue
-                tau = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, t_min, False, -1.0)
+                tau, evaluated = safeguarded_root(modes, count, coord0, rate0, sign, edge, low, t_min, False, -1.0,
+                                                  root_re, root_im)
             else:
                 continue
             if not found or tau < best:
                 found = True
                 best = tau
                 best_guard = g
+                landed = evaluated
+            else:
+                landed = False
             break
-    return found, best, best_guard
+    return found, best, best_guard, landed

@@ -142,7 +142,7 @@ def saltation(a, affine, old, new, x, dof, v):
 @njit(cache=CACHE, inline="always")
 def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offset, lam, w, winv, particular, a,
                affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight, tangent, v, modes, coef, coef_v,
-               inc_re, inc_im, grid_q, grid_qd):
+               increments, grid_q, grid_qd):
     """ExactStepper's switch-by-switch path over one step from x in ``slot``; returns (slot, switches)
     with x (and v) updated in place, switches = −1 past MAX_SWITCHES_PER_STEP (sliding).
 
@@ -152,11 +152,13 @@ def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offs
     The tables and the workspace come as separate arrays, not tuples: unpacking a tuple of arrays costs
     reference counting at every call (a third of a switch-free call's time)."""
     n = x.size // 2
+    inc_re, inc_im, root_re, root_im = increments[0], increments[1], increments[2], increments[3]
     remaining = step
     switches = 0
     while remaining > 0:
         count = segment_modes(lam, w, winv, particular, mode_weight, slot, x, dof, modes, coef, tangent, v, coef_v)
         found = False
+        landed = False
         tau = 0.0
         guard = 0
         end_known = False
@@ -164,8 +166,9 @@ def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offs
             pieces = segment_grid(modes, count, x[dof], x[n + dof], remaining, max_piece[slot], grid_q, grid_qd,
                                   inc_re, inc_im)
             end_known = True
-            found, tau, guard = first_exit(modes, count, x[dof], x[n + dof], guard_sign, guard_edge, slot,
-                                           n_guards[slot], remaining, pieces, grid_q, grid_qd)
+            found, tau, guard, landed = first_exit(modes, count, x[dof], x[n + dof], guard_sign, guard_edge, slot,
+                                                   n_guards[slot], remaining, pieces, grid_q, grid_qd, root_re,
+                                                   root_im)
         if not found:
             if not end_known:
                 mode_increments(modes, count, remaining, inc_re, inc_im)
@@ -173,13 +176,14 @@ def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offs
             if tangent:
                 apply_increments(coef_v, count, inc_re, inc_im, v)
             break
-        mode_increments(modes, count, tau, inc_re, inc_im)
-        apply_increments(coef, count, inc_re, inc_im, x)
+        if not landed:
+            mode_increments(modes, count, tau, root_re, root_im)
+        apply_increments(coef, count, root_re, root_im, x)
         x[dof] = guard_edge[slot, guard]
         remaining -= tau
         new_slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base)
         if tangent:
-            apply_increments(coef_v, count, inc_re, inc_im, v)
+            apply_increments(coef_v, count, root_re, root_im, v)
             saltation(a, affine, slot, new_slot, x, dof, v)
         slot = new_slot
         switches += 1
@@ -190,8 +194,8 @@ def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offs
 
 @njit(cache=CACHE, inline="always")
 def table_first_segment(step, x, slot, base, dof, upper, lower, half_width, offset, a, affine, guard_sign,
-                        guard_edge, n_guards, tangent, v, count, modes, coef, coef_v, inc_re, inc_im, grid_q, grid_qd,
-                        out, step_matrix, step_pieces, v_work):
+                        guard_edge, n_guards, tangent, v, count, modes, coef, coef_v, grid_q, grid_qd, root_re,
+                        root_im, out, step_matrix, step_pieces, v_work):
     """The first segment of a table step whose guards may be crossed (the freeplay enabled), searched on the
     table's own grid, from the modal form of x (``count`` kept modes, :func:`segment_modes`).
 
@@ -210,19 +214,20 @@ def table_first_segment(step, x, slot, base, dof, upper, lower, half_width, offs
         grid_qd[k] = out[size + 2 * (k - 1) + 1]
     grid_q[pieces] = out[dof]
     grid_qd[pieces] = out[n + dof]
-    found, tau, guard = first_exit(modes, count, x[dof], x[n + dof], guard_sign, guard_edge, slot, n_guards[slot],
-                                   step, pieces, grid_q, grid_qd)
+    found, tau, guard, landed = first_exit(modes, count, x[dof], x[n + dof], guard_sign, guard_edge, slot,
+                                           n_guards[slot], step, pieces, grid_q, grid_qd, root_re, root_im)
     if not found:
         for r in range(size):
             x[r] = out[r]
         if tangent:
             table_tangent(step_matrix, slot, v, v_work)
         return slot, 0.0, True
-    mode_increments(modes, count, tau, inc_re, inc_im)
-    apply_increments(coef, count, inc_re, inc_im, x)
+    if not landed:
+        mode_increments(modes, count, tau, root_re, root_im)
+    apply_increments(coef, count, root_re, root_im, x)
     x[dof] = guard_edge[slot, guard]
     new_slot = base + classify(x, dof, True, upper, lower, half_width, offset, a, affine, base)
     if tangent:
-        apply_increments(coef_v, count, inc_re, inc_im, v)
+        apply_increments(coef_v, count, root_re, root_im, v)
         saltation(a, affine, slot, new_slot, x, dof, v)
     return new_slot, step - tau, False

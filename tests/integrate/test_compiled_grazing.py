@@ -106,8 +106,9 @@ def test_first_exit_still_finds_a_dip_between_grid_points(grazing) -> None:
     grid_q[:2], grid_qd[:2] = (x0[i], end[i]), (x0[n + i], end[n + i])
     for clearance in CLEARANCES:
         edge = q_peak + clearance * excursion
-        found, tau, _ = first_exit(modes, count, x0[i], x0[n + i], np.array([[-1.0, 0.0]]), np.array([[edge, 0.0]]),
-                                   0, 1, horizon, 1, grid_q, grid_qd)
+        found, tau, _, _ = first_exit(modes, count, x0[i], x0[n + i], np.array([[-1.0, 0.0]]),
+                                      np.array([[edge, 0.0]]), 0, 1, horizon, 1, grid_q, grid_qd, np.zeros(count),
+                                      np.zeros(count))
         assert found == (clearance < 0), clearance
         if found:
             assert abs(tau - t_peak) < 0.1 * t_peak

@@ -11,6 +11,11 @@ solution (:mod:`flutter_ros.integrate.compiled_segment`), and the state is lande
 rest of the step is ExactStepper's closed form, switch by switch, any number of times per step.
 After a step |ξ| beyond the divergence bound holds the step's start state.
 
+The per-trajectory loop is compiled with LLVM's licences to contract a multiply and an add into one
+fused operation, to reassociate sums and to multiply by a reciprocal (:data:`FASTMATH`; ~8 % of a
+response map's time, measured A/B): each changes a result by round-off only. Not granted: assuming no
+NaN or infinity (the divergence and sliding checks test for them) nor flushing subnormals.
+
 The tangent vector (Lyapunov exponents) is carried by the same maps: Φ in a region, the
 saltation matrix S = I + (f⁺ − f⁻) e_iᵀ / f⁻_i at a switch; at each output sample it is
 renormalised and the log growth is accumulated into a streaming least-squares fit.
@@ -46,6 +51,8 @@ FIT_COUNT, FIT_T, FIT_T2, FIT_L, FIT_TL, FIT_T_FIRST, FIT_L_FIRST, FIT_T_LAST, F
 FIT_COLUMNS = 10
 #: status codes per trajectory
 RUNNING, DIVERGED, STUCK = 0, 1, 2
+#: LLVM's floating-point licences for the per-trajectory loop (its helpers are inlined into it)
+FASTMATH = {"contract", "reassoc", "arcp"}
 
 
 @intrinsic
@@ -98,7 +105,7 @@ def lyapunov_sample(fit, j, t, log_growth, transient):
     fit[j, FIT_L_LAST] = log_growth
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, fastmath=FASTMATH)
 def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
                        enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
                        step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, scratch_all,

@@ -20,10 +20,11 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import yaml
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import McapError
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Message, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.summary import Summary
 from mcap_ros2.decoder import DecoderFactory
 
@@ -304,7 +305,7 @@ class BagReader:
     def raw_messages(self, topics: Collection[str] | None = None) -> Iterator[RawMessage]:
         """Messages as stored, in log-time order (file after file, as rosbag2 splits them)."""
         for reader, _summary in self._readers:
-            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+            for schema, channel, message in in_log_time_order(reader, topics):
                 yield RawMessage(
                     channel.topic, schema.name if schema else "", message.log_time, message.publish_time, message.data
                 )
@@ -312,7 +313,7 @@ class BagReader:
     def messages(self, topics: Collection[str] | None = None) -> Iterator[BagMessage]:
         """Decoded messages in log-time order; undecodable channels are skipped with a warning."""
         for index, (reader, _summary) in enumerate(self._readers):
-            for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=True):
+            for schema, channel, message in in_log_time_order(reader, topics):
                 decoder = self._decoders.get((index, channel.id))
                 if decoder is None:
                     decoder = self._decoders[(index, channel.id)] = Decoder(schema, channel, self._factories[index])
@@ -331,6 +332,39 @@ class BagReader:
         if (topic, text) not in self._warned:
             self._warned.add((topic, text))
             warnings.warn(f"{self.path}: topic {topic}: {text}", stacklevel=3)
+
+
+def in_log_time_order(reader: SeekingReader, topics: Collection[str] | None = None
+                      ) -> Iterator[tuple[Schema | None, Channel, Message]]:
+    """``reader.iter_messages(topics, log_time_order=True)``, message for message, read chunk after chunk
+    when the file's chunks do not overlap in log time (each chunk's last message no later than the next
+    chunk's first, in file order: how a recorder writes them).
+
+    mcap orders by (log time, chunk offset, position in the chunk) through one heap of every message, most
+    of the reading time of a long bag; with non-overlapping chunks that order is the chunks' file order
+    with each chunk's messages sorted stably by log time. Files with overlapping chunks, or without a
+    summary (a recovered file), go through mcap's own heap."""
+    summary = reader.get_summary()
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset) if summary is not None else []
+    if summary is None or not chunks or any(
+            earlier.message_end_time > later.message_start_time for earlier, later in zip(chunks, chunks[1:])):
+        yield from reader.iter_messages(topics=topics, log_time_order=True)
+        return
+    wanted = set(summary.channels) if topics is None else {
+        channel_id for channel_id, channel in summary.channels.items() if channel.topic in set(topics)}
+    stream = reader._stream  # the reader's own file (mcap reads its chunks the same way)
+    for chunk_index in chunks:
+        if chunk_index.message_index_offsets and not wanted.intersection(chunk_index.message_index_offsets):
+            continue
+        stream.seek(chunk_index.chunk_start_offset + 1 + 8, io.SEEK_SET)
+        chunk = Chunk.read(ReadDataStream(stream))
+        records = [record for record in breakup_chunk(chunk, validate_crc=reader._validate_crcs)
+                   if isinstance(record, Message) and record.channel_id in wanted]
+        if any(earlier.log_time > later.log_time for earlier, later in zip(records, records[1:])):
+            records.sort(key=lambda record: record.log_time)
+        for record in records:
+            channel = summary.channels[record.channel_id]
+            yield summary.schemas.get(channel.schema_id), channel, record
 
 
 def _json_or_text(text: str) -> Any:

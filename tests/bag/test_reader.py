@@ -122,3 +122,72 @@ def test_missing_bag(tmp_path):
     (tmp_path / "empty").mkdir()
     with pytest.raises(BagReaderError, match="no .mcap"):
         bag_info(tmp_path / "empty")
+
+
+def _chunked_mcap(path, log_times, chunk_size):
+    """An MCAP file of two channels whose messages carry their index, written in the given log-time order
+    into chunks of about ``chunk_size`` bytes."""
+    from mcap.writer import Writer
+
+    with open(path, "wb") as stream:
+        writer = Writer(stream, chunk_size=chunk_size)
+        writer.start()
+        schema = writer.register_schema("std_msgs/msg/Empty", "ros2msg", b"")
+        channels = [writer.register_channel(topic, "cdr", schema) for topic in ("/a", "/b")]
+        for k, t in enumerate(log_times):
+            writer.add_message(channels[k % 2], log_time=int(t), publish_time=int(t), data=k.to_bytes(4, "little"))
+        writer.finish()
+
+
+@pytest.mark.parametrize("case", ["in order", "ties", "shuffled within chunks", "overlapping chunks"])
+def test_chunked_reading_keeps_mcaps_log_time_order(tmp_path, case):
+    """The chunk-by-chunk read yields what mcap's heap yields (log time, then file position), message for
+    message, for every topic selection: chunks written in time order (with ties and with messages out of
+    order inside a chunk) and chunks whose time ranges overlap (mcap's own path)."""
+    from mcap.reader import SeekingReader
+
+    from flutter_ros.bag.reader import in_log_time_order
+
+    rng = np.random.default_rng(7)
+    times = np.arange(2000) * 10
+    if case == "ties":
+        times = times // 40 * 40
+    elif case == "shuffled within chunks":
+        # the chunks of the in-order file (records of one size: the same chunks whatever the times)
+        _chunked_mcap(tmp_path / "in_order.mcap", times, chunk_size=2048)
+        with open(tmp_path / "in_order.mcap", "rb") as stream:
+            ends = sorted(c.message_end_time for c in SeekingReader(stream).get_summary().chunk_indexes)
+        blocks = np.split(times, np.searchsorted(times, ends[:-1], side="right"))
+        times = np.concatenate([rng.permutation(block) for block in blocks])
+    elif case == "overlapping chunks":
+        times = times + rng.integers(0, 5000, times.size)
+    path = tmp_path / "run.mcap"
+    _chunked_mcap(path, times, chunk_size=2048)
+    with open(path, "rb") as stream:
+        reader = SeekingReader(stream)
+        chunks = sorted(reader.get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+        assert len(chunks) > 10
+        overlap = any(a.message_end_time > b.message_start_time for a, b in zip(chunks, chunks[1:]))
+        assert overlap == (case == "overlapping chunks")
+        for topics in (None, ["/a"], ["/b"], ["/a", "/b"], ["/missing"]):
+            expected = [(c.topic, m.log_time, m.data) for _, c, m in reader.iter_messages(topics=topics,
+                                                                                         log_time_order=True)]
+            got = [(c.topic, m.log_time, m.data) for _, c, m in in_log_time_order(reader, topics)]
+            assert got == expected
+            assert len(got) == (2000 if topics is None else 1000 * len(set(topics) & {"/a", "/b"}))
+
+
+def test_chunked_reading_of_rosbag2s_own_files(fixtures_dir):
+    """On the bags rosbag2 wrote: the same messages in the same order as mcap's heap."""
+    from mcap.reader import SeekingReader
+
+    from flutter_ros.bag.reader import in_log_time_order
+
+    files = sorted(fixtures_dir.rglob("*.mcap"))
+    assert files
+    for file in files:
+        with open(file, "rb") as stream:
+            reader = SeekingReader(stream)
+            expected = [(c.topic, m.log_time, m.data) for _, c, m in reader.iter_messages(log_time_order=True)]
+            assert expected
+            assert [(c.topic, m.log_time, m.data) for _, c, m in in_log_time_order(reader)] == expected

@@ -3,9 +3,11 @@
 Measured, each at a fixed output step dt = 0.01 (ω0·t; the node's 1 kHz tick at ω0 = 10 rad/s):
 
 (a) one trajectory, :class:`flutter_ros.integrate.exact.ExactStepper` (the node's stepper), also with dt
-    jittering by ±5 % as a real-time node's ticks do, and a one-trajectory
-    :class:`flutter_ros.integrate.batch.BatchStepper`: output steps per second, and the share of one core a
-    1 kHz node would spend in it;
+    jittering by ±5 % as a real-time node's ticks do, a one-trajectory
+    :class:`flutter_ros.integrate.batch.BatchStepper`, and a one-trajectory
+    :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper` stepped call by call as the node would
+    (fixed and jittering dt, kernels loaded from a warm cache): output steps per second, and the share of
+    one core a 1 kHz node would spend in it;
 (b) the batch stepper over B trajectories (speeds spread over the limit-cycle range): trajectory
     steps per second of ``run`` (event by event, the sweeps' path) and ``step`` (all trajectories
     step by step, the node-like path), with the freeplay switches, and of ``step`` without them
@@ -233,18 +235,36 @@ def main() -> int:
         for _ in range(n_single):
             b.step(DT)
 
+    # the compiled kernels for one trajectory (the node's question: should it step with them?), kernels
+    # loaded beforehand (a warm cache) so that only the stepping is timed
+    CompiledBatchStepper(cfg, [speed], systems=[system], threads=1).step(DT)
+
+    def compiled1_run() -> None:
+        c = CompiledBatchStepper(cfg, [speed], systems=[system], threads=1)
+        for _ in range(n_single):
+            c.step(DT)
+
+    def compiled1_jitter_run() -> None:
+        c = CompiledBatchStepper(cfg, [speed], systems=[system], threads=1)
+        for dt in jittered.tolist():
+            c.step(dt)
+
     # best of three, the fixed and the jittered runs interleaved: both see the same state of the machine
     t_exact = t_jitter = math.inf
     for _ in range(1 if smoke else 3):
         t_exact = min(t_exact, _time(exact_run, repeat=1))
         t_jitter = min(t_jitter, _time(exact_jitter_run, repeat=1))
     t_b1 = _time(batch1_run, repeat=2)
+    t_c1 = _time(compiled1_run, repeat=1 if smoke else 3)
+    t_c1_jitter = _time(compiled1_jitter_run, repeat=1 if smoke else 3)
     exact_rate = n_single / t_exact
     jitter_rate = n_single / t_jitter
     results["exact_single_jittered_dt"] = {"steps_per_s": jitter_rate, "core_share_at_1kHz": NODE_RATE_HZ / jitter_rate}
     results["exact_single"] = {"steps_per_s": exact_rate, "us_per_step": 1e6 / exact_rate,
                                "core_share_at_1kHz": NODE_RATE_HZ / exact_rate, "steps": n_single}
     results["batch_single"] = {"steps_per_s": n_single / t_b1}
+    results["compiled_single"] = {"us_per_step": 1e6 * t_c1 / n_single,
+                                  "us_per_step_jittered_dt": 1e6 * t_c1_jitter / n_single}
 
     # (b) batch throughput: with switches (limit-cycle speeds) and the fast path alone
     sizes = (64,) if smoke else (1024, 4096) if quick else (240, 4096, 16384)
@@ -323,6 +343,9 @@ def main() -> int:
           f"{100 * NODE_RATE_HZ / jitter_rate:.1f} % of a core at 1 kHz")
     print(f"    BatchStepper, one trajectory: {n_single / t_b1:,.0f} steps/s; "
           f"{n_single / t_b1 / ivp_rate:,.0f}x solve_ivp")
+    print(f"    CompiledBatchStepper, one trajectory, step() per tick (the node's alternative): "
+          f"{1e6 * t_c1 / n_single:.1f} us/step at a fixed dt, {1e6 * t_c1_jitter / n_single:.1f} us/step with dt "
+          f"jittering (ExactStepper: {1e6 / exact_rate:.1f} and {1e6 / jitter_rate:.1f})")
     for r in batch_results:
         print(f"(b) BatchStepper, B = {r['trajectories']:>5d} ({r['switches_per_trajectory_step']:.3f} switches per "
               f"trajectory-step): run() {r['run_trajectory_steps_per_s']:,.0f} trajectory-steps/s "

@@ -11,6 +11,7 @@ from flutter_ros.model.structure import in_vacuo_frequencies
 from flutter_ros.studies.figures import frequency_speed_figure
 from flutter_ros.studies.sweep import SweepTable
 from paper_validation.runs import (
+    CHAOS_LAMBDA_MIN,
     PAPER_ALPHA0_THRESHOLD_DEG,
     PAPER_BANDS,
     PAPER_FLUTTER_FREQUENCY,
@@ -167,6 +168,9 @@ def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, n
     lco_a = [math.degrees(r["value"]) for r in a_band if r["regime"] == "limit_cycle" and r["period_multiple"]]
     first_lco_a = min((a for a in lco_a if a > max(chaos_a, default=-1.0)), default=math.nan)
     beta_all_chaotic = all(_chaotic(r) for r in tab["beta_band"].rows)
+    beta_not_chaotic = [math.degrees(r["value"]) for r in tab["beta_band"].rows if not _chaotic(r)]
+    ambiguous_a = [math.degrees(r["value"]) for r in a_band
+                   if r["lyapunov"] is not None and r["lyapunov"] > CHAOS_LAMBDA_MIN and not _chaotic(r)]
     f_same = _chaotic_bands(tab["forward_same_fin"])
     a50 = tab["alpha_V50"].rows
     jumps = [(math.degrees(r0["value"]), math.degrees(r1["value"])) for r0, r1 in zip(a50, a50[1:])
@@ -196,7 +200,10 @@ def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, n
         f"{', '.join(f'{a:.3g}°' for a in chaos_a)} and a period-1 limit cycle from α(0) = {first_lco_a:.3g}° on "
         "(paper at its V = 50: chaos below 0.15°, a limit cycle above); "
         + ("chaos for every β(0) tried at α(0) = 0, as the paper says ('for all initial β(0)'). "
-           if beta_all_chaotic else "")
+           if beta_all_chaotic else
+           "at α(0) = 0 chaos for every β(0) tried but "
+           + ", ".join(f"{b:.3g}°" for b in beta_not_chaotic)
+           + " (a limit cycle: the paper says chaos 'for all initial β(0)'; the band's attractors coexist). ")
         + "The slow test pins the limit cycle at α(0) = 0.3° (twice the paper's threshold).",
         f"- Divergence from V = {first_div:g}, the linear flutter speed, and bounded limit cycles up to it"
         + (": the freeplay neither lowers nor raises the divergence boundary, as the paper finds ('divergent "
@@ -232,8 +239,10 @@ def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, n
         "  limit cycle in the model.",
         "- The α(0) threshold value: between "
         f"{max(chaos_a, default=math.nan):.3g}° and {first_lco_a:.3g}° at V = {v_band:g} against the paper's 0.15° at "
-        "V = 50; at the model's V = 50 (a limit cycle for every α(0)) " + v50_change + " α(0) = 0.05° at V = "
-        f"{v_band:g} is ambiguous (λ > 0 but K small: intermittent or a long transient).",
+        "V = 50; at the model's V = 50 (a limit cycle for every α(0)) " + v50_change
+        + (" α(0) = " + ", ".join(f"{a:.3g}°" for a in ambiguous_a) + f" at V = {v_band:g} "
+           + ("is" if len(ambiguous_a) == 1 else "are") + " ambiguous (λ > 0 but K small: intermittent or a "
+           "long transient)." if ambiguous_a else ""),
         "- The paper's LCO₂ … LCO₅ sequence (double oscillations about +0.1°, sinusoidal, about −0.1°, sinusoidal):",
         "  the model's limit cycles between its second band and flutter have periods 1 and 2 and stretches with",
         "  an aperiodic Poincaré section and λ ≈ 0 (quasi-periodic), section 3; their shapes were not compared",

@@ -344,6 +344,8 @@ def in_log_time_order(reader: SeekingReader, topics: Collection[str] | None = No
     of the reading time of a long bag; with non-overlapping chunks that order is the chunks' file order
     with each chunk's messages sorted stably by log time. Files with overlapping chunks, or without a
     summary (a recovered file), go through mcap's own heap."""
+    if isinstance(topics, str):
+        topics = [topics]
     summary = reader.get_summary()
     chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset) if summary is not None else []
     if summary is None or not chunks or any(

@@ -169,12 +169,13 @@ def test_chunked_reading_keeps_mcaps_log_time_order(tmp_path, case):
         assert len(chunks) > 10
         overlap = any(a.message_end_time > b.message_start_time for a, b in zip(chunks, chunks[1:]))
         assert overlap == (case == "overlapping chunks")
-        for topics in (None, ["/a"], ["/b"], ["/a", "/b"], ["/missing"]):
+        for topics in (None, ["/a"], ["/b"], ["/a", "/b"], ["/missing"], "/a", []):
             expected = [(c.topic, m.log_time, m.data) for _, c, m in reader.iter_messages(topics=topics,
                                                                                          log_time_order=True)]
             got = [(c.topic, m.log_time, m.data) for _, c, m in in_log_time_order(reader, topics)]
             assert got == expected
-            assert len(got) == (2000 if topics is None else 1000 * len(set(topics) & {"/a", "/b"}))
+            wanted = {"/a", "/b"} if topics is None else {topics} if isinstance(topics, str) else set(topics)
+            assert len(got) == 1000 * len(wanted & {"/a", "/b"})
 
 
 def test_chunked_reading_of_rosbag2s_own_files(fixtures_dir):

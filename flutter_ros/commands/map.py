@@ -52,6 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from flutter_ros.studies.sweep_table import SweepError, parse_values
 
     out = Path(args.output)
+    existed = out.exists()
     try:
         speeds = parse_values(args.speeds)
         values = parse_values(args.values)
@@ -62,8 +63,13 @@ def run(args: argparse.Namespace) -> int:
         _check_output(out)
         response = response_map(cfg, speeds, args.param, values, settings=settings, workers=args.workers,
                                 scheduler=args.scheduler, progress=not args.no_progress)
-    except (MapError, SweepError) as exc:
-        raise SystemExit(f"flutter-ros map: {exc}") from exc
+    except BaseException as exc:
+        # a refused or interrupted map leaves no trace: the output folder the check made goes again
+        if not existed and out.is_dir() and not any(out.iterdir()):
+            out.rmdir()
+        if isinstance(exc, (MapError, SweepError)):
+            raise SystemExit(f"flutter-ros map: {exc}") from exc
+        raise
     response.to_csv(out / "map.csv")
     response.to_json(out / "map.json")
     written = ["map.csv", "map.json"]

@@ -27,7 +27,14 @@ def test_command_refuses_invalid_values_and_writes_nothing(tmp_path) -> None:
         main(["map", "--speeds", "20,60", "--param", "wing.hinge_fraction", "--values", "0.5,2.0",
               "--duration", "40", "--no-progress", "-o", str(out)])
     assert "2.0" in str(info.value)
-    assert not out.exists() or not any(out.iterdir())
+    assert not out.exists()
+    # a folder that was there before is left as it was
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(SystemExit):
+        main(["map", "--speeds", "20,60", "--param", "wing.hinge_fraction", "--values", "0.5,2.0",
+              "--duration", "40", "--no-progress", "-o", str(out)])
+    assert [p.name for p in out.iterdir()] == ["notes.txt"]
 
 
 def test_command_refuses_an_unwritable_output_directory(tmp_path) -> None:

@@ -167,8 +167,7 @@ def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, n
     chaos_a = [math.degrees(r["value"]) for r in a_band if _chaotic(r)]
     lco_a = [math.degrees(r["value"]) for r in a_band if r["regime"] == "limit_cycle" and r["period_multiple"]]
     first_lco_a = min((a for a in lco_a if a > max(chaos_a, default=-1.0)), default=math.nan)
-    beta_all_chaotic = all(_chaotic(r) for r in tab["beta_band"].rows)
-    beta_not_chaotic = [math.degrees(r["value"]) for r in tab["beta_band"].rows if not _chaotic(r)]
+    beta_not_chaotic = [r for r in tab["beta_band"].rows if not _chaotic(r)]
     ambiguous_a = [math.degrees(r["value"]) for r in a_band
                    if r["lyapunov"] is not None and r["lyapunov"] > CHAOS_LAMBDA_MIN and not _chaotic(r)]
     f_same = _chaotic_bands(tab["forward_same_fin"])
@@ -200,10 +199,10 @@ def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, n
         f"{', '.join(f'{a:.3g}°' for a in chaos_a)} and a period-1 limit cycle from α(0) = {first_lco_a:.3g}° on "
         "(paper at its V = 50: chaos below 0.15°, a limit cycle above); "
         + ("chaos for every β(0) tried at α(0) = 0, as the paper says ('for all initial β(0)'). "
-           if beta_all_chaotic else
+           if not beta_not_chaotic else
            "at α(0) = 0 chaos for every β(0) tried but "
-           + ", ".join(f"{b:.3g}°" for b in beta_not_chaotic)
-           + " (a limit cycle: the paper says chaos 'for all initial β(0)'; the band's attractors coexist). ")
+           + ", ".join(f"{math.degrees(r['value']):.3g}° ({_label(r)})" for r in beta_not_chaotic)
+           + ", where the paper says chaos 'for all initial β(0)': the band's attractors coexist. ")
         + "The slow test pins the limit cycle at α(0) = 0.3° (twice the paper's threshold).",
         f"- Divergence from V = {first_div:g}, the linear flutter speed, and bounded limit cycles up to it"
         + (": the freeplay neither lowers nor raises the divergence boundary, as the paper finds ('divergent "

@@ -352,8 +352,8 @@ def in_log_time_order(reader: SeekingReader, topics: Collection[str] | None = No
             earlier.message_end_time > later.message_start_time for earlier, later in zip(chunks, chunks[1:])):
         yield from reader.iter_messages(topics=topics, log_time_order=True)
         return
-    wanted = set(summary.channels) if topics is None else {
-        channel_id for channel_id, channel in summary.channels.items() if channel.topic in set(topics)}
+    names = None if topics is None else set(topics)
+    wanted = {channel_id for channel_id, channel in summary.channels.items() if names is None or channel.topic in names}
     stream = reader._stream  # the reader's own file (mcap reads its chunks the same way)
     for chunk_index in chunks:
         if chunk_index.message_index_offsets and not wanted.intersection(chunk_index.message_index_offsets):

@@ -22,7 +22,7 @@ from flutter_ros.analysis.chaos import (
     zero_one_test,
 )
 from flutter_ros.analysis.conditions import Conditions, StepFunction
-from flutter_ros.analysis.peaks import CharacteristicFrequencies, characteristic_frequencies, slowest_period
+from flutter_ros.analysis.peaks import characteristic_frequencies, slowest_period
 from flutter_ros.analysis.portrait import PhasePortrait, phase_portrait
 from flutter_ros.analysis.regime import EnvelopeFit, RegimeCriteria, RegimeResult, classify_response, envelope_fit
 from flutter_ros.analysis.resample import (
@@ -40,7 +40,12 @@ from flutter_ros.analysis.sections import (
     poincare_section,
     stroboscopic_section,
 )
-from flutter_ros.analysis.spectral import PowerSpectrum, dominant_frequency, power_spectral_density
+from flutter_ros.analysis.spectral import (
+    CharacteristicFrequencies,
+    PowerSpectrum,
+    dominant_frequency,
+    power_spectral_density,
+)
 from flutter_ros.analysis.trajectory import Trajectory
 
 __all__ = [

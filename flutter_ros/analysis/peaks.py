@@ -1,19 +1,20 @@
-"""Characteristic frequencies of a power spectrum: its peaks, with harmonic recognition.
+"""Characteristic frequencies of a power spectrum: its peaks, with harmonic recognition (the record,
+:class:`~flutter_ros.analysis.spectral.CharacteristicFrequencies`, lives beside the spectrum's).
 
 Frequencies are in cycles per unit of the time axis (see :mod:`flutter_ros.analysis.spectral`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from scipy import signal
 
-from flutter_ros.analysis._util import json_number, readonly
+from flutter_ros.analysis._util import readonly
 from flutter_ros.analysis.spectral import (
+    CharacteristicFrequencies,
     PowerSpectrum,
     dominant_frequency,
     power_spectral_density,
@@ -21,85 +22,7 @@ from flutter_ros.analysis.spectral import (
     search_band,
 )
 
-__all__ = ["CharacteristicFrequencies", "characteristic_frequencies", "slowest_period"]
-
-
-@dataclass(frozen=True, eq=False)
-class CharacteristicFrequencies:
-    """Spectral peaks of a :class:`PowerSpectrum`, sorted by frequency, with harmonic numbers.
-
-    Attributes
-    ----------
-    frequency : ndarray, shape (k,)
-        Peak frequencies refined by parabolic interpolation of the dB spectrum over the three
-        bins around each local maximum, ascending [cycles per time unit].
-    level_db : ndarray, shape (k,)
-        Peak levels in dB re the strongest peak (0 for the strongest, negative otherwise).
-    prominence_db : ndarray, shape (k,)
-        Topographic prominence of each peak in the dB spectrum [dB].
-    harmonic_number : ndarray of int, shape (k,)
-        n such that the peak is the n-th multiple of :attr:`fundamental`; 0 if it is not one.
-    fundamental : float
-        Fundamental frequency, least-squares fitted to its harmonics (NaN if fewer than two peaks
-        are integer multiples of one peak) [cycles per time unit].
-    dominant_frequency : float
-        Frequency of the strongest peak (of the strongest bin above ``f_min`` if no peak passes)
-        [cycles per time unit].
-    resolution : float
-        Resolution of the spectrum the peaks come from [cycles per time unit].
-    prominence_threshold_db, dynamic_range_db, prominence_halfwidth, harmonic_tolerance : float
-        Criteria used (see :func:`characteristic_frequencies`).
-    """
-
-    frequency: np.ndarray
-    level_db: np.ndarray
-    prominence_db: np.ndarray
-    harmonic_number: np.ndarray
-    fundamental: float
-    dominant_frequency: float
-    resolution: float
-    prominence_threshold_db: float
-    dynamic_range_db: float
-    prominence_halfwidth: float
-    harmonic_tolerance: float
-
-    @property
-    def n_peaks(self) -> int:
-        """Number of characteristic frequencies."""
-        return int(self.frequency.size)
-
-    @property
-    def is_harmonic(self) -> np.ndarray:
-        """Boolean mask, shape (k,): peak is a multiple of the fundamental."""
-        return self.harmonic_number > 0
-
-    @property
-    def slowest_period(self) -> float:
-        """1 / lowest characteristic frequency (1 / dominant frequency if none; NaN if neither) [time units]."""
-        f = float(self.frequency.min()) if self.n_peaks else self.dominant_frequency
-        return 1.0 / f if np.isfinite(f) and f > 0.0 else float("nan")
-
-    def legend_text(self, digits: int = 4, per_line: int = 6, max_values: int = 18) -> str:
-        """``"characteristic frequencies:\n0.727, 1.453, ..."``: ``digits`` significant digits,
-        ``per_line`` values per line, at most ``max_values`` values."""
-        if not self.n_peaks:
-            return "no characteristic frequencies"
-        values = [f"{f:.{digits}g}" for f in self.frequency[:max_values]]
-        lines = [", ".join(values[i : i + per_line]) for i in range(0, len(values), per_line)]
-        more = f" (+{self.n_peaks - max_values} more)" if self.n_peaks > max_values else ""
-        return "characteristic frequencies:\n" + ",\n".join(lines) + more
-
-    def as_dict(self) -> dict[str, Any]:
-        """JSON-ready summary (NaN as None)."""
-        return {
-            "frequencies": [json_number(f) for f in self.frequency],
-            "level_db": [json_number(v) for v in self.level_db],
-            "harmonic_numbers": [int(n) for n in self.harmonic_number],
-            "fundamental": json_number(self.fundamental),
-            "dominant_frequency": json_number(self.dominant_frequency),
-            "resolution": json_number(self.resolution),
-        }
-
+__all__ = ["characteristic_frequencies", "slowest_period"]
 
 
 def _harmonics(freq: np.ndarray, tolerance: float, max_harmonic: int) -> tuple[float, np.ndarray]:

@@ -12,9 +12,9 @@ import numpy as np
 from flutter_ros.analysis._util import json_number
 from flutter_ros.analysis.amplitude import Amplitude
 from flutter_ros.analysis.chaos import ZeroOneResult
-from flutter_ros.analysis.peaks import CharacteristicFrequencies
 from flutter_ros.analysis.resample import TransientRule
 from flutter_ros.analysis.sections import PoincareSection
+from flutter_ros.analysis.spectral import CharacteristicFrequencies
 
 __all__ = ["EnvelopeFit", "Regime", "RegimeCriteria", "RegimeResult"]
 

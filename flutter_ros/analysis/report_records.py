@@ -12,10 +12,10 @@ import numpy as np
 
 from flutter_ros.analysis._util import json_number
 from flutter_ros.analysis.aliasing import SamplingAssessment
-from flutter_ros.analysis.peaks import CharacteristicFrequencies
 from flutter_ros.analysis.regime_records import RegimeResult
 from flutter_ros.analysis.resample import ResampledSeries
 from flutter_ros.analysis.response import ResponseAnalysis
+from flutter_ros.analysis.spectral import CharacteristicFrequencies
 from flutter_ros.analysis.speed_curve import FrequencySpeedCurve
 
 __all__ = ["AngleUnit", "BagReport", "ChannelReport"]

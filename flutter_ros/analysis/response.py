@@ -20,12 +20,12 @@ from flutter_ros.analysis._util import (
     uniform_step,
 )
 from flutter_ros.analysis.amplitude import Amplitude, lco_amplitude
-from flutter_ros.analysis.peaks import CharacteristicFrequencies, characteristic_frequencies
+from flutter_ros.analysis.peaks import characteristic_frequencies
 from flutter_ros.analysis.portrait import PhasePortrait, phase_portrait
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult, classify_response
 from flutter_ros.analysis.resample import InterpolationMethod, TransientRule
 from flutter_ros.analysis.sections import PoincareSection, SectionDirection, poincare_section
-from flutter_ros.analysis.spectral import PowerSpectrum, power_spectral_density
+from flutter_ros.analysis.spectral import CharacteristicFrequencies, PowerSpectrum, power_spectral_density
 from flutter_ros.extras import require
 
 if TYPE_CHECKING:

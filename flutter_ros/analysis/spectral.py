@@ -1,4 +1,5 @@
-"""Power spectral density (Welch or periodogram) and its dominant frequency.
+"""Power spectral density (Welch or periodogram), its dominant frequency, and the record of its characteristic
+frequencies (found by :func:`flutter_ros.analysis.peaks.characteristic_frequencies`).
 
 Frequencies are in cycles per unit of the time axis (Hz for seconds; cycles per unit t̂ = ω0·t
 for the non-dimensional model); multiply by 2π for angular frequencies.
@@ -15,16 +16,15 @@ import numpy.typing as npt
 import scipy.fft
 from scipy import signal
 
-from flutter_ros.analysis._util import as_1d, get_axes, readonly
+from flutter_ros.analysis._util import as_1d, get_axes, json_number, readonly
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from flutter_ros.analysis.peaks import CharacteristicFrequencies
-
 __all__ = [
     "SpectrumMethod",
     "PowerSpectrum",
+    "CharacteristicFrequencies",
     "power_spectral_density",
     "dominant_frequency",
 ]
@@ -169,6 +169,83 @@ class PowerSpectrum:
         ax.set_ylabel("PSD [dB re max]")
         ax.grid(True, alpha=0.3)
         return ax
+
+
+@dataclass(frozen=True, eq=False)
+class CharacteristicFrequencies:
+    """Spectral peaks of a :class:`PowerSpectrum`, sorted by frequency, with harmonic numbers.
+
+    Attributes
+    ----------
+    frequency : ndarray, shape (k,)
+        Peak frequencies refined by parabolic interpolation of the dB spectrum over the three
+        bins around each local maximum, ascending [cycles per time unit].
+    level_db : ndarray, shape (k,)
+        Peak levels in dB re the strongest peak (0 for the strongest, negative otherwise).
+    prominence_db : ndarray, shape (k,)
+        Topographic prominence of each peak in the dB spectrum [dB].
+    harmonic_number : ndarray of int, shape (k,)
+        n such that the peak is the n-th multiple of :attr:`fundamental`; 0 if it is not one.
+    fundamental : float
+        Fundamental frequency, least-squares fitted to its harmonics (NaN if fewer than two peaks
+        are integer multiples of one peak) [cycles per time unit].
+    dominant_frequency : float
+        Frequency of the strongest peak (of the strongest bin above ``f_min`` if no peak passes)
+        [cycles per time unit].
+    resolution : float
+        Resolution of the spectrum the peaks come from [cycles per time unit].
+    prominence_threshold_db, dynamic_range_db, prominence_halfwidth, harmonic_tolerance : float
+        Criteria used (see :func:`characteristic_frequencies`).
+    """
+
+    frequency: np.ndarray
+    level_db: np.ndarray
+    prominence_db: np.ndarray
+    harmonic_number: np.ndarray
+    fundamental: float
+    dominant_frequency: float
+    resolution: float
+    prominence_threshold_db: float
+    dynamic_range_db: float
+    prominence_halfwidth: float
+    harmonic_tolerance: float
+
+    @property
+    def n_peaks(self) -> int:
+        """Number of characteristic frequencies."""
+        return int(self.frequency.size)
+
+    @property
+    def is_harmonic(self) -> np.ndarray:
+        """Boolean mask, shape (k,): peak is a multiple of the fundamental."""
+        return self.harmonic_number > 0
+
+    @property
+    def slowest_period(self) -> float:
+        """1 / lowest characteristic frequency (1 / dominant frequency if none; NaN if neither) [time units]."""
+        f = float(self.frequency.min()) if self.n_peaks else self.dominant_frequency
+        return 1.0 / f if np.isfinite(f) and f > 0.0 else float("nan")
+
+    def legend_text(self, digits: int = 4, per_line: int = 6, max_values: int = 18) -> str:
+        """``"characteristic frequencies:\n0.727, 1.453, ..."``: ``digits`` significant digits,
+        ``per_line`` values per line, at most ``max_values`` values."""
+        if not self.n_peaks:
+            return "no characteristic frequencies"
+        values = [f"{f:.{digits}g}" for f in self.frequency[:max_values]]
+        lines = [", ".join(values[i : i + per_line]) for i in range(0, len(values), per_line)]
+        more = f" (+{self.n_peaks - max_values} more)" if self.n_peaks > max_values else ""
+        return "characteristic frequencies:\n" + ",\n".join(lines) + more
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (NaN as None)."""
+        return {
+            "frequencies": [json_number(f) for f in self.frequency],
+            "level_db": [json_number(v) for v in self.level_db],
+            "harmonic_numbers": [int(n) for n in self.harmonic_number],
+            "fundamental": json_number(self.fundamental),
+            "dominant_frequency": json_number(self.dominant_frequency),
+            "resolution": json_number(self.resolution),
+        }
 
 
 def power_spectral_density(

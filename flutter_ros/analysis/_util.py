@@ -97,6 +97,13 @@ def derivative_label(x_label: str, time_label: str) -> str:
     return name
 
 
+def time_label(units: str) -> str:
+    """Axis label of time for a record in ``units``: ``"t [s]"`` ("si") or ``"t ω0"`` ("nondim", t̂ = ω0 t)."""
+    if units not in ("si", "nondim"):
+        raise ValueError(f"units must be 'si' or 'nondim', got {units!r}")
+    return "t [s]" if units == "si" else "t \u03c90"
+
+
 def frequency_label(time_label: str) -> str:
     """Axis label of frequency in cycles per unit of the time axis, e.g. ``"f [Hz]"``."""
     ts, tu = split_label(time_label)

@@ -18,10 +18,14 @@ from flutter_ros.analysis._util import as_1d, readonly
 __all__ = [
     "InterpolationMethod",
     "ResampledSeries",
+    "SampleSpacing",
     "TransientRule",
-    "resample_uniform",
-    "interpolation_error_bound",
+    "distinct_samples",
     "discard_transient",
+    "interpolate",
+    "interpolation_error_bound",
+    "resample_uniform",
+    "uniform_grid",
 ]
 
 InterpolationMethod = Literal["linear", "cubic"]
@@ -52,6 +56,110 @@ def interpolation_error_bound(max_gap: float, derivative_bound: float, method: I
         return max_gap**2 / 8.0 * derivative_bound
     if method == "cubic":
         return 5.0 / 384.0 * max_gap**4 * derivative_bound
+    raise ValueError(f"method must be 'linear' or 'cubic', got {method!r}")
+
+
+@dataclass(frozen=True)
+class SampleSpacing:
+    """The spacing of a record's sample times once sorted, the first of repeated stamps kept: what bounds the
+    error of resampling it (:func:`interpolation_error_bound`).
+
+    Attributes
+    ----------
+    max_gap : float
+        Largest spacing of the samples [time units]: the h of :func:`interpolation_error_bound`; a large value
+        flags dropped messages.
+    median_interval : float
+        Median spacing of the samples [time units].
+    n_source : int
+        Number of distinct sample times.
+    """
+
+    max_gap: float
+    median_interval: float
+    n_source: int
+
+
+def distinct_samples(t: npt.ArrayLike) -> tuple[np.ndarray, SampleSpacing]:
+    """The indices that put ``t`` in time order (stable sort; of samples sharing one stamp the first), and the
+    spacing of those samples.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Sample times [any time unit], finite, at least two distinct values.
+
+    Returns
+    -------
+    order : ndarray of int, shape (m,)
+        ``t[order]`` is strictly increasing.
+    spacing : SampleSpacing
+    """
+    tt = as_1d("t", t, min_size=2)
+    order = np.argsort(tt, kind="stable")
+    keep = np.concatenate(([True], np.diff(tt[order]) > 0.0))
+    order = order[keep]
+    if order.size < 2:
+        raise ValueError("t needs at least two distinct time stamps")
+    gaps = np.diff(tt[order])
+    return order, SampleSpacing(float(gaps.max()), float(np.median(gaps)), int(order.size))
+
+
+def uniform_grid(t: np.ndarray, spacing: SampleSpacing, dt: float | None = None, t_start: float | None = None,
+                 t_stop: float | None = None) -> np.ndarray:
+    """The uniform grid ``t_start + k dt`` within the span of the sorted sample times ``t`` (no extrapolation).
+
+    Parameters
+    ----------
+    t : ndarray, shape (m,)
+        Strictly increasing sample times [time units] (see :func:`distinct_samples`).
+    spacing : SampleSpacing
+        Their spacing; its median is the default step.
+    dt : float, optional
+        Grid step [time units].
+    t_start, t_stop : float, optional
+        Grid limits [time units], default the first and last sample times; clipped to them.
+
+    Returns
+    -------
+    ndarray, shape (k,)
+    """
+    step = spacing.median_interval if dt is None else float(dt)
+    if not (np.isfinite(step) and step > 0.0):
+        raise ValueError(f"dt must be positive and finite, got {dt!r}")
+    lo = t[0] if t_start is None else max(float(t_start), t[0])
+    hi = t[-1] if t_stop is None else min(float(t_stop), t[-1])
+    if not hi > lo:
+        raise ValueError(f"empty grid: t_start = {lo!r} >= t_stop = {hi!r}")
+    m = int(np.floor((hi - lo) / step * (1.0 + 1e-12))) + 1
+    return np.asarray(lo + step * np.arange(m))
+
+
+def interpolate(t: np.ndarray, x: np.ndarray, grid: np.ndarray, method: InterpolationMethod = "cubic") -> np.ndarray:
+    """The samples ``x`` at the times ``t`` interpolated onto ``grid``.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Strictly increasing sample times [time units].
+    x : ndarray, shape (n,) or (n, k)
+        Finite values, one column per channel (non-finite values: linear interpolation keeps them local).
+    grid : ndarray, shape (m,)
+        Times within ``[t[0], t[-1]]`` [time units].
+    method : {"cubic", "linear"}
+        ``"cubic"``: not-a-knot cubic spline (:class:`scipy.interpolate.CubicSpline`), error O(h**4);
+        ``"linear"``: piecewise linear, error O(h**2) (:func:`interpolation_error_bound`).
+
+    Returns
+    -------
+    ndarray, shape (m,) or (m, k)
+    """
+    if method == "cubic":
+        return np.asarray(CubicSpline(t, x, axis=0, bc_type="not-a-knot")(grid))
+    if method == "linear":
+        if x.ndim == 1:
+            return np.interp(grid, t, x)
+        return np.column_stack([np.interp(grid, t, x[:, j]) for j in range(x.shape[1])])
     raise ValueError(f"method must be 'linear' or 'cubic', got {method!r}")
 
 
@@ -103,7 +211,9 @@ def resample_uniform(
     """Interpolate a non-uniformly sampled record onto a uniform grid.
 
     Samples are first sorted by time (stable sort); of samples sharing one time stamp, the first
-    is kept. No extrapolation: the grid lies within the source time span.
+    is kept. No extrapolation: the grid lies within the source time span. A
+    :class:`~flutter_ros.analysis.trajectory.Trajectory` resamples itself the same way
+    (:meth:`~flutter_ros.analysis.trajectory.Trajectory.resample`).
 
     Parameters
     ----------
@@ -130,40 +240,19 @@ def resample_uniform(
         raise ValueError(f"x must have shape (n,) or (n, k) with n = len(t) = {tt.size}, got {xx.shape}")
     if not np.all(np.isfinite(xx)):
         raise ValueError("x must contain only finite values")
-    order = np.argsort(tt, kind="stable")
-    tt, xx = tt[order], xx[order]
-    keep = np.concatenate(([True], np.diff(tt) > 0.0))
-    tt, xx = tt[keep], xx[keep]
-    if tt.size < 2:
-        raise ValueError("t needs at least two distinct time stamps")
-    gaps = np.diff(tt)
-    median_interval = float(np.median(gaps))
-    step = median_interval if dt is None else float(dt)
-    if not (np.isfinite(step) and step > 0.0):
-        raise ValueError(f"dt must be positive and finite, got {dt!r}")
-    lo = tt[0] if t_start is None else max(float(t_start), tt[0])
-    hi = tt[-1] if t_stop is None else min(float(t_stop), tt[-1])
-    if not hi > lo:
-        raise ValueError(f"empty grid: t_start = {lo!r} >= t_stop = {hi!r}")
-    m = int(np.floor((hi - lo) / step * (1.0 + 1e-12))) + 1
-    grid = lo + step * np.arange(m)
-    if method == "cubic":
-        values = CubicSpline(tt, xx, axis=0, bc_type="not-a-knot")(grid)
-    elif method == "linear":
-        if xx.ndim == 1:
-            values = np.interp(grid, tt, xx)
-        else:
-            values = np.column_stack([np.interp(grid, tt, xx[:, j]) for j in range(xx.shape[1])])
-    else:
+    if method not in ("cubic", "linear"):
         raise ValueError(f"method must be 'linear' or 'cubic', got {method!r}")
+    order, spacing = distinct_samples(tt)
+    tt, xx = tt[order], xx[order]
+    grid = uniform_grid(tt, spacing, dt, t_start, t_stop)
     return ResampledSeries(
         t=readonly(grid),
-        x=readonly(values),
-        dt=step,
+        x=readonly(interpolate(tt, xx, grid, method)),
+        dt=spacing.median_interval if dt is None else float(dt),
         method=method,
-        max_gap=float(gaps.max()),
-        median_interval=median_interval,
-        n_source=int(tt.size),
+        max_gap=spacing.max_gap,
+        median_interval=spacing.median_interval,
+        n_source=spacing.n_source,
     )
 
 

@@ -1,6 +1,6 @@
-"""One signal of a :class:`~flutter_ros.analysis.trajectory.Trajectory` with its analyses and the paper's
-three-panel figure: what :meth:`Trajectory.analysis <flutter_ros.analysis.trajectory.Trajectory.analysis>`
-returns, a view of the record (no second record of the run)."""
+"""One uniformly sampled signal with its analyses and the paper's three-panel figure: what
+:meth:`Trajectory.analysis <flutter_ros.analysis.trajectory.Trajectory.analysis>` returns for one signal of
+a record, whose arrays it views (no second record of the run)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,9 @@ from flutter_ros.analysis._util import (
     as_1d,
     derivative_label,
     frequency_label,
+    same_length,
     split_label,
+    time_label,
     uniform_step,
 )
 from flutter_ros.analysis.amplitude import Amplitude, lco_amplitude
@@ -31,8 +33,6 @@ from flutter_ros.extras import require
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-    from flutter_ros.analysis.trajectory import Trajectory
-
 __all__ = ["ResponseAnalysis"]
 
 
@@ -45,62 +45,50 @@ def _read_only_view(a: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class ResponseAnalysis:
-    """One signal of a uniformly sampled trajectory with its analyses (compute methods) and its figure
-    (:meth:`plot`): a view that holds the :class:`~flutter_ros.analysis.trajectory.Trajectory`, not a copy
-    of its arrays (:attr:`t` and, for a signal in its own units, :attr:`x` and :attr:`xdot` are read-only
-    views of the record's; an angle in degrees is the record's radians scaled).
+    """One uniformly sampled signal with its analyses (compute methods) and its figure (:meth:`plot`).
 
-    Usually obtained as ``trajectory.analysis(signal)``.
+    Usually obtained as ``trajectory.analysis(signal)``
+    (:meth:`~flutter_ros.analysis.trajectory.Trajectory.analysis`): :attr:`t` and, for a signal in its own
+    units, :attr:`x` and :attr:`xdot` are then read-only views of the record's arrays, not copies (an angle
+    in degrees is the record's radians scaled). A bare signal: :meth:`from_signal`.
 
     Parameters
     ----------
-    trajectory : Trajectory
-        The record; its ``t`` must be uniform with n >= 64 samples (see
-        :func:`~flutter_ros.analysis.resample.resample_uniform`) and the signal finite.
-    signal : str
-        A DOF name of the record (``"alpha"``, ``"beta"``, ...), ``"hinge_moment"`` or ``"offset"``. A DOF's
-        recorded rate is its ẋ; a rate that is not finite throughout (NaN: not recorded), and the moments,
-        have ẋ estimated from a cubic spline of x.
-    angle_unit : {"rad", "deg"}
-        Unit of an angle signal (DOF or offset) in the analyses and labels.
+    t : array_like, shape (n,)
+        Uniform sample times, n >= 64 [time units] (resample first:
+        :meth:`~flutter_ros.analysis.trajectory.Trajectory.resample`,
+        :func:`~flutter_ros.analysis.resample.resample_uniform`).
+    x : array_like, shape (n,)
+        The signal, finite [x units].
+    xdot : array_like, shape (n,), optional
+        Its recorded derivative [x units per time unit]. Without it, or when it is not finite throughout
+        (NaN: not recorded), the analyses estimate ẋ from a cubic spline of x (:attr:`xdot` is then None).
+    x_label : str
+        Axis label of x with unit, e.g. ``"β [deg]"``, ``"hinge moment [N·m]"``.
+    time_label : str
+        Axis label of the time with unit: ``"t [s]"`` or ``"t ω0"`` (non-dimensional time).
     transient : TransientRule
         Transient discarded by the steady-state analyses.
-    label : str, optional
-        Axis label of x with unit; default from the signal, e.g. ``"β [deg]"``, ``"hinge moment [N·m]"``.
-
-    Attributes
-    ----------
-    t : ndarray, shape (n,)
-        The record's sample times [time units], read-only.
-    x : ndarray, shape (n,)
-        The signal [x units], read-only.
-    xdot : ndarray, shape (n,) or None
-        Its recorded derivative [x units per time unit], or None (estimated by the analyses).
-    x_label, xdot_label, time_label : str
-        Axis labels with units (``"β [deg]"``, ``"dβ/dt [deg/s]"``, ``"t [s]"`` or ``"t ω0"``).
     """
 
-    trajectory: Trajectory
-    signal: str = "beta"
-    angle_unit: Literal["rad", "deg"] = "rad"
+    t: np.ndarray
+    x: np.ndarray
+    xdot: np.ndarray | None = None
+    x_label: str = "x"
+    time_label: str = "t [s]"
     transient: TransientRule = field(default_factory=TransientRule)
-    label: str | None = None
-    t: np.ndarray = field(init=False, repr=False)
-    x: np.ndarray = field(init=False, repr=False)
-    xdot: np.ndarray | None = field(init=False, repr=False)
-    x_label: str = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        values, rates, default_label = self.trajectory._analysed_signal(self.signal, self.angle_unit)
-        t = as_1d("t", self.trajectory.t, min_size=64)
-        as_1d("x", values)
+        t = as_1d("t", self.t, min_size=64)
+        x = as_1d("x", self.x)
+        rates = None if self.xdot is None else as_1d("xdot", self.xdot, finite=False)
+        same_length(t=t, x=x, xdot=rates)
         if rates is not None and not np.all(np.isfinite(rates)):
             rates = None
         uniform_step(t)
         object.__setattr__(self, "t", _read_only_view(t))
-        object.__setattr__(self, "x", _read_only_view(values))
+        object.__setattr__(self, "x", _read_only_view(x))
         object.__setattr__(self, "xdot", None if rates is None else _read_only_view(rates))
-        object.__setattr__(self, "x_label", self.label or default_label)
 
     @classmethod
     def from_signal(
@@ -113,8 +101,7 @@ class ResponseAnalysis:
         units: Literal["si", "nondim"] = "si",
         transient: TransientRule | None = None,
     ) -> ResponseAnalysis:
-        """A bare signal as a one-DOF :class:`~flutter_ros.analysis.trajectory.Trajectory` (DOF ``"x"``, in
-        the signal's own units) and its view.
+        """A bare signal with the time label of ``units``.
 
         Parameters
         ----------
@@ -134,21 +121,10 @@ class ResponseAnalysis:
         Returns
         -------
         ResponseAnalysis
-            The view of signal ``"x"`` of that record (``.trajectory``).
         """
-        from flutter_ros.analysis.trajectory import Trajectory
-
-        values = np.asarray(x, dtype=float)
-        rates = np.full(values.shape, np.nan) if xdot is None else np.asarray(xdot, dtype=float)
-        if rates.shape != values.shape:
-            raise ValueError(f"lengths differ: x={values.shape}, xdot={rates.shape}")
-        run = Trajectory(np.asarray(t, dtype=float), np.column_stack([values, rates]), ("x",), units=units)
-        return cls(run, "x", "rad", transient or TransientRule(), x_label)
-
-    @property
-    def time_label(self) -> str:
-        """Label of the time axis with unit: ``"t [s]"``, or ``"t ω0"`` for non-dimensional time."""
-        return self.trajectory.time_label
+        return cls(np.asarray(t, dtype=float), np.asarray(x, dtype=float),
+                   None if xdot is None else np.asarray(xdot, dtype=float), x_label, time_label(units),
+                   transient or TransientRule())
 
     @property
     def xdot_label(self) -> str:

@@ -31,18 +31,25 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, TextIO
 
 import numpy as np
 import numpy.typing as npt
 
+from flutter_ros.analysis._util import time_label
 from flutter_ros.analysis.amplitude import Amplitude
-from flutter_ros.analysis.conditions import Conditions
+from flutter_ros.analysis.conditions import Conditions, StepFunction
 from flutter_ros.analysis.portrait import PhasePortrait
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult
-from flutter_ros.analysis.resample import TransientRule
+from flutter_ros.analysis.resample import (
+    InterpolationMethod,
+    TransientRule,
+    distinct_samples,
+    interpolate,
+    uniform_grid,
+)
 from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.sections import PoincareSection
 from flutter_ros.analysis.spectral import PowerSpectrum
@@ -243,7 +250,8 @@ class Trajectory:
 
     @property
     def time_label(self) -> str:
-        return "t [s]" if self.units == "si" else "t \u03c90"
+        """Axis label of the time with unit: ``"t [s]"``, or ``"t ω0"`` for a non-dimensional record."""
+        return time_label(self.units)
 
     def coordinate(self, name: str) -> np.ndarray:
         """ξ of DOF ``name`` [rad, or m for a plunge]."""
@@ -271,16 +279,88 @@ class Trajectory:
     def beta_rate(self) -> np.ndarray:
         return self.rate("beta")
 
-    def window(self, start: float, end: float = math.inf) -> Trajectory:
-        """The part with ``start <= t <= end`` [time units] (signals and metadata kept whole)."""
-        keep = (self.t >= start) & (self.t <= end)
+    # ---- new records from this one ----
+    def _derived(self, **changes: Any) -> Trajectory:
+        """A :class:`Trajectory` (whatever subclass this is) with this record's fields but ``changes``."""
+        return Trajectory(**{f.name: getattr(self, f.name) for f in fields(Trajectory)} | changes)
+
+    def _select(self, keep: np.ndarray | slice) -> Trajectory:
+        """The samples ``keep`` (a mask or a slice of ``t``); signals, conditions and metadata kept whole."""
 
         def cut(values: np.ndarray | None) -> np.ndarray | None:
             return None if values is None else values[keep]
 
-        return replace(self, t=self.t[keep], states=self.states[keep], hinge_moment=cut(self.hinge_moment),
-                       offset=cut(self.offset), speed_nd=cut(self.speed_nd), airspeed_mps=cut(self.airspeed_mps),
-                       region=cut(self.region))
+        return self._derived(t=self.t[keep], states=self.states[keep], hinge_moment=cut(self.hinge_moment),
+                             offset=cut(self.offset), speed_nd=cut(self.speed_nd),
+                             airspeed_mps=cut(self.airspeed_mps), region=cut(self.region))
+
+    def window(self, start: float, end: float = math.inf) -> Trajectory:
+        """The part with ``start <= t <= end`` [time units] (signals and metadata kept whole)."""
+        return self._select((self.t >= start) & (self.t <= end))
+
+    def head(self, n: int) -> Trajectory:
+        """The first ``n`` samples (signals and metadata kept whole)."""
+        return self._select(slice(0, max(0, int(n))))
+
+    def tail(self, n: int) -> Trajectory:
+        """The last ``n`` samples (signals and metadata kept whole)."""
+        return self._select(slice(max(0, self.t.size - int(n)), None))
+
+    def relative_to(self, t0: float) -> Trajectory:
+        """This record with every time measured from ``t0`` [time units]: ``t``, the signals' stamps and the
+        conditions' change times all less ``t0``."""
+        signals = {name: (stamps - t0, values) for name, (stamps, values) in self.signals.items()}
+        conditions = Conditions({name: StepFunction(function.times - t0, function.values)
+                                 for name, function in self.conditions.items()})
+        return self._derived(t=self.t - t0, signals=signals, conditions=conditions)
+
+    def resample(self, dt: float | None = None, *, method: InterpolationMethod = "cubic",
+                 t_start: float | None = None, t_stop: float | None = None) -> Trajectory:
+        """This record on a uniform time grid, as :func:`~flutter_ros.analysis.resample.resample_uniform`
+        makes it (samples in time order, the first of repeated stamps kept; no extrapolation).
+
+        The states and the hinge moment are interpolated with ``method`` where they are finite throughout,
+        and linearly where they are not (a rate not recorded stays NaN; a non-finite stretch stays where it
+        was). The conditions sampled per state (``offset``, ``speed_nd``, ``airspeed_mps``, ``region``) are
+        held from the last sample at or before each grid time. Signals, conditions, metadata, ``diverged``
+        and ``switch_count`` are kept.
+
+        Parameters
+        ----------
+        dt : float, optional
+            Grid step [time units]; default the median sample spacing.
+        method : {"cubic", "linear"}
+            Interpolation of the states and the hinge moment (see
+            :func:`~flutter_ros.analysis.resample.interpolate`).
+        t_start, t_stop : float, optional
+            Grid limits [time units], default the first and last sample times; clipped to them.
+
+        Returns
+        -------
+        Trajectory
+            A new record on the grid (a :class:`Trajectory` whatever subclass this record is).
+        """
+        order, spacing = distinct_samples(self.t)
+        t = self.t[order]
+        grid = uniform_grid(t, spacing, dt, t_start, t_stop)
+        smooth = self.states[order] if self.hinge_moment is None else \
+            np.column_stack([self.states[order], self.hinge_moment[order]])
+        values = np.empty((grid.size, smooth.shape[1]))
+        finite = np.all(np.isfinite(smooth), axis=0)
+        if finite.any():
+            values[:, finite] = interpolate(t, smooth[:, finite], grid, method).reshape(grid.size, -1)
+        for j in np.flatnonzero(~finite):
+            values[:, j] = np.interp(grid, t, smooth[:, j])
+        held_at = np.searchsorted(t, grid, side="right") - 1
+
+        def held(column: np.ndarray | None) -> np.ndarray | None:
+            return None if column is None else column[order][held_at]
+
+        n_states = self.states.shape[1]
+        return self._derived(t=grid, states=values[:, :n_states],
+                             hinge_moment=None if self.hinge_moment is None else values[:, n_states],
+                             offset=held(self.offset), speed_nd=held(self.speed_nd),
+                             airspeed_mps=held(self.airspeed_mps), region=held(self.region))
 
     def state_bytes(self) -> bytes:
         """(t, α, β, α̇, β̇, hinge moment) as little-endian float64 bytes, for determinism checks."""
@@ -327,9 +407,10 @@ class Trajectory:
         Returns
         -------
         ResponseAnalysis
-            Holds this record (``t`` uniform, n >= 64) and the signal's name, not a copy of the arrays.
+            Views of this record's arrays (``t`` uniform, n >= 64), not copies: a DOF's recorded rate is its ẋ.
         """
-        return ResponseAnalysis(self, signal, angle_unit, transient or TransientRule(), label)
+        x, xdot, default_label = self._analysed_signal(signal, angle_unit)
+        return ResponseAnalysis(self.t, x, xdot, label or default_label, self.time_label, transient or TransientRule())
 
     def psd(self, signal: str = "beta", **options: Any) -> PowerSpectrum:
         """Power spectral density of the steady part of ``signal``.

@@ -129,9 +129,10 @@ def test_response_analysis_record_and_figure():
     not_recorded = np.full(T.size, np.nan)  # no rate: ẋ from a cubic spline of x
     run = Trajectory(T, np.column_stack([np.radians(beta_deg), not_recorded]), ("beta",), units="nondim")
     rec = run.analysis("beta", angle_unit="deg")
-    assert isinstance(rec, ResponseAnalysis) and rec.trajectory is run and rec.xdot is None
+    assert isinstance(rec, ResponseAnalysis) and rec.xdot is None
     assert rec.x_label == "β [deg]" and rec.time_label == "t ω0"
     assert np.shares_memory(rec.t, run.t)  # a view of the record, not a copy
+    assert np.shares_memory(run.analysis("beta").x, run.states) and not rec.t.flags.writeable
     peaks = rec.characteristic_frequencies()
     np.testing.assert_allclose(peaks.frequency, [f, 2 * f], atol=peaks.resolution / 2)
     assert rec.regime().period_multiple == 1
@@ -142,9 +143,9 @@ def test_response_analysis_record_and_figure():
     assert axes[1].get_ylabel() == "dβ/d(t ω0) [deg]"
     assert "characteristic frequencies:\n1.25, 2.5" in axes[2].get_title()
     plt.close("all")
-    # a bare signal, in its own units: the same view of a one-DOF record
+    # a bare signal, in its own units: the same analyses
     bare = ResponseAnalysis.from_signal(T, beta_deg, x_label="β [deg]", units="nondim")
-    assert bare.trajectory.mode_names == ("x",) and bare.xdot is None and bare.x_label == "β [deg]"
+    assert bare.time_label == "t ω0" and bare.xdot is None and bare.x_label == "β [deg]"
     assert bare.poincare().x == pytest.approx(1.2, abs=1e-6)
     assert bare.amplitude().half_peak_to_peak == pytest.approx(1.0, abs=1e-6)
     with pytest.raises(ValueError, match="at least 64"):

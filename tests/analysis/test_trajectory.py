@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from flutter_ros.analysis.conditions import Conditions, StepFunction
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import Region
@@ -74,6 +75,54 @@ def test_from_fin_arrays_holds_conditions_onto_the_sample_times() -> None:
     part = run.window(0.5, 1.5)
     assert part.t[0] >= 0.5 and part.t[-1] <= 1.5 and part.states.shape == (part.t.size, 4)
     assert part.signals["speed_cmd"][1].tolist() == [150.0]
+
+
+def test_resample_puts_the_record_on_a_uniform_grid_within_the_spline_bound() -> None:
+    """Jittered stamps (sorted after a shuffle, one repeated) of β = A sin ωt, β̇ = Aω cos ωt: the cubic
+    resampling is within 5/384 h⁴ A ω⁴ (Hall & Meyer; 2x at the ends) of the closed form, a rate not recorded
+    stays NaN, the conditions are held from the sample at or before each grid time."""
+    rng = np.random.default_rng(3)
+    t = np.sort(np.arange(400) * 0.01 + rng.uniform(-0.003, 0.003, 400))
+    t = np.concatenate([t[:200], t[199:]])  # a repeated stamp: the first sample of it is kept
+    amplitude, omega = 0.02, 2 * math.pi * 1.5
+    beta, beta_rate = amplitude * np.sin(omega * t), amplitude * omega * np.cos(omega * t)
+    offset = np.where(t >= 2.0, 0.003, 0.001)
+    shuffled = rng.permutation(t.size)
+    run = Trajectory.from_fin_arrays(t[shuffled], np.zeros(t.size), np.full(t.size, np.nan), beta[shuffled],
+                                     beta_rate[shuffled], hinge_moment=2.0 * beta[shuffled], offset=offset[shuffled],
+                                     metadata={"bag": "b"})
+    grid = run.resample(0.01)
+    assert np.allclose(np.diff(grid.t), 0.01) and grid.t[0] == t[0] and grid.t[-1] <= t[-1]
+    h = float(np.max(np.diff(np.unique(t))))
+    bound = 2 * 5 / 384 * h**4 * amplitude * omega**4
+    assert np.max(np.abs(grid.beta - amplitude * np.sin(omega * grid.t))) <= bound
+    assert np.max(np.abs(grid.beta_rate - amplitude * omega * np.cos(omega * grid.t))) <= bound * omega
+    assert np.max(np.abs(grid.hinge_moment - 2.0 * amplitude * np.sin(omega * grid.t))) <= 2 * bound
+    assert np.all(np.isnan(grid.alpha_rate)) and np.all(grid.alpha == 0.0)
+    held = np.array([offset[np.flatnonzero(t <= s)[-1]] for s in grid.t])  # the last sample at or before
+    np.testing.assert_array_equal(grid.offset, held)
+    assert grid.metadata == {"bag": "b"} and grid.units == "si"
+    linear = run.resample(0.01, method="linear", t_start=1.0, t_stop=2.0)
+    assert linear.t[0] == 1.0 and linear.t[-1] <= 2.0
+    assert np.max(np.abs(linear.beta - amplitude * np.sin(omega * linear.t))) <= h**2 / 8 * amplitude * omega**2
+
+
+def test_head_tail_and_a_new_time_origin() -> None:
+    t = np.linspace(10.0, 12.0, 201)
+    zeros = np.zeros_like(t)
+    run = Trajectory.from_fin_arrays(t, zeros, zeros, np.sin(t), np.cos(t),
+                                     signals={"speed_cmd": (np.array([11.0]), np.array([150.0]))},
+                                     conditions=Conditions({"flight.speed": StepFunction([-np.inf, 11.5],
+                                                                                         [100.0, 150.0])}))
+    assert run.head(5).t.tolist() == t[:5].tolist() and run.tail(5).t.tolist() == t[-5:].tolist()
+    assert run.tail(500).t.size == t.size and run.head(0).t.size == 0
+    moved = run.relative_to(10.0)
+    np.testing.assert_array_equal(moved.t, t - 10.0)
+    assert moved.signal("speed_cmd")[0].tolist() == [1.0]
+    assert moved.conditions["flight.speed"].times.tolist() == [-np.inf, 1.5]
+    assert moved.condition("flight.speed")[-1] == 150.0 and moved.condition("flight.speed")[0] == 100.0
+    closed = ClosedLoopResponse(t, zeros, np.sin(t), zeros, np.cos(t), zeros, zeros, zeros + 200.0)
+    assert type(closed.resample()) is Trajectory and type(closed.tail(3)) is Trajectory
 
 
 def test_shapes_are_checked() -> None:

@@ -47,7 +47,7 @@ flutter_sim:
       plunge: 0.0  # [L] h(0)/L (modes.plunge only)
       plunge_dot: 0.0  # [L per unit omega0 t] dh/d(omega0 t)/L at 0
     aero:
-      quadrature_order: 64  # [-] Gauss-Legendre points per smooth region
+      quadrature_order: 64  # [-] Gauss-Legendre points per smooth stretch of the geometry
     reference:
       length: 1.0  # [m] reference length L (body length)
       omega0: 10.0  # [rad/s] reference frequency omega0 (in-vacuo pitch scale)

@@ -15,13 +15,13 @@ from flutter_ros.analysis.bag_report import (
     write_report,
 )
 from flutter_ros.analysis.chaos import (
-    LyapunovFit,
+    LogSeparationFit,
     ZeroOneResult,
     lyapunov_from_separation,
     zero_one_stride,
     zero_one_test,
 )
-from flutter_ros.analysis.conditions import Conditions, StepFunction
+from flutter_ros.analysis.conditions import ConditionHistory, StepFunction
 from flutter_ros.analysis.peaks import characteristic_frequencies, slowest_period
 from flutter_ros.analysis.portrait import PhasePortrait, phase_portrait
 from flutter_ros.analysis.regime import EnvelopeFit, RegimeCriteria, RegimeResult, classify_response, envelope_fit
@@ -53,10 +53,10 @@ __all__ = [
     "BagReport",
     "ChannelReport",
     "CharacteristicFrequencies",
-    "Conditions",
+    "ConditionHistory",
     "EnvelopeFit",
     "FrequencySpeedCurve",
-    "LyapunovFit",
+    "LogSeparationFit",
     "PhasePortrait",
     "PoincareSection",
     "PowerSpectrum",

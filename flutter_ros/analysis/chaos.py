@@ -16,7 +16,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ZeroOneResult",
-    "LyapunovFit",
+    "LogSeparationFit",
     "zero_one_test",
     "zero_one_stride",
     "lyapunov_from_separation",
@@ -212,7 +212,7 @@ def zero_one_stride(x: npt.ArrayLike, *, samples_per_oscillation: float = 8.0, m
 
 
 @dataclass(frozen=True)
-class LyapunovFit:
+class LogSeparationFit:
     """Least-squares line through a log-separation history.
 
     Attributes
@@ -243,7 +243,7 @@ def lyapunov_from_separation(
     *,
     t_min: float | None = None,
     t_max: float | None = None,
-) -> LyapunovFit:
+) -> LogSeparationFit:
     """Fit ``log_growth ≈ λ t + b`` over ``[t_min, t_max]``: λ is the (largest) Lyapunov exponent.
 
     Parameters
@@ -259,7 +259,7 @@ def lyapunov_from_separation(
 
     Returns
     -------
-    LyapunovFit
+    LogSeparationFit
     """
     g = as_1d("log_growth", log_growth, min_size=2)
     tt = as_1d("t", t, min_size=2)
@@ -275,4 +275,4 @@ def lyapunov_from_separation(
     intercept = float(gs.mean() - slope * ts.mean())
     resid = gs - (slope * ts + intercept)
     stderr = float(np.sqrt(np.sum(resid**2) / (ts.size - 2) / np.sum(tc**2))) if ts.size > 2 else float("nan")
-    return LyapunovFit(slope, intercept, stderr, float(ts.min()), float(ts.max()), int(ts.size))
+    return LogSeparationFit(slope, intercept, stderr, float(ts.min()), float(ts.max()), int(ts.size))

@@ -3,7 +3,7 @@ offset, freeplay half width, any live parameter) that change at known instants.
 
 A :class:`StepFunction` holds each value from its change time (inclusive) to the next one; before the
 first change it holds the first value (the value in force at the start of the record). A
-:class:`Conditions` maps names to step functions and answers ``conditions.at(t)`` with every value in
+:class:`ConditionHistory` maps names to step functions and answers ``conditions.at(t)`` with every value in
 force at time ``t``.
 """
 
@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-__all__ = ["Conditions", "StepFunction"]
+__all__ = ["ConditionHistory", "StepFunction"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,7 +101,7 @@ class StepFunction:
         return [(float(t), v.item()) for t, v in zip(self.times[1:], self.values[1:])]
 
 
-class Conditions(Mapping[str, StepFunction]):
+class ConditionHistory(Mapping[str, StepFunction]):
     """Named conditions of a run, each a :class:`StepFunction` of time.
 
     Parameters
@@ -130,4 +130,4 @@ class Conditions(Mapping[str, StepFunction]):
         return {name: function.at(t) for name, function in self._functions.items()}
 
     def __repr__(self) -> str:
-        return f"Conditions({sorted(self._functions)})"
+        return f"ConditionHistory({sorted(self._functions)})"

@@ -10,7 +10,7 @@ API (stable; the bag reader and the kit build records through it)
 -----------------------------------------------------------------
 ``Trajectory(t, states, mode_names=("alpha", "beta"), *, units="si", hinge_moment=None, offset=None,
 speed_nd=None, airspeed_mps=None, region=None, diverged=False, switch_count=0, signals={}, conditions=
-Conditions(), metadata={})``
+ConditionHistory(), metadata={})``
 
 ``Trajectory.from_fin_arrays(t, alpha, alpha_rate, beta, beta_rate, hinge_moment=None, *, speed_t=None,
 airspeed_mps=None, offset_t=None, offset=None, speed_nd=None, signals=None, conditions=None, metadata=None)``
@@ -40,7 +40,7 @@ import numpy.typing as npt
 
 from flutter_ros.analysis._util import time_label
 from flutter_ros.analysis.amplitude import Amplitude
-from flutter_ros.analysis.conditions import Conditions, StepFunction
+from flutter_ros.analysis.conditions import ConditionHistory, StepFunction
 from flutter_ros.analysis.portrait import PhasePortrait
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult
 from flutter_ros.analysis.resample import (
@@ -119,7 +119,7 @@ class Trajectory:
         Freeplay switches over the run.
     signals : mapping of str to (stamps, values)
         Further time series at their own stamps (commands, the recorded hinge moment, the actuator joint).
-    conditions : Conditions
+    conditions : ConditionHistory
         The run's conditions as step functions of time (flight speed, offset, live parameters).
     metadata : mapping
         Anything else about the run (recorded parameters, bag path, command counts).
@@ -137,7 +137,7 @@ class Trajectory:
     diverged: bool = False
     switch_count: int = 0
     signals: Mapping[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
-    conditions: Conditions = field(default_factory=Conditions)
+    conditions: ConditionHistory = field(default_factory=ConditionHistory)
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -177,7 +177,7 @@ class Trajectory:
         offset: npt.ArrayLike | None = None,
         speed_nd: npt.ArrayLike | None = None,
         signals: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
-        conditions: Conditions | None = None,
+        conditions: ConditionHistory | None = None,
         metadata: Mapping[str, Any] | None = None,
     ) -> Trajectory:
         """A record in SI units from the arrays of a recorded or closed-loop run (α, β first-mode order).
@@ -202,7 +202,7 @@ class Trajectory:
             Non-dimensional speed at ``t``.
         signals : mapping, optional
             Further series at their own stamps (e.g. ``{"speed_cmd": (stamps, values)}``).
-        conditions : Conditions, optional
+        conditions : ConditionHistory, optional
             The run's conditions as step functions of time [s].
         metadata : mapping, optional
             Recorded parameters and the like.
@@ -217,7 +217,7 @@ class Trajectory:
                    offset=None if offsets is None else np.asarray(offsets, dtype=float),
                    speed_nd=None if speed_nd is None else np.asarray(speed_nd, dtype=float),
                    airspeed_mps=None if airspeed is None else np.asarray(airspeed, dtype=float),
-                   signals=dict(signals or {}), conditions=conditions or Conditions(),
+                   signals=dict(signals or {}), conditions=conditions or ConditionHistory(),
                    metadata=dict(metadata or {}))
 
     # ---- named views ----
@@ -310,7 +310,7 @@ class Trajectory:
         """This record with every time measured from ``t0`` [time units]: ``t``, the signals' stamps and the
         conditions' change times all less ``t0``."""
         signals = {name: (stamps - t0, values) for name, (stamps, values) in self.signals.items()}
-        conditions = Conditions({name: StepFunction(function.times - t0, function.values)
+        conditions = ConditionHistory({name: StepFunction(function.times - t0, function.values)
                                  for name, function in self.conditions.items()})
         return self._derived(t=self.t - t0, signals=signals, conditions=conditions)
 

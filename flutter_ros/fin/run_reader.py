@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from flutter_ros.analysis.conditions import Conditions, StepFunction
+from flutter_ros.analysis.conditions import ConditionHistory, StepFunction
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.bag.errors import BagReaderError
 from flutter_ros.bag.parameters import PARAMETER_EVENTS_TOPIC, ParameterEventLog, ParameterTimeline
@@ -346,7 +346,7 @@ def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None,
     return Trajectory.from_fin_arrays(
         t, arrays["alpha"], arrays["alpha_rate"], arrays["beta"], arrays["beta_rate"], hinge_at_t,
         airspeed_mps=_numeric(held["airspeed_mps"]), offset=_numeric(held["offset"]), signals=signals,
-        conditions=Conditions(conditions),
+        conditions=ConditionHistory(conditions),
         metadata={"parameters": parameters, "topics": info.topics, "bag": Path(path), "log_span": log_span},
     )
 

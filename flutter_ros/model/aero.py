@@ -4,7 +4,7 @@ In each cross-flow plane the flow is 2-D incompressible and the surfaces move wi
 velocity V_k = (∂t + U∂x) w_k, k ∈ {B (body), W (panels)}. The cross-flow impulse is
 P_k = ρ Σ_l M_kl V_l and the sectional force (positive down, like w) f_k = −(∂t + U∂x) P_k. With the
 virtual work of the mode shapes ψ_i^k this gives Q = q∞ L³ (A ξ + A_dot ξ_dot + A_ddot ξ_ddot), the
-derivatives taken with respect to t U/L, integrated region by region so that M is never
+derivatives taken with respect to t U/L, integrated stretch by stretch so that M is never
 differentiated across the trailing edge (behind it the panels are replaced by their force-free
 vortex wake and the body carries its isolated load).
 """
@@ -18,7 +18,7 @@ import numpy as np
 
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.crossflow import sectional_apparent_mass, total_apparent_mass
-from flutter_ros.model.geometry import Geometry, Region, geometry_from_config
+from flutter_ros.model.geometry import Geometry, SmoothStretch, geometry_from_config
 
 __all__ = [
     "Mode",
@@ -108,14 +108,14 @@ class AeroMatrices:
     mode_names: tuple[str, ...]
 
 
-def section_matrix(geometry: Geometry, region: Region, x: np.ndarray) -> np.ndarray:
-    """Apparent-mass matrix (…, 2, 2) of the stations x [L] inside ``region`` (wake region: isolated body).
+def section_matrix(geometry: Geometry, stretch: SmoothStretch, x: np.ndarray) -> np.ndarray:
+    """Apparent-mass matrix (…, 2, 2) of the stations x [L] inside ``stretch`` (the wake: isolated body).
 
-    The radius a(x) and semi-span s(x) are those of ``geometry``; on a region without wing the section
+    The radius a(x) and semi-span s(x) are those of ``geometry``; on a stretch without wing the section
     is the body alone (s = a), see :func:`~flutter_ros.model.crossflow.sectional_apparent_mass` [L²].
     """
     a = geometry.radius(x)
-    if region.has_wing:
+    if stretch.has_wing:
         return sectional_apparent_mass(a, geometry.semi_span(x))
     return sectional_apparent_mass(a, a)
 
@@ -133,7 +133,7 @@ def _weighted(p: np.ndarray, m: np.ndarray, q: np.ndarray, w: np.ndarray) -> np.
 
 
 def generalized_matrices(geometry: Geometry, modes: Sequence[Mode], order: int = 64) -> AeroMatrices:
-    """Integrate the sectional loads into A_ξξ, A_ξξ̇, A_ξξ̈ (per region r = [x1, x2], M smooth inside):
+    """Integrate the sectional loads into A_ξξ, A_ξξ̇, A_ξξ̈ (per smooth stretch r = [x1, x2], M smooth inside):
 
     A_ddot_ij = −2 Σ_r ∫ ψ_i M ψ_j dx
     A_dot_ij  = −2 Σ_r { ∫ ψ_i M ψ_j' dx + [ψ_i M ψ_j] − ∫ ψ_i' M ψ_j dx }
@@ -144,11 +144,11 @@ def generalized_matrices(geometry: Geometry, modes: Sequence[Mode], order: int =
     Parameters
     ----------
     geometry : Geometry
-        Radius, semi-span and smooth regions of the configuration (lengths in L).
+        Radius, semi-span and smooth stretches of the configuration (lengths in L).
     modes : sequence of Mode
         The generalized coordinates ξ, in the order of the matrices' rows and columns.
     order : int
-        Gauss-Legendre points per region (exact for polynomial integrands of degree 2·order − 1;
+        Gauss-Legendre points per stretch (exact for polynomial integrands of degree 2·order − 1;
         ``aero.quadrature_order`` of the configuration, default 64).
 
     Returns
@@ -161,18 +161,18 @@ def generalized_matrices(geometry: Geometry, modes: Sequence[Mode], order: int =
     a_dot = np.zeros((n, n))
     a_stiff = np.zeros((n, n))
     nodes, weights = np.polynomial.legendre.leggauss(order)
-    for region in geometry.regions():
-        half = 0.5 * (region.x2 - region.x1)
-        x = region.x1 + half * (nodes + 1.0)
+    for stretch in geometry.smooth_stretches():
+        half = 0.5 * (stretch.x2 - stretch.x1)
+        x = stretch.x1 + half * (nodes + 1.0)
         w = weights * half
-        m = section_matrix(geometry, region, x)  # (q, 2, 2)
+        m = section_matrix(geometry, stretch, x)  # (q, 2, 2)
         psi, dpsi = _shapes(modes, x)
 
         a_ddot += _weighted(psi, m, psi, w)
         a_dot += _weighted(psi, m, dpsi, w) - _weighted(dpsi, m, psi, w)
         a_stiff += -_weighted(dpsi, m, dpsi, w)
-        ends = np.array([region.x1, region.x2])
-        m_end = section_matrix(geometry, region, ends)
+        ends = np.array([stretch.x1, stretch.x2])
+        m_end = section_matrix(geometry, stretch, ends)
         psi_e, dpsi_e = _shapes(modes, ends)
         bracket_psi = np.einsum("ike,ekl,jle->ije", psi_e, m_end, psi_e)
         bracket_dpsi = np.einsum("ike,ekl,jle->ije", psi_e, m_end, dpsi_e)

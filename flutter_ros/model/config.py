@@ -214,9 +214,10 @@ class InitialConditions:
 
 @dataclass(frozen=True)
 class AeroConfig:
-    """Numerics of the generalized-force integration: ``quadrature_order``, Gauss-Legendre points per region."""
+    """Numerics of the generalized-force integration: ``quadrature_order``, Gauss-Legendre points per smooth
+    stretch of the geometry."""
 
-    quadrature_order: int = _f(64, FieldSpec("Gauss-Legendre points per smooth region", "-", 8, 2048))
+    quadrature_order: int = _f(64, FieldSpec("Gauss-Legendre points per smooth stretch of the geometry", "-", 8, 2048))
 
     def __post_init__(self) -> None:
         validate_section(self, "aero")

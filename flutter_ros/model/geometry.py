@@ -1,4 +1,4 @@
-"""Slender wing/body geometry: body radius a(x), local wing semi-span s(x), smooth regions along x.
+"""Slender wing/body geometry: body radius a(x), local wing semi-span s(x), its smooth stretches along x.
 
 Non-dimensional with the body length L (nose at x = 0, base at x = 1). On stations without wing
 the semi-span equals the body radius.
@@ -13,13 +13,13 @@ import numpy as np
 
 from flutter_ros.model.config import FinConfig
 
-__all__ = ["Geometry", "Region", "geometry_from_config", "conical_geometry"]
+__all__ = ["Geometry", "SmoothStretch", "geometry_from_config", "conical_geometry"]
 
 ArrayFn = Callable[[np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
-class Region:
+class SmoothStretch:
     """A stretch [x1, x2] [L] of the configuration on which the cross-section varies smoothly;
     ``has_wing``: the panels lie on all of it (the section is the wing/body, else the body alone)."""
 
@@ -47,7 +47,7 @@ class Geometry:
     breakpoints: tuple[float, ...]
     length: float = 1.0
 
-    def regions(self) -> list[Region]:
+    def smooth_stretches(self) -> list[SmoothStretch]:
         """The smooth stretches between 0, the wing edges, the breakpoints and ``length``, nose to base."""
         pts = sorted({0.0, self.length, self.x_leading, self.x_trailing, *self.breakpoints})
         pts = [p for p in pts if 0.0 <= p <= self.length]
@@ -56,7 +56,7 @@ class Geometry:
             if x2 - x1 <= 0:
                 continue
             wing = self.x_leading <= x1 and x2 <= self.x_trailing
-            out.append(Region(x1, x2, wing, wake=x1 >= self.x_trailing))
+            out.append(SmoothStretch(x1, x2, wing, wake=x1 >= self.x_trailing))
         return out
 
     def span(self, x: np.ndarray) -> np.ndarray:

@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from flutter_ros.analysis.conditions import Conditions, StepFunction
+from flutter_ros.analysis.conditions import ConditionHistory, StepFunction
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import Region
@@ -112,7 +112,7 @@ def test_head_tail_and_a_new_time_origin() -> None:
     zeros = np.zeros_like(t)
     run = Trajectory.from_fin_arrays(t, zeros, zeros, np.sin(t), np.cos(t),
                                      signals={"speed_cmd": (np.array([11.0]), np.array([150.0]))},
-                                     conditions=Conditions({"flight.speed": StepFunction([-np.inf, 11.5],
+                                     conditions=ConditionHistory({"flight.speed": StepFunction([-np.inf, 11.5],
                                                                                          [100.0, 150.0])}))
     assert run.head(5).t.tolist() == t[:5].tolist() and run.tail(5).t.tolist() == t[-5:].tolist()
     assert run.tail(500).t.size == t.size and run.head(0).t.size == 0

@@ -1,10 +1,10 @@
 """Generalized aerodynamic matrices vs a direct finite-difference evaluation of the sectional forces.
 
 For the Table 1 geometry and the paper's modes (ψ1 = x − x_α on body and wing, ψ2 = x − x_β on the
-wing only) a motion ξ(t) is prescribed; on a fine x-grid of each smooth region the cross-flow
+wing only) a motion ξ(t) is prescribed; on a fine x-grid of each smooth stretch the cross-flow
 impulses P_k = ρ Σ_l M_kl V_l (M from the closed-form 2×2 section matrix, V_k = (∂t + ∂x) w_k) are
 formed, f_k = −(∂t + ∂x) P_k is taken by central differences (4th order in t, 2nd order in x, never
-across a region boundary), and Q_i = Σ_k ∫ ψ_i^k f_k dx by Simpson's rule region by region. With
+across a stretch boundary), and Q_i = Σ_k ∫ ψ_i^k f_k dx by Simpson's rule stretch by stretch. With
 U = 1, ρ = 1 (q∞ = ½) this must equal ½ (A ξ + A_dot ξ' + A_ddot ξ'').
 
 Trailing edge: behind xf the panels are replaced by their force-free vortex wake, whose potential
@@ -65,11 +65,11 @@ def test_generalized_matrices_match_finite_difference_sectional_forces() -> None
     modes = paper_modes(cfg)
     t0, dt = 0.37, 1e-3
     x0, xf = geom.x_leading, geom.x_trailing
-    regions = [(0.0, 0.5, False), (0.5, x0, False), (x0, xf, True), (xf, 1.0, False)]
+    stretches = [(0.0, 0.5, False), (0.5, x0, False), (x0, xf, True), (xf, 1.0, False)]
 
     q_fd = np.zeros(2)
     edge_impulse = {}
-    for x1, x2, with_panels in regions:
+    for x1, x2, with_panels in stretches:
         x = _stations(x1, x2)
         m = _section_mass(geom, x, with_panels)
         psi, dpsi = _shapes(modes, x)

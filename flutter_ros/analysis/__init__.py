@@ -1,19 +1,10 @@
-"""Response analysis (numpy/scipy only): resampling, PSD and characteristic frequencies, phase portraits
-and Poincaré sections, the 0-1 test for chaos, regime classification, and bag reports.
+"""Response analysis (numpy/scipy only): the trajectory record, resampling, PSD and characteristic frequencies,
+phase portraits and Poincaré sections, the 0-1 test for chaos, regime classification, frequency against speed.
 
 See ``docs/analysis.md`` for the methods, windows, thresholds and the transient rule.
 """
 
 from flutter_ros.analysis.amplitude import Amplitude, lco_amplitude
-from flutter_ros.analysis.bag_report import (
-    BagReport,
-    ChannelReport,
-    FrequencySpeedCurve,
-    analyze_fin_arrays,
-    analyze_fin_run,
-    frequency_vs_speed,
-    write_report,
-)
 from flutter_ros.analysis.chaos import (
     LogSeparationFit,
     ZeroOneResult,
@@ -27,6 +18,7 @@ from flutter_ros.analysis.portrait import PhasePortrait, phase_portrait
 from flutter_ros.analysis.regime import EnvelopeFit, RegimeCriteria, RegimeResult, classify_response, envelope_fit
 from flutter_ros.analysis.resample import (
     ResampledSeries,
+    SampleSpacing,
     TransientRule,
     discard_transient,
     interpolation_error_bound,
@@ -46,12 +38,11 @@ from flutter_ros.analysis.spectral import (
     dominant_frequency,
     power_spectral_density,
 )
+from flutter_ros.analysis.speed_curve import FrequencySpeedCurve, frequency_vs_speed
 from flutter_ros.analysis.trajectory import Trajectory
 
 __all__ = [
     "Amplitude",
-    "BagReport",
-    "ChannelReport",
     "CharacteristicFrequencies",
     "ConditionHistory",
     "EnvelopeFit",
@@ -63,13 +54,12 @@ __all__ = [
     "RegimeCriteria",
     "RegimeResult",
     "ResampledSeries",
+    "SampleSpacing",
     "ResponseAnalysis",
     "StepFunction",
     "Trajectory",
     "TransientRule",
     "ZeroOneResult",
-    "analyze_fin_arrays",
-    "analyze_fin_run",
     "characteristic_frequencies",
     "classify_response",
     "discard_transient",
@@ -87,7 +77,6 @@ __all__ = [
     "resample_uniform",
     "slowest_period",
     "stroboscopic_section",
-    "write_report",
     "zero_one_stride",
     "zero_one_test",
 ]

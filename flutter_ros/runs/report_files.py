@@ -1,4 +1,4 @@
-"""Files of a :class:`~flutter_ros.analysis.bag_report.BagReport`: one PNG per channel, the
+"""Files of a :class:`~flutter_ros.runs.report_records.BagReport`: one PNG per channel, the
 frequency-vs-speed PNG and CSV, the series CSV and ``summary.json`` (:func:`write_report`)."""
 
 from __future__ import annotations
@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from flutter_ros.analysis.report_records import BagReport, ChannelReport
 from flutter_ros.extras import require
+from flutter_ros.runs.report_records import BagReport, ChannelReport
 
 __all__ = ["write_report"]
 

@@ -6,10 +6,10 @@ import time
 
 import pytest
 
-from flutter_ros.analysis.bag_report import analyze_fin_run
 from flutter_ros.fin.run_reader import read_fin_run
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
+from flutter_ros.runs.report import analyze_fin_run
 from flutter_ros.studies.figures import response_regime, simulate_response
 from flutter_ros.studies.flutter import flutter_point
 from tests.ros.rosharness import RosHarness, harness_fixture
@@ -35,7 +35,7 @@ def test_recorded_real_time_run_is_classified_as_the_core_does(ros: RosHarness, 
     duration = float(run.t[-1] - run.t[0])
     core = simulate_response(cfg, speed_nd, duration=duration * cfg.reference.omega0, dt=0.01)
     core_result = response_regime(core)
-    gap = report.resampled.max_gap
+    gap = report.spacing.max_gap
     oscillating = not core.diverged and core_result.regime in ("limit_cycle", "chaotic")
     if oscillating and gap > 0.25 / (core_result.dominant_frequency * cfg.reference.omega0):
         pytest.skip(f"the machine starved the real-time sim: states up to {gap * 1e3:.0f} ms apart, a quarter of "
@@ -43,7 +43,7 @@ def test_recorded_real_time_run_is_classified_as_the_core_does(ros: RosHarness, 
     assert beta.regime.regime == ("divergent" if core.diverged else core_result.regime)
     if core_result.regime == "limit_cycle" and not core.diverged:
         f_hz = core_result.dominant_frequency * cfg.reference.omega0
-        if report.resampled.max_gap < 0.05 / f_hz:  # no late tick long enough to blur the Poincaré points
+        if report.spacing.max_gap < 0.05 / f_hz:  # no late tick long enough to blur the Poincaré points
             assert beta.regime.period_multiple == core_result.period_multiple
         assert beta.regime.dominant_frequency == pytest.approx(core_result.dominant_frequency * cfg.reference.omega0,
                                                                abs=2 * beta.characteristic.resolution)

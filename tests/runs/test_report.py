@@ -1,4 +1,5 @@
-"""Bag report core on synthetic arrays: a chirp under a speed ramp (known instantaneous frequency), files."""
+"""The recorded run's report on synthetic records and arrays: a chirp under a speed ramp (known instantaneous
+frequency), channels, files, the run's model against the state rate, the divergence hold, long records."""
 
 import csv
 import json
@@ -6,8 +7,9 @@ import json
 import numpy as np
 import pytest
 
-from flutter_ros.analysis.bag_report import analyze_fin_arrays, analyze_fin_run, frequency_vs_speed, write_report
+from flutter_ros.analysis.speed_curve import frequency_vs_speed
 from flutter_ros.analysis.trajectory import Trajectory
+from flutter_ros.runs.report import analyze_fin_arrays, analyze_fin_run, write_report
 
 F0, RATE = 2.0, 0.05  # chirp: instantaneous frequency F0 + RATE * t [Hz]
 V0, ACCEL = 150.0, 2.0  # speed ramp V0 + ACCEL * t [m/s]
@@ -114,6 +116,21 @@ def test_write_report_files(tmp_path):
     np.testing.assert_allclose(float(rows[1][1]), np.rad2deg(s.beta[0]), rtol=1e-9)
 
 
+def test_arrays_make_the_record_the_report_takes():
+    """The array entry is the record entry: the same signals as arrays (speed at its own stamps, linearly onto
+    the states) and as a record give the same report; the analysed record starts at the first state."""
+    s = synthetic(n_seconds=10.0)
+    stamps = s.t[::25]
+    from_arrays = analyze_fin_arrays(s.t, beta=s.beta, alpha=s.alpha, beta_dot=s.beta_rate, alpha_dot=s.alpha_rate,
+                                     hinge_moment=s.hinge_moment, speed_t=stamps, speed=s.airspeed_mps[::25])
+    as_record = Trajectory.from_fin_arrays(s.t, s.alpha, s.alpha_rate, s.beta, s.beta_rate, s.hinge_moment,
+                                           airspeed_mps=np.interp(s.t, stamps, s.airspeed_mps[::25], right=np.nan))
+    from_record = analyze_fin_run(as_record)
+    assert from_arrays.summary() == from_record.summary()
+    assert from_record.record.t[0] == 0.0 and from_record.t0 == s.t[0]
+    assert np.shares_memory(from_record.channels[0].analysis.t, from_record.record.t)
+
+
 def test_mismatched_and_missing_channels():
     s = synthetic(n_seconds=10.0, ramp=False)
     rep = analyze_fin_arrays(s.t, beta=s.beta, alpha=s.alpha[:-3], hinge_moment=None)
@@ -208,12 +225,12 @@ def test_node_states_are_classified_as_the_core_classifies_the_same_conditions(s
 
 
 def test_a_long_record_is_analysed_on_its_last_states_and_kept_whole_in_the_csv(monkeypatch):
-    import flutter_ros.analysis.bag_report as bag_report
+    import flutter_ros.runs.report as report_module
 
-    monkeypatch.setattr(bag_report, "MAX_ANALYSED_SAMPLES", 5000)
+    monkeypatch.setattr(report_module, "MAX_ANALYSED_SAMPLES", 5000)
     s = synthetic(ramp=False)  # 20000 states
     report = analyze_fin_run(s, unit="rad")
-    assert report.resampled.n_source == 5000
+    assert report.spacing.n_source == 5000 and report.record.t[0] == 0.0
     assert report.series["t [s]"].size == s.t.size
     assert any("long record" in n for n in report.notes)
     beta = report.channels[0].regime

@@ -1,6 +1,6 @@
-"""The records of a recorded run's report (:func:`flutter_ros.analysis.bag_report.analyze_fin_arrays`):
-one :class:`ChannelReport` per analysed channel, and the :class:`BagReport` that
-:func:`~flutter_ros.analysis.bag_report.write_report` writes."""
+"""The records of a recorded run's report (:func:`flutter_ros.runs.report.analyze_fin_run`): one
+:class:`ChannelReport` per analysed channel, and the :class:`BagReport` that
+:func:`~flutter_ros.runs.report.write_report` writes."""
 
 from __future__ import annotations
 
@@ -11,12 +11,13 @@ from typing import Any, Literal
 import numpy as np
 
 from flutter_ros.analysis._util import json_number
-from flutter_ros.analysis.aliasing import SamplingAssessment
 from flutter_ros.analysis.regime_records import RegimeResult
-from flutter_ros.analysis.resample import ResampledSeries
+from flutter_ros.analysis.resample import SampleSpacing
 from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.spectral import CharacteristicFrequencies
 from flutter_ros.analysis.speed_curve import FrequencySpeedCurve
+from flutter_ros.analysis.trajectory import Trajectory
+from flutter_ros.runs.aliasing import SamplingAssessment
 
 __all__ = ["AngleUnit", "BagReport", "ChannelReport"]
 
@@ -40,9 +41,8 @@ class ChannelReport:
         Peaks of the spectrum the regime was decided on (steady part, or the whole record for
         damped and divergent responses; None if the channel is not finite).
     analysis : ResponseAnalysis or None
-        The channel on the resampled record (a view of that SI
-        :class:`~flutter_ros.analysis.trajectory.Trajectory`, in the report's unit) with its figure (None if the
-        channel is not finite).
+        The channel on the report's uniform record (:attr:`BagReport.record`; a view of it in the report's unit)
+        with its figure (None if the channel is not finite).
     alias_of : float or None
         The model's mode above Nyquist [Hz] whose alias the dominant frequency may be (None: no such mode
         folds there, or the model is unknown); such a frequency is not reported as real.
@@ -84,10 +84,12 @@ class BagReport:
     unit : {"deg", "rad"}
         Unit of the angles.
     t0 : float
-        Stamp of the first state sample [s]; figure time axes start there.
-    resampled : ResampledSeries
-        Uniform grid the analyses ran on (cubic spline, step = median stamp spacing), in SI units (rad, rad/s,
-        N·m); the channels' analyses are views of it converted to :attr:`unit`.
+        Stamp of the first analysed state [s]; figure time axes start there.
+    record : Trajectory
+        The uniform SI record the analyses ran on (the analysed states resampled, cubic, step = median stamp
+        spacing; times from :attr:`t0`); the channels' analyses are views of it converted to :attr:`unit`.
+    spacing : SampleSpacing
+        The spacing of the analysed states' stamps (median, largest gap, count).
     speed_range : (float, float) or None
         Minimum and maximum recorded speed [m/s].
     source : str or None
@@ -95,7 +97,7 @@ class BagReport:
     notes : tuple of str
         Channels skipped and why, and what the sampling does not resolve.
     sampling : SamplingAssessment or None
-        The state rate against the run's model's modes (:mod:`flutter_ros.analysis.aliasing`).
+        The state rate against the run's model's modes (:mod:`flutter_ros.runs.aliasing`).
     """
 
     channels: tuple[ChannelReport, ...]
@@ -103,7 +105,8 @@ class BagReport:
     series: Mapping[str, np.ndarray]
     unit: AngleUnit
     t0: float
-    resampled: ResampledSeries
+    record: Trajectory
+    spacing: SampleSpacing
     speed_range: tuple[float, float] | None = None
     source: str | None = None
     notes: tuple[str, ...] = field(default_factory=tuple)
@@ -117,11 +120,11 @@ class BagReport:
             "angle_unit": self.unit,
             "frequency_unit": "Hz",
             "t0_s": json_number(self.t0),
-            "duration_s": json_number(float(self.resampled.t[-1] - self.resampled.t[0])),
-            "n_samples": int(self.resampled.n_source),
+            "duration_s": json_number(float(self.record.t[-1] - self.record.t[0])),
+            "n_samples": int(self.spacing.n_source),
             "sample_interval_s": {
-                "median": json_number(self.resampled.median_interval),
-                "max_gap": json_number(self.resampled.max_gap),
+                "median": json_number(self.spacing.median_interval),
+                "max_gap": json_number(self.spacing.max_gap),
             },
             "channels": {c.name: c.as_dict() for c in self.channels},
             "speed_m_s": None if self.speed_range is None else {

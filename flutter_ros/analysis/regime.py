@@ -3,20 +3,21 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from flutter_ros.analysis._util import as_1d, readonly, same_length, uniform_step
-from flutter_ros.analysis.amplitude import amplitude_from_extrema
+from flutter_ros.analysis.amplitude import Amplitude, amplitude_from_extrema
 from flutter_ros.analysis.chaos import zero_one_stride, zero_one_test
 from flutter_ros.analysis.peaks import characteristic_frequencies
 from flutter_ros.analysis.portrait import phase_portrait
 from flutter_ros.analysis.regime_records import EnvelopeFit, Regime, RegimeCriteria, RegimeResult
 from flutter_ros.analysis.resample import TransientRule
 from flutter_ros.analysis.sections import PoincareSection, extrema, level_section
-from flutter_ros.analysis.spectral import power_spectral_density
+from flutter_ros.analysis.spectral import CharacteristicFrequencies, power_spectral_density
 
 __all__ = ["Regime", "RegimeCriteria", "EnvelopeFit", "RegimeResult", "classify_response", "envelope_fit"]
 
@@ -96,6 +97,121 @@ def _significant(slope: float, stderr: float, n_sigma: float) -> bool:
     return bool(abs(slope) > n_sigma * stderr) if np.isfinite(stderr) else True
 
 
+def _result(criteria: RegimeCriteria, transient: TransientRule, regime: Regime, reason: str,
+            **found: Any) -> RegimeResult:
+    """The :class:`RegimeResult` of a verdict: what the classification ``found`` on the way, the rest empty."""
+    nan = float("nan")
+    fields: dict[str, Any] = {
+        "period_multiple": None, "dominant_frequency": nan, "characteristic": None, "amplitude": None,
+        "k_01": nan, "zero_one": None, "zero_one_stride": 0, "envelope": None, "poincare": None,
+        "maxima": None, "maxima_clusters": None, "transient_time": nan,
+    }
+    fields.update(found)
+    return RegimeResult(regime=regime, reason=reason, criteria=criteria, transient=transient, **fields)
+
+
+@dataclass(frozen=True, eq=False)
+class _SteadyPart:
+    """The record with its transient set aside: the whole record's spectral peaks, the steady samples, their
+    envelope, and the interpolant's extrema and amplitude there."""
+
+    whole: CharacteristicFrequencies
+    t: np.ndarray
+    x: np.ndarray
+    xdot: np.ndarray | None
+    envelope: EnvelopeFit
+    extrema: tuple[np.ndarray, np.ndarray, np.ndarray]
+    amplitude: Amplitude
+
+    @property
+    def found(self) -> dict[str, Any]:
+        """What every verdict from here on reports."""
+        return {"envelope": self.envelope, "amplitude": self.amplitude, "transient_time": float(self.t[0])}
+
+
+def _steady_part(t: np.ndarray, x: np.ndarray, xdot: np.ndarray | None, dt: float, criteria: RegimeCriteria,
+                 transient: TransientRule) -> _SteadyPart:
+    """Step 2: the transient (slowest period from the whole-record spectrum) set aside, the envelope fitted in
+    windows of at least ``min_window_periods`` dominant periods."""
+    whole = characteristic_frequencies(power_spectral_density(x, dt))
+    i0 = min(transient.start_index(t, whole.slowest_period), t.size - 32)
+    p_dom = 1.0 / whole.dominant_frequency if whole.dominant_frequency > 0.0 else float("nan")
+    min_len = int(np.ceil(criteria.min_window_periods * p_dom / dt)) if np.isfinite(p_dom) else 1
+    envelope = envelope_fit(t, x, start_index=i0, n_windows=criteria.n_windows, min_window_samples=min_len)
+    ts, xs = t[i0:], x[i0:]
+    xds = None if xdot is None else xdot[i0:]
+    # the extrema of the steady part's interpolant: its amplitude, and its maxima (the ẋ = 0 section)
+    ext_t, ext_x, ext_curvature = extrema(ts, xs, xds)
+    amplitude = amplitude_from_extrema(ts, xs, ext_x[ext_curvature != 0.0])
+    return _SteadyPart(whole, ts, xs, xds, envelope, (ext_t, ext_x, ext_curvature), amplitude)
+
+
+def _envelope_verdict(x: np.ndarray, steady: _SteadyPart, criteria: RegimeCriteria) -> tuple[Regime, str] | None:
+    """Steps 1 (the bound) and 3: divergent or damped from the peak and the envelope, or None (sustained)."""
+    peak = float(np.max(np.abs(x)))
+    if peak > criteria.divergence_bound:
+        return "divergent", f"|x| reaches {peak:g} > bound {criteria.divergence_bound:g}"
+    env = steady.envelope
+    ln_ratio = math.log(criteria.growth_ratio)
+    s, se = env.growth_rate, env.growth_rate_stderr
+    s2, se2 = env.final_growth_rate, env.final_growth_rate_stderr
+    span = env.span
+    sig = criteria.significance
+    if s * span >= ln_ratio and _significant(s, se, sig) and s2 >= 0.5 * s and _significant(s2, se2, sig):
+        return "divergent", (f"envelope grows at {s:.4g} per time unit (x{math.exp(s * span):.3g} across the analysed "
+                             "span)")
+    if env.initial_amplitude == 0.0 and float(env.amplitude.max()) == 0.0:
+        return "damped", "the signal is constant"
+    if s * span <= -ln_ratio and _significant(s, se, sig) and s2 <= 0.5 * s and _significant(s2, se2, sig):
+        return "damped", (f"envelope decays at {-s:.4g} per time unit (x{math.exp(s * span):.3g} across the analysed "
+                          "span)")
+    if env.amplitude[-1] <= criteria.settled_ratio * env.initial_amplitude:
+        return "damped", (f"final amplitude {env.amplitude[-1]:.3g} is below {criteria.settled_ratio:g} of the initial "
+                          f"{env.initial_amplitude:.3g}")
+    return None
+
+
+def _sustained_regime(steady: _SteadyPart, dt: float, criteria: RegimeCriteria, transient: TransientRule,
+                      seed: int) -> RegimeResult:
+    """Step 4: a sustained response's period multiple from its mean-level section, its maxima, and the 0-1 test."""
+    ts, xs, xds = steady.t, steady.x, steady.xdot
+    spectrum = characteristic_frequencies(power_spectral_density(xs, dt))
+    section = level_section(ts, xs, xds, level=None, direction="increasing", method="cubic")
+    ext_t, ext_x, ext_curvature = steady.extrema
+    top = ext_curvature < 0.0
+    maxima = PoincareSection(t=readonly(ext_t[top]), x=readonly(ext_x[top]), xdot=readonly(np.zeros(int(top.sum()))),
+                             kind="xdot=0", direction="decreasing", method="cubic")
+    found = steady.found | {"dominant_frequency": spectrum.dominant_frequency, "characteristic": spectrum,
+                            "poincare": section, "maxima": maxima}
+    if section.n_points < 2:
+        return _result(criteria, transient, "damped", "no sustained oscillation after the transient", **found)
+    rate = phase_portrait(ts, xs, None).xdot if xds is None else xds
+    tolerance = criteria.cluster_tolerance * float(np.ptp(rate))
+    m = section.period_multiple(tolerance, max_period=criteria.max_period)
+    found["maxima_clusters"] = maxima.period_multiple(criteria.cluster_tolerance * float(np.ptp(xs)),
+                                                      max_period=criteria.max_period)
+    stride = zero_one_stride(xs, samples_per_oscillation=criteria.samples_per_oscillation,
+                             min_samples=criteria.zero_one_min_samples)
+    sub = xs[::stride]
+    if criteria.zero_one not in ("always", "aperiodic", "never"):
+        raise ValueError(f"zero_one must be 'always', 'aperiodic' or 'never', got {criteria.zero_one!r}")
+    wanted = criteria.zero_one == "always" or (criteria.zero_one == "aperiodic" and m is None)
+    z01 = zero_one_test(sub, n_c=criteria.zero_one_n_c, seed=seed) if wanted and sub.size >= 100 else None
+    k = float("nan") if z01 is None else z01.k
+    found.update(k_01=k, zero_one=z01, zero_one_stride=stride if z01 is not None else 0)
+    k_text = f"{k:.3f}" if z01 is not None else "not computed (record too short)" if wanted else "not computed"
+    if m is not None:
+        return _result(criteria, transient, "limit_cycle",
+                       f"mean-level crossings form {m} cluster(s) in ẋ ({section.n_points} points, tolerance "
+                       f"{tolerance:.3g}); 0-1 test K = {k_text}", period_multiple=m, **found)
+    if z01 is None or k > criteria.k_threshold:
+        return _result(criteria, transient, "chaotic",
+                       f"mean-level crossings form no finite set of clusters; 0-1 test K = {k_text}", **found)
+    return _result(criteria, transient, "limit_cycle",
+                   f"mean-level crossings form no finite set of clusters (quasi-periodic or period > "
+                   f"{criteria.max_period}); 0-1 test K = {k_text}", **found)
+
+
 def classify_response(
     t: npt.ArrayLike,
     x: npt.ArrayLike,
@@ -151,113 +267,12 @@ def classify_response(
     xd = None if xdot is None else as_1d("xdot", xdot, finite=False)
     same_length(t=tt, x=xx, xdot=xd)
     dt = uniform_step(tt)
-    nan = float("nan")
-
-    def result(regime: Regime, reason: str, **kw: Any) -> RegimeResult:
-        base: dict[str, Any] = {
-            "period_multiple": None, "dominant_frequency": nan, "characteristic": None, "amplitude": None,
-            "k_01": nan, "zero_one": None, "zero_one_stride": 0, "envelope": None, "poincare": None,
-            "maxima": None, "maxima_clusters": None, "transient_time": nan,
-        }
-        base.update(kw)
-        return RegimeResult(regime=regime, reason=reason, criteria=crit, transient=rule, **base)
-
     finite = np.isfinite(xx) & (np.ones_like(xx, dtype=bool) if xd is None else np.isfinite(xd))
     if not finite.all():
-        first_bad = float(tt[np.argmin(finite)])
-        return result("divergent", f"non-finite samples from t = {first_bad:g}")
-
-    whole = characteristic_frequencies(power_spectral_density(xx, dt))
-    p_slow = whole.slowest_period
-    i0 = min(rule.start_index(tt, p_slow), tt.size - 32)
-    t_start = float(tt[i0])
-    p_dom = 1.0 / whole.dominant_frequency if whole.dominant_frequency > 0.0 else nan
-    min_len = int(np.ceil(crit.min_window_periods * p_dom / dt)) if np.isfinite(p_dom) else 1
-    env = envelope_fit(tt, xx, start_index=i0, n_windows=crit.n_windows, min_window_samples=min_len)
-    ts, xs = tt[i0:], xx[i0:]
-    xds = None if xd is None else xd[i0:]
-    # the extrema of the steady part's interpolant: its amplitude, and its maxima (the ẋ = 0 section)
-    ext_t, ext_x, ext_curvature = extrema(ts, xs, xds)
-    amp = amplitude_from_extrema(ts, xs, ext_x[ext_curvature != 0.0])
-    common: dict[str, Any] = {"envelope": env, "amplitude": amp, "transient_time": t_start}
-
-    peak = float(np.max(np.abs(xx)))
-    if peak > crit.divergence_bound:
-        return result(
-            "divergent", f"|x| reaches {peak:g} > bound {crit.divergence_bound:g}",
-            dominant_frequency=whole.dominant_frequency, characteristic=whole, **common,
-        )
-    ln_ratio = math.log(crit.growth_ratio)
-    s, se = env.growth_rate, env.growth_rate_stderr
-    s2, se2 = env.final_growth_rate, env.final_growth_rate_stderr
-    span = env.span
-    sig = crit.significance
-    if s * span >= ln_ratio and _significant(s, se, sig) and s2 >= 0.5 * s and _significant(s2, se2, sig):
-        return result(
-            "divergent",
-            f"envelope grows at {s:.4g} per time unit (x{math.exp(s * span):.3g} across the analysed span)",
-            dominant_frequency=whole.dominant_frequency, characteristic=whole, **common,
-        )
-    if env.initial_amplitude == 0.0 and float(env.amplitude.max()) == 0.0:
-        return result(
-            "damped", "the signal is constant", dominant_frequency=whole.dominant_frequency,
-            characteristic=whole, **common,
-        )
-    if s * span <= -ln_ratio and _significant(s, se, sig) and s2 <= 0.5 * s and _significant(s2, se2, sig):
-        return result(
-            "damped",
-            f"envelope decays at {-s:.4g} per time unit (x{math.exp(s * span):.3g} across the analysed span)",
-            dominant_frequency=whole.dominant_frequency, characteristic=whole, **common,
-        )
-    if env.amplitude[-1] <= crit.settled_ratio * env.initial_amplitude:
-        return result(
-            "damped",
-            f"final amplitude {env.amplitude[-1]:.3g} is below {crit.settled_ratio:g} of the initial "
-            f"{env.initial_amplitude:.3g}",
-            dominant_frequency=whole.dominant_frequency, characteristic=whole, **common,
-        )
-
-    steady = characteristic_frequencies(power_spectral_density(xs, dt))
-    section = level_section(ts, xs, xds, level=None, direction="increasing", method="cubic")
-    top = ext_curvature < 0.0
-    maxima = PoincareSection(t=readonly(ext_t[top]), x=readonly(ext_x[top]), xdot=readonly(np.zeros(int(top.sum()))),
-                             kind="xdot=0", direction="decreasing", method="cubic")
-    common.update(
-        dominant_frequency=steady.dominant_frequency, characteristic=steady, poincare=section, maxima=maxima
-    )
-    if section.n_points < 2:
-        return result("damped", "no sustained oscillation after the transient", **common)
-    rate = phase_portrait(ts, xs, None).xdot if xds is None else xds
-    tolerance = crit.cluster_tolerance * float(np.ptp(rate))
-    m = section.period_multiple(tolerance, max_period=crit.max_period)
-    common["maxima_clusters"] = maxima.period_multiple(
-        crit.cluster_tolerance * float(np.ptp(xs)), max_period=crit.max_period
-    )
-    stride = zero_one_stride(
-        xs, samples_per_oscillation=crit.samples_per_oscillation, min_samples=crit.zero_one_min_samples
-    )
-    sub = xs[::stride]
-    if crit.zero_one not in ("always", "aperiodic", "never"):
-        raise ValueError(f"zero_one must be 'always', 'aperiodic' or 'never', got {crit.zero_one!r}")
-    wanted = crit.zero_one == "always" or (crit.zero_one == "aperiodic" and m is None)
-    z01 = zero_one_test(sub, n_c=crit.zero_one_n_c, seed=seed) if wanted and sub.size >= 100 else None
-    k = nan if z01 is None else z01.k
-    common.update(k_01=k, zero_one=z01, zero_one_stride=stride if z01 is not None else 0)
-    k_text = f"{k:.3f}" if z01 is not None else "not computed (record too short)" if wanted else "not computed"
-    if m is not None:
-        return result(
-            "limit_cycle",
-            f"mean-level crossings form {m} cluster(s) in ẋ ({section.n_points} points, tolerance "
-            f"{tolerance:.3g}); 0-1 test K = {k_text}",
-            period_multiple=m, **common,
-        )
-    if z01 is None or k > crit.k_threshold:
-        return result(
-            "chaotic", f"mean-level crossings form no finite set of clusters; 0-1 test K = {k_text}", **common
-        )
-    return result(
-        "limit_cycle",
-        f"mean-level crossings form no finite set of clusters (quasi-periodic or period > {crit.max_period}); "
-        f"0-1 test K = {k_text}",
-        **common,
-    )
+        return _result(crit, rule, "divergent", f"non-finite samples from t = {float(tt[np.argmin(finite)]):g}")
+    steady = _steady_part(tt, xx, xd, dt, crit, rule)
+    verdict = _envelope_verdict(xx, steady, crit)
+    if verdict is not None:
+        return _result(crit, rule, *verdict, dominant_frequency=steady.whole.dominant_frequency,
+                       characteristic=steady.whole, **steady.found)
+    return _sustained_regime(steady, dt, crit, rule, seed)

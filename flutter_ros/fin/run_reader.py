@@ -63,6 +63,8 @@ def _np(values: array[float]) -> np.ndarray:
 _STATE_SERIES = ("t", "alpha", "alpha_rate", "beta", "beta_rate", "effort_beta", "hinge_t", "hinge", "flight_t",
                  "airspeed_mps", "speed_nd", "offset", "actuator", "actuator_rate", "actuator_joint_t",
                  "actuator_joint", "actuator_joint_rate")
+#: every series read from a bag: the state topics' and the commands' (on log times)
+_SERIES = (*_STATE_SERIES, "speed_cmd_t", "speed_cmd", "offset_cmd_t", "offset_cmd")
 
 
 def _joint_index(joints: tuple[str, ...], topic: str) -> tuple[int, int, int]:
@@ -229,6 +231,96 @@ def require_fin_topics(path: str | Path, topics: Sequence[TopicInfo], names: Fin
         )
 
 
+@dataclass(frozen=True)
+class _Recorded:
+    """What a bag holds of the fin: its series (SI, seconds), the parameter history, the start values, the topics."""
+
+    series: dict[str, np.ndarray]
+    parameters: ParameterTimeline
+    start_values: dict[str, Any]
+    topics: tuple[TopicInfo, ...]
+
+
+def _read_bag(path: str | Path, names: FinTopicNames, log_span: LogSpan | None) -> _Recorded:
+    """Stream the fin's topics of the bag into typed buffers: the state topics straight from their CDR bytes
+    where the bag is this node's encoding, everything else (and then everything) the general way."""
+    with BagReader(path) as reader:
+        info = reader.info()
+        found = {topic.name: topic for topic in info.topics}
+        require_fin_topics(path, info.topics, names)
+        wanted = [
+            names.joint_states, names.hinge_moment, names.flight_condition, names.actuator_states,
+            names.speed_cmd, names.offset_cmd, names.controller_commands, PARAMETER_EVENTS_TOPIC,
+        ]
+        series: dict[str, array[float]] = {key: array("d") for key in _SERIES}
+        events = ParameterEventLog()
+        state_topics = {names.joint_states: JOINT_STATE, names.hinge_moment: WRENCH_STAMPED,
+                        names.flight_condition: VECTOR3_STAMPED, names.actuator_states: JOINT_STATE}
+        fast = [topic for topic, type_name in state_topics.items() if topic in found and found[topic].type == type_name]
+        others = [topic for topic in wanted if topic in found and topic not in fast]
+        try:
+            _read_states_raw(reader, fast, names, series, log_span)
+        except (NotLittleEndianCdr, struct.error, UnicodeDecodeError):  # not this node's encoding: the general way
+            for key in _STATE_SERIES:
+                series[key] = array("d")
+            others = [topic for topic in wanted if topic in found]
+        _read_decoded(reader, others, names, series, events, log_span)
+        parameters = reader.parameters()
+    return _Recorded({key: _np(values) for key, values in series.items()}, events.timeline(parameters), parameters,
+                     tuple(info.topics))
+
+
+def _hinge_moment(series: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """(its own stamps, the moment at the state stamps) [s, N·m]: /fin/hinge_moment (interpolated onto the state
+    stamps if they differ), or the beta joint's effort when that topic was not recorded."""
+    t, hinge_t, hinge = series["t"], series["hinge_t"], series["hinge"]
+    if hinge_t.size == 0:
+        return t, series["effort_beta"]
+    if hinge_t.shape == t.shape and np.array_equal(hinge_t, t):
+        return hinge_t, hinge
+    return hinge_t, np.interp(t, hinge_t, hinge)
+
+
+def _conditions(series: dict[str, np.ndarray], timeline: ParameterTimeline,
+                log_span: LogSpan | None) -> dict[str, StepFunction]:
+    """Every recorded parameter as a step function of time, and the flight conditions (from
+    /fin/flight_condition, else from the parameters that set them)."""
+    conditions = _parameter_conditions(timeline)
+    if log_span is not None:  # the parameters are on log times
+        conditions = {name: function.restricted(log_span[0] / 1e9, log_span[1] / 1e9)
+                      for name, function in conditions.items()}
+    if series["flight_t"].size:
+        for name in FLIGHT_CONDITIONS:
+            conditions[name] = StepFunction.from_samples(series["flight_t"], series[name])
+    else:
+        for name, parameter in CONDITION_PARAMETERS.items():
+            if parameter in conditions:
+                conditions[name] = conditions[parameter]
+    return conditions
+
+
+def _signals(series: dict[str, np.ndarray], hinge_t: np.ndarray,
+             hinge_at_t: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """The series at their own stamps: the hinge moment as recorded, the commands (merged by receive time) and
+    the actuator's position and rate at the state stamps (its own topic, else a joint of the state's)."""
+    t = series["t"]
+    order = np.argsort(series["offset_cmd_t"], kind="stable")  # two command topics, merged by receive time
+    signals = {
+        "hinge_moment": (hinge_t, series["hinge"] if series["hinge_t"].size else hinge_at_t),
+        "speed_cmd": (series["speed_cmd_t"], series["speed_cmd"]),
+        "offset_cmd": (series["offset_cmd_t"][order], series["offset_cmd"][order]),
+    }
+    actuator_t = series["actuator_joint_t"]
+    if t.size and actuator_t.size:  # the actuator's own topic
+        same = actuator_t.shape == t.shape and np.array_equal(actuator_t, t)
+        for key, values in (("actuator", series["actuator_joint"]), ("actuator_rate", series["actuator_joint_rate"])):
+            signals[key] = (t, values if same else np.interp(t, actuator_t, values))
+    elif t.size and series["actuator"].size == t.size:  # an actuator joint in the state's JointState
+        signals["actuator"] = (t, series["actuator"])
+        signals["actuator_rate"] = (t, series["actuator_rate"])
+    return signals
+
+
 def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None,
                  log_span: LogSpan | None = None) -> Trajectory:
     """The fin's run from a bag (ours or any rosbag2 MCAP bag holding the fin's topics), SI units and radians.
@@ -277,77 +369,19 @@ def read_fin_run(path: str | Path, *, names: FinTopicNames | None = None,
         The bag is unreadable or unfinished, or it has no JointState topic ``names.joint_states`` (the
         message names the topics it has).
     """
-    names = names or FinTopicNames()
-    with BagReader(path) as reader:
-        info = reader.info()
-        found = {topic.name: topic for topic in info.topics}
-        require_fin_topics(path, info.topics, names)
-        wanted = [
-            names.joint_states, names.hinge_moment, names.flight_condition, names.actuator_states,
-            names.speed_cmd, names.offset_cmd, names.controller_commands, PARAMETER_EVENTS_TOPIC,
-        ]
-        series: dict[str, array[float]] = {key: array("d") for key in (
-            "t", "alpha", "alpha_rate", "beta", "beta_rate", "effort_beta", "hinge_t", "hinge",
-            "flight_t", "airspeed_mps", "speed_nd", "offset", "speed_cmd_t", "speed_cmd", "offset_cmd_t",
-            "offset_cmd", "actuator", "actuator_rate", "actuator_joint_t", "actuator_joint", "actuator_joint_rate",
-        )}
-        events = ParameterEventLog()
-        state_topics = {names.joint_states: JOINT_STATE, names.hinge_moment: WRENCH_STAMPED,
-                        names.flight_condition: VECTOR3_STAMPED, names.actuator_states: JOINT_STATE}
-        fast = [topic for topic, type_name in state_topics.items() if topic in found and found[topic].type == type_name]
-        others = [topic for topic in wanted if topic in found and topic not in fast]
-        try:
-            _read_states_raw(reader, fast, names, series, log_span)
-        except (NotLittleEndianCdr, struct.error, UnicodeDecodeError):  # not this node's encoding: the general way
-            for key in _STATE_SERIES:
-                series[key] = array("d")
-            others = [topic for topic in wanted if topic in found]
-        _read_decoded(reader, others, names, series, events, log_span)
-        parameters = reader.parameters()
-
-    arrays = {key: _np(values) for key, values in series.items()}
-    t = arrays["t"]
-    hinge_t, hinge = arrays["hinge_t"], arrays["hinge"]
-    if hinge_t.size == 0:
-        hinge_t, hinge_at_t = t, arrays["effort_beta"]
-    elif hinge_t.shape == t.shape and np.array_equal(hinge_t, t):
-        hinge_at_t = hinge
-    else:
-        hinge_at_t = np.interp(t, hinge_t, hinge)
-    conditions = _parameter_conditions(events.timeline(parameters))
-    if log_span is not None:  # the parameters are on log times
-        conditions = {name: function.restricted(log_span[0] / 1e9, log_span[1] / 1e9)
-                      for name, function in conditions.items()}
-    if arrays["flight_t"].size:
-        for name in FLIGHT_CONDITIONS:
-            conditions[name] = StepFunction.from_samples(arrays["flight_t"], arrays[name])
-    else:
-        for name, parameter in CONDITION_PARAMETERS.items():
-            if parameter in conditions:
-                conditions[name] = conditions[parameter]
-    order = np.argsort(arrays["offset_cmd_t"], kind="stable")  # two command topics, merged by receive time
-    signals = {
-        "hinge_moment": (hinge_t, arrays["hinge"] if arrays["hinge_t"].size else hinge_at_t),
-        "speed_cmd": (arrays["speed_cmd_t"], arrays["speed_cmd"]),
-        "offset_cmd": (arrays["offset_cmd_t"][order], arrays["offset_cmd"][order]),
-    }
-    actuator_t = arrays["actuator_joint_t"]
-    if t.size and actuator_t.size:  # the actuator's own topic
-        same = actuator_t.shape == t.shape and np.array_equal(actuator_t, t)
-        signals["actuator"] = (t, arrays["actuator_joint"] if same else np.interp(t, actuator_t,
-                                                                                   arrays["actuator_joint"]))
-        signals["actuator_rate"] = (t, arrays["actuator_joint_rate"] if same else np.interp(
-            t, actuator_t, arrays["actuator_joint_rate"]))
-    elif t.size and arrays["actuator"].size == t.size:  # an actuator joint in the state's JointState
-        signals["actuator"] = (t, arrays["actuator"])
-        signals["actuator_rate"] = (t, arrays["actuator_rate"])
+    recorded = _read_bag(path, names or FinTopicNames(), log_span)
+    series = recorded.series
+    t = series["t"]
+    hinge_t, hinge_at_t = _hinge_moment(series)
+    conditions = _conditions(series, recorded.parameters, log_span)
     held = {name: conditions[name].at(t) if name in conditions and t.size else None
             for name in ("airspeed_mps", "offset")}
     return Trajectory.from_fin_arrays(
-        t, arrays["alpha"], arrays["alpha_rate"], arrays["beta"], arrays["beta_rate"], hinge_at_t,
-        airspeed_mps=_numeric(held["airspeed_mps"]), offset=_numeric(held["offset"]), signals=signals,
-        conditions=ConditionHistory(conditions),
-        metadata={"parameters": parameters, "topics": info.topics, "bag": Path(path), "log_span": log_span},
+        t, series["alpha"], series["alpha_rate"], series["beta"], series["beta_rate"], hinge_at_t,
+        airspeed_mps=_numeric(held["airspeed_mps"]), offset=_numeric(held["offset"]),
+        signals=_signals(series, hinge_t, hinge_at_t), conditions=ConditionHistory(conditions),
+        metadata={"parameters": recorded.start_values, "topics": recorded.topics, "bag": Path(path),
+                  "log_span": log_span},
     )
 
 

@@ -14,9 +14,7 @@ answers with the kicked state at that same time, which is the one the controller
 from __future__ import annotations
 
 import os
-import shutil
 import subprocess
-import sys
 import threading
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -29,18 +27,14 @@ from rclpy.parameter import Parameter
 
 from flutter_ros.fin.simulation import initial_rates_with_jumps
 from flutter_ros.model.config import FinConfig
-from flutter_ros.testing.loop import FIN_INPUT_TOPIC, STATE_DEPTH, HarnessLoop, spin_until_finished, stop_process
+from flutter_ros.testing.loop import FIN_INPUT_TOPIC, STATE_DEPTH, HarnessLoop, spin_until_finished
 from flutter_ros.testing.options import ClosedLoopError, Controller, ExternalController, NodeController, SimOptions
+from flutter_ros.testing.processes import sim_command, stop_process
 from flutter_ros.testing.profiles import Disturbance, Profile, initial_kick, rate_jumps
 from flutter_ros.testing.response import ClosedLoopResponse
 
-__all__ = ["ClosedLoopError", "ExternalController", "FinSim", "NodeController", "SimOptions", "sim_command"]
+__all__ = ["ClosedLoopError", "ExternalController", "FinSim", "NodeController", "SimOptions"]
 
-
-def sim_command() -> list[str]:
-    """argv of the installed ``sim`` executable (or the module fallback), without ``--ros-args``."""
-    exe = shutil.which("sim", path=os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")]))
-    return [exe] if exe else [sys.executable, "-m", "flutter_ros.ros.sim_node"]
 
 class FinSim:
     """Runs closed loops against the sim on one ROS domain; one bag per run under ``bag_folder``.

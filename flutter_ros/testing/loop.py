@@ -6,7 +6,6 @@ drives the speed; and the topic names and the state depth it shares with :mod:`f
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import threading
 import time
@@ -32,10 +31,10 @@ from flutter_ros.model.config import DEFAULT_NODE_NAME
 from flutter_ros.testing.link import CommandLink
 from flutter_ros.testing.options import ClosedLoopError, Controller, ExternalController, NodeController, SimOptions
 from flutter_ros.testing.profiles import Profile, RateJump
-from flutter_ros.testing.response import ClosedLoopResponse
+from flutter_ros.testing.response import ClosedLoopResponse, command_effect_delays
 
 __all__ = ["CONTROLLER_TOPIC", "DISTURBANCE_TOPIC", "FIN_INPUT_TOPIC", "FLIGHT_TOPIC", "HarnessLoop", "STATE_DEPTH",
-           "STATE_TOPIC", "check_alive", "spin_until_finished", "stop_process"]
+           "STATE_TOPIC", "check_alive", "spin_until_finished"]
 
 #: Topic the controllers publish on (the sim's default offset input, see docs/INTERFACES.md).
 CONTROLLER_TOPIC = topics.OFFSET_CMD.name
@@ -55,17 +54,6 @@ def spin_until_finished(executor: SingleThreadedExecutor, loop: HarnessLoop) -> 
     """Spin ``executor`` until ``loop`` has finished."""
     while not loop.finished.is_set():
         executor.spin_once(timeout_sec=0.05)
-
-
-def stop_process(p: subprocess.Popen[bytes]) -> None:
-    """SIGINT ``p`` and wait up to 10 s for it, then kill it."""
-    if p.poll() is None:
-        p.send_signal(signal.SIGINT)
-        try:
-            p.wait(timeout=10.0)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
 
 
 _UNKNOWN_NODE = "_NODE_NAME_UNKNOWN_"  # rmw's name of an endpoint whose node is not discovered yet
@@ -357,7 +345,6 @@ class HarnessLoop:
         delays = np.empty(0)
         if bag is not None and bag.exists():  # the relayed commands' receive stamps and the states, as recorded
             from flutter_ros.fin.run_reader import FinTopicNames, read_fin_run
-            from flutter_ros.testing.realtime import command_effect_delays
             delays = command_effect_delays(read_fin_run(bag, names=FinTopicNames(offset_cmd=FIN_INPUT_TOPIC)))
         return ClosedLoopResponse(*cols.T, commands_sent=self.link.sent, commands_dropped=self.link.dropped, bag=bag,
                                   command_delays=delays)

@@ -24,13 +24,12 @@ from typing import Any
 
 import numpy as np
 
-from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.fin.run_reader import read_fin_run
 from flutter_ros.testing.domains import lease_domain
-from flutter_ros.testing.harness import sim_command
-from flutter_ros.testing.response import ClosedLoopResponse
+from flutter_ros.testing.processes import sim_command
+from flutter_ros.testing.response import ClosedLoopResponse, command_effect_delays
 
-__all__ = ["RealTimeRun", "command_effect_delays", "repeat_real_time", "run_real_time"]
+__all__ = ["RealTimeRun", "repeat_real_time", "run_real_time"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,19 +53,6 @@ class RealTimeRun:
         """Half peak-to-peak of ``signal`` from ``after`` [s] of the run to its end [rad]."""
         x = getattr(self.response, signal)[self.response.t >= self.response.t[0] + after]
         return float(0.5 * (x.max() - x.min())) if x.size else math.nan
-
-
-def command_effect_delays(run: Trajectory) -> np.ndarray:
-    """For each recorded offset command (the run's ``offset_cmd`` signal, :func:`read_fin_run`): the time
-    from its arrival (the sim's receive stamp) to the first state stamped after it [s] (the state that
-    reflects it)."""
-    t_cmd = np.asarray(run.signal("offset_cmd")[0], dtype=float)
-    t_state = run.t
-    if t_cmd.size == 0 or t_state.size == 0:
-        return np.empty(0)
-    first = np.searchsorted(t_state, t_cmd, side="right")
-    ok = first < t_state.size
-    return t_state[first[ok]] - t_cmd[ok]
 
 
 def _ros_value(value: Any) -> str:

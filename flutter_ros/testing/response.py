@@ -14,7 +14,7 @@ from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.fin.monitor import ResponseSummary, ResponseWindow
 
-__all__ = ["ClosedLoopResponse"]
+__all__ = ["ClosedLoopResponse", "command_effect_delays"]
 
 _SIGNALS = ("alpha", "beta", "hinge_moment", "offset")
 
@@ -146,3 +146,16 @@ class ClosedLoopResponse(Trajectory):
     def peak_hinge_moment(self, *, after: float = 0.0) -> float:
         """max |hinge moment| from ``after`` [s] [N·m]."""
         return float(np.max(np.abs(self.hinge_moment[self.t >= after])))
+
+
+def command_effect_delays(run: Trajectory) -> np.ndarray:
+    """For each recorded offset command (the ``offset_cmd`` signal of ``run``, a record
+    :func:`~flutter_ros.fin.run_reader.read_fin_run` read): the time from its arrival (the sim's receive stamp) to
+    the first state stamped after it [s] (the state that reflects it)."""
+    t_cmd = np.asarray(run.signal("offset_cmd")[0], dtype=float)
+    t_state = run.t
+    if t_cmd.size == 0 or t_state.size == 0:
+        return np.empty(0)
+    first = np.searchsorted(t_state, t_cmd, side="right")
+    ok = first < t_state.size
+    return t_state[first[ok]] - t_cmd[ok]

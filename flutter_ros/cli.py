@@ -5,9 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
-import shutil
 import sys
-from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -22,20 +20,6 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "analyze": ("analyze", "figures, CSV and a JSON summary from a recorded bag"),
     "replay": ("replay", "republish a recorded bag on ROS 2 topics"),
 }
-
-
-def command_hint(arguments: str) -> str:
-    """The ``flutter-ros <arguments>`` command line that works in this install.
-
-    pip puts ``flutter-ros`` in the environment's ``bin/`` (on PATH when it is activated; else named in
-    full); colcon installs it in ``lib/flutter_ros`` only, where ``ros2 run flutter_ros flutter-ros`` finds it.
-    """
-    if shutil.which("flutter-ros"):
-        return f"flutter-ros {arguments}"
-    script = Path(sys.prefix) / "bin" / "flutter-ros"
-    if script.is_file():
-        return f"{script} {arguments}"
-    return f"ros2 run flutter_ros flutter-ros {arguments}"
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:

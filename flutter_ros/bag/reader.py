@@ -33,7 +33,7 @@ from flutter_ros.bag.errors import BagError, BagReaderError
 from flutter_ros.bag.metadata import METADATA_FILE
 from flutter_ros.bag.qos import QosProfile, parse_qos_profiles
 from flutter_ros.bag.writer import CUSTOM_PARAMETERS_KEY, PARAMETERS_RECORD
-from flutter_ros.cli import command_hint
+from flutter_ros.executables import command_hint
 
 __all__ = [
     "BagInfo",

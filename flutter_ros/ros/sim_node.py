@@ -38,7 +38,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from flutter_ros.bag.errors import BagWriterError
 from flutter_ros.bag.repair import find_unfinished_bags
-from flutter_ros.cli import command_hint
+from flutter_ros.executables import command_hint
 from flutter_ros.fin.actuator import ACTUATOR_PRESETS
 from flutter_ros.fin.commands import CommandGate, CommandRejected, WarningThrottle
 from flutter_ros.fin.envelope import envelope

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from flutter_ros.cli import command_hint
+from flutter_ros.executables import command_hint
 from flutter_ros.testing.domains import lease_domain
 from flutter_ros.testing.harness import FinSim, SimOptions
 

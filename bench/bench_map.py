@@ -76,7 +76,7 @@ def main() -> int:
     sweep_full = t_row * n_v
     results["sweep_route_row_seconds"] = t_row
     results["sweep_route_extrapolated_seconds"] = sweep_full
-    agree = sum(a == b["regime"] for a, b in zip([r["regime"] for r in local.rows()[-n_s:]], row.rows))
+    agree = sum(a == b.regime for a, b in zip([r["regime"] for r in local.as_rows()[-n_s:]], row))
     results["row_regimes_agree_with_sweep"] = agree
 
     # the kernel alone on the last row: compiled (both threads) against the numpy batch
@@ -103,7 +103,7 @@ def main() -> int:
             t0 = time.perf_counter()
             on_dask = response_map(cfg, speeds, "initial.alpha", alphas, settings=settings, client=client)
             results["dask_seconds"] = time.perf_counter() - t0
-        dask_same = on_dask.rows() == local.rows()
+        dask_same = on_dask.as_rows() == local.as_rows()
         results["dask_identical"] = dask_same
 
     points = n_s * n_v

@@ -122,11 +122,10 @@ def main() -> int:
         t0 = time.perf_counter()
         tables[label] = sweep(cfg, speeds, settings=settings, workers=workers)
         timings[label] = time.perf_counter() - t0
-    same = all(a["regime"] == b["regime"] == c["regime"]
-               for a, b, c in zip(tables[1].rows, tables[2].rows, tables["first_2"].rows))
+    same = all(a.regime == b.regime == c.regime for a, b, c in zip(tables[1], tables[2], tables["first_2"]))
     counts: dict[str, int] = {}
-    for r in tables[2].rows:
-        counts[r["regime"]] = counts.get(r["regime"], 0) + 1
+    for r in tables[2]:
+        counts[r.regime] = counts.get(r.regime, 0) + 1
     results["sweep_seconds"] = {"first_in_process_workers_2": timings["first_2"], "workers_2": timings[2],
                                 "workers_1": timings[1]}
     results["speedup_2_workers"] = timings[1] / timings[2]
@@ -151,7 +150,7 @@ def main() -> int:
         base_times.append(time.perf_counter() - t0)
     per_point = float(np.mean(base_times))
     ivp_full = per_point * n_speeds / 2.0
-    ours = {float(r["speed"]): r["regime"] for r in tables[2].rows}
+    ours = {float(r.speed): r.regime for r in tables[2]}
     agree = sum(ours[float(v)] == g for v, g in zip(subset, base_regimes))
     results["solve_ivp"] = {"subset_speeds": subset.tolist(), "seconds_per_point": base_times,
                             "regimes": base_regimes, "agree_with_sweep": agree,

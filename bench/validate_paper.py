@@ -125,7 +125,7 @@ def _smoke_check(output: Path, figures: Path, cache: Path) -> list[str]:
         path = figures / name
         if not path.exists() or path.read_bytes()[:8] != b"\x89PNG\r\n\x1a\n":
             problems.append(f"{path} is not a PNG")
-    rows = {r["speed"]: r["regime"] for r in SweepTable.from_json(cache / "fig4.json").rows}
+    rows = {r.speed: r.regime for r in SweepTable.from_json(cache / "fig4.json").results}
     rear = load_map(cache / "maps" / "alpha_rear.json")
     # far below the onset the freeplay response decays; above the linear flutter speed it diverges
     if rows.get(2.0) != "damped" or rows.get(118.0) != "divergent":

@@ -57,7 +57,7 @@ def map_picture(response: ResponseMap, title: str, paper_marks: bool):
     from flutter_ros.studies.map_figure import map_figure
 
     shown = replace(response, parameter="α(0) = initial.alpha", values=np.degrees(response.values),
-                    metadata=dict(response.metadata, parameter_units="deg"))
+                    parameter_units="deg")
     fig = map_figure(shown, title=title)
     ax = fig.axes[0]
     if paper_marks:
@@ -134,7 +134,7 @@ def _band_alpha_limit(m: ResponseMap, lo: float, hi: float) -> tuple[float, floa
     return (float(rows.max()) if rows.size else math.nan, float(share[0]), below, above)
 
 def settings_duration(m: ResponseMap) -> float:
-    return float(m.metadata["settings"]["duration"])
+    return float(m.settings["duration"])
 
 def render_maps(cache: Path, output: Path, figures: Path) -> str:
     """Draw the two map figures and return section 9 of the markdown (between its markers)."""
@@ -151,7 +151,7 @@ def render_maps(cache: Path, output: Path, figures: Path) -> str:
               "alpha_forward": f"Forward wing (x0 = {fw.x_leading:g}, same fin): speed × α(0), {runs_text}"}
     for name, m in maps.items():
         save(map_picture(m, titles[name], name == "alpha_rear"), paths[name], dpi=90)
-    settings = rear.metadata["settings"]
+    settings = rear.settings
     step = float(rear.speeds[1] - rear.speeds[0]) if n_s > 1 else 1.0
     alphas = np.degrees(rear.values)
     a_step = float(alphas[1] - alphas[0]) if n_v > 1 else 0.0

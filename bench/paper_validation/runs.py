@@ -4,10 +4,10 @@ the sweeps, continuations and response maps computed into a cache folder, and re
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,8 +16,8 @@ import numpy as np
 
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.mass_models import identify_static_unbalance
-from flutter_ros.studies.maps import REGIMES, MapSettings, ResponseMap, response_map
-from flutter_ros.studies.sweep import SweepSettings, SweepTable, sweep
+from flutter_ros.studies.maps import MapSettings, ResponseMap, response_map
+from flutter_ros.studies.sweep import SweepResult, SweepSettings, SweepTable, sweep
 
 #: the paper's Figs. 5-11: speed -> (regime as described in the text, characteristic frequencies of the caption)
 PAPER_POINTS: dict[float, tuple[str, str, list[float]]] = {
@@ -183,40 +183,24 @@ def compute_maps(cache: Path, workers: int | None, speeds: tuple[float, float, i
 
 def load_map(path: Path) -> ResponseMap:
     """A map back from its JSON table (flutter_ros.studies.maps.ResponseMap.to_json)."""
-    data = json.loads(path.read_text())
-    meta = data["metadata"]
-    values, speeds = np.asarray(meta["values"], float), np.asarray(meta["speeds"], float)
-    shape = (values.size, speeds.size)
-    arrays = {"regime": np.zeros(shape, np.int64), "lyapunov": np.full(shape, np.nan),
-              "beta_amplitude_deg": np.full(shape, np.nan), "beta_mean_deg": np.full(shape, np.nan),
-              "period_multiple": np.zeros(shape, np.int64), "frequency": np.full(shape, np.nan),
-              "switch_count": np.zeros(shape, np.int64), "diverged": np.zeros(shape, bool)}
-    for row in data["rows"]:
-        i, k = row["value_index"], row["speed_index"]
-        arrays["regime"][i, k] = REGIMES.index(row["regime"])
-        for name in arrays:
-            if name != "regime" and row[name] is not None:
-                arrays[name][i, k] = row[name]
-    flutter = np.array([math.nan if v is None else v for v in meta["flutter_speed"]])
-    return ResponseMap(parameter=meta["parameter"], values=values, speeds=speeds, flutter_speed=flutter,
-                       metadata=meta, **arrays)
+    return ResponseMap.from_json(path)
 
-def _chaotic(r: dict[str, Any]) -> bool:
-    lam, k = r["lyapunov"], r["k_01"]
-    return r["regime"] == "chaotic" and lam is not None and lam > CHAOS_LAMBDA_MIN and k is not None \
+def _chaotic(r: SweepResult) -> bool:
+    lam, k = r.lyapunov, r.k_01
+    return r.regime == "chaotic" and lam is not None and lam > CHAOS_LAMBDA_MIN and k is not None \
         and k > CHAOS_K_MIN
 
-def _chaotic_bands(table: SweepTable) -> list[list[float]]:
+def _chaotic_bands(results: Iterable[SweepResult]) -> list[list[float]]:
     """Runs of consecutive chaotic speeds (λ > 0 and K near 1) on the sweep grid."""
-    rows = sorted(table.rows, key=lambda r: r["speed"])
+    rows = sorted(results, key=lambda r: r.speed)
     out: list[list[float]] = []
     prev = False
     for r in rows:
         c = _chaotic(r)
         if c:
             if prev:
-                out[-1].append(r["speed"])
+                out[-1].append(r.speed)
             else:
-                out.append([r["speed"]])
+                out.append([r.speed])
         prev = c
     return out

@@ -9,7 +9,7 @@ from typing import Any
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.structure import in_vacuo_frequencies
 from flutter_ros.studies.figures import frequency_speed_figure
-from flutter_ros.studies.sweep import SweepTable
+from flutter_ros.studies.sweep import SweepResult, SweepTable
 from paper_validation.runs import (
     CHAOS_LAMBDA_MIN,
     PAPER_ALPHA0_THRESHOLD_DEG,
@@ -22,33 +22,33 @@ from paper_validation.runs import (
 
 
 # ---------------------------------------------------------------- rendering
-def _label(r: dict[str, Any]) -> str:
-    if r["regime"] == "chaotic" and not _chaotic(r):
+def _label(r: SweepResult) -> str:
+    if r.regime == "chaotic" and not _chaotic(r):
         return "irregular"
-    if r["regime"] == "limit_cycle":
-        pm = r["period_multiple"]
+    if r.regime == "limit_cycle":
+        pm = r.period_multiple
         return f"LCO period-{pm}" if pm else "LCO (aperiodic section)"
-    return r["regime"].replace("_", " ")
+    return r.regime.replace("_", " ")
 
 def _model_bands(table: SweepTable) -> list[tuple[str, float, float, int]]:
     out: list[tuple[str, float, float, int]] = []
-    for r in sorted(table.rows, key=lambda r: r["speed"]):
+    for r in sorted(table.results, key=lambda r: r.speed):
         lab = _label(r)
         if out and out[-1][0] == lab:
-            out[-1] = (lab, out[-1][1], r["speed"], out[-1][3] + 1)
+            out[-1] = (lab, out[-1][1], r.speed, out[-1][3] + 1)
         else:
-            out.append((lab, r["speed"], r["speed"], 1))
+            out.append((lab, r.speed, r.speed, 1))
     return out
 
 def _regime_runs(table: SweepTable) -> list[tuple[str, float, float]]:
     """Runs of one regime (limit cycles of any period together)."""
     out: list[tuple[str, float, float]] = []
-    for r in sorted(table.rows, key=lambda r: r["speed"]):
-        reg = "chaotic" if _chaotic(r) else ("irregular" if r["regime"] == "chaotic" else r["regime"])
+    for r in sorted(table.results, key=lambda r: r.speed):
+        reg = "chaotic" if _chaotic(r) else ("irregular" if r.regime == "chaotic" else r.regime)
         if out and out[-1][0] == reg:
-            out[-1] = (reg, out[-1][1], r["speed"])
+            out[-1] = (reg, out[-1][1], r.speed)
         else:
-            out.append((reg, r["speed"], r["speed"]))
+            out.append((reg, r.speed, r.speed))
     return out
 
 def _num(v: Any, fmt: str = ".3g") -> str:
@@ -63,10 +63,10 @@ def _freqs(values: list[float], limit: int = 5) -> str:
     text = ", ".join(f"{v:.3f}" for v in values[:limit])
     return text + (f", … ({len(values)})" if len(values) > limit else "")
 
-def _fundamental(r: dict[str, Any]) -> float | None:
-    if r["fundamental"] is not None:
-        return r["fundamental"]
-    ch = r["characteristic_frequencies"]
+def _fundamental(r: SweepResult) -> float | None:
+    if r.fundamental is not None:
+        return r.fundamental
+    ch = r.characteristic_frequencies
     return min(ch) if ch else None
 
 def _span_text(speeds: list[float]) -> str:
@@ -86,8 +86,8 @@ def fig4_figure(table: SweepTable, cfg: FinConfig, title: str, paper_points: boo
     ax.set_xlim(0.0, 120.0)
     # the scale of the sustained responses and of the paper's points; a damped point's decaying fin mode
     # (about 13.2) falls off it
-    sustained = [r["dominant_frequency"] for r in table.rows
-                 if r["regime"] in ("limit_cycle", "chaotic") and r["dominant_frequency"]]
+    sustained = [r.dominant_frequency for r in table.results
+                 if r.regime in ("limit_cycle", "chaotic") and r.dominant_frequency]
     y0, top = 0.0, 1.3 * max(sustained + ([PAPER_FLUTTER_FREQUENCY] if paper_points else []))
     ax.set_ylim(y0, top)
     for label in list(ax.texts):  # the n·f_α labels above the new scale
@@ -107,25 +107,25 @@ def fig4_figure(table: SweepTable, cfg: FinConfig, title: str, paper_points: boo
         ys = [f[0] for v, (_, _, f) in PAPER_POINTS.items() if f]
         pts = ax.plot(xs, ys, "k*", ms=10, zorder=6, label="paper: first frequency of Figs. 5, 6, 8, 10, 11")
         handles.append(pts[0])
-    present = dict.fromkeys(r["regime"] for r in table.rows)
+    present = dict.fromkeys(r.regime for r in table.results)
     handles = [hd for hd in handles if not isinstance(hd, Patch)]
     handles += [Patch(color=REGIME_COLORS.get(k, "white"), label=f"model: {k.replace('_', ' ')}") for k in present]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, 0.88), fontsize=8, framealpha=0.9)
     return fig
 
-def _attractor(r: dict[str, Any]) -> str:
-    return "chaos" if _chaotic(r) else f"{_label(r)} at f = {_num(r['dominant_frequency'], '.4g')}"
+def _attractor(r: SweepResult) -> str:
+    return "chaos" if _chaotic(r) else f"{_label(r)} at f = {_num(r.dominant_frequency, '.4g')}"
 
 def _alpha_summary(a50, ab, v_band) -> str:
     """Where the outcome changes with α(0): chaos ↔ regular, or one limit cycle to another (f by > 1 %)."""
     lines = []
     for v, rs in ((50.0, a50), (v_band, ab)):
-        alphas = [math.degrees(r["value"]) for r in rs]
+        alphas = [math.degrees(r.value) for r in rs]
         changes = []
         for (a0, r0), (a1, r1) in zip(zip(alphas, rs), zip(alphas[1:], rs[1:])):
-            f0, f1 = r0["dominant_frequency"], r1["dominant_frequency"]
+            f0, f1 = r0.dominant_frequency, r1.dominant_frequency
             if _chaotic(r0) != _chaotic(r1) or (not _chaotic(r0) and (
-                    r0["regime"] != r1["regime"] or (f0 and f1 and abs(f1 / f0 - 1) > 0.01))):
+                    r0.regime != r1.regime or (f0 and f1 and abs(f1 / f0 - 1) > 0.01))):
                 changes.append((a0, a1, r0, r1))
         if not changes:
             lines.append(f"- V = {v:g}: the same attractor for every α(0) in 0–0.3° ({_attractor(rs[0])}): "
@@ -155,26 +155,26 @@ def _forward_summary(rear, fwd, reid) -> str:
 
 def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, nondiv_above, v_band) -> str:
     f25, f60 = _fundamental(by_v[25.0]), _fundamental(by_v[60.0])
-    pts = {r["speed"]: r for r in tab["points"].rows}
+    pts = {r.speed: r for r in tab["points"].results}
     f_alpha = float(in_vacuo_frequencies(FinConfig())[0])
     b1 = bands[0] if bands else [math.nan]
     b2 = bands[1] if len(bands) > 1 else [math.nan]
-    top1 = by_v[b1[-1]]["dominant_frequency"] / f_alpha if bands else math.nan
-    top2 = by_v[b2[-1]]["dominant_frequency"] / f_alpha if len(bands) > 1 else math.nan
+    top1 = by_v[b1[-1]].dominant_frequency / f_alpha if bands else math.nan
+    top2 = by_v[b2[-1]].dominant_frequency / f_alpha if len(bands) > 1 else math.nan
     # the paper's own frequency at its first band's top edge (V = 15), interpolated between Figs. 6 and 8
     f15_paper = 0.727 + (1.300 - 0.727) * (15.0 - 13.0) / (25.0 - 13.0)
-    a_band = tab["alpha_band"].rows
-    chaos_a = [math.degrees(r["value"]) for r in a_band if _chaotic(r)]
-    lco_a = [math.degrees(r["value"]) for r in a_band if r["regime"] == "limit_cycle" and r["period_multiple"]]
+    a_band = tab["alpha_band"].results
+    chaos_a = [math.degrees(r.value) for r in a_band if _chaotic(r)]
+    lco_a = [math.degrees(r.value) for r in a_band if r.regime == "limit_cycle" and r.period_multiple]
     first_lco_a = min((a for a in lco_a if a > max(chaos_a, default=-1.0)), default=math.nan)
-    beta_not_chaotic = [r for r in tab["beta_band"].rows if not _chaotic(r)]
-    ambiguous_a = [math.degrees(r["value"]) for r in a_band
-                   if r["lyapunov"] is not None and r["lyapunov"] > CHAOS_LAMBDA_MIN and not _chaotic(r)]
+    beta_not_chaotic = [r for r in tab["beta_band"].results if not _chaotic(r)]
+    ambiguous_a = [math.degrees(r.value) for r in a_band
+                   if r.lyapunov is not None and r.lyapunov > CHAOS_LAMBDA_MIN and not _chaotic(r)]
     f_same = _chaotic_bands(tab["forward_same_fin"])
-    a50 = tab["alpha_V50"].rows
-    jumps = [(math.degrees(r0["value"]), math.degrees(r1["value"])) for r0, r1 in zip(a50, a50[1:])
-             if r0["dominant_frequency"] and r1["dominant_frequency"]
-             and abs(r1["dominant_frequency"] / r0["dominant_frequency"] - 1) > 0.01]
+    a50 = tab["alpha_V50"].results
+    jumps = [(math.degrees(r0.value), math.degrees(r1.value)) for r0, r1 in zip(a50, a50[1:])
+             if r0.dominant_frequency and r1.dominant_frequency
+             and abs(r1.dominant_frequency / r0.dominant_frequency - 1) > 0.01]
     v50_change = ("the attractor changes from one limit cycle to another between α(0) = "
                   + "; ".join(f"{a:.3g}° and {b:.3g}°" for a, b in jumps)
                   + ", near the paper's number, which is not claimed as agreement (no chaos is involved)."
@@ -185,7 +185,7 @@ def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, n
         "",
         f"- Damped response up to the onset: damped to V = {last_damped:g}, sustained from {first_sustained:g} "
         "(paper: damped below 13, limit cycle at 13): the onset within one step of the paper's 0.5 grid.",
-        f"- V = 2 (Fig. 5): damped, with the spectral lines {_freqs(pts[2.0]['characteristic_frequencies'], 2)} "
+        f"- V = 2 (Fig. 5): damped, with the spectral lines {_freqs(pts[2.0].characteristic_frequencies, 2)} "
         "(caption: 0.42, 13.25).",
         f"- A chaotic band right after the onset, {_span_text(b1)}, overlapping the paper's 13.5–15, with λ > 0 and",
         "  K ≈ 1, sustained over 1000 units, β jumping between the band edges as the paper describes (Fig. 7).",
@@ -201,7 +201,7 @@ def _discussion(tab, fp, bands, by_v, last_damped, first_sustained, first_div, n
         + ("chaos for every β(0) tried at α(0) = 0, as the paper says ('for all initial β(0)'). "
            if not beta_not_chaotic else
            "at α(0) = 0 chaos for every β(0) tried but "
-           + ", ".join(f"{math.degrees(r['value']):.3g}° ({_label(r)})" for r in beta_not_chaotic)
+           + ", ".join(f"{math.degrees(r.value):.3g}° ({_label(r)})" for r in beta_not_chaotic)
            + ", where the paper says chaos 'for all initial β(0)': the band's attractors coexist. ")
         + "The slow test pins the limit cycle at α(0) = 0.3° (twice the paper's threshold).",
         f"- Divergence from V = {first_div:g}, the linear flutter speed, and bounded limit cycles up to it"

@@ -75,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.no_figures and speeds.size > 1:
         from flutter_ros.studies.figures import bifurcation_figure, frequency_speed_figure, save
 
-        groups = [None] if args.param is None else sorted({r["value"] for r in table.rows})
+        groups = [None] if args.param is None else sorted({r.value for r in table})
         for value in groups:
             sub = table if value is None else table.select(value=value)
             suffix = "" if value is None else f"_{args.param}={value:.6g}"
@@ -83,8 +83,8 @@ def run(args: argparse.Namespace) -> int:
             save(bifurcation_figure(sub), out / f"bifurcation{suffix}.png")
             written += [f"frequency_speed{suffix}.png", f"bifurcation{suffix}.png"]
     counts: dict[str, int] = {}
-    for r in table.rows:
-        counts[r["regime"]] = counts.get(r["regime"], 0) + 1
-    print(f"{len(table.rows)} points: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())), file=sys.stderr)
+    for r in table:
+        counts[r.regime] = counts.get(r.regime, 0) + 1
+    print(f"{len(table)} points: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())), file=sys.stderr)
     print("wrote " + ", ".join(str(out / w) for w in written))
     return 0

@@ -1,7 +1,7 @@
 """Running a study's tasks: in this process, on a local process pool or on a Dask cluster, with progress.
 
-A task is ``(function, argument, n_points)``; :func:`execute` returns the rows of all tasks in task
-order whatever the executor, so results do not depend on where they ran. The local pool forks its
+A task is ``(function, argument, n_points)``; :func:`execute` returns the results of all tasks (one per
+point) in task order whatever the executor, so results do not depend on where they ran. The local pool forks its
 workers (where the platform can) after a warm-up in this process: what the warm-up loaded (the compiled
 kernels, the identified systems) the workers inherit instead of repeating it each.
 """
@@ -13,7 +13,7 @@ import os
 import sys
 from collections.abc import Callable
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -21,8 +21,10 @@ from flutter_ros.extras import require
 
 __all__ = ["Progress", "Task", "execute", "chunks", "interleaved"]
 
-#: (function(argument, settings) -> rows, argument, number of points)
-Task = tuple[Callable[..., list[dict[str, Any]]], Any, int]
+#: a study's result of one point (a sweep's SweepResult, a map's cells)
+Result = TypeVar("Result")
+#: (function(argument, settings) -> one result per point, argument, number of points)
+Task = tuple[Callable[..., list[Result]], Any, int]
 
 
 class Progress:
@@ -68,14 +70,14 @@ class Progress:
             print(file=sys.stderr)
 
 
-def execute(tasks: list[Task], settings: Any, workers: int, scheduler: str | None, client: Any, progress: Progress,
-            warm_up: Callable[[], None] | None = None) -> list[dict[str, Any]]:
-    """Run ``(function, argument, n_points)`` tasks in process, on a pool or on Dask; rows in task order.
+def execute(tasks: list[Task[Result]], settings: Any, workers: int, scheduler: str | None, client: Any,
+            progress: Progress, warm_up: Callable[[], None] | None = None) -> list[Result]:
+    """Run ``(function, argument, n_points)`` tasks in process, on a pool or on Dask; results in task order.
 
     Parameters
     ----------
     tasks : list of Task
-        ``(function, argument, n_points)``: ``function(argument, settings)`` returns ``n_points`` rows.
+        ``(function, argument, n_points)``: ``function(argument, settings)`` returns ``n_points`` results.
     settings : Any
         The study's settings, passed to every task (picklable for a pool or Dask).
     workers : int
@@ -93,10 +95,10 @@ def execute(tasks: list[Task], settings: Any, workers: int, scheduler: str | Non
 
     Returns
     -------
-    list of dict
-        All tasks' rows, in task order.
+    list
+        All tasks' results, in task order.
     """
-    results: list[list[dict[str, Any]] | None] = [None] * len(tasks)
+    results: list[list[Result] | None] = [None] * len(tasks)
     if client is not None or scheduler is not None:
         require("dask", extra="sweep", purpose="a sweep or map on a Dask scheduler")
         from dask.distributed import Client
@@ -123,11 +125,11 @@ def execute(tasks: list[Task], settings: Any, workers: int, scheduler: str | Non
             warm_up()
         with ProcessPoolExecutor(max_workers=workers, mp_context=_fork_context()) as pool:
             _submit_all(pool, tasks, settings, results, progress)
-    return [row for chunk in results for row in (chunk or [])]
+    return [result for chunk in results for result in (chunk or [])]
 
 
-def _submit_all(pool: Executor, tasks: list[Task],
-                settings: Any, results: list[list[dict[str, Any]] | None], progress: Progress) -> None:
+def _submit_all(pool: Executor, tasks: list[Task[Result]],
+                settings: Any, results: list[list[Result] | None], progress: Progress) -> None:
     futures = {pool.submit(fn, arg, settings): i for i, (fn, arg, _) in enumerate(tasks)}
     for fut in as_completed(futures):
         i = futures[fut]

@@ -80,7 +80,7 @@ def frequency_speed_figure(table: SweepTable, *, pitch_frequency: float | None =
         the first direction in the table.
     pitch_frequency : float, optional
         f_α [cycles per unit ω0·t]; default the in-vacuo pitch frequency of ``config`` (or of the
-        table's configuration).
+        table's configuration, :attr:`SweepTable.config`).
     config : FinConfig, optional
         Configuration whose pitch frequency is used when ``pitch_frequency`` is not given.
     max_multiple : int
@@ -88,20 +88,19 @@ def frequency_speed_figure(table: SweepTable, *, pitch_frequency: float | None =
     title : str, optional
         Figure title.
     """
-    rows = table.rows
-    if not rows:
+    results = table.results
+    if not results:
         raise ValueError("empty sweep table")
     if pitch_frequency is None:
-        cfg = config or FinConfig.from_flat_dict(table.metadata.get("config", {}))
-        pitch_frequency = float(in_vacuo_frequencies(cfg)[0])
+        pitch_frequency = float(in_vacuo_frequencies(config or table.config)[0])
     fig = _new_figure(10.0, 6.0)
     ax = fig.add_subplot()
-    directions = list(dict.fromkeys(r["direction"] for r in rows))
-    shade = [r for r in rows if r["direction"] == directions[0]]
-    speeds = np.array([r["speed"] for r in shade])
-    for lo, hi, regime in _regime_spans(speeds, [r["regime"] for r in shade]):
+    directions = list(dict.fromkeys(r.direction for r in results))
+    shade = [r for r in results if r.direction == directions[0]]
+    speeds = np.array([r.speed for r in shade])
+    for lo, hi, regime in _regime_spans(speeds, [r.regime for r in shade]):
         ax.axvspan(lo, hi, color=REGIME_COLORS.get(regime, "white"), zorder=0, lw=0)
-    f_all = np.array([np.nan if r["dominant_frequency"] is None else r["dominant_frequency"] for r in rows])
+    f_all = table.column("dominant_frequency")
     f_top = np.nanmax(f_all) if np.isfinite(f_all).any() else 1.0
     for n in range(1, max_multiple + 1):
         f = n * pitch_frequency
@@ -110,15 +109,14 @@ def frequency_speed_figure(table: SweepTable, *, pitch_frequency: float | None =
         ax.axhline(f, color="0.5", lw=0.6, ls="--", zorder=1)
         ax.text(speeds.max(), f, f" {n}f\u03b1", va="center", ha="left", fontsize=7, color="0.35")
     for d in directions:
-        sel = [r for r in rows if r["direction"] == d]
+        sel = table.select(direction=d)
         marker, color = _DIRECTION_MARKERS.get(d, ("o", "k"))
-        ax.plot([r["speed"] for r in sel],
-                [np.nan if r["dominant_frequency"] is None else r["dominant_frequency"] for r in sel],
-                marker=marker, ms=3, lw=0.6, color=color, label=f"{d} (dominant frequency of \u03b2)", zorder=3)
+        ax.plot(sel.column("speed"), sel.column("dominant_frequency"), marker=marker, ms=3, lw=0.6, color=color,
+                label=f"{d} (dominant frequency of \u03b2)", zorder=3)
     from matplotlib.patches import Patch
 
     handles, _ = ax.get_legend_handles_labels()
-    present = dict.fromkeys(r["regime"] for r in shade)
+    present = dict.fromkeys(r.regime for r in shade)
     handles += [Patch(color=REGIME_COLORS.get(k, "white"), label=k.replace("_", " ")) for k in present]
     ax.legend(handles=handles, loc="upper left", fontsize=8)
     ax.set_xlabel("non-dimensional speed U\u221e/(\u03c90 L)")
@@ -145,23 +143,22 @@ def bifurcation_figure(table: SweepTable, *, title: str | None = None, linthresh
     linthresh_deg : float
         Half width of the linear part of the β axis [deg].
     """
-    rows = table.rows
-    if not rows:
+    results = table.results
+    if not results:
         raise ValueError("empty sweep table")
     fig = _new_figure(10.0, 6.0)
     ax = fig.add_subplot()
-    directions = list(dict.fromkeys(r["direction"] for r in rows))
-    shade = [r for r in rows if r["direction"] == directions[0]]
-    for lo, hi, regime in _regime_spans(np.array([r["speed"] for r in shade]), [r["regime"] for r in shade]):
+    directions = list(dict.fromkeys(r.direction for r in results))
+    shade = [r for r in results if r.direction == directions[0]]
+    for lo, hi, regime in _regime_spans(np.array([r.speed for r in shade]), [r.regime for r in shade]):
         ax.axvspan(lo, hi, color=REGIME_COLORS.get(regime, "white"), zorder=0, lw=0)
     for d in directions:
         xs: list[float] = []
         ys: list[float] = []
-        for r in rows:
-            if r["direction"] == d:
-                pts = r.get("poincare_beta_deg") or []
-                xs.extend([r["speed"]] * len(pts))
-                ys.extend(pts)
+        for r in results:
+            if r.direction == d:
+                xs.extend([r.speed] * len(r.poincare_beta_deg))
+                ys.extend(r.poincare_beta_deg)
         _, color = _DIRECTION_MARKERS.get(d, ("o", "k"))
         ax.scatter(xs, ys, s=1.5, color=color, lw=0, alpha=0.7, zorder=3, label=f"{d}: maxima of \u03b2")
     # linear across the freeplay band, logarithmic for the large limit cycles near flutter

@@ -33,7 +33,7 @@ def _edges(axis: np.ndarray) -> np.ndarray:
 def map_figure(response: ResponseMap, *, title: str | None = None) -> Figure:
     """Regimes as colours, chaos (λ > threshold) as black dots, divergence grey, V_F(p) as a line.
 
-    ``response`` is the map drawn (threshold: its metadata's ``settings.chaos_exponent``, default 0);
+    ``response`` is the map drawn (threshold: its settings' ``chaos_exponent``, default 0);
     ``title`` replaces the default "response map: <parameter> × speed (<n> × <m> points)".
     """
     import matplotlib
@@ -51,7 +51,7 @@ def map_figure(response: ResponseMap, *, title: str | None = None) -> Figure:
     values, speeds = response.values[order_v], response.speeds[order_s]
     regime = response.regime[np.ix_(order_v, order_s)]
     ax.pcolormesh(_edges(speeds), _edges(values), regime, cmap=cmap, norm=norm, shading="flat")
-    threshold = response.metadata.get("settings", {}).get("chaos_exponent", 0.0)
+    threshold = response.settings.get("chaos_exponent", 0.0)
     lyap = response.lyapunov[np.ix_(order_v, order_s)]
     with np.errstate(invalid="ignore"):
         vi, si = np.nonzero(lyap > threshold)
@@ -66,7 +66,7 @@ def map_figure(response: ResponseMap, *, title: str | None = None) -> Figure:
     speed_edges, value_edges = _edges(speeds), _edges(values)
     ax.set_xlim(float(speed_edges[0]), float(speed_edges[-1]))
     ax.set_ylim(float(value_edges[0]), float(value_edges[-1]))
-    units = response.metadata.get("parameter_units", "")
+    units = response.parameter_units
     ax.set_xlabel("speed V = U∞/(ω0 L)")
     ax.set_ylabel(f"{response.parameter} [{units}]" if units and units != "-" else response.parameter)
     handles = [Patch(color=_COLORS[name], label=name.replace("_", " ")) for name in REGIMES]

@@ -46,6 +46,7 @@ from flutter_ros.studies.map_table import (
     LIMIT_CYCLE,
     MAP_COLUMNS,
     REGIMES,
+    MapCell,
     ResponseMap,
     write_atomically,
 )
@@ -182,7 +183,7 @@ def _warm_up(config: FinConfig) -> None:
     load_kernels(config, AeroelasticSystem(config))
 
 
-def _map_chunk(chunk: _Chunk, settings: MapSettings, threads: int = 1) -> list[dict[str, Any]]:
+def _map_chunk(chunk: _Chunk, settings: MapSettings, threads: int = 1) -> list[MapCell]:
     """Integrate and classify one chunk of grid points (on ``threads`` threads)."""
     systems: dict[FinConfig, AeroelasticSystem] = {}
     per_point = []
@@ -201,14 +202,12 @@ def _map_chunk(chunk: _Chunk, settings: MapSettings, threads: int = 1) -> list[d
         raise RuntimeError("the compiled batch returned no Lyapunov exponents although a transient was given")
     ib = per_point[0].mode_names.index("beta")
     stats = classify_map_points(run.t, run.states[:, :, ib] * DEG_PER_RAD, run.diverged, run.lyapunov, settings)
-    rows = []
-    for j in range(chunk.speeds.size):
-        row = {name: values[j] for name, values in stats.items()}
-        row.update(value_index=int(chunk.value_index[j]), speed_index=int(chunk.speed_index[j]),
-                   switch_count=int(run.switch_count[j]), diverged=bool(run.diverged[j]),
-                   lyapunov=float(run.lyapunov[j]))
-        rows.append(row)
-    return rows
+    return [MapCell(value_index=int(chunk.value_index[j]), speed_index=int(chunk.speed_index[j]),
+                    regime=int(stats["regime"][j]), lyapunov=float(run.lyapunov[j]),
+                    beta_amplitude_deg=float(stats["beta_amplitude_deg"][j]),
+                    beta_mean_deg=float(stats["beta_mean_deg"][j]), period_multiple=int(stats["period_multiple"][j]),
+                    frequency=float(stats["frequency"][j]), switch_count=int(run.switch_count[j]),
+                    diverged=bool(run.diverged[j])) for j in range(chunk.speeds.size)]
 
 
 def classify_map_points(t: np.ndarray, beta_deg: np.ndarray, diverged: np.ndarray, lyapunov: np.ndarray,
@@ -290,7 +289,7 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
     # only in an initial condition share their region tables
     si, vi = np.divmod(np.arange(n_v * n_s), n_v)
     size = min(settings.chunk_size, max(1, math.ceil(n_v * n_s / workers)))
-    tasks: list[executors.Task] = []
+    tasks: list[executors.Task[MapCell]] = []
     for start in range(0, n_v * n_s, size):
         sl = slice(start, min(start + size, n_v * n_s))
         chunk = _Chunk(vi[sl], si[sl], speeds_arr[si[sl]], tuple(configs[i] for i in vi[sl]))
@@ -303,20 +302,6 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
                                  warm_up=lambda: _warm_up(configs[0]))
     finally:
         bar.close()
-    shape = (n_v, n_s)
-    arrays = {name: np.zeros(shape, dtype=dtype) for name, dtype in (
-        ("regime", np.int64), ("lyapunov", float), ("beta_amplitude_deg", float), ("beta_mean_deg", float),
-        ("period_multiple", np.int64), ("frequency", float), ("switch_count", np.int64), ("diverged", bool))}
-    for row in rows:
-        i, k = row["value_index"], row["speed_index"]
-        for name, arr in arrays.items():
-            arr[i, k] = row[name]
-    metadata = {
-        "parameter": parameter, "parameter_units": FIELD_SPECS[parameter].units,
-        "values": values_arr.tolist(), "speeds": speeds_arr.tolist(), "settings": asdict(settings),
-        "regimes": list(REGIMES), "config": config.to_flat_dict(),
-        "units": {"speed": "U/(omega0 L)", "frequency": "cycles per unit omega0 t", "angles": "deg",
-                  "lyapunov": "per unit omega0 t", "value": "configuration units (angles in rad)"},
-    }
-    return ResponseMap(parameter=parameter, values=values_arr, speeds=speeds_arr, flutter_speed=flutter,
-                       metadata=metadata, **arrays)
+    return ResponseMap.from_cells(rows, parameter=parameter, values=values_arr, speeds=speeds_arr,
+                                  flutter_speed=flutter, config=config, settings=asdict(settings),
+                                  parameter_units=FIELD_SPECS[parameter].units)

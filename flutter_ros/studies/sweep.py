@@ -26,11 +26,21 @@ from flutter_ros.model.system import AeroelasticSystem, initial_state
 from flutter_ros.studies import executors
 from flutter_ros.studies.executors import Progress, Task, execute
 from flutter_ros.studies.lyapunov import run_with_lyapunov
-from flutter_ros.studies.sweep_table import COLUMNS, SweepError, SweepTable, finite_or_none, hold_start, parse_values
+from flutter_ros.studies.sweep_table import (
+    COLUMNS,
+    SweepError,
+    SweepPoint,
+    SweepResult,
+    SweepTable,
+    finite_or_none,
+    hold_start,
+    parse_values,
+)
 
 __all__ = [
     "SweepSettings",
     "SweepPoint",
+    "SweepResult",
     "SweepTable",
     "SweepError",
     "sweep",
@@ -92,34 +102,6 @@ class SweepSettings:
         return 0.25 * self.duration if self.lyapunov_transient is None else self.lyapunov_transient
 
 
-@dataclass(frozen=True)
-class SweepPoint:
-    """One point to integrate: its speed, the parameter value and the configuration it implies.
-
-    Attributes
-    ----------
-    index : int
-        Position of the point in the sweep's table (rows come back in this order).
-    direction : {"independent", "up", "down"}
-        From the configuration's initial conditions, or continued from the previous point of its path.
-    parameter : str or None
-        Dotted configuration name swept besides the speed (None: speed only).
-    value : float
-        Its value at this point [configuration units, angles in rad]; NaN without a parameter.
-    speed : float
-        Non-dimensional speed V = U∞/(ω0 L), ≥ 0.
-    config : FinConfig
-        The base configuration with ``parameter`` set to ``value``.
-    """
-
-    index: int
-    direction: str
-    parameter: str | None
-    value: float
-    speed: float
-    config: FinConfig
-
-
 # ---- building the points ----
 def _point_config(base: FinConfig, parameter: str | None, value: float) -> FinConfig:
     if parameter is None:
@@ -148,7 +130,8 @@ def _independent_points(config: FinConfig, speeds: np.ndarray, parameter: str | 
     for value in values:
         cfg = _point_config(config, parameter, float(value))
         for v in speeds:
-            pts.append(SweepPoint(len(pts), "independent", parameter, float(value), float(v), cfg))
+            pts.append(SweepPoint(len(pts), "independent", parameter, None if parameter is None else float(value),
+                                  float(v), cfg))
     return pts
 
 
@@ -167,7 +150,7 @@ def _paths(config: FinConfig, speeds: np.ndarray, parameter: str | None, values:
             path = []
             for v in inner:
                 value, speed = (float(o), float(v)) if along_speed else (float(v), float(o))
-                path.append(SweepPoint(index, direction, parameter, value, speed,
+                path.append(SweepPoint(index, direction, parameter, None if parameter is None else value, speed,
                                        _point_config(config, parameter, value)))
                 index += 1
             paths.append(path)
@@ -193,7 +176,7 @@ def _systems_for(points: Sequence[SweepPoint]) -> list[AeroelasticSystem]:
 
 def integrate_points(points: Sequence[SweepPoint], settings: SweepSettings, initial_states: np.ndarray | None,
                      systems: list[AeroelasticSystem], threads: int = 1,
-                     ) -> tuple[list[dict[str, Any]], np.ndarray, np.ndarray]:
+                     ) -> tuple[list[SweepResult], np.ndarray, np.ndarray]:
     """Integrate (compiled batch, ``threads`` threads) and classify a batch of points.
 
     Parameters
@@ -211,8 +194,8 @@ def integrate_points(points: Sequence[SweepPoint], settings: SweepSettings, init
 
     Returns
     -------
-    rows : list of dict
-        One table row per point (columns :data:`COLUMNS`, plus its initial and final state).
+    results : list of SweepResult
+        One per point (its initial and final state with it).
     final : ndarray, shape (B, 2n)
         States at the end (held at the last state inside the bound for diverged points).
     diverged : ndarray of bool, shape (B,)
@@ -227,24 +210,23 @@ def integrate_points(points: Sequence[SweepPoint], settings: SweepSettings, init
     names = systems[0].mode_names
     ia, ib = names.index("alpha"), names.index("beta")
     criteria = _criteria(settings)
-    rows = []
+    results = []
     final = stepper.states
     for j, p in enumerate(points):
         beta = run.states[:, j, ib] * DEG_PER_RAD
         beta_dot = run.states[:, j, n + ib] * DEG_PER_RAD
         alpha = run.states[:, j, ia] * DEG_PER_RAD
-        row = _row(p, run.t, alpha, beta, beta_dot, bool(run.diverged[j]), int(run.switch_count[j]),
-                   float(lyap.exponent[j]), criteria, settings)
-        row["initial_state"] = run.states[0, j].tolist()
-        row["final_state"] = final[j].tolist()
-        rows.append(row)
-    return rows, final, stepper.diverged.copy()
+        results.append(_row(p, run.t, alpha, beta, beta_dot, bool(run.diverged[j]), int(run.switch_count[j]),
+                            float(lyap.exponent[j]), criteria, settings, tuple(run.states[0, j].tolist()),
+                            tuple(final[j].tolist())))
+    return results, final, stepper.diverged.copy()
 
 
 def _row(p: SweepPoint, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, beta_dot: np.ndarray, diverged: bool,
-         switches: int, lyapunov: float, criteria: RegimeCriteria, settings: SweepSettings) -> dict[str, Any]:
-    row: dict[str, Any] = {"index": p.index, "direction": p.direction, "parameter": p.parameter,
-                           "value": p.value if p.parameter else None, "speed": p.speed}
+         switches: int, lyapunov: float, criteria: RegimeCriteria, settings: SweepSettings,
+         initial_state: tuple[float, ...] = (), final_state: tuple[float, ...] = ()) -> SweepResult:
+    """One point's row of the table: its record (angles in deg on the times ``t`` [ω0·t]) classified into its
+    :class:`SweepResult`."""
     if diverged:
         # the stepper held the last state inside the bound: analyse the record up to the hold
         # (its regime is "divergent" whatever the record looks like: no 0-1 test)
@@ -261,34 +243,36 @@ def _row(p: SweepPoint, t: np.ndarray, alpha: np.ndarray, beta: np.ndarray, beta
     if not diverged and res.amplitude is not None:
         steady = t >= res.transient_time
         alpha_amp = 0.5 * float(np.ptp(alpha[steady])) if steady.any() else None
-    maxima = [] if res.maxima is None else res.maxima.x[-settings.poincare_points:].tolist() \
-        if settings.poincare_points else []
-    row.update({
-        "regime": "divergent" if diverged else res.regime,
-        "label": "divergent" if diverged else res.label,
-        "period_multiple": res.period_multiple,
-        "maxima_clusters": res.maxima_clusters,
-        "dominant_frequency": finite_or_none(res.dominant_frequency),
-        "fundamental": None if ch is None else finite_or_none(ch.fundamental),
-        "characteristic_frequencies": [] if ch is None else [float(f) for f in ch.frequency],
-        "beta_amplitude_deg": amp.get("half_peak_to_peak"),
-        "beta_rms_deg": amp.get("rms"),
-        "beta_mean_deg": amp.get("mean"),
-        "beta_max_deg": amp.get("maximum"),
-        "beta_min_deg": amp.get("minimum"),
-        "alpha_amplitude_deg": alpha_amp,
-        "lyapunov": finite_or_none(lyapunov),
-        "k_01": finite_or_none(res.k_01),
-        "growth_rate": None if env is None else finite_or_none(env.growth_rate),
-        "switch_count": switches,
-        "diverged": diverged,
-        "transient_time": finite_or_none(res.transient_time),
-        "poincare_beta_deg": maxima,
-    })
-    return row
+    maxima = () if res.maxima is None or not settings.poincare_points else \
+        tuple(res.maxima.x[-settings.poincare_points:].tolist())
+    return SweepResult(
+        point=p,
+        regime="divergent" if diverged else res.regime,
+        label="divergent" if diverged else res.label,
+        period_multiple=res.period_multiple,
+        maxima_clusters=res.maxima_clusters,
+        dominant_frequency=finite_or_none(res.dominant_frequency),
+        fundamental=None if ch is None else finite_or_none(ch.fundamental),
+        characteristic_frequencies=() if ch is None else tuple(float(f) for f in ch.frequency),
+        beta_amplitude_deg=amp.get("half_peak_to_peak"),
+        beta_rms_deg=amp.get("rms"),
+        beta_mean_deg=amp.get("mean"),
+        beta_max_deg=amp.get("maximum"),
+        beta_min_deg=amp.get("minimum"),
+        alpha_amplitude_deg=alpha_amp,
+        lyapunov=finite_or_none(lyapunov),
+        k_01=finite_or_none(res.k_01),
+        growth_rate=None if env is None else finite_or_none(env.growth_rate),
+        switch_count=switches,
+        diverged=diverged,
+        transient_time=finite_or_none(res.transient_time),
+        poincare_beta_deg=maxima,
+        initial_state=initial_state,
+        final_state=final_state,
+    )
 
 
-def _task_points(task: Task) -> list[SweepPoint]:
+def _task_points(task: Task[SweepResult]) -> list[SweepPoint]:
     fn, arg, _ = task
     return list(arg) if fn is _run_chunk else [p for path in arg for p in path]
 
@@ -300,18 +284,18 @@ def _warm_up(points: list[SweepPoint]) -> None:
     load_kernels(points[0].config, systems[0])
 
 
-def _run_chunk(points: list[SweepPoint], settings: SweepSettings) -> list[dict[str, Any]]:
+def _run_chunk(points: list[SweepPoint], settings: SweepSettings) -> list[SweepResult]:
     """Independent points: one batch from each point's initial conditions."""
     systems = _systems_for(points)
     x0 = np.stack([initial_state(p.config, s.n_dof) for p, s in zip(points, systems)])
-    rows, _, _ = integrate_points(points, settings, x0, systems)
-    return rows
+    results, _, _ = integrate_points(points, settings, x0, systems)
+    return results
 
 
-def _run_paths(paths: list[list[SweepPoint]], settings: SweepSettings) -> list[dict[str, Any]]:
+def _run_paths(paths: list[list[SweepPoint]], settings: SweepSettings) -> list[SweepResult]:
     """Continuation paths advanced side by side: point k of every path in one batch, the final
     states carried into point k+1. After a divergent point a path restarts from the initial conditions."""
-    rows: list[dict[str, Any]] = []
+    results: list[SweepResult] = []
     carried: np.ndarray | None = None
     for k in range(max(len(p) for p in paths)):
         live = [i for i, p in enumerate(paths) if k < len(p)]
@@ -319,12 +303,12 @@ def _run_paths(paths: list[list[SweepPoint]], settings: SweepSettings) -> list[d
         systems = _systems_for(points)
         fresh = np.stack([initial_state(p.config, s.n_dof) for p, s in zip(points, systems)])
         x0 = fresh if carried is None else np.where(np.isnan(carried[live]), fresh, carried[live])
-        point_rows, final, diverged = integrate_points(points, settings, x0, systems)
-        rows.extend(point_rows)
+        point_results, final, diverged = integrate_points(points, settings, x0, systems)
+        results.extend(point_results)
         if carried is None:
             carried = np.full((len(paths), fresh.shape[1]), np.nan)
         carried[live] = np.where(diverged[:, None], np.nan, final)
-    return rows
+    return results
 
 
 def sweep(config: FinConfig, speeds: Iterable[float] | np.ndarray, *, parameter: str | None = None,
@@ -382,7 +366,7 @@ def sweep(config: FinConfig, speeds: Iterable[float] | np.ndarray, *, parameter:
     if bad or not directions:
         raise SweepError(f"directions must be among 'independent', 'up', 'down', got {list(directions)!r}")
     workers = os.cpu_count() or 1 if workers is None else max(1, int(workers))
-    tasks: list[Task] = []
+    tasks: list[Task[SweepResult]] = []
     n_independent = 0
     if "independent" in directions:
         pts = _independent_points(config, speeds_arr, parameter, values_arr)
@@ -401,15 +385,7 @@ def sweep(config: FinConfig, speeds: Iterable[float] | np.ndarray, *, parameter:
                        warm_up=lambda: _warm_up([p for task in tasks for p in _task_points(task)]))
     finally:
         bar.close()
-    rows.sort(key=lambda r: r["index"])
-    metadata = {
-        "parameter": parameter,
-        "values": None if parameter is None else values_arr.tolist(),
-        "speeds": speeds_arr.tolist(),
-        "directions": list(directions),
-        "settings": asdict(settings),
-        "config": config.to_flat_dict(),
-        "units": {"speed": "U/(omega0 L)", "frequency": "cycles per unit omega0 t", "angles": "deg",
-                  "lyapunov": "per unit omega0 t", "value": "configuration units (angles in rad)"},
-    }
-    return SweepTable(rows=rows, metadata=metadata)
+    rows.sort(key=lambda r: r.index)
+    return SweepTable(results=tuple(rows), config=config, speeds=tuple(speeds_arr.tolist()), parameter=parameter,
+                      values=None if parameter is None else tuple(values_arr.tolist()), directions=tuple(directions),
+                      settings=asdict(settings))

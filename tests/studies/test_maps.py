@@ -3,13 +3,15 @@ tests/commands)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
 from flutter_ros.studies.flutter import flutter_point
-from flutter_ros.studies.maps import REGIMES, MapError, MapSettings, response_map
+from flutter_ros.studies.maps import REGIMES, MapError, MapSettings, ResponseMap, response_map
 
 QUICK = MapSettings(duration=60.0, dt=0.025, chunk_size=4)
 
@@ -32,6 +34,18 @@ def test_divergent_exactly_above_the_linear_flutter_speed(small_map):
     assert response.regime.shape == (3, 5)
 
 
+def test_the_map_carries_its_configuration_and_reads_back_from_json(small_map, tmp_path):
+    response, _ = small_map
+    assert response.config == FinConfig() and response.settings["chunk_size"] == QUICK.chunk_size
+    assert response.parameter_units == "rad"
+    noted = replace(response, metadata={"note": "kept"})  # anything else about the map goes with it
+    noted.to_json(tmp_path / "map.json")
+    back = ResponseMap.from_json(tmp_path / "map.json")
+    assert back.as_rows() == response.as_rows() and back.json_text() == noted.json_text()
+    assert back.config == response.config and back.metadata == {"note": "kept"}
+    np.testing.assert_array_equal(back.lyapunov, response.lyapunov)
+
+
 def test_wing_position_moves_the_flutter_boundary() -> None:
     """With the fin's mass held (not re-identified from a target flutter speed at each wing position)."""
     base = FinConfig().replace_dotted(**{"mass.model": "in_vacuo_frequencies"})
@@ -46,13 +60,13 @@ def test_wing_position_moves_the_flutter_boundary() -> None:
 def test_local_pool_and_dask_local_cluster_give_identical_maps(small_map):
     response, _ = small_map
     pooled = response_map(FinConfig(), response.speeds, "initial.alpha", response.values, settings=QUICK, workers=2)
-    assert pooled.rows() == response.rows()
+    assert pooled.as_rows() == response.as_rows()
     distributed = pytest.importorskip("dask.distributed")
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None)
     with cluster, distributed.Client(cluster) as client:
         on_dask = response_map(FinConfig(), response.speeds, "initial.alpha", response.values, settings=QUICK,
                                client=client)
-    assert on_dask.rows() == response.rows()
+    assert on_dask.as_rows() == response.as_rows()
 
 
 @pytest.mark.parametrize(("speeds", "parameter", "values", "message"), [

@@ -36,7 +36,7 @@ import pytest
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
 from flutter_ros.studies.flutter import flutter_point
-from flutter_ros.studies.sweep import SweepSettings, sweep
+from flutter_ros.studies.sweep import SweepResult, SweepSettings, sweep
 
 #: the paper's speed grid (every band edge it quotes is a multiple of 0.5)
 PAPER_SPEED_STEP = 0.5
@@ -60,17 +60,17 @@ K_CHAOS = 0.8
 SETTINGS = SweepSettings(duration=RECORD)
 
 
-def _rows(speeds: list[float]) -> list[dict]:
-    return sweep(FinConfig(), speeds, settings=SETTINGS, workers=1).rows
+def _rows(speeds: list[float]) -> tuple[SweepResult, ...]:
+    return sweep(FinConfig(), speeds, settings=SETTINGS, workers=1).results
 
 
-def _chaotic(row: dict) -> bool:
-    return (row["regime"] == "chaotic" and row["lyapunov"] is not None and row["lyapunov"] > LAMBDA_CHAOS
-            and row["k_01"] is not None and row["k_01"] > K_CHAOS)
+def _chaotic(row: SweepResult) -> bool:
+    return (row.regime == "chaotic" and row.lyapunov is not None and row.lyapunov > LAMBDA_CHAOS
+            and row.k_01 is not None and row.k_01 > K_CHAOS)
 
 
-def _fundamental(row: dict) -> float:
-    return row["fundamental"] if row["fundamental"] is not None else row["dominant_frequency"]
+def _fundamental(row: SweepResult) -> float:
+    return row.fundamental if row.fundamental is not None else row.dominant_frequency
 
 
 def _grid(lo: float, hi: float) -> list[float]:
@@ -79,9 +79,9 @@ def _grid(lo: float, hi: float) -> list[float]:
 
 
 def test_still_air_response_is_damped_with_the_in_vacuo_lines_of_fig_5() -> None:
-    (row,) = sweep(FinConfig(), [2.0], settings=SweepSettings(duration=RECORD, dt=0.01), workers=1).rows
-    assert row["regime"] == "damped" and row["lyapunov"] < 0
-    lines = np.array(row["characteristic_frequencies"])
+    (row,) = sweep(FinConfig(), [2.0], settings=SweepSettings(duration=RECORD, dt=0.01), workers=1).results
+    assert row.regime == "damped" and row.lyapunov < 0
+    lines = np.array(row.characteristic_frequencies)
     for f_paper in PAPER_STILL_AIR_LINES:
         assert np.min(np.abs(lines / f_paper - 1.0)) < 0.03, (f_paper, lines)
 
@@ -90,50 +90,50 @@ def test_damped_below_the_onset_and_sustained_from_one_grid_step_above_it() -> N
     """Paper: damped oscillations up to V = 13, where no-damped limit cycles start."""
     below = [2.0, 6.0, 10.0, PAPER_ONSET - PAPER_SPEED_STEP]
     rows = _rows([*below, PAPER_ONSET + PAPER_SPEED_STEP])
-    assert [r["regime"] for r in rows[:-1]] == ["damped"] * len(below)
-    assert all(r["lyapunov"] < 0 for r in rows[:-1])
-    assert rows[-1]["regime"] in ("limit_cycle", "chaotic")
+    assert [r.regime for r in rows[:-1]] == ["damped"] * len(below)
+    assert all(r.lyapunov < 0 for r in rows[:-1])
+    assert rows[-1].regime in ("limit_cycle", "chaotic")
 
 
 def test_a_chaotic_band_in_the_papers_first_band() -> None:
     """Paper: a band of chaotic motion from V = 13.5 to 15 (Fig. 7), right after the onset."""
     rows = _rows(_grid(*PAPER_FIRST_CHAOS))
-    chaotic = [r["speed"] for r in rows if _chaotic(r)]
-    assert chaotic, [(r["speed"], r["label"], r["lyapunov"], r["k_01"]) for r in rows]
+    chaotic = [r.speed for r in rows if _chaotic(r)]
+    assert chaotic, [(r.speed, r.label, r.lyapunov, r.k_01) for r in rows]
     # the chaos jumps across the band: β visits both edges ±0.1°
     r = next(r for r in rows if _chaotic(r))
     delta = math.degrees(FinConfig().freeplay.half_width)
-    assert r["beta_max_deg"] > delta and r["beta_min_deg"] < -delta
+    assert r.beta_max_deg > delta and r.beta_min_deg < -delta
 
 
 @pytest.fixture(scope="module")
-def lco_rows() -> dict[float, dict]:
+def lco_rows() -> dict[float, SweepResult]:
     # output step 0.01 (Nyquist 50): at 0.025 (Nyquist 20) the 17th harmonic of the V = 25 cycle, 22.2,
     # would fold back to 17.8 and pass for a non-harmonic line
     settings = SweepSettings(duration=RECORD, dt=0.01)
-    return {r["speed"]: r for r in sweep(FinConfig(), sorted(PAPER_LCO_FREQUENCY), settings=settings, workers=1).rows}
+    return {r.speed: r for r in sweep(FinConfig(), sorted(PAPER_LCO_FREQUENCY), settings=settings, workers=1).results}
 
 
 @pytest.mark.parametrize("speed", sorted(PAPER_LCO_FREQUENCY))
-def test_limit_cycle_frequencies_of_figs_8_and_10(lco_rows: dict[float, dict], speed: float) -> None:
+def test_limit_cycle_frequencies_of_figs_8_and_10(lco_rows: dict[float, SweepResult], speed: float) -> None:
     """Paper: LCO₁ at V = 25 (Fig. 8, 1.300) and a limit cycle at V = 60 (Fig. 10, 3.340), β jumping
     between the two band edges (Fig. 8(b): two closed orbits, about +0.1° and −0.1°)."""
     row = lco_rows[speed]
-    assert row["regime"] == "limit_cycle" and abs(row["lyapunov"]) < LAMBDA_CHAOS
+    assert row.regime == "limit_cycle" and abs(row.lyapunov) < LAMBDA_CHAOS
     assert _fundamental(row) == pytest.approx(PAPER_LCO_FREQUENCY[speed], abs=FREQUENCY_TOLERANCE)
     delta = math.degrees(FinConfig().freeplay.half_width)
-    assert row["beta_max_deg"] > delta and row["beta_min_deg"] < -delta
+    assert row.beta_max_deg > delta and row.beta_min_deg < -delta
 
 
-def test_lco1_has_odd_harmonics_only_and_lco2_also_even_ones(lco_rows: dict[float, dict]) -> None:
+def test_lco1_has_odd_harmonics_only_and_lco2_also_even_ones(lco_rows: dict[float, SweepResult]) -> None:
     """Fig. 8 (V = 25) lists 1.300, 3.900, 6.507, 11.707: 1, 3, 5 and 9 times the fundamental to within
     0.005, the spectrum of a cycle symmetric about β = 0 (β jumping between ±0.1°). Fig. 10 (V = 60)
     lists 3.340, 6.680, 10.020, 13.370: 1, 2, 3, 4 times — the even harmonics of a cycle that is not
     symmetric (double oscillations about +0.1° only). A harmonic counts as odd or even when its ratio to
     the fundamental is within 0.05 of the integer (the paper's ratios are within 0.005; the DFT bin of a
     400-unit record is 0.0025/1.3 = 0.002 of the fundamental per harmonic order)."""
-    def orders(row: dict) -> list[int]:
-        ratios = np.array(row["characteristic_frequencies"]) / _fundamental(row)
+    def orders(row: SweepResult) -> list[int]:
+        ratios = np.array(row.characteristic_frequencies) / _fundamental(row)
         near = np.rint(ratios)
         assert np.all(np.abs(ratios - near) < 0.05), ratios
         return sorted(int(n) for n in near)
@@ -152,8 +152,8 @@ def test_divergent_just_above_the_linear_flutter_speed_and_bounded_just_below() 
     identification puts it at the paper's 115); the nonlinear runs are checked two grid steps either side."""
     v_f = flutter_point(AeroelasticSystem(FinConfig())).speed
     below, above = _rows([v_f - 2 * PAPER_SPEED_STEP, v_f + 2 * PAPER_SPEED_STEP])
-    assert below["regime"] == "limit_cycle" and not below["diverged"]
-    assert above["regime"] == "divergent" and above["diverged"]
+    assert below.regime == "limit_cycle" and not below.diverged
+    assert above.regime == "divergent" and above.diverged
 
 
 @pytest.mark.slow
@@ -167,7 +167,7 @@ def test_a_second_chaotic_band_near_the_papers_49_to_51() -> None:
     delta = abs(f_f / PAPER_FLUTTER_FREQUENCY - 1.0)
     lo, hi = PAPER_SECOND_CHAOS[0] * (1 - delta), PAPER_SECOND_CHAOS[1] * (1 + delta)
     rows = _rows(_grid(lo, hi))
-    chaotic = [r["speed"] for r in rows if _chaotic(r)]
+    chaotic = [r.speed for r in rows if _chaotic(r)]
     # a band, not an isolated point: two neighbouring grid speeds chaotic
     assert any(b - a == PAPER_SPEED_STEP for a, b in zip(chaotic, chaotic[1:])), (lo, hi, chaotic)
     # the paper's alpha(0) experiment in that band: chaos from Table 1's alpha(0) = 0 is replaced by a
@@ -182,5 +182,5 @@ def test_a_second_chaotic_band_near_the_papers_49_to_51() -> None:
     v_mid = band[len(band) // 2]
     alpha0 = math.radians(2 * PAPER_ALPHA0_THRESHOLD_DEG)
     (row,) = sweep(FinConfig(), [v_mid], parameter="initial.alpha", values=[alpha0], settings=SETTINGS,
-                   workers=1).rows
-    assert row["regime"] == "limit_cycle" and abs(row["lyapunov"]) < LAMBDA_CHAOS, (v_mid, row["label"])
+                   workers=1).results
+    assert row.regime == "limit_cycle" and abs(row.lyapunov) < LAMBDA_CHAOS, (v_mid, row.label)

@@ -1,8 +1,11 @@
 """flutter_ros: a nonlinear aeroelastic missile-fin model (slender wing/body, hinge freeplay) and its ROS 2 node.
 
-The physics core (``config``, ``geometry``, ``crossflow``, ``aero``, ``structure``, ``freeplay``,
-``system``, ``stepper``, ``henon``, ``batch``, ``flutter``, ``analysis``) imports numpy/scipy only;
-``flutter_ros.ros`` is the thin ROS 2 layer and ``flutter_ros.bag`` the MCAP recorder/reader.
+The core imports numpy/scipy and no ROS, floor on floor: ``model`` (configuration, geometry, aerodynamics, the
+freeplay regions' systems) → ``integrate`` (the steppers) → ``analysis`` (the trajectory record and its
+analyses) and ``studies`` (flutter, simulation, sweeps, maps, figures) → ``fin`` (the fin in SI units for a
+live run) → ``runs`` (a recorded run's report). ``bag`` is the MCAP recorder and reader beside it, ``ros`` the
+thin ROS 2 layer, ``controllers`` example controllers, ``testing`` the pytest kit, ``commands`` and ``cli`` the
+``flutter-ros`` command line (``tests/test_layers.py`` holds the floors).
 """
 
 __version__ = "0.1.0"

@@ -47,7 +47,7 @@ import sys, tempfile, time
 t0 = time.perf_counter()
 import flutter_ros.runs.report as bag_report
 from flutter_ros.fin.run_reader import read_fin_run
-from flutter_ros.runs.report import analyze_fin_run, write_report
+from flutter_ros.runs import analyze_fin_run, write_report
 if sys.argv[2] != "default":
     bag_report.MAX_ANALYSED_SAMPLES = int(sys.argv[2])
 run = read_fin_run(sys.argv[1])

@@ -3,15 +3,14 @@ the run's model, and the dominant frequency against flight speed for speed ramps
 
 :func:`analyze_fin_run` takes the run's record (:func:`flutter_ros.fin.run_reader.read_fin_run`) and returns a
 :class:`BagReport`, whose analyses are views of one uniformly resampled record; :func:`analyze_fin_arrays`
-builds that record from plain arrays; :func:`write_report` (:mod:`flutter_ros.runs.report_files`) writes
-the PNGs, CSVs and JSON summary.
+builds that record from plain arrays; :func:`flutter_ros.runs.report_files.write_report` writes the PNGs,
+CSVs and JSON summary.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -34,7 +33,6 @@ __all__ = [
     "analyze_fin_arrays",
     "analyze_fin_run",
     "held_state_start",
-    "write_report",
 ]
 
 #: states analysed for the regimes and figures (the last ones of a longer record): bounds the memory, about
@@ -411,24 +409,3 @@ def _speed_at(t: np.ndarray, stamps: npt.ArrayLike | None, speed: npt.ArrayLike 
         return None
     order = np.argsort(st, kind="stable")
     return np.interp(t, st[order], sv[order], left=np.nan, right=np.nan)
-
-
-def write_report(report: BagReport, out_dir: str | Path, *, dpi: int = 110) -> tuple[Path, ...]:
-    """Write ``report``'s files (:func:`flutter_ros.runs.report_files.write_report`).
-
-    Parameters
-    ----------
-    report : BagReport
-    out_dir : str or Path
-        Output folder, created if missing; existing files of the same names are replaced.
-    dpi : int
-        Resolution of the PNGs.
-
-    Returns
-    -------
-    tuple of Path
-        Files written.
-    """
-    from flutter_ros.runs.report_files import write_report as write
-
-    return write(report, out_dir, dpi=dpi)

@@ -9,7 +9,7 @@ import pytest
 
 from flutter_ros.analysis.speed_curve import frequency_vs_speed
 from flutter_ros.analysis.trajectory import Trajectory
-from flutter_ros.runs.report import analyze_fin_arrays, analyze_fin_run, write_report
+from flutter_ros.runs import analyze_fin_arrays, analyze_fin_run, write_report
 
 F0, RATE = 2.0, 0.05  # chirp: instantaneous frequency F0 + RATE * t [Hz]
 V0, ACCEL = 150.0, 2.0  # speed ramp V0 + ACCEL * t [m/s]

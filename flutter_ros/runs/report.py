@@ -16,7 +16,6 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from flutter_ros.analysis._util import as_1d, readonly
 from flutter_ros.analysis.regime import RegimeCriteria, classify_response
 from flutter_ros.analysis.resample import SampleSpacing, TransientRule, distinct_samples, interpolate, uniform_grid
 from flutter_ros.analysis.speed_curve import FrequencySpeedCurve, frequency_vs_speed
@@ -146,6 +145,13 @@ def _analysed_part(run: Trajectory, notes: list[str]) -> Trajectory:
     return run.tail(MAX_ANALYSED_SAMPLES)
 
 
+def _frozen(values: np.ndarray) -> np.ndarray:
+    """A read-only copy of ``values`` (the report's columns cannot change under it)."""
+    out = np.array(values, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
 def _speed_samples(run: Trajectory) -> tuple[np.ndarray, np.ndarray] | None:
     """The recorded flight speed, its finite samples in time order: (stamps [s], U∞ [m/s]), or None."""
     if run.airspeed_mps is None:
@@ -237,7 +243,8 @@ def _analyze(run: Trajectory, notes: list[str], *, unit: AngleUnit = "deg", wind
         raise ValueError("analyze_fin_run takes an SI record (units='si')")
     if "beta" not in run.mode_names:
         raise ValueError("beta is required (a record of the fin rotation)")
-    as_1d("t", run.t, min_size=64)
+    if run.t.size < 64 or not np.all(np.isfinite(run.t)):
+        raise ValueError(f"t needs at least 64 finite state stamps, got {run.t.size}")
     settings = _Settings(unit, window_duration, criteria, transient or TransientRule(), seed)
     model = config if config is not None else run_config(run.metadata.get("parameters", {}) or {})
     speed = _speed_samples(run)
@@ -260,7 +267,7 @@ def _analyze(run: Trajectory, notes: list[str], *, unit: AngleUnit = "deg", wind
     return BagReport(
         channels=tuple(channels),
         frequency_vs_speed=curve,
-        series={k: readonly(v) for k, v in columns.items()},
+        series={k: _frozen(v) for k, v in columns.items()},
         unit=settings.unit,
         t0=t0,
         record=record,
@@ -375,7 +382,7 @@ def analyze_fin_arrays(
     -------
     BagReport
     """
-    times = as_1d("t", t, min_size=64)
+    times = np.asarray(t, dtype=float)  # 1-D, n >= 64 and finite: checked by the record and the report
     n = times.size
     notes: list[str] = []
     beta_a = _optional("beta", beta, n, notes)

@@ -4,13 +4,13 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
-from flutter_ros.analysis._util import json_number
 from flutter_ros.analysis.regime_records import RegimeResult
 from flutter_ros.analysis.resample import SampleSpacing
 from flutter_ros.analysis.response import ResponseAnalysis
@@ -22,6 +22,11 @@ from flutter_ros.runs.aliasing import SamplingAssessment
 __all__ = ["AngleUnit", "BagReport", "ChannelReport"]
 
 AngleUnit = Literal["deg", "rad"]
+
+
+def _json_float(value: float) -> float | None:
+    """``value`` for JSON: a float, None when NaN or infinite."""
+    return float(value) if math.isfinite(value) else None
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,22 +124,22 @@ class BagReport:
             "source": self.source,
             "angle_unit": self.unit,
             "frequency_unit": "Hz",
-            "t0_s": json_number(self.t0),
-            "duration_s": json_number(float(self.record.t[-1] - self.record.t[0])),
+            "t0_s": _json_float(self.t0),
+            "duration_s": _json_float(float(self.record.t[-1] - self.record.t[0])),
             "n_samples": int(self.spacing.n_source),
             "sample_interval_s": {
-                "median": json_number(self.spacing.median_interval),
-                "max_gap": json_number(self.spacing.max_gap),
+                "median": _json_float(self.spacing.median_interval),
+                "max_gap": _json_float(self.spacing.max_gap),
             },
             "channels": {c.name: c.as_dict() for c in self.channels},
             "speed_m_s": None if self.speed_range is None else {
-                "min": json_number(self.speed_range[0]),
-                "max": json_number(self.speed_range[1]),
+                "min": _json_float(self.speed_range[0]),
+                "max": _json_float(self.speed_range[1]),
                 "ramp": curve is not None,
             },
             "frequency_vs_speed": None if curve is None else {
-                "window_s": json_number(curve.window_duration),
-                "resolution_hz": json_number(curve.resolution),
+                "window_s": _json_float(curve.window_duration),
+                "resolution_hz": _json_float(curve.resolution),
                 "n_windows": int(curve.t.size),
                 "regime_bands": curve.bands(),
             },

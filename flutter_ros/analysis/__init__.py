@@ -1,32 +1,24 @@
-"""Response analysis (numpy/scipy only): resampling, PSD and characteristic frequencies, phase portraits
-and Poincaré sections, the 0-1 test for chaos, regime classification, and bag reports.
+"""Response analysis (numpy/scipy only): the trajectory record, resampling, PSD and characteristic frequencies,
+phase portraits and Poincaré sections, the 0-1 test for chaos, regime classification, frequency against speed.
 
 See ``docs/analysis.md`` for the methods, windows, thresholds and the transient rule.
 """
 
 from flutter_ros.analysis.amplitude import Amplitude, lco_amplitude
-from flutter_ros.analysis.bag_report import (
-    BagReport,
-    ChannelReport,
-    FrequencySpeedCurve,
-    analyze_fin_arrays,
-    analyze_fin_run,
-    frequency_vs_speed,
-    write_report,
-)
 from flutter_ros.analysis.chaos import (
-    LyapunovFit,
+    LogSeparationFit,
     ZeroOneResult,
     lyapunov_from_separation,
     zero_one_stride,
     zero_one_test,
 )
-from flutter_ros.analysis.conditions import Conditions, StepFunction
-from flutter_ros.analysis.peaks import CharacteristicFrequencies, characteristic_frequencies, slowest_period
+from flutter_ros.analysis.conditions import ConditionHistory, StepFunction
+from flutter_ros.analysis.peaks import characteristic_frequencies, slowest_period
 from flutter_ros.analysis.portrait import PhasePortrait, phase_portrait
 from flutter_ros.analysis.regime import EnvelopeFit, RegimeCriteria, RegimeResult, classify_response, envelope_fit
 from flutter_ros.analysis.resample import (
     ResampledSeries,
+    SampleSpacing,
     TransientRule,
     discard_transient,
     interpolation_error_bound,
@@ -40,31 +32,34 @@ from flutter_ros.analysis.sections import (
     poincare_section,
     stroboscopic_section,
 )
-from flutter_ros.analysis.spectral import PowerSpectrum, dominant_frequency, power_spectral_density
+from flutter_ros.analysis.spectral import (
+    CharacteristicFrequencies,
+    PowerSpectrum,
+    dominant_frequency,
+    power_spectral_density,
+)
+from flutter_ros.analysis.speed_curve import FrequencySpeedCurve, frequency_vs_speed
 from flutter_ros.analysis.trajectory import Trajectory
 
 __all__ = [
     "Amplitude",
-    "BagReport",
-    "ChannelReport",
     "CharacteristicFrequencies",
-    "Conditions",
+    "ConditionHistory",
     "EnvelopeFit",
     "FrequencySpeedCurve",
-    "LyapunovFit",
+    "LogSeparationFit",
     "PhasePortrait",
     "PoincareSection",
     "PowerSpectrum",
     "RegimeCriteria",
     "RegimeResult",
     "ResampledSeries",
+    "SampleSpacing",
     "ResponseAnalysis",
     "StepFunction",
     "Trajectory",
     "TransientRule",
     "ZeroOneResult",
-    "analyze_fin_arrays",
-    "analyze_fin_run",
     "characteristic_frequencies",
     "classify_response",
     "discard_transient",
@@ -82,7 +77,6 @@ __all__ = [
     "resample_uniform",
     "slowest_period",
     "stroboscopic_section",
-    "write_report",
     "zero_one_stride",
     "zero_one_test",
 ]

@@ -16,6 +16,9 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <!-- /robot_description from urdf/flutter_fin.urdf.xacro -->
+  <exec_depend>xacro</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
@@ -27,6 +30,8 @@
   <exec_depend>python3-lz4</exec_depend>
   <!-- the bag reader's dynamic decoder for messages without an rclpy type (PyPI "mcap-ros2-support") -->
   <exec_depend>python3-mcap-ros2-support</exec_depend>
+  <!-- the Foxglove WebSocket server of the sim and the replay (PyPI "foxglove-sdk") -->
+  <exec_depend>python3-foxglove-sdk</exec_depend>
   <!-- figures and bag reports (the "plot" extra of setup.py) -->
   <exec_depend>python3-matplotlib</exec_depend>
 

@@ -80,6 +80,11 @@ setup(
         "lz4>=4.4,<5",
         # the compiled batch kernels (integrate/compiled_kernels.py); tested with 0.68.1
         "numba>=0.68,<0.69",
+        # the Foxglove WebSocket server of the sim and the replay (foxglove.enabled; flutter_ros/ros/foxglove);
+        # tested with 0.30.3: the API (ServerListener, PlaybackControl) moves between minor releases
+        "foxglove-sdk>=0.30.3,<0.31",
+        # expands urdf/flutter_fin.urdf.xacro for /robot_description (display.robot_description); tested with 2.2.0
+        "xacro>=2.1,<3",
     ],
     # imported only by the figure and report commands (plot) and by sweeps with a progress bar or on
     # Dask (sweep); flutter_ros.extras.require names the extra when one is missing

@@ -63,6 +63,7 @@ flutter_sim:
       commands: /fin_controller/commands  # std_msgs/Float64MultiArray (subscribed): ros2_control, data = [offset rad]
       joint_commands: /fin/joint_commands  # sensor_msgs/JointState (subscribed): ros2_control joint_state_topic_hardware_interface, position of joint beta = offset [rad]
       disturbance: ~/disturbance  # std_msgs/Float64MultiArray (subscribed): [delta alpha_dot, delta beta_dot] rad/s, now
+      markers: /fin/markers  # visualization_msgs/MarkerArray: the body and the fin in frame world, rotated by alpha and beta
     qos:
       state:
         reliability: best_effort  # best_effort (sensor data) or reliable; state, hinge moment, flight condition, actuator state
@@ -89,6 +90,15 @@ flutter_sim:
       max_offset: 0.1  # [rad] |offset| commands above this are refused
       max_disturbance: 10.0  # [rad/s] disturbances with a |rate jump| above this are refused
       divergence_bound: 0.35  # [rad] |alpha| or |beta| past this: diverged, state held, diagnostics ERROR
+    display:
+      rate: 30.0  # [Hz] the markers and the Foxglove time broadcast
+      markers: true  # publish the body and the fin on topics.markers (RViz, Foxglove's 3D panel)
+      angle_scale: 1.0  # the markers draw alpha and beta this many times larger (the band is +-0.1 deg; 50 shows it)
+      robot_description: true  # publish the URDF on /robot_description (transient local), as controller_manager reads it
+    foxglove:
+      enabled: false  # serve the Foxglove WebSocket protocol (ws://address:port, subprotocol foxglove.sdk.v1)
+      port: 8765  # 0: any free port (logged)
+      address: 127.0.0.1  # this machine only; 0.0.0.0 opens it (and the commands) to the network
     record:
       enabled: true  # record all published and received topics to bags/<run_name>/ (MCAP)
       folder: bags  # bag folder (relative to the working directory)

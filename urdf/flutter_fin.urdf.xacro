@@ -2,11 +2,15 @@
 <!-- The fin as a robot description for robot_state_publisher and the controller manager: the body pitches
      (joint alpha) about the pitch axis, the fin rotates relative to the body (joint beta) about its hinge;
      both about +y of the frames fin_body / fin_hinge (x forward, y starboard, z down; docs/node.md).
-     xacro flutter_fin.urdf.xacro > flutter_fin.urdf -->
+     xacro flutter_fin.urdf.xacro > flutter_fin.urdf; the sim publishes it on /robot_description with its own
+     topic names and limits.max_offset (display.robot_description). -->
 <robot name="flutter_fin" xmlns:xacro="http://www.ros.org/wiki/xacro">
   <xacro:arg name="joint_commands_topic" default="/fin/joint_commands"/>
   <xacro:arg name="joint_states_topic" default="/fin/joint_states"/>
-  <xacro:include filename="$(find flutter_ros)/urdf/flutter_fin.ros2_control.xacro"/>
+  <xacro:arg name="max_offset" default="0.1"/>
+  <!-- beside this file (xacro resolves a relative include from the including file): no package lookup, so
+       the pip install's sim expands it without an ament index -->
+  <xacro:include filename="flutter_fin.ros2_control.xacro"/>
 
   <link name="world"/>
   <link name="fin_body"/>
@@ -26,5 +30,6 @@
   </joint>
 
   <xacro:flutter_fin_ros2_control joint_commands_topic="$(arg joint_commands_topic)"
-                                  joint_states_topic="$(arg joint_states_topic)"/>
+                                  joint_states_topic="$(arg joint_states_topic)"
+                                  max_offset="$(arg max_offset)"/>
 </robot>

@@ -23,8 +23,10 @@ __all__ = [
     "JOINT_COMMANDS",
     "JOINT_NAMES",
     "JOINT_STATES",
+    "MARKERS",
     "OFFSET_CMD",
     "RESPONSE",
+    "ROBOT_DESCRIPTION",
     "SPEED_CMD",
     "TOPICS",
     "Topic",
@@ -85,10 +87,17 @@ CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock", "out", "", ("clock",))
 #: The response monitor's classification (flutter_ros.ros.monitor_node): JSON in std_msgs/String.
 RESPONSE = Topic("/fin/response", "std_msgs/msg/String", "out", "", ("data",))
 
+#: The body and the fin for a 3-D view (RViz, Foxglove's 3D panel), rotated by alpha and beta in frame ``world``.
+MARKERS = Topic("/fin/markers", "visualization_msgs/msg/MarkerArray", "out", "topics.markers")
+#: The fin's URDF (urdf/flutter_fin.urdf.xacro, expanded), transient local: what robot_state_publisher offers and
+#: what Jazzy's controller_manager waits for (it subscribes to ``robot_description``, not a parameter).
+ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String", "out", "", ("data",))
+
 #: Every topic of the interface, by the key the node uses for it.
 TOPICS: dict[str, Topic] = {
     "joint_states": JOINT_STATES, "hinge_moment": HINGE_MOMENT, "flight_condition": FLIGHT_CONDITION,
     "actuator_states": ACTUATOR_STATES,
     "speed_cmd": SPEED_CMD, "offset_cmd": OFFSET_CMD, "commands": COMMANDS, "joint_commands": JOINT_COMMANDS,
     "disturbance": DISTURBANCE, "diagnostics": DIAGNOSTICS, "clock": CLOCK, "response": RESPONSE,
+    "markers": MARKERS, "robot_description": ROBOT_DESCRIPTION,
 }

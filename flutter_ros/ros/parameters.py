@@ -70,6 +70,8 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
                                 "topic (sensor_msgs/JointState, subscribed): position of joint beta = offset rad"),
     "topics.disturbance": _p(t.DISTURBANCE.name, "disturbance topic (std_msgs/Float64MultiArray, subscribed): "
                              "[delta alpha_dot, delta beta_dot] rad/s, rate jumps applied at the current sim time"),
+    "topics.markers": _p(t.MARKERS.name, "3-D display topic (visualization_msgs/MarkerArray: the body and the fin "
+                         "in frame world, rotated by alpha and beta)"),
     "qos.state.reliability": _p("best_effort", "reliability of the state, hinge moment and flight condition "
                                 "publishers", choices=_RELIABILITY),
     "qos.state.depth": _p(10, "keep-last depth of the state publishers", "messages", 1, 10000),
@@ -106,6 +108,19 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
                                  DISTURBANCE_CEILING, live=True),
     "limits.divergence_bound": _p(0.35, "|alpha| or |beta| past this is divergence: state held, diagnostics "
                                   "ERROR", "rad", 0.0, DIVERGENCE_BOUND_CEILING, min_exclusive=True, live=True),
+    "display.rate": _p(30.0, "rate of the 3-D markers (topics.markers) and of the Foxglove server's time "
+                       "broadcast", "Hz", 0.0, 200.0, min_exclusive=True),
+    "display.markers": _p(True, "publish the body and the fin as markers on topics.markers at display.rate"),
+    "display.angle_scale": _p(1.0, "the markers draw alpha and beta this many times larger (the freeplay band is "
+                              "+-0.1 deg: 50 makes a limit cycle visible); the published states are not scaled", "-",
+                              1.0, 1000.0, live=True),
+    "display.robot_description": _p(True, "publish the fin's URDF (urdf/flutter_fin.urdf.xacro with the node's topic "
+                                    "names) on /robot_description, transient local, as controller_manager reads it"),
+    "foxglove.enabled": _p(False, "serve the Foxglove WebSocket protocol (foxglove-sdk, subprotocol foxglove.sdk.v1): "
+                           "the fin's topics, commands from the Publish panel, the parameters, the sim time"),
+    "foxglove.port": _p(8765, "Foxglove WebSocket port (0: any free port, logged)", "-", 0, 65535),
+    "foxglove.address": _p("127.0.0.1", "address the Foxglove server binds to (127.0.0.1: this machine only; "
+                           "0.0.0.0: every interface, anyone on the network can command the sim)"),
     "record.enabled": _p(True, "record every published and received topic to an MCAP bag"),
     "record.folder": _p("bags", "folder of the bags: one <folder>/<run_name>/ per run"),
     "record.run_name": _p("", "bag directory name; empty: sim_<UTC date>_<time>"),

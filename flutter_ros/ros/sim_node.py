@@ -48,6 +48,7 @@ from flutter_ros.fin.topics import ACTUATED_JOINT, CLOCK, DIAGNOSTICS
 from flutter_ros.model.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
 from flutter_ros.ros.diagnostics import SimDiagnostics
 from flutter_ros.ros.live import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC, Boundary
+from flutter_ros.ros.markers import SimDisplay
 from flutter_ros.ros.parameters import (
     USE_SIM_TIME,
     NodeSettings,
@@ -126,6 +127,11 @@ class FinSimNode(SimNodeParameters, Node):
         self.recorder = self._open_recorder(state_qos, command_qos)
         self.runner = SimRunner(self.sim, s, lambda: self.get_clock().now().nanoseconds, self._emit,
                                 self._report_divergence, self._report_fault)
+        self.foxglove = None  # foxglove.enabled: the node serves Foxglove's WebSocket protocol (ros/foxglove)
+        if s["foxglove.enabled"]:
+            from flutter_ros.ros.foxglove.sim import start_sim_server  # the SDK loads only when asked for
+            self.foxglove = start_sim_server(self, self._pubs.values(), self._subs)
+        self.display = SimDisplay(self, config, self.foxglove, guard)  # markers, /robot_description, Foxglove time
 
         self.create_service(Trigger, "~/reset", guard("~/reset", self._on_reset, refused=self._service_fault))
         self.create_service(SetBool, "~/pause", guard("~/pause", self._on_pause, refused=self._service_fault))
@@ -195,6 +201,8 @@ class FinSimNode(SimNodeParameters, Node):
     def _emit(self, key: str, data: bytes, stamp: int) -> None:
         publisher = self._pubs[key]
         publisher.publish(data)
+        if self.foxglove is not None:
+            self.foxglove.log(publisher.topic_name, data, stamp)  # the same bytes, queued for the SDK's thread
         if self.recorder is not None:
             # sim clocks start at 0: publish_time is then the wall time of publication (rmw's source
             # timestamp, as rosbag2 records it), never 0; real time: the stamp itself
@@ -229,9 +237,11 @@ class FinSimNode(SimNodeParameters, Node):
         topic = self._subs[sub_index].topic_name
         received = self.diagnostics.stats.received
         received[topic] = received.get(topic, 0) + 1
+        stamp = self.runner.clock_ns()
         if self.recorder is not None:
-            stamp = self.runner.clock_ns()
             self.recorder.write(topic, data, stamp, stamp if self.mode == "real_time" else time.time_ns())
+        if self.foxglove is not None:
+            self.foxglove.log(topic, data, stamp)
         return deserialize_message(data, msg_type)
 
     # The speed is a condition of the next step (it never advances a lockstep sim); the offset is the
@@ -344,6 +354,8 @@ class FinSimNode(SimNodeParameters, Node):
     def close(self) -> None:
         """Stop the physics thread and finish the bag (idempotent)."""
         self.runner.stop()
+        if self.foxglove is not None:
+            self.foxglove.close()
         if self.recorder is not None:
             self.recorder.close()
 

@@ -118,37 +118,44 @@ def fixtures_dir() -> Path:
     return FIXTURES
 
 
-def _npm_cache_dir() -> Path:
-    digest = hashlib.sha256((JS_DIR / "package.json").read_bytes()).hexdigest()[:12]
+def _npm_cache_dir(js_dir: Path, name: str) -> Path:
+    digest = hashlib.sha256((js_dir / "package.json").read_bytes()).hexdigest()[:12]
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    return base / "flutter_ros" / f"bag-js-check-{digest}"
+    return base / "flutter_ros" / f"{name}-{digest}"
+
+
+def npm_modules(js_dir: Path, name: str) -> tuple[str, Path]:
+    """(node, node_modules) for the npm packages of ``js_dir/package.json``: its own node_modules if there is
+    one, else installed once into a cache outside the repo (keyed by the package.json), ``name`` naming it.
+    Skips the test when node or npm is not installed; fails it when the install fails."""
+    node, npm = shutil.which("node"), shutil.which("npm")
+    if node is None or npm is None:
+        pytest.skip(f"node/npm not installed: the npm check of {js_dir.name} cannot run")
+    if (js_dir / "node_modules").is_dir():
+        return node, js_dir / "node_modules"
+    cache = _npm_cache_dir(js_dir, name)
+    modules = cache / "node_modules"
+    if not (modules / ".complete").exists():
+        staging = cache.with_name(cache.name + f".tmp{os.getpid()}")
+        shutil.rmtree(staging, ignore_errors=True)
+        staging.mkdir(parents=True)
+        shutil.copy(js_dir / "package.json", staging / "package.json")
+        done = subprocess.run(
+            [npm, "install", "--no-audit", "--no-fund", "--no-package-lock", "--loglevel=error"],
+            cwd=staging, capture_output=True, text=True, timeout=600,
+        )
+        if done.returncode != 0:
+            pytest.fail(f"npm install of {js_dir} failed:\n{done.stdout}\n{done.stderr}")
+        (staging / "node_modules" / ".complete").touch()
+        shutil.rmtree(cache, ignore_errors=True)
+        staging.rename(cache)
+    return node, modules
 
 
 @pytest.fixture(scope="session")
 def js_checker() -> Callable[[Path], dict]:
     """Runs tests/bag/js/check_bag.js on one .mcap file; installs its npm packages once, outside the repo."""
-    node, npm = shutil.which("node"), shutil.which("npm")
-    if node is None or npm is None:
-        pytest.skip("node/npm not installed: the @mcap/core + @foxglove/rosmsg2-serialization check cannot run")
-    if (JS_DIR / "node_modules").is_dir():
-        modules = JS_DIR / "node_modules"
-    else:
-        cache = _npm_cache_dir()
-        modules = cache / "node_modules"
-        if not (modules / ".complete").exists():
-            staging = cache.with_name(cache.name + f".tmp{os.getpid()}")
-            shutil.rmtree(staging, ignore_errors=True)
-            staging.mkdir(parents=True)
-            shutil.copy(JS_DIR / "package.json", staging / "package.json")
-            done = subprocess.run(
-                [npm, "install", "--no-audit", "--no-fund", "--no-package-lock", "--loglevel=error"],
-                cwd=staging, capture_output=True, text=True, timeout=600,
-            )
-            if done.returncode != 0:
-                pytest.fail(f"npm install of tests/bag/js failed:\n{done.stdout}\n{done.stderr}")
-            (staging / "node_modules" / ".complete").touch()
-            shutil.rmtree(cache, ignore_errors=True)
-            staging.rename(cache)
+    node, modules = npm_modules(JS_DIR, "bag-js-check")
 
     def check(mcap_file: Path) -> dict:
         env = dict(os.environ, NODE_PATH=str(modules))

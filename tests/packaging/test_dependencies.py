@@ -30,7 +30,7 @@ PROVIDED = {
     ("pytest", "flutter_ros/testing/plugin.py"),
 }
 #: rosdep keys that are not ``python3-<distribution name>``.
-ROSDEP_KEYS = {"pyyaml": "python3-yaml"}
+ROSDEP_KEYS = {"pyyaml": "python3-yaml", "xacro": "xacro"}  # xacro: a ROS package, also on PyPI
 
 
 def _normalized(name: str) -> str:

@@ -21,7 +21,7 @@
           </DockArea>
           <DockArea name="beta phase portrait: beta rate [rad/s] vs beta [rad]">
             <plot mode="XYPlot" style="Lines" flip_x="false" flip_y="false">
-              <curve name="beta phase portrait" color="#1f77b4" curve_x="/fin/joint_states/beta/position" curve_y="/fin/joint_states/beta/velocity" />
+              <curve name="/fin/joint_states/beta/velocity" color="#1f77b4" curve_x="/fin/joint_states/beta/position" curve_y="/fin/joint_states/beta/velocity" />
             </plot>
           </DockArea>
           <DockArea name="flight speed U [m/s]">
@@ -41,4 +41,15 @@
     <currentTabIndex index="0" />
   </tabbed_widget>
   <use_relative_time_offset enabled="1" />
+  <Plugins>
+    <plugin ID="ROS2 Topic Subscriber">
+      <use_header_stamp value="true" />
+      <discard_large_arrays value="true" />
+      <max_array_size value="100" />
+      <boolean_strings_to_number value="true" />
+      <remove_suffix_from_strings value="true" />
+      <selected_topics value="/fin/joint_states;/fin/hinge_moment;/fin/flight_condition" />
+    </plugin>
+  </Plugins>
+  <previouslyLoaded_Streamer name="ROS2 Topic Subscriber" />
 </root>

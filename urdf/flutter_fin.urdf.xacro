@@ -12,11 +12,19 @@
        the pip install's sim expands it without an ament index -->
   <xacro:include filename="flutter_fin.ros2_control.xacro"/>
 
+  <!-- world: REP-103 (x forward, y left, z up), what RViz and Foxglove draw upright; fin_base: the sim's frames'
+       convention (x forward, y starboard, z down), a half turn about x from it -->
   <link name="world"/>
+  <link name="fin_base"/>
   <link name="fin_body"/>
   <link name="fin_hinge"/>
-  <joint name="alpha" type="revolute">  <!-- body pitch, at the pitch axis x_alpha = 0.5 L -->
+  <joint name="fin_base_frd" type="fixed">
     <parent link="world"/>
+    <child link="fin_base"/>
+    <origin rpy="3.141592653589793 0 0"/>
+  </joint>
+  <joint name="alpha" type="revolute">  <!-- body pitch, at the pitch axis x_alpha = 0.5 L -->
+    <parent link="fin_base"/>
     <child link="fin_body"/>
     <axis xyz="0 1 0"/>
     <limit lower="-0.35" upper="0.35" effort="1e6" velocity="100"/>

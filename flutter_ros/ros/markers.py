@@ -2,9 +2,11 @@
 rotate with β, serialized once and re-stamped and re-posed per frame; and the robot description (the shipped
 URDF, expanded with the node's topic names) for ``/robot_description``.
 
-Frames as in docs/node.md: x forward, y starboard (the pitch and hinge axis), z down; ``world`` is the URDF's
-root, its origin the pitch axis. Drawn: the body as a cylinder of its largest diameter τL over its length L,
-the fin's two delta panels with the planform of the model (:mod:`flutter_ros.model.geometry`).
+``world`` is the URDF's root, its origin on the pitch axis, REP-103 (x forward, y left, z up: what RViz and
+Foxglove draw upright); the sim's frames (docs/node.md: x forward, y starboard along the pitch and hinge axis,
+z down) are a half turn about x from it, as the URDF's ``fin_base``. Drawn: the body as a cylinder of its largest
+diameter τL over its length L, the fin's two delta panels with the planform of the model
+(:mod:`flutter_ros.model.geometry`).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ from flutter_ros.model.geometry import geometry_from_config
 __all__ = ["FRAME", "FinMarkers", "MARKERS_QOS", "ROBOT_DESCRIPTION_QOS", "SimDisplay", "URDF_FILE",
            "fin_panel_points", "robot_description", "urdf_path"]
 
-#: The markers' frame: the URDF's root link (its origin on the pitch axis).
+#: The markers' frame: the URDF's root link (its origin on the pitch axis, z up).
 FRAME = "world"
 #: The robot description the sim publishes (installed under share/flutter_ros/urdf).
 URDF_FILE = "flutter_fin.urdf.xacro"
@@ -57,9 +59,10 @@ def fin_panel_points(config: FinConfig) -> list[tuple[float, float, float]]:
     return points
 
 
-def _rotation_y(angle: float) -> tuple[float, float, float, float]:
-    """The quaternion (x, y, z, w) of a rotation by ``angle`` [rad] about +y."""
-    return 0.0, math.sin(angle / 2.0), 0.0, math.cos(angle / 2.0)
+def _in_world(angle: float) -> tuple[float, float, float, float]:
+    """The quaternion (x, y, z, w) in ``world`` of a rotation by ``angle`` [rad] about the sim's +y (starboard):
+    the half turn about x from world to the sim's frames, then the rotation, q_x(π) ⊗ q_y(angle)."""
+    return math.cos(angle / 2.0), 0.0, math.sin(angle / 2.0), 0.0
 
 
 class FinMarkers:
@@ -135,9 +138,9 @@ class FinMarkers:
         ``alpha + beta`` about its hinge [rad], both stamped ``stamp_ns`` [ns, ≥ 0]."""
         data = bytearray(self._template)
         ca, sa = math.cos(alpha), math.sin(alpha)
-        # R_y(alpha) (x, 0, 0) = (x cos a, 0, -x sin a): nose up is -z in a z-down frame
-        body = (self._body_x * ca, 0.0, -self._body_x * sa, *_rotation_y(alpha + math.pi / 2.0))  # cylinder axis z -> x
-        fin = (self._hinge_x * ca, 0.0, -self._hinge_x * sa, *_rotation_y(alpha + beta))
+        # R_y(alpha) (x, 0, 0) = (x cos a, 0, -x sin a) in the sim's z-down frame; z flips in world: nose up is +z
+        body = (self._body_x * ca, 0.0, self._body_x * sa, *_in_world(alpha + math.pi / 2.0))  # cylinder axis z -> x
+        fin = (self._hinge_x * ca, 0.0, self._hinge_x * sa, *_in_world(alpha + beta))
         for offset, pose in zip(self._pose_offsets, (body, fin)):
             _POSE.pack_into(data, offset, *pose)
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)

@@ -71,11 +71,11 @@ def test_states_reach_the_client_as_decodable_cdr(sim, fox: FoxgloveClient) -> N
     statuses = [s["name"] for s in got["/diagnostics"]["last"]["status"]]
     assert "/flutter_sim: timing" in statuses
     body, fin = got["/fin/markers"]["last"]["markers"]
-    for marker in (body, fin):  # rotations about +y only (the pitch and hinge axis)
+    for marker in (body, fin):  # in world (z up): a half turn about x, then a rotation about the sim's y
         q = marker["pose"]["orientation"]
-        assert q["x"] == 0.0 and q["z"] == 0.0 and q["y"] ** 2 + q["w"] ** 2 == pytest.approx(1.0)
+        assert q["y"] == 0.0 and q["w"] == 0.0 and q["x"] ** 2 + q["z"] ** 2 == pytest.approx(1.0)
     # the cylinder's axis along the body: a quarter turn plus alpha (|alpha| < 0.35 rad, the divergence bound)
-    turn = 2.0 * math.atan2(body["pose"]["orientation"]["y"], body["pose"]["orientation"]["w"])
+    turn = 2.0 * math.atan2(body["pose"]["orientation"]["z"], body["pose"]["orientation"]["x"])
     assert abs(turn - math.pi / 2) < 0.35
     expected = robot_description({"joint_commands_topic": "/fin/joint_commands",
                                   "joint_states_topic": "/fin/joint_states", "max_offset": "0.1"})

@@ -42,10 +42,13 @@ def test_ros2_control_macro_is_the_topic_plugin_on_the_sims_topics() -> None:
 
 def test_robot_description_has_the_sims_joints() -> None:
     root = ElementTree.parse(REPO / "urdf" / "flutter_fin.urdf.xacro").getroot()
-    assert [j.get("name") for j in root.findall("joint")] == list(topics.JOINT_NAMES)
+    moving = [j.get("name") for j in root.findall("joint") if j.get("type") != "fixed"]
+    assert moving == list(topics.JOINT_NAMES)
     args = {a.get("name"): a.get("default") for a in root.findall(f"{XACRO}arg")}
-    assert args == {"joint_commands_topic": topics.JOINT_COMMANDS.name, "joint_states_topic": topics.JOINT_STATES.name}
-    assert root.find(f"{XACRO}include").get("filename").endswith("/urdf/flutter_fin.ros2_control.xacro")
+    assert args == {"joint_commands_topic": topics.JOINT_COMMANDS.name, "joint_states_topic": topics.JOINT_STATES.name,
+                    "max_offset": str(all_parameter_defaults()["limits.max_offset"])}
+    # beside it, no package lookup: the pip install's sim expands it without an ament index
+    assert root.find(f"{XACRO}include").get("filename") == "flutter_fin.ros2_control.xacro"
 
 
 def test_controllers_drive_the_actuated_joint_by_position() -> None:

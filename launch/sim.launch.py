@@ -1,8 +1,8 @@
 """``ros2 launch flutter_ros sim.launch.py``: the fin sim with its params file, and the response monitor.
 
 Arguments (``ros2 launch flutter_ros sim.launch.py --show-args``): params_file, time_mode, speed,
-real_time_factor, record, record_folder (empty: the params file's value; given: it wins over the file),
-monitor (also run the live response monitor node).
+real_time_factor, record, record_folder, foxglove (serve Foxglove's WebSocket protocol), foxglove_port (empty:
+the params file's value; given: it wins over the file), monitor (also run the live response monitor node).
 """
 
 from launch import LaunchContext, LaunchDescription
@@ -19,6 +19,8 @@ PARAMETER_ARGUMENTS = {
     "real_time_factor": ("time.real_time_factor", float),
     "record": ("record.enabled", bool),
     "record_folder": ("record.folder", str),
+    "foxglove": ("foxglove.enabled", bool),
+    "foxglove_port": ("foxglove.port", int),
 }
 
 
@@ -49,6 +51,11 @@ def generate_launch_description() -> LaunchDescription:
                               description="record.enabled: record the run to an MCAP bag (empty: the params file's)"),
         DeclareLaunchArgument("record_folder", default_value="",
                               description="record.folder: where the bags go (empty: the params file's)"),
+        DeclareLaunchArgument("foxglove", default_value="", choices=["", "true", "false"],
+                              description="foxglove.enabled: serve the Foxglove WebSocket protocol on localhost "
+                                          "(empty: the params file's)"),
+        DeclareLaunchArgument("foxglove_port", default_value="",
+                              description="foxglove.port (default 8765; empty: the params file's)"),
         DeclareLaunchArgument("monitor", default_value="true", choices=["true", "false"],
                               description="also run the response monitor (/fin/response, /diagnostics)"),
         Node(package="flutter_ros", executable="response_monitor", output="screen", emulate_tty=True,

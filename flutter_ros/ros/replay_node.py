@@ -116,7 +116,14 @@ def _play(options: ReplayOptions, topics: Sequence[TopicInfo], context: Any,
     conditions, apply = None, None
     if options.apply_conditions is not None:
         conditions, apply = _condition_applier(node, options)
-    player = BagPlayer(options, list(publishers), publish, stop, conditions, apply)
+    served = None  # --foxglove: the bag's topics and Foxglove's playback controls (flutter_ros/ros/foxglove)
+    if options.foxglove:
+        from flutter_ros.ros.foxglove.replay import start_replay_server
+        served = start_replay_server(node, options, [(t.name, t.type) for t in topics if t.name in publishers])
+    player = BagPlayer(options, list(publishers), publish, stop, conditions, apply,
+                       tap=served.log if served is not None else None)
+    if served is not None:
+        served.attach(player)
 
     if options.clock:
         # reliable offers match both best-effort (rclpy/rclcpp time sources) and reliable subscribers
@@ -158,6 +165,8 @@ def _play(options: ReplayOptions, topics: Sequence[TopicInfo], context: Any,
     finally:
         stop.set()
         thread.join()
+        if served is not None:
+            served.close()
         applied = f", applied {player.applied} condition change(s)" if options.apply_conditions else ""
         node.get_logger().info(f"published {player.published} messages in {player.loops} pass(es){applied}")
         executor.shutdown()
@@ -292,6 +301,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--apply-conditions", default=None, metavar="NODE",
                         help="set NODE's live parameters (e.g. /flutter_sim) to the conditions that the node of "
                              "that name recorded, at their recorded times")
+    parser.add_argument("--foxglove", action="store_true",
+                        help="serve the bag's topics over Foxglove's WebSocket protocol, with its playback controls "
+                             "(play, pause, seek, speed); the replay then waits at the end for a seek until SIGINT")
+    parser.add_argument("--foxglove-port", type=int, default=8765, metavar="PORT",
+                        help="the Foxglove server's port (default 8765; 0: any free port)")
+    parser.add_argument("--foxglove-address", default="127.0.0.1", metavar="ADDRESS",
+                        help="address the Foxglove server binds to (default 127.0.0.1: this machine only)")
 
 
 def options_from_args(args: argparse.Namespace) -> ReplayOptions:
@@ -299,6 +315,7 @@ def options_from_args(args: argparse.Namespace) -> ReplayOptions:
     return ReplayOptions(
         bag=args.bag, rate=args.rate, start_offset=args.start_offset, loop=args.loop, clock=args.clock,
         clock_hz=args.clock_hz, delay=args.delay, topics=tuple(args.topics), apply_conditions=args.apply_conditions,
+        foxglove=args.foxglove, foxglove_port=args.foxglove_port, foxglove_address=args.foxglove_address,
     )
 
 

@@ -31,6 +31,12 @@ DECLARED = {
 }
 
 
+#: Nodes of other packages a launch file may start, with the parameters they take from it: ros2_control's
+#: controller manager (ros2_control_node reads its controllers from a params file and, on Jazzy, the robot
+#: description from the robot_description topic: never a robot_description parameter) and its spawner.
+EXTERNAL = {("controller_manager", "ros2_control_node"): {"use_sim_time"}, ("controller_manager", "spawner"): set()}
+
+
 def _console_scripts() -> set[str]:
     text = (REPO / "setup.py").read_text()
     block = text[text.index('"console_scripts"'):text.index("]", text.index('"console_scripts"'))]
@@ -99,7 +105,12 @@ def test_nodes_name_installed_executables_and_declared_parameters(path: Path) ->
     nodes = _calls(tree, "Node")
     assert nodes, "a launch file of this package starts at least one node"
     for call in nodes:
-        assert ast.literal_eval(_keyword(call, "package")) == "flutter_ros"
+        package = ast.literal_eval(_keyword(call, "package"))
+        if package != "flutter_ros":
+            executable = ast.literal_eval(_keyword(call, "executable"))
+            assert (package, executable) in EXTERNAL, f"{path.name}: {package}/{executable}"
+            assert _parameter_names(call) <= EXTERNAL[(package, executable)], f"{path.name}: {executable}"
+            continue
         for executable in _executables(call, declared):
             assert executable in _console_scripts(), f"{path.name}: no executable {executable!r}"
             unknown = _parameter_names(call) - DECLARED[executable]
@@ -129,8 +140,9 @@ def test_every_launch_configuration_is_a_declared_argument(path: Path) -> None:
     assert len(generate) == 1
 
 
-def test_included_launch_file_exists_and_takes_the_arguments() -> None:
-    path = LAUNCH / "sim_with_controller.launch.py"
+@pytest.mark.parametrize("name", ["sim_with_controller.launch.py", "sim_with_ros2_control.launch.py"])
+def test_included_launch_file_exists_and_takes_the_arguments(name: str) -> None:
+    path = LAUNCH / name
     tree = ast.parse(path.read_text())
     included = {c.value for c in ast.walk(tree) if isinstance(c, ast.Constant) and str(c.value).endswith(".launch.py")}
     assert included == {"sim.launch.py"}

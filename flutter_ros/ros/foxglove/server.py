@@ -170,11 +170,14 @@ _SDK_LOG = _SdkLogHandler()
 
 
 def _install_sdk_log() -> None:
-    logger = logging.getLogger("foxglove")
-    if _SDK_LOG not in logger.handlers:
-        logger.addHandler(_SDK_LOG)
-        logger.propagate = False  # the node's log has them; not a second copy on stderr
-        foxglove.set_log_level(logging.WARNING)  # once per process (the SDK ignores later calls)
+    # the Rust crates' log targets become these loggers: the SDK's (foxglove::...) and its Python binding's
+    # (foxglove_py::..., a callback that raised)
+    for name in ("foxglove", "foxglove_py"):
+        logger = logging.getLogger(name)
+        if _SDK_LOG not in logger.handlers:
+            logger.addHandler(_SDK_LOG)
+            logger.propagate = False  # the node's log has them; not a second copy on stderr
+    foxglove.set_log_level(logging.WARNING)  # once per process (the SDK ignores later calls)
 
 
 class FoxgloveServer:
@@ -441,6 +444,21 @@ class _Listener:
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         self._server.subscribed(channel.topic)
+
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
+        """Nothing to do: the SDK stops sending."""
+
+    def on_parameters_subscribe(self, param_names: list[str]) -> None:
+        """Nothing to do: every change is offered (:meth:`FoxgloveServer.publish_parameters`), the SDK filters."""
+
+    def on_parameters_unsubscribe(self, param_names: list[str]) -> None:
+        """Nothing to do, as for a subscription."""
+
+    def on_connection_graph_subscribe(self) -> None:
+        """Not offered (no ConnectionGraph capability)."""
+
+    def on_connection_graph_unsubscribe(self) -> None:
+        """Not offered."""
 
     def on_get_parameters(self, client: Client, param_names: list[str],
                           request_id: str | None = None) -> list[FoxgloveParameter]:

@@ -60,14 +60,15 @@ async function connect(url) {
     session.messages.get(topic).push(plain(decoded));
   });
   // PlaybackState (binary opcode 5) is not in ws-protocol 0.8's client: read from the socket itself
-  ws.on("message", (data, isBinary) => {
+  ws.on("message", (raw, isBinary) => {
+    const data = Buffer.from(raw instanceof ArrayBuffer ? new Uint8Array(raw) : raw); // binaryType "arraybuffer"
     if (isBinary && data[0] === 5) {
       const view = new DataView(data.buffer, data.byteOffset + 1);
       const idLength = view.getUint32(14, true);
       session.playback.push({
         status: view.getUint8(0), currentTime: view.getBigUint64(1, true).toString(),
         speed: view.getFloat32(9, true), didSeek: view.getUint8(13) !== 0,
-        requestId: Buffer.from(data.buffer, data.byteOffset + 19, idLength).toString(),
+        requestId: data.subarray(19, 19 + idLength).toString(),
       });
     }
   });

@@ -31,8 +31,9 @@ SMOKE = {
     "validate_paper.py": (["--output", "{tmp}/validation.md"], None, "validate_paper smoke: ok"),
     "bench_analysis.py": (["--out", "{tmp}"], "{tmp}/bench_analysis.json", "bench_analysis smoke: ok"),
     "bench_monitor.py": (["--out", "{tmp}"], "{tmp}/bench_monitor.json", "classification of a 10 s window"),
+    "bench_foxglove.py": ([], "bench_foxglove.json", "sim display outputs"),
 }
-NEEDS_ROS = {"bench_node.py", "bench_kill.py", "soak_node.py", "bench_monitor.py"}
+NEEDS_ROS = {"bench_node.py", "bench_kill.py", "soak_node.py", "bench_monitor.py", "bench_foxglove.py"}
 #: benches with their own smoke test below (more to check than the summary line)
 OWN_TEST = {"validate_paper.py"}
 

@@ -9,6 +9,7 @@
 //   node client.js URL malformed
 //   node client.js URL flood '{"count": 5000}'
 //   node client.js URL playback '{"steps": [{"command": "pause"}, ...]}'
+//   node client.js URL watch '{"seconds": 20}'
 "use strict";
 
 const { FoxgloveClient } = require("@foxglove/ws-protocol");
@@ -186,6 +187,14 @@ const scenarios = {
     const before = states.length;
     await waitFor(() => states.length > before + 20, 5000, "states after the malformed messages");
     return { statesAfter: states.length - before, ...summary(session) };
+  },
+
+  async watch(session, { seconds = 10, topics }) {
+    // a Foxglove window left open: subscribed to every channel (or those named), decoding all it receives
+    const wanted = topics ?? [...session.channels.keys()];
+    const received = Object.fromEntries(wanted.map((topic) => [topic, subscribe(session, topic)]));
+    await sleep(seconds * 1000);
+    return { counts: Object.fromEntries(Object.entries(received).map(([t, m]) => [t, m.length])), ...summary(session) };
   },
 
   async flood(session, { count = 5000, value = 300.0 }) {

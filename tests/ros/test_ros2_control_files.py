@@ -62,3 +62,23 @@ def test_controllers_drive_the_actuated_joint_by_position() -> None:
         params = config[name]["ros__parameters"]
         assert params["joints"] == [topics.ACTUATED_JOINT]
         assert params.get("interface_name", "position") == "position"
+
+
+def test_the_controller_manager_gets_the_description_from_the_sims_topic() -> None:
+    """Jazzy's controller_manager (ros2_control 4.14, controller_manager/src/controller_manager.cpp,
+    init_controller_manager) reads no robot_description parameter: it subscribes to ``robot_description`` with
+    ``rclcpp::QoS(1).transient_local()`` and waits. The launch file passes none and remaps nothing, and starts
+    the sim, which publishes there (display.robot_description; its QoS: tests/ros/test_markers.py)."""
+    import ast
+
+    tree = ast.parse((REPO / "launch" / "sim_with_ros2_control.launch.py").read_text())
+    calls = [n for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "Node"]
+    keywords = [{k.arg: k.value for k in call.keywords} for call in calls]
+    (manager,) = [k for k in keywords if ast.literal_eval(k["executable"]) == "ros2_control_node"]
+    assert "remappings" not in manager
+    names = {ast.literal_eval(key) for item in manager["parameters"].elts if isinstance(item, ast.Dict)
+             for key in item.keys}
+    assert "robot_description" not in names
+    assert "sim.launch.py" in {c.value for c in ast.walk(tree) if isinstance(c, ast.Constant)}
+    assert all_parameter_defaults()["display.robot_description"] is True
+    assert "robot_description:=" not in (REPO / "docs" / "node.md").read_text()

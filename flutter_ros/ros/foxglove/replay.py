@@ -49,7 +49,7 @@ class ReplayFoxglove:
         self._node.create_timer(1.0 / TIME_HZ, self._tick)
 
     def log(self, topic: str, data: bytes, log_ns: int) -> None:
-        """A replayed message, at its recorded log time (the player's thread)."""
+        """A replayed message ``data`` on ``topic``, at its recorded log time ``log_ns`` [ns] (the player's thread)."""
         self.server.log(topic, data, log_ns)
 
     def _status(self) -> PlaybackStatus:
@@ -94,7 +94,8 @@ class ReplayFoxglove:
 
 
 def start_replay_server(node: Any, options: ReplayOptions, topics: Sequence[tuple[str, str]]) -> ReplayFoxglove | None:
-    """The replay's Foxglove server, or None when it cannot listen (one error line; the replay goes on)."""
+    """The Foxglove server of the replay ``node`` for ``options`` serving ``topics`` ((name, ROS type)), or None when
+    it cannot listen (one error line; the replay goes on)."""
     try:
         served = ReplayFoxglove(node, options, topics)
     except RuntimeError as err:  # the SDK's bind error

@@ -124,7 +124,7 @@ class ExecutorHandoff:
 
 
 def to_foxglove(name: str, value: Any) -> FoxgloveParameter:
-    """A ROS parameter value as a Foxglove parameter; doubles carry the float64 type hint (a whole-valued
+    """A ROS parameter ``value`` as the Foxglove parameter ``name``; doubles carry the float64 type hint (a whole-valued
     double would otherwise reach the client as an integer, and come back as one)."""
     if isinstance(value, float):
         return FoxgloveParameter(name, value=value, type=ParameterType.Float64)
@@ -163,7 +163,7 @@ class _SdkLogHandler(logging.Handler):
 
     def emit(self, record: logging.LogRecord) -> None:
         for server in list(self.servers):
-            server.sdk_log(record.levelno, record.getMessage())
+            server._sdk_log(record.levelno, record.getMessage())
 
 
 _SDK_LOG = _SdkLogHandler()
@@ -262,8 +262,9 @@ class FoxgloveServer:
             channel.log(data, stamp_ns)
 
     def latch(self, topic: str, data: bytes, stamp_ns: int) -> None:
-        """:meth:`log`, and again for each client that subscribes later: the SDK keeps no message for late
-        subscribers, as a transient-local ROS publisher would (the robot description, the monitor's verdict)."""
+        """:meth:`log` ``data`` on ``topic`` at ``stamp_ns``, and again for each client that subscribes later: the SDK
+        keeps no message for late subscribers, as a transient-local ROS publisher would (the robot description,
+        the monitor's verdict)."""
         self._latched[topic] = (data, stamp_ns)
         self.log(topic, data, stamp_ns)
 
@@ -276,7 +277,8 @@ class FoxgloveServer:
         self._server.broadcast_playback_state(state)
 
     def publish_parameters(self, values: Mapping[str, Any]) -> None:
-        """Parameter changes for the clients that subscribed to them (the Parameters panel)."""
+        """Parameter changes ``values`` ({name: ROS value}) for the clients that subscribed to them (Foxglove's
+        parameter panel)."""
         if self._get_parameters is not None:
             self._server.publish_parameter_values([to_foxglove(name, value) for name, value in values.items()])
 
@@ -288,7 +290,8 @@ class FoxgloveServer:
 
     # ---- refusals ----
     def refuse(self, kind: str, detail: str, tell: str = "always") -> None:
-        """Count and log (one line per second per kind) a refused client request, and tell the clients why:
+        """Count under ``kind`` and log with ``detail`` (one line per second per kind) a refused client request, and
+        tell the clients why:
         ``tell`` ``"always"`` (an answer to a request: an advertisement, a parameter set), ``"throttled"`` (with
         the log line: per message, where a stream of them must not flood the clients) or ``"never"``."""
         self.refused.add(kind)
@@ -301,17 +304,17 @@ class FoxgloveServer:
         if tell == "always" or (tell == "throttled" and held is not None):
             self._server.publish_status(f"refused: {kind}: {detail[:300]}", StatusLevel.Warning)
 
-    def sdk_log(self, level: int, text: str) -> None:
-        """A warning or error of the SDK itself: a message it refused before the node saw it (an invalid message,
-        an unknown channel: it has told the client) is counted as a refusal; anything else (a client gone) is
-        logged only."""
+    def _sdk_log(self, level: int, text: str) -> None:
+        """A warning or error of the SDK itself (``text``, at logging ``level``): a message it refused before the
+        node saw it (an invalid message, an unknown channel: it has told the client) is counted as a refusal;
+        anything else (a client gone) is logged only."""
         if any(sign in text for sign in _SDK_REFUSALS):
             self.refuse("protocol", text, tell="never")  # the SDK has told the client
         elif self._throttle.take("sdk", time.monotonic()) is not None:
             self._logger.warning(f"foxglove: {text[:300]}")
 
     # ---- the listener's decisions (called on the SDK's threads) ----
-    def advertised(self, client: Client, channel: ClientChannel) -> None:
+    def _on_advertise(self, client: Client, channel: ClientChannel) -> None:
         topic = self._client_topics.get(channel.topic)
         if topic is None:
             accepted = ", ".join(sorted(self._client_topics)) or "none"
@@ -326,11 +329,11 @@ class FoxgloveServer:
         with self._lock:
             self._accepted[(client.id, channel.id)] = channel.topic
 
-    def unadvertised(self, client: Client, channel_id: int) -> None:
+    def _on_unadvertise(self, client: Client, channel_id: int) -> None:
         with self._lock:
             self._accepted.pop((client.id, channel_id), None)
 
-    def message(self, client: Client, channel_id: int, data: bytes) -> None:
+    def _on_message(self, client: Client, channel_id: int, data: bytes) -> None:
         # the rate first and no lock: a flood costs one dict lookup and a token per message on the SDK's thread,
         # the GIL the physics thread waits for (dict operations are atomic under it)
         bucket = self._buckets.get(client.id)
@@ -363,11 +366,11 @@ class FoxgloveServer:
         self.received[topic] = self.received.get(topic, 0) + 1
         client_topic.handler(data)
 
-    def subscribed(self, topic: str) -> None:
+    def _on_subscribe(self, topic: str) -> None:
         if topic in self._latched:
             self._handoff.submit(lambda: self.log(topic, *self._latched[topic]))
 
-    def get_parameters(self, names: Sequence[str]) -> list[FoxgloveParameter]:
+    def _on_get_parameters(self, names: Sequence[str]) -> list[FoxgloveParameter]:
         if self._get_parameters is None:
             return []
         get = self._get_parameters
@@ -378,7 +381,7 @@ class FoxgloveServer:
             return []
         return [to_foxglove(name, value) for name, value in values.items()]
 
-    def set_parameters(self, parameters: Iterable[FoxgloveParameter]) -> list[FoxgloveParameter]:
+    def _on_set_parameters(self, parameters: Iterable[FoxgloveParameter]) -> list[FoxgloveParameter]:
         if self._set_parameters is None or self._get_parameters is None:
             return []
         asked = {p.name: p for p in parameters}
@@ -400,7 +403,7 @@ class FoxgloveServer:
                 self.refuse("parameter", f"{name} = {asked[name].get_value()!r}: {reason}")
         return [to_foxglove(name, value) for name, value in now.items()]
 
-    def playback_request(self, request: PlaybackControlRequest) -> PlaybackState | None:
+    def _on_playback(self, request: PlaybackControlRequest) -> PlaybackState | None:
         if self._playback is None:
             return None
         playback = self._playback
@@ -434,16 +437,16 @@ class _Listener:
         self._server = server
 
     def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
-        self._server.advertised(client, channel)
+        self._server._on_advertise(client, channel)
 
     def on_client_unadvertise(self, client: Client, client_channel_id: int) -> None:
-        self._server.unadvertised(client, client_channel_id)
+        self._server._on_unadvertise(client, client_channel_id)
 
     def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
-        self._server.message(client, client_channel_id, data)
+        self._server._on_message(client, client_channel_id, data)
 
     def on_subscribe(self, client: Client, channel: ChannelView) -> None:
-        self._server.subscribed(channel.topic)
+        self._server._on_subscribe(channel.topic)
 
     def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
         """Nothing to do: the SDK stops sending."""
@@ -462,11 +465,11 @@ class _Listener:
 
     def on_get_parameters(self, client: Client, param_names: list[str],
                           request_id: str | None = None) -> list[FoxgloveParameter]:
-        return self._server.get_parameters(param_names)
+        return self._server._on_get_parameters(param_names)
 
     def on_set_parameters(self, client: Client, parameters: list[FoxgloveParameter],
                           request_id: str | None = None) -> list[FoxgloveParameter]:
-        return self._server.set_parameters(parameters)
+        return self._server._on_set_parameters(parameters)
 
     def on_playback_control_request(self, playback_control_request: PlaybackControlRequest) -> PlaybackState | None:
-        return self._server.playback_request(playback_control_request)
+        return self._server._on_playback(playback_control_request)

@@ -92,7 +92,8 @@ class SimFoxglove:
 
     # ---- output ----
     def log(self, topic: str, data: bytes, stamp_ns: int) -> None:
-        """The hot path (the physics thread's states): the CDR bytes as published, queued for the clients."""
+        """The hot path (the physics thread's states): ``data``, the CDR bytes published on ``topic`` stamped
+        ``stamp_ns``, queued for the clients."""
         self.server.log(topic, data, stamp_ns)
 
     def close(self) -> None:
@@ -101,8 +102,9 @@ class SimFoxglove:
 
 
 def start_sim_server(node: Any, publishers: Iterable[Any], subscriptions: Iterable[Any]) -> SimFoxglove | None:
-    """The sim's Foxglove server, or None when it cannot listen (a port in use, a bad address): one error line,
-    and the sim runs without it, as it does without a recorder."""
+    """The Foxglove server of the sim ``node`` (:class:`SimFoxglove` with its ``publishers`` and ``subscriptions``),
+    or None when it cannot listen (a port in use, a bad address): one error line, and the sim runs without it, as
+    it does without a recorder."""
     try:
         served = SimFoxglove(node, publishers, subscriptions)
     except RuntimeError as err:  # the SDK's bind error (address in use, cannot assign the address)

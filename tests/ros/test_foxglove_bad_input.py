@@ -4,8 +4,12 @@ state it publishes and every command it took. Its own module: one sim in the pro
 
 from __future__ import annotations
 
+import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
+
+import pytest
 
 from flutter_ros.bag.reader import BagReader
 from tests.ros.foxglove_helpers import FoxgloveClient, client_fixture
@@ -15,8 +19,19 @@ ros = harness_fixture()
 fox = client_fixture()
 
 
+@pytest.fixture
+def switch_interval() -> Iterator[None]:
+    """The GIL switch interval the sim's own process runs with (sim_node.main: 0.2 ms, not Python's 5 ms): how
+    long a waiting physics tick lets a thread that keeps taking the GIL (the SDK's, once per client message)
+    run before it asks for the GIL back."""
+    previous = sys.getswitchinterval()
+    sys.setswitchinterval(2e-4)
+    yield
+    sys.setswitchinterval(previous)
+
+
 def test_a_flooding_client_is_refused_while_the_sim_keeps_time_and_records_everything(
-        ros: RosHarness, fox: FoxgloveClient, tmp_path: Path) -> None:
+        ros: RosHarness, fox: FoxgloveClient, tmp_path: Path, switch_interval: None) -> None:
     node = ros.sim(**{"foxglove.enabled": True, "foxglove.port": 0, "record.enabled": True,
                       "record.folder": str(tmp_path), "record.run_name": "flood", "time.publish_rate": 200.0})
     wait_until(lambda: node.runner.publishes > 50, 10.0, "states")
@@ -41,8 +56,8 @@ def test_a_flooding_client_is_refused_while_the_sim_keeps_time_and_records_every
     assert flooded >= 0.5 * quiet, (flooded, quiet)
     # and sim time stays the node clock (each tick simulates the time elapsed: a slow tick is not a slow clock)
     assert abs(node.runner.drift_s()) < 1e-3
+    ros.stop_sim(node)  # the physics thread stopped and the bag finished: the counts are final
     publishes, dropped = node.runner.publishes, node.recorder.dropped
-    ros.stop_sim(node)
     assert dropped == 0
     with BagReader(tmp_path / "flood") as reader:
         counts = {t.name: t.message_count for t in reader.info().topics}

@@ -79,12 +79,13 @@ def test_playback_controls_pause_seek_speed_and_play(replay, fox: FoxgloveClient
     assert paused["state"]["status"] == PAUSED and paused["received"] <= 5  # what was in flight
     assert seek_paused["state"]["status"] == PAUSED and seek_paused["state"]["didSeek"]
     assert int(seek_paused["state"]["currentTime"]) == T0 + 5_000_000_000 and seek_paused["received"] == 0
-    # playing at twice the speed from 5 s: about 2 s of the bag in the step's second
+    # playing at twice the speed from 5 s: about 2 s of the bag in the step's second (counted from 0.1 s after
+    # the answer, what was on its way before the answer having arrived: 0.2 s of the bag at 2x)
     assert fast["state"]["status"] == PLAYING and fast["state"]["speed"] == 2.0
-    assert _stamp_s(fast["firstStamp"]) == pytest.approx(5.0, abs=0.1)
+    assert 5.0 <= _stamp_s(fast["firstStamp"]) <= 5.5
     assert _stamp_s(fast["lastStamp"]) - _stamp_s(fast["firstStamp"]) == pytest.approx(2.0, rel=0.35)
     # back to 1 s: the messages from there, at the recorded rate
-    assert back["state"]["didSeek"] and _stamp_s(back["firstStamp"]) == pytest.approx(1.0, abs=0.1)
+    assert back["state"]["didSeek"] and 1.0 <= _stamp_s(back["firstStamp"]) <= 1.3
     assert _stamp_s(back["lastStamp"]) - _stamp_s(back["firstStamp"]) == pytest.approx(1.0, rel=0.35)
     assert paused_again["state"]["status"] == PAUSED and paused_again["received"] <= 5
     assert process.poll() is None

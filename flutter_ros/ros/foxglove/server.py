@@ -3,8 +3,10 @@ client-published messages and parameter requests checked and handed to the node'
 
 The SDK runs the sockets on threads of its own. What the node must decide (a command, a parameter set) goes to
 the node's executor through a guard condition (:class:`ExecutorHandoff`), so it runs where every ROS callback
-runs; what the hot path does is :meth:`FoxgloveServer.log`, one call into the SDK that queues the bytes for
-each subscribed client without blocking (a slow client loses its oldest messages, never the sim's time).
+runs. What the hot path does is :meth:`FoxgloveServer.log`: a deque append. A pump thread hands the queued bytes
+to the SDK every few milliseconds: the SDK's log call holds the GIL and wakes the SDK's sender thread, which on
+a busy machine can take the core from the caller for a millisecond, so the physics thread never makes it (a
+slow client loses its oldest messages in the SDK's backlog, never the sim's time).
 """
 
 from __future__ import annotations
@@ -39,6 +41,10 @@ QUEUE_LIMIT = 256
 #: The SDK's own refusals of a client's message, by the words of its log (foxglove-sdk 0.30,
 #: rust/foxglove/src/websocket/connected_client.rs): an unparsable message, a channel it does not know.
 _SDK_REFUSALS = ("Invalid message", "unknown channel", "Failed to parse advertised channel")
+#: How often the pump hands the queued messages to the SDK [s]: what it adds to a message's latency.
+PUMP_PERIOD_S = 0.005
+#: Messages the pump may hold (a second of the sim's states at 2 kHz); more are dropped, and counted.
+PUMP_LIMIT = 8192
 #: How long a parameter request waits for the executor [s].
 PARAMETER_TIMEOUT_S = 2.0
 
@@ -231,6 +237,10 @@ class FoxgloveServer:
         #: commands handed to the node, by topic
         self.received: dict[str, int] = {}
         self._context = foxglove.Context()
+        self._queue: deque[tuple[Any, bytes, int]] = deque()
+        #: messages the pump dropped because :data:`PUMP_LIMIT` were waiting
+        self.dropped = 0
+        self._pump_stop = threading.Event()
         self._channels: dict[str, Any] = {}
         for topic, type_name in dict.fromkeys(topics):
             definition = message_definition(type_name)
@@ -252,14 +262,32 @@ class FoxgloveServer:
             _SDK_LOG.servers.remove(self)
             raise
         self.port: int = self._server.port
+        self._pump = threading.Thread(target=self._run_pump, name="foxglove pump", daemon=True)
+        self._pump.start()
 
     # ---- the hot path ----
     def log(self, topic: str, data: bytes, stamp_ns: int) -> None:
-        """Send ``data`` (CDR) on ``topic``'s channel, log time ``stamp_ns``; queued per subscribed client by the
-        SDK (nothing when none is), never blocking. Topics it does not serve are ignored."""
+        """Send ``data`` (CDR) on ``topic``'s channel, log time ``stamp_ns``: queued for the pump, which hands it to
+        the SDK within :data:`PUMP_PERIOD_S` (the SDK sends it to each subscribed client). Never blocks; topics it
+        does not serve are ignored."""
         channel = self._channels.get(topic)
         if channel is not None:
-            channel.log(data, stamp_ns)
+            if len(self._queue) < PUMP_LIMIT:
+                self._queue.append((channel, data, stamp_ns))  # atomic under the GIL: no lock on the hot path
+            else:
+                self.dropped += 1
+
+    def _run_pump(self) -> None:
+        while not self._pump_stop.wait(PUMP_PERIOD_S):
+            self._drain()
+        self._drain()
+
+    def _drain(self) -> None:
+        queue = self._queue
+        while queue:
+            channel, data, stamp_ns = queue.popleft()
+            if channel.has_sinks():  # no client subscribed: nothing to encode
+                channel.log(data, stamp_ns)
 
     def latch(self, topic: str, data: bytes, stamp_ns: int) -> None:
         """:meth:`log` ``data`` on ``topic`` at ``stamp_ns``, and again for each client that subscribes later: the SDK
@@ -286,6 +314,9 @@ class FoxgloveServer:
         """Stop the server (idempotent); clients are disconnected."""
         if self in _SDK_LOG.servers:
             _SDK_LOG.servers.remove(self)
+        self._pump_stop.set()
+        if self._pump.is_alive():
+            self._pump.join()
         self._server.stop()
 
     # ---- refusals ----

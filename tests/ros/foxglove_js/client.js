@@ -201,7 +201,7 @@ const scenarios = {
     const speed = advertise(session, "/fin/speed_cmd");
     await sleep(300);
     const started = Date.now();
-    for (let i = 0; i < count; i++) speed.send({ data: value + (i % 2) });
+    for (let i = 0; i < count; i++) speed.send({ data: value }); // one speed: what costs is the messages, not changes
     const sentMs = Date.now() - started;
     await sleep(1500);
     return { sent: count, sentMs, ...summary(session) };
@@ -220,9 +220,10 @@ const scenarios = {
       payload.writeBigUInt64LE(BigInt(step.seek ?? 0), 7);
       payload.writeUInt32LE(id.length, 15);
       payload.write(id, 19);
-      const countBefore = states.length;
       session.ws.send(payload);
       await waitFor(() => session.playback.some((p) => p.requestId === id), 5000, `the answer to ${id}`);
+      await sleep(100); // what was on its way before the answer has arrived
+      const countBefore = states.length;
       await sleep(step.waitMs ?? 500);
       const received = states.slice(countBefore);
       const stamps = received.map((m) => BigInt(m.header.stamp.sec) * 1000000000n + BigInt(m.header.stamp.nanosec));

@@ -202,7 +202,7 @@ class FinSimNode(SimNodeParameters, Node):
         publisher = self._pubs[key]
         publisher.publish(data)
         if self.foxglove is not None:
-            self.foxglove.log(publisher.topic_name, data, stamp)  # the same bytes, queued for the SDK's thread
+            self.foxglove.log(publisher.topic_name, data, stamp)  # the same bytes, only queued (ros/foxglove)
         if self.recorder is not None:
             # sim clocks start at 0: publish_time is then the wall time of publication (rmw's source
             # timestamp, as rosbag2 records it), never 0; real time: the stamp itself

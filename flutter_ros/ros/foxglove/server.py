@@ -312,11 +312,12 @@ class FoxgloveServer:
 
     def close(self) -> None:
         """Stop the server (idempotent); clients are disconnected."""
+        if self._pump_stop.is_set():
+            return
         if self in _SDK_LOG.servers:
             _SDK_LOG.servers.remove(self)
         self._pump_stop.set()
-        if self._pump.is_alive():
-            self._pump.join()
+        self._pump.join()
         self._server.stop()
 
     # ---- refusals ----

@@ -120,3 +120,14 @@ def test_monitor_bench_smoke(tmp_path: Path) -> None:
     data = json.loads((tmp_path / "bench_monitor.json").read_text())
     assert data["alone"]["windows"] > 0 and data["with_monitor"]["windows"] > 0
     assert data["with_monitor"]["monitor reports"] > 0 and data["alone"]["monitor reports"] == 0
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_foxglove_bench_smoke(tmp_path: Path) -> None:
+    """The three configurations ran in one run, and the protocol client received the sim's states."""
+    assert SMOKE["bench_foxglove.py"][2] in _run("bench_foxglove.py", tmp_path)
+    data = json.loads((BENCH / "results" / "bench_foxglove.json").read_text())
+    assert len(data["medians"]) == 3 and all(len(runs) == 1 for runs in data["runs"].values())
+    (served,) = data["runs"]["markers + Foxglove, 1 client"]
+    assert served["client_counts"]["/fin/joint_states"] > 0 and served["client_counts"]["/robot_description"] == 1

@@ -77,6 +77,7 @@ flutter_sim:
       real_time_factor: 1.0  # sim_time: sim seconds per wall second; 0 = as fast as possible
       lockstep_period: 0.01  # [s] lockstep: sim time per offset command or ~/step call
       lockstep_wait_matching_subscriptions: 0  # lockstep: the t = 0 state goes out once the state topic has this many subscriptions
+      realtime_priority: 0  # [-] SCHED_FIFO priority (1-99) of the physics thread; 0 = the host's default scheduling (refused without CAP_SYS_NICE: logged, the run goes on)
       overrun_tolerance: 0.5  # [periods] a tick later than (1 + this) periods is an overrun
     actuator:
       preset: ideal  # ideal (the paper's: band centre = command) | electromechanical (150 rad/s, zeta 0.7, 300 deg/s, +-20 deg)

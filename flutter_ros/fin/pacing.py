@@ -8,6 +8,7 @@ about 3 % with a p99 of 1.3 ms (bench/bench_node.py measures both).
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -40,9 +41,25 @@ class PacedThread:
         self._thread = threading.Thread(target=self._guarded_run, name=name, daemon=True)
         self.error: BaseException | None = None  #: what ended the thread early, if anything
 
-    def start(self) -> None:
-        """Start the thread; the first tick is one period from now."""
+    def start(self, fifo_priority: int = 0) -> str | None:
+        """Start the thread; the first tick is one period from now.
+
+        ``fifo_priority`` in 1..99 puts the thread (only it) under the real-time ``SCHED_FIFO`` policy at
+        that priority, so that no other thread of the host's default policy delays its wake-ups; 0 leaves
+        the default policy. Returns why the host refused it (no ``CAP_SYS_NICE`` / ``RLIMIT_RTPRIO``, not
+        Linux), else None; the thread runs either way.
+        """
         self._thread.start()
+        if fifo_priority <= 0:
+            return None
+        native_id = self._thread.native_id
+        if not hasattr(os, "sched_setscheduler") or native_id is None:
+            return "SCHED_FIFO is not available on this platform"
+        try:
+            os.sched_setscheduler(native_id, os.SCHED_FIFO, os.sched_param(fifo_priority))
+        except OSError as err:
+            return f"SCHED_FIFO priority {fifo_priority} refused: {err.strerror or err}"
+        return None
 
     def _guarded_run(self) -> None:
         try:

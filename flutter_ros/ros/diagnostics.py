@@ -1,8 +1,8 @@
 """The sim node's /diagnostics: what one window of running looked like, as ``DiagnosticStatus`` entries.
 
-Keys (values are strings, as diagnostic_msgs requires): achieved physics step and publish rates [Hz],
-tick period p50/p99/max [ms] (real-time mode), command-to-effect delay p50/p99/max [ms] (a command's arrival
-to the first state that reflects it), overruns (total and in the window), sim-wall drift [ms],
+Keys (values are strings, as diagnostic_msgs requires): achieved physics step and publish rates [Hz] and
+their totals, tick period p50/p99/p99.9/max [ms] (real-time mode), command-to-effect delay p50/p99/max [ms]
+(a command's arrival to the first state that reflects it), overruns (total and in the window), sim-wall drift [ms],
 freeplay switches per second, diverged, rejected commands, incompatible-QoS peers, recording.
 
 The timing status is also the physics watchdog: against the requested step rate (real time, or sim time at
@@ -101,15 +101,18 @@ class SimDiagnostics:
             ("paused", str(paused).lower()),
             ("physics step rate [Hz]", f"{(steps - last[1]) / span:.1f}"),
             ("publish rate [Hz]", f"{(publishes - last[2]) / span:.1f}"),
+            ("physics steps", str(steps)),
+            ("state publications", str(publishes)),
             ("overruns", str(overruns)),
             ("overruns in window", str(new_overruns)),
             ("sim-wall drift [ms]", f"{drift_s * 1e3:.4f}"),
         ]
         if periods_ns:
             p = np.asarray(periods_ns, dtype=float) * 1e-6
-            p50, p99 = np.percentile(p, (50, 99))
+            p50, p99, p999 = np.percentile(p, (50, 99, 99.9))
             timing += [("tick period p50 [ms]", f"{p50:.4f}"), ("tick period p99 [ms]", f"{p99:.4f}"),
-                       ("tick period max [ms]", f"{p.max():.4f}"), ("ticks in window", str(p.size))]
+                       ("tick period p99.9 [ms]", f"{p999:.4f}"), ("tick period max [ms]", f"{p.max():.4f}"),
+                       ("ticks in window", str(p.size))]
         if command_delays_ns:
             d = np.asarray(command_delays_ns, dtype=float) * 1e-6
             d50, d99 = np.percentile(d, (50, 99))

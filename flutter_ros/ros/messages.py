@@ -6,12 +6,9 @@ recorded): JointState (joints ``alpha``, ``beta``), WrenchStamped (hinge moment)
 from __future__ import annotations
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rclpy.serialization import serialize_message
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
 
 from flutter_ros.fin.simulation import FinSample
+from flutter_ros.fin.state_cdr import joint_state_encoder, stamped_vector_encoder, time_encoder
 from flutter_ros.fin.topics import ACTUATOR_JOINT, JOINT_NAMES
 
 __all__ = ["BODY_FRAME", "HINGE_FRAME", "JOINT_NAMES", "StateEncoder", "stamp"]
@@ -29,53 +26,39 @@ def stamp(ns: int) -> Time:
 
 
 class StateEncoder:
-    """Reuses one message of each type; every call returns freshly serialized bytes."""
+    """The state messages' CDR bytes straight from a sample (:class:`~flutter_ros.fin.state_cdr.FixedCdr`:
+    the frames and joint names are fixed, so one ``struct.pack`` a message, no rclpy message objects: the
+    physics tick's encoding costs a tenth of ``serialize_message``'s)."""
 
     def __init__(self) -> None:
-        self._joint = JointState(name=list(JOINT_NAMES))
-        self._joint.header.frame_id = BODY_FRAME
-        self._actuator = JointState(name=[ACTUATOR_JOINT])
-        self._actuator.header.frame_id = BODY_FRAME
-        self._wrench = WrenchStamped()
-        self._wrench.header.frame_id = HINGE_FRAME
-        self._flight = Vector3Stamped()
-        self._flight.header.frame_id = BODY_FRAME
-        self._clock = Clock()
+        self._joint = joint_state_encoder(BODY_FRAME, tuple(JOINT_NAMES))
+        self._actuator = joint_state_encoder(BODY_FRAME, (ACTUATOR_JOINT,))
+        self._wrench = stamped_vector_encoder(HINGE_FRAME, 6)
+        self._flight = stamped_vector_encoder(BODY_FRAME, 3)
+        self._clock = time_encoder()
 
     def joint_state(self, s: FinSample) -> bytes:
         """position [rad], velocity [rad/s], effort [N·m]: pitch-support moment (alpha), hinge moment (beta)."""
-        m = self._joint
-        m.header.stamp = stamp(s.stamp_ns)
-        m.position = [s.alpha, s.beta]
-        m.velocity = [s.alpha_rate, s.beta_rate]
-        m.effort = [s.pitch_moment, s.hinge_moment]
-        return serialize_message(m)
+        sec, nanosec = divmod(s.stamp_ns, 1_000_000_000)
+        return self._joint.pack(sec, nanosec, s.alpha, s.beta, s.alpha_rate, s.beta_rate, s.pitch_moment,
+                                s.hinge_moment)
 
     def actuator_state(self, s: FinSample) -> bytes:
         """The actuator's actual position (the band centre) [rad], rate [rad/s] and the hinge moment it carries
         [N·m]."""
-        m = self._actuator
-        m.header.stamp = stamp(s.stamp_ns)
-        m.position = [s.offset]
-        m.velocity = [s.offset_rate]
-        m.effort = [s.hinge_moment]
-        return serialize_message(m)
+        sec, nanosec = divmod(s.stamp_ns, 1_000_000_000)
+        return self._actuator.pack(sec, nanosec, s.offset, s.offset_rate, s.hinge_moment)
 
     def hinge_moment(self, s: FinSample) -> bytes:
         """torque.y = the structural moment through the actuator [N·m]; force and torque.x/z zero."""
-        m = self._wrench
-        m.header.stamp = stamp(s.stamp_ns)
-        m.wrench.torque.y = s.hinge_moment
-        return serialize_message(m)
+        sec, nanosec = divmod(s.stamp_ns, 1_000_000_000)
+        return self._wrench.pack(sec, nanosec, 0.0, 0.0, 0.0, 0.0, s.hinge_moment, 0.0)
 
     def flight_condition(self, s: FinSample) -> bytes:
         """x = U∞ [m/s], y = V = U∞/(ω0 L), z = actuator offset [rad]."""
-        m = self._flight
-        m.header.stamp = stamp(s.stamp_ns)
-        m.vector.x, m.vector.y, m.vector.z = s.airspeed_mps, s.speed_nd, s.offset
-        return serialize_message(m)
+        sec, nanosec = divmod(s.stamp_ns, 1_000_000_000)
+        return self._flight.pack(sec, nanosec, s.airspeed_mps, s.speed_nd, s.offset)
 
     def clock(self, ns: int) -> bytes:
         """The /clock message at sim time ``ns`` [ns]."""
-        self._clock.clock = stamp(ns)
-        return serialize_message(self._clock)
+        return self._clock.pack(*divmod(ns, 1_000_000_000))

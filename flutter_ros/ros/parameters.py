@@ -90,6 +90,10 @@ NODE_PARAMETERS: dict[str, NodeParameter] = {
     "time.lockstep_wait_matching_subscriptions": _p(
         0, "lockstep mode: the t = 0 state is published once the state topic has this many matched subscriptions "
         "(0: as soon as the node is up)", "subscriptions", 0, 1000),
+    "time.realtime_priority": _p(0, "SCHED_FIFO priority of the physics thread (real_time and sim_time), so that "
+                                 "no other job's thread delays its ticks; 0: the host's default policy. Needs "
+                                 "CAP_SYS_NICE or an RLIMIT_RTPRIO this high: refused, it is logged and the run "
+                                 "goes on at the default policy", "-", 0, 99),
     "time.overrun_tolerance": _p(0.5, "a tick later than (1 + this) periods after the previous one is an overrun",
                                  "periods", 0.0, 100.0, min_exclusive=True),
     "actuator.preset": _p("ideal", "actuator between the offset command and the band centre: ideal (the paper's) "

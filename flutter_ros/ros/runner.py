@@ -96,10 +96,12 @@ class SimRunner:
         """Physics steps per state publication (1 in lockstep)."""
         return self._publish_every
 
-    def start(self) -> None:
-        """Start the physics thread (real_time and sim_time; lockstep has none)."""
+    def start(self, fifo_priority: int = 0) -> str | None:
+        """Start the physics thread (real_time and sim_time; lockstep has none), under ``SCHED_FIFO`` at
+        ``fifo_priority`` if > 0 (:meth:`PacedThread.start`); returns why the host refused that, else None."""
         if self._thread is not None:
-            self._thread.start()
+            return self._thread.start(fifo_priority)
+        return None
 
     def stop(self) -> None:
         """Stop the physics thread and wait for the tick in progress."""

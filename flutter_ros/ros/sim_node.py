@@ -25,7 +25,8 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rcl_interfaces.msg import ParameterEvent, SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -124,7 +125,10 @@ class FinSimNode(SimNodeParameters, Node):
                                guard("joint command", self._on_joint_command)),
         ]
         self.recorder = self._open_recorder(state_qos, command_qos)
-        self.runner = SimRunner(self.sim, s, lambda: self.get_clock().now().nanoseconds, self._emit,
+        # real time refuses use_sim_time, so the node clock (ROS time) is the system clock: read it directly
+        # (time.time_ns, 0.1 us) rather than through rclpy's Clock (3-8 us a tick)
+        now_ns = time.time_ns if self.mode == "real_time" else (lambda: self.get_clock().now().nanoseconds)
+        self.runner = SimRunner(self.sim, s, now_ns, self._emit,
                                 self._report_divergence, self._report_fault)
 
         self.create_service(Trigger, "~/reset", guard("~/reset", self._on_reset, refused=self._service_fault))
@@ -144,8 +148,15 @@ class FinSimNode(SimNodeParameters, Node):
             f"{self._values['derived.flutter_speed']:.6g} ({self._values['derived.flutter_airspeed']:.6g} m/s); "
             f"actuator {self.sim.actuator.model.describe()}")
         self._sampling_problems: tuple[str, ...] = ()
+        self._sampling_speed: float | None = None
         self._check_sampling(log_ok=True)
-        self.runner.start()
+        priority = s["time.realtime_priority"]
+        refused = self.runner.start(priority)
+        if refused is not None:
+            self.get_logger().warning(f"time.realtime_priority = {priority}: {refused}; the physics thread runs "
+                                      "under the host's default scheduling")
+        elif priority > 0 and self.mode != "lockstep":
+            self.get_logger().info(f"physics thread: SCHED_FIFO priority {priority}")
         self._offer_initial_state(self._pubs["joint_states"].get_subscription_count())
 
     # ---- wiring helpers ----
@@ -324,6 +335,7 @@ class FinSimNode(SimNodeParameters, Node):
 
     # ---- diagnostics ----
     def _publish_diagnostics(self) -> None:
+        self._check_sampling()  # after a speed change (at most once a window)
         stats, runner, schedule = self.diagnostics.stats, self.runner, self.runner.schedule
         if self.recorder is not None:
             stats.recording = self.recorder.failure or str(self.recorder.path)
@@ -366,7 +378,10 @@ def main(args: list[str] | None = None) -> int:
     try:
         node = FinSimNode(ros_arguments)
         gc.freeze()  # the start-up heap (numpy, scipy, rclpy) out of every later collection: shorter GC pauses
-        executor = SingleThreadedExecutor()
+        # rclpy's events executor waits and dispatches in C++: the Python SingleThreadedExecutor rebuilds its
+        # wait set (5 subscriptions, 3 + 6 services, their QoS event handlers, the timer) in Python at every
+        # wake-up, holding the interpreter that the physics thread waits for (docs/node.md, Performance)
+        executor = EventsExecutor()
         executor.add_node(node)
         while rclpy.ok() and not interrupt.received:
             executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen

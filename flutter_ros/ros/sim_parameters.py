@@ -37,6 +37,7 @@ class SimNodeParameters:
 
     _values: dict[str, Any]
     _sampling_problems: tuple[str, ...]
+    _sampling_speed: float | None  #: the speed V the last sampling check was made at (None: not yet)
 
     def _declare_derived(self, config: FinConfig) -> None:
         """The identified / derived model quantities as read-only parameters, recorded with the others."""
@@ -113,8 +114,7 @@ class SimNodeParameters:
         for p in changed:
             self._values[p.name] = p.value
             if p.name == "flight.speed":
-                self.sim.set_airspeed(p.value)
-                self._check_sampling()
+                self.sim.set_airspeed(p.value)  # its sampling check waits for the diagnostics timer
             elif p.name == "freeplay.offset":
                 self.sim.set_offset(p.value)
             elif p.name == "freeplay.half_width":
@@ -131,9 +131,18 @@ class SimNodeParameters:
 
     def _check_sampling(self, log_ok: bool = False) -> None:
         """The rates against the model's modes at the current speed (flutter_ros.fin.sampling): warn with the
-        numbers when they do not resolve them (again only when that changes)."""
+        numbers when they do not resolve them (again only when that changes).
+
+        Called at start-up and from the diagnostics timer when the speed changed since the last check, not
+        from the command that changed it: the check (eigenvalues of every region at two speeds, about 0.5 ms
+        of Python) would hold the interpreter between the command and the physics tick that shows it.
+        """
+        speed_nd = self.sim.sample(0).speed_nd
+        if speed_nd == self._sampling_speed:
+            return
+        self._sampling_speed = speed_nd
         physics, publish = self.settings.sampling_rates()
-        modes = model_modes(self.sim.config, self.sim.sample(0).speed_nd)
+        modes = model_modes(self.sim.config, speed_nd, self.sim.system)
         check = check_rates(modes, physics, publish)
         if log_ok:
             self.get_logger().info(f"sampling: {check.summary()}")

@@ -125,9 +125,12 @@ def test_speed_command_decay_lco_divergence_and_recovery(ros: RosHarness, run) -
     assert _model(r.diags[-1])["flight speed [m/s]"] == "20"
     # and reset starts over from the initial conditions (beta(0) = 0.1 deg); reset while still paused,
     # so that no state of the resumed held motion is in flight when the window below starts
+    # the window starts from the reset's sim time, not from the last state received: as fast as possible, the
+    # probe may still be taking states of the held motion from before the pause
     ros.call(Trigger, "/flutter_sim/reset", Trigger.Request())
+    reset_s = r.node.sim.sim_ns * 1e-9  # paused: the sim time of the reset state
     ros.call(SetBool, "/flutter_sim/pause", SetBool.Request(data=False))
-    r.run_for(0.2)
+    wait_until(lambda: r.now() >= reset_s + 0.2 / OMEGA0, 30.0, "states after the reset")
     after = r.run_for(1.0)
     assert not np.all(beta(after) == beta(after)[0])
     assert np.max(np.abs(beta(after))) < 2 * DELTA

@@ -1,5 +1,7 @@
-"""Recorder benchmark: BagWriter throughput for JointState-sized messages, and what recording costs a
-1 kHz caller loop (tick lateness with recording on versus off, interleaved in the same run).
+"""Recorder benchmark: BagWriter throughput for JointState-sized messages, the node's recorder (the writer in a
+process of its own, :class:`flutter_ros.ros.recording.Recorder`) at the same load with its drops, and what
+recording costs a 1 kHz caller loop (tick lateness with recording off, with the node's recorder and with a
+BagWriter thread in the caller's process, interleaved in the same run).
 
     .venv/bin/python bench/bench_recorder.py [--quick] [--compression zstd|lz4|none]
 
@@ -26,6 +28,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from flutter_ros.bag.writer import BagWriter  # noqa: E402
 from flutter_ros.fin import topics  # noqa: E402
+from flutter_ros.ros.recording import Recorder  # noqa: E402
 
 TOPIC = topics.JOINT_STATES.name
 
@@ -63,7 +66,25 @@ def throughput(folder: Path, messages: int, compression: str) -> dict[str, float
     }
 
 
-def _loop(seconds: float, writer: BagWriter | None, payloads: list[bytes], period: float = 1e-3) -> list[float]:
+def recorder_throughput(folder: Path, messages: int, compression: str) -> dict[str, float]:
+    """The node's recorder: ``write`` calls as fast as they come, then close (the process drains the pipe)."""
+    payloads = _payloads(1000)
+    recorder = Recorder.open(str(folder), f"recorder_{compression}", [(TOPIC, "sensor_msgs/msg/JointState", None)],
+                             parameters={}, compression=compression, queue_size=2 * messages)
+    start = time.perf_counter()
+    for i in range(messages):
+        recorder.write(TOPIC, payloads[i % 1000], 1_000_000_000 + i * 1000)
+    enqueued = time.perf_counter()
+    recorder.close()
+    done = time.perf_counter()
+    if recorder.dropped or recorder.failure:
+        raise SystemExit(f"recorder throughput run dropped {recorder.dropped} messages ({recorder.failure})")
+    return {"write_call_us": (enqueued - start) / messages * 1e6, "messages_per_s": messages / (done - start),
+            "dropped": recorder.dropped}
+
+
+def _loop(seconds: float, writer: BagWriter | Recorder | None, payloads: list[bytes],
+          period: float = 1e-3) -> list[float]:
     """A 1 kHz loop on absolute deadlines; returns each tick's lateness [s]. Writes 3 messages a tick."""
     late = []
     ticks = int(seconds / period)
@@ -92,18 +113,24 @@ def _stats(late: list[float]) -> dict[str, float]:
     }
 
 
-def jitter(folder: Path, seconds: float, rounds: int, compression: str) -> tuple[dict, dict]:
+def jitter(folder: Path, seconds: float, rounds: int, compression: str) -> dict[str, dict[str, float]]:
+    """Tick lateness of the 1 kHz loop: off, the node's recorder (a process), a BagWriter thread here."""
     payloads = _payloads(300)
-    off: list[float] = []
-    on: list[float] = []
+    late: dict[str, list[float]] = {"off": [], "recorder": [], "in-process": []}
+    recorder = Recorder.open(str(folder), f"jitter_recorder_{compression}", [(TOPIC, "sensor_msgs/msg/JointState",
+                                                                             None)],
+                             parameters={}, compression=compression, queue_size=10_000)
     with BagWriter(folder / f"jitter_{compression}", compression=compression) as writer:
         writer.add_topic(TOPIC, "sensor_msgs/msg/JointState")
-        for _ in range(rounds):  # interleaved so drift of the machine hits both alike
-            off += _loop(seconds, None, payloads)
-            on += _loop(seconds, writer, payloads)
-    if any(writer.dropped.values()):
-        raise SystemExit(f"jitter run dropped messages: {writer.dropped}")
-    return _stats(off), _stats(on)
+        for _ in range(rounds):  # interleaved so drift of the machine hits all alike
+            late["off"] += _loop(seconds, None, payloads)
+            late["recorder"] += _loop(seconds, recorder, payloads)
+            late["in-process"] += _loop(seconds, writer, payloads)
+    recorder.close()
+    if any(writer.dropped.values()) or recorder.dropped or recorder.failure:
+        raise SystemExit(f"jitter run dropped messages: {writer.dropped}, recorder {recorder.dropped} "
+                         f"({recorder.failure})")
+    return {name: _stats(values) for name, values in late.items()}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -123,12 +150,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  write() call          {result['write_call_us']:8.2f} us")
         print(f"  recorded              {result['messages_per_s']:8.0f} messages/s"
               f"  {result['mb_per_s']:6.2f} MB/s  ({result['file_bytes_per_message']:.1f} file bytes/message)")
-        off, on = jitter(folder, seconds, rounds, args.compression)
-        print(f"1 kHz loop tick lateness, {rounds} x {seconds:g} s off / on, 3 messages a tick while on:")
-        print(f"  {'':6} {'mean':>9} {'p50':>9} {'p99':>9} {'max':>9}  [us]")
-        for name, values in (("off", off), ("on", on)):
-            print(f"  {name:6} " + " ".join(f"{values[k]:9.1f}" for k in ("mean_us", "p50_us", "p99_us", "max_us")))
-        print("  on/off " + " ".join(f"{on[k] / off[k]:9.2f}" for k in ("mean_us", "p50_us", "p99_us", "max_us")))
+        node = recorder_throughput(folder, messages, args.compression)
+        print(f"  the node's recorder   {node['messages_per_s']:8.0f} messages/s, write() call "
+              f"{node['write_call_us']:.2f} us, dropped {node['dropped']}")
+        late = jitter(folder, seconds, rounds, args.compression)
+        keys = ("mean_us", "p50_us", "p99_us", "max_us")
+        print(f"1 kHz loop tick lateness, {rounds} x {seconds:g} s each, 3 messages a tick while on (recorder: "
+              "the node's, in a process; in-process: a BagWriter thread in the loop's process); dropped 0:")
+        print(f"  {'':16} {'mean':>9} {'p50':>9} {'p99':>9} {'max':>9}  [us]")
+        for name, values in late.items():
+            print(f"  {name:16} " + " ".join(f"{values[k]:9.1f}" for k in keys))
+        for name in ("recorder", "in-process"):
+            print(f"  {name + ' on/off':16} " + " ".join(f"{late[name][k] / late['off'][k]:9.2f}" for k in keys))
     return 0
 
 

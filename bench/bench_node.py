@@ -1,19 +1,36 @@
-"""Benchmark of the sim node: physics at 1 kHz, state at 200 Hz, recording on, for ``--duration`` s.
+"""Benchmark of the sim node in its default configuration (msg_config/sim.yaml: 1 kHz physics, 500 Hz states,
+recording on) beside the floor measured in the same run, with met / not met against the real-time targets.
 
-Measured in one run, beside the floor (a do-nothing rclpy node with a 1 kHz timer, SingleThreadedExecutor)
-run first for ``--floor-duration`` s: achieved physics and publish rates, tick-period p50/p99/max,
-overruns, sim-wall drift at the end, CPU % of one core (all threads of the process), and
-command-to-state latency (a speed command's publication to the receipt of the first
-/fin/flight_condition that carries it: an upper bound of arrival-to-publication).
+The floor is a do-nothing rclpy node with a 1 kHz timer on a SingleThreadedExecutor, run first for
+``--floor-duration`` s. Then the sim runs for ``--duration`` s while a probe (this process) takes every state
+and flight condition (raw CDR on rclpy's EventsExecutor, so that the probe's own Python stays small beside the
+sim on two cores) and sends a speed command every 1/``COMMAND_HZ`` s. ``--with-monitor`` adds the response
+monitor beside the sim (as ``sim.launch.py`` starts it), ``--with-replay`` a bag replaying (``replay --loop``,
+a 10 s recording of the default node, on a domain of its own); ``--all`` runs the three configurations one
+after the other beside the one floor and prints them side by side.
 
-    .venv/bin/python bench/bench_node.py                # about 60 s in all
-    .venv/bin/python bench/bench_node.py --duration 60  # the issue's 60 s run (about 80 s in all)
-    .venv/bin/python bench/bench_node.py --smoke        # seconds: that the bench runs (the test suite)
+Figures: physics ticks delivered [Hz] and the ticks skipped, tick period p50 / p99 (the median of the 1 s
+/diagnostics windows, and the worst) / p99.9 / max, overruns (> 1.5 periods), states published [Hz] (the
+node's count) and received by the probe, CPU % of one core (the node's process and its children, all
+threads), command-to-state latency (a speed command's publication to the receipt of the first
+/fin/flight_condition that carries it), sim-wall drift, recorder drops.
 
-ROS domains are leased host-wide (:mod:`flutter_ros.testing.domains`).
+Targets (issue 24), each against the floor measured in the same run:
 
-Prints the figures and writes them to bench/results/bench_node.json. Targets (issue 3): no overrun at
-p99 at 1 kHz; drift < 1 ms after 60 s; latency p99 <= one publish period + 1 ms; < 30 % of a core.
+- physics: every tick delivered, at most 0.1 % of the 1 kHz ticks skipped (none at p99.9);
+- tick period p99 within 0.3 ms of the floor's p99;
+- states at 500 Hz ± 0.5 % (each command restarts the state decimation, so that the state that carries it
+  goes out at the next tick: at ``COMMAND_HZ`` = 5 that adds at most 1.25 states a second, 0.25 %);
+- command-to-state latency p99 ≤ 3 ms;
+- CPU within 10 points of the floor's.
+
+    .venv/bin/python bench/bench_node.py                 # about 60 s: floor 10 s, default configuration 40 s
+    .venv/bin/python bench/bench_node.py --all --duration 60   # the complete table (about 4 min)
+    .venv/bin/python bench/bench_node.py --quick         # <= 30 s in all: the same figures and targets, shorter
+    .venv/bin/python bench/bench_node.py --smoke         # seconds: that the bench runs (the test suite)
+
+``run_sim(seconds, extra_params, domain_id)`` is importable by other benches. ROS domains are leased
+host-wide (:mod:`flutter_ros.testing.domains`). Prints the table and writes bench/results/bench_node.json.
 """
 
 from __future__ import annotations
@@ -26,25 +43,57 @@ os.environ["OPENBLAS_NUM_THREADS"] = "1"
 import argparse  # noqa: E402
 import json  # noqa: E402
 import signal  # noqa: E402
+import struct  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Sequence  # noqa: E402
 from pathlib import Path  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
+import yaml  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
-RATE_HZ = 1000.0
-PUBLISH_HZ = 200.0
-COMMAND_HZ = 10.0
+from flutter_ros.model.config import DEFAULT_NODE_NAME  # noqa: E402
+
+PARAMS_FILE = REPO / "msg_config" / "sim.yaml"
+_TIME = yaml.safe_load(PARAMS_FILE.read_text())["flutter_sim"]["ros__parameters"]["time"]
+RATE_HZ = float(_TIME["physics_rate"])  #: the default configuration's physics rate
+PUBLISH_HZ = RATE_HZ / max(1, round(RATE_HZ / float(_TIME["publish_rate"])))  #: and its state rate
+COMMAND_HZ = 5.0
+SIM_STATUS = f"/{DEFAULT_NODE_NAME}: "  #: the sim's /diagnostics statuses (the monitor publishes there too)
+_STAMP = struct.Struct("<iI")  # a Header's stamp, right after the 4-byte CDR encapsulation
+
+#: (key, label): the configurations ``--all`` runs.
+CONFIGURATIONS = (("default", "default"), ("monitor", "+ monitor"), ("replay", "+ replay"))
+#: Targets, as limits on the figures against the same run's floor.
+SKIPPED_MAX_PERCENT = 0.1
+TICK_P99_MARGIN_MS = 0.3
+STATE_RATE_TOLERANCE = 0.005
+LATENCY_P99_MAX_MS = 3.0
+CPU_MARGIN_POINTS = 10.0
 
 
 def _cpu_seconds(pid: int) -> float:
-    """utime + stime of every thread of ``pid`` [s]."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    """utime + stime of every thread of ``pid`` and of its live children [s] (0 once it has gone)."""
+    def own(p: int) -> float:
+        try:
+            fields = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+        except (FileNotFoundError, ProcessLookupError):
+            return 0.0
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+    total = own(pid)
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            if int(stat.read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                total += own(int(stat.parent.name))
+        except (FileNotFoundError, ProcessLookupError, IndexError, ValueError):
+            continue
+    return total
 
 
 def floor_child(seconds: float) -> None:
@@ -69,102 +118,180 @@ def floor_child(seconds: float) -> None:
     periods = np.diff(ticks) * 1e-6
     print(json.dumps({"rate_hz": len(ticks) / wall, "cpu_percent": 100.0 * cpu / wall,
                       "p50_ms": float(np.percentile(periods, 50)), "p99_ms": float(np.percentile(periods, 99)),
-                      "max_ms": float(periods.max()),
-                      "overruns": int(np.sum(periods > 1.5 * 1e3 / RATE_HZ))}))
+                      "p999_ms": float(np.percentile(periods, 99.9)), "max_ms": float(periods.max()),
+                      "overruns": int(np.sum(periods > 1.5 * 1e3 / RATE_HZ)), "ticks": len(ticks)}))
     node.destroy_node()
     rclpy.shutdown()
 
 
 def run_floor(seconds: float, domain_id: int) -> dict:
+    """The floor's figures (a process of its own on ``domain_id``, for ``seconds``)."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id))
     out = subprocess.run([sys.executable, __file__, "--floor-child", str(seconds)], env=env, capture_output=True,
                          text=True, timeout=seconds + 60, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def run_sim(seconds: float, extra: list[str], domain_id: int) -> dict:
+def write_replay_bag(folder: Path, seconds: float = 10.0) -> Path:
+    """A bag of the default node's four state topics at its rates (no ROS graph: the model stepped here)."""
+    from rclpy.qos import qos_profile_sensor_data
+
+    from flutter_ros.bag.writer import BagWriter
+    from flutter_ros.fin import topics
+    from flutter_ros.fin.simulation import FinSimulation
+    from flutter_ros.model.config import FinConfig
+    from flutter_ros.ros.messages import StateEncoder
+
+    sim = FinSimulation(FinConfig(), 250.0, 0.35)
+    encoder = StateEncoder()
+    bag = folder / "replayed"
+    names = {"joint_states": (topics.JOINT_STATES.name, "sensor_msgs/msg/JointState", encoder.joint_state),
+             "hinge_moment": (topics.HINGE_MOMENT.name, "geometry_msgs/msg/WrenchStamped", encoder.hinge_moment),
+             "flight": (topics.FLIGHT_CONDITION.name, "geometry_msgs/msg/Vector3Stamped", encoder.flight_condition),
+             "actuator": (topics.ACTUATOR_STATES.name, "sensor_msgs/msg/JointState", encoder.actuator_state)}
+    period_ns = round(1e9 / RATE_HZ)
+    every = round(RATE_HZ / PUBLISH_HZ)
+    with BagWriter(bag, queue_size=1_000_000) as writer:
+        for topic, type_name, _ in names.values():
+            writer.add_topic(topic, type_name, qos_profile_sensor_data)
+        for k in range(1, int(seconds * RATE_HZ) + 1):
+            sim.advance(period_ns)
+            if k % every == 0:
+                sample = sim.sample(sim.sim_ns)
+                for topic, _, encode in names.values():
+                    writer.write(topic, encode(sample), sim.sim_ns)
+    return bag
+
+
+def _start(argv: Sequence[str], domain_id: int) -> subprocess.Popen[str]:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
+               PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    return subprocess.Popen([sys.executable, *argv], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def _stop(proc: subprocess.Popen[str]) -> str:
+    """SIGINT, then its stderr (SIGKILL after 30 s)."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        _, err = proc.communicate()
+    return err or ""
+
+
+def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool = False,
+            replay_bag: Path | None = None, replay_domain: int | None = None) -> dict:
+    """The sim's figures over ``seconds`` of its default configuration plus ``extra`` (``name:=value``) on
+    ``domain_id``; ``monitor``: the response monitor beside it; ``replay_bag``: that bag replaying in a loop
+    beside it on ``replay_domain``. Keys include ``tick_p99_ms_median_window``, ``physics_rate_hz``,
+    ``latency_p99_ms`` and ``cpu_percent``."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import Vector3Stamped
-    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.experimental import EventsExecutor
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
-    from flutter_ros.fin import topics
+    from flutter_ros.fin import state_cdr, topics
 
-    rclpy.init(domain_id=domain_id)
-    probe = Node("bench_probe")
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    probe = Node("bench_probe", context=context)
     states: list[tuple[int, int]] = []  # (stamp ns, receive wall ns)
     flight: list[tuple[float, int]] = []  # (speed, receive wall ns)
     diags: list[dict[str, str]] = []
+    commands: list[tuple[float, int]] = []
 
-    def on_state(m: JointState) -> None:
-        states.append((m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec, time.time_ns()))
+    def on_state(data: bytes) -> None:
+        sec, nanosec = _STAMP.unpack_from(data, 4)
+        states.append((sec * 1_000_000_000 + nanosec, time.time_ns()))
+
+    def on_flight(data: bytes) -> None:
+        flight.append((state_cdr.vector3_stamped(data)[1][0], time.time_ns()))
 
     def on_diag(m: DiagnosticArray) -> None:
-        values = {kv.key: kv.value for s in m.status for kv in s.values}
-        values["_wall_ns"] = str(time.time_ns())
+        values = {kv.key: kv.value for s in m.status if s.name.startswith(SIM_STATUS) for kv in s.values}
+        if not values:  # the response monitor's
+            return
+        values["_stamp_ns"] = str(m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec)
         diags.append(values)
 
-    probe.create_subscription(JointState, topics.JOINT_STATES.name, on_state, qos_profile_sensor_data)
-    probe.create_subscription(Vector3Stamped, topics.FLIGHT_CONDITION.name,
-                              lambda m: flight.append((m.vector.x, time.time_ns())), qos_profile_sensor_data)
+    probe.create_subscription(JointState, topics.JOINT_STATES.name, on_state, qos_profile_sensor_data, raw=True)
+    probe.create_subscription(Vector3Stamped, topics.FLIGHT_CONDITION.name, on_flight, qos_profile_sensor_data,
+                              raw=True)
     probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diag, 100)
     speed_pub = probe.create_publisher(Float64, topics.SPEED_CMD.name,
                                        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-    executor = SingleThreadedExecutor()
+    sending = [False]
+
+    def send() -> None:
+        if sending[0]:
+            u = 130.0 + 0.5 * (len(commands) % 2)  # alternate 130 / 130.5 m/s: each one is a change
+            commands.append((u, time.time_ns()))
+            speed_pub.publish(Float64(data=u))
+
+    probe.create_timer(1.0 / COMMAND_HZ, send)
+    executor = EventsExecutor(context=context)
     executor.add_node(probe)
 
     bag_dir = tempfile.mkdtemp(prefix="bench_node_bags_")
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id),
-               PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "flutter_ros.ros.sim_node", "--ros-args", "--params-file",
-         str(REPO / "msg_config" / "sim.yaml"), "-p", f"record.folder:={bag_dir}", "-p", "record.run_name:=bench",
-         "-p", f"time.physics_rate:={RATE_HZ}", "-p", f"time.publish_rate:={PUBLISH_HZ}",
-         *[arg for item in extra for arg in ("-p", item)]],
-        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    procs: list[subprocess.Popen[str]] = []
+    sim = _start(["-m", "flutter_ros.ros.sim_node", "--ros-args", "--params-file", str(PARAMS_FILE),
+                  "-p", f"record.folder:={bag_dir}", "-p", "record.run_name:=bench",
+                  *[arg for item in extra for arg in ("-p", item)]], domain_id)
+    procs.append(sim)
+    if monitor:
+        procs.append(_start(["-m", "flutter_ros.ros.monitor_node"], domain_id))
+    if replay_bag is not None:
+        procs.append(_start(["-m", "flutter_ros.ros.replay_node", str(replay_bag), "--loop"],
+                            replay_domain if replay_domain is not None else domain_id))
+    sim_error = ""
     try:
-        deadline = time.monotonic() + 30
-        while len(diags) < 2 or speed_pub.get_subscription_count() == 0:
+        deadline = time.monotonic() + 60
+        while len(diags) < 3 or speed_pub.get_subscription_count() == 0:
             executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() > deadline or proc.poll() is not None:
-                raise RuntimeError(f"the sim did not come up: {proc.stderr.read() if proc.poll() is not None else ''}")
+            if time.monotonic() > deadline or sim.poll() is not None:
+                raise RuntimeError(f"the sim did not come up: {sim.stderr.read() if sim.poll() is not None else ''}")
         diag0 = dict(diags[-1])
         n_states0 = len(states)
-        cpu0, wall0 = _cpu_seconds(proc.pid), time.monotonic()
-        commands: list[tuple[float, int]] = []
-        next_command = wall0
+        cpu0, wall0 = _cpu_seconds(sim.pid), time.monotonic()
+        sending[0] = True
         while time.monotonic() - wall0 < seconds:
-            if time.monotonic() >= next_command:
-                u = 130.0 + 0.5 * (len(commands) % 2)  # alternate 130 / 130.5 m/s: each one is a change
-                commands.append((u, time.time_ns()))
-                speed_pub.publish(Float64(data=u))
-                next_command += 1.0 / COMMAND_HZ
-            executor.spin_once(timeout_sec=0.002)
-        cpu, wall = _cpu_seconds(proc.pid) - cpu0, time.monotonic() - wall0
+            executor.spin_once(timeout_sec=0.05)
+        sending[0] = False
+        cpu, wall = _cpu_seconds(sim.pid) - cpu0, time.monotonic() - wall0
+        end_ns = time.time_ns()
         n_diags = len(diags)
         while len(diags) < n_diags + 1:  # the window that ends after the measurement
             executor.spin_once(timeout_sec=0.05)
         final = diags[-1]
     finally:
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
+        for proc in reversed(procs):
+            err = _stop(proc)
+            if proc is sim:
+                sim_error = err
         executor.shutdown()
         probe.destroy_node()
-        rclpy.try_shutdown()
-    if proc.returncode != 0:
-        raise RuntimeError(f"the sim exited with {proc.returncode}: {err}")
+        rclpy.try_shutdown(context=context)
+    if sim.returncode != 0:
+        raise RuntimeError(f"the sim exited with {sim.returncode}: {sim_error[-2000:]}")
 
-    windows = [d for d in diags if "tick period p99 [ms]" in d][2:]  # drop start-up windows
-    p50 = np.array([float(d["tick period p50 [ms]"]) for d in windows])
-    p99 = np.array([float(d["tick period p99 [ms]"]) for d in windows])
-    pmax = np.array([float(d["tick period max [ms]"]) for d in windows])
-    steps = np.array([float(d["physics step rate [Hz]"]) for d in windows])
+    measured_diags = [d for d in diags if "tick period p99 [ms]" in d and int(d["_stamp_ns"]) > int(diag0["_stamp_ns"])]
+    windows = [d for d in measured_diags if int(d["_stamp_ns"]) <= int(final["_stamp_ns"])]
 
-    end_ns = time.time_ns() - int((time.monotonic() - wall0 - wall) * 1e9)
+    def column(key: str) -> np.ndarray:
+        return np.array([float(d[key]) for d in windows])
+
+    span_s = (int(final["_stamp_ns"]) - int(diag0["_stamp_ns"])) * 1e-9
+    steps = int(final["physics steps"]) - int(diag0["physics steps"])
+    published = int(final["state publications"]) - int(diag0["state publications"])
+    expected = span_s * RATE_HZ
+
     measured = [(s, r) for s, r in states[n_states0:] if r <= end_ns]
     stamps = np.array([s for s, _ in measured])
     recv = np.array([r for _, r in measured])
@@ -177,91 +304,144 @@ def run_sim(seconds: float, extra: list[str], domain_id: int) -> dict:
         hit = next((r for x, r in flight if r >= sent and x == u), None)
         if hit is not None:
             latencies.append((hit - sent) * 1e-6)
-    lat = np.array(latencies)
+    lat = np.array(latencies) if latencies else np.array([np.nan])
     return {
         "seconds": wall,
-        "physics_rate_hz": float(np.median(steps)),
-        "publish_rate_hz": len(measured) / wall,
-        "tick_p50_ms": float(np.median(p50)),
-        "tick_p99_ms_median_window": float(np.median(p99)),
-        "tick_p99_ms_worst_window": float(p99.max()),
-        "tick_max_ms": float(pmax.max()),
+        "physics_rate_hz": steps / span_s,
+        "ticks_skipped": max(0.0, expected - steps),
+        "ticks_skipped_percent": 100.0 * max(0.0, expected - steps) / expected,
+        "publish_rate_hz": published / span_s,
+        "received_rate_hz": len(measured) / wall,
+        "tick_p50_ms": float(np.median(column("tick period p50 [ms]"))),
+        "tick_p99_ms_median_window": float(np.median(column("tick period p99 [ms]"))),
+        "tick_p99_ms_worst_window": float(column("tick period p99 [ms]").max()),
+        "tick_p999_ms_median_window": float(np.median(column("tick period p99.9 [ms]"))),
+        "tick_max_ms": float(column("tick period max [ms]").max()),
         "overruns": int(final["overruns"]) - int(diag0["overruns"]),
-        "ticks": int(round(float(np.median(steps)) * wall)),
+        "ticks": steps,
         "drift_ms_node": float(final["sim-wall drift [ms]"]),
         "drift_ms_external": external_drift_ms,
         "cpu_percent": 100.0 * cpu / wall,
         "latency_p50_ms": float(np.percentile(lat, 50)),
         "latency_p99_ms": float(np.percentile(lat, 99)),
         "latency_max_ms": float(lat.max()),
-        "commands": len(lat),
+        "commands": len(latencies),
         "recorder_dropped": int(final["dropped messages"]),
     }
 
 
+def targets(sim: dict, floor: dict) -> list[tuple[str, bool, str]]:
+    """(target, met, the figures against it) of one configuration against the same run's floor."""
+    p99_limit = floor["p99_ms"] + TICK_P99_MARGIN_MS
+    cpu_limit = floor["cpu_percent"] + CPU_MARGIN_POINTS
+    rate_error = sim["publish_rate_hz"] / PUBLISH_HZ - 1.0
+    return [
+        (f"physics ticks delivered (<= {SKIPPED_MAX_PERCENT:g} % skipped)",
+         sim["ticks_skipped_percent"] <= SKIPPED_MAX_PERCENT,
+         f"{sim['physics_rate_hz']:.1f} Hz, {sim['ticks_skipped_percent']:.2f} % skipped"),
+        (f"tick period p99 <= floor + {TICK_P99_MARGIN_MS:g} ms", sim["tick_p99_ms_median_window"] <= p99_limit,
+         f"{sim['tick_p99_ms_median_window']:.3f} ms vs {p99_limit:.3f} ms"),
+        (f"states {PUBLISH_HZ:.0f} Hz +- {100 * STATE_RATE_TOLERANCE:g} %", abs(rate_error) <= STATE_RATE_TOLERANCE,
+         f"{sim['publish_rate_hz']:.1f} Hz ({100 * rate_error:+.2f} %)"),
+        (f"command-to-state latency p99 <= {LATENCY_P99_MAX_MS:g} ms", sim["latency_p99_ms"] <= LATENCY_P99_MAX_MS,
+         f"{sim['latency_p99_ms']:.2f} ms"),
+        (f"CPU <= floor + {CPU_MARGIN_POINTS:g} points", sim["cpu_percent"] <= cpu_limit,
+         f"{sim['cpu_percent']:.1f} % vs {cpu_limit:.1f} %"),
+    ]
+
+
+def table(runs: dict[str, dict], floor: dict) -> list[str]:
+    """The figures of each configuration beside the floor, one line a figure."""
+    def each(fmt: str) -> list[str]:
+        return [fmt.format(**r) for r in runs.values()]
+
+    rows = [
+        ("physics rate [Hz] (ticks delivered)", each("{physics_rate_hz:.1f}"), f"{floor['rate_hz']:.1f}"),
+        ("physics ticks skipped [%]", each("{ticks_skipped_percent:.2f}"), "-"),
+        ("tick period p50 [ms]", each("{tick_p50_ms:.3f}"), f"{floor['p50_ms']:.3f}"),
+        ("tick period p99 [ms] (median window)", each("{tick_p99_ms_median_window:.3f}"), f"{floor['p99_ms']:.3f}"),
+        ("tick period p99 [ms] (worst window)", each("{tick_p99_ms_worst_window:.3f}"), "-"),
+        ("tick period p99.9 [ms] (median window)", each("{tick_p999_ms_median_window:.3f}"),
+         f"{floor['p999_ms']:.3f}"),
+        ("tick period max [ms]", each("{tick_max_ms:.2f}"), f"{floor['max_ms']:.2f}"),
+        ("overruns (> 1.5 periods)", each("{overruns} of {ticks}"), f"{floor['overruns']} of {floor['ticks']}"),
+        ("states published [Hz]", each("{publish_rate_hz:.1f}"), "-"),
+        ("states received by the probe [Hz]", each("{received_rate_hz:.1f}"), "-"),
+        ("CPU [% of one core]", each("{cpu_percent:.1f}"), f"{floor['cpu_percent']:.1f}"),
+        ("command-to-state latency p50 [ms]", each("{latency_p50_ms:.2f}"), "-"),
+        ("command-to-state latency p99 [ms]", each("{latency_p99_ms:.2f}"), "-"),
+        ("command-to-state latency max [ms]", each("{latency_max_ms:.2f}"), "-"),
+        ("sim-wall drift at the end [ms] (stamps vs receipt)", each("{drift_ms_external:.3f}"), "-"),
+        ("recorder dropped messages", each("{recorder_dropped}"), "-"),
+    ]
+    labels = [dict(CONFIGURATIONS)[key] for key in runs]
+    width = max(len(r[0]) for r in rows)
+    lines = [f"{'':{width}}" + "".join(f"  {label:>14}" for label in labels) + f"  {'floor':>14}"]
+    lines += [f"{name:{width}}" + "".join(f"  {v:>14}" for v in values) + f"  {base:>14}"
+              for name, values, base in rows]
+    return lines
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=40.0, help="seconds of measured sim run (default 40)")
+    parser.add_argument("--duration", type=float, default=40.0, help="seconds of each measured sim run (default 40)")
     parser.add_argument("--floor-duration", type=float, default=10.0, help="seconds of the floor run (default 10)")
     parser.add_argument("-p", dest="params", action="append", default=[], metavar="NAME:=VALUE",
                         help="extra sim parameter, e.g. -p record.enabled:=false")
+    parser.add_argument("--with-monitor", action="store_true", help="also run with the response monitor beside it")
+    parser.add_argument("--with-replay", action="store_true", help="also run with a bag replaying beside it")
+    parser.add_argument("--all", action="store_true", help="the default configuration, + monitor and + replay")
+    parser.add_argument("--quick", action="store_true",
+                        help="<= 30 s in all (floor 4 s, sim 15 s): the same figures and targets, for a contributor")
     parser.add_argument("--smoke", action="store_true",
-                        help="1 s sim and 0.5 s floor: checks that the bench runs (its figures mean nothing)")
+                        help="2 s sim and 0.5 s floor: checks that the bench runs (its figures mean nothing)")
     parser.add_argument("--floor-child", type=float, help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.smoke:
-        args.duration, args.floor_duration = 1.0, 0.5
     if args.floor_child is not None:
         floor_child(args.floor_child)
         return 0
+    if args.smoke:
+        args.duration, args.floor_duration = 2.0, 0.5
+    elif args.quick:
+        args.duration, args.floor_duration = 15.0, 4.0
+    chosen = ["default"] + [key for key, flag in (("monitor", args.with_monitor), ("replay", args.with_replay))
+                            if flag or args.all]
 
     from flutter_ros.testing.domains import lease_domain
 
     load = os.getloadavg()
-    with lease_domain() as floor_domain, lease_domain() as sim_domain:
+    runs: dict[str, dict[str, Any]] = {}
+    with lease_domain() as floor_domain, lease_domain() as sim_domain, lease_domain() as replay_domain:
         floor = run_floor(args.floor_duration, floor_domain.domain_id)
-        sim = run_sim(args.duration, args.params, sim_domain.domain_id)
-    publish_period_ms = 1e3 / PUBLISH_HZ
-    period_ms = 1e3 / RATE_HZ
-    rows = [
-        ("physics rate [Hz]", f"{sim['physics_rate_hz']:.1f}", f"{floor['rate_hz']:.1f}"),
-        ("state publish rate [Hz]", f"{sim['publish_rate_hz']:.1f}", "-"),
-        ("tick period p50 [ms]", f"{sim['tick_p50_ms']:.3f}", f"{floor['p50_ms']:.3f}"),
-        ("tick period p99 [ms] (median window)", f"{sim['tick_p99_ms_median_window']:.3f}", f"{floor['p99_ms']:.3f}"),
-        ("tick period p99 [ms] (worst window)", f"{sim['tick_p99_ms_worst_window']:.3f}", "-"),
-        ("tick period max [ms]", f"{sim['tick_max_ms']:.3f}", f"{floor['max_ms']:.3f}"),
-        ("overruns (> 1.5 periods)", f"{sim['overruns']} of {sim['ticks']}", f"{floor['overruns']}"),
-        ("sim-wall drift at the end [ms] (node)", f"{sim['drift_ms_node']:.6f}", "-"),
-        ("sim-wall drift at the end [ms] (stamps vs receipt)", f"{sim['drift_ms_external']:.3f}", "-"),
-        ("CPU [% of one core]", f"{sim['cpu_percent']:.1f}", f"{floor['cpu_percent']:.1f}"),
-        ("command-to-state latency p50 [ms]", f"{sim['latency_p50_ms']:.2f}", "-"),
-        ("command-to-state latency p99 [ms]", f"{sim['latency_p99_ms']:.2f}", "-"),
-        ("command-to-state latency max [ms]", f"{sim['latency_max_ms']:.2f}", "-"),
-        ("recorder dropped messages", f"{sim['recorder_dropped']}", "-"),
-    ]
+        with tempfile.TemporaryDirectory(prefix="bench_node_replay_") as tmp:
+            bag = write_replay_bag(Path(tmp)) if "replay" in chosen else None
+            for key in chosen:
+                runs[key] = run_sim(args.duration, args.params, sim_domain.domain_id, monitor=key == "monitor",
+                                    replay_bag=bag if key == "replay" else None,
+                                    replay_domain=replay_domain.domain_id)
     recording = "off" if "record.enabled:=false" in args.params else "on"
-    print(f"sim node benchmark: {sim['seconds']:.0f} s at {RATE_HZ:.0f} Hz physics, {PUBLISH_HZ:.0f} Hz state, "
-          f"recording {recording}; floor: do-nothing rclpy {RATE_HZ:.0f} Hz timer, {args.floor_duration:.0f} s; "
-          f"load average at start {load[0]:.2f} on {os.cpu_count()} cores")
-    width = max(len(r[0]) for r in rows)
-    print(f"{'':{width}}  {'sim':>16}  {'floor':>10}")
-    for name, value, base in rows:
-        print(f"{name:{width}}  {value:>16}  {base:>10}")
-    print(f"ratios sim/floor: CPU {sim['cpu_percent'] / floor['cpu_percent']:.2f}, "
-          f"tick p99 {sim['tick_p99_ms_median_window'] / floor['p99_ms']:.2f}, "
-          f"tick max {sim['tick_max_ms'] / floor['max_ms']:.2f}")
-    checks = [
-        ("no overrun at p99 (p99 tick <= 1.5 periods)", sim["tick_p99_ms_median_window"] <= 1.5 * period_ms),
-        ("drift < 1 ms", abs(sim["drift_ms_node"]) < 1.0 and abs(sim["drift_ms_external"]) < 1.0),
-        (f"latency p99 <= {publish_period_ms + 1:.0f} ms", sim["latency_p99_ms"] <= publish_period_ms + 1.0),
-        ("CPU < 30 % of a core", sim["cpu_percent"] < 30.0),
-    ]
-    for name, ok in checks:
-        print(f"target {name}: {'met' if ok else 'NOT met'}")
+    print(f"sim node benchmark: {args.duration:.0f} s per configuration at {RATE_HZ:.0f} Hz physics, "
+          f"{PUBLISH_HZ:.0f} Hz states, recording {recording}, a speed command every {1e3 / COMMAND_HZ:.0f} ms; "
+          f"floor: do-nothing rclpy {RATE_HZ:.0f} Hz timer, {args.floor_duration:.0f} s; load average at start "
+          f"{load[0]:.2f} on {os.cpu_count()} cores")
+    for line in table(runs, floor):
+        print(line)
+    checks: dict[str, dict[str, bool]] = {}
+    for key, sim in runs.items():
+        label = dict(CONFIGURATIONS)[key]
+        print(f"ratios sim/floor ({label}): CPU {sim['cpu_percent'] / floor['cpu_percent']:.2f}, "
+              f"tick p99 {sim['tick_p99_ms_median_window'] / floor['p99_ms']:.2f}, "
+              f"tick max {sim['tick_max_ms'] / floor['max_ms']:.2f}, "
+              f"physics rate {sim['physics_rate_hz'] / floor['rate_hz']:.4f}")
+        checks[key] = {}
+        for name, ok, figures in targets(sim, floor):
+            checks[key][name] = ok
+            print(f"target {name} ({label}): {'met' if ok else 'NOT met'} ({figures})")
     results = REPO / "bench" / "results"
     results.mkdir(parents=True, exist_ok=True)
-    (results / "bench_node.json").write_text(json.dumps({"sim": sim, "floor": floor, "load_average": load,
-                                                         "targets": dict(checks)}, indent=2))
+    (results / "bench_node.json").write_text(json.dumps(
+        {"runs": runs, "sim": runs["default"], "floor": floor, "load_average": load, "targets": checks,
+         "duration_s": args.duration, "floor_duration_s": args.floor_duration}, indent=2))
     return 0
 
 

@@ -6,6 +6,11 @@ distribution. :func:`run_real_time` gives one run's record and its command-to-ef
 command's arrival at the sim to the first state that reflects it, from the recorded command log times and
 the recorded actuator joint); :func:`repeat_real_time` gives N of them, for a statistical requirement
 (e.g. "the amplitude ratio is below 1/5 in at least 4 of 5 runs") that holds on a loaded machine.
+
+Each run also checks what a real-time test assumes of the machine (:class:`RealTimeTiming`: the states at
+their period, the command-to-effect delay within two physics periods); a run that misses it warns
+(:class:`RealTimeMissed`, in pytest's summary) and :func:`timing_report` says it in an assertion's message,
+so that a slow machine shows as such rather than as a controller failing.
 """
 
 from __future__ import annotations
@@ -17,7 +22,8 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Mapping, Sequence
+import warnings
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,15 +36,92 @@ from flutter_ros.testing.domains import lease_domain
 from flutter_ros.testing.harness import sim_command
 from flutter_ros.testing.response import ClosedLoopResponse
 
-__all__ = ["RealTimeRun", "command_effect_delays", "repeat_real_time", "run_real_time"]
+__all__ = ["LATE_STATE_SHARE", "DELAY_P99_PERIODS", "RealTimeMissed", "RealTimeRun", "RealTimeTiming",
+           "command_effect_delays", "repeat_real_time", "run_real_time", "timing_report"]
+
+#: A real-time test assumes at most this share of the state intervals late (longer than 1.5 state periods: a
+#: tick the machine did not deliver on time; a command's early state makes an interval shorter, never longer)
+LATE_STATE_SHARE = 0.01
+#: ... and the command-to-effect delay's p99 within this many physics periods (a command shows at the next tick)
+DELAY_P99_PERIODS = 2.0
+
+
+class RealTimeMissed(UserWarning):
+    """A real-time run on a machine that did not keep the timing the test assumes (:class:`RealTimeTiming`)."""
+
+
+@dataclass(frozen=True)
+class RealTimeTiming:
+    """How well one run kept real time, against what a real-time test assumes of the machine.
+
+    Attributes
+    ----------
+    state_period : float
+        The sim's state period [s] (its ``time.publish_rate`` decimation of ``time.physics_rate``).
+    physics_period : float
+        Its physics tick period [s].
+    states : int
+        States recorded.
+    late_share : float
+        Share of the state intervals longer than 1.5 state periods.
+    longest_gap : float
+        The longest state interval [s].
+    delay_p50, delay_p99 : float
+        Command-to-effect delay [s] (NaN without commands).
+    """
+
+    state_period: float
+    physics_period: float
+    states: int
+    late_share: float
+    longest_gap: float
+    delay_p50: float
+    delay_p99: float
+
+    @classmethod
+    def of(cls, t: np.ndarray, delays: np.ndarray, physics_rate: float, publish_rate: float) -> RealTimeTiming:
+        """The timing of one run.
+
+        Parameters
+        ----------
+        t : ndarray
+            The state stamps [s].
+        delays : ndarray
+            Its command-to-effect delays [s] (:func:`command_effect_delays`).
+        physics_rate, publish_rate : float
+            The sim's ``time.physics_rate`` and ``time.publish_rate`` [Hz].
+        """
+        physics_period = 1.0 / physics_rate
+        state_period = physics_period * max(1, round(physics_rate / publish_rate))
+        gaps = np.diff(t)
+        late = float(np.mean(gaps > 1.5 * state_period)) if gaps.size else 1.0
+        p50, p99 = (float(v) for v in np.percentile(delays, (50, 99))) if delays.size else (math.nan, math.nan)
+        return cls(state_period, physics_period, int(t.size), late, float(gaps.max()) if gaps.size else math.inf,
+                   p50, p99)
+
+    @property
+    def met(self) -> bool:
+        """The run kept the timing a real-time test assumes (a run without commands: the states only)."""
+        delay_ok = math.isnan(self.delay_p99) or self.delay_p99 <= DELAY_P99_PERIODS * self.physics_period
+        return self.late_share <= LATE_STATE_SHARE and delay_ok
+
+    def describe(self) -> str:
+        """One line: the assumption, this run's figures, met or missed."""
+        ms = 1e3
+        return (f"real-time assumption {'met' if self.met else 'MISSED (a slow or loaded machine)'}: "
+                f"late states (> {1.5 * self.state_period * ms:.3g} ms apart) {100 * self.late_share:.2f} % "
+                f"(assumed <= {100 * LATE_STATE_SHARE:g} %), longest gap {self.longest_gap * ms:.3g} ms, "
+                f"{self.states} states; command-to-effect p50 {self.delay_p50 * ms:.3g} / p99 "
+                f"{self.delay_p99 * ms:.3g} ms (assumed p99 <= {DELAY_P99_PERIODS * self.physics_period * ms:.3g} ms)")
 
 
 @dataclass(frozen=True, eq=False)
 class RealTimeRun:
     """One real-time run: the record read back from its bag (states at the recorded stamps), which holds
-    the run's command-to-effect delays and the bag's path too."""
+    the run's command-to-effect delays and the bag's path too, and how well the run kept real time."""
 
     response: ClosedLoopResponse  #: the record read back from the bag
+    timing: RealTimeTiming  #: the run's timing against what a real-time test assumes
 
     @property
     def command_delays(self) -> np.ndarray:
@@ -146,11 +229,22 @@ def run_real_time(controller: Sequence[str] | None, *, speed: float, duration: f
     bag = folder / run_name
     run = read_fin_run(bag)
     offset = run.signal("actuator")[1] if "actuator" in run.signals else run.offset
+    delays = command_effect_delays(run)
     response = ClosedLoopResponse(
         t=run.t, alpha=run.alpha, beta=run.beta, alpha_rate=run.alpha_rate, beta_rate=run.beta_rate,
         hinge_moment=run.hinge_moment, offset=offset, airspeed_mps=run.airspeed_mps,
-        commands_sent=int(run.signal("offset_cmd")[0].size), bag=bag, command_delays=command_effect_delays(run))
-    return RealTimeRun(response)
+        commands_sent=int(run.signal("offset_cmd")[0].size), bag=bag, command_delays=delays)
+    recorded = run.metadata.get("parameters", {})
+    timing = RealTimeTiming.of(run.t, delays, float(recorded.get("time.physics_rate", 1000.0)),
+                               float(recorded.get("time.publish_rate", 500.0)))
+    if not timing.met:
+        warnings.warn(f"real-time run {bag}: {timing.describe()}", RealTimeMissed, stacklevel=2)
+    return RealTimeRun(response, timing)
+
+
+def timing_report(runs: Iterable[RealTimeRun]) -> str:
+    """One line per run (its bag's name and :meth:`RealTimeTiming.describe`): for an assertion's message."""
+    return "; ".join(f"{r.bag.name if r.bag is not None else 'run'}: {r.timing.describe()}" for r in runs)
 
 
 def repeat_real_time(n: int, controller: Sequence[str] | None, **options: Any) -> list[RealTimeRun]:

@@ -10,7 +10,7 @@ import pytest
 from std_msgs.msg import Float64
 
 from flutter_ros.controllers import lco_suppressor
-from flutter_ros.testing.realtime import python_module, repeat_real_time, run_real_time
+from flutter_ros.testing.realtime import python_module, repeat_real_time, run_real_time, timing_report
 from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 
 DELTA = math.radians(0.1)
@@ -42,15 +42,16 @@ def test_freeplay_preload_cuts_the_lco_in_real_time_over_dds(tmp_path) -> None:
     amplitude from 9.5 s on (the law watches 1 s and makes up to 4 approaches of 2 s first) is at most 1/5 of
     open loop in at least 2 of 3 runs."""
     options = {"speed": 250.0, "duration": 12.0, "sim_parameters": {"actuator.preset": "electromechanical"}}
-    open_loop = run_real_time(None, bag_folder=tmp_path, run_name="open", **options).amplitude(9.5)
-    assert open_loop > DELTA  # the limit cycle is there to cut
+    open_run = run_real_time(None, bag_folder=tmp_path, run_name="open", **options)
+    open_loop = open_run.amplitude(9.5)
+    assert open_loop > DELTA, timing_report([open_run])  # the limit cycle is there to cut
     runs = repeat_real_time(3, python_module("flutter_ros.controllers.freeplay_preload"),
                             bag_folder=tmp_path / "closed", **options)
     ratios = np.array([r.amplitude(9.5) / open_loop for r in runs])
-    assert np.sum(ratios <= 0.2) >= 2, ratios
+    assert np.sum(ratios <= 0.2) >= 2, f"{ratios}; {timing_report(runs)}"
     for r in runs:  # the loop was measured: command-to-effect delays of the run, from its bag
         summary = r.response.delay_summary()
-        assert summary["count"] > 100 and 0 < summary["p50"] < 0.05
+        assert summary["count"] > 100 and 0 < summary["p50"] < 0.05, timing_report([r])
 
 
 def test_diagnostics_carry_the_command_to_effect_delay(ros: RosHarness) -> None:

@@ -1,6 +1,8 @@
-"""What a ``kill -9`` of the recording sim node loses: the node runs (real time, 1 kHz physics, states at
-200 Hz, recording on) for a random 3-6 s while a subscriber takes its states; then SIGKILL, ``repair_bag``,
-and the loss is the span between the last state the subscriber got and the last state in the repaired bag.
+"""What a ``kill -9`` of the recording sim node loses: the node runs (its defaults: real time, 1 kHz physics,
+states at 500 Hz, recording on) for a random 3-6 s while a subscriber takes its states; then SIGKILL. The
+recorder's process (flutter_ros.ros.recording) sees its pipe close and finishes the bag; ``repair_bag``
+(which leaves a complete bag alone) for the case it could not. The loss is the span between the last state
+the subscriber got and the last state in the bag.
 
     python bench/bench_kill.py --cycles 20
 """
@@ -51,6 +53,7 @@ def main() -> None:
     env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id))
     rng = random.Random(1)
     losses, fractions = [], []
+    finished = 0  # bags the recorder's process finished itself
     with tempfile.TemporaryDirectory() as folder:
         for cycle in range(args.cycles):
             received.clear()
@@ -68,7 +71,12 @@ def main() -> None:
             node.wait()
             for _ in range(20):  # states already on the wire
                 executor.spin_once(timeout_sec=0.01)
-            repair_bag(Path(folder) / run)
+            bag = Path(folder) / run
+            finished_by = time.monotonic() + 30
+            while not (bag / "metadata.yaml").exists() and time.monotonic() < finished_by:
+                time.sleep(0.05)  # the recorder's process finishing the bag
+            finished += (bag / "metadata.yaml").exists()
+            repair_bag(bag)
             run = read_fin_run(Path(folder) / run)
             last_bag = float(run.t[-1]) if len(run.t) else 0.0
             stamps = np.asarray(received)
@@ -82,7 +90,7 @@ def main() -> None:
     ms = np.asarray(losses) * 1e3
     print(f"{args.cycles} kills: states lost median {np.median(ms):.0f} ms, max {ms.max():.0f} ms; "
           f"received states missing from the bag: median {np.median(fractions) * 100:.1f} %, "
-          f"max {max(fractions) * 100:.1f} %")
+          f"max {max(fractions) * 100:.1f} %; {finished} of {args.cycles} bags finished by the recorder's process")
 
 
 if __name__ == "__main__":

@@ -203,7 +203,7 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
     rclpy.init(context=context, domain_id=domain_id)
     probe = Node("bench_probe", context=context)
     states: list[tuple[int, int]] = []  # (stamp ns, receive wall ns)
-    flight: list[tuple[float, int]] = []  # (speed, receive wall ns)
+    flight: list[tuple[float, int, int]] = []  # (speed, receive wall ns, stamp ns)
     diags: list[dict[str, str]] = []
     commands: list[tuple[float, int]] = []
 
@@ -212,7 +212,8 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
         states.append((sec * 1_000_000_000 + nanosec, time.time_ns()))
 
     def on_flight(data: bytes) -> None:
-        flight.append((state_cdr.vector3_stamped(data)[1][0], time.time_ns()))
+        stamp, vector = state_cdr.vector3_stamped(data)
+        flight.append((vector[0], time.time_ns(), stamp))
 
     def on_diag(m: DiagnosticArray) -> None:
         values = {kv.key: kv.value for s in m.status if s.name.startswith(SIM_STATUS) for kv in s.values}
@@ -259,12 +260,14 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
                 raise RuntimeError(f"the sim did not come up: {sim.stderr.read() if sim.poll() is not None else ''}")
         diag0 = dict(diags[-1])
         n_states0 = len(states)
-        cpu0, wall0 = _cpu_seconds(sim.pid), time.monotonic()
+        beside = procs[1:]  # the monitor or the replay
+        cpu0, beside0, wall0 = _cpu_seconds(sim.pid), sum(_cpu_seconds(p.pid) for p in beside), time.monotonic()
         sending[0] = True
         while time.monotonic() - wall0 < seconds:
             executor.spin_once(timeout_sec=0.05)
         sending[0] = False
         cpu, wall = _cpu_seconds(sim.pid) - cpu0, time.monotonic() - wall0
+        beside_cpu = sum(_cpu_seconds(p.pid) for p in beside) - beside0
         end_ns = time.time_ns()
         n_diags = len(diags)
         while len(diags) < n_diags + 1:  # the window that ends after the measurement
@@ -299,12 +302,16 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
     k = max(1, int(PUBLISH_HZ))  # one second of states
     external_drift_ms = float(np.median(offset[-k:]) - np.median(offset[:k]))
 
-    latencies = []
+    latencies, to_tick, to_receipt = [], [], []
     for u, sent in commands[:-1]:
-        hit = next((r for x, r in flight if r >= sent and x == u), None)
+        hit = next(((r, st) for x, r, st in flight if r >= sent and x == u), None)
         if hit is not None:
-            latencies.append((hit - sent) * 1e-6)
+            latencies.append((hit[0] - sent) * 1e-6)
+            to_tick.append((hit[1] - sent) * 1e-6)  # the stamp: the node clock at the tick that carries it
+            to_receipt.append((hit[0] - hit[1]) * 1e-6)
     lat = np.array(latencies) if latencies else np.array([np.nan])
+    tick_part = np.array(to_tick) if to_tick else np.array([np.nan])
+    receipt_part = np.array(to_receipt) if to_receipt else np.array([np.nan])
     return {
         "seconds": wall,
         "physics_rate_hz": steps / span_s,
@@ -322,9 +329,14 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
         "drift_ms_node": float(final["sim-wall drift [ms]"]),
         "drift_ms_external": external_drift_ms,
         "cpu_percent": 100.0 * cpu / wall,
+        "beside_cpu_percent": 100.0 * beside_cpu / wall,
         "latency_p50_ms": float(np.percentile(lat, 50)),
         "latency_p99_ms": float(np.percentile(lat, 99)),
         "latency_max_ms": float(lat.max()),
+        "latency_to_tick_p50_ms": float(np.percentile(tick_part, 50)),
+        "latency_to_tick_p99_ms": float(np.percentile(tick_part, 99)),
+        "latency_tick_to_receipt_p50_ms": float(np.percentile(receipt_part, 50)),
+        "latency_tick_to_receipt_p99_ms": float(np.percentile(receipt_part, 99)),
         "commands": len(latencies),
         "recorder_dropped": int(final["dropped messages"]),
     }
@@ -368,9 +380,14 @@ def table(runs: dict[str, dict], floor: dict) -> list[str]:
         ("states published [Hz]", each("{publish_rate_hz:.1f}"), "-"),
         ("states received by the probe [Hz]", each("{received_rate_hz:.1f}"), "-"),
         ("CPU [% of one core]", each("{cpu_percent:.1f}"), f"{floor['cpu_percent']:.1f}"),
+        ("CPU of the process beside it [% of one core]", each("{beside_cpu_percent:.1f}"), "-"),
         ("command-to-state latency p50 [ms]", each("{latency_p50_ms:.2f}"), "-"),
         ("command-to-state latency p99 [ms]", each("{latency_p99_ms:.2f}"), "-"),
         ("command-to-state latency max [ms]", each("{latency_max_ms:.2f}"), "-"),
+        ("  of which command to the tick p50 / p99 [ms]",
+         each("{latency_to_tick_p50_ms:.2f} / {latency_to_tick_p99_ms:.2f}"), "-"),
+        ("  and the tick to its receipt p50 / p99 [ms]",
+         each("{latency_tick_to_receipt_p50_ms:.2f} / {latency_tick_to_receipt_p99_ms:.2f}"), "-"),
         ("sim-wall drift at the end [ms] (stamps vs receipt)", each("{drift_ms_external:.3f}"), "-"),
         ("recorder dropped messages", each("{recorder_dropped}"), "-"),
     ]

@@ -14,6 +14,7 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import struct
 import sys
 from typing import Any
 
@@ -21,10 +22,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from flutter_ros.fin import topics
+from flutter_ros.fin import state_cdr, topics
 from flutter_ros.fin.monitor import ResponseSummary, ResponseWindow
 from flutter_ros.ros.qos import DIAGNOSTICS_QOS
 from flutter_ros.ros.signals import spin_until_interrupted
@@ -64,23 +66,29 @@ class ResponseMonitorNode(Node):
         # for tens of ms must not cost states (the sensor-data depth of 5 is 25 ms at 200 Hz)
         state_qos = QoSProfile(depth=STATE_DEPTH, reliability=qos_profile_sensor_data.reliability,
                                durability=qos_profile_sensor_data.durability)
-        self.create_subscription(JointState, state_topic, self._on_state, state_qos)
+        # raw: the numbers straight from the CDR bytes (flutter_ros.fin.state_cdr), no message object a state
+        self.create_subscription(JointState, state_topic, self._on_state, state_qos, raw=True)
         self._response = self.create_publisher(String, response_topic, RESPONSE_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)
         self.create_timer(period, self._publish)
 
-    def _on_state(self, msg: JointState) -> None:
-        """Append (stamp, α, β, β̇); a message without both joints or with short arrays is skipped."""
-        if not len(msg.name) == len(msg.position) == len(msg.velocity):
+    def _on_state(self, data: bytes) -> None:
+        """Append (stamp, α, β, β̇) of one JointState's CDR bytes; a message without both joints or with short
+        arrays is skipped (and one that is not little-endian CDR is decoded the general way)."""
+        try:
+            stamp_ns, names, position, velocity, _ = state_cdr.joint_state(data)
+        except (state_cdr.NotLittleEndianCdr, struct.error):
+            msg = deserialize_message(data, JointState)
+            stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            names, position, velocity = tuple(msg.name), tuple(msg.position), tuple(msg.velocity)
+        if not len(names) == len(position) == len(velocity):
             return
         alpha_name, beta_name = topics.JOINT_NAMES
-        if self._beta is None or self._beta >= len(msg.name) or msg.name[self._beta] != beta_name:
-            names = list(msg.name)
+        if self._beta is None or self._beta >= len(names) or names[self._beta] != beta_name:
             if beta_name not in names or alpha_name not in names:
                 return
             self._alpha, self._beta = names.index(alpha_name), names.index(beta_name)
-        t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        self.window.add(t, msg.position[self._alpha], msg.position[self._beta], msg.velocity[self._beta])
+        self.window.add(stamp_ns * 1e-9, position[self._alpha], position[self._beta], velocity[self._beta])
 
     def _publish(self) -> None:
         summary = self.window.classify()

@@ -77,7 +77,8 @@ def spin_until_interrupted(make_node: Callable[[], Node], args: list[str] | None
     # rclpy imported here: this module is imported by the console scripts before anything heavy
     # (leave_quietly_until_running must be in place while rclpy, numpy and the model load)
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -85,7 +86,9 @@ def spin_until_interrupted(make_node: Callable[[], Node], args: list[str] | None
     node = None
     try:
         node = make_node()
-        executor = SingleThreadedExecutor()
+        # C++ wait and dispatch: these nodes take the sim's states at 500 Hz, on the sim's cores; rclpy's
+        # Python executor rebuilds its wait set at every one (a quarter of a core for the response monitor)
+        executor = EventsExecutor()
         executor.add_node(node)
         while rclpy.ok() and not interrupt.received:
             executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen

@@ -86,6 +86,8 @@ class FinSimNode(SimNodeParameters, Node):
             if name not in model_defaults():
                 self._declare_bounded(name, default)
         self._values = {name: self.get_parameter(name).value for name in defaults}
+        self._commanded: tuple[str, float] | None = None  # a command applied, its parameter not yet set
+        self._change_recorded = False
         self._use_sim_time = bool(self.get_parameter(USE_SIM_TIME).value)
         if ros_arguments is not None:
             self._check_arguments(ros_arguments)
@@ -263,12 +265,30 @@ class FinSimNode(SimNodeParameters, Node):
                       self.runner.command_applied)
 
     def _set_commanded(self, name: str, value: float) -> None:
-        """A speed or offset command sets its live parameter ``name`` (and so the model, /parameter_events and
-        the bag), so ``ros2 param get`` and the limit checks see the live value."""
+        """A speed or offset command: the model takes it at once, so that the next tick shows it; its live
+        parameter ``name`` follows in :meth:`_commit_commanded` (and with it /parameter_events and the bag),
+        so ``ros2 param get`` and the limit checks see the live value. rclpy's ``set_parameters`` costs
+        about 0.2 ms of Python: a tick in between would otherwise miss the command."""
         if self._values[name] == value:
             return
-        result = self.set_parameters([Parameter(name, value=float(value))])[0]
+        self._apply_condition(name, float(value))
+        self._record_change([Parameter(name, value=float(value))])  # in the bag before a state shows it
+        self._commanded = (name, float(value))
+
+    def _commit_commanded(self) -> None:
+        """The parameter of the command just applied (:meth:`_set_commanded`); a refusal puts the model (and the
+        bag's record of the condition) back."""
+        if self._commanded is None:
+            return
+        name, value = self._commanded
+        self._commanded, self._change_recorded = None, True
+        try:
+            result = self.set_parameters([Parameter(name, value=value)])[0]
+        finally:
+            self._change_recorded = False
         if not result.successful:
+            self._apply_condition(name, self._values[name])
+            self._record_change([Parameter(name, value=self._values[name])])
             raise CommandRejected(f"{name} refused", f"{name} = {value!r}: {result.reason}")
 
     def _on_disturbance(self, data: bytes) -> None:
@@ -282,11 +302,15 @@ class FinSimNode(SimNodeParameters, Node):
             msg.name, msg.position, msg.velocity, msg.effort, ACTUATED_JOINT)), 4, self.runner.command_applied)
 
     def _command(self, apply: Callable[[], None], sub_index: int, then: Callable[[], None]) -> None:
+        """``apply()`` the command to the model, ``then()`` (the next tick shows it; in lockstep an offset steps),
+        then set its parameter; a refusal is counted and warned about (throttled)."""
         try:
             try:
                 apply()
             except OutsideEnvelope as err:
                 raise CommandRejected("outside the model's range", str(err)) from None
+            then()
+            self._commit_commanded()
         except CommandRejected as err:
             stats = self.diagnostics.stats
             stats.rejected[err.kind] = stats.rejected.get(err.kind, 0) + 1
@@ -294,8 +318,6 @@ class FinSimNode(SimNodeParameters, Node):
             if held is not None:
                 more = f" ({held} more like it since the last warning)" if held else ""
                 self.get_logger().warning(f"{self._subs[sub_index].topic_name}: refused: {err}; state unchanged{more}")
-            return
-        then()
 
     def _on_state_matched(self, event: Any) -> None:
         self._offer_initial_state(event.current_count)

@@ -38,6 +38,7 @@ class SimNodeParameters:
     _values: dict[str, Any]
     _sampling_problems: tuple[str, ...]
     _sampling_speed: float | None  #: the speed V the last sampling check was made at (None: not yet)
+    _change_recorded: bool  #: the parameter being set is a command's, its ParameterEvent already in the bag
 
     def _declare_derived(self, config: FinConfig) -> None:
         """The identified / derived model quantities as read-only parameters, recorded with the others."""
@@ -104,30 +105,39 @@ class SimNodeParameters:
                 self.get_logger().info(f"parameter {p.name[:80]} refused: {reason[:300]}")
         return params
 
-    def _apply_parameters(self, params: list[Parameter]) -> None:
-        changed = [p for p in params if p.name in self._values]
-        if changed and self.recorder is not None:
+    def _record_change(self, changed: list[Parameter]) -> None:
+        """The change as a ParameterEvent in the bag, stamped now on the sim clock (before any state shows it)."""
+        if self.recorder is not None:
             stamp = self.runner.clock_ns()
             event = parameter_event(self.get_fully_qualified_name(), changed, stamp)
             self.recorder.write(PARAMETER_EVENTS_TOPIC, serialize_message(event), stamp,
                                 stamp if self.mode == "real_time" else time.time_ns())
+
+    def _apply_parameters(self, params: list[Parameter]) -> None:
+        changed = [p for p in params if p.name in self._values]
+        if changed and not self._change_recorded:  # a command's change was recorded when it was applied
+            self._record_change(changed)
         for p in changed:
             self._values[p.name] = p.value
-            if p.name == "flight.speed":
-                self.sim.set_airspeed(p.value)  # its sampling check waits for the diagnostics timer
-            elif p.name == "freeplay.offset":
-                self.sim.set_offset(p.value)
-            elif p.name == "freeplay.half_width":
-                self.sim.set_half_width(p.value)
-            elif p.name == "limits.max_speed":
-                self.gate.max_speed = p.value
-            elif p.name == "limits.max_offset":
-                self.gate.max_offset = p.value
-            elif p.name == "limits.max_disturbance":
-                self.gate.max_disturbance = p.value
-            elif p.name == "limits.divergence_bound":
-                self.sim.set_divergence_bound(p.value)
+            self._apply_condition(p.name, p.value)
         self.runner.publish_next()
+
+    def _apply_condition(self, name: str, value: Any) -> None:
+        """A live parameter's value into the model or the command gate (the others need a restart)."""
+        if name == "flight.speed":
+            self.sim.set_airspeed(value)  # its sampling check waits for the diagnostics timer
+        elif name == "freeplay.offset":
+            self.sim.set_offset(value)
+        elif name == "freeplay.half_width":
+            self.sim.set_half_width(value)
+        elif name == "limits.max_speed":
+            self.gate.max_speed = value
+        elif name == "limits.max_offset":
+            self.gate.max_offset = value
+        elif name == "limits.max_disturbance":
+            self.gate.max_disturbance = value
+        elif name == "limits.divergence_bound":
+            self.sim.set_divergence_bound(value)
 
     def _check_sampling(self, log_ok: bool = False) -> None:
         """The rates against the model's modes at the current speed (flutter_ros.fin.sampling): warn with the

@@ -4,24 +4,26 @@ recording on) beside the floor measured in the same run, with met / not met agai
 The floor is a do-nothing rclpy node with a 1 kHz timer on a SingleThreadedExecutor, run first for
 ``--floor-duration`` s. Then the sim runs for ``--duration`` s while a probe (this process) takes every state
 and flight condition (raw CDR on rclpy's EventsExecutor, so that the probe's own Python stays small beside the
-sim on two cores) and sends a speed command every 1/``COMMAND_HZ`` s. ``--with-monitor`` adds the response
-monitor beside the sim (as ``sim.launch.py`` starts it), ``--with-replay`` a bag replaying (``replay --loop``,
-a 10 s recording of the default node, on a domain of its own); ``--all`` runs the three configurations one
-after the other beside the one floor and prints them side by side.
+sim on two cores) and sends a command every 1/``COMMAND_HZ`` s, alternately a speed (a flight condition: the
+model's closed forms are rebuilt at the new speed in the first tick) and an offset (a controller's command).
+``--with-monitor`` adds the response monitor beside the sim (as ``sim.launch.py`` starts it), ``--with-replay``
+a bag replaying (``replay --loop``, a 10 s recording of the default node, on a domain of its own); ``--all``
+runs the three configurations one after the other beside the one floor and prints them side by side.
 
 Figures: physics ticks delivered [Hz] and the ticks skipped, tick period p50 / p99 (the median of the 1 s
 /diagnostics windows, and the worst) / p99.9 / max, overruns (> 1.5 periods), states published [Hz] (the
 node's count) and received by the probe, CPU % of one core (the node's process and its children, all
-threads), command-to-state latency (a speed command's publication to the receipt of the first
-/fin/flight_condition that carries it), sim-wall drift, recorder drops.
+threads), command-to-state latency for each kind of command (its publication to the receipt of the first
+/fin/flight_condition that carries it: x the speed, z the offset; split at the state's stamp, the tick that
+published it), sim-wall drift, recorder drops.
 
 Targets (issue 24), each against the floor measured in the same run:
 
 - physics: every tick delivered, at most 0.1 % of the 1 kHz ticks skipped (none at p99.9);
 - tick period p99 within 0.3 ms of the floor's p99;
 - states at 500 Hz ± 0.5 % (each command restarts the state decimation, so that the state that carries it
-  goes out at the next tick: at ``COMMAND_HZ`` = 5 that adds at most 1.25 states a second, 0.25 %);
-- command-to-state latency p99 ≤ 3 ms;
+  goes out at the next tick: a quarter of a state a command on average, at ``COMMAND_HZ`` = 5 +0.25 %);
+- command-to-state latency p99 ≤ 3 ms (each kind of command);
 - CPU within 10 points of the floor's.
 
     .venv/bin/python bench/bench_node.py                 # about 60 s: floor 10 s, default configuration 40 s
@@ -203,9 +205,9 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
     rclpy.init(context=context, domain_id=domain_id)
     probe = Node("bench_probe", context=context)
     states: list[tuple[int, int]] = []  # (stamp ns, receive wall ns)
-    flight: list[tuple[float, int, int]] = []  # (speed, receive wall ns, stamp ns)
+    flight: list[tuple[float, float, int, int]] = []  # (speed, offset, receive wall ns, stamp ns)
     diags: list[dict[str, str]] = []
-    commands: list[tuple[float, int]] = []
+    commands: list[tuple[str, float, int]] = []  # (kind, value, publication wall ns)
 
     def on_state(data: bytes) -> None:
         sec, nanosec = _STAMP.unpack_from(data, 4)
@@ -213,7 +215,7 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
 
     def on_flight(data: bytes) -> None:
         stamp, vector = state_cdr.vector3_stamped(data)
-        flight.append((vector[0], time.time_ns(), stamp))
+        flight.append((vector[0], vector[2], time.time_ns(), stamp))
 
     def on_diag(m: DiagnosticArray) -> None:
         values = {kv.key: kv.value for s in m.status if s.name.startswith(SIM_STATUS) for kv in s.values}
@@ -226,15 +228,22 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
     probe.create_subscription(Vector3Stamped, topics.FLIGHT_CONDITION.name, on_flight, qos_profile_sensor_data,
                               raw=True)
     probe.create_subscription(DiagnosticArray, topics.DIAGNOSTICS.name, on_diag, 100)
-    speed_pub = probe.create_publisher(Float64, topics.SPEED_CMD.name,
-                                       QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    speed_pub = probe.create_publisher(Float64, topics.SPEED_CMD.name, reliable)
+    offset_pub = probe.create_publisher(Float64, topics.OFFSET_CMD.name, reliable)
     sending = [False]
 
     def send() -> None:
         if sending[0]:
-            u = 130.0 + 0.5 * (len(commands) % 2)  # alternate 130 / 130.5 m/s: each one is a change
-            commands.append((u, time.time_ns()))
-            speed_pub.publish(Float64(data=u))
+            k = len(commands)
+            if k % 2 == 0:  # 130 / 130.5 m/s, 0 / 1e-4 rad in turn: each one is a change
+                u = 130.0 + 0.5 * (k // 2 % 2)
+                commands.append(("speed", u, time.time_ns()))
+                speed_pub.publish(Float64(data=u))
+            else:
+                offset = 1e-4 * (k // 2 % 2 == 0)
+                commands.append(("offset", offset, time.time_ns()))
+                offset_pub.publish(Float64(data=offset))
 
     probe.create_timer(1.0 / COMMAND_HZ, send)
     executor = EventsExecutor(context=context)
@@ -254,7 +263,7 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
     sim_error = ""
     try:
         deadline = time.monotonic() + 60
-        while len(diags) < 3 or speed_pub.get_subscription_count() == 0:
+        while len(diags) < 3 or speed_pub.get_subscription_count() == 0 or offset_pub.get_subscription_count() == 0:
             executor.spin_once(timeout_sec=0.05)
             if time.monotonic() > deadline or sim.poll() is not None:
                 raise RuntimeError(f"the sim did not come up: {sim.stderr.read() if sim.poll() is not None else ''}")
@@ -302,16 +311,20 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
     k = max(1, int(PUBLISH_HZ))  # one second of states
     external_drift_ms = float(np.median(offset[-k:]) - np.median(offset[:k]))
 
-    latencies, to_tick, to_receipt = [], [], []
-    for u, sent in commands[:-1]:
-        hit = next(((r, st) for x, r, st in flight if r >= sent and x == u), None)
-        if hit is not None:
-            latencies.append((hit[0] - sent) * 1e-6)
-            to_tick.append((hit[1] - sent) * 1e-6)  # the stamp: the node clock at the tick that carries it
-            to_receipt.append((hit[0] - hit[1]) * 1e-6)
-    lat = np.array(latencies) if latencies else np.array([np.nan])
-    tick_part = np.array(to_tick) if to_tick else np.array([np.nan])
-    receipt_part = np.array(to_receipt) if to_receipt else np.array([np.nan])
+    latency: dict[str, dict[str, np.ndarray]] = {}
+    for kind, field in (("speed", 0), ("offset", 1)):
+        total, to_tick, to_receipt = [], [], []
+        for k, value, sent in commands[:-1]:
+            hit = next(((f[2], f[3]) for f in flight if f[2] >= sent and f[field] == value), None) \
+                if k == kind else None
+            if hit is not None:
+                total.append((hit[0] - sent) * 1e-6)
+                to_tick.append((hit[1] - sent) * 1e-6)  # the stamp: the node clock at the tick that carries it
+                to_receipt.append((hit[0] - hit[1]) * 1e-6)
+        latency[kind] = {name: np.array(v) if v else np.array([np.nan])
+                         for name, v in (("total", total), ("to_tick", to_tick), ("to_receipt", to_receipt))}
+    lat = latency["speed"]["total"]
+
     return {
         "seconds": wall,
         "physics_rate_hz": steps / span_s,
@@ -330,14 +343,12 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
         "drift_ms_external": external_drift_ms,
         "cpu_percent": 100.0 * cpu / wall,
         "beside_cpu_percent": 100.0 * beside_cpu / wall,
-        "latency_p50_ms": float(np.percentile(lat, 50)),
+        "latency_p50_ms": float(np.percentile(lat, 50)),  # the speed commands' (a flight condition)
         "latency_p99_ms": float(np.percentile(lat, 99)),
         "latency_max_ms": float(lat.max()),
-        "latency_to_tick_p50_ms": float(np.percentile(tick_part, 50)),
-        "latency_to_tick_p99_ms": float(np.percentile(tick_part, 99)),
-        "latency_tick_to_receipt_p50_ms": float(np.percentile(receipt_part, 50)),
-        "latency_tick_to_receipt_p99_ms": float(np.percentile(receipt_part, 99)),
-        "commands": len(latencies),
+        **{f"latency_{kind}_{name}_{q}_ms": float(np.percentile(values, q) if q != "max" else values.max())
+           for kind, parts in latency.items() for name, values in parts.items() for q in (50, 99, "max")},
+        "commands": sum(int(np.isfinite(parts["total"]).sum()) for parts in latency.values()),
         "recorder_dropped": int(final["dropped messages"]),
     }
 
@@ -355,8 +366,9 @@ def targets(sim: dict, floor: dict) -> list[tuple[str, bool, str]]:
          f"{sim['tick_p99_ms_median_window']:.3f} ms vs {p99_limit:.3f} ms"),
         (f"states {PUBLISH_HZ:.0f} Hz +- {100 * STATE_RATE_TOLERANCE:g} %", abs(rate_error) <= STATE_RATE_TOLERANCE,
          f"{sim['publish_rate_hz']:.1f} Hz ({100 * rate_error:+.2f} %)"),
-        (f"command-to-state latency p99 <= {LATENCY_P99_MAX_MS:g} ms", sim["latency_p99_ms"] <= LATENCY_P99_MAX_MS,
-         f"{sim['latency_p99_ms']:.2f} ms"),
+        *[(f"command-to-state latency p99 <= {LATENCY_P99_MAX_MS:g} ms, {kind} commands",
+           sim[f"latency_{kind}_total_99_ms"] <= LATENCY_P99_MAX_MS, f"{sim[f'latency_{kind}_total_99_ms']:.2f} ms")
+          for kind in ("speed", "offset")],
         (f"CPU <= floor + {CPU_MARGIN_POINTS:g} points", sim["cpu_percent"] <= cpu_limit,
          f"{sim['cpu_percent']:.1f} % vs {cpu_limit:.1f} %"),
     ]
@@ -381,13 +393,14 @@ def table(runs: dict[str, dict], floor: dict) -> list[str]:
         ("states received by the probe [Hz]", each("{received_rate_hz:.1f}"), "-"),
         ("CPU [% of one core]", each("{cpu_percent:.1f}"), f"{floor['cpu_percent']:.1f}"),
         ("CPU of the process beside it [% of one core]", each("{beside_cpu_percent:.1f}"), "-"),
-        ("command-to-state latency p50 [ms]", each("{latency_p50_ms:.2f}"), "-"),
-        ("command-to-state latency p99 [ms]", each("{latency_p99_ms:.2f}"), "-"),
-        ("command-to-state latency max [ms]", each("{latency_max_ms:.2f}"), "-"),
-        ("  of which command to the tick p50 / p99 [ms]",
-         each("{latency_to_tick_p50_ms:.2f} / {latency_to_tick_p99_ms:.2f}"), "-"),
-        ("  and the tick to its receipt p50 / p99 [ms]",
-         each("{latency_tick_to_receipt_p50_ms:.2f} / {latency_tick_to_receipt_p99_ms:.2f}"), "-"),
+        *[row for kind in ("speed", "offset") for row in (
+            (f"command-to-state latency p50 [ms], {kind}", each(f"{{latency_{kind}_total_50_ms:.2f}}"), "-"),
+            (f"command-to-state latency p99 [ms], {kind}", each(f"{{latency_{kind}_total_99_ms:.2f}}"), "-"),
+            (f"command-to-state latency max [ms], {kind}", each(f"{{latency_{kind}_total_max_ms:.2f}}"), "-"),
+            ("  command to the tick p50 / p99 [ms]",
+             each(f"{{latency_{kind}_to_tick_50_ms:.2f}} / {{latency_{kind}_to_tick_99_ms:.2f}}"), "-"),
+            ("  the tick to the receipt p50 / p99 [ms]",
+             each(f"{{latency_{kind}_to_receipt_50_ms:.2f}} / {{latency_{kind}_to_receipt_99_ms:.2f}}"), "-"))],
         ("sim-wall drift at the end [ms] (stamps vs receipt)", each("{drift_ms_external:.3f}"), "-"),
         ("recorder dropped messages", each("{recorder_dropped}"), "-"),
     ]
@@ -438,7 +451,8 @@ def main() -> int:
                                     replay_domain=replay_domain.domain_id)
     recording = "off" if "record.enabled:=false" in args.params else "on"
     print(f"sim node benchmark: {args.duration:.0f} s per configuration at {RATE_HZ:.0f} Hz physics, "
-          f"{PUBLISH_HZ:.0f} Hz states, recording {recording}, a speed command every {1e3 / COMMAND_HZ:.0f} ms; "
+          f"{PUBLISH_HZ:.0f} Hz states, recording {recording}, a command every {1e3 / COMMAND_HZ:.0f} ms (speed "
+          "and offset in turn); "
           f"floor: do-nothing rclpy {RATE_HZ:.0f} Hz timer, {args.floor_duration:.0f} s; load average at start "
           f"{load[0]:.2f} on {os.cpu_count()} cores")
     for line in table(runs, floor):

@@ -159,10 +159,11 @@ class Recorder:
         setup = {"path": str(path), "compression": compression, "parameters": dict(parameters),
                  "topics": [(topic, type_name, qos_sequence(qos if qos is not None else QosProfile()))
                             for topic, type_name, qos in topics]}
-        # the child imports this module as the node does (a test's or a bench's sys.path included)
+        # the child imports this module as the node does (a test's or a bench's sys.path included), and not
+        # from the working directory (-P), where any file named like a module of the standard library would win
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p))
-        process = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                   env=env)
+        process = subprocess.Popen([sys.executable, "-P", "-m", __name__], stdin=subprocess.PIPE,
+                                   stdout=subprocess.PIPE, env=env)
         assert process.stdin is not None and process.stdout is not None
         status = _Lines(process.stdout)
         try:

@@ -1,6 +1,6 @@
 """Cost of the live response monitor on the sim's real-time loop.
 
-The sim (real_time, 1 kHz physics, 200 Hz state, recording off) runs in its own process for
+The sim (its defaults: real_time, 1 kHz physics, 500 Hz states; recording off) runs in its own process for
 ``--duration`` s, alone and then with the ``response_monitor`` node (its own process, 10 s window,
 classification every 1 s), alternated ``--rounds`` times on one leased ROS domain. From the sim's
 /diagnostics: tick period p50/p99/max [ms] and overruns per window; printed side by side with the

@@ -1,9 +1,10 @@
-"""Soak: the sim node at 1 kHz with recording on for a given time; RSS sampled every minute.
+"""Soak: the sim node at 1 kHz with recording on for a given time; RSS (the node's and its recorder
+process's) sampled every minute.
 
     python bench/soak_node.py --minutes 30 --folder /tmp/soak
 
-Runs ``python -m flutter_ros.ros.sim_node`` on a leased ROS domain (real-time mode, physics 1 kHz, states
-at 200 Hz, recording on), sends a speed command every second (alternating 130 / 140 m/s, so parameter
+Runs ``python -m flutter_ros.ros.sim_node`` on a leased ROS domain (its defaults: real-time mode, physics
+1 kHz, states at 500 Hz, recording on), sends a speed command every second (alternating 130 / 140 m/s, so parameter
 events are recorded too), prints ``minute, RSS [MB]`` lines, then stops it with SIGINT and prints the exit
 code, the growth in MB/min over the run (a least-squares slope after the first minute) and the bag's
 message count.
@@ -23,11 +24,23 @@ from pathlib import Path
 import numpy as np
 
 
-def rss_mb(pid: int) -> float:
+def _own_rss_mb(pid: int) -> float:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
     raise RuntimeError("no VmRSS")
+
+
+def rss_mb(pid: int) -> float:
+    """VmRSS of ``pid`` and of its children (the recorder's process) [MB]."""
+    total = _own_rss_mb(pid)
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            if int(stat.read_text().rsplit(")", 1)[1].split()[1]) == pid:
+                total += _own_rss_mb(int(stat.parent.name))
+        except (FileNotFoundError, ProcessLookupError, IndexError, ValueError, RuntimeError):
+            continue
+    return total
 
 
 def main() -> int:

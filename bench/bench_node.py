@@ -44,6 +44,7 @@ os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 import argparse  # noqa: E402
 import json  # noqa: E402
+import shutil  # noqa: E402
 import signal  # noqa: E402
 import struct  # noqa: E402
 import subprocess  # noqa: E402
@@ -290,6 +291,7 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
         executor.shutdown()
         probe.destroy_node()
         rclpy.try_shutdown(context=context)
+        shutil.rmtree(bag_dir, ignore_errors=True)  # the run's bag: its drops are in /diagnostics
     if sim.returncode != 0:
         raise RuntimeError(f"the sim exited with {sim.returncode}: {sim_error[-2000:]}")
 

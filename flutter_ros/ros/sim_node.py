@@ -25,7 +25,8 @@ from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 from rcl_interfaces.msg import ParameterEvent, SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -86,6 +87,8 @@ class FinSimNode(SimNodeParameters, Node):
             if name not in model_defaults():
                 self._declare_bounded(name, default)
         self._values = {name: self.get_parameter(name).value for name in defaults}
+        self._commanded: tuple[str, float] | None = None  # a command applied, its parameter not yet set
+        self._change_recorded = False
         self._use_sim_time = bool(self.get_parameter(USE_SIM_TIME).value)
         if ros_arguments is not None:
             self._check_arguments(ros_arguments)
@@ -125,7 +128,10 @@ class FinSimNode(SimNodeParameters, Node):
                                guard("joint command", self._on_joint_command)),
         ]
         self.recorder = self._open_recorder(state_qos, command_qos)
-        self.runner = SimRunner(self.sim, s, lambda: self.get_clock().now().nanoseconds, self._emit,
+        # real time refuses use_sim_time, so the node clock (ROS time) is the system clock: read it directly
+        # (time.time_ns, 0.1 us) rather than through rclpy's Clock (3-8 us a tick)
+        now_ns = time.time_ns if self.mode == "real_time" else (lambda: self.get_clock().now().nanoseconds)
+        self.runner = SimRunner(self.sim, s, now_ns, self._emit,
                                 self._report_divergence, self._report_fault)
         self.foxglove = None  # foxglove.enabled: the node serves Foxglove's WebSocket protocol (ros/foxglove)
         if s["foxglove.enabled"]:
@@ -150,8 +156,15 @@ class FinSimNode(SimNodeParameters, Node):
             f"{self._values['derived.flutter_speed']:.6g} ({self._values['derived.flutter_airspeed']:.6g} m/s); "
             f"actuator {self.sim.actuator.model.describe()}")
         self._sampling_problems: tuple[str, ...] = ()
+        self._sampling_speed: float | None = None
         self._check_sampling(log_ok=True)
-        self.runner.start()
+        priority = s["time.realtime_priority"]
+        refused = self.runner.start(priority)
+        if refused is not None:
+            self.get_logger().warning(f"time.realtime_priority = {priority}: {refused}; the physics thread runs "
+                                      "under the host's default scheduling")
+        elif priority > 0 and self.mode != "lockstep":
+            self.get_logger().info(f"physics thread: SCHED_FIFO priority {priority}")
         self._offer_initial_state(self._pubs["joint_states"].get_subscription_count())
 
     # ---- wiring helpers ----
@@ -262,12 +275,30 @@ class FinSimNode(SimNodeParameters, Node):
                       self.runner.command_applied)
 
     def _set_commanded(self, name: str, value: float) -> None:
-        """A speed or offset command sets its live parameter ``name`` (and so the model, /parameter_events and
-        the bag), so ``ros2 param get`` and the limit checks see the live value."""
+        """A speed or offset command: the model takes it at once, so that the next tick shows it; its live
+        parameter ``name`` follows in :meth:`_commit_commanded` (and with it /parameter_events and the bag),
+        so ``ros2 param get`` and the limit checks see the live value. rclpy's ``set_parameters`` costs
+        about 0.2 ms of Python: a tick in between would otherwise miss the command."""
         if self._values[name] == value:
             return
-        result = self.set_parameters([Parameter(name, value=float(value))])[0]
+        self._apply_condition(name, float(value))
+        self._record_change([Parameter(name, value=float(value))])  # in the bag before a state shows it
+        self._commanded = (name, float(value))
+
+    def _commit_commanded(self) -> None:
+        """The parameter of the command just applied (:meth:`_set_commanded`); a refusal puts the model (and the
+        bag's record of the condition) back."""
+        if self._commanded is None:
+            return
+        name, value = self._commanded
+        self._commanded, self._change_recorded = None, True
+        try:
+            result = self.set_parameters([Parameter(name, value=value)])[0]
+        finally:
+            self._change_recorded = False
         if not result.successful:
+            self._apply_condition(name, self._values[name])
+            self._record_change([Parameter(name, value=self._values[name])])
             raise CommandRejected(f"{name} refused", f"{name} = {value!r}: {result.reason}")
 
     def _on_disturbance(self, data: bytes) -> None:
@@ -281,11 +312,15 @@ class FinSimNode(SimNodeParameters, Node):
             msg.name, msg.position, msg.velocity, msg.effort, ACTUATED_JOINT)), 4, self.runner.command_applied)
 
     def _command(self, apply: Callable[[], None], sub_index: int, then: Callable[[], None]) -> None:
+        """``apply()`` the command to the model, ``then()`` (the next tick shows it; in lockstep an offset steps),
+        then set its parameter; a refusal is counted and warned about (throttled)."""
         try:
             try:
                 apply()
             except OutsideEnvelope as err:
                 raise CommandRejected("outside the model's range", str(err)) from None
+            then()
+            self._commit_commanded()
         except CommandRejected as err:
             stats = self.diagnostics.stats
             stats.rejected[err.kind] = stats.rejected.get(err.kind, 0) + 1
@@ -293,8 +328,6 @@ class FinSimNode(SimNodeParameters, Node):
             if held is not None:
                 more = f" ({held} more like it since the last warning)" if held else ""
                 self.get_logger().warning(f"{self._subs[sub_index].topic_name}: refused: {err}; state unchanged{more}")
-            return
-        then()
 
     def _on_state_matched(self, event: Any) -> None:
         self._offer_initial_state(event.current_count)
@@ -334,6 +367,7 @@ class FinSimNode(SimNodeParameters, Node):
 
     # ---- diagnostics ----
     def _publish_diagnostics(self) -> None:
+        self._check_sampling()  # after a speed change (at most once a window)
         stats, runner, schedule = self.diagnostics.stats, self.runner, self.runner.schedule
         if self.recorder is not None:
             stats.recording = self.recorder.failure or str(self.recorder.path)
@@ -378,7 +412,10 @@ def main(args: list[str] | None = None) -> int:
     try:
         node = FinSimNode(ros_arguments)
         gc.freeze()  # the start-up heap (numpy, scipy, rclpy) out of every later collection: shorter GC pauses
-        executor = SingleThreadedExecutor()
+        # rclpy's events executor waits and dispatches in C++: the Python SingleThreadedExecutor rebuilds its
+        # wait set (5 subscriptions, 3 + 6 services, their QoS event handlers, the timer) in Python at every
+        # wake-up, holding the interpreter that the physics thread waits for (docs/node.md, Performance)
+        executor = EventsExecutor()
         executor.add_node(node)
         while rclpy.ok() and not interrupt.received:
             executor.spin_once(timeout_sec=0.1)  # returns at least every 0.1 s, so a signal is seen

@@ -46,7 +46,7 @@ _CHILD = """
 import sys, tempfile, time
 t0 = time.perf_counter()
 import flutter_ros.runs.report as bag_report
-from flutter_ros.fin.run_reader import read_fin_run
+from flutter_ros.runs.reader import read_fin_run
 from flutter_ros.runs import analyze_fin_run, write_report
 if sys.argv[2] != "default":
     bag_report.MAX_ANALYSED_SAMPLES = int(sys.argv[2])
@@ -62,9 +62,9 @@ print(f"{t1 - t0:.3f} {t2 - t1:.3f} {run.t.size} {report.channels[0].regime.regi
 
 def write_bag(path: Path, minutes: float, rate: float) -> None:
     from flutter_ros.fin.simulation import FinSample
-    from flutter_ros.fin.topics import FLIGHT_CONDITION, HINGE_MOMENT, JOINT_STATES
+    from flutter_ros.interface.settings import all_parameter_defaults
+    from flutter_ros.interface.topics import FLIGHT_CONDITION, HINGE_MOMENT, JOINT_STATES
     from flutter_ros.ros.messages import StateEncoder
-    from flutter_ros.ros.parameters import all_parameter_defaults
     from flutter_ros.ros.recording import Recorder
 
     topics = [(topic.name, topic.type, None) for topic in (JOINT_STATES, HINGE_MOMENT, FLIGHT_CONDITION)]
@@ -89,31 +89,25 @@ def write_bag(path: Path, minutes: float, rate: float) -> None:
 
 def node_recording_setup(rate: float | None = None) -> tuple[dict, list]:
     """The node's recorded parameters and its recorder's topic list (name, type, QoS) at its defaults."""
-    from flutter_ros.fin.topics import DIAGNOSTICS
+    from flutter_ros.interface.settings import NodeSettings, all_parameter_defaults
+    from flutter_ros.interface.topics import INPUTS
     from flutter_ros.model.config import DEFAULT_NODE_NAME
     from flutter_ros.ros.live import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC
-    from flutter_ros.ros.parameters import all_parameter_defaults
     from flutter_ros.ros.qos import DIAGNOSTICS_QOS, keep_last
+    from flutter_ros.ros.sim_node import PUBLISHED
 
     params = dict(all_parameter_defaults())
     if rate is not None:
         params["time.publish_rate"] = rate
-    state_qos = keep_last(params["qos.state.reliability"], params["qos.state.depth"])
-    command_qos = keep_last(params["qos.commands.reliability"], params["qos.commands.depth"])
-    topics = [(params["topics.joint_states"], "sensor_msgs/msg/JointState", state_qos),
-              (params["topics.hinge_moment"], "geometry_msgs/msg/WrenchStamped", state_qos),
-              (params["topics.flight_condition"], "geometry_msgs/msg/Vector3Stamped", state_qos),
-              (params["topics.actuator_states"], "sensor_msgs/msg/JointState", state_qos),
-              (DIAGNOSTICS.name, "diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTICS_QOS)]
+    s = NodeSettings.from_flat_dict(params)
+    qos = {"state": keep_last(s.qos.state.reliability, s.qos.state.depth), "diagnostics": DIAGNOSTICS_QOS,
+           "commands": keep_last(s.qos.commands.reliability, s.qos.commands.depth)}
+
     def resolved(name: str) -> str:  # the node's private names (~/disturbance) as rclpy resolves them
         return f"/{DEFAULT_NODE_NAME}/{name[2:]}" if name.startswith("~/") else name
 
-    topics += [(resolved(params["topics.speed_cmd"]), "std_msgs/msg/Float64", command_qos),
-               (resolved(params["topics.offset_cmd"]), "std_msgs/msg/Float64", command_qos),
-               (resolved(params["topics.commands"]), "std_msgs/msg/Float64MultiArray", command_qos),
-               (resolved(params["topics.disturbance"]), "std_msgs/msg/Float64MultiArray", command_qos),
-               (resolved(params["topics.joint_commands"]), "sensor_msgs/msg/JointState", command_qos),
-               (PARAMETER_EVENTS_TOPIC, "rcl_interfaces/msg/ParameterEvent", PARAMETER_EVENTS_QOS)]
+    topics = [(resolved(s.topics[t]), t.type, qos[t.qos]) for t in (*PUBLISHED, *INPUTS) if t.exists_in("real_time")]
+    topics.append((PARAMETER_EVENTS_TOPIC, "rcl_interfaces/msg/ParameterEvent", PARAMETER_EVENTS_QOS))
     return params, topics
 
 
@@ -129,24 +123,24 @@ def write_simulated_bag(path: Path, seconds: float, start_ns: int = 1_800_000_00
     """
     from flutter_ros.fin.actuator import ACTUATOR_PRESETS
     from flutter_ros.fin.simulation import FinSimulation
+    from flutter_ros.interface.settings import NodeSettings, model_defaults
+    from flutter_ros.interface.topics import STATE_TOPICS
     from flutter_ros.model.config import FinConfig
     from flutter_ros.ros.messages import StateEncoder
-    from flutter_ros.ros.parameters import NodeSettings, model_defaults
     from flutter_ros.ros.recording import Recorder
 
     params, topics = node_recording_setup()
-    settings = NodeSettings.from_values(params)
+    settings = NodeSettings.from_flat_dict(params)
     config = FinConfig.from_flat_dict({name: params[name] for name in model_defaults()})
-    sim = FinSimulation(config, params["flight.speed"], params["limits.divergence_bound"],
-                        ACTUATOR_PRESETS[params["actuator.preset"]])
+    sim = FinSimulation(config, settings.flight.speed, settings.limits.divergence_bound,
+                        ACTUATOR_PRESETS[settings.actuator.preset])
     # the loop pauses while the writer's backlog is high; the caller checks that nothing was dropped
     rec = Recorder.open(str(path.parent), path.name, topics, parameters=params,
-                        compression=params["record.compression"], queue_size=100_000)
-    enc = StateEncoder()
+                        compression=settings.record.compression, queue_size=100_000)
+    encoders = StateEncoder().encoders()
     period_ns, every = settings.physics_period_ns, settings.publish_every
     ticks = int(round(seconds * 1e9 / period_ns))
-    js, hm, fc, act = (params[f"topics.{k}"] for k in ("joint_states", "hinge_moment", "flight_condition",
-                                                      "actuator_states"))
+    states_out = [(settings.topics[topic], encoders[topic]) for topic in STATE_TOPICS]
     states = 0
     for tick in range(1, ticks + 1):
         sim.advance(period_ns)
@@ -154,10 +148,8 @@ def write_simulated_bag(path: Path, seconds: float, start_ns: int = 1_800_000_00
             continue
         stamp = start_ns + sim.sim_ns
         sample = sim.sample(stamp)
-        rec.write(js, enc.joint_state(sample), stamp, stamp)
-        rec.write(hm, enc.hinge_moment(sample), stamp, stamp)
-        rec.write(fc, enc.flight_condition(sample), stamp, stamp)
-        rec.write(act, enc.actuator_state(sample), stamp, stamp)
+        for name, encode in states_out:
+            rec.write(name, encode(sample), stamp, stamp)
         states += 1
         if rec.backlog > _BACKLOG_HIGH:  # lockstep outruns the writer thread (the GIL): let it drain
             while rec.backlog > _BACKLOG_LOW:

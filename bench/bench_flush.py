@@ -21,7 +21,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from flutter_ros.bag.writer import BagWriter
-from flutter_ros.fin import topics
+from flutter_ros.interface import topics
 
 
 def run(folder: Path, flush_interval: float, seconds: float) -> dict[str, float]:

@@ -37,8 +37,8 @@ def main() -> None:
     from sensor_msgs.msg import JointState
 
     from flutter_ros.bag.repair import repair_bag
-    from flutter_ros.fin import topics
-    from flutter_ros.fin.run_reader import read_fin_run
+    from flutter_ros.interface import topics
+    from flutter_ros.runs.reader import read_fin_run
     from flutter_ros.testing.domains import lease_domain
 
     lease = lease_domain()

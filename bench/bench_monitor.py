@@ -36,7 +36,7 @@ _START_TIMEOUT_S = 120.0
 
 
 def _classification_ms(repeats: int = 20) -> list[float]:
-    from flutter_ros.fin.monitor import ResponseWindow
+    from flutter_ros.analysis.window import ResponseWindow
 
     t = np.arange(0, 10, 1 / 200.0)
     window = ResponseWindow(10.0)
@@ -58,7 +58,7 @@ def _run(domain: int, duration: float, with_monitor: bool, monitor_window: float
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    from flutter_ros.fin import topics
+    from flutter_ros.interface import topics
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), PYTHONPATH=str(REPO))
     procs = [subprocess.Popen([sys.executable, "-m", "flutter_ros.ros.sim_node", "--ros-args", "-p",

@@ -140,8 +140,8 @@ def write_replay_bag(folder: Path, seconds: float = 10.0) -> Path:
     from rclpy.qos import qos_profile_sensor_data
 
     from flutter_ros.bag.writer import BagWriter
-    from flutter_ros.fin import topics
     from flutter_ros.fin.simulation import FinSimulation
+    from flutter_ros.interface import topics
     from flutter_ros.model.config import FinConfig
     from flutter_ros.ros.messages import StateEncoder
 
@@ -200,7 +200,8 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
-    from flutter_ros.fin import state_cdr, topics
+    from flutter_ros.interface import topics
+    from flutter_ros.runs import cdr as state_cdr
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)

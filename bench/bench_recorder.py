@@ -27,7 +27,7 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from flutter_ros.bag.writer import BagWriter  # noqa: E402
-from flutter_ros.fin import topics  # noqa: E402
+from flutter_ros.interface import topics  # noqa: E402
 from flutter_ros.ros.recording import Recorder  # noqa: E402
 
 TOPIC = topics.JOINT_STATES.name

@@ -59,7 +59,7 @@ def main() -> int:
     from std_msgs.msg import Float64
 
     from flutter_ros.bag.reader import bag_info
-    from flutter_ros.fin import topics
+    from flutter_ros.interface import topics
     from flutter_ros.testing.domains import lease_domain
 
     lease = lease_domain()

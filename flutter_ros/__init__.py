@@ -3,7 +3,8 @@
 The core imports numpy/scipy and no ROS, floor on floor: ``model`` (configuration, geometry, aerodynamics, the
 freeplay regions' systems) → ``integrate`` (the steppers) → ``analysis`` (the trajectory record and its
 analyses) and ``studies`` (flutter, simulation, sweeps, maps, figures) → ``fin`` (the fin in SI units for a
-live run) → ``runs`` (a recorded run's report). ``bag`` is the MCAP recorder and reader beside it, ``ros`` the
+live run) → ``interface`` (the fin's ROS interface as data: its topics declared once, the node's typed settings)
+→ ``runs`` (a recorded run: read, decoded, reported). ``bag`` is the MCAP recorder and reader beside it, ``ros`` the
 thin ROS 2 layer, ``controllers`` example controllers, ``testing`` the pytest kit, ``commands`` and ``cli`` the
 ``flutter-ros`` command line (``tests/test_layers.py`` holds the floors).
 """

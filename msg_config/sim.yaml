@@ -54,16 +54,16 @@ flutter_sim:
       air_density: 1.225  # [kg/m^3] air density rho at flight level
     # ---- node sections (flutter_ros.ros; docs/node.md). SI units, radians. ----
     topics:
-      joint_states: /fin/joint_states  # sensor_msgs/JointState: joints alpha, beta (rad, rad/s, N m)
-      hinge_moment: /fin/hinge_moment  # geometry_msgs/WrenchStamped: torque.y = structural hinge moment [N m]
-      flight_condition: /fin/flight_condition  # geometry_msgs/Vector3Stamped: x = U [m/s], y = U/(omega0 L), z = offset [rad]
-      actuator_states: /fin/actuator/joint_states  # sensor_msgs/JointState: joint fin_actuator, position [rad] = band centre, velocity [rad/s], effort = hinge moment [N m]
-      speed_cmd: /fin/speed_cmd  # std_msgs/Float64 (subscribed): flight speed [m/s]
-      offset_cmd: /fin/offset_cmd  # std_msgs/Float64 (subscribed): actuator offset = centre of the band [rad]
-      commands: /fin_controller/commands  # std_msgs/Float64MultiArray (subscribed): ros2_control, data = [offset rad]
-      joint_commands: /fin/joint_commands  # sensor_msgs/JointState (subscribed): ros2_control joint_state_topic_hardware_interface, position of joint beta = offset [rad]
-      disturbance: ~/disturbance  # std_msgs/Float64MultiArray (subscribed): [delta alpha_dot, delta beta_dot] rad/s, now
-      markers: /fin/markers  # visualization_msgs/MarkerArray: the body and the fin in frame world, rotated by alpha and beta
+      joint_states: /fin/joint_states  # state topic (sensor_msgs/JointState: joints alpha, beta)
+      hinge_moment: /fin/hinge_moment  # hinge moment topic (geometry_msgs/WrenchStamped, torque.y)
+      flight_condition: /fin/flight_condition  # flight condition topic (geometry_msgs/Vector3Stamped: U m/s, V, offset rad)
+      actuator_states: /fin/actuator/joint_states  # actuator state topic (sensor_msgs/JointState: joint fin_actuator, position rad, velocity rad/s, effort N m)
+      speed_cmd: /fin/speed_cmd  # speed command topic (std_msgs/Float64, m/s)
+      offset_cmd: /fin/offset_cmd  # actuator offset command topic (std_msgs/Float64, rad)
+      commands: /fin_controller/commands  # ros2_control forward_command_controller topic (std_msgs/Float64MultiArray, [offset rad])
+      joint_commands: /fin/joint_commands  # ros2_control joint_state_topic_hardware_interface command topic (sensor_msgs/JointState, subscribed): position of joint beta = offset rad
+      disturbance: ~/disturbance  # disturbance topic (std_msgs/Float64MultiArray, subscribed): [delta alpha_dot, delta beta_dot] rad/s, rate jumps applied at the current sim time
+      markers: /fin/markers  # 3-D display topic (visualization_msgs/MarkerArray: the body and the fin in frame world, rotated by alpha and beta)
     qos:
       state:
         reliability: best_effort  # best_effort (sensor data) or reliable; state, hinge moment, flight condition, actuator state

@@ -22,6 +22,7 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("analysis",),  # studies and analysis make one floor of the core: studies classify with analysis,
     ("studies",),  # analysis knows nothing of studies
     ("fin",),  # the SI fin adapter for a live run
+    ("interface",),  # the fin's ROS interface as data: its topics declared once, the node's typed settings
     ("runs",),  # a recorded fin run and its report
     ("ros",),  # the thin ROS 2 layer
     ("controllers",),  # example controllers (on the ROS layer)
@@ -30,7 +31,7 @@ FLOORS: tuple[tuple[str, ...], ...] = (
     ("__main__",),
 )
 #: Rooms that import no ROS package: the core (bag/ may use rclpy when it is there, the ROS layer above does)
-CORE = ("model", "integrate", "analysis", "studies", "fin", "runs")
+CORE = ("model", "integrate", "analysis", "studies", "fin", "interface", "runs")
 #: The ROS client library and the message/launch packages the project uses
 ROS_PACKAGES = {"rclpy", "rcl_interfaces", "std_msgs", "sensor_msgs", "geometry_msgs", "std_srvs", "diagnostic_msgs",
                 "rosgraph_msgs", "builtin_interfaces", "ament_index_python", "launch", "launch_ros"}
@@ -55,7 +56,7 @@ def _graph() -> dict[str, set[str]]:
 
 
 def room(module: str) -> str:
-    """The room of a dotted module name: ``flutter_ros.fin.topics`` → ``fin``, ``flutter_ros`` → ``__init__``."""
+    """The room of a dotted module name: ``flutter_ros.fin.simulation`` → ``fin``, ``flutter_ros`` → ``__init__``."""
     parts = module.split(".")
     return parts[1] if len(parts) > 1 else "__init__"
 

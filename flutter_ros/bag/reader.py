@@ -1,5 +1,5 @@
 """Read rosbag2 MCAP bags (ours or ``ros2 bag record``'s): bag summaries, decoded messages and the run's
-recorded parameters (generic: the fin's series are read by :mod:`flutter_ros.fin.run_reader`).
+recorded parameters (generic: the fin's series are read by :mod:`flutter_ros.runs.reader`).
 
 Messages are decoded with rclpy when the type is installed with the same RIHS01 hash as recorded,
 otherwise with ``mcap_ros2``'s public :class:`mcap_ros2.decoder.DecoderFactory` from the schema

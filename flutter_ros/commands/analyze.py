@@ -34,8 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Read the bag, analyse β, α and the hinge moment, write PNGs, CSVs and summary.json; 0 on success."""
     from flutter_ros.bag.errors import BagError
-    from flutter_ros.fin.run_reader import read_fin_run
     from flutter_ros.runs import analyze_fin_run, write_report
+    from flutter_ros.runs.reader import read_fin_run
 
     try:
         run = read_fin_run(args.bag)

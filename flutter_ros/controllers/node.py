@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from flutter_ros.controllers.laws import FinMeasurement
-from flutter_ros.fin import topics
+from flutter_ros.interface import topics
 from flutter_ros.ros.signals import spin_until_interrupted
 
 __all__ = ["LawNode", "GainSpec", "LoopCheck", "measurement_from_joint_state", "run_law_node"]

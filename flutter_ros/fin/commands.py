@@ -87,7 +87,7 @@ class CommandGate:
             Must be empty.
         actuated_joint : str
             Name of the joint whose position is the offset (the node passes
-            :data:`~flutter_ros.fin.topics.ACTUATED_JOINT`, "beta").
+            :data:`~flutter_ros.interface.topics.ACTUATED_JOINT`, "beta").
 
         Raises
         ------

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
-__all__ = ["RATE_ERROR_FRACTION", "RATE_WARN_FRACTION", "SimDiagnostics", "WindowStats"]
+__all__ = ["DiagnosticsSnapshot", "RATE_ERROR_FRACTION", "RATE_WARN_FRACTION", "SimDiagnostics", "WindowStats"]
 
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 #: achieved / requested physics rate below which the timing status is WARN, and ERROR
@@ -39,6 +39,64 @@ class WindowStats:
     recording_ok: bool = True  #: False once the recorder failed (``recording`` says why)
 
 
+@dataclass(frozen=True)
+class DiagnosticsSnapshot:
+    """What the node reads once per diagnostics period for :meth:`SimDiagnostics.message`.
+
+    Attributes:
+        stamp_ns: header stamp of the array, on the sim clock [ns].
+        wall_ns: monotonic wall time now [ns]: the window's rates are per second of it.
+        steps, publishes, switches, overruns: totals since start of physics steps, state publications, freeplay
+            switches and schedule overruns; the window's share is the difference from the previous snapshot.
+        periods_ns: tick periods of the window [ns] (real-time mode; empty otherwise).
+        drift_s: sim-wall drift [s] (:meth:`~flutter_ros.ros.runner.SimRunner.drift_s`).
+        speed, speed_nd, offset: flight speed U∞ [m/s], V = U∞/(ω0 L) and actuator offset [rad] now.
+        diverged: the response is held after a divergence.
+        paused: stepping is paused (the watchdog then stays quiet).
+        dropped: messages the recorder dropped so far (> 0: the recording status is WARN).
+        command_delays_ns: command-to-effect delays of the window [ns].
+        requested_rate: physics steps per second of wall time asked for [Hz]: arms the watchdog (None: on demand).
+        fault: why stepping is held (the model status is then ERROR).
+        physics_alive: False once the physics thread has ended (the timing status is then ERROR).
+        half_width: freeplay half width δ in force [rad] (shown when given).
+    """
+
+    stamp_ns: int
+    wall_ns: int
+    steps: int
+    publishes: int
+    switches: int
+    overruns: int
+    periods_ns: list[int]
+    drift_s: float
+    speed: float
+    speed_nd: float
+    offset: float
+    diverged: bool
+    paused: bool
+    dropped: int
+    command_delays_ns: list[int] = field(default_factory=list)
+    requested_rate: float | None = None
+    fault: str | None = None
+    physics_alive: bool = True
+    half_width: float | None = None
+
+
+@dataclass(frozen=True)
+class _Window:
+    """The span since the previous snapshot: its length [s] and the counters' increments."""
+
+    first: bool
+    span: float
+    steps: int
+    publishes: int
+    switches: int
+    overruns: int
+
+
+Values = list[tuple[str, str]]
+
+
 class SimDiagnostics:
     """Builds one ``DiagnosticArray`` per window from counters sampled at the window's ends.
 
@@ -53,103 +111,93 @@ class SimDiagnostics:
         self._last: tuple[int, int, int, int, int] | None = None  # wall ns, steps, publishes, switches, overruns
         self._faults_reported = 0
 
-    def message(self, *, stamp_ns: int, wall_ns: int, steps: int, publishes: int, switches: int, overruns: int,
-                periods_ns: list[int], drift_s: float, speed: float, speed_nd: float, offset: float,
-                diverged: bool, paused: bool, dropped: int, command_delays_ns: list[int] | None = None,
-                requested_rate: float | None = None, fault: str | None = None, physics_alive: bool = True,
-                half_width: float | None = None) -> DiagnosticArray:
-        """The array for the window since the previous call (the first call only starts the window).
+    def message(self, now: DiagnosticsSnapshot) -> DiagnosticArray:
+        """The array for the window since the previous call (the first call only starts the window): the timing,
+        model, commands and recording statuses of the snapshot ``now``."""
+        window = self._window(now)
+        array = DiagnosticArray()
+        array.header.stamp.sec, array.header.stamp.nanosec = divmod(now.stamp_ns, 1_000_000_000)
+        array.status = [self._timing(now, window), self._model(now, window), self._commands(),
+                        self._recording(now)]
+        return array
 
-        Parameters
-        ----------
-        stamp_ns : int
-            Header stamp of the array, on the sim clock [ns].
-        wall_ns : int
-            Monotonic wall time now [ns]: the window's rates are per second of it.
-        steps, publishes, switches, overruns : int
-            Totals since start of physics steps, state publications, freeplay switches and schedule
-            overruns; the window's share is the difference from the previous call.
-        periods_ns : list of int
-            Tick periods of the window [ns] (real-time mode; empty otherwise).
-        drift_s : float
-            Sim-wall drift [s] (:meth:`~flutter_ros.ros.runner.SimRunner.drift_s`).
-        speed, speed_nd, offset : float
-            Flight speed U∞ [m/s], V = U∞/(ω0 L) and actuator offset [rad] now.
-        diverged, paused : bool
-            The response is held after a divergence; stepping is paused (the watchdog then stays quiet).
-        dropped : int
-            Messages the recorder dropped so far (> 0: the recording status is WARN).
-        command_delays_ns : list of int, optional
-            Command-to-effect delays of the window [ns].
-        requested_rate : float, optional
-            Physics steps per second of wall time asked for [Hz]: arms the watchdog (None: on demand).
-        fault : str, optional
-            Why stepping is held (the model status is then ERROR).
-        physics_alive : bool
-            False once the physics thread has ended (the timing status is then ERROR).
-        half_width : float, optional
-            Freeplay half width δ in force [rad] (shown when given).
-        """
+    def _window(self, now: DiagnosticsSnapshot) -> _Window:
+        """The window since the previous snapshot (the first one: an empty window), which ``now`` then ends."""
+        totals = (now.wall_ns, now.steps, now.publishes, now.switches, now.overruns)
         first = self._last is None
-        last = self._last or (wall_ns, steps, publishes, switches, overruns)
-        self._last = (wall_ns, steps, publishes, switches, overruns)
-        span = max((wall_ns - last[0]) * 1e-9, 1e-9)
-        new_overruns = overruns - last[4]
+        last = self._last or totals
+        self._last = totals
+        return _Window(first, max((now.wall_ns - last[0]) * 1e-9, 1e-9), now.steps - last[1], now.publishes - last[2],
+                       now.switches - last[3], now.overruns - last[4])
 
-        timing = [
+    def _timing(self, now: DiagnosticsSnapshot, window: _Window) -> DiagnosticStatus:
+        """Rates, totals, tick periods and command delays; the physics watchdog decides the level."""
+        span = window.span
+        timing: Values = [
             ("mode", self.mode),
-            ("paused", str(paused).lower()),
-            ("physics step rate [Hz]", f"{(steps - last[1]) / span:.1f}"),
-            ("publish rate [Hz]", f"{(publishes - last[2]) / span:.1f}"),
-            ("physics steps", str(steps)),
-            ("state publications", str(publishes)),
-            ("overruns", str(overruns)),
-            ("overruns in window", str(new_overruns)),
-            ("sim-wall drift [ms]", f"{drift_s * 1e3:.4f}"),
+            ("paused", str(now.paused).lower()),
+            ("physics step rate [Hz]", f"{window.steps / span:.1f}"),
+            ("publish rate [Hz]", f"{window.publishes / span:.1f}"),
+            ("physics steps", str(now.steps)),
+            ("state publications", str(now.publishes)),
+            ("overruns", str(now.overruns)),
+            ("overruns in window", str(window.overruns)),
+            ("sim-wall drift [ms]", f"{now.drift_s * 1e3:.4f}"),
         ]
-        if periods_ns:
-            p = np.asarray(periods_ns, dtype=float) * 1e-6
+        if now.periods_ns:
+            p = np.asarray(now.periods_ns, dtype=float) * 1e-6
             p50, p99, p999 = np.percentile(p, (50, 99, 99.9))
             timing += [("tick period p50 [ms]", f"{p50:.4f}"), ("tick period p99 [ms]", f"{p99:.4f}"),
                        ("tick period p99.9 [ms]", f"{p999:.4f}"), ("tick period max [ms]", f"{p.max():.4f}"),
                        ("ticks in window", str(p.size))]
-        if command_delays_ns:
-            d = np.asarray(command_delays_ns, dtype=float) * 1e-6
+        if now.command_delays_ns:
+            d = np.asarray(now.command_delays_ns, dtype=float) * 1e-6
             d50, d99 = np.percentile(d, (50, 99))
             timing += [("command-to-effect p50 [ms]", f"{d50:.4f}"), ("command-to-effect p99 [ms]", f"{d99:.4f}"),
                        ("command-to-effect max [ms]", f"{d.max():.4f}"), ("commands in window", str(d.size))]
-        level = WARN if new_overruns else OK
-        msg_timing = "overruns in the last window" if new_overruns else "on time"
-        achieved = (steps - last[1]) / span
-        if requested_rate is not None:
-            timing.append(("requested physics rate [Hz]", f"{requested_rate:.1f}"))
-            if not (first or paused or fault or diverged):
-                if achieved < RATE_ERROR_FRACTION * requested_rate:
-                    level, msg_timing = ERROR, (f"physics at {achieved:.1f} Hz, below "
-                                                f"{RATE_ERROR_FRACTION:g} of the requested {requested_rate:.1f} Hz")
-                elif achieved < RATE_WARN_FRACTION * requested_rate:
-                    level, msg_timing = WARN, (f"physics at {achieved:.1f} Hz, below "
-                                               f"{RATE_WARN_FRACTION:g} of the requested {requested_rate:.1f} Hz")
-        if not physics_alive:
-            level, msg_timing = ERROR, "the physics thread has stopped: no steps"
+        if now.requested_rate is not None:
+            timing.append(("requested physics rate [Hz]", f"{now.requested_rate:.1f}"))
+        level, message = self._watchdog(now, window)
+        return self._status("timing", level, message, timing)
 
-        model = [
-            ("flight speed [m/s]", f"{speed:.6g}"),
-            ("speed U/(omega0 L)", f"{speed_nd:.6g}"),
-            ("actuator offset [rad]", f"{offset:.6g}"),
-            ("freeplay switches per second", f"{(switches - last[3]) / span:.1f}"),
-            ("diverged", str(diverged).lower()),
+    @staticmethod
+    def _watchdog(now: DiagnosticsSnapshot, window: _Window) -> tuple[bytes, str]:
+        """The timing level: overruns WARN; against the requested rate, too few steps WARN or ERROR (not in the
+        first window, nor while paused, held or diverged); a stopped physics thread ERROR."""
+        level, message = (WARN, "overruns in the last window") if window.overruns else (OK, "on time")
+        requested, achieved = now.requested_rate, window.steps / window.span
+        if requested is not None and not (window.first or now.paused or now.fault or now.diverged):
+            for fraction, below in ((RATE_ERROR_FRACTION, ERROR), (RATE_WARN_FRACTION, WARN)):
+                if achieved < fraction * requested:
+                    level, message = below, (f"physics at {achieved:.1f} Hz, below {fraction:g} of the requested "
+                                             f"{requested:.1f} Hz")
+                    break
+        if not now.physics_alive:
+            level, message = ERROR, "the physics thread has stopped: no steps"
+        return level, message
+
+    def _model(self, now: DiagnosticsSnapshot, window: _Window) -> DiagnosticStatus:
+        """The flight condition, the switch rate and whether the model diverged or is held on a fault."""
+        model: Values = [
+            ("flight speed [m/s]", f"{now.speed:.6g}"),
+            ("speed U/(omega0 L)", f"{now.speed_nd:.6g}"),
+            ("actuator offset [rad]", f"{now.offset:.6g}"),
+            ("freeplay switches per second", f"{window.switches / window.span:.1f}"),
+            ("diverged", str(now.diverged).lower()),
         ]
-        if half_width is not None:
-            model.insert(3, ("freeplay half width [rad]", f"{half_width:.6g}"))
-        model_level = ERROR if diverged else OK
-        model_msg = "diverged: state held until reset or a lower speed" if diverged else "running"
-        if fault is not None:
-            model.append(("fault", fault))
-            model_level, model_msg = ERROR, f"fault: stepping held until ~/reset ({fault[:120]})"
+        if now.half_width is not None:
+            model.insert(3, ("freeplay half width [rad]", f"{now.half_width:.6g}"))
+        level = ERROR if now.diverged else OK
+        message = "diverged: state held until reset or a lower speed" if now.diverged else "running"
+        if now.fault is not None:
+            model.append(("fault", now.fault))
+            level, message = ERROR, f"fault: stepping held until ~/reset ({now.fault[:120]})"
+        return self._status("model", level, message, model)
 
+    def _commands(self) -> DiagnosticStatus:
+        """Received, rejected and lost commands, callback faults and incompatible-QoS peers (:attr:`stats`)."""
         st = self.stats
-        inputs = [("rejected commands", str(sum(st.rejected.values())))]
+        inputs: Values = [("rejected commands", str(sum(st.rejected.values())))]
         inputs += [(f"rejected: {reason}", str(n)) for reason, n in sorted(st.rejected.items())]
         inputs += [(f"received on {topic}", str(n)) for topic, n in sorted(st.received.items())]
         inputs += [(f"lost (DDS sample-lost) on {topic}", str(n)) for topic, n in sorted(st.lost.items())]
@@ -158,27 +206,22 @@ class SimDiagnostics:
             inputs.append(("last callback fault", st.last_fault))
         inputs += [(f"incompatible QoS peer on {topic}", policy)
                    for topic, policy in sorted(st.incompatible_qos.items())]
-        inputs_level = WARN if st.incompatible_qos else OK
-        inputs_msg = "incompatible QoS peer(s): their messages never arrive" if st.incompatible_qos else "ok"
+        level = WARN if st.incompatible_qos else OK
+        message = "incompatible QoS peer(s): their messages never arrive" if st.incompatible_qos else "ok"
         if st.faults > self._faults_reported:
-            inputs_level, inputs_msg = ERROR, (f"{st.faults - self._faults_reported} callback fault(s) in the "
-                                               f"window; last: {st.last_fault[:120]}")
+            level, message = ERROR, (f"{st.faults - self._faults_reported} callback fault(s) in the window; last: "
+                                     f"{st.last_fault[:120]}")
         self._faults_reported = st.faults
+        return self._status("commands", level, message, inputs)
 
-        recording = [("bag", st.recording), ("dropped messages", str(dropped))]
-        rec_level = OK if st.recording_ok and not dropped else WARN
-        rec_msg = st.recording if not st.recording_ok else ("dropping messages" if dropped else "ok")
+    def _recording(self, now: DiagnosticsSnapshot) -> DiagnosticStatus:
+        """The bag and the messages the recorder dropped."""
+        st = self.stats
+        level = OK if st.recording_ok and not now.dropped else WARN
+        message = st.recording if not st.recording_ok else ("dropping messages" if now.dropped else "ok")
+        values = [("bag", st.recording), ("dropped messages", str(now.dropped))]
+        return self._status("recording", level, message, values)
 
-        array = DiagnosticArray()
-        array.header.stamp.sec, array.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-        array.status = [
-            self._status("timing", level, msg_timing, timing),
-            self._status("model", model_level, model_msg, model),
-            self._status("commands", inputs_level, inputs_msg, inputs),
-            self._status("recording", rec_level, rec_msg, recording),
-        ]
-        return array
-
-    def _status(self, part: str, level: bytes, message: str, values: list[tuple[str, str]]) -> DiagnosticStatus:
+    def _status(self, part: str, level: bytes, message: str, values: Values) -> DiagnosticStatus:
         return DiagnosticStatus(level=level, name=f"{self.name}: {part}", message=message, hardware_id=self.name,
                                 values=[KeyValue(key=k, value=v) for k, v in values])

@@ -1,5 +1,5 @@
 """The Foxglove and PlotJuggler layouts of share/flutter_ros/layouts, generated from the topic names of
-:mod:`flutter_ros.fin.topics`: β, α and the hinge moment against time, the β phase portrait (β̇ against
+:mod:`flutter_ros.interface.topics`: β, α and the hinge moment against time, the β phase portrait (β̇ against
 β) and the flight condition (U, V, offset), and in Foxglove the fin in 3-D. One layout serves a live sim and a
 bag; tests/ros/test_layouts.py checks them against their consumers' own rules.
 
@@ -14,25 +14,35 @@ import sys
 from pathlib import Path
 from xml.etree import ElementTree
 
-from flutter_ros.fin import topics
-from flutter_ros.fin.topics import Topic
+from flutter_ros.interface import topics
+from flutter_ros.interface.topics import Field, Topic
 
 __all__ = ["FOXGLOVE_FILE", "PANELS", "PANEL_TITLE_KEYS", "PLOTJUGGLER_FILE", "PLOTJUGGLER_STREAMER", "THREE_D_TITLE",
-           "foxglove_layout", "foxglove_path", "main", "plotjuggler_curves", "plotjuggler_layout", "plotjuggler_path"]
+           "Plotted", "foxglove_layout", "foxglove_path", "main", "plotjuggler_curves", "plotjuggler_layout",
+           "plotjuggler_path"]
 
 FOXGLOVE_FILE = "flutter_ros.foxglove.json"
 PLOTJUGGLER_FILE = "flutter_ros.plotjuggler.xml"
 
-#: (title, series against time as (topic, field), phase portrait x/y or None).
-PANELS: tuple[tuple[str, tuple[tuple[Topic, str], ...], tuple[tuple[Topic, str], tuple[Topic, str]] | None], ...] = (
-    ("fin rotation beta [rad]", ((topics.JOINT_STATES, "position[beta]"),), None),
-    ("body pitch alpha [rad]", ((topics.JOINT_STATES, "position[alpha]"),), None),
-    ("hinge moment [N m]", ((topics.HINGE_MOMENT, "wrench.torque.y"),), None),
-    ("beta phase portrait: beta rate [rad/s] vs beta [rad]", (),
-     ((topics.JOINT_STATES, "position[beta]"), (topics.JOINT_STATES, "velocity[beta]"))),
-    ("flight speed U [m/s]", ((topics.FLIGHT_CONDITION, "vector.x"),), None),
+#: A plotted series: a topic and one of its declared fields.
+Plotted = tuple[Topic, Field]
+
+
+def _declared(topic: Topic, path: str) -> Plotted:
+    """``topic`` and its declared field at ``path`` (a field renamed in the declarations fails here, at import)."""
+    return topic, topic.field(path)
+
+
+_BETA, _BETA_RATE = _declared(topics.JOINT_STATES, "position[beta]"), _declared(topics.JOINT_STATES, "velocity[beta]")
+#: (title, series against time, phase portrait x/y or None): what to plot is a choice, of declared fields.
+PANELS: tuple[tuple[str, tuple[Plotted, ...], tuple[Plotted, Plotted] | None], ...] = (
+    ("fin rotation beta [rad]", (_BETA,), None),
+    ("body pitch alpha [rad]", (_declared(topics.JOINT_STATES, "position[alpha]"),), None),
+    ("hinge moment [N m]", (_declared(topics.HINGE_MOMENT, "wrench.torque.y"),), None),
+    ("beta phase portrait: beta rate [rad/s] vs beta [rad]", (), (_BETA, _BETA_RATE)),
+    ("flight speed U [m/s]", (_declared(topics.FLIGHT_CONDITION, "vector.x"),), None),
     ("V = U/(omega0 L) [-], actuator offset [rad]",
-     ((topics.FLIGHT_CONDITION, "vector.y"), (topics.FLIGHT_CONDITION, "vector.z")), None),
+     (_declared(topics.FLIGHT_CONDITION, "vector.y"), _declared(topics.FLIGHT_CONDITION, "vector.z")), None),
 )
 
 
@@ -45,28 +55,28 @@ def _split_joint(field: str) -> tuple[str, str] | None:
     return None
 
 
-def foxglove_path(topic: Topic, field: str) -> str:
+def foxglove_path(topic: Topic, field: Field) -> str:
     """Foxglove's message path: ``/fin/joint_states.position[1]`` (JointState arrays by index).
 
-    ``field`` is a dotted path in the message of ``topic`` (``wrench.torque.y``), or a JointState array
+    ``field`` is a declared field of ``topic``: its path is dotted (``wrench.torque.y``) or a JointState array
     with a joint name (``position[beta]``), which becomes the joint's index in
-    :data:`~flutter_ros.fin.topics.JOINT_NAMES`.
+    :data:`~flutter_ros.interface.topics.JOINT_NAMES`.
     """
-    joint = _split_joint(field)
+    joint = _split_joint(field.path)
     if joint is not None:
         return f"{topic.name}.{joint[0]}[{topics.JOINT_NAMES.index(joint[1])}]"
-    return f"{topic.name}.{field}"
+    return f"{topic.name}.{field.path}"
 
 
-def plotjuggler_path(topic: Topic, field: str) -> str:
+def plotjuggler_path(topic: Topic, field: Field) -> str:
     """PlotJuggler's series name: ``/fin/joint_states/beta/position`` (its JointState parser names joints).
 
     ``field`` as in :func:`foxglove_path`, in the message of ``topic``; dots become slashes.
     """
-    joint = _split_joint(field)
+    joint = _split_joint(field.path)
     if joint is not None:
         return f"{topic.name}/{joint[1]}/{joint[0]}"
-    return f"{topic.name}/{field.replace('.', '/')}"
+    return f"{topic.name}/{field.path.replace('.', '/')}"
 
 
 #: Where Foxglove and Lichtblick read a panel's title (Foxglove: @foxglove/studio-base util/layout.ts
@@ -83,8 +93,7 @@ def _titled(title: str, config: dict) -> dict:
     return {**{key: title for key in PANEL_TITLE_KEYS}, **config}
 
 
-def _plot_panel(title: str, series: tuple[tuple[Topic, str], ...],
-                phase: tuple[tuple[Topic, str], tuple[Topic, str]] | None) -> dict:
+def _plot_panel(title: str, series: tuple[Plotted, ...], phase: tuple[Plotted, Plotted] | None) -> dict:
     """A Plot panel with every key of Lichtblick's ``PlotConfig`` that is not optional."""
     panel: dict = {"showLegend": True, "legendDisplay": "floating", "showPlotValuesInLegend": False,
                    "showXAxisLabels": True, "showYAxisLabels": True, "isSynced": True, "sidebarDimension": 240}

@@ -24,7 +24,7 @@ from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from flutter_ros.fin.topics import ROBOT_DESCRIPTION
+from flutter_ros.interface.topics import JOINT_COMMANDS, JOINT_STATES, MARKERS, ROBOT_DESCRIPTION
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.geometry import geometry_from_config
 
@@ -204,22 +204,22 @@ class SimDisplay:
         self._node = node
         self._server = server
         s = node.settings
-        self._markers = FinMarkers(config) if s["display.markers"] else None
-        self._topic = node.resolve_topic_name(s["topics.markers"])
+        self._markers = FinMarkers(config) if s.display.markers else None
+        self._topic = node.resolve_topic_name(s.topics[MARKERS])
         self._publisher = node.create_publisher(MarkerArray, self._topic, MARKERS_QOS) if self._markers else None
         #: frames rendered
         self.frames = 0
-        if s["display.robot_description"]:
+        if s.display.robot_description:
             self._publish_description(s)
         if self._markers is not None or server is not None:
-            node.create_timer(1.0 / s["display.rate"], guard("display", self._tick))
+            node.create_timer(1.0 / s.display.rate, guard("display", self._tick))
 
     def _publish_description(self, s: Any) -> None:
         import xacro
 
-        mappings = {"joint_commands_topic": self._node.resolve_topic_name(s["topics.joint_commands"]),
-                    "joint_states_topic": self._node.resolve_topic_name(s["topics.joint_states"]),
-                    "max_offset": repr(float(s["limits.max_offset"]))}
+        mappings = {"joint_commands_topic": self._node.resolve_topic_name(s.topics[JOINT_COMMANDS]),
+                    "joint_states_topic": self._node.resolve_topic_name(s.topics[JOINT_STATES]),
+                    "max_offset": repr(float(s.limits.max_offset))}
         try:
             text = robot_description(mappings)
         except (xacro.XacroException, OSError) as err:

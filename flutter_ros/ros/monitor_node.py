@@ -1,7 +1,7 @@
 """``ros2 run flutter_ros response_monitor``: what the fin is doing, live, about once a second.
 
 A node of its own (its own process: never on the sim's physics thread). It keeps the last ``window``
-seconds of /fin/joint_states (:class:`flutter_ros.fin.monitor.ResponseWindow`) and every ``period``
+seconds of /fin/joint_states (:class:`flutter_ros.analysis.window.ResponseWindow`) and every ``period``
 publishes the classification as JSON (``std_msgs/String``) on /fin/response, transient local (a late
 subscriber gets the latest at once), and as a ``DiagnosticStatus`` on /diagnostics. docs/node.md,
 "Response monitor".
@@ -26,10 +26,11 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
-from flutter_ros.fin import state_cdr, topics
-from flutter_ros.fin.monitor import ResponseSummary, ResponseWindow
+from flutter_ros.analysis.window import ResponseSummary, ResponseWindow
+from flutter_ros.interface import topics
 from flutter_ros.ros.qos import DIAGNOSTICS_QOS
 from flutter_ros.ros.signals import spin_until_interrupted
+from flutter_ros.runs import cdr as state_cdr
 
 __all__ = ["RESPONSE_QOS", "ResponseMonitorNode", "main"]
 
@@ -66,7 +67,7 @@ class ResponseMonitorNode(Node):
         # for tens of ms must not cost states (the sensor-data depth of 5 is 25 ms at 200 Hz)
         state_qos = QoSProfile(depth=STATE_DEPTH, reliability=qos_profile_sensor_data.reliability,
                                durability=qos_profile_sensor_data.durability)
-        # raw: the numbers straight from the CDR bytes (flutter_ros.fin.state_cdr), no message object a state
+        # raw: the numbers straight from the CDR bytes (flutter_ros.runs.cdr), no message object a state
         self.create_subscription(JointState, state_topic, self._on_state, state_qos, raw=True)
         self._response = self.create_publisher(String, response_topic, RESPONSE_QOS)
         self._diagnostics = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS.name, DIAGNOSTICS_QOS)

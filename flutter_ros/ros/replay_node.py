@@ -25,12 +25,12 @@ from typing import TYPE_CHECKING, Any
 from flutter_ros.bag.errors import BagError
 from flutter_ros.bag.parameters import ParameterTimeline, parameter_timeline
 from flutter_ros.bag.reader import BagReader, TopicInfo
+from flutter_ros.interface.topics import CLOCK
 from flutter_ros.ros.bag_player import ApplyConditions, BagPlayer, ReplayOptions
-from flutter_ros.ros.topics import CLOCK
 
 if TYPE_CHECKING:  # the record's modules (numpy, scipy) load only for replay_run, not for the console script
     from flutter_ros.analysis.trajectory import Trajectory
-    from flutter_ros.fin.run_reader import FinTopicNames
+    from flutter_ros.interface.settings import TopicNames
 
 __all__ = ["BagPlayer", "ReplayOptions", "add_arguments", "main", "replay", "replay_run"]
 
@@ -212,14 +212,14 @@ def replay(options: ReplayOptions, ros_args: Sequence[str] | None = None) -> int
 
 
 def replay_run(options: ReplayOptions, ros_args: Sequence[str] | None = None, *, domain_id: int | None = None,
-               stop: threading.Event | None = None, names: FinTopicNames | None = None) -> Trajectory:
+               stop: threading.Event | None = None, names: TopicNames | None = None) -> Trajectory:
     """Replay a fin run as :func:`replay` does and return what was played as a
     :class:`~flutter_ros.analysis.trajectory.Trajectory`.
 
     The node runs on an rclpy context of its own (the caller may use rclpy too) until the bag ends, ``stop``
     is set, or (called from the main thread) SIGINT/SIGTERM, whose handlers are restored afterwards.
 
-    The record is :func:`~flutter_ros.fin.run_reader.read_fin_run` of the bag over the log-time span that was
+    The record is :func:`~flutter_ros.runs.reader.read_fin_run` of the bag over the log-time span that was
     played (:attr:`BagPlayer.played_span_ns`): from the start offset to the last message published, so the
     states, moments and signals come from exactly the messages the replay sent on the fin's topics, and the
     conditions are the run's, restricted to the span. With ``loop`` every pass plays the same span, so the
@@ -238,7 +238,7 @@ def replay_run(options: ReplayOptions, ros_args: Sequence[str] | None = None, *,
         ROS domain to publish on (default: ``ROS_DOMAIN_ID``).
     stop : threading.Event, optional
         Set (from another thread) to end the playback, e.g. of a ``loop``.
-    names : FinTopicNames, optional
+    names : TopicNames, optional
         The fin's topic names in the bag (default: the node's).
 
     Returns
@@ -259,10 +259,11 @@ def replay_run(options: ReplayOptions, ros_args: Sequence[str] | None = None, *,
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from flutter_ros.fin.run_reader import FinTopicNames, read_fin_run, require_fin_topics
+    from flutter_ros.interface.settings import TopicNames
     from flutter_ros.ros.signals import InterruptOnce
+    from flutter_ros.runs.reader import read_fin_run, require_fin_topics
 
-    names = names or FinTopicNames()
+    names = names or TopicNames.of()
     topics = _bag_topics(options.bag)
     require_fin_topics(options.bag, topics, names)
     context = rclpy.Context()

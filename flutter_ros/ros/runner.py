@@ -17,10 +17,11 @@ import time
 import traceback
 from collections.abc import Callable
 
-from flutter_ros.fin.pacing import PacedThread, RealTimeSchedule, SimTimeSchedule
 from flutter_ros.fin.simulation import FinSimulation
+from flutter_ros.interface.settings import NodeSettings
+from flutter_ros.interface.topics import CLOCK, STATE_TOPICS, Topic
 from flutter_ros.ros.messages import StateEncoder
-from flutter_ros.ros.parameters import NodeSettings
+from flutter_ros.ros.pacing import PacedThread, RealTimeSchedule, SimTimeSchedule
 
 __all__ = ["Emit", "SimRunner", "describe_exception"]
 
@@ -31,8 +32,9 @@ def describe_exception(err: BaseException) -> str:
     where = f" ({frames[-1].filename.rsplit('/', 1)[-1]}:{frames[-1].lineno} in {frames[-1].name})" if frames else ""
     return f"{type(err).__name__}: {str(err)[:200]}{where}"
 
-#: ``emit(topic key, CDR bytes, stamp ns)``; keys: clock, joint_states, hinge_moment, flight_condition.
-Emit = Callable[[str, bytes, int], None]
+#: ``emit(topic, CDR bytes, stamp ns)``: /clock and the state topics
+#: (:data:`~flutter_ros.interface.topics.STATE_TOPICS`).
+Emit = Callable[[Topic, bytes, int], None]
 
 
 class SimRunner:
@@ -48,7 +50,7 @@ class SimRunner:
     now_ns : callable
         The node clock now [ns] (stamps in real-time mode).
     emit : Emit
-        ``emit(topic key, CDR bytes, stamp ns)`` for /clock and each state message.
+        ``emit(topic, CDR bytes, stamp ns)`` for /clock and each state message.
     on_diverged : callable
         Called (from the stepping thread) when a step made the response diverge.
     on_fault : callable, optional
@@ -58,14 +60,17 @@ class SimRunner:
     def __init__(self, sim: FinSimulation, settings: NodeSettings, now_ns: Callable[[], int], emit: Emit,
                  on_diverged: Callable[[], None], on_fault: Callable[[str], None] | None = None) -> None:
         self.sim = sim
-        self.mode: str = settings["time.mode"]
+        self.mode: str = settings.time.mode
         self._now_ns = now_ns
         self._emit = emit
         self._on_diverged = on_diverged
         self._on_fault = on_fault
         self.fault: str | None = None  #: why stepping is held (an exception or a non-finite output), until reset
         self._encoder = StateEncoder()
-        self._lockstep_ns = round(settings["time.lockstep_period"] * 1e9)
+        encoders = self._encoder.encoders()
+        #: each state topic with its encoder, in declaration order (one stamp a publication)
+        self._state_encoders = [(topic, encoders[topic]) for topic in STATE_TOPICS]
+        self._lockstep_ns = round(settings.time.lockstep_period * 1e9)
         self._publish_every = settings.publish_every if self.mode != "lockstep" else 1
         self._ticks_to_publish = 1  # the state goes out when this reaches 0; a command sets it to 1
         self._paused = False
@@ -77,18 +82,18 @@ class SimRunner:
         self.schedule: RealTimeSchedule | SimTimeSchedule | None = None
         self._thread: PacedThread | None = None
         if self.mode == "real_time":
-            self.schedule = RealTimeSchedule(period_ns, settings["time.overrun_tolerance"])
+            self.schedule = RealTimeSchedule(period_ns, settings.time.overrun_tolerance)
             self._thread = PacedThread(period_ns, self._guarded(self._real_time_tick), "flutter_sim physics")
         elif self.mode == "sim_time":
-            factor = settings["time.real_time_factor"]
+            factor = settings.time.real_time_factor
             self.schedule = SimTimeSchedule(period_ns, factor, budget_ns=period_ns)
             self.schedule.restart(time.monotonic_ns(), 0)
             self._thread = PacedThread(period_ns if factor > 0 else 0, self._guarded(self._sim_time_tick),
                                        "flutter_sim physics")
         #: physics steps per second of wall time asked for (``None``: on demand, lockstep or as fast as possible)
         self.requested_rate: float | None = None
-        if self.mode == "real_time" or (self.mode == "sim_time" and settings["time.real_time_factor"] > 0):
-            factor = 1.0 if self.mode == "real_time" else settings["time.real_time_factor"]
+        if self.mode == "real_time" or (self.mode == "sim_time" and settings.time.real_time_factor > 0):
+            factor = 1.0 if self.mode == "real_time" else settings.time.real_time_factor
             self.requested_rate = 1e9 / period_ns * factor
 
     @property
@@ -240,7 +245,7 @@ class SimRunner:
             self._on_diverged()
         stamp = self.sim.sim_ns if stamp_ns is None else stamp_ns
         if self.mode != "real_time":
-            self._emit("clock", self._encoder.clock(stamp), stamp)
+            self._emit(CLOCK, self._encoder.clock(stamp), stamp)
         self._ticks_to_publish -= 1
         if self._ticks_to_publish <= 0:
             self._publish_state(stamp)
@@ -261,9 +266,6 @@ class SimRunner:
         if not all(math.isfinite(v) for v in sample[1:]):
             self.report_fault(f"non-finite output at sim time {self.sim.sim_ns * 1e-9:.6f} s: {sample!r}"[:300])
             return
-        enc = self._encoder
-        self._emit("joint_states", enc.joint_state(sample), stamp)
-        self._emit("hinge_moment", enc.hinge_moment(sample), stamp)
-        self._emit("flight_condition", enc.flight_condition(sample), stamp)
-        self._emit("actuator_states", enc.actuator_state(sample), stamp)
+        for topic, encode in self._state_encoders:
+            self._emit(topic, encode(sample), stamp)
         self.publishes += 1

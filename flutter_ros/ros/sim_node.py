@@ -17,12 +17,11 @@ import gc
 import sys
 import time
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rcl_interfaces.msg import ParameterEvent, SetParametersResult
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
@@ -32,9 +31,6 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool, Trigger
 
 from flutter_ros.bag.errors import BagWriterError
@@ -43,20 +39,29 @@ from flutter_ros.executables import command_hint
 from flutter_ros.fin.actuator import ACTUATOR_PRESETS
 from flutter_ros.fin.commands import CommandGate, CommandRejected, WarningThrottle
 from flutter_ros.fin.envelope import envelope
-from flutter_ros.fin.pacing import RealTimeSchedule
 from flutter_ros.fin.simulation import FinSimulation, OutsideEnvelope
-from flutter_ros.fin.topics import ACTUATED_JOINT, CLOCK, DIAGNOSTICS
+from flutter_ros.interface.settings import USE_SIM_TIME, NodeSettings, all_parameter_defaults, model_defaults
+from flutter_ros.interface.topics import (
+    ACTUATED_JOINT,
+    COMMANDS,
+    DIAGNOSTICS,
+    DISTURBANCE,
+    INPUTS,
+    JOINT_COMMANDS,
+    JOINT_STATES,
+    OFFSET_CMD,
+    OUTPUTS,
+    SPEED_CMD,
+    QosRole,
+    Topic,
+)
 from flutter_ros.model.config import DEFAULT_NODE_NAME, ConfigError, FinConfig
-from flutter_ros.ros.diagnostics import SimDiagnostics
+from flutter_ros.ros.diagnostics import DiagnosticsSnapshot, SimDiagnostics
 from flutter_ros.ros.live import PARAMETER_EVENTS_QOS, PARAMETER_EVENTS_TOPIC, Boundary
 from flutter_ros.ros.markers import SimDisplay
-from flutter_ros.ros.parameters import (
-    USE_SIM_TIME,
-    NodeSettings,
-    all_parameter_defaults,
-    descriptor,
-    model_defaults,
-)
+from flutter_ros.ros.messages import message_class
+from flutter_ros.ros.pacing import RealTimeSchedule
+from flutter_ros.ros.parameters import descriptor
 from flutter_ros.ros.qos import CLOCK_QOS, DIAGNOSTICS_QOS, describe_incompatible, keep_last, policy_name
 from flutter_ros.ros.recording import Recorder
 from flutter_ros.ros.runner import SimRunner
@@ -64,12 +69,12 @@ from flutter_ros.ros.signals import install_interrupt_handlers
 from flutter_ros.ros.sim_parameters import SimNodeParameters
 from flutter_ros.ros.startup import RosArguments, parse_ros_arguments
 
-__all__ = ["FinSimNode", "main"]
+__all__ = ["COMMAND_HANDLERS", "PUBLISHED", "FinSimNode", "main"]
 
-_TYPES = {JointState: "sensor_msgs/msg/JointState", WrenchStamped: "geometry_msgs/msg/WrenchStamped",
-          Vector3Stamped: "geometry_msgs/msg/Vector3Stamped", Float64: "std_msgs/msg/Float64",
-          Float64MultiArray: "std_msgs/msg/Float64MultiArray", DiagnosticArray: "diagnostic_msgs/msg/DiagnosticArray",
-          Clock: "rosgraph_msgs/msg/Clock", ParameterEvent: "rcl_interfaces/msg/ParameterEvent"}
+#: What the node itself publishes (and records): the declared outputs of the sim that are recorded. The markers
+#: and /robot_description are the display's (flutter_ros.ros.markers), /fin/response the monitor's.
+PUBLISHED = tuple(t for t in OUTPUTS if t.node == "sim" and t.recorded)
+_PARAMETER_EVENT_TYPE = "rcl_interfaces/msg/ParameterEvent"
 
 
 class FinSimNode(SimNodeParameters, Node):
@@ -92,51 +97,42 @@ class FinSimNode(SimNodeParameters, Node):
         self._use_sim_time = bool(self.get_parameter(USE_SIM_TIME).value)
         if ros_arguments is not None:
             self._check_arguments(ros_arguments)
-        s = self.settings = NodeSettings.from_values({**self._values, USE_SIM_TIME: self._use_sim_time},
-                                                     self.envelope)
-        self.mode = s["time.mode"]
+        s = self.settings = NodeSettings.from_flat_dict({**self._values, USE_SIM_TIME: self._use_sim_time},
+                                                        self.envelope)
+        self.mode = s.time.mode
         self._check_topic_names()
 
-        self.sim = FinSimulation(config, s["flight.speed"], s["limits.divergence_bound"],
-                                 ACTUATOR_PRESETS[s["actuator.preset"]])
+        self.sim = FinSimulation(config, s.flight.speed, s.limits.divergence_bound,
+                                 ACTUATOR_PRESETS[s.actuator.preset])
         self._declare_derived(config)
-        self.gate = CommandGate(s["limits.max_speed"], s["limits.max_offset"], s["limits.max_disturbance"])
+        self.gate = CommandGate(s.limits.max_speed, s.limits.max_offset, s.limits.max_disturbance)
         self.diagnostics = SimDiagnostics(self.get_fully_qualified_name(), self.mode)
         self._throttle = WarningThrottle(1.0)
 
-        state_qos = keep_last(s["qos.state.reliability"], s["qos.state.depth"])
-        command_qos = keep_last(s["qos.commands.reliability"], s["qos.commands.depth"])
-        self._pubs = {
-            "joint_states": self._publisher(JointState, s["topics.joint_states"], state_qos, self._on_state_matched),
-            "hinge_moment": self._publisher(WrenchStamped, s["topics.hinge_moment"], state_qos),
-            "flight_condition": self._publisher(Vector3Stamped, s["topics.flight_condition"], state_qos),
-            "actuator_states": self._publisher(JointState, s["topics.actuator_states"], state_qos),
-            "diagnostics": self._publisher(DiagnosticArray, DIAGNOSTICS.name, DIAGNOSTICS_QOS),
-        }
-        if self.mode != "real_time":
-            self._pubs["clock"] = self._publisher(Clock, CLOCK.name, CLOCK_QOS)
+        self._qos: dict[QosRole, QoSProfile] = {
+            "state": keep_last(s.qos.state.reliability, s.qos.state.depth),
+            "commands": keep_last(s.qos.commands.reliability, s.qos.commands.depth),
+            "diagnostics": DIAGNOSTICS_QOS, "clock": CLOCK_QOS}
+        matched = {JOINT_STATES: self._on_state_matched}
+        self._pubs: dict[Topic, Any] = {
+            topic: self._publisher(message_class(topic.type), s.topics[topic], self._qos[topic.qos],
+                                   matched.get(topic))
+            for topic in PUBLISHED if topic.exists_in(self.mode)}
         guard = self._boundary.wrap
-        self._subs = [
-            self._subscription(Float64, s["topics.speed_cmd"], command_qos, guard("speed command", self._on_speed)),
-            self._subscription(Float64, s["topics.offset_cmd"], command_qos,
-                               guard("offset command", self._on_offset)),
-            self._subscription(Float64MultiArray, s["topics.commands"], command_qos,
-                               guard("forward command", self._on_forward_command)),
-            self._subscription(Float64MultiArray, s["topics.disturbance"], command_qos,
-                               guard("disturbance", self._on_disturbance)),
-            self._subscription(JointState, s["topics.joint_commands"], command_qos,
-                               guard("joint command", self._on_joint_command)),
-        ]
-        self.recorder = self._open_recorder(state_qos, command_qos)
+        self._subs: dict[Topic, Any] = {
+            topic: self._subscription(message_class(topic.type), s.topics[topic], self._qos[topic.qos],
+                                      guard(COMMAND_HANDLERS[topic][0], partial(COMMAND_HANDLERS[topic][1], self)))
+            for topic in INPUTS}
+        self.recorder = self._open_recorder()
         # real time refuses use_sim_time, so the node clock (ROS time) is the system clock: read it directly
         # (time.time_ns, 0.1 us) rather than through rclpy's Clock (3-8 us a tick)
         now_ns = time.time_ns if self.mode == "real_time" else (lambda: self.get_clock().now().nanoseconds)
         self.runner = SimRunner(self.sim, s, now_ns, self._emit,
                                 self._report_divergence, self._report_fault)
         self.foxglove = None  # foxglove.enabled: the node serves Foxglove's WebSocket protocol (ros/foxglove)
-        if s["foxglove.enabled"]:
+        if s.foxglove.enabled:
             from flutter_ros.ros.foxglove.sim import start_sim_server  # the SDK loads only when asked for
-            self.foxglove = start_sim_server(self, self._pubs.values(), self._subs)
+            self.foxglove = start_sim_server(self, self._pubs.values(), self._subs.values())
         self.display = SimDisplay(self, config, self.foxglove, guard)  # markers, /robot_description, Foxglove time
 
         self.create_service(Trigger, "~/reset", guard("~/reset", self._on_reset, refused=self._service_fault))
@@ -147,10 +143,10 @@ class FinSimNode(SimNodeParameters, Node):
         self.add_on_set_parameters_callback(guard("parameter check", self._check_parameters,
                                                   refused=self._parameters_fault))
         self.add_post_set_parameters_callback(guard("parameter change", self._apply_parameters))
-        self.create_timer(s["diagnostics.period"], guard("diagnostics", self._publish_diagnostics))
+        self.create_timer(s.diagnostics.period, guard("diagnostics", self._publish_diagnostics))
         self.get_logger().info(
             f"{self.mode} mode, U = {self.sim.airspeed_mps:.6g} m/s (V = {self.sim.sample(0).speed_nd:.4g}), "
-            f"physics {s['time.physics_rate']} Hz, state every {self.runner.publish_every} tick(s), recording: "
+            f"physics {s.time.physics_rate} Hz, state every {self.runner.publish_every} tick(s), recording: "
             f"{self.recorder.path if self.recorder else 'off'}; model: {config.mass.model} mass, S_beta = "
             f"{self._values['derived.fin_static_unbalance']:.6g} m0 L^2, linear flutter at V = "
             f"{self._values['derived.flutter_speed']:.6g} ({self._values['derived.flutter_airspeed']:.6g} m/s); "
@@ -158,14 +154,14 @@ class FinSimNode(SimNodeParameters, Node):
         self._sampling_problems: tuple[str, ...] = ()
         self._sampling_speed: float | None = None
         self._check_sampling(log_ok=True)
-        priority = s["time.realtime_priority"]
+        priority = s.time.realtime_priority
         refused = self.runner.start(priority)
         if refused is not None:
             self.get_logger().warning(f"time.realtime_priority = {priority}: {refused}; the physics thread runs "
                                       "under the host's default scheduling")
         elif priority > 0 and self.mode != "lockstep":
             self.get_logger().info(f"physics thread: SCHED_FIFO priority {priority}")
-        self._offer_initial_state(self._pubs["joint_states"].get_subscription_count())
+        self._offer_initial_state(self._pubs[JOINT_STATES].get_subscription_count())
 
     # ---- wiring helpers ----
     def _publisher(self, msg_type: type, topic: str, qos: QoSProfile,
@@ -186,21 +182,19 @@ class FinSimNode(SimNodeParameters, Node):
         callbacks = SubscriptionEventCallbacks(incompatible_qos=incompatible, message_lost=lost)
         return self.create_subscription(msg_type, topic, callback, qos, raw=True, event_callbacks=callbacks)
 
-    def _open_recorder(self, state_qos: QoSProfile, command_qos: QoSProfile) -> Recorder | None:
-        s = self.settings
-        if not s["record.enabled"]:
+    def _open_recorder(self) -> Recorder | None:
+        s = self.settings.record
+        if not s.enabled:
             return None
-        for bag in find_unfinished_bags(s["record.folder"]):
+        for bag in find_unfinished_bags(s.folder):
             self.get_logger().warning(f"unfinished bag {bag} (a killed run): repair it with "
                                       f"'{command_hint(f'bag repair {bag}')}'")
-        qos = {"diagnostics": DIAGNOSTICS_QOS, "clock": CLOCK_QOS}
-        topics = [(p.topic_name, _TYPES[p.msg_type], qos.get(key, state_qos)) for key, p in self._pubs.items()]
-        topics += [(sub.topic_name, _TYPES[sub.msg_type], command_qos) for sub in self._subs]
-        topics.append((PARAMETER_EVENTS_TOPIC, _TYPES[ParameterEvent], PARAMETER_EVENTS_QOS))
+        topics = [(p.topic_name, t.type, self._qos[t.qos]) for t, p in self._pubs.items()]
+        topics += [(sub.topic_name, t.type, self._qos[t.qos]) for t, sub in self._subs.items()]
+        topics.append((PARAMETER_EVENTS_TOPIC, _PARAMETER_EVENT_TYPE, PARAMETER_EVENTS_QOS))
         try:
-            return Recorder.open(s["record.folder"], s["record.run_name"], topics, parameters=self._values,
-                                 compression=s["record.compression"], queue_size=s["record.queue_size"],
-                                 on_failure=self._recording_failed)
+            return Recorder.open(s.folder, s.run_name, topics, parameters=self._values, compression=s.compression,
+                                 queue_size=s.queue_size, on_failure=self._recording_failed)
         except BagWriterError as err:
             self.get_logger().error(f"recording is off for this run: {err}")
             self.diagnostics.stats.recording = f"failed: {err}"
@@ -211,8 +205,8 @@ class FinSimNode(SimNodeParameters, Node):
         self.get_logger().error(f"recording is off from now on: {reason}; the simulation goes on")
 
     # ---- output ----
-    def _emit(self, key: str, data: bytes, stamp: int) -> None:
-        publisher = self._pubs[key]
+    def _emit(self, topic: Topic, data: bytes, stamp: int) -> None:
+        publisher = self._pubs[topic]
         publisher.publish(data)
         if self.foxglove is not None:
             self.foxglove.log(publisher.topic_name, data, stamp)  # the same bytes, only queued (ros/foxglove)
@@ -241,13 +235,14 @@ class FinSimNode(SimNodeParameters, Node):
         return SetParametersResult(successful=False, reason="internal error while checking (logged)")
 
     def _report_divergence(self) -> None:
-        bound = self._values["limits.divergence_bound"]
+        bound = self.settings.limits.divergence_bound
         self.get_logger().error(f"diverged: |alpha| or |beta| passed limits.divergence_bound = {bound} rad at "
                                 f"U = {self.sim.airspeed_mps:.6g} m/s; state held until ~/reset or a lower speed")
 
     # ---- commands ----
-    def _received(self, sub_index: int, data: bytes, msg_type: type) -> Any:
-        topic = self._subs[sub_index].topic_name
+    def _received(self, source: Topic, data: bytes) -> Any:
+        subscription = self._subs[source]
+        topic = subscription.topic_name
         received = self.diagnostics.stats.received
         received[topic] = received.get(topic, 0) + 1
         stamp = self.runner.clock_ns()
@@ -255,23 +250,23 @@ class FinSimNode(SimNodeParameters, Node):
             self.recorder.write(topic, data, stamp, stamp if self.mode == "real_time" else time.time_ns())
         if self.foxglove is not None:
             self.foxglove.log(topic, data, stamp)
-        return deserialize_message(data, msg_type)
+        return deserialize_message(data, subscription.msg_type)
 
     # The speed is a condition of the next step (it never advances a lockstep sim); the offset is the
     # controller's command (in lockstep it advances one period); a disturbance changes the state now.
     def _on_speed(self, data: bytes) -> None:
-        msg = self._received(0, data, Float64)
-        self._command(lambda: self._set_commanded("flight.speed", self.gate.speed(msg.data)), 0,
+        msg = self._received(SPEED_CMD, data)
+        self._command(lambda: self._set_commanded("flight.speed", self.gate.speed(msg.data)), SPEED_CMD,
                       self.runner.publish_next)
 
     def _on_offset(self, data: bytes) -> None:
-        msg = self._received(1, data, Float64)
-        self._command(lambda: self._set_commanded("freeplay.offset", self.gate.offset(msg.data)), 1,
+        msg = self._received(OFFSET_CMD, data)
+        self._command(lambda: self._set_commanded("freeplay.offset", self.gate.offset(msg.data)), OFFSET_CMD,
                       self.runner.command_applied)
 
     def _on_forward_command(self, data: bytes) -> None:
-        msg = self._received(2, data, Float64MultiArray)
-        self._command(lambda: self._set_commanded("freeplay.offset", self.gate.forward_command(msg.data)), 2,
+        msg = self._received(COMMANDS, data)
+        self._command(lambda: self._set_commanded("freeplay.offset", self.gate.forward_command(msg.data)), COMMANDS,
                       self.runner.command_applied)
 
     def _set_commanded(self, name: str, value: float) -> None:
@@ -302,16 +297,18 @@ class FinSimNode(SimNodeParameters, Node):
             raise CommandRejected(f"{name} refused", f"{name} = {value!r}: {result.reason}")
 
     def _on_disturbance(self, data: bytes) -> None:
-        msg = self._received(3, data, Float64MultiArray)
-        self._command(lambda: self.sim.disturb(*self.gate.disturbance(msg.data)), 3, self.runner.state_changed)
+        msg = self._received(DISTURBANCE, data)
+        self._command(lambda: self.sim.disturb(*self.gate.disturbance(msg.data)), DISTURBANCE,
+                      self.runner.state_changed)
 
     def _on_joint_command(self, data: bytes) -> None:
         """ros2_control's joint_state_topic_hardware_interface: the actuated joint's position is the offset."""
-        msg = self._received(4, data, JointState)
+        msg = self._received(JOINT_COMMANDS, data)
         self._command(lambda: self._set_commanded("freeplay.offset", self.gate.joint_command(
-            msg.name, msg.position, msg.velocity, msg.effort, ACTUATED_JOINT)), 4, self.runner.command_applied)
+            msg.name, msg.position, msg.velocity, msg.effort, ACTUATED_JOINT)), JOINT_COMMANDS,
+            self.runner.command_applied)
 
-    def _command(self, apply: Callable[[], None], sub_index: int, then: Callable[[], None]) -> None:
+    def _command(self, apply: Callable[[], None], source: Topic, then: Callable[[], None]) -> None:
         """``apply()`` the command to the model, ``then()`` (the next tick shows it; in lockstep an offset steps),
         then set its parameter; a refusal is counted and warned about (throttled)."""
         try:
@@ -327,14 +324,14 @@ class FinSimNode(SimNodeParameters, Node):
             held = self._throttle.take(err.kind, time.monotonic())
             if held is not None:
                 more = f" ({held} more like it since the last warning)" if held else ""
-                self.get_logger().warning(f"{self._subs[sub_index].topic_name}: refused: {err}; state unchanged{more}")
+                self.get_logger().warning(f"{self._subs[source].topic_name}: refused: {err}; state unchanged{more}")
 
     def _on_state_matched(self, event: Any) -> None:
         self._offer_initial_state(event.current_count)
 
     def _offer_initial_state(self, matched: int) -> None:
         """Lockstep: the t = 0 state goes out once ``matched`` reaches time.lockstep_wait_matching_subscriptions."""
-        if matched >= self.settings["time.lockstep_wait_matching_subscriptions"]:
+        if matched >= self.settings.time.lockstep_wait_matching_subscriptions:
             self.runner.offer_initial_state()
 
     def _incompatible(self, topic: str, qos: QoSProfile, peer: str, event: Any) -> None:
@@ -374,7 +371,7 @@ class FinSimNode(SimNodeParameters, Node):
             stats.recording_ok = self.recorder.failure is None
         sample = self.sim.sample(0)
         stamp = runner.clock_ns()
-        array = self.diagnostics.message(
+        array = self.diagnostics.message(DiagnosticsSnapshot(
             stamp_ns=stamp, wall_ns=time.monotonic_ns(), steps=self.sim.steps, publishes=runner.publishes,
             switches=self.sim.switch_count, overruns=schedule.overruns if schedule else 0,
             periods_ns=schedule.take_periods() if isinstance(schedule, RealTimeSchedule) else [],
@@ -382,8 +379,8 @@ class FinSimNode(SimNodeParameters, Node):
             diverged=self.sim.diverged, paused=runner.paused, dropped=self.recorder.dropped if self.recorder else 0,
             command_delays_ns=runner.take_command_delays(),
             requested_rate=runner.requested_rate, fault=runner.fault, physics_alive=runner.thread_error is None,
-            half_width=self.sim.half_width)
-        self._emit("diagnostics", serialize_message(array), stamp)
+            half_width=self.sim.half_width))
+        self._emit(DIAGNOSTICS, serialize_message(array), stamp)
 
     def close(self) -> None:
         """Stop the physics thread and finish the bag (idempotent)."""
@@ -392,6 +389,17 @@ class FinSimNode(SimNodeParameters, Node):
             self.foxglove.close()
         if self.recorder is not None:
             self.recorder.close()
+
+
+#: Each declared input's handler: (what it is, in the fault log; the method its raw CDR goes to). A test fails
+#: when an input of the interface has none.
+COMMAND_HANDLERS: dict[Topic, tuple[str, Callable[[FinSimNode, bytes], None]]] = {
+    SPEED_CMD: ("speed command", FinSimNode._on_speed),
+    OFFSET_CMD: ("offset command", FinSimNode._on_offset),
+    COMMANDS: ("forward command", FinSimNode._on_forward_command),
+    JOINT_COMMANDS: ("joint command", FinSimNode._on_joint_command),
+    DISTURBANCE: ("disturbance", FinSimNode._on_disturbance),
+}
 
 
 def main(args: list[str] | None = None) -> int:

@@ -17,15 +17,18 @@ from rclpy.validate_topic_name import validate_topic_name
 
 from flutter_ros.fin.derived import derived_quantities
 from flutter_ros.fin.sampling import check_rates, model_modes
-from flutter_ros.model.config import ConfigError, FinConfig
-from flutter_ros.ros.live import PARAMETER_EVENTS_TOPIC, parameter_event
-from flutter_ros.ros.parameters import (
+from flutter_ros.interface.settings import (
     LIVE_PARAMETERS,
+    NODE_PARAMETERS,
     SPEED_PARAMETERS,
     USE_SIM_TIME,
-    descriptor,
+    NodeSettings,
     validate_change,
 )
+from flutter_ros.interface.topics import TOPICS
+from flutter_ros.model.config import ConfigError, FinConfig
+from flutter_ros.ros.live import PARAMETER_EVENTS_TOPIC, parameter_event
+from flutter_ros.ros.parameters import descriptor
 from flutter_ros.ros.startup import RosArguments, unknown_parameters
 
 __all__ = ["SimNodeParameters"]
@@ -36,6 +39,7 @@ class SimNodeParameters:
     ``_values``, ``settings``, ``envelope``, ``sim``, ``gate``, ``runner``, ``recorder``, ``mode``)."""
 
     _values: dict[str, Any]
+    settings: NodeSettings  #: the node's own parameters, typed; replaced by each accepted live set
     _sampling_problems: tuple[str, ...]
     _sampling_speed: float | None  #: the speed V the last sampling check was made at (None: not yet)
     _change_recorded: bool  #: the parameter being set is a command's, its ParameterEvent already in the bag
@@ -68,13 +72,14 @@ class SimNodeParameters:
                               ) from err
 
     def _check_topic_names(self) -> None:
-        for name in self.settings.values:
-            if name.startswith("topics."):
+        names = self.settings.topics
+        for topic in TOPICS:
+            if topic.renamable:
                 try:
-                    validate_topic_name(self.settings[name])
+                    validate_topic_name(names[topic])
                 except InvalidTopicNameException as err:
                     reason = str(err).splitlines()[0]
-                    raise ConfigError(f"{name} = {self.settings[name][:80]!r} is not a valid topic name: "
+                    raise ConfigError(f"{topic.parameter} = {names[topic][:80]!r} is not a valid topic name: "
                                       f"{reason}") from None
 
     # ---- parameters ----
@@ -120,6 +125,9 @@ class SimNodeParameters:
         for p in changed:
             self._values[p.name] = p.value
             self._apply_condition(p.name, p.value)
+        own = {p.name: p.value for p in changed if p.name in NODE_PARAMETERS}
+        if own:  # checked by _check_parameters
+            self.settings = self.settings.replace_dotted(**own)
         self.runner.publish_next()
 
     def _apply_condition(self, name: str, value: Any) -> None:

@@ -1,7 +1,7 @@
 """Report of a recorded fin run: regime, frequencies and amplitudes of β, α and the hinge moment, checked against
 the run's model, and the dominant frequency against flight speed for speed ramps (the paper's Fig. 4).
 
-:func:`analyze_fin_run` takes the run's record (:func:`flutter_ros.fin.run_reader.read_fin_run`) and returns a
+:func:`analyze_fin_run` takes the run's record (:func:`flutter_ros.runs.reader.read_fin_run`) and returns a
 :class:`BagReport`, whose analyses are views of one uniformly resampled record; :func:`analyze_fin_arrays`
 builds that record from plain arrays; :func:`flutter_ros.runs.report_files.write_report` writes the PNGs,
 CSVs and JSON summary.
@@ -303,7 +303,7 @@ def analyze_fin_run(
     ----------
     run : Trajectory
         An SI record of the fin (``units="si"``), n >= 64: the output of
-        :func:`flutter_ros.fin.run_reader.read_fin_run`, or the one :func:`analyze_fin_arrays` builds.
+        :func:`flutter_ros.runs.reader.read_fin_run`, or the one :func:`analyze_fin_arrays` builds.
     unit : {"deg", "rad"}
         Unit of the angles in the outputs.
     window_duration : float, optional

@@ -26,7 +26,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import SetBool
 
 from flutter_ros.controllers.node import measurement_from_joint_state
-from flutter_ros.fin import topics
+from flutter_ros.interface import topics
 from flutter_ros.model.config import DEFAULT_NODE_NAME
 from flutter_ros.testing.link import CommandLink
 from flutter_ros.testing.options import ClosedLoopError, Controller, ExternalController, NodeController, SimOptions
@@ -344,8 +344,11 @@ class HarnessLoop:
             cols = np.column_stack([t] + [np.interp(t, cols[:, 0], cols[:, k]) for k in range(1, 8)])
         delays = np.empty(0)
         if bag is not None and bag.exists():  # the relayed commands' receive stamps and the states, as recorded
-            from flutter_ros.fin.run_reader import FinTopicNames, read_fin_run
-            delays = command_effect_delays(read_fin_run(bag, names=FinTopicNames(offset_cmd=FIN_INPUT_TOPIC)))
+            from flutter_ros.interface.settings import TopicNames
+            from flutter_ros.interface.topics import OFFSET_CMD
+            from flutter_ros.runs.reader import read_fin_run
+            names = TopicNames.of({OFFSET_CMD: FIN_INPUT_TOPIC})
+            delays = command_effect_delays(read_fin_run(bag, names=names))
         return ClosedLoopResponse(*cols.T, commands_sent=self.link.sent, commands_dropped=self.link.dropped, bag=bag,
                                   command_delays=delays)
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import subprocess
 import sys
 import tempfile
@@ -30,9 +29,9 @@ from typing import Any
 
 import numpy as np
 
-from flutter_ros.fin.run_reader import read_fin_run
+from flutter_ros.runs.reader import read_fin_run
 from flutter_ros.testing.domains import lease_domain
-from flutter_ros.testing.processes import sim_command
+from flutter_ros.testing.processes import sim_command, stop_process
 from flutter_ros.testing.response import ClosedLoopResponse, command_effect_delays
 
 __all__ = ["LATE_STATE_SHARE", "DELAY_P99_PERIODS", "RealTimeMissed", "RealTimeRun", "RealTimeTiming",
@@ -144,16 +143,6 @@ def _ros_value(value: Any) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
-def _stop(p: subprocess.Popen[bytes], timeout: float = 10.0) -> None:
-    if p.poll() is None:
-        p.send_signal(signal.SIGINT)
-        try:
-            p.wait(timeout)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            p.wait()
-
-
 def run_real_time(controller: Sequence[str] | None, *, speed: float, duration: float,
                   sim_parameters: Mapping[str, Any] | None = None,
                   controller_parameters: Mapping[str, Any] | None = None,
@@ -211,7 +200,7 @@ def run_real_time(controller: Sequence[str] | None, *, speed: float, duration: f
                 raise RuntimeError(f"the sim exited early ({sim.returncode}): {sim.stderr.read().decode()[-2000:]}")
         finally:
             for p in reversed(procs):
-                _stop(p)
+                stop_process(p)
     bag = folder / run_name
     run = read_fin_run(bag)
     offset = run.signal("actuator")[1] if "actuator" in run.signals else run.offset

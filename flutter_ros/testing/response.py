@@ -12,7 +12,7 @@ import numpy as np
 from flutter_ros.analysis import ResponseAnalysis, TransientRule
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult
 from flutter_ros.analysis.trajectory import Trajectory
-from flutter_ros.fin.monitor import ResponseSummary, ResponseWindow
+from flutter_ros.analysis.window import ResponseSummary, ResponseWindow
 
 __all__ = ["ClosedLoopResponse", "command_effect_delays"]
 
@@ -126,7 +126,7 @@ class ClosedLoopResponse(Trajectory):
 
     def monitor_summary(self, window_s: float = 10.0, divergence_bound: float = math.inf) -> ResponseSummary | None:
         """What the live response monitor (``response_monitor``, /fin/response) reports for the last
-        ``window_s`` [s] of this run: the same :class:`~flutter_ros.fin.monitor.ResponseWindow`; None when
+        ``window_s`` [s] of this run: the same :class:`~flutter_ros.analysis.window.ResponseWindow`; None when
         the run is shorter than half a window. ``divergence_bound`` [rad] is the monitor's parameter of that
         name."""
         window = ResponseWindow(window_s, capacity=max(16, self.t.size), divergence_bound=divergence_bound)
@@ -150,7 +150,7 @@ class ClosedLoopResponse(Trajectory):
 
 def command_effect_delays(run: Trajectory) -> np.ndarray:
     """For each recorded offset command (the ``offset_cmd`` signal of ``run``, a record
-    :func:`~flutter_ros.fin.run_reader.read_fin_run` read): the time from its arrival (the sim's receive stamp) to
+    :func:`~flutter_ros.runs.reader.read_fin_run` read): the time from its arrival (the sim's receive stamp) to
     the first state stamped after it [s] (the state that reflects it)."""
     t_cmd = np.asarray(run.signal("offset_cmd")[0], dtype=float)
     t_state = run.t

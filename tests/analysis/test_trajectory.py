@@ -147,7 +147,7 @@ def test_the_closed_loop_record_is_a_trajectory() -> None:
 def test_the_reader_returns_a_trajectory_of_a_recorded_bag(tmp_path) -> None:
     """A bag written with a flight condition every 10th state (speed 300 + k m/s at state k): the record
     holds the states as read, the speed held onto every state stamp, and the speed as a step function."""
-    from flutter_ros.fin.run_reader import read_fin_run
+    from flutter_ros.runs.reader import read_fin_run
     from tests.bag.bag_helpers import write_sample_bag
 
     write_sample_bag(tmp_path / "run", n=60)
@@ -166,7 +166,7 @@ def test_the_reader_over_a_log_time_span_keeps_what_was_logged_within_it(tmp_pat
     state (speed 300 + k m/s), commands at every 25th. Over the log times of states 15..44: those states,
     their moments, the speed in force at state 15 (that of state 10, logged before the span) and its changes,
     and the commands logged within the span only."""
-    from flutter_ros.fin.run_reader import read_fin_run
+    from flutter_ros.runs.reader import read_fin_run
     from tests.bag.bag_helpers import write_sample_bag
 
     t0 = 1_700_000_000_000_000_000

@@ -11,7 +11,9 @@ import pytest
 from flutter_ros.bag import decoding
 from flutter_ros.bag.errors import BagReaderError
 from flutter_ros.bag.reader import BagReader, bag_info, iter_messages
-from flutter_ros.fin.run_reader import FinTopicNames, read_fin_run
+from flutter_ros.interface.settings import TopicNames
+from flutter_ros.interface.topics import HINGE_MOMENT
+from flutter_ros.runs.reader import read_fin_run
 
 
 def test_fin_run_holds_what_was_recorded(sample_bag):
@@ -44,7 +46,7 @@ def test_hinge_moment_falls_back_to_the_beta_effort(tmp_path):
 
     bag = tmp_path / "no_wrench"
     written = write_sample_bag(bag, n=30)
-    run = read_fin_run(bag, names=FinTopicNames(hinge_moment="/not/recorded"))
+    run = read_fin_run(bag, names=TopicNames.of({HINGE_MOMENT: "/not/recorded"}))
     np.testing.assert_array_equal(run.hinge_moment, [m.effort[1] for t, _ty, m, _l in written
                                                          if t == "/fin/joint_states"])
 

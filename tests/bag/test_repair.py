@@ -21,7 +21,7 @@ from flutter_ros.bag.errors import BagReaderError, BagRepairError
 from flutter_ros.bag.repair import find_unfinished_bags, repair_bag
 from flutter_ros.bag.writer import BagWriter
 from flutter_ros.cli import main as cli_main
-from flutter_ros.fin.run_reader import read_fin_run
+from flutter_ros.runs.reader import read_fin_run
 from tests.bag.bag_helpers import python, subprocess_env, write_sample_bag
 from tests.bag.full_disk import fill, remount_read_only, small_tmpfs
 

@@ -42,9 +42,9 @@ def fin_run(n=8000, dt=0.002):
 
 
 def install_reader(monkeypatch, read):
-    module = types.ModuleType("flutter_ros.fin.run_reader")
+    module = types.ModuleType("flutter_ros.runs.reader")
     module.read_fin_run = read
-    monkeypatch.setitem(sys.modules, "flutter_ros.fin.run_reader", module)
+    monkeypatch.setitem(sys.modules, "flutter_ros.runs.reader", module)
 
 
 @pytest.mark.slow

@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 
 from flutter_ros.controllers import lco_suppressor, pd_hold
+from flutter_ros.interface.settings import all_parameter_defaults
 from flutter_ros.ros import replay_node
-from flutter_ros.ros.parameters import all_parameter_defaults
 
 REPO = Path(__file__).resolve().parents[2]
 LAUNCH = REPO / "launch"

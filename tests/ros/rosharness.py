@@ -147,7 +147,7 @@ class RosHarness:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64
 
-        from flutter_ros.fin.topics import JOINT_STATES, SPEED_CMD
+        from flutter_ros.interface.topics import JOINT_STATES, SPEED_CMD
 
         joints = self.collect(JointState, JOINT_STATES.name, BEST_EFFORT)
         node = self.sim(**{"flight.speed": start_speed, "record.enabled": True, "record.folder": str(folder),

@@ -13,8 +13,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from flutter_ros.bag import bag_info
-from flutter_ros.fin import topics
-from flutter_ros.fin.run_reader import read_fin_run
+from flutter_ros.interface import topics
+from flutter_ros.runs.reader import read_fin_run
 from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()

@@ -3,7 +3,7 @@
 import re
 from pathlib import Path
 
-from flutter_ros.ros.parameters import all_parameter_defaults
+from flutter_ros.interface.settings import all_parameter_defaults
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -12,7 +12,6 @@ follows; the tools themselves are not installable here, so their rules are resta
 
 from __future__ import annotations
 
-import importlib
 import json
 import re
 from pathlib import Path
@@ -23,17 +22,17 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from flutter_ros.fin.simulation import FinSample
-from flutter_ros.ros import layouts, topics
-from flutter_ros.ros.messages import StateEncoder
-from flutter_ros.ros.parameters import all_parameter_defaults
+from flutter_ros.interface import topics
+from flutter_ros.interface.settings import all_parameter_defaults
+from flutter_ros.ros import layouts
+from flutter_ros.ros.messages import StateEncoder, message_class
 
 LAYOUTS = Path(__file__).resolve().parents[2] / "layouts"
-BY_NAME = {t.name: t for t in topics.TOPICS.values()}
+BY_NAME = {t.name: t for t in topics.TOPICS}
 
 
 def _message(topic: topics.Topic):
-    package, namespace, name = topic.type.split("/")
-    return getattr(importlib.import_module(f"{package}.{namespace}"), name)()
+    return message_class(topic.type)()
 
 
 def _resolve(topic: topics.Topic, path: str) -> None:
@@ -76,11 +75,12 @@ def test_plotjuggler_series_are_fields_the_node_publishes() -> None:
     for name in names:
         topic = next(t for n, t in BY_NAME.items() if name.startswith(n + "/"))
         rest = name[len(topic.name) + 1:].split("/")
+        paths = [f.path for f in topic.fields]
         if topic is topics.JOINT_STATES:  # PlotJuggler: /topic/<joint>/<array>
-            assert rest[0] in topics.JOINT_NAMES and f"{rest[1]}[{rest[0]}]" in topic.fields, name
+            assert rest[0] in topics.JOINT_NAMES and f"{rest[1]}[{rest[0]}]" in paths, name
         else:
             _resolve(topic, ".".join(rest))
-            assert ".".join(rest) in topic.fields, name
+            assert ".".join(rest) in paths, name
 
 
 def test_joint_indices_are_the_encoders_order() -> None:
@@ -90,7 +90,7 @@ def test_joint_indices_are_the_encoders_order() -> None:
     assert topics.ACTUATED_JOINT in topics.JOINT_NAMES
 
 
-@pytest.mark.parametrize("topic", [t for t in topics.TOPICS.values() if t.parameter], ids=lambda t: t.parameter)
+@pytest.mark.parametrize("topic", [t for t in topics.TOPICS if t.parameter], ids=lambda t: t.parameter)
 def test_topic_names_are_the_node_parameter_defaults(topic: topics.Topic) -> None:
     assert all_parameter_defaults()[topic.parameter] == topic.name
     _message(topic)  # the type exists
@@ -398,7 +398,7 @@ def test_plotjuggler_layout_first_starts_its_streamer_with_every_curve_kept() ->
     assert plugin.get("ID") == layouts.PLOTJUGGLER_STREAMER
     assert plugin.find("use_header_stamp").get("value") == "true"  # the sim time of each state, as in Foxglove
     selected = plugin.find("selected_topics").get("value").split(";")
-    needed = {t.name for n in layouts.plotjuggler_curves() for t in topics.TOPICS.values()
+    needed = {t.name for n in layouts.plotjuggler_curves() for t in topics.TOPICS
               if n.startswith(t.name + "/")}
     assert set(selected) == needed
 
@@ -407,6 +407,6 @@ def test_plotjuggler_data_first_keeps_every_curve() -> None:
     """docs/node.md's bag order: load the data, then the layout. The series are then those PlotJuggler's ROS 2
     parser makes of the fin's messages (JointState by joint name: /topic/<joint>/<array>)."""
     root = _plotjuggler()
-    series = {layouts.plotjuggler_path(t, f) for t in topics.TOPICS.values() if t.direction == "out" for f in t.fields}
+    series = {layouts.plotjuggler_path(t, f) for t in topics.TOPICS if t.direction == "out" for f in t.fields}
     assert _restored(root, series) == [c.get("name") for c in root.iter("curve")]
     assert set(layouts.plotjuggler_curves()) <= series

@@ -10,8 +10,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
-from flutter_ros.fin import topics
-from flutter_ros.fin.monitor import ResponseSummary
+from flutter_ros.analysis.window import ResponseSummary
+from flutter_ros.interface import topics
 from flutter_ros.ros.monitor_node import RESPONSE_QOS, ResponseMonitorNode
 from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
 

@@ -17,6 +17,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from std_srvs.srv import Trigger
 
 from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.interface.topics import JOINT_STATES
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.structure import support_stiffness
 from tests.ros.rosharness import RELIABLE, RosHarness, harness_fixture, wait_until
@@ -100,7 +101,7 @@ def test_the_t0_state_waits_for_the_matching_subscriptions(ros: RosHarness, loop
     """time.lockstep_wait_matching_subscriptions = 2: nothing with one subscriber, the t = 0 state at the second."""
     topic = "/wait/joint_states"
     lp = loop(topic=topic, **{"time.lockstep_wait_matching_subscriptions": 2})
-    publisher = lp.node._pubs["joint_states"]
+    publisher = lp.node._pubs[JOINT_STATES]
     wait_until(lambda: publisher.get_subscription_count() == 1, 10.0, "the first subscription matched")
     lp.settled()
     assert lp.node.runner.publishes == 0 and not lp.joints

@@ -9,8 +9,8 @@ import pytest
 from geometry_msgs.msg import Vector3Stamped
 from rcl_interfaces.msg import ParameterType
 
+from flutter_ros.interface.settings import NODE_PARAMETERS
 from flutter_ros.model.config import FIELD_SPECS
-from flutter_ros.ros.parameters import NODE_PARAMETERS
 from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()

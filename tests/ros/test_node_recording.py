@@ -10,10 +10,11 @@ from std_msgs.msg import Float64
 
 from flutter_ros.bag import bag_info
 from flutter_ros.fin.derived import derived_quantities
-from flutter_ros.fin.run_reader import read_fin_run
+from flutter_ros.interface.settings import all_parameter_defaults
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
-from flutter_ros.ros.parameters import all_parameter_defaults, descriptor
+from flutter_ros.ros.parameters import descriptor
+from flutter_ros.runs.reader import read_fin_run
 from tests.ros.rosharness import BEST_EFFORT, RELIABLE, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()

@@ -15,7 +15,7 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
 from flutter_ros.bag.writer import BagWriter
-from flutter_ros.fin import topics
+from flutter_ros.interface import topics
 from flutter_ros.ros.signals import InterruptOnce
 from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 

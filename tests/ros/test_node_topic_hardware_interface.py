@@ -11,7 +11,7 @@ import pytest
 from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import JointState
 
-from flutter_ros.fin import topics
+from flutter_ros.interface import topics
 from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 from tests.ros.topic_system import HardwareJoint, TopicSystem
 
@@ -33,7 +33,7 @@ def test_lockstep_joint_command_advances_one_period(ros: RosHarness) -> None:
         before = node.sim.sim_ns
         system.command["beta/position"] = 0.01
         assert system.write()
-        period_ns = round(node._values["time.lockstep_period"] * 1e9)
+        period_ns = round(node.settings.time.lockstep_period * 1e9)
         wait_until(lambda: node.sim.sim_ns == before + period_ns, 5.0, "one lockstep period")
         assert node.sim.offset == 0.01
         wait_until(lambda: any(s.header.stamp.sec * 10**9 + s.header.stamp.nanosec == before + period_ns
@@ -61,7 +61,7 @@ def test_qos_of_the_plugin_match_the_sim(sim) -> None:
     node, system, _, _ = sim
     # the plugin's SensorDataQoS subscription matches the sim's state publisher, its QoS(1) publisher the
     # sim's reliable command subscription; an incompatible pair would never match and raise the QoS event
-    wait_until(lambda: node._pubs["joint_states"].get_subscription_count() >= 1, 10.0, "the plugin's state match")
+    wait_until(lambda: node._pubs[topics.JOINT_STATES].get_subscription_count() >= 1, 10.0, "the plugin's state match")
     assert system.publisher.get_subscription_count() == 1
     assert topics.JOINT_COMMANDS.name not in node.diagnostics.stats.incompatible_qos
     assert topics.JOINT_STATES.name not in node.diagnostics.stats.incompatible_qos
@@ -75,7 +75,7 @@ def test_read_fills_the_state_interfaces_from_the_sim(sim) -> None:
     i = list(latest.name).index(topics.ACTUATED_JOINT)
     for interface in ("position", "velocity", "effort"):
         assert system.state[f"beta/{interface}"] == getattr(latest, interface)[i]
-    assert abs(system.state["beta/position"]) < node._values["limits.divergence_bound"]
+    assert abs(system.state["beta/position"]) < node.settings.limits.divergence_bound
 
 
 def test_position_command_is_the_actuator_offset(sim) -> None:

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flutter_ros.fin.run_reader import read_fin_run
+from flutter_ros.runs.reader import read_fin_run
 from tests.bag.bag_helpers import python, subprocess_env
 from tests.ros.rosharness import RosHarness, harness_fixture
 

@@ -13,9 +13,9 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from flutter_ros.bag.reader import BagReader
-from flutter_ros.fin.run_reader import read_fin_run
-from flutter_ros.fin.topics import JOINT_STATES
+from flutter_ros.interface.topics import JOINT_STATES
 from flutter_ros.ros.replay_node import ReplayOptions, replay_run
+from flutter_ros.runs.reader import read_fin_run
 from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

@@ -10,8 +10,8 @@ from xml.etree import ElementTree
 
 import yaml
 
-from flutter_ros.fin import topics
-from flutter_ros.ros.parameters import all_parameter_defaults
+from flutter_ros.interface import topics
+from flutter_ros.interface.settings import all_parameter_defaults
 
 REPO = Path(__file__).resolve().parents[2]
 XACRO = "{http://www.ros.org/wiki/xacro}"

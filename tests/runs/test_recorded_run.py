@@ -6,9 +6,9 @@ import time
 
 import pytest
 
-from flutter_ros.fin.run_reader import read_fin_run
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.system import AeroelasticSystem
+from flutter_ros.runs.reader import read_fin_run
 from flutter_ros.runs.report import analyze_fin_run
 from flutter_ros.studies.figures import response_regime, simulate_response
 from flutter_ros.studies.flutter import flutter_point

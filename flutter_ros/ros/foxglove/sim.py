@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from flutter_ros.fin.topics import MARKERS, RESPONSE, ROBOT_DESCRIPTION
+from flutter_ros.interface.topics import MARKERS, RESPONSE, ROBOT_DESCRIPTION
 from flutter_ros.ros.foxglove.server import ClientTopic, FoxgloveServer
 
 __all__ = ["SimFoxglove", "ros_type_name", "start_sim_server"]
@@ -45,12 +45,12 @@ class SimFoxglove:
         subscriptions = list(subscriptions)
         topics = [(p.topic_name, ros_type_name(p.msg_type)) for p in publishers]
         topics += [(sub.topic_name, ros_type_name(sub.msg_type)) for sub in subscriptions]
-        topics += [(node.resolve_topic_name(settings["topics.markers"]), MARKERS.type),
+        topics += [(node.resolve_topic_name(settings.topics[MARKERS]), MARKERS.type),
                    (ROBOT_DESCRIPTION.name, ROBOT_DESCRIPTION.type), (RESPONSE.name, RESPONSE.type)]
         client_topics = {sub.topic_name: ClientTopic(ros_type_name(sub.msg_type), sub.callback)
                          for sub in subscriptions}
         self.server = FoxgloveServer(
-            node, settings["foxglove.address"], settings["foxglove.port"], topics, client_topics,
+            node, settings.foxglove.address, settings.foxglove.port, topics, client_topics,
             get_parameters=self._get, set_parameters=self._set, name=node.get_fully_qualified_name(),
             on_refused=self._count)
         node.add_post_set_parameters_callback(self._changed)
@@ -111,6 +111,6 @@ def start_sim_server(node: Any, publishers: Iterable[Any], subscriptions: Iterab
         node.get_logger().error(f"foxglove: no server for this run: {err}")
         return None
     settings = node.settings
-    node.get_logger().info(f"foxglove: ws://{settings['foxglove.address']}:{served.server.port} "
+    node.get_logger().info(f"foxglove: ws://{settings.foxglove.address}:{served.server.port} "
                            f"(subprotocol foxglove.sdk.v1)")
     return served

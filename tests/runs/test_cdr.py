@@ -1,4 +1,4 @@
-"""state_cdr: the three state messages decoded from CDR equal rclpy's own deserialization (an independent
+"""runs.cdr: the three state messages decoded from CDR equal rclpy's own deserialization (an independent
 implementation of the same ROS 2 wire format), for every alignment the variable-length fields give; and
 the fin reader's fast path reads a bag exactly as its general path does."""
 
@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from flutter_ros.analysis.trajectory import Trajectory
-from flutter_ros.fin import run_reader, state_cdr
+from flutter_ros.runs import cdr as state_cdr
+from flutter_ros.runs import fields, reader
 
 rclpy_serialization = pytest.importorskip("rclpy.serialization")
 
@@ -108,13 +109,11 @@ def test_reader_fast_path_equals_general_path(tmp_path: Path, monkeypatch: pytes
 
     bag = tmp_path / "sample"
     write_sample_bag(bag, 300, parameters={"speed": 13.0})
-    fast = run_reader.read_fin_run(bag)
+    fast = reader.read_fin_run(bag)
     assert fast.t.size == 300 and fast.signal("speed_cmd")[1].size == 12 and fast.signal("offset_cmd")[1].size == 12
 
     def refuse(*_args: object) -> None:
         raise state_cdr.NotLittleEndianCdr("forced: the general path")
 
-    monkeypatch.setattr(state_cdr, "joint_state", refuse)
-    monkeypatch.setattr(state_cdr, "wrench_stamped", refuse)
-    monkeypatch.setattr(state_cdr, "vector3_stamped", refuse)
-    _runs_equal(fast, run_reader.read_fin_run(bag))
+    monkeypatch.setattr(fields, "_CDR_DECODERS", dict.fromkeys(fields._CDR_DECODERS, refuse))
+    _runs_equal(fast, reader.read_fin_run(bag))

@@ -1,4 +1,4 @@
-"""The live response monitor's core (no ROS): the last window of the fin's state and what it is doing.
+"""A sliding window of a response and what it is doing: the live response monitor's core.
 
 :class:`ResponseWindow` keeps the last ``window_s`` seconds of (t, α, β, β̇) samples in a ring buffer
 (appending is O(1), for a subscription callback); :meth:`ResponseWindow.classify` resamples them onto a
@@ -18,8 +18,7 @@ from typing import Any
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from flutter_ros.analysis import classify_response
-from flutter_ros.analysis.regime import RegimeCriteria
+from flutter_ros.analysis.regime import RegimeCriteria, classify_response
 
 __all__ = ["ResponseSummary", "ResponseWindow"]
 

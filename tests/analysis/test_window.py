@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from flutter_ros.fin.monitor import ResponseSummary, ResponseWindow
+from flutter_ros.analysis.window import ResponseSummary, ResponseWindow
 
 RATE_HZ = 200.0  # the sim's default state rate
 

@@ -18,6 +18,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "figure": ("figure", "the paper's Fig. 5-11 panels (time history, phase diagram, PSD) at one speed"),
     "sweep": ("sweep", "regime / frequency / Lyapunov sweep over speed or a configuration parameter"),
     "map": ("map", "two-parameter response map: regime over speed x a configuration parameter or initial condition"),
+    "lco": ("lco", "every periodic orbit (limit cycle), stable and unstable, continued in speed, with bifurcations"),
     "bag": ("bag", "inspect or repair a recorded rosbag2 MCAP bag"),
     "analyze": ("analyze", "figures, CSV and a JSON summary from a recorded bag"),
     "replay": ("replay", "republish a recorded bag on ROS 2 topics"),

@@ -20,7 +20,7 @@ from flutter_ros.studies.orbits.problem import SPEED, FinFamily, OrbitError
 from flutter_ros.studies.orbits.records import Bifurcation, BifurcationKind, Branch, BranchPoint, Orbit, OrbitNotConverged
 from flutter_ros.studies.orbits.shooting import ShootingProblem
 from flutter_ros.studies.orbits.starts import Start, StartSettings, simulated_starts
-from flutter_ros.studies.orbits.tracing import Event, Piece, Seed, Trace, TraceSettings, trace_branch
+from flutter_ros.studies.orbits.tracing import Event, Seed, Trace, TraceSettings, trace_branch, turns
 
 __all__ = ["DiagramSettings", "Diagram", "Row", "bifurcation_diagram", "mirror_orbit"]
 
@@ -452,7 +452,7 @@ def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np
             owner = [b for b, first, last in curve_branches[c] if first <= k <= last + 1]
             branch = owner[0] if owner else curve_branches[c][0][0]
             other = owner[1] if len(owner) > 1 else -1
-            if event.kind is BifurcationKind.FOLD:
+            if turns(event):
                 ends = [b for b, first, last in curve_branches[c] if last == k or first == k]
                 if len(ends) >= 2:
                     branch, other = ends[0], ends[1]

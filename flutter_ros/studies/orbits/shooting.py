@@ -175,11 +175,19 @@ class ShootingProblem:
             step = self._limit(y, step)
             y = y + step
             if self._small(step, scale):
+                self._snap(y, value)
                 f = self.residual(y, value)
                 res = float(np.max(np.abs(f)))
                 if res <= RESIDUAL_TOLERANCE:
                     return y, res, it
         raise OrbitNotConverged(f"no convergence in {max_iterations} Newton iterations", res, max_iterations)
+
+    def _snap(self, y: np.ndarray, value: float) -> None:
+        """Put each crossing's β exactly on its edge (Newton leaves it within an ulp), as the stepper lands."""
+        rs = self.family.at(value)
+        x, _ = self.unpack(y)
+        for k in range(self.m):
+            x[k, self.index] = rs.edge(self.regions[k - 1], self.regions[k])
 
     def _limit(self, y: np.ndarray, step: np.ndarray) -> np.ndarray:
         """Shorten a step so that every flight time stays positive."""

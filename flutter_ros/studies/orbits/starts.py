@@ -17,7 +17,7 @@ from flutter_ros.studies.orbits.problem import FinFamily, OrbitError
 from flutter_ros.studies.orbits.records import Orbit, OrbitNotConverged
 from flutter_ros.studies.orbits.shooting import ShootingProblem
 
-__all__ = ["StartSettings", "Start", "simulated_starts", "crossings_of", "closest_return"]
+__all__ = ["StartSettings", "Start", "simulated_starts", "start_from_state", "crossings_of", "closest_return"]
 
 
 @dataclass(frozen=True)
@@ -186,11 +186,30 @@ def simulated_starts(family: FinFamily, speeds: np.ndarray, settings: StartSetti
         if diverged[j]:
             out.append(Start(speed, x0, "diverged", math.nan, math.nan, None))
             continue
-        out.append(_start_from(family, speed, x0, finals[j], settings))
+        out.append(start_from_state(family, speed, finals[j], settings, initial_state=x0))
     return out
 
 
-def _start_from(family: FinFamily, speed: float, x0: np.ndarray, state: np.ndarray, settings: StartSettings) -> Start:
+def start_from_state(family: FinFamily, speed: float, state: np.ndarray, settings: StartSettings | None = None,
+                     *, initial_state: np.ndarray | None = None) -> Start:
+    """The orbit a simulated state (after its transient) is near: the exact stepper's crossings from it,
+    their closest return, Newton from there.
+
+    Parameters
+    ----------
+    family : FinFamily
+        The fin.
+    speed : float
+        Speed V of the run.
+    state : ndarray
+        The state after the transient [rad, rad per unit ω0·t].
+    settings : StartSettings, optional
+        Record length and return tolerances.
+    initial_state : ndarray, optional
+        The run's initial state, kept in the record (default ``state``).
+    """
+    settings = settings or StartSettings()
+    x0 = np.asarray(state if initial_state is None else initial_state, dtype=float)
     stepper = ExactStepper(family.config, speed, system=family.system)
     stepper.set_state(state, 0.0)
     times, states = crossings_of(stepper, settings.record, settings.max_crossings)

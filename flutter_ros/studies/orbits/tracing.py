@@ -24,7 +24,8 @@ from flutter_ros.studies.orbits.records import BifurcationKind, Orbit
 from flutter_ros.studies.orbits.segments import interior_extrema
 from flutter_ros.studies.orbits.shooting import ShootingProblem
 
-__all__ = ["TraceSettings", "Seed", "Event", "Piece", "Trace", "trace_branch", "OMEGA_REF", "letters"]
+__all__ = ["TraceSettings", "Seed", "Event", "Piece", "Trace", "trace_branch", "turns", "OMEGA_REF", "letters",
+           "PITCHFORK_TURN"]
 
 #: reference rate [rad per unit ω0·t] that makes times and state rates comparable with angles
 OMEGA_REF = 10.0
@@ -67,7 +68,7 @@ class TraceSettings:
     max_steps: int = 1500
     amplitude_limit: float = 200.0
     parameter_scale: float = 1.0
-    location_tolerance: float = 1e-6
+    location_tolerance: float = 1e-10
     max_segments: int = 64
     max_doublings: int = 1
     continuation: ContinuationSettings = field(default_factory=ContinuationSettings)
@@ -172,6 +173,14 @@ class _Stepper:
         y, value = self.cont.from_z(point.z)
         direction = np.append(point.tangent[:-1] * self.cont.scales / other.cont.scales, point.tangent[-1])
         return other, other.point(y, value, direction / np.linalg.norm(direction))
+
+    def fixed(self, z: np.ndarray, unscaled: bool = False) -> np.ndarray:
+        """z (or, with ``unscaled``, (y, p)) in units that do not follow the amplitude: states in band half
+        widths (rates per 1/OMEGA_REF), times in 1/OMEGA_REF, the parameter in its scale."""
+        yp = z if unscaled else z * self.cont.scale_vector
+        m, n = self.problem.m, self.problem.n
+        unit = np.tile(np.concatenate([np.full(n // 2, self.width), np.full(n // 2, self.width * OMEGA_REF)]), m)
+        return yp / np.concatenate([unit, np.full(m, 1.0 / OMEGA_REF), [self.cont.parameter_scale]])
 
     def yv(self, point: Point) -> tuple[np.ndarray, float]:
         return self.cont.from_z(point.z)
@@ -320,7 +329,7 @@ def trace_branch(family: FinFamily, seed: Seed, settings: TraceSettings, sign: f
             for event in _events_between(stepper, point, gpoint, gstep, tests, graze_tests, len(pieces) - 1,
                                          settings, depth=seed.depth):
                 events.append(_placed(event, len(pieces[-1].orbits)))
-                if event.kind is BifurcationKind.FOLD and event.orbit is not None:
+                if turns(event) and event.orbit is not None:
                     pieces[-1].orbits.append(event.orbit)
                     pieces[-1].arclength.append(s_total + 0.5 * abs(gstep))
             s_total += abs(gstep)
@@ -346,7 +355,7 @@ def trace_branch(family: FinFamily, seed: Seed, settings: TraceSettings, sign: f
         for event in ([] if first_step else _events_between(stepper, point, new, taken, tests, new_tests,
                                                              len(pieces) - 1, settings, depth=seed.depth)):
             events.append(_placed(event, len(pieces[-1].orbits)))
-            if event.kind is BifurcationKind.FOLD and event.orbit is not None:
+            if turns(event) and event.orbit is not None:
                 # the turning point itself is a point of the branch: where it splits
                 pieces[-1].orbits.append(event.orbit)
                 pieces[-1].arclength.append(s_total + 0.5 * abs(taken))
@@ -363,7 +372,7 @@ def trace_branch(family: FinFamily, seed: Seed, settings: TraceSettings, sign: f
                 end = "period_doubling"
                 break
         if s_total > 4 * abs(taken) and any(
-                _passes(point.z * stepper.cont.scale_vector, new.z * stepper.cont.scale_vector, target)
+                _passes(stepper.fixed(point.z), stepper.fixed(new.z), stepper.fixed(target, unscaled=True))
                 for target in _same_orbit_on(stepper.problem.regions, origin[0], origin[1],
                                              stepper.problem.n)):
             end = "closed"
@@ -406,17 +415,24 @@ def trace_branch(family: FinFamily, seed: Seed, settings: TraceSettings, sign: f
     return Trace(pieces, events, end)
 
 
-def _self_mirror(orbit: Orbit, width: float) -> bool:
-    """Whether the orbit is its own image under x → −x (its sequence and states, up to a rotation)."""
+def _mirror_distance(orbit: Orbit) -> float:
+    """max |x + x'| over the crossings of the orbit and its mirror image x' (aligned by the rotation that
+    maps one sequence onto the other; inf when none does): 0 for a symmetric orbit [rad]."""
     swap = {Region.ABOVE: Region.BELOW, Region.BELOW: Region.ABOVE, Region.INSIDE: Region.INSIDE}
     regions = tuple(swap.get(r, r) for r in orbit.regions)
     m = len(regions)
+    best = math.inf
     for shift in range(m):
         if all(regions[(j + shift) % m] == orbit.regions[j] for j in range(m)):
             order = [(j + shift) % m for j in range(m)]
-            if np.max(np.abs(orbit.crossings + orbit.crossings[order])) <= 1e-6 * width:
-                return True
-    return False
+            best = min(best, float(np.max(np.abs(orbit.crossings + orbit.crossings[order]))))
+    return best
+
+
+def _self_mirror(orbit: Orbit, width: float, tolerance: float = 1e-6) -> bool:
+    """Whether the orbit is its own image under x → −x (its sequence and states, up to a rotation, within
+    ``tolerance`` band half widths)."""
+    return _mirror_distance(orbit) <= tolerance * width
 
 
 def _half_difference(orbit: Orbit) -> np.ndarray | None:
@@ -425,6 +441,16 @@ def _half_difference(orbit: Orbit) -> np.ndarray | None:
     if m % 2 or orbit.regions[: m // 2] != orbit.regions[m // 2:]:
         return None
     return orbit.crossings[: m // 2] - orbit.crossings[m // 2:]
+
+
+#: the detail of a pitchfork seen from its asymmetric branch (where that branch turns)
+PITCHFORK_TURN = "the asymmetric branch meets the symmetric orbit: a symmetry-breaking pitchfork, seen from it"
+
+
+def turns(event: Event) -> bool:
+    """Whether the parameter turns at the event: a fold, or a pitchfork seen from its asymmetric branch."""
+    return event.kind is BifurcationKind.FOLD or (event.kind is BifurcationKind.PITCHFORK
+                                                   and event.detail == PITCHFORK_TURN)
 
 
 def _placed(event: Event, position: int) -> Event:
@@ -487,12 +513,20 @@ def _events_between(stepper: _Stepper, a: Point, b: Point, ds: float, ta: _Tests
     if np.sign(ta.torus) != np.sign(tb.torus):
         _, p, _ = _locate(stepper, a, b, ds, lambda q: stepper.multiplier_test(q, "torus"), tol)
         found.append((BifurcationKind.NEIMARK_SACKER, p, "a complex pair through |mu| = 1"))
+    asymmetry = _mirror_distance(stepper.analyse(a)[0])
     for kind, p, detail in found:
         orbit, _ = stepper.analyse(p)
+        if kind is BifurcationKind.FOLD and asymmetry > 1e-3 * stepper.width \
+                and _mirror_distance(orbit) < 0.5 * asymmetry:
+            # an asymmetric branch turning on a symmetric orbit: the pitchfork it bifurcates from, seen
+            # from its side (its mirror image continues it)
+            kind = BifurcationKind.PITCHFORK
+            detail = PITCHFORK_TURN
         tangency = float(np.min(np.abs(orbit.crossing_rates))) / (stepper.width * OMEGA_REF)
-        if tangency < _TANGENT and kind is not BifurcationKind.FOLD:
+        if tangency < _TANGENT:
             # within a grazing's own unfolding (a crossing almost tangent, the multipliers swinging
-            # through ±1 over the last sliver of the excursion): part of the grazing, not followed
+            # through ±1 over the last sliver of the excursion, the speed turning at a nonsmooth fold):
+            # part of the grazing
             continue
         mu = orbit.section_multipliers
         if kind is BifurcationKind.NEIMARK_SACKER:
@@ -501,7 +535,7 @@ def _events_between(stepper: _Stepper, a: Point, b: Point, ds: float, ta: _Tests
                 continue  # a real pair with μ_i μ_j = 1: a neutral saddle, not a bifurcation
             detail += f" at angle {math.degrees(abs(float(np.angle(mu[k])))):.2f} deg"
         seeds: tuple[Seed, ...] = ()
-        if kind is BifurcationKind.PITCHFORK:
+        if kind is BifurcationKind.PITCHFORK and detail != PITCHFORK_TURN:
             if _self_mirror(orbit, stepper.width):
                 detail = "a real multiplier through +1 on a symmetric orbit: symmetry-breaking pitchfork"
                 seeds = tuple(replace(s, depth=depth) for s in _branch_seeds(stepper, p, doubled=False)[:1])

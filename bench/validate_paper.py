@@ -7,13 +7,15 @@ paper's numbers are transcribed from its text and figure captions (Figs. 4-11).
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py [--cache DIR] [--render-only]
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py --maps-only [--cache DIR]
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py --lco-only [--cache DIR]
     OPENBLAS_NUM_THREADS=1 .venv/bin/python bench/validate_paper.py --smoke [--output FILE]
 
 About 20 seconds on 2 free cores, plus the two response maps of section 9 (speed × α(0) for the rear and
 the forward wing, 25 × 477 points each: under a minute each on 2 free cores). ``--cache DIR`` keeps the raw
 sweep tables and maps (JSON) there, and ``--render-only`` rewrites the markdown and the figures from them
 without integrating again. ``--maps-only`` computes (or reuses from ``--cache``) just the maps, draws their
-figures and replaces section 9 of the existing markdown in place. ``--smoke`` runs the whole generation on
+figures and replaces section 9 of the existing markdown in place; ``--lco-only`` likewise section 10 (every
+periodic orbit computed, beside the up and down paths: about a minute). ``--smoke`` runs the whole generation on
 a handful of points (seconds of CPU) into bench/results/validate_paper_smoke/ (or ``--output``), never
 into docs/, and checks what it wrote.
 
@@ -42,6 +44,7 @@ sys.path.insert(0, str(REPO))
 # its pieces (bench/paper_validation), also when the script is loaded from a path rather than run
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from paper_validation.lco_section import LCO_BEGIN, LCO_END, compute_lco, render_lco, splice_lco_section  # noqa: E402
 from paper_validation.maps_section import MAPS_BEGIN, MAPS_END, render_maps, splice_maps_section  # noqa: E402
 from paper_validation.markdown import _markdown  # noqa: E402
 from paper_validation.runs import (  # noqa: E402
@@ -113,15 +116,30 @@ def maps_only(cache: Path | None, output: Path, figures: Path, workers: int | No
     print(f"wrote section 9 of {output}", file=sys.stderr)
     return 0
 
+def lco_only(cache: Path | None, output: Path, figures: Path, workers: int | None,
+             speeds: tuple[float, float, int] | None = None, path_range: tuple[float, float] | None = None,
+             path_duration: float | None = None) -> int:
+    """Compute (or reuse from ``cache``) the periodic-orbit diagram and the paths, and splice section 10."""
+    kwargs: dict[str, Any] = {}
+    if speeds is not None:
+        kwargs.update(speeds=speeds, path_range=path_range, path_duration=path_duration)
+    diagram, checks, meta = compute_lco(cache, workers, **kwargs)
+    section = render_lco(diagram, checks, meta, output, figures)
+    text = output.read_text() if output.exists() else ""
+    output.parent.mkdir(parents=True, exist_ok=True)
+    output.write_text(splice_lco_section(text, section))
+    print(f"wrote section 10 of {output}", file=sys.stderr)
+    return 0
+
 def _smoke_check(output: Path, figures: Path, cache: Path) -> list[str]:
     """What the smoke run must have produced: every section, the four figures, the regimes physics fixes."""
     problems = []
     md = output.read_text()
-    for head in [f"## {k}. " for k in range(1, 10)] + ["## Appendix", MAPS_BEGIN, MAPS_END]:
+    for head in [f"## {k}. " for k in range(1, 11)] + ["## Appendix", MAPS_BEGIN, MAPS_END, LCO_BEGIN, LCO_END]:
         if head not in md:
             problems.append(f"{output} lacks {head!r}")
     for name in ("fig4_frequency_speed.png", "fig4_forward_wing.png", "map_alpha0_rear_wing.png",
-                 "map_alpha0_forward_wing.png"):
+                 "map_alpha0_forward_wing.png", "lco_diagram.png", "lco_low_speed.png"):
         path = figures / name
         if not path.exists() or path.read_bytes()[:8] != b"\x89PNG\r\n\x1a\n":
             problems.append(f"{path} is not a PNG")
@@ -150,6 +168,9 @@ def main() -> int:
     parser.add_argument("--maps-only", action="store_true",
                         help="compute (or reuse from --cache) only the two speed × α(0) maps, draw their figures "
                         "and replace section 9 of the existing --output in place")
+    parser.add_argument("--lco-only", action="store_true",
+                        help="compute (or reuse from --cache) only the periodic-orbit diagram and the up/down paths, "
+                        "draw its figures and replace section 10 of the existing --output in place")
     parser.add_argument("--workers", type=int, default=None, help="sweep worker processes [CPU count]")
     parser.add_argument("--continuation-duration", type=float, default=100.0,
                         help="units of ω0·t per point on the up/down paths [100]")
@@ -162,6 +183,8 @@ def main() -> int:
         return smoke(args)
     output = Path(args.output or REPO / "docs" / "validation.md")
     figures = Path(args.figures or REPO / "docs" / "figures")
+    if args.lco_only:
+        return lco_only(Path(args.cache) if args.cache else None, output, figures, args.workers)
     if args.maps_only:
         return maps_only(Path(args.cache) if args.cache else None, output, figures, args.workers, MAP_SPEEDS,
                          MAP_ALPHAS_DEG, MapSettings())
@@ -170,12 +193,14 @@ def main() -> int:
         if not args.render_only:
             compute(cache, args.workers, args.continuation_duration, tuple(args.continuation_range))
         render(cache, output, figures)
+        lco_only(cache, output, figures, args.workers)
     else:
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
             compute(Path(tmp), args.workers, args.continuation_duration, tuple(args.continuation_range))
             render(Path(tmp), output, figures)
+            lco_only(Path(tmp), output, figures, args.workers)
     return 0
 
 def smoke(args: argparse.Namespace) -> int:
@@ -194,6 +219,8 @@ def smoke(args: argparse.Namespace) -> int:
         compute(cache, args.workers or 1, 40.0, (13.0, 16.0), SMOKE_PLAN)
         output.parent.mkdir(parents=True, exist_ok=True)
         render(cache, output, figures)
+        lco_only(cache, output, figures, args.workers or 1, speeds=(20.0, 30.0, 3), path_range=(24.0, 26.0),
+                 path_duration=40.0)
         problems = _smoke_check(output, figures, cache)
     finally:
         if not args.cache:

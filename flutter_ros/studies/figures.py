@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from flutter_ros.analysis import RegimeCriteria, RegimeResult
+from flutter_ros.analysis.portrait import PhasePortrait, phase_portrait
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.extras import require
 from flutter_ros.integrate.batch import BatchStepper
@@ -33,9 +34,14 @@ __all__ = [
     "frequency_speed_figure",
     "bifurcation_figure",
     "response_figure",
+    "exact_portrait",
     "save",
 ]
 
+
+#: the phase diagram of :func:`response_figure` is drawn exact between the samples over at most this much of
+#: the end of the steady part [units of ω0·t]
+EXACT_PORTRAIT_SPAN = 50.0
 
 #: shading of the regimes in the sweep figures
 REGIME_COLORS: dict[str, str] = {
@@ -205,7 +211,52 @@ def simulate_response(config: FinConfig, speed_nd: float, *, duration: float = 4
         t, states = t[:k], states[:k]
     return Trajectory(t, states, names, units="nondim", speed_nd=np.full(t.size, float(speed_nd)),
                       diverged=diverged, switch_count=int(run.switch_count[0]),
-                      metadata={"divergence_bound_deg": float(divergence_bound_deg)})
+                      metadata={"divergence_bound_deg": float(divergence_bound_deg), "config": config.to_flat_dict()})
+
+
+def exact_portrait(trajectory: Trajectory, config: FinConfig, *, start: float, subdivisions: int = 12,
+                   signal: str = "beta") -> PhasePortrait:
+    """The phase portrait of ``signal`` [deg, deg per unit ω0·t] from ``start`` on, exact between the samples:
+    from each sample the exact stepper's dense output (the closed form of each region crossed) at
+    ``subdivisions`` points of the interval, so that a mode sampled a few times a cycle draws as a curve.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+        A non-dimensional record from :func:`simulate_response`.
+    config : FinConfig
+        Its model.
+    start : float
+        First sample time drawn [ω0·t].
+    subdivisions : int
+        Points per sample interval.
+    signal : str
+        A degree of freedom of the model (``beta``, ``alpha``).
+    """
+    from flutter_ros.integrate.exact import ExactStepper
+
+    speed = float(trajectory.speed_nd[0]) if trajectory.speed_nd is not None else 0.0
+    stepper = ExactStepper(config, speed)
+    names = list(trajectory.mode_names)
+    index, n = names.index(signal), len(names)
+    t = trajectory.t
+    k0 = int(np.searchsorted(t, start))
+    fractions = np.arange(subdivisions) / subdivisions
+    times, values, rates = [], [], []
+    for k in range(k0, t.size - 1):
+        dt = float(t[k + 1] - t[k])
+        stepper.set_state(trajectory.states[k], float(t[k]))
+        stepper.step(dt)
+        dense = stepper.dense_output()
+        for f in fractions:
+            x = dense(float(t[k]) + f * dt)
+            times.append(float(t[k]) + f * dt)
+            values.append(x[index])
+            rates.append(x[n + index])
+    times.append(float(t[-1]))
+    values.append(trajectory.states[-1, index])
+    rates.append(trajectory.states[-1, n + index])
+    return phase_portrait(np.array(times), np.array(values) * DEG_PER_RAD, np.array(rates) * DEG_PER_RAD)
 
 
 def response_regime(trajectory: Trajectory) -> RegimeResult:
@@ -269,6 +320,27 @@ def response_figure(trajectory: Trajectory, *, f_max: float | None = None, title
     head = title or (f"Non-dimensional velocity {speed:.2f}: " + regime_label(trajectory, regime)
                      + (" (record up to the divergence hold)" if trajectory.diverged else ""))
     trajectory.plot("beta", list(axes), angle_unit="deg", regime=regime, f_max=f_max, title=head)
+    flat = trajectory.metadata.get("config")
+    if flat is not None and trajectory.units == "nondim" and not trajectory.diverged:
+        # the phase diagram exact between the samples (the fin mode gets a handful of samples a cycle)
+        config = FinConfig.from_flat_dict(flat)
+        steady = float(regime.transient_time) if math.isfinite(regime.transient_time) else float(trajectory.t[0])
+        start = max(steady, float(trajectory.t[-1]) - EXACT_PORTRAIT_SPAN)
+        ax = axes[1]
+        labels = (ax.get_xlabel(), ax.get_ylabel())
+        ax.cla()
+        sampled = trajectory.analysis("beta", angle_unit="deg").phase_portrait()
+        k = int(np.searchsorted(sampled.t, steady))
+        if k > 0:
+            ax.plot(sampled.x[: k + 1], sampled.xdot[: k + 1], color="0.7", lw=0.6, label="transient (samples)")
+        exact = exact_portrait(trajectory, config, start=start)
+        ax.plot(exact.x, exact.xdot, color="C0", lw=0.8,
+                label=f"last {float(trajectory.t[-1]) - start:.4g} units (exact between samples)")
+        ax.set_xlabel(labels[0])
+        ax.set_ylabel(labels[1])
+        ax.legend(loc="upper right", fontsize=8)
+        ax.grid(True, alpha=0.3)
+        ax.set_title("(b) phase diagram", fontsize=10)
     return fig
 
 

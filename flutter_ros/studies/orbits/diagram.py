@@ -19,8 +19,9 @@ from flutter_ros.studies.flutter import FlutterError, flutter_point
 from flutter_ros.studies.orbits.problem import SPEED, FinFamily, OrbitError
 from flutter_ros.studies.orbits.records import Bifurcation, BifurcationKind, Branch, BranchPoint, Orbit, OrbitNotConverged
 from flutter_ros.studies.orbits.shooting import ShootingProblem
-from flutter_ros.studies.orbits.starts import Start, StartSettings, simulated_starts
-from flutter_ros.studies.orbits.tracing import Event, Seed, Trace, TraceSettings, trace_branch, turns
+from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.studies.orbits.starts import Start, StartSettings, final_states, simulated_starts, start_from_state
+from flutter_ros.studies.orbits.tracing import OMEGA_REF, Event, Seed, Trace, TraceSettings, trace_branch, turns
 
 __all__ = ["DiagramSettings", "Diagram", "Row", "bifurcation_diagram", "mirror_orbit"]
 
@@ -44,6 +45,9 @@ class DiagramSettings:
     parameter_scale : float, optional
         The parameter's unit in the arclength norm (default 1 for the speed, a twentieth of the
         interval otherwise).
+    check_states : tuple of (α, β) pairs
+        Initial angles [rad] of the check runs at every requested speed (a speed continuation): a run that
+        ends on no stable orbit found starts a branch. Empty: no check.
     """
 
     starts: StartSettings = field(default_factory=StartSettings)
@@ -52,6 +56,7 @@ class DiagramSettings:
     max_doublings: int = 1
     max_curves: int = 60
     parameter_scale: float | None = None
+    check_states: tuple[tuple[float, float], ...] = ((0.0, math.radians(0.1)), (math.radians(0.3), math.radians(0.1)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -337,63 +342,152 @@ def bifurcation_diagram(config: FinConfig, values: Sequence[float] | np.ndarray,
     starts = simulated_starts(family, seed_values, settings.starts, threads=threads) if parameter == SPEED else \
         _parameter_starts(family, seed_values, settings.starts, threads)
     notify("simulate", 1, 1)
-    symmetric = _symmetric(family, [low, high])
+    search = _Search(family, trace_settings, settings, width, _symmetric(family, [low, high]), notify)
+    search.follow([_seed_of(s) for s in starts if s.orbit is not None])
+    if parameter == SPEED and settings.check_states:
+        starts.extend(search.check(values_arr, threads))
+    return _assemble(family, parameter, speed, values_arr, search, starts, flutter_speed, low, high, notify,
+                     clock)
 
-    queue: list[Seed] = [Seed(s.orbit.regions, np.concatenate([s.orbit.crossings.ravel(), s.orbit.times]),
-                              s.orbit.parameter, None, f"simulation at {s.speed:g}")
-                         for s in starts if s.orbit is not None]
-    curves: list[_Curve] = []
-    #: period doublings already joined by a doubled branch: (parameter, sequence) of the orbit doubled
-    joined: list[tuple[float, tuple[Region, ...]]] = []
-    done = 0
-    while queue and len(curves) < settings.max_curves:
-        seed = queue.pop(0)
-        if seed.origin == "period doubling" and any(
-                abs(v - seed.value) <= 1e-6 * max(1.0, abs(v)) and _rotations(r, seed.regions) for v, r in joined):
-            continue
-        probe = _probe(family, seed, trace_settings)
-        if probe is None:
-            continue
-        if any(_on_curve(family, c, probe, width) for c in curves):
-            continue
-        if symmetric and any(_on_curve(family, c, mirror_orbit(probe), width) for c in curves):
-            continue
-        forward = trace_branch(family, seed, trace_settings, 1.0)
-        traces = [forward]
-        if seed.direction is not None and seed.origin != "period doubling":
-            # off a symmetry-breaking pitchfork: the other way is the mirror image
-            orbits, events = _curve_from(traces, reverse_first=False)
-            curve = _Curve(orbits, events, "pitchfork", forward.end)
-        elif seed.origin == "period doubling":
-            # both ways from a period doubling is one doubled orbit shifted by half its period
-            joined.append((seed.value, seed.regions))
-            if forward.end == "period_doubling":
-                last = forward.pieces[-1].orbits[-1]
-                joined.append((last.parameter, last.regions))
-            orbits, events = _curve_from(traces, reverse_first=False)
-            curve = _Curve(orbits, events, "period_doubling", forward.end)
-        elif forward.end != "closed":
-            backward = trace_branch(family, seed, trace_settings, -1.0)
-            orbits, events = _curve_from([backward, forward], reverse_first=True)
-            curve = _Curve(orbits, events, backward.end, forward.end)
-        else:
-            orbits, events = _curve_from(traces, reverse_first=False)
-            curve = _Curve(orbits, events, "closed", "closed")
-        curves.append(curve)
-        if symmetric:
-            image = mirror_orbit(curve.orbits[len(curve.orbits) // 2])
-            curve.symmetric = _on_curve(family, curve, image, width)
-            if not curve.symmetric:
-                curves.append(_Curve([mirror_orbit(o) for o in curve.orbits],
-                                     [(_mirror_event(e), k) for e, k in curve.events], curve.start, curve.end,
-                                     mirror_of=len(curves) - 1))
-        for event, _ in curve.events:
-            queue.extend(event.seeds)
-        done += 1
-        notify("branches", done, done + len(queue))
 
-    return _assemble(family, parameter, speed, values_arr, curves, starts, flutter_speed, low, high,
-                     notify, clock, width)
+def _seed_of(start: Start) -> Seed:
+    assert start.orbit is not None
+    o = start.orbit
+    return Seed(o.regions, np.concatenate([o.crossings.ravel(), o.times]), o.parameter, None,
+                f"simulation at {start.speed:g}")
+
+
+class _Search:
+    """The curves found so far, the queue of seeds, and the rows of each branch (computed once)."""
+
+    def __init__(self, family: FinFamily, trace: TraceSettings, settings: DiagramSettings, width: float,
+                 symmetric: bool, notify: Callable[[str, int, int], None]) -> None:
+        self.family = family
+        self.trace = trace
+        self.settings = settings
+        self.width = width
+        self.symmetric = symmetric
+        self.notify = notify
+        self.curves: list[_Curve] = []
+        #: period doublings already joined by a doubled branch: (parameter, sequence) of the orbit doubled
+        self.joined: list[tuple[float, tuple[Region, ...]]] = []
+        self._rows: dict[tuple[int, int, int], list[tuple[float, Orbit]]] = {}
+        self.done = 0
+
+    def known(self, orbit: Orbit) -> bool:
+        """Whether the orbit (or its mirror image) lies on a curve already followed."""
+        if any(_on_curve(self.family, c, orbit, self.width) for c in self.curves):
+            return True
+        return self.symmetric and any(_on_curve(self.family, c, mirror_orbit(orbit), self.width) for c in self.curves)
+
+    def follow(self, queue: list[Seed]) -> None:
+        """Follow every seed of ``queue`` not on a known curve, and the seeds their bifurcations give."""
+        family, trace = self.family, self.trace
+        while queue and len(self.curves) < self.settings.max_curves:
+            seed = queue.pop(0)
+            if seed.origin == "period doubling" and any(
+                    abs(v - seed.value) <= 1e-6 * max(1.0, abs(v)) and _rotations(r, seed.regions)
+                    for v, r in self.joined):
+                continue
+            probe = _probe(family, seed, trace)
+            if probe is None or self.known(probe):
+                continue
+            forward = trace_branch(family, seed, trace, 1.0)
+            if seed.direction is not None and seed.origin != "period doubling":
+                # off a symmetry-breaking pitchfork: the other way is the mirror image
+                orbits, events = _curve_from([forward], reverse_first=False)
+                curve = _Curve(orbits, events, "pitchfork", forward.end)
+            elif seed.origin == "period doubling":
+                # both ways from a period doubling is one doubled orbit shifted by half its period
+                self.joined.append((seed.value, seed.regions))
+                if forward.end == "period_doubling":
+                    last = forward.pieces[-1].orbits[-1]
+                    self.joined.append((last.parameter, last.regions))
+                orbits, events = _curve_from([forward], reverse_first=False)
+                curve = _Curve(orbits, events, "period_doubling", forward.end)
+            elif forward.end != "closed":
+                backward = trace_branch(family, seed, trace, -1.0)
+                orbits, events = _curve_from([backward, forward], reverse_first=True)
+                curve = _Curve(orbits, events, backward.end, forward.end)
+            else:
+                orbits, events = _curve_from([forward], reverse_first=False)
+                curve = _Curve(orbits, events, "closed", "closed")
+            self.curves.append(curve)
+            if self.symmetric:
+                image = mirror_orbit(curve.orbits[len(curve.orbits) // 2])
+                curve.symmetric = _on_curve(family, curve, image, self.width)
+                if not curve.symmetric:
+                    self.curves.append(_Curve([mirror_orbit(o) for o in curve.orbits],
+                                              [(_mirror_event(e), k) for e, k in curve.events], curve.start,
+                                              curve.end, mirror_of=len(self.curves) - 1))
+            for event, _ in curve.events:
+                queue.extend(event.seeds)
+            self.done += 1
+            self.notify("branches", self.done, self.done + len(queue))
+
+    def rows(self, c: int, first: int, last: int, values: np.ndarray) -> list[tuple[float, Orbit]]:
+        """The orbits of curve ``c`` between its points ``first`` and ``last`` at the requested values."""
+        key = (c, first, last)
+        if key not in self._rows:
+            self._rows[key] = _rows_of(self.family, self.curves[c].orbits[first:last + 1], values)
+        return self._rows[key]
+
+    def stable_at(self, value: float, values: np.ndarray) -> list[Orbit]:
+        """The stable orbits of every curve at a requested value."""
+        out = []
+        for c, curve in enumerate(self.curves):
+            for first, last in _split(curve.orbits):
+                out += [o for v, o in self.rows(c, first, last, values) if v == value and o.stable]
+        return out
+
+    def check(self, values: np.ndarray, threads: int | None) -> list[Start]:
+        """Simulations at every requested speed from the check states: a final state on no stable orbit found
+        so far starts a new branch (followed at once, so that later speeds see it)."""
+        settings = replace(self.settings.starts, initial_states=self.settings.check_states)
+        finals = final_states(self.family, values, settings, threads)
+        out = []
+        for n_done, (speed, x0, state) in enumerate(finals):
+            self.notify("check", n_done, len(finals))
+            if state is None:
+                continue
+            stable = self.stable_at(speed, values)
+            if _on_orbits(self.family, speed, state, stable, self.width):
+                continue
+            start = start_from_state(self.family, speed, state, settings, initial_state=x0)
+            out.append(replace(start, message=(start.message + "; " if start.message else "") + "check run"))
+            if start.orbit is not None and not self.known(start.orbit):
+                self.follow([_seed_of(start)])
+        self.notify("check", len(finals), len(finals))
+        return out
+
+
+def _on_orbits(family: FinFamily, speed: float, state: np.ndarray, orbits: list[Orbit], width: float) -> bool:
+    """Whether a simulated state lies on one of ``orbits``: its next edge crossing (the exact stepper) against
+    their crossings on the same edge in the same direction."""
+    if not orbits:
+        return False
+    stepper = ExactStepper(family.config, speed, system=family.system)
+    stepper.set_state(np.asarray(state, dtype=float), 0.0)
+    crossing = None
+    for _ in range(400):
+        stepper.step(0.01)
+        if stepper.diverged:
+            return False
+        dense = stepper.dense_output()
+        pieces = getattr(dense, "pieces", [])
+        if len(pieces) > 1:
+            crossing = np.asarray(pieces[1](float(dense.breaks[1])), dtype=float)
+            break
+    if crossing is None:
+        return False
+    i, n = family.index, family.n_state // 2
+    scale = np.concatenate([np.full(n, width), np.full(n, width * OMEGA_REF)])
+    for o in orbits:
+        same = (np.abs(o.crossings[:, i] - crossing[i]) <= 1e-12 * width) & \
+            (np.sign(o.crossings[:, n + i]) == np.sign(crossing[n + i]))
+        if np.any(same) and float(np.min(np.max(np.abs(o.crossings[same] - crossing) / scale, axis=1))) < 1e-3:
+            return True
+    return False
 
 
 def _probe(family: FinFamily, seed: Seed, settings: TraceSettings) -> Orbit | None:
@@ -423,13 +517,15 @@ def _parameter_starts(family: FinFamily, values: np.ndarray, settings: StartSett
     return out
 
 
-def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np.ndarray, curves: list[_Curve],
+def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np.ndarray, search: _Search,
               starts: list[Start], flutter_speed: float, low: float, high: float,
-              notify: Callable[[str, int, int], None], clock: float, width: float) -> Diagram:
+              notify: Callable[[str, int, int], None], clock: float) -> Diagram:
     """Branches (split where the parameter turns), bifurcations on them, rows at the requested values."""
+    curves = search.curves
     branches: list[Branch] = []
     bifurcations: list[Bifurcation] = []
     curve_branches: list[list[tuple[int, int, int]]] = []
+    rows: list[Row] = []
     for c, curve in enumerate(curves):
         spans = []
         ranges = _split(curve.orbits)
@@ -438,9 +534,11 @@ def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np
             start = curve.start if r == 0 else "fold"
             end = curve.end if r == len(ranges) - 1 else "fold"
             spans.append((len(branches), first, last))
+            rows += [Row(len(branches), v, o) for v, o in search.rows(c, first, last, values)]
             branches.append(Branch(len(branches), tuple(BranchPoint(o, float(k)) for k, o in enumerate(pts)),
                                    start, end))
         curve_branches.append(spans)
+        notify("rows", c + 1, len(curves))
     # mirror partners, branch by branch
     for c, curve in enumerate(curves):
         if curve.mirror_of >= 0:
@@ -456,6 +554,8 @@ def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np
                 ends = [b for b, first, last in curve_branches[c] if last == k or first == k]
                 if len(ends) >= 2:
                     branch, other = ends[0], ends[1]
+            if event.kind is BifurcationKind.FLUTTER:
+                continue
             orbit = event.orbit
             bifurcations.append(Bifurcation(event.kind, orbit.speed if orbit is not None else math.nan,
                                             event.value, branch, other, orbit, event.detail))
@@ -469,42 +569,32 @@ def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np
         rs = family.at(value)
         bifurcations.append(Bifurcation(BifurcationKind.BOUNDARY_EQUILIBRIUM, rs.speed, value, -1, -1, None,
                                         f"the equilibrium of region {region.name} reaches its edge"))
-    bifurcations = [b for b in bifurcations if not (b.kind is BifurcationKind.FLUTTER and b.orbit is None)]
-    # drop the duplicated flutter rows of the traced "flutter" event (kept: the one at V_F)
-    bifurcations = [b for b in bifurcations
-                    if not (b.kind is BifurcationKind.FLUTTER and b.parameter != flutter_speed and parameter == SPEED
-                            and math.isfinite(flutter_speed))]
     bifurcations.sort(key=lambda b: (b.parameter, b.branch))
-    rows = _rows(family, branches, values, notify)
     return Diagram(parameter=parameter, speed=math.nan if speed is None else float(speed), values=values,
                    branches=tuple(branches), bifurcations=tuple(bifurcations), rows=tuple(rows),
                    starts=tuple(starts), flutter_speed=flutter_speed, elapsed=time.perf_counter() - clock,
                    index=family.index)
 
 
-def _rows(family: FinFamily, branches: list[Branch], values: np.ndarray,
-          notify: Callable[[str, int, int], None]) -> list[Row]:
-    """Each branch's orbit solved at each requested value it spans."""
-    rows: list[Row] = []
-    for n_done, b in enumerate(branches):
-        pts = [p.orbit for p in b.points]
-        lo, hi = b.speed_range if family.parameter == SPEED else (
-            min(o.parameter for o in pts), max(o.parameter for o in pts))
-        for value in values:
-            if not lo <= value <= hi:
-                continue
-            found = None
-            for a, c in zip(pts[:-1], pts[1:]):
-                if a.regions == c.regions and (a.parameter - value) * (c.parameter - value) <= 0 \
-                        and a.parameter != c.parameter:
-                    found = _solve_between(family, a, c, float(value))
-                    if found is not None:
-                        break
-            if found is None:
-                exact = [o for o in pts if o.parameter == value]
-                if exact:
-                    found = exact[0]
-            if found is not None:
-                rows.append(Row(b.index, float(value), found))
-        notify("rows", n_done + 1, len(branches))
-    return rows
+def _rows_of(family: FinFamily, pts: list[Orbit], values: np.ndarray) -> list[tuple[float, Orbit]]:
+    """A branch's orbit solved at each requested value it spans."""
+    if not pts:
+        return []
+    lo, hi = min(o.parameter for o in pts), max(o.parameter for o in pts)
+    out: list[tuple[float, Orbit]] = []
+    for value in values:
+        if not lo <= value <= hi:
+            continue
+        found = None
+        for a, c in zip(pts[:-1], pts[1:]):
+            if a.regions == c.regions and (a.parameter - value) * (c.parameter - value) <= 0 \
+                    and a.parameter != c.parameter:
+                found = _solve_between(family, a, c, float(value))
+                if found is not None:
+                    break
+        if found is None:
+            exact = [o for o in pts if o.parameter == value]
+            found = exact[0] if exact else None
+        if found is not None:
+            out.append((float(value), found))
+    return out

@@ -17,7 +17,8 @@ from flutter_ros.studies.orbits.problem import FinFamily, OrbitError
 from flutter_ros.studies.orbits.records import Orbit, OrbitNotConverged
 from flutter_ros.studies.orbits.shooting import ShootingProblem
 
-__all__ = ["StartSettings", "Start", "simulated_starts", "start_from_state", "crossings_of", "closest_return"]
+__all__ = ["StartSettings", "Start", "final_states", "simulated_starts", "start_from_state", "crossings_of",
+           "closest_return"]
 
 
 @dataclass(frozen=True)
@@ -146,6 +147,30 @@ def closest_return(times: np.ndarray, states: np.ndarray, regions: Sequence[Regi
     return best
 
 
+def final_states(family: FinFamily, speeds: np.ndarray, settings: StartSettings, threads: int | None = None,
+                 ) -> list[tuple[float, np.ndarray, np.ndarray | None]]:
+    """(speed, initial state, state after the transient — None if it diverged) of every (speed, initial
+    state) pair, integrated together by the compiled batch stepper."""
+    system = family.system
+    n = family.n_state
+    names = system.mode_names
+    starts = []
+    for alpha, beta in settings.initial_states:
+        x0 = np.zeros(n)
+        x0[names.index("alpha")] = alpha
+        x0[names.index("beta")] = beta
+        starts.append(x0)
+    pairs = [(float(v), x0) for v in speeds for x0 in starts]
+    batch = CompiledBatchStepper(family.config, [v for v, _ in pairs], initial_states=np.array([x for _, x in pairs]),
+                                 systems=[system] * len(pairs), threads=threads)
+    dt = 0.05
+    steps = int(round(settings.transient / dt))
+    batch.run(steps, dt, every=max(steps, 1))
+    finals = batch.states
+    diverged = batch.diverged
+    return [(v, x0, None if diverged[j] else finals[j].copy()) for j, (v, x0) in enumerate(pairs)]
+
+
 def simulated_starts(family: FinFamily, speeds: np.ndarray, settings: StartSettings,
                      threads: int | None = None) -> list[Start]:
     """Simulate every (speed, initial state) pair and turn each run's crossings into an orbit if it can.
@@ -161,32 +186,12 @@ def simulated_starts(family: FinFamily, speeds: np.ndarray, settings: StartSetti
     threads : int, optional
         Threads of the compiled batch (default numba's).
     """
-    system = family.system
-    n = family.n_state
-    i = family.index
-    base = system.initial_state()
-    starts = []
-    for alpha, beta in settings.initial_states:
-        x0 = np.zeros(n)
-        x0[:n // 2] = base[:n // 2]
-        names = system.mode_names
-        x0[names.index("alpha")] = alpha
-        x0[names.index("beta")] = beta
-        starts.append(x0)
-    pairs = [(float(v), x0) for v in speeds for x0 in starts]
-    batch = CompiledBatchStepper(family.config, [v for v, _ in pairs], initial_states=np.array([x for _, x in pairs]),
-                                 systems=[system] * len(pairs), threads=threads)
-    dt = 0.05
-    steps = int(round(settings.transient / dt))
-    batch.run(steps, dt, every=max(steps, 1))
-    finals = batch.states
-    diverged = batch.diverged
     out = []
-    for j, (speed, x0) in enumerate(pairs):
-        if diverged[j]:
+    for speed, x0, state in final_states(family, speeds, settings, threads):
+        if state is None:
             out.append(Start(speed, x0, "diverged", math.nan, math.nan, None))
-            continue
-        out.append(start_from_state(family, speed, finals[j], settings, initial_state=x0))
+        else:
+            out.append(start_from_state(family, speed, state, settings, initial_state=x0))
     return out
 
 

@@ -371,10 +371,16 @@ def trace_branch(family: FinFamily, seed: Seed, settings: TraceSettings, sign: f
                     events.pop()
                 end = "period_doubling"
                 break
-        if s_total > 4 * abs(taken) and any(
-                _passes(stepper.fixed(point.z), stepper.fixed(new.z), stepper.fixed(target, unscaled=True))
-                for target in _same_orbit_on(stepper.problem.regions, origin[0], origin[1],
-                                             stepper.problem.n)):
+        closing = [target for target in _same_orbit_on(stepper.problem.regions, origin[0], origin[1],
+                                                       stepper.problem.n)
+                   if s_total > 4 * abs(taken)
+                   and _passes(stepper.fixed(point.z), stepper.fixed(new.z), stepper.fixed(target, unscaled=True))]
+        if closing:
+            # the curve is closed: its last point is its first, in this piece's layout
+            y_first, p_first = closing[0][:-1], float(closing[0][-1])
+            first = stepper.problem.orbit(y_first, p_first, residual=pieces[0].orbits[0].residual)
+            pieces[-1].orbits.append(first)
+            pieces[-1].arclength.append(s_total + abs(taken))
             end = "closed"
             break
         s_total += abs(taken)

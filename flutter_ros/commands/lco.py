@@ -34,8 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         "interval [12]")
     parser.add_argument("--max-doublings", type=int, default=1,
                         help="levels of a period-doubling cascade followed; deeper doublings are only listed [1]")
-    parser.add_argument("--max-segments", type=int, default=48,
-                        help="longest region sequence followed [48]")
+    parser.add_argument("--max-segments", type=int, default=16,
+                        help="longest region sequence followed; longer orbits met in the simulations are listed in "
+                        "starts.csv with their multipliers [16]")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-figure", action="store_true", help="tables only")
     parser.add_argument("-o", "--output", metavar="DIR", default="lco", help="output directory [lco]")
@@ -135,7 +136,7 @@ def _write(diagram: Any, out: Path, figure: bool) -> list[str]:
     write leaves the previous files (or none), never a mix of half-written ones."""
     import tempfile
 
-    from flutter_ros.studies.orbits.tables import TABLE_FILES, branches_csv, bifurcations_csv, points_csv, starts_csv
+    from flutter_ros.studies.orbits.tables import TABLE_FILES, bifurcations_csv, branches_csv, points_csv, starts_csv
 
     contents: dict[str, bytes] = {
         "branches.csv": branches_csv(diagram).encode(),

@@ -23,6 +23,7 @@ SMOKE = {
     "bench_stepper.py": ([], "bench_stepper.json", "best compiled batch"),
     "bench_sweep.py": ([], "bench_sweep.json", "Fig. 4 sweep"),
     "bench_map.py": ([], "bench_map.json", "response map"),
+    "bench_lco.py": ([], "bench_lco.json", "periodic-orbit diagram"),
     "bench_recorder.py": ([], None, "on/off"),
     "bench_node.py": ([], "bench_node.json", "sim node benchmark"),
     "bench_flush.py": ([], None, "flush 0.1 s"),

@@ -24,7 +24,19 @@ class ContinuationProblem(Protocol):
     size: int
 
     def linearize(self, y: np.ndarray, value: float, *, parameter: bool = True,
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]: ...
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """F(y, p), ∂F/∂y and (with ``parameter``) ∂F/∂p.
+
+        Parameters
+        ----------
+        y : ndarray, shape (size,)
+            The unknowns.
+        value : float
+            The parameter p.
+        parameter : bool
+            Also return ∂F/∂p (else None).
+        """
+        ...
 
 
 class CorrectorFailed(RuntimeError):
@@ -78,7 +90,17 @@ class ContinuationSettings:
 
 @dataclass(frozen=True, eq=False)
 class Point:
-    """A converged point of the continuation in scaled unknowns z = (u, q) with its unit tangent."""
+    """A converged point of the continuation.
+
+    Attributes
+    ----------
+    z : ndarray, shape (size + 1,)
+        Scaled unknowns and parameter z = (y / scales, p / parameter_scale).
+    tangent : ndarray, shape (size + 1,)
+        Unit tangent of the branch there, in the same units.
+    iterations : int
+        Corrector iterations it took.
+    """
 
     z: np.ndarray
     tangent: np.ndarray
@@ -114,15 +136,15 @@ class Continuation:
 
     # ---- scaled unknowns ----
     def to_z(self, y: np.ndarray, value: float) -> np.ndarray:
-        """z = (y / scales, p / parameter_scale)."""
+        """z = (y / scales, p / parameter_scale) of the unknowns ``y`` at the parameter ``value``."""
         return np.append(y / self.scales, value / self.parameter_scale)
 
     def from_z(self, z: np.ndarray) -> tuple[np.ndarray, float]:
-        """(y, p) of z."""
+        """(y, p) of the scaled point ``z``."""
         return z[:-1] * self.scales, float(z[-1] * self.parameter_scale)
 
     def augmented_jacobian(self, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(G, [G_u G_q]) in scaled unknowns.
+        """(G, [G_u G_q]) at the scaled point ``z``.
 
         Raises
         ------
@@ -140,7 +162,17 @@ class Continuation:
 
     def tangent(self, z: np.ndarray, previous: np.ndarray | None = None, jac: np.ndarray | None = None,
                 ) -> np.ndarray:
-        """The unit tangent at z, oriented along ``previous`` (default: increasing parameter)."""
+        """The unit tangent at a point.
+
+        Parameters
+        ----------
+        z : ndarray
+            The scaled point.
+        previous : ndarray, optional
+            A direction to orient it along (default: increasing parameter).
+        jac : ndarray, optional
+            [G_u G_q] at z, when already evaluated.
+        """
         if jac is None:
             _, jac = self.augmented_jacobian(z)
         return tangent_of(jac, previous)
@@ -150,8 +182,15 @@ class Continuation:
                 ) -> tuple[np.ndarray, np.ndarray, int]:
         """Newton on F = 0, directionᵀ(z − z_pred) = 0 from z_pred: (z, [G_u G_q] at z, iterations).
 
-        The corrector must stay within ``max_jump`` steps of the predictor (``z_start`` is where the step
-        began): further away it has found another branch.
+        Parameters
+        ----------
+        z_pred : ndarray
+            The predicted point (scaled).
+        direction : ndarray
+            Normal of the corrector's hyperplane (the tangent the prediction went along).
+        z_start : ndarray
+            Where the step began: the corrector must stay within ``max_jump`` steps of the predictor,
+            further away it has found another branch.
 
         Raises
         ------
@@ -170,7 +209,8 @@ class Continuation:
             except np.linalg.LinAlgError:
                 raise CorrectorFailed("singular corrector system") from None
             z = z + dz
-            if np.linalg.norm(z - z_pred) > s.max_jump * max(np.linalg.norm(z_pred - z_start), s.min_step):
+            reach = s.max_jump * max(float(np.linalg.norm(z_pred - z_start)), s.min_step)
+            if float(np.linalg.norm(z - z_pred)) > reach:
                 raise CorrectorFailed("the corrector left the neighbourhood of the predictor")
             step = float(np.max(np.abs(dz)))
             if step <= s.final_step and float(np.max(np.abs(f))) <= s.final_residual:
@@ -185,9 +225,15 @@ class Continuation:
         raise CorrectorFailed(f"no convergence in {s.max_corrector} corrector iterations")
 
     def step(self, point: Point, ds: float) -> tuple[Point, float]:
-        """The next point from ``point`` with a step of about ``ds``: (point, the step taken).
+        """The next point: (point, the step taken); a failed corrector or a tangent turning by more than
+        ``max_angle`` halves the step.
 
-        A failed corrector or a tangent turning by more than ``max_angle`` halves the step.
+        Parameters
+        ----------
+        point : Point
+            The current point.
+        ds : float
+            The step to try (scaled pseudo-arclength; its sign is along the point's tangent).
 
         Raises
         ------
@@ -208,7 +254,15 @@ class Continuation:
                 raise CorrectorFailed(f"step below {s.min_step}")
 
     def next_step(self, ds: float, iterations: int) -> float:
-        """The step after a corrector of ``iterations`` iterations."""
+        """The step after one of ``ds`` whose corrector took ``iterations`` iterations (step control).
+
+        Parameters
+        ----------
+        ds : float
+            The step just taken.
+        iterations : int
+            Its corrector iterations.
+        """
         s = self.settings
         if iterations <= s.easy:
             ds *= s.grow
@@ -217,7 +271,8 @@ class Continuation:
         return math.copysign(min(abs(ds), s.max_step), ds)
 
     def point_at(self, start: Point, ds: float) -> Point:
-        """The point a step ``ds`` from ``start`` along its tangent (bisection inside a step).
+        """The point a step ``ds`` (scaled pseudo-arclength) from ``start`` along its tangent: a refinement
+        inside a step.
 
         Raises
         ------
@@ -229,8 +284,15 @@ class Continuation:
 
 
 def tangent_of(jac: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
-    """The unit null vector of the (N, N + 1) matrix ``jac``, oriented along ``previous`` (default: its
-    last component, the parameter, increasing)."""
+    """The unit null vector of a linearization.
+
+    Parameters
+    ----------
+    jac : ndarray, shape (N, N + 1)
+        [F_y F_p] (scaled).
+    previous : ndarray, optional
+        The direction to orient it along (default: the last component, the parameter, increasing).
+    """
     ref = previous if previous is not None else np.eye(jac.shape[1])[-1]
     big = np.vstack([jac, ref])
     rhs = np.zeros(jac.shape[1])
@@ -244,6 +306,7 @@ def tangent_of(jac: np.ndarray, previous: np.ndarray | None = None) -> np.ndarra
 
 
 def null_directions(jac: np.ndarray, count: int) -> np.ndarray:
-    """The ``count`` right singular vectors of ``jac`` with the smallest singular values, as columns."""
+    """The ``count`` right singular vectors of the matrix ``jac`` with the smallest singular values, as
+    columns (the kernel, and at a branch point the near-kernel)."""
     _, _, vt = np.linalg.svd(jac)
     return vt[-count:][::-1].T

@@ -13,13 +13,20 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import brentq
 
+from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import Region
 from flutter_ros.studies.flutter import FlutterError, flutter_point
 from flutter_ros.studies.orbits.problem import SPEED, FinFamily, OrbitError
-from flutter_ros.studies.orbits.records import Bifurcation, BifurcationKind, Branch, BranchPoint, Orbit, OrbitNotConverged
+from flutter_ros.studies.orbits.records import (
+    Bifurcation,
+    BifurcationKind,
+    Branch,
+    BranchPoint,
+    Orbit,
+    OrbitNotConverged,
+)
 from flutter_ros.studies.orbits.shooting import ShootingProblem
-from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.studies.orbits.starts import Start, StartSettings, final_states, simulated_starts, start_from_state
 from flutter_ros.studies.orbits.tracing import OMEGA_REF, Event, Seed, Trace, TraceSettings, trace_branch, turns
 
@@ -37,7 +44,8 @@ class DiagramSettings:
     max_steps : int
         Continuation steps per branch and direction.
     max_segments : int
-        Longest region sequence followed (period doublings beyond it are recorded only).
+        Longest region sequence followed: a period doubling beyond it is recorded, a simulated orbit with more
+        segments is reported (``not_followed``) with its multipliers, not continued.
     max_doublings : int
         Levels of a period-doubling cascade followed (deeper doublings are recorded only).
     max_curves : int
@@ -52,7 +60,7 @@ class DiagramSettings:
 
     starts: StartSettings = field(default_factory=StartSettings)
     max_steps: int = 1500
-    max_segments: int = 48
+    max_segments: int = 16
     max_doublings: int = 1
     max_curves: int = 60
     parameter_scale: float | None = None
@@ -343,11 +351,21 @@ def bifurcation_diagram(config: FinConfig, values: Sequence[float] | np.ndarray,
         _parameter_starts(family, seed_values, settings.starts, threads)
     notify("simulate", 1, 1)
     search = _Search(family, trace_settings, settings, width, _symmetric(family, [low, high]), notify)
-    search.follow([_seed_of(s) for s in starts if s.orbit is not None])
+    starts = [_limited(s, settings.max_segments) for s in starts]
+    search.follow([_seed_of(s) for s in starts if s.outcome == "orbit"])
     if parameter == SPEED and settings.check_states:
         starts.extend(search.check(values_arr, threads))
     return _assemble(family, parameter, speed, values_arr, search, starts, flutter_speed, low, high, notify,
                      clock)
+
+
+def _limited(start: Start, max_segments: int) -> Start:
+    """A start whose orbit has more segments than are followed: kept (with its orbit), marked not followed."""
+    if start.orbit is not None and len(start.orbit.regions) > max_segments:
+        return replace(start, outcome="not_followed",
+                       message=f"an orbit of {len(start.orbit.regions)} segments (more than {max_segments} are "
+                       "not followed)")
+    return start
 
 
 def _seed_of(start: Start) -> Seed:
@@ -453,9 +471,10 @@ class _Search:
             stable = self.stable_at(speed, values)
             if _on_orbits(self.family, speed, state, stable, self.width):
                 continue
-            start = start_from_state(self.family, speed, state, settings, initial_state=x0)
+            start = _limited(start_from_state(self.family, speed, state, settings, initial_state=x0),
+                             self.settings.max_segments)
             out.append(replace(start, message=(start.message + "; " if start.message else "") + "check run"))
-            if start.orbit is not None and not self.known(start.orbit):
+            if start.outcome == "orbit" and start.orbit is not None and not self.known(start.orbit):
                 self.follow([_seed_of(start)])
         self.notify("check", len(finals), len(finals))
         return out
@@ -542,16 +561,16 @@ def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np
     # mirror partners, branch by branch
     for c, curve in enumerate(curves):
         if curve.mirror_of >= 0:
-            for (b, _, _), (a, _, _) in zip(curve_branches[c], curve_branches[curve.mirror_of]):
-                branches[b] = replace(branches[b], mirror=a)
-                branches[a] = replace(branches[a], mirror=b)
+            for (image, _, _), (original, _, _) in zip(curve_branches[c], curve_branches[curve.mirror_of]):
+                branches[image] = replace(branches[image], mirror=original)
+                branches[original] = replace(branches[original], mirror=image)
     for c, curve in enumerate(curves):
         for event, k in curve.events:
-            owner = [b for b, first, last in curve_branches[c] if first <= k <= last + 1]
+            owner = [i for i, first, last in curve_branches[c] if first <= k <= last + 1]
             branch = owner[0] if owner else curve_branches[c][0][0]
             other = owner[1] if len(owner) > 1 else -1
             if turns(event):
-                ends = [b for b, first, last in curve_branches[c] if last == k or first == k]
+                ends = [i for i, first, last in curve_branches[c] if last == k or first == k]
                 if len(ends) >= 2:
                     branch, other = ends[0], ends[1]
             if event.kind is BifurcationKind.FLUTTER:
@@ -560,11 +579,12 @@ def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np
             bifurcations.append(Bifurcation(event.kind, orbit.speed if orbit is not None else math.nan,
                                             event.value, branch, other, orbit, event.detail))
     if parameter == SPEED and math.isfinite(flutter_speed):
-        for b in branches:
-            if b.end == "flutter" or b.start == "flutter":
-                last = b.points[-1].orbit if b.end == "flutter" else b.points[0].orbit
-                bifurcations.append(Bifurcation(BifurcationKind.FLUTTER, flutter_speed, flutter_speed, b.index, -1,
-                                                last, "the amplitude grows without bound at the linear flutter speed"))
+        for br in branches:
+            if br.end == "flutter" or br.start == "flutter":
+                end_orbit = br.points[-1].orbit if br.end == "flutter" else br.points[0].orbit
+                bifurcations.append(Bifurcation(BifurcationKind.FLUTTER, flutter_speed, flutter_speed, br.index, -1,
+                                                end_orbit, "the amplitude grows without bound at the linear flutter "
+                                                "speed"))
     for value, region in _boundary_equilibria(family, low, high):
         rs = family.at(value)
         bifurcations.append(Bifurcation(BifurcationKind.BOUNDARY_EQUILIBRIUM, rs.speed, value, -1, -1, None,
@@ -577,24 +597,23 @@ def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np
 
 
 def _rows_of(family: FinFamily, pts: list[Orbit], values: np.ndarray) -> list[tuple[float, Orbit]]:
-    """A branch's orbit solved at each requested value it spans."""
+    """A branch's orbit solved at each requested value it spans (an end located on a requested value to
+    within the location tolerance counts as spanning it)."""
     if not pts:
         return []
     lo, hi = min(o.parameter for o in pts), max(o.parameter for o in pts)
     out: list[tuple[float, Orbit]] = []
     for value in values:
-        if not lo <= value <= hi:
+        tol = 1e-6 * max(1.0, abs(float(value)))
+        if not lo - tol <= value <= hi + tol:
             continue
         found = None
         for a, c in zip(pts[:-1], pts[1:]):
-            if a.regions == c.regions and (a.parameter - value) * (c.parameter - value) <= 0 \
-                    and a.parameter != c.parameter:
+            if a.regions == c.regions and a.parameter != c.parameter \
+                    and min(a.parameter, c.parameter) - tol <= value <= max(a.parameter, c.parameter) + tol:
                 found = _solve_between(family, a, c, float(value))
                 if found is not None:
                     break
-        if found is None:
-            exact = [o for o in pts if o.parameter == value]
-            found = exact[0] if exact else None
         if found is not None:
             out.append((float(value), found))
     return out

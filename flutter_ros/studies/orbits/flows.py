@@ -27,6 +27,8 @@ class RegionFlow:
         State matrix A of the region [per unit ω0·t].
     b : ndarray, shape (n,)
         Constant forcing b (the band's spring moment) [rad per (unit ω0·t)²].
+    da, db : ndarray, optional
+        ∂A/∂p and ∂b/∂p for a parameter p (zero when not given): the derivative of the flow in p.
     """
 
     def __init__(self, a: np.ndarray, b: np.ndarray, da: np.ndarray | None = None,
@@ -60,7 +62,15 @@ class RegionFlow:
         self._set_derivative(da, db)
 
     def with_forcing(self, b: np.ndarray, db: np.ndarray | None = None) -> RegionFlow:
-        """The same A (and dA) with another forcing b (and db): the eigen-decomposition is reused."""
+        """The same A (and dA) with another forcing: the eigen-decomposition is reused.
+
+        Parameters
+        ----------
+        b : ndarray, shape (n,)
+            The forcing.
+        db : ndarray, optional
+            Its parameter derivative.
+        """
         other = object.__new__(RegionFlow)
         other.__dict__.update(self.__dict__)
         n = self.n
@@ -100,7 +110,15 @@ class RegionFlow:
         return self.a @ x + self.b
 
     def flow(self, x0: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(x(t), e^{At}): the state a time ``t`` after ``x0`` and the transition matrix ∂x(t)/∂x0."""
+        """(x(t), e^{At}): the state a time ``t`` [ω0·t] after ``x0`` and the transition matrix ∂x(t)/∂x0.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n,)
+            The start [rad, rad per unit ω0·t].
+        t : float
+            The flight time (any sign: the closed form holds backwards too).
+        """
         if self.modal:
             e = np.exp(self.eigenvalues * t)
             phi = ((self.w * e) @ self.w_inv).real
@@ -111,7 +129,8 @@ class RegionFlow:
         return big[:n, :n] @ x0 + big[:n, n], big[:n, :n]
 
     def flow_derivative(self, x0: np.ndarray, t: float) -> np.ndarray:
-        """∂x(t)/∂p for (A, b) moving by the (dA, db) given at construction, x0 and t held.
+        """∂x(t)/∂p for (A, b) moving by the (dA, db) given at construction, the start ``x0`` and the time
+        ``t`` held.
 
         d exp(Ã t) = W̃ (G ∘ (W̃⁻¹ dÃ W̃)) W̃⁻¹ with G_ij the divided difference of e^{μt} over the
         eigenvalues μ of the augmented matrix Ã = [[A, b], [0, 0]] (its extra eigenvalue 0 has the
@@ -126,7 +145,15 @@ class RegionFlow:
         return (self._wt @ ((g * self._d_modal) @ (self._wt_inv @ z))).real[:n]
 
     def flows(self, x0s: np.ndarray, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`flow` for K segments at once: (ends (K, n), transition matrices (K, n, n))."""
+        """:meth:`flow` for K segments at once: (ends (K, n), transition matrices (K, n, n)).
+
+        Parameters
+        ----------
+        x0s : ndarray, shape (K, n)
+            The starts.
+        ts : ndarray, shape (K,)
+            The flight times [ω0·t].
+        """
         if not self.modal:
             pairs = [self.flow(x, float(t)) for x, t in zip(x0s, ts)]
             return np.array([p[0] for p in pairs]).reshape(-1, self.n), \
@@ -137,7 +164,15 @@ class RegionFlow:
         return xp + np.einsum("kij,kj->ki", phi, x0s - xp), phi
 
     def flow_derivatives(self, x0s: np.ndarray, ts: np.ndarray) -> np.ndarray:
-        """:meth:`flow_derivative` for K segments at once, (K, n)."""
+        """:meth:`flow_derivative` for K segments at once, (K, n).
+
+        Parameters
+        ----------
+        x0s : ndarray, shape (K, n)
+            The starts.
+        ts : ndarray, shape (K,)
+            The flight times [ω0·t].
+        """
         if not self.modal:
             return np.array([self.flow_derivative(x, float(t)) for x, t in zip(x0s, ts)]).reshape(-1, self.n)
         n = self.n
@@ -148,7 +183,17 @@ class RegionFlow:
         return (inner @ self._wt.T).real[:, :n]
 
     def coordinate(self, x0: np.ndarray, index: int, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """x_i(τ) and x_i'(τ) of component ``index`` at the times ``taus`` after ``x0``."""
+        """x_i(τ) and x_i'(τ).
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (n,)
+            The start.
+        index : int
+            The component i.
+        taus : ndarray
+            Times after the start [ω0·t].
+        """
         taus = np.asarray(taus, dtype=float)
         if self.modal:
             c = self.w[index] * (self.w_inv @ (x0 - self.equilibrium))

@@ -54,13 +54,25 @@ class RegionSet:
     edge_rates: tuple[float, float]
 
     def edge(self, before: Region, after: Region) -> float:
-        """The edge crossed from region ``before`` into region ``after`` [rad] (the band centre when δ = 0)."""
+        """The edge crossed from region ``before`` into region ``after`` [rad] (the band centre when δ = 0).
+
+        Parameters
+        ----------
+        before, after : Region
+            The regions on either side.
+        """
         if Region.INSIDE not in (before, after):
             return 0.5 * (self.upper + self.lower)
         return self.upper if Region.ABOVE in (before, after) else self.lower
 
     def edge_rate(self, before: Region, after: Region) -> float:
-        """∂(edge)/∂p of :meth:`edge` [rad per unit of the parameter]."""
+        """∂(edge)/∂p of :meth:`edge` [rad per unit of the parameter].
+
+        Parameters
+        ----------
+        before, after : Region
+            The regions on either side.
+        """
         up, low = self.edge_rates
         if Region.INSIDE not in (before, after):
             return 0.5 * (up + low)
@@ -191,8 +203,8 @@ def _flows(mats: dict[Region, tuple[np.ndarray, np.ndarray]],
     regions of a band with equal outer stiffnesses)."""
     out: dict[Region, RegionFlow] = {}
     for r, (a, b) in mats.items():
-        twin = next((f for q, f in out.items() if np.array_equal(f.a, a) and np.array_equal(derivs[q][0], derivs[r][0])),
-                    None)
+        twin = next((f for q, f in out.items()
+                     if np.array_equal(f.a, a) and np.array_equal(derivs[q][0], derivs[r][0])), None)
         out[r] = twin.with_forcing(b, derivs[r][1]) if twin is not None else RegionFlow(a, b, *derivs[r])
     return out
 

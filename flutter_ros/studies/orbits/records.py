@@ -16,8 +16,10 @@ __all__ = ["Orbit", "BifurcationKind", "Bifurcation", "Branch", "BranchPoint", "
 class OrbitNotConverged(RuntimeError):
     """Newton's method did not reach the tolerance: the residual it reached is kept.
 
-    Attributes
+    Parameters
     ----------
+    message : str
+        Why.
     residual : float
         Max-norm of the orbit equations at the last iterate (scaled: states by the band half width).
     iterations : int

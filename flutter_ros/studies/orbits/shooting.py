@@ -29,6 +29,13 @@ RESIDUAL_TOLERANCE = 1e-10
 def check_sequence(regions: Sequence[Region], half_width: float) -> tuple[Region, ...]:
     """The region sequence of an orbit, checked: neighbours (cyclically) must share an edge.
 
+    Parameters
+    ----------
+    regions : sequence of Region
+        The region of each segment.
+    half_width : float
+        The band half width δ [rad] (0: no region inside the band).
+
     Raises
     ------
     OrbitError
@@ -77,16 +84,17 @@ class ShootingProblem:
 
     # ---- unknowns ----
     def pack(self, crossings: np.ndarray, times: np.ndarray) -> np.ndarray:
-        """y from the crossing states (m, n) and flight times (m,)."""
+        """y from the ``crossings`` states (m, n) [rad, rad per unit ω0·t] and flight ``times`` (m,) [ω0·t]."""
         return np.concatenate([np.asarray(crossings, dtype=float).ravel(), np.asarray(times, dtype=float)])
 
     def unpack(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(crossings (m, n), times (m,)) of y."""
+        """(crossings (m, n), times (m,)) of the unknowns ``y`` (views)."""
         mn = self.m * self.n
         return y[:mn].reshape(self.m, self.n), y[mn:]
 
     def scale(self, value: float) -> float:
-        """The state scale [rad]: the band half width (the system is homogeneous in it), or 1e-3."""
+        """The state scale [rad] at the parameter ``value``: the band half width (the system is homogeneous
+        in it), or 1e-3 without a band."""
         rs = self.family.at(value)
         width = 0.5 * (rs.upper - rs.lower)
         return width if width > 0 else 1e-3
@@ -98,6 +106,15 @@ class ShootingProblem:
 
         The state rows are divided by the state scale (:meth:`scale`), so that the residual reads in
         band half widths whatever δ is.
+
+        Parameters
+        ----------
+        y : ndarray, shape (size,)
+            Crossing states and flight times (:meth:`pack`).
+        value : float
+            The parameter p.
+        parameter : bool
+            Also ∂F/∂p (else None).
         """
         rs = self.family.at(value)
         scale = self.scale(value)
@@ -135,24 +152,33 @@ class ShootingProblem:
         return f, jac, fp
 
     def residual(self, y: np.ndarray, value: float) -> np.ndarray:
-        """F(y, p) (states in units of the state scale)."""
+        """F(y, p) at the unknowns ``y`` and the parameter ``value`` (states in units of the state scale)."""
         return self.linearize(y, value, parameter=False)[0]
 
     def jacobian(self, y: np.ndarray, value: float) -> np.ndarray:
-        """∂F/∂y."""
+        """∂F/∂y at the unknowns ``y`` and the parameter ``value``."""
         return self.linearize(y, value, parameter=False)[1]
 
     def parameter_derivative(self, y: np.ndarray, value: float) -> np.ndarray:
-        """∂F/∂p."""
+        """∂F/∂p at the unknowns ``y`` and the parameter ``value``."""
         fp = self.linearize(y, value)[2]
         assert fp is not None
         return fp
 
     # ---- Newton at a fixed parameter ----
     def solve(self, y0: np.ndarray, value: float, *, max_iterations: int = 40) -> tuple[np.ndarray, float, int]:
-        """Newton's method on F(·, p) = 0 from ``y0``: (y, residual, iterations).
+        """Newton's method on F(·, p) = 0: (y, residual, iterations).
 
         Steps that would make a flight time negative are shortened (to half the way to zero).
+
+        Parameters
+        ----------
+        y0 : ndarray
+            The first guess (e.g. a simulation's crossings and the times between them).
+        value : float
+            The parameter p.
+        max_iterations : int
+            Iterations before giving up.
 
         Raises
         ------
@@ -206,13 +232,14 @@ class ShootingProblem:
 
     # ---- analysis of a solution ----
     def transitions(self, y: np.ndarray, value: float) -> list[np.ndarray]:
-        """e^{A_k t_k} of each segment."""
+        """e^{A_k t_k} of each segment of the orbit ``y`` at the parameter ``value``."""
         rs = self.family.at(value)
         x, t = self.unpack(y)
         return [rs.flows[self.regions[k]].flow(x[k], float(t[k]))[1] for k in range(self.m)]
 
     def floquet(self, y: np.ndarray, value: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(monodromy from the first crossing, its n multipliers, the n − 1 non-trivial multipliers)."""
+        """(monodromy from the first crossing, its n multipliers, the n − 1 non-trivial multipliers) of the
+        orbit ``y`` at the parameter ``value``."""
         rs = self.family.at(value)
         x, _ = self.unpack(y)
         phis = self.transitions(y, value)
@@ -223,7 +250,8 @@ class ShootingProblem:
         return monodromy, _sorted(np.linalg.eigvals(monodromy)), self.section_multipliers(rs, x, phis)
 
     def checks(self, y: np.ndarray, value: float) -> tuple[np.ndarray, np.ndarray]:
-        """(margins, crossing rates) of :class:`Orbit`: > 0 everywhere on a valid orbit."""
+        """(margins, crossing rates) of :class:`Orbit` for the orbit ``y`` at the parameter ``value``: > 0
+        everywhere on a valid orbit."""
         rs = self.family.at(value)
         x, t = self.unpack(y)
         i, half = self.index, self.n // 2
@@ -236,8 +264,21 @@ class ShootingProblem:
 
     def orbit(self, y: np.ndarray, value: float, *, residual: float = math.nan, iterations: int = 0,
               alpha: bool = True) -> Orbit:
-        """The :class:`Orbit` of a solution y: segment checks, amplitudes, monodromy, multipliers
-        (``alpha``: also the amplitude of α, else NaN)."""
+        """The :class:`Orbit` of a solution: segment checks, amplitudes, monodromy, multipliers.
+
+        Parameters
+        ----------
+        y : ndarray
+            The solution's unknowns.
+        value : float
+            The parameter p.
+        residual : float
+            Its residual, as reported.
+        iterations : int
+            Newton iterations it took.
+        alpha : bool
+            Also the amplitude of α (else NaN).
+        """
         rs = self.family.at(value)
         x, t = self.unpack(y)
         x, t = x.copy(), t.copy()
@@ -271,7 +312,7 @@ class ShootingProblem:
 
     @staticmethod
     def bounds(rs: RegionSet, region: Region) -> tuple[float, float]:
-        """(lowest, highest) β the region allows [rad]."""
+        """(lowest, highest) β [rad] the ``region`` allows, with the edges of ``rs``."""
         if region == Region.ABOVE:
             return rs.upper, math.inf
         if region == Region.BELOW:
@@ -279,8 +320,18 @@ class ShootingProblem:
         return rs.lower, rs.upper
 
     def saltation(self, rs: RegionSet, k: int, x: np.ndarray) -> np.ndarray:
-        """S = I + (f⁺ − f⁻) n̂ᵀ/(n̂ᵀ f⁻) at crossing k (into segment k) with n̂ = e_β: the identity
-        where the hinge moment is continuous across the edge."""
+        """The saltation matrix S = I + (f⁺ − f⁻) n̂ᵀ/(n̂ᵀ f⁻), n̂ = e_β: the identity where the hinge moment
+        is continuous across the edge.
+
+        Parameters
+        ----------
+        rs : RegionSet
+            The region flows.
+        k : int
+            The crossing (into segment k).
+        x : ndarray
+            The state there.
+        """
         before, after = self.regions[k - 1], self.regions[k]
         f_minus = rs.flows[before].field(x)
         f_plus = rs.flows[after].field(x)
@@ -292,7 +343,19 @@ class ShootingProblem:
         return s
 
     def monodromy(self, rs: RegionSet, x: np.ndarray, phis: Sequence[np.ndarray], start: int = 0) -> np.ndarray:
-        """M = S_start e^{A t} … S_{start+1} e^{A t}: one period from just after crossing ``start``."""
+        """M = S_start e^{A t} … S_{start+1} e^{A t}: one period from just after a crossing.
+
+        Parameters
+        ----------
+        rs : RegionSet
+            The region flows.
+        x : ndarray, shape (m, n)
+            The crossing states.
+        phis : sequence of ndarray
+            e^{A_k t_k} of each segment.
+        start : int
+            The crossing the period starts after.
+        """
         m = self.m
         out = np.eye(self.n)
         for j in range(m):
@@ -302,7 +365,17 @@ class ShootingProblem:
 
     def section_multipliers(self, rs: RegionSet, x: np.ndarray, phis: Sequence[np.ndarray]) -> np.ndarray:
         """The n − 1 non-trivial multipliers: the Poincaré map on the edge of the most transversal
-        crossing, P M restricted to δβ = 0 with P = I − f n̂ᵀ/(n̂ᵀ f) the projection along the flow."""
+        crossing, P M restricted to δβ = 0 with P = I − f n̂ᵀ/(n̂ᵀ f) the projection along the flow.
+
+        Parameters
+        ----------
+        rs : RegionSet
+            The region flows.
+        x : ndarray, shape (m, n)
+            The crossing states.
+        phis : sequence of ndarray
+            e^{A_k t_k} of each segment.
+        """
         n, i = self.n, self.index
         speeds = np.array([abs(rs.flows[self.regions[k]].field(x[k])[i]) for k in range(self.m)])
         k = int(np.argmax(speeds))

@@ -51,11 +51,11 @@ class StartSettings:
     initial_states: tuple[tuple[float, float], ...] = (
         (0.0, math.radians(0.1)), (0.0, math.radians(0.3)), (math.radians(0.3), math.radians(0.1)))
     transient: float = 300.0
-    record: float = 15.0
-    max_crossings: int = 120
+    record: float = 8.0
+    max_crossings: int = 64
     return_tolerance: float = 1e-4
     accept_return: float = 0.05
-    max_segments: int = 48
+    max_segments: int = 32
 
 
 @dataclass(frozen=True, eq=False)
@@ -69,9 +69,9 @@ class Start:
     initial_state : ndarray
         Its initial state [rad, rad per unit ω0·t].
     outcome : str
-        ``orbit`` (Newton converged), ``not_converged`` (Newton failed: see ``residual``), ``no_return``
-        (no near-periodic stretch: chaotic or quasi-periodic), ``equilibrium`` (no crossings after the
-        transient), ``diverged``.
+        ``orbit`` (Newton converged), ``not_followed`` (converged to an orbit longer than the branches
+        followed), ``not_converged`` (Newton failed: see ``residual``), ``no_return`` (no near-periodic
+        stretch: chaotic or quasi-periodic), ``equilibrium`` (no crossings after the transient), ``diverged``.
     return_distance : float
         Closest return of the crossing sequence [band half widths] (NaN without crossings).
     residual : float
@@ -93,8 +93,20 @@ class Start:
 
 def crossings_of(stepper: ExactStepper, duration: float, max_crossings: int, dt: float = 0.05,
                  ) -> tuple[np.ndarray, np.ndarray]:
-    """The edge crossings of an exact stepper over ``duration`` from its state: (times (k,), states (k, n)),
-    read from its dense output (the closed form of each region between switches)."""
+    """The edge crossings of an exact stepper from its state: (times (k,), states (k, n)), read from its
+    dense output (the closed form of each region between switches).
+
+    Parameters
+    ----------
+    stepper : ExactStepper
+        The stepper, at the state to start from.
+    duration : float
+        Longest stretch integrated [ω0·t].
+    max_crossings : int
+        Stop after this many crossings.
+    dt : float
+        Step of the stepper [ω0·t].
+    """
     times: list[float] = []
     states: list[np.ndarray] = []
     steps = int(math.ceil(duration / dt))
@@ -132,7 +144,23 @@ def _entered(states: np.ndarray, index: int, upper: float, lower: float) -> list
 def closest_return(times: np.ndarray, states: np.ndarray, regions: Sequence[Region], scale: np.ndarray,
                    max_segments: int, tolerance: float) -> tuple[float, int, int]:
     """(distance, period in crossings p, first crossing s) of the closest return X[s + p] ≈ X[s] with the
-    same region; the smallest p within ``tolerance`` wins, else the closest overall."""
+    same region; the smallest p within ``tolerance`` wins, else the closest overall.
+
+    Parameters
+    ----------
+    times : ndarray, shape (k,)
+        Crossing times [ω0·t].
+    states : ndarray, shape (k, n)
+        Crossing states.
+    regions : sequence of Region
+        The region each crossing enters.
+    scale : ndarray, shape (n,)
+        Per-component scale of the distance.
+    max_segments : int
+        Longest period tried (in crossings).
+    tolerance : float
+        Distance (in units of ``scale``) accepted as periodic.
+    """
     count = len(regions)
     best = (math.inf, 0, 0)
     for p in range(2, min(max_segments, count // 2) + 1):
@@ -150,7 +178,19 @@ def closest_return(times: np.ndarray, states: np.ndarray, regions: Sequence[Regi
 def final_states(family: FinFamily, speeds: np.ndarray, settings: StartSettings, threads: int | None = None,
                  ) -> list[tuple[float, np.ndarray, np.ndarray | None]]:
     """(speed, initial state, state after the transient — None if it diverged) of every (speed, initial
-    state) pair, integrated together by the compiled batch stepper."""
+    state) pair, integrated together by the compiled batch stepper.
+
+    Parameters
+    ----------
+    family : FinFamily
+        The fin.
+    speeds : ndarray
+        Speeds V of the runs.
+    settings : StartSettings
+        Initial angles and transient.
+    threads : int, optional
+        Threads of the batch (default numba's).
+    """
     system = family.system
     n = family.n_state
     names = system.mode_names

@@ -76,7 +76,8 @@ def _orbit_cells(orbit: Orbit, index: int, n_multipliers: int = 4) -> list[Any]:
     x = orbit.crossings[k]
     n = x.size // 2
     alpha_index = 0 if index != 0 else 1
-    mu = list(orbit.multipliers[:n_multipliers]) + [complex(math.nan, math.nan)] * (n_multipliers - orbit.multipliers.size)
+    missing = n_multipliers - orbit.multipliers.size
+    mu = list(orbit.multipliers[:n_multipliers]) + [complex(math.nan, math.nan)] * missing
     shift = list(orbit.regions[k:]) + list(orbit.regions[:k])
     return [orbit.speed, orbit.period, orbit.frequency, orbit.amplitude_beta * DEG_PER_RAD,
             orbit.amplitude_alpha * DEG_PER_RAD, orbit.stable, "".join(_LETTERS[r] for r in shift),
@@ -150,7 +151,7 @@ def _branch_of(diagram: Diagram, orbit: Orbit) -> int | None:
 
 
 def write_tables(diagram: Diagram, folder: Path) -> list[Path]:
-    """Write :data:`TABLE_FILES` into ``folder`` (each through a temporary file and a rename)."""
+    """Write the ``diagram``'s :data:`TABLE_FILES` into ``folder`` (each through a temporary file and a rename)."""
     texts = {"branches.csv": branches_csv(diagram), "points.csv": points_csv(diagram),
              "bifurcations.csv": bifurcations_csv(diagram), "starts.csv": starts_csv(diagram)}
     out = []

@@ -107,9 +107,25 @@ class Seed:
 
 @dataclass(frozen=True, eq=False)
 class Event:
-    """A special point found while tracing: its kind, the orbit there, what it means, where it lies
-    (``piece`` and ``position``: the number of orbits of that piece before it) and the seeds of the
-    branches it starts."""
+    """A special point found while tracing.
+
+    Attributes
+    ----------
+    kind : BifurcationKind
+        What it is.
+    orbit : Orbit or None
+        The orbit there.
+    value : float
+        Its parameter value.
+    detail : str
+        What changes there.
+    piece : int
+        The piece of the trace it lies on.
+    seeds : tuple of Seed
+        Starts of the branches it gives (a pitchfork's, a period doubling's).
+    position : int
+        Orbits of that piece before it.
+    """
 
     kind: BifurcationKind
     orbit: Orbit | None
@@ -122,7 +138,17 @@ class Event:
 
 @dataclass(eq=False)
 class Piece:
-    """Consecutive points of one region sequence."""
+    """Consecutive points of one region sequence.
+
+    Attributes
+    ----------
+    regions : tuple of Region
+        The sequence.
+    orbits : list of Orbit
+        The points, in order.
+    arclength : list of float
+        Pseudo-arclength of each from the trace's start (scaled units).
+    """
 
     regions: tuple[Region, ...]
     orbits: list[Orbit]
@@ -131,7 +157,18 @@ class Piece:
 
 @dataclass(eq=False)
 class Trace:
-    """What one call of :func:`trace_branch` found: pieces, events and how it ended."""
+    """What one call of :func:`trace_branch` found.
+
+    Attributes
+    ----------
+    pieces : list of Piece
+        The points, one piece per region sequence met.
+    events : list of Event
+        The special points.
+    end : str
+        How it ended (``range``, ``flutter``, ``shrink``, ``closed``, ``period_doubling``, ``steps``,
+        ``failed: …``).
+    """
 
     pieces: list[Piece]
     events: list[Event]
@@ -304,6 +341,7 @@ def trace_branch(family: FinFamily, seed: Seed, settings: TraceSettings, sign: f
     end = "steps"
     origin = (stepper.problem.regions, point.z * stepper.cont.scale_vector)
     pending: tuple[int, float, float] | None = None
+    turning: list[Orbit] = []
     # a doubled orbit from a period doubling: the sign of its half-period difference along the first one
     doubled: np.ndarray | None = np.empty(0) if seed.origin == "period doubling" else None
     for _ in range(settings.max_steps):
@@ -352,22 +390,32 @@ def trace_branch(family: FinFamily, seed: Seed, settings: TraceSettings, sign: f
             ds = settings.continuation.initial_step
             continue
         first_step = seed.direction is not None and len(pieces) == 1 and len(pieces[-1].orbits) == 1
+        revisited = False
         for event in ([] if first_step else _events_between(stepper, point, new, taken, tests, new_tests,
                                                              len(pieces) - 1, settings, depth=seed.depth)):
+            if turns(event) and event.orbit is not None:
+                if any(_same_turn(event.orbit, earlier, stepper.width) for earlier in turning):
+                    revisited = True  # a turning point met before: the curve is closed
+                    break
+                turning.append(event.orbit)
             events.append(_placed(event, len(pieces[-1].orbits)))
             if turns(event) and event.orbit is not None:
                 # the turning point itself is a point of the branch: where it splits
                 pieces[-1].orbits.append(event.orbit)
                 pieces[-1].arclength.append(s_total + 0.5 * abs(taken))
+        if revisited:
+            end = "closed"
+            break
         shift = _half_difference(new_orbit)
         if shift is not None and doubled is not None:
             if doubled.shape != shift.shape:
                 doubled = shift / max(float(np.linalg.norm(shift)), 1e-300)
             elif float(shift.ravel() @ doubled.ravel()) <= 0:
                 # the doubled orbit has closed onto the orbit it doubles (another of its period doublings)
-                while events and events[-1].orbit is not None and events[-1].position >= len(pieces[-1].orbits) - 1 \
-                        and _half_difference(events[-1].orbit) is not None \
-                        and float(np.max(np.abs(_half_difference(events[-1].orbit)))) < 1e-2 * stepper.width:
+                while events and events[-1].orbit is not None and events[-1].position >= len(pieces[-1].orbits) - 1:
+                    half = _half_difference(events[-1].orbit)
+                    if half is None or float(np.max(np.abs(half))) >= 1e-2 * stepper.width:
+                        break
                     events.pop()
                 end = "period_doubling"
                 break
@@ -387,7 +435,7 @@ def trace_branch(family: FinFamily, seed: Seed, settings: TraceSettings, sign: f
         if not settings.low <= new_orbit.parameter <= settings.high:
             bound = settings.high if new_orbit.parameter > settings.high else settings.low
             try:
-                edge, _, _ = _locate(stepper, point, new, taken, lambda q: stepper.yv(q)[1] - bound,
+                edge, _, _ = _locate(stepper, point, new, taken, _distance_to(stepper, bound),
                                      settings.location_tolerance)
                 new_orbit, _ = stepper.analyse(edge)
             except CorrectorFailed:
@@ -459,6 +507,19 @@ def turns(event: Event) -> bool:
                                                    and event.detail == PITCHFORK_TURN)
 
 
+def _same_turn(a: Orbit, b: Orbit, width: float) -> bool:
+    """Whether two located turning points are one (the same orbit, up to the first crossing)."""
+    if abs(a.parameter - b.parameter) > 1e-7 * max(1.0, abs(a.parameter)) or len(a.regions) != len(b.regions):
+        return False
+    m = len(a.regions)
+    for shift in range(m):
+        if all(b.regions[(j + shift) % m] == a.regions[j] for j in range(m)):
+            order = [(j + shift) % m for j in range(m)]
+            if np.max(np.abs(a.crossings - b.crossings[order])) <= 1e-5 * width:
+                return True
+    return False
+
+
 def _placed(event: Event, position: int) -> Event:
     return Event(event.kind, event.orbit, event.value, event.detail, event.piece, event.seeds, position)
 
@@ -476,6 +537,20 @@ def _passes(a: np.ndarray, b: np.ndarray, target: np.ndarray) -> bool:
     return bool(miss <= 0.15 * math.sqrt(length))
 
 
+def _distance_to(stepper: _Stepper, bound: float) -> Callable[[Point], float]:
+    """The test function p − bound (the end of the interval)."""
+    def value_of(q: Point) -> float:
+        return stepper.yv(q)[1] - bound
+    return value_of
+
+
+def _validity_of(stepper: _Stepper, component: int) -> Callable[[Point], float]:
+    """The test function of one validity component (a margin, a crossing rate, a flight time)."""
+    def value_of(q: Point) -> float:
+        return float(stepper.validity(q)[component])
+    return value_of
+
+
 def _first_invalid(stepper: _Stepper, start: Point, end: Point, ds: float, valid0: np.ndarray, valid1: np.ndarray,
                    settings: TraceSettings) -> tuple[Point, float, int] | None:
     """The first component of the validity vector to reach zero between ``start`` and the step ``ds``: the
@@ -488,8 +563,7 @@ def _first_invalid(stepper: _Stepper, start: Point, end: Point, ds: float, valid
     c = int(candidates[int(np.argmin(theta))])
     for _ in range(4):
         try:
-            p, _, step = _locate(stepper, start, end, ds, lambda q, c=c: float(stepper.validity(q)[c]),
-                                 settings.location_tolerance)
+            p, _, step = _locate(stepper, start, end, ds, _validity_of(stepper, c), settings.location_tolerance)
         except CorrectorFailed:
             return None
         valid = stepper.validity(p)

@@ -4,7 +4,7 @@ that no test starts from numbers the solver produced itself."""
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 
@@ -16,7 +16,7 @@ from flutter_ros.studies.orbits.starts import start_from_state
 DELTA = math.radians(0.1)
 
 
-@lru_cache(maxsize=None)
+@cache
 def family(half_width: float = DELTA) -> FinFamily:
     """The default fin (Table 1) continued in speed, with the band half width ``half_width`` [rad]."""
     cfg = FinConfig() if half_width == DELTA else FinConfig().replace_dotted(**{"freeplay.half_width": half_width})
@@ -36,7 +36,7 @@ def simulated_state(speed: float, initial: tuple[float, float] = (0.0, DELTA), d
     return stepper.state
 
 
-@lru_cache(maxsize=None)
+@cache
 def simulated_orbit(speed: float, initial: tuple[float, float] = (0.0, DELTA)) -> Orbit:
     """The stable orbit a simulation from ``initial`` reaches at ``speed``, solved by Newton."""
     start = start_from_state(family(), speed, simulated_state(speed, initial))

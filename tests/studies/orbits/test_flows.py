@@ -8,7 +8,6 @@ import pytest
 from scipy.linalg import expm
 
 from flutter_ros.model.freeplay import Region
-from flutter_ros.studies.orbits.flows import RegionFlow
 from tests.studies.orbits.helpers import family
 
 

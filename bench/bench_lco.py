@@ -43,9 +43,14 @@ sys.path.insert(0, str(REPO))
 from flutter_ros.integrate.compiled import load_kernels  # noqa: E402
 from flutter_ros.integrate.exact import ExactStepper  # noqa: E402
 from flutter_ros.model.config import FinConfig  # noqa: E402
-from flutter_ros.studies.orbits import DiagramSettings, FinFamily, ShootingProblem, StartSettings  # noqa: E402
-from flutter_ros.studies.orbits import bifurcation_diagram  # noqa: E402
-from flutter_ros.studies.orbits.starts import _entered, closest_return, crossings_of  # noqa: E402
+from flutter_ros.studies.orbits import (  # noqa: E402
+    DiagramSettings,
+    FinFamily,
+    ShootingProblem,
+    StartSettings,
+    bifurcation_diagram,  # noqa: E402
+)
+from flutter_ros.studies.orbits.starts import closest_return, crossings_of, entered_regions  # noqa: E402
 from flutter_ros.studies.sweep import SweepSettings, sweep  # noqa: E402
 
 
@@ -62,7 +67,7 @@ def newton_timing(family: FinFamily, speed: float, repeats: int, transient: floa
     times, states = crossings_of(stepper, 8.0, 64)
     rs = family.at(speed)
     width = 0.5 * (rs.upper - rs.lower)
-    regions = _entered(states, family.index, rs.upper, rs.lower)
+    regions = entered_regions(states, family.index, rs.upper, rs.lower)
     scale = np.array([width, width, 10 * width, 10 * width])
     _, p, s = closest_return(times, states, regions, scale, 32, 1e-4)
     prob = ShootingProblem(family, regions[s:s + p])
@@ -144,7 +149,8 @@ def main() -> int:
           f"{results['worst_trivial_multiplier']:.1e}")
     for n in newton:
         ok = "met" if n["newton_ms"] <= 5.0 else "NOT met"
-        print(f"  Newton, V = {n['speed']:g} ({n['segments']} segments) from the orbit at V + 1: {n['newton_ms']:.2f} ms "
+        print(f"  Newton, V = {n['speed']:g} ({n['segments']} segments) from the orbit at V + 1: "
+              f"{n['newton_ms']:.2f} ms "
               f"median (best {n['newton_best_ms']:.2f}, {n['iterations']} iterations, residual {n['residual']:.1e}; "
               f"target <= 5 ms: {ok}); from the simulation's crossings {n['from_simulation_ms']:.2f} ms "
               f"({n['from_simulation_iterations']} iterations); reaching the orbit by simulation (300 units, "

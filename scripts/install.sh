@@ -15,6 +15,17 @@ if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
   .venv/bin/python -m pip install -q -e .
   echo "$want" > "$stamp"
 fi
+# compile the numba kernels of the studies now (cached per install afterwards), so that the first
+# `flutter-ros sweep`, `map` or `lco` does not spend a silent minute compiling
+echo "install.sh: compiling the numba kernels of the studies (sweep, map, lco): once, 1-2 minutes..." >&2
+warm=$(mktemp -d)
+trap 'rm -rf "$warm"' EXIT
+started=$(date +%s)
+OPENBLAS_NUM_THREADS=1 .venv/bin/flutter-ros sweep --speeds 40,60 --duration 16 --workers 1 --no-progress \
+  --no-figures -o "$warm/sweep" >/dev/null 2>&1
+OPENBLAS_NUM_THREADS=1 .venv/bin/flutter-ros lco --speeds 24:26:2 --seed-speeds 1 --no-progress --no-figure \
+  -o "$warm/lco" >/dev/null 2>&1
+echo "install.sh: kernels compiled and cached ($(( $(date +%s) - started )) s)" >&2
 if [ "${1:-}" = "--run" ]; then
   shift
   export OPENBLAS_NUM_THREADS=1

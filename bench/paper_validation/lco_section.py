@@ -136,19 +136,53 @@ def check_paths(cfg: FinConfig, diagram: Diagram, paths: SweepTable) -> list[Swe
     return out
 
 
-def _stable_spans(branch: Any) -> list[tuple[float, float]]:
-    """Speed intervals over which a branch's continuation points are stable."""
+def _stable_spans(branch: Any, diagram: Diagram | None = None) -> list[tuple[float, float]]:
+    """Speed intervals over which a branch is stable: its continuation points, each end moved to the
+    located change of stability (a bifurcation of the branch) between the last stable and the first
+    unstable point."""
+    changes = [] if diagram is None else sorted(
+        b.speed for b in diagram.bifurcations if b.orbit is not None and branch.index in (b.branch, b.other_branch)
+        and b.kind is not BifurcationKind.GRAZING)
     spans: list[tuple[float, float]] = []
-    start = None
     pts = branch.points
-    for k, p in enumerate(pts):
-        if p.orbit.stable and start is None:
-            start = p.orbit.speed
-        if (not p.orbit.stable or k == len(pts) - 1) and start is not None:
-            end = p.orbit.speed if p.orbit.stable else pts[k - 1].orbit.speed
-            spans.append((min(start, end), max(start, end)))
-            start = None
-    return [s for s in spans if s[1] > s[0]]
+    k = 0
+    while k < len(pts):
+        if not pts[k].orbit.stable:
+            k += 1
+            continue
+        first = k
+        while k + 1 < len(pts) and pts[k + 1].orbit.stable:
+            k += 1
+        lo_v, hi_v = pts[first].orbit.speed, pts[k].orbit.speed
+        for end_k, neighbour in ((first, first - 1), (k, k + 1)):
+            if 0 <= neighbour < len(pts):
+                a, b = sorted((pts[end_k].orbit.speed, pts[neighbour].orbit.speed))
+                inside = [c for c in changes if a <= c <= b]
+                if inside:
+                    if end_k == first:
+                        lo_v = inside[0] if pts[neighbour].orbit.speed < lo_v else inside[-1]
+                    else:
+                        hi_v = inside[-1] if pts[neighbour].orbit.speed > hi_v else inside[0]
+        spans.append((min(lo_v, hi_v), max(lo_v, hi_v)))
+        k += 1
+    return sorted(s for s in spans if s[1] > s[0])
+
+
+def _curve_spans(diagram: Diagram, branch: Any) -> list[tuple[float, float]]:
+    """The stable spans of a branch joined with those of the branches of its curve that continue them (a
+    closed curve's first and last branches meet where it was started)."""
+    spans = _stable_spans(branch, diagram)
+    others = [sp for b in diagram.branches if b.curve == branch.curve and b.index != branch.index
+              for sp in _stable_spans(b, diagram)]
+    merged = True
+    while merged:
+        merged = False
+        for o in others:
+            for k, sp in enumerate(spans):
+                if (abs(o[1] - sp[0]) < 1e-6 or abs(o[0] - sp[1]) < 1e-6) and o not in spans:
+                    spans[k] = (min(o[0], sp[0]), max(o[1], sp[1]))
+                    merged = True
+    return sorted(set(spans))
 
 
 def _fmt_spans(spans: list[tuple[float, float]]) -> str:
@@ -189,8 +223,11 @@ def render_lco(diagram: Diagram, checks: list[SweepCheck], meta: dict[str, Any],
     speeds = meta["speeds"]
     trivial = max(abs(r.orbit.trivial_multiplier - 1.0) for r in diagram.rows)
     residual = max(r.orbit.residual for r in diagram.rows)
-    starts = diagram.starts
+    starts = [s for s in diagram.starts if "check run" not in s.message]
+    checks_examined = [s for s in diagram.starts if "check run" in s.message]
     outcome = {k: sum(1 for s in starts if s.outcome == k) for k in dict.fromkeys(s.outcome for s in starts)}
+    check_outcome = {k: sum(1 for s in checks_examined if s.outcome == k)
+                     for k in dict.fromkeys(s.outcome for s in checks_examined)}
     w(LCO_BEGIN)
     w("## 10. Periodic orbits computed: the diagram beside the sweep")
     w("")
@@ -202,11 +239,16 @@ def render_lco(diagram: Diagram, checks: list[SweepCheck], meta: dict[str, Any],
       "pseudo-arclength continuation in speed with the events located by bisection (regula falsi) on their test "
       "functions. The branches are found without hints: the starting orbits come from "
       f"{len(starts)} simulations ({len({s.speed for s in starts})} speeds spread over the interval × "
-      f"{len(starts) // max(len({s.speed for s in starts}), 1)} initial states; "
+      f"{len(starts) // max(len({s.speed for s in starts}), 1)} initial states, 300 units each; "
       + ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in outcome.items())
       + "), deduplicated against the branches already followed and their mirror images (β → −β), each "
       "followed both ways; the branches born at pitchforks and period doublings are followed in turn (one "
-      "level of a period-doubling cascade; deeper doublings are listed, not followed).")
+      "level of a period-doubling cascade; deeper doublings are listed, not followed; orbits of more than "
+      "16 segments are not followed). Then a check run at every requested speed from Table 1's start and "
+      f"from α(0) = 0.3°: {len(checks_examined)} of the {2 * len(diagram.values)} runs ended on no stable orbit "
+      "found so far and were examined ("
+      + ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in check_outcome.items())
+      + "); the new orbits among them were followed as well.")
     w("")
     w(f"**{len(diagram.branches)} branches** (split where the speed turns), **"
       f"{sum(1 for b in diagram.bifurcations if b.orbit is not None)} special points**, {len(diagram.rows)} rows "
@@ -229,7 +271,7 @@ def render_lco(diagram: Diagram, checks: list[SweepCheck], meta: dict[str, Any],
     w("|---|---|---|---|---|---|")
     for b in diagram.branches:
         lo, hi = b.speed_range
-        w(f"| {b.index} | {_sequences(b)} | {lo:.2f}–{hi:.2f} | {_fmt_spans(_stable_spans(b))} | {b.start} / "
+        w(f"| {b.index} | {_sequences(b)} | {lo:.2f}–{hi:.2f} | {_fmt_spans(_stable_spans(b, diagram))} | {b.start} / "
           f"{b.end} | {b.mirror if b.mirror >= 0 else '–'} |")
     w("")
     w("### The special points")
@@ -278,8 +320,9 @@ def _paths_text(diagram: Diagram, checks: list[SweepCheck], meta: dict[str, Any]
     for c in on:
         by.setdefault((c.direction, c.branch), []).append(c.speed)
     lines.append("")
-    lines.append("On the branches: " + "; ".join(
-        f"{d} path on branch {b} at {min(v):g}–{max(v):g}" for (d, b), v in sorted(by.items(), key=lambda kv: min(kv[1]))) + ".")
+    ordered = sorted(by.items(), key=lambda kv: min(kv[1]))
+    lines.append("On the branches: " + "; ".join(f"{d} path on branch {b} at {min(v):g}–{max(v):g}"
+                                                  for (d, b), v in ordered) + ".")
     lines.append("")
     return "\n".join(lines)
 
@@ -307,7 +350,7 @@ def _hysteresis_text(diagram: Diagram, checks: list[SweepCheck], meta: dict[str,
                     and b.kind in (BifurcationKind.FOLD, BifurcationKind.NEIMARK_SACKER, BifurcationKind.PITCHFORK,
                                    BifurcationKind.PERIOD_DOUBLING, BifurcationKind.GRAZING)]
             below = [b for b in ends if b.speed < last.speed]
-            spans = _stable_spans(branch)
+            spans = _stable_spans(branch, diagram)
             lines.append(f"- **Down path, sustained down to {last.speed:g}** (the path's lowest speed), on branch "
                          f"{last.branch}, stable over {_fmt_spans(spans)}. Its stability ends below the path at "
                          + (", ".join(f"the {b.kind.value.replace('_', ' ')} at V = {b.speed:.4f}" for b in
@@ -318,46 +361,76 @@ def _hysteresis_text(diagram: Diagram, checks: list[SweepCheck], meta: dict[str,
     return "\n".join(lines)
 
 
-def _bands_text(diagram: Diagram) -> str:
-    lines = ["### The chaotic bands between the bifurcations", ""]
-    for lo, hi in CHAOTIC_BANDS:
-        near = [b for b in diagram.bifurcations if b.orbit is not None and lo - 4.0 <= b.speed <= hi + 4.0
-                and b.kind is not BifurcationKind.GRAZING]
-        below = sorted([b for b in near if b.speed < lo], key=lambda b: -b.speed)[:4]
-        inside = [b for b in near if lo <= b.speed <= hi]
-        above = sorted([b for b in near if b.speed > hi], key=lambda b: b.speed)[:4]
-        stable = sorted({r.branch for r in diagram.rows if r.orbit.stable and lo <= r.value <= hi})
-        lines.append(f"- **{lo:g}–{hi:g}.** Stable orbits inside the band: branch"
-                     f"{'es' if len(stable) != 1 else ''} {', '.join(map(str, stable)) or 'none'} (the chaos "
-                     "coexists with them: which attractor a run reaches depends on its start, as section 4 shows). "
-                     "Below: " + _events(below) + ". Inside: " + (_events(inside) or "none") + ". Above: "
-                     + _events(above) + ".")
-    lines.append("")
-    return "\n".join(lines)
+def _unique(items: list[Any]) -> list[Any]:
+    """Special points without their mirror images (the same kind at the same speed)."""
+    seen: set[tuple[str, float]] = set()
+    out = []
+    for b in items:
+        key = (b.kind.value, round(b.speed, 6))
+        if key not in seen:
+            seen.add(key)
+            out.append(b)
+    return out
 
 
 def _events(items: list[Any]) -> str:
-    return "; ".join(f"{b.kind.value.replace('_', ' ')} {b.speed:.3f} (branch {b.branch})" for b in items)
+    return ", ".join(f"{b.kind.value.replace('_', ' ')} at {b.speed:.3f} (branch {b.branch})" for b in items) \
+        or "none"
+
+
+def _bands_text(diagram: Diagram) -> str:
+    lines = ["### The chaotic bands between the bifurcations", ""]
+    for lo, hi in CHAOTIC_BANDS:
+        near = _unique([b for b in diagram.bifurcations if b.orbit is not None and lo - 4.0 <= b.speed <= hi + 4.0
+                        and b.kind is not BifurcationKind.GRAZING])
+        below = sorted([b for b in near if b.speed < lo], key=lambda b: -b.speed)[:3]
+        inside = [b for b in near if lo <= b.speed <= hi]
+        above = sorted([b for b in near if b.speed > hi], key=lambda b: b.speed)[:3]
+        stable = sorted({r.branch for r in diagram.rows if r.orbit.stable and lo <= r.value <= hi})
+        lines.append(f"- **{lo:g}–{hi:g}** (the model's band from Table 1's start, section 3). Stable orbits over the "
+                     f"band: branch{'es' if len(stable) != 1 else ''} {', '.join(map(str, stable)) or 'none'} — "
+                     "the chaotic attractor coexists with them (section 4: the paths stay on them). Nearest special "
+                     f"points below: {_events(below)}; inside: {_events(inside)}; above: {_events(above)}.")
+    lines.append("")
+    return "\n".join(lines)
 
 
 def _route_text(diagram: Diagram) -> str:
     lines = ["### The route to chaos the branches show", ""]
     pds = [b for b in diagram.bifurcations if b.kind is BifurcationKind.PERIOD_DOUBLING and b.orbit is not None]
-    doubled = [d for d in diagram.branches if d.start == "period_doubling" or d.end == "period_doubling"]
-    if not pds:
-        lines.append("No period doubling was found.")
-    for d in doubled:
-        ends = sorted({round(p.orbit.speed, 6) for p in (d.points[0], d.points[-1])})
-        own = sorted(b.speed for b in pds if b.branch == d.index)
-        parents = sorted({b.branch for b in pds if any(abs(b.speed - e) < 1e-5 for e in ends) and b.branch != d.index})
-        lines.append(f"- Branch {d.index} ({len(d.points[0].orbit.regions)} segments) doubles branch"
-                     f"{'es' if len(parents) != 1 else ''} {', '.join(map(str, parents)) or '?'}: born at its period "
-                     f"doubling{'s' if len(ends) > 1 else ''} V = {', '.join(f'{e:.4f}' for e in ends)}; its own "
-                     "period doublings (the next level, listed, not followed): "
-                     + (", ".join(f"{v:.4f}" for v in own) or "none") + ".")
+    by_curve: dict[int, list[Any]] = {}
+    for b in diagram.branches:
+        by_curve.setdefault(b.curve, []).append(b)
+    shown: set[tuple[float, float]] = set()
+    for _, branches in sorted(by_curve.items()):
+        first, last = branches[0], branches[-1]
+        if first.start != "period_doubling":
+            continue
+        ends = (round(first.points[0].orbit.speed, 4), round(last.points[-1].orbit.speed, 4))
+        if ends in shown:
+            continue  # the mirror image of a doubled branch already listed
+        shown.add(ends)
+        mine = {b.index for b in branches}
+        parents = sorted({b.branch for b in pds if b.branch not in mine
+                          and any(abs(b.speed - e) < 1e-3 for e in ends)})
+        own = sorted({round(b.speed, 4) for b in pds if b.branch in mine} - set(ends))
+        stable = [span for b in branches for span in _stable_spans(b, diagram)]
+        segments = len(first.points[0].orbit.regions)
+        lines.append(f"- Period doubling of branch{'es' if len(parents) != 1 else ''} "
+                     f"{', '.join(map(str, parents)) or '–'} ({segments // 2} segments) at V = "
+                     f"{', '.join(f'{e:.4f}' for e in ends if e)}: the doubled orbit ({segments} segments, branches "
+                     f"{', '.join(str(b.index) for b in branches)}) is stable over {_fmt_spans(stable)}, and doubles "
+                     f"again at {', '.join(f'{v:.4f}' for v in own) or 'no speed found'} (the next level: listed, not "
+                     "followed).")
+    if len(lines) == 2:
+        lines.append("No period-doubled branch was found.")
     lines.append("")
-    lines.append("A period doubling, then the doubled orbit's own doubling closer in speed: Feigenbaum's cascade, "
-                 "whose accumulation ends in chaos.")
+    ns = _unique([b for b in diagram.bifurcations if b.kind is BifurcationKind.NEIMARK_SACKER])
+    lines.append("A period doubling, then the doubled orbit's own doubling at a speed closer still: the start of "
+                 "Feigenbaum's cascade, whose accumulation ends in chaos. The orbits that lose stability at a "
+                 "Neimark–Sacker point instead (a complex pair of multipliers leaving the unit circle: a torus, "
+                 "quasi-periodic motion) do so at " + ", ".join(f"{b.speed:.3f} (branch {b.branch})" for b in ns)
+                 + ".")
     lines.append("")
     return "\n".join(lines)
 
@@ -386,11 +459,14 @@ def _paper_text(diagram: Diagram, delta_deg: float) -> str:
             lines.append(f"| {name} | {text} | not found | – | – |")
             continue
         branch = diagram.branches[row.branch]
-        mirror = f" (and its mirror image, branch {branch.mirror})" if branch.mirror >= 0 else ""
+        twins = sorted({r.branch for r in diagram.rows if r.orbit.stable and abs(r.value - speed) < 1e-9
+                        and len(r.orbit.regions) == len(row.orbit.regions) and r.branch != row.branch})
+        mirror = f" (its mirror image: branch {', '.join(map(str, twins))})" if twins else ""
+        spans = _curve_spans(diagram, branch)
         f_text = f"{row.orbit.frequency:.4f} at V = {speed:g}" + (
             f" (paper {paper_f:.3f})" if math.isfinite(paper_f) else "")
         lines.append(f"| {name} | {text} | branch {row.branch}{mirror}, {row.orbit.sequence} | "
-                     f"{_fmt_spans(_stable_spans(branch))} | {f_text} |")
+                     f"{_fmt_spans(spans)} | {f_text} |")
     lines.append("")
     lines.append("LCO₁ is a symmetric orbit (its sequence is its own mirror image): A I A — two touches of the upper "
                  "edge — then B I B, the paper's two closed orbits with jumps between ±0.1°. LCO₂ and LCO₄ are one "

@@ -60,7 +60,8 @@ def test_rows_are_the_requested_speeds_and_physical(written) -> None:
 def test_starts_are_all_reported(written) -> None:
     starts = _rows(written / "starts.csv")
     assert len(starts) == 2 * 3  # two speeds × three initial states
-    assert {s["outcome"] for s in starts} <= {"orbit", "not_followed", "not_converged", "no_return", "equilibrium", "diverged"}
+    assert {s["outcome"] for s in starts} <= {"orbit", "not_followed", "not_converged", "no_return", "equilibrium",
+                                              "diverged"}
     for s in starts:
         if s["outcome"] == "not_converged":
             assert s["residual"] != "" or s["message"]

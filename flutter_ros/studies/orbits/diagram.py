@@ -555,7 +555,7 @@ def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np
             spans.append((len(branches), first, last))
             rows += [Row(len(branches), v, o) for v, o in search.rows(c, first, last, values)]
             branches.append(Branch(len(branches), tuple(BranchPoint(o, float(k)) for k, o in enumerate(pts)),
-                                   start, end))
+                                   start, end, curve=c))
         curve_branches.append(spans)
         notify("rows", c + 1, len(curves))
     # mirror partners, branch by branch

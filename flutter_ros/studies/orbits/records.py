@@ -211,6 +211,8 @@ class Branch:
         ``steps`` for the step budget).
     mirror : int
         The branch that is this one's image under β → −β (−1: symmetric or none found).
+    curve : int
+        The solution curve it is a piece of (the branches of one curve meet at its turning points).
     """
 
     index: int
@@ -218,6 +220,7 @@ class Branch:
     start: str
     end: str
     mirror: int = -1
+    curve: int = -1
 
     @property
     def speeds(self) -> np.ndarray:

@@ -18,7 +18,7 @@ from flutter_ros.studies.orbits.records import Orbit, OrbitNotConverged
 from flutter_ros.studies.orbits.shooting import ShootingProblem
 
 __all__ = ["StartSettings", "Start", "final_states", "simulated_starts", "start_from_state", "crossings_of",
-           "closest_return"]
+           "closest_return", "entered_regions"]
 
 
 @dataclass(frozen=True)
@@ -128,8 +128,18 @@ def crossings_of(stepper: ExactStepper, duration: float, max_crossings: int, dt:
     return np.array(times), np.array(states).reshape(len(states), n)
 
 
-def _entered(states: np.ndarray, index: int, upper: float, lower: float) -> list[Region]:
-    """The region each crossing enters, from the edge it is on and the sign of β'."""
+def entered_regions(states: np.ndarray, index: int, upper: float, lower: float) -> list[Region]:
+    """The region each crossing enters, from the edge it is on and the sign of β'.
+
+    Parameters
+    ----------
+    states : ndarray, shape (k, n)
+        Crossing states (β on an edge).
+    index : int
+        Index of β in the state.
+    upper, lower : float
+        The band edges [rad].
+    """
     out = []
     n = states.shape[1] // 2
     for x in states:
@@ -266,7 +276,7 @@ def start_from_state(family: FinFamily, speed: float, state: np.ndarray, setting
     width = 0.5 * (rs.upper - rs.lower)
     n = states.shape[1]
     scale = np.concatenate([np.full(n // 2, width), np.full(n // 2, width * 10.0)])
-    regions = _entered(states, family.index, rs.upper, rs.lower)
+    regions = entered_regions(states, family.index, rs.upper, rs.lower)
     distance, p, s = closest_return(times, states, regions, scale, settings.max_segments, settings.return_tolerance)
     if p == 0 or distance > settings.accept_return:
         return Start(speed, x0, "no_return", distance, math.nan, None)

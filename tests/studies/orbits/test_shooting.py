@@ -48,7 +48,8 @@ def test_trivial_multiplier_and_the_section_map(speed: float) -> None:
     assert abs(orbit.trivial_multiplier - 1.0) <= 1e-8
     f = family().at(speed).flows[orbit.regions[0]].field(orbit.crossings[0])
     assert np.allclose(orbit.monodromy @ f, f, rtol=1e-8, atol=1e-10 * np.max(np.abs(f)))
-    rest = sorted(np.delete(orbit.multipliers, np.argmin(np.abs(orbit.multipliers - 1.0))), key=lambda z: (abs(z), z.imag))
+    rest = sorted(np.delete(orbit.multipliers, np.argmin(np.abs(orbit.multipliers - 1.0))),
+                  key=lambda z: (abs(z), z.imag))
     assert np.allclose(rest, sorted(orbit.section_multipliers, key=lambda z: (abs(z), z.imag)), rtol=1e-8, atol=1e-10)
 
 

@@ -7,9 +7,10 @@
 - The baseline measured in the same run: the Fig. 4 sweep's per-point route (the compiled batch
   plus :func:`flutter_ros.analysis.classify_response`, :func:`flutter_ros.studies.sweep.sweep`) on
   one row of the map, extrapolated to the map's points.
-- The numpy batch measured in the same run: :class:`flutter_ros.integrate.batch.BatchStepper` (with the
-  tangent) integrating the same row, extrapolated to the map's points, against the compiled
-  integration of that row (both threads): the kernel's own ratio.
+- The exact steppers measured in the same run (``method="exact"``: a batch of
+  :class:`flutter_ros.integrate.exact.ExactStepper`, with the tangent) on four points of the same row,
+  extrapolated to the row and to the map's points, against the compiled integration of that row (both
+  threads): the kernel's own ratio.
 - The same map on a Dask LocalCluster (2 worker processes): identical cells, and its time.
 
 The machine's load average is printed with the figures (the ratios are measured in the same run).
@@ -79,20 +80,21 @@ def main() -> int:
     agree = sum(a == b["regime"] for a, b in zip([r["regime"] for r in local.rows()[-n_s:]], row.rows))
     results["row_regimes_agree_with_sweep"] = agree
 
-    # the kernel alone on the last row: compiled (both threads) against the numpy batch
-    from flutter_ros.integrate.batch import BatchStepper
-    from flutter_ros.integrate.compiled import CompiledBatchStepper
+    # the kernel alone on the last row: compiled (both threads) against the exact steppers (a subset, extrapolated)
+    from flutter_ros.integrate import make_batch
 
     x0 = initial_state(cfg.replace_dotted(**{"initial.alpha": float(alphas[-1])}), 2)
     integration = {}
-    for name, cls in (("compiled", CompiledBatchStepper), ("numpy", BatchStepper)):
-        stepper = cls(cfg, speeds, initial_states=x0, tangent=True,
-                      divergence_bound=math.radians(settings.divergence_bound_deg))
+    subset = speeds[np.linspace(0, n_s - 1, min(4, n_s)).astype(int)]
+    for name, points in (("compiled", speeds), ("exact", subset)):
+        stepper = make_batch(name, cfg, points, initial_states=x0, tangent=True,
+                             divergence_bound=math.radians(settings.divergence_bound_deg))
         t0 = time.perf_counter()
         stepper.run(settings.n_steps, settings.dt, lyapunov_transient=settings.transient)
         integration[name] = time.perf_counter() - t0
+    integration["exact"] *= n_s / subset.size
     results["row_integration_seconds"] = integration
-    results["compiled_vs_numpy_integration"] = integration["numpy"] / integration["compiled"]
+    results["compiled_vs_exact_integration"] = integration["exact"] / integration["compiled"]
 
     dask_same = None
     if not (args.smoke or args.no_dask):
@@ -120,8 +122,9 @@ def main() -> int:
           f"{sweep_full:.0f} s for the map: the map is {sweep_full / t_map:.1f}x faster; the row's regimes agree "
           f"on {agree}/{n_s}")
     print(f"  integration of one row of {n_s} (tangent): compiled (both threads) {integration['compiled']:.2f} s, "
-          f"the numpy batch {integration['numpy']:.2f} s -> {results['compiled_vs_numpy_integration']:.1f}x; "
-          f"the numpy batch extrapolated to the map: {integration['numpy'] * n_v:.0f} s")
+          f"the exact steppers {integration['exact']:.1f} s (extrapolated from {subset.size} points) -> "
+          f"{results['compiled_vs_exact_integration']:.0f}x; the exact steppers extrapolated to the map: "
+          f"{integration['exact'] * n_v:.0f} s")
     if dask_same is not None:
         print(f"  Dask LocalCluster (2 processes): {results['dask_seconds']:.1f} s; identical cells: {dask_same}")
     out = REPO / "bench" / "results"

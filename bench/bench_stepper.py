@@ -3,25 +3,21 @@
 Measured, each at a fixed output step dt = 0.01 (ω0·t; the node's 1 kHz tick at ω0 = 10 rad/s):
 
 (a) one trajectory, :class:`flutter_ros.integrate.exact.ExactStepper` (the node's stepper), also with dt
-    jittering by ±5 % as a real-time node's ticks do, a one-trajectory
-    :class:`flutter_ros.integrate.batch.BatchStepper`, and a one-trajectory
+    jittering by ±5 % as a real-time node's ticks do, and a one-trajectory
     :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper` stepped call by call as the node would
     (fixed and jittering dt, kernels loaded from a warm cache): output steps per second, and the share of
-    one core a 1 kHz node would spend in it;
-(b) the batch stepper over B trajectories (speeds spread over the limit-cycle range): trajectory
-    steps per second of ``run`` (event by event, the sweeps' path) and ``step`` (all trajectories
-    step by step, the node-like path), with the freeplay switches, and of ``step`` without them
-    (freeplay disabled: the fast path alone); and ``run`` of the largest batch split over two
-    worker processes (both cores, the way the sweeps use them), from their common start to the
-    last one's finish;
+    one core a 1 kHz node would spend in it; :meth:`flutter_ros.fin.simulation.FinSimulation.advance` (the
+    node's SI adapter around the exact stepper) per tick; and the exact stepper carrying its tangent flow (the 4×4
+    state-transition matrix, for monodromy matrices and Lyapunov exponents);
 (c) the baseline: ``solve_ivp`` (DOP853, rtol 1e-12) on the same region equations, restarted at
     each switch found by its event location, evaluated on the same output grid. Its accuracy is
     measured against the exact stepper on the same run ("matched accuracy": the most accurate
     setting DOP853 sustains; the exact steppers are at round-off).
 
 (d) the compiled batch (:class:`flutter_ros.integrate.compiled.CompiledBatchStepper`, numba, one
-    trajectory per thread on both cores, and on one for the thread scaling): ``run`` over the same
-    speeds, with the switches, against (c) and against the numpy batch's ``run`` in the same run; and
+    trajectory per thread on both cores, and on one for the thread scaling): ``run`` over B trajectories
+    (speeds spread over the limit-cycle range), with the switches, against (c) and against (a) (the exact
+    stepper's steps per second, per trajectory) in the same run; and
     the first call's cost in a fresh process, with an empty JIT cache (compilation) and with the cache
     filled (loading).
 
@@ -54,7 +50,6 @@ from scipy.integrate import solve_ivp  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from flutter_ros.integrate.batch import BatchStepper  # noqa: E402
 from flutter_ros.integrate.compiled import CompiledBatchStepper  # noqa: E402
 from flutter_ros.integrate.exact import ExactStepper  # noqa: E402
 from flutter_ros.model.config import FinConfig  # noqa: E402
@@ -122,37 +117,6 @@ def solve_ivp_route(system: AeroelasticSystem, speed: float, duration: float, dt
         region = edge_region if outward * x[n + i] > 0 else INSIDE
         switches += 1
     return t_eval[: len(out)], np.array(out), switches
-
-
-def _timed_run_worker(speeds: np.ndarray, n_steps: int, dt: float, barrier, results) -> None:
-    """One of the worker processes of the two-core measurement: build, wait for the others, time run()."""
-    cfg = FinConfig()
-    system = AeroelasticSystem(cfg)
-    bs = BatchStepper(cfg, speeds, systems=[system] * speeds.size)
-    for _ in range(20):
-        bs.step(dt)
-    barrier.wait()
-    t0 = time.monotonic()
-    bs.run(n_steps, dt)
-    results.put((t0, time.monotonic(), speeds.size))
-
-
-def two_core_run_rate(speeds: np.ndarray, n_steps: int, dt: float, workers: int = 2) -> float:
-    """Trajectory-steps per second of BatchStepper.run over ``speeds`` split across ``workers``
-    processes (as the sweeps split their points), from the common start to the last finish."""
-    import multiprocessing as mp
-
-    ctx = mp.get_context("spawn")
-    barrier, results = ctx.Barrier(workers), ctx.Queue()
-    procs = [ctx.Process(target=_timed_run_worker, args=(part, n_steps, dt, barrier, results))
-             for part in np.array_split(speeds, workers)]
-    for p in procs:
-        p.start()
-    out = [results.get(timeout=600) for _ in procs]
-    for p in procs:
-        p.join()
-    start, end = min(o[0] for o in out), max(o[1] for o in out)
-    return sum(o[2] for o in out) * n_steps / (end - start)
 
 
 _FIRST_CALL = """
@@ -230,10 +194,20 @@ def main() -> int:
         for dt in jittered.tolist():
             s.step(dt)
 
-    def batch1_run() -> None:
-        b = BatchStepper(cfg, [speed], systems=[system])
+    from flutter_ros.fin.simulation import FinSimulation
+
+    tick_ns = int(round(DT / cfg.reference.omega0 * 1e9))
+
+    def fin_run() -> None:
+        sim = FinSimulation(cfg, cfg.reference.speed_to_si(speed), divergence_bound=math.radians(20.0))
         for _ in range(n_single):
-            b.step(DT)
+            sim.advance(tick_ns)
+
+    def tangent_run() -> None:
+        s = ExactStepper(cfg, speed, system=system)
+        s.start_tangent()
+        for _ in range(n_single):
+            s.step(DT)
 
     # the compiled kernels for one trajectory (the node's question: should it step with them?), kernels
     # loaded beforehand (a warm cache) so that only the stepping is timed
@@ -254,7 +228,8 @@ def main() -> int:
     for _ in range(1 if smoke else 3):
         t_exact = min(t_exact, _time(exact_run, repeat=1))
         t_jitter = min(t_jitter, _time(exact_jitter_run, repeat=1))
-    t_b1 = _time(batch1_run, repeat=2)
+    t_tangent = _time(tangent_run, repeat=1 if smoke else 2)
+    t_fin = _time(fin_run, repeat=1 if smoke else 3)
     t_c1 = _time(compiled1_run, repeat=1 if smoke else 3)
     t_c1_jitter = _time(compiled1_jitter_run, repeat=1 if smoke else 3)
     exact_rate = n_single / t_exact
@@ -262,44 +237,15 @@ def main() -> int:
     results["exact_single_jittered_dt"] = {"steps_per_s": jitter_rate, "core_share_at_1kHz": NODE_RATE_HZ / jitter_rate}
     results["exact_single"] = {"steps_per_s": exact_rate, "us_per_step": 1e6 / exact_rate,
                                "core_share_at_1kHz": NODE_RATE_HZ / exact_rate, "steps": n_single}
-    results["batch_single"] = {"steps_per_s": n_single / t_b1}
+    results["exact_single_tangent"] = {"us_per_step": 1e6 * t_tangent / n_single}
+    results["fin_simulation_advance"] = {"us_per_tick": 1e6 * t_fin / n_single, "tick_ns": tick_ns}
     results["compiled_single"] = {"us_per_step": 1e6 * t_c1 / n_single,
                                   "us_per_step_jittered_dt": 1e6 * t_c1_jitter / n_single}
 
-    # (b) batch throughput: with switches (limit-cycle speeds) and the fast path alone
     sizes = (64,) if smoke else (1024, 4096) if quick else (240, 4096, 16384)
     n_batch = 50 if smoke else 200 if quick else 1000
-    batch_results = []
-    for size in sizes:
-        speeds = np.linspace(10.0, 88.0, size)
-        bs = BatchStepper(cfg, speeds, systems=[system] * size)
-        for _ in range(20):
-            bs.step(DT)
-        sw0 = bs.switch_count.sum()
-        n_step = max(20, n_batch // 5)
-        t0 = time.perf_counter()
-        for _ in range(n_step):
-            bs.step(DT)
-        el_step = time.perf_counter() - t0
-        rate_switch = float(bs.switch_count.sum() - sw0) / (size * n_step)
-        t0 = time.perf_counter()
-        bs.run(n_batch, DT)
-        el_run = time.perf_counter() - t0
-        lin = BatchStepper(cfg.replace_dotted(**{"freeplay.enabled": False}), np.linspace(10.0, 80.0, size))
-        lin.step(DT)
-        el_lin = _time(lambda lin=lin, n_step=n_step: [lin.step(DT) for _ in range(n_step)], repeat=1)
-        batch_results.append({"trajectories": size,
-                              "run_trajectory_steps_per_s": size * n_batch / el_run,
-                              "step_trajectory_steps_per_s": size * n_step / el_step,
-                              "switches_per_trajectory_step": rate_switch,
-                              "no_freeplay_step_trajectory_steps_per_s": size * n_step / el_lin})
-    results["batch"] = batch_results
-    best = max(batch_results, key=lambda r: r["run_trajectory_steps_per_s"])
-    # both cores: the largest batch split over two processes
-    two_core = math.nan if smoke else two_core_run_rate(np.linspace(10.0, 88.0, sizes[-1]), n_batch, DT)
-    results["batch_two_processes"] = {"trajectories": sizes[-1], "run_trajectory_steps_per_s": two_core}
 
-    # (d) the compiled batch on both cores, against (c) and the numpy batch's run() on the same speeds
+    # (d) the compiled batch on both cores, against (c) and (a)
     compiled_results = []
     n_compiled = 10 * n_batch
     for size in sizes:
@@ -314,12 +260,11 @@ def main() -> int:
             el = _time(lambda cb=cb: cb.run(n_compiled, DT), repeat=repeat)
             rates[threads] = size * n_compiled / el
             switch_rate = float(cb.switch_count.sum() - sw0) / (size * n_compiled * repeat)
-        numpy_rate = next(r["run_trajectory_steps_per_s"] for r in batch_results if r["trajectories"] == size)
         rate = rates[os.cpu_count() or 1]
         compiled_results.append({"trajectories": size, "run_trajectory_steps_per_s": rate, "threads": os.cpu_count(),
                                  "run_trajectory_steps_per_s_1_thread": rates[1],
                                  "switches_per_trajectory_step": switch_rate,
-                                 "ratio_vs_solve_ivp": rate / ivp_rate, "ratio_vs_numpy_batch": rate / numpy_rate})
+                                 "ratio_vs_solve_ivp": rate / ivp_rate, "ratio_vs_exact_stepper": rate / exact_rate})
     results["compiled"] = compiled_results
     first_call = {}
     if not smoke:
@@ -341,27 +286,18 @@ def main() -> int:
           f"{exact_rate / ivp_rate:,.0f}x solve_ivp")
     print(f"    the same with dt jittering by +-5 % as a real-time node's ticks: {jitter_rate:,.0f} steps/s = "
           f"{100 * NODE_RATE_HZ / jitter_rate:.1f} % of a core at 1 kHz")
-    print(f"    BatchStepper, one trajectory: {n_single / t_b1:,.0f} steps/s; "
-          f"{n_single / t_b1 / ivp_rate:,.0f}x solve_ivp")
+    print(f"    FinSimulation.advance (the node's SI adapter, ExactStepper inside), {tick_ns} ns ticks: "
+          f"{1e6 * t_fin / n_single:.1f} us/tick")
+    print(f"    the same carrying the tangent flow (the 4x4 state-transition matrix): "
+          f"{1e6 * t_tangent / n_single:.1f} us/step")
     print(f"    CompiledBatchStepper, one trajectory, step() per tick (the node's alternative): "
           f"{1e6 * t_c1 / n_single:.1f} us/step at a fixed dt, {1e6 * t_c1_jitter / n_single:.1f} us/step with dt "
           f"jittering (ExactStepper: {1e6 / exact_rate:.1f} and {1e6 / jitter_rate:.1f})")
-    for r in batch_results:
-        print(f"(b) BatchStepper, B = {r['trajectories']:>5d} ({r['switches_per_trajectory_step']:.3f} switches per "
-              f"trajectory-step): run() {r['run_trajectory_steps_per_s']:,.0f} trajectory-steps/s "
-              f"({r['run_trajectory_steps_per_s'] / ivp_rate:,.0f}x solve_ivp); step() "
-              f"{r['step_trajectory_steps_per_s']:,.0f}/s; without freeplay (step) "
-              f"{r['no_freeplay_step_trajectory_steps_per_s']:,.0f}/s")
-    print(f"    two processes, B = {sizes[-1]} split in halves: run() {two_core:,.0f} trajectory-steps/s "
-          f"({two_core / ivp_rate:,.0f}x solve_ivp)")
-    best_rate = max(best["run_trajectory_steps_per_s"], two_core if math.isfinite(two_core) else 0.0)
-    print(f"best numpy batch: {best_rate:,.0f} trajectory-steps/s with freeplay switches; "
-          f"{best_rate / ivp_rate:,.0f}x solve_ivp")
     for r in compiled_results:
         print(f"(d) CompiledBatchStepper, B = {r['trajectories']:>5d}, {r['threads']} threads "
               f"({r['switches_per_trajectory_step']:.3f} switches per trajectory-step): run() "
               f"{r['run_trajectory_steps_per_s']:,.0f} trajectory-steps/s = {r['ratio_vs_solve_ivp']:,.0f}x solve_ivp, "
-              f"{r['ratio_vs_numpy_batch']:.1f}x the numpy batch; 1 thread "
+              f"{r['ratio_vs_exact_stepper']:.0f}x the exact stepper; 1 thread "
               f"{r['run_trajectory_steps_per_s_1_thread']:,.0f}/s (thread scaling "
               f"{r['run_trajectory_steps_per_s'] / r['run_trajectory_steps_per_s_1_thread']:.2f}x)")
     best_c = max(compiled_results, key=lambda r: r["run_trajectory_steps_per_s"])

@@ -13,8 +13,9 @@ each speed, with this project's sweep against the solve_ivp route, and its scali
 
 - The cost growth: the 2-worker sweep again with half the points and with half the duration.
 - Where the time goes, in this process: the compiled integration of all points (both threads), the
-  same integration by the numpy :class:`flutter_ros.integrate.batch.BatchStepper` (the baseline of the
-  compiled kernel), and the classification per point.
+  same integration by the exact steppers (``method="exact"``: a batch of
+  :class:`flutter_ros.integrate.exact.ExactStepper`, the compiled kernel's reference) on four of the points,
+  extrapolated to all, and the classification per point.
 
 The first sweep of a process also loads the compiled kernels and identifies the configuration's
 mass model (once per process, inherited by the forked workers): it is timed apart from a repeated
@@ -65,25 +66,26 @@ def _ivp_point(cfg: FinConfig, system: AeroelasticSystem, speed: float, settings
     return classify_response(t, beta, beta_dot, criteria=criteria).regime
 
 
-def _stages(cfg: FinConfig, speeds: np.ndarray, settings: SweepSettings) -> dict:
-    """Integration (compiled on both threads; the numpy batch) and classification of the sweep's points."""
-    from flutter_ros.integrate.batch import BatchStepper
-    from flutter_ros.integrate.compiled import CompiledBatchStepper
+def _stages(cfg: FinConfig, speeds: np.ndarray, settings: SweepSettings, n_exact: int) -> dict:
+    """Integration (compiled on both threads; the exact steppers on ``n_exact`` of the speeds) and classification
+    of the sweep's points."""
+    from flutter_ros.integrate import make_batch
     from flutter_ros.studies.lyapunov import run_with_lyapunov
     from flutter_ros.studies.sweep import SweepPoint, _criteria, _row
 
     system = AeroelasticSystem(cfg)
     bound = math.radians(settings.divergence_bound_deg)
     out = {}
-    for name, make in (("compiled", lambda: CompiledBatchStepper(cfg, speeds, systems=[system] * speeds.size,
-                                                                 divergence_bound=bound, tangent=True)),
-                       ("numpy", lambda: BatchStepper(cfg, speeds, systems=[system] * speeds.size,
-                                                      divergence_bound=bound, tangent=True))):
+    subset = speeds[np.linspace(0, speeds.size - 1, n_exact).astype(int)]
+    for name, points in (("compiled", speeds), ("exact", subset)):
+        batch = make_batch(name, cfg, points, systems=[system] * points.size, divergence_bound=bound, tangent=True)
         t0 = time.perf_counter()
-        run, lyap = run_with_lyapunov(make(), settings.n_steps, settings.dt, transient_time=settings.transient)
+        run, lyap = run_with_lyapunov(batch, settings.n_steps, settings.dt, transient_time=settings.transient)
         out[f"{name}_seconds"] = time.perf_counter() - t0
         if name == "compiled":
             kept = run, lyap
+    out["exact_points"] = int(subset.size)
+    out["exact_seconds_extrapolated"] = out["exact_seconds"] * speeds.size / subset.size
     out["compiled_trajectory_steps_per_s"] = speeds.size * settings.n_steps / out["compiled_seconds"]
     run, lyap = kept
     criteria = _criteria(settings)
@@ -140,7 +142,7 @@ def main() -> int:
             growth[label] = {"points": n, "duration": dur, "seconds": time.perf_counter() - t0}
     results["growth_2_workers"] = growth
 
-    results["stages"] = _stages(cfg, speeds, settings)
+    results["stages"] = _stages(cfg, speeds, settings, 2 if args.smoke else 4)
 
     system = AeroelasticSystem(cfg)
     subset = speeds[np.linspace(0, n_speeds - 1, n_base + 2).astype(int)[1:-1]]
@@ -169,8 +171,9 @@ def main() -> int:
           f"speed-up {timings[1] / timings[2]:.2f}x; regimes identical: {same}")
     st = results["stages"]
     print(f"  stages in one process: compiled integration (2 threads) {st['compiled_seconds']:.2f} s "
-          f"({st['compiled_trajectory_steps_per_s']:,.0f} trajectory-steps/s) vs the numpy batch "
-          f"{st['numpy_seconds']:.2f} s ({st['numpy_seconds'] / st['compiled_seconds']:.1f}x); classification "
+          f"({st['compiled_trajectory_steps_per_s']:,.0f} trajectory-steps/s) vs the exact steppers "
+          f"{st['exact_seconds_extrapolated']:.1f} s (extrapolated from {st['exact_points']} points: "
+          f"{st['exact_seconds_extrapolated'] / st['compiled_seconds']:.0f}x); classification "
           f"{1e3 * st['classify_seconds_per_point']:.1f} ms per point ({st['classify_seconds']:.2f} s on one core)")
     for label, g in growth.items():
         print(f"  {label.replace('_', ' ')}: {g['points']} points x {g['duration']:g} units: {g['seconds']:.2f} s "

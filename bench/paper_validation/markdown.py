@@ -72,7 +72,7 @@ def _markdown(meta, tab, cfg, ident, fp, f_vac, fwd_cfgs, fwd_lin, output, fig_m
     w("no other output of the paper was used to choose any input. Units: V = U∞/(ω0 L), frequencies in cycles")
     w("per unit ω0·t, angles in degrees, Lyapunov exponents λ per unit ω0·t.")
     w("")
-    w("**Methods**: exact piecewise-linear integration (`BatchStepper`); regime and characteristic frequencies")
+    w("**Methods**: exact piecewise-linear integration (`CompiledBatchStepper`); regime and characteristic frequencies")
     w("from `flutter_ros.analysis.classify_response` on β (transient rule, PSD peaks, Poincaré clustering of")
     w("the maxima of β, 0–1 test K); the largest Lyapunov exponent from the tangent flow with the switching")
     w("saltation (`flutter_ros.studies.lyapunov`, fitted after a quarter of the record). A point counts as")

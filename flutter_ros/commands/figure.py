@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 
 from flutter_ros.commands._config_arg import add_config_argument, load_config
+from flutter_ros.integrate.methods import METHODS
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -19,6 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dt", type=float, default=0.01, help="output step in units of omega0*t [0.01]")
     parser.add_argument("--f-max", type=float, default=None,
                         help="upper frequency of the PSD panel, cycles per unit omega0*t (default: Nyquist)")
+    parser.add_argument("--method", choices=METHODS, default="compiled",
+                        help="stepper: exact (closed form), henon (the paper's RK4), compiled (numba) [compiled]")
     parser.add_argument("-o", "--output", metavar="DIR", default=".", help="output directory [.]")
 
 
@@ -39,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
         raise SystemExit("--duration and --dt must be > 0 with at least 64 samples")
     out = Path(args.output)
     out.mkdir(parents=True, exist_ok=True)
-    record = simulate_response(load_config(args), args.speed_nd, duration=args.duration, dt=args.dt)
+    record = simulate_response(load_config(args), args.speed_nd, duration=args.duration, dt=args.dt,
+                               method=args.method)
     stem = f"response_V{args.speed_nd:g}"
     regime = response_regime(record)
     png = save(response_figure(record, f_max=args.f_max, regime=regime), out / f"{stem}.png")

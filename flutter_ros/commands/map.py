@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from flutter_ros.commands._config_arg import add_config_argument, load_config
+from flutter_ros.integrate.methods import METHODS
 from flutter_ros.model.config import RAD_PER_DEG
 
 
@@ -34,6 +35,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", metavar="ADDR", help="Dask distributed scheduler address (tcp://host:8786)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-figure", action="store_true", help="tables only")
+    parser.add_argument("--method", choices=METHODS, default="compiled",
+                        help="stepper: compiled (numba, all points at once), exact or henon (one stepper per point, "
+                             "the slower reference) [compiled]")
     parser.add_argument("-o", "--output", metavar="DIR", default="map", help="output directory [map]")
 
 
@@ -58,7 +62,8 @@ def run(args: argparse.Namespace) -> int:
         values = parse_values(args.values)
         if args.values_deg:
             values = values * RAD_PER_DEG
-        settings = MapSettings(duration=args.duration, dt=args.dt, chaos_exponent=args.chaos_exponent)
+        settings = MapSettings(duration=args.duration, dt=args.dt, chaos_exponent=args.chaos_exponent,
+                               method=args.method)
         cfg = load_config(args)
         _check_output(out)
         response = response_map(cfg, speeds, args.param, values, settings=settings, workers=args.workers,

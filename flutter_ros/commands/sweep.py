@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from flutter_ros.commands._config_arg import add_config_argument, load_config
+from flutter_ros.integrate.methods import METHODS
 from flutter_ros.model.config import RAD_PER_DEG
 
 
@@ -35,6 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", metavar="ADDR", help="Dask distributed scheduler address (tcp://host:8786)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
     parser.add_argument("--no-figures", action="store_true", help="tables only")
+    parser.add_argument("--method", choices=METHODS, default="compiled",
+                        help="stepper: compiled (numba, all points at once), exact or henon (one stepper per point, "
+                             "the slower reference) [compiled]")
     parser.add_argument("-o", "--output", metavar="DIR", default="sweep", help="output directory [sweep]")
 
 
@@ -61,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
             directions.append("up")
         if args.down:
             directions.append("down")
-        settings = SweepSettings(duration=args.duration, dt=args.dt)
+        settings = SweepSettings(duration=args.duration, dt=args.dt, method=args.method)
         cfg = load_config(args)
         table = sweep(cfg, speeds, parameter=args.param, values=values, directions=directions, settings=settings,
                       workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress)

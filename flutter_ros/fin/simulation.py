@@ -1,5 +1,5 @@
-"""The fin model in SI units for the node: the exact stepper driven in nanoseconds of sim time, commands
-in m/s and rad, disturbances in rad/s, outputs in rad, rad/s and N·m, and the divergence hold.
+"""The fin model in SI units for the node: a stepper (the exact one by default) driven in nanoseconds of sim time,
+commands in m/s and rad, disturbances in rad/s, outputs in rad, rad/s and N·m, and the divergence hold.
 
 Thread-safe: the node's stepping thread and its executor (commands, parameters, services) share it.
 """
@@ -14,7 +14,8 @@ import numpy as np
 
 from flutter_ros.fin.actuator import IDEAL, Actuator, ActuatorModel
 from flutter_ros.fin.envelope import Envelope, envelope
-from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.integrate.base import Stepper
+from flutter_ros.integrate.methods import make_stepper
 from flutter_ros.model.config import FinConfig, ReferenceScales
 from flutter_ros.model.system import AeroelasticSystem
 
@@ -43,7 +44,7 @@ class FinSample(NamedTuple):
     offset_command: float = 0.0  #: the offset commanded [rad] (= offset for the ideal actuator)
 
 
-def support_moments(stepper: ExactStepper) -> tuple[float, float]:
+def support_moments(stepper: Stepper) -> tuple[float, float]:
     """The structural moments (α, β) of the supports, in units of m0 L³ ω0², each DOF's own spring.
 
     The DOF that carries the freeplay (``freeplay.dof``) has the piecewise-linear spring with its dead band
@@ -73,7 +74,7 @@ def initial_rates_with_jumps(config: FinConfig, alpha_rate: float, beta_rate: fl
     return config.initial.alpha_dot + alpha_rate / omega0, config.initial.beta_dot + beta_rate / omega0
 
 
-def advance_fin(stepper: ExactStepper, actuator: Actuator, dt: float, omega0: float) -> None:
+def advance_fin(stepper: Stepper, actuator: Actuator, dt: float, omega0: float) -> None:
     """Step the fin by ``dt`` [s] with the band centre where ``actuator`` puts it (ideal: one stepper step).
 
     ``stepper`` runs in non-dimensional time, so each step is h·``omega0`` (ω0 [rad/s] of
@@ -90,7 +91,8 @@ def advance_fin(stepper: ExactStepper, actuator: Actuator, dt: float, omega0: fl
 
 
 class FinSimulation:
-    """:class:`ExactStepper` behind SI units, with sim time kept as an exact integer of nanoseconds.
+    """A stepper (:class:`~flutter_ros.integrate.exact.ExactStepper` by default) behind SI units, with sim time
+    kept as an exact integer of nanoseconds.
 
     Divergence: the stepper declares it past ``divergence_bound`` [rad] on |α| or |β| (or on inf/NaN)
     and holds the last state inside the bound, never inf/NaN; a lower speed or a reset resumes.
@@ -109,6 +111,9 @@ class FinSimulation:
         |α| or |β| beyond this [rad] is divergence.
     actuator : ActuatorModel
         What drives the band centre (default :data:`~flutter_ros.fin.actuator.IDEAL`).
+    method : str
+        The stepper (:func:`~flutter_ros.integrate.methods.make_stepper`): "exact" (the node's: the fastest
+        per tick), "henon" or "compiled".
 
     Raises
     ------
@@ -117,14 +122,15 @@ class FinSimulation:
     """
 
     def __init__(self, config: FinConfig, speed: float, divergence_bound: float,
-                 actuator: ActuatorModel = IDEAL) -> None:
+                 actuator: ActuatorModel = IDEAL, method: str = "exact") -> None:
         self.config = config
         self.envelope: Envelope = envelope(config)
         self._check_speed(speed)
         self.scales: ReferenceScales = config.reference
         self._moment_scale = self.scales.moment_scale(config.structure.mu)
         self._omega0 = self.scales.omega0
-        self._stepper = ExactStepper(config, self.scales.speed_from_si(speed), divergence_bound=divergence_bound)
+        self._stepper = make_stepper(method, config, self.scales.speed_from_si(speed),
+                                     divergence_bound=divergence_bound)
         self.actuator = Actuator(actuator, config.freeplay.offset)
         system = self._stepper.system
         # state indices of α, β and their rates ([h,] α, β, [h',] α', β')

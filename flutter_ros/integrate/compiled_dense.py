@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from flutter_ros.integrate.base import StepperError
 from flutter_ros.integrate.compiled_step import exact_step
-from flutter_ros.integrate.exact import StepperError
 from flutter_ros.integrate.jit_cache import CACHE
 
 __all__ = ["ClosedFormReplay", "replay"]
@@ -63,7 +63,8 @@ class ClosedFormReplay:
     Parameters
     ----------
     stepper : CompiledBatchStepper
-        The stepper right after (or before) the step: its tables and bands are taken.
+        The stepper right after (or before) the step: its tables and bands are taken (the stepper replaces
+        them, never writes them in place).
     starts : ndarray, shape (B, 2n)
         The states at the step's start.
     slots : ndarray of int, shape (B,)
@@ -71,13 +72,11 @@ class ClosedFormReplay:
     """
 
     def __init__(self, stepper: Any, starts: np.ndarray, slots: np.ndarray) -> None:
-        s = stepper
         self._starts = starts
         self._slots = slots
-        self._dof = int(s.dof)
-        self._band = (s.enabled, s.offsets, s.half_widths)
-        self._tables = (s._lam, s._w, s._winv, s._xp, s._a, s._bv, s._max_piece, s._guard_sign, s._guard_edge,
-                        s._n_guards, s._mode_weight)
+        self._dof = int(stepper.dof)
+        self._band = (stepper.enabled, stepper.offsets, stepper.half_widths)
+        self._tables = tuple(stepper.tables)[:11]
 
     def __call__(self, tau: float, which: np.ndarray) -> np.ndarray:
         """States (len(which), 2n) of trajectories ``which`` at ``tau`` after the step's start.

@@ -36,6 +36,8 @@ from numba import njit, prange
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from flutter_ros.integrate import batch_base
+from flutter_ros.integrate.batch_base import DIVERGED, FIT_COLUMNS, FIT_TOTAL, RUNNING, STUCK
 from flutter_ros.integrate.compiled_segment import segment_modes
 from flutter_ros.integrate.compiled_step import (
     classify,
@@ -46,11 +48,6 @@ from flutter_ros.integrate.compiled_step import (
 )
 from flutter_ros.integrate.jit_cache import CACHE
 
-#: columns of the per-trajectory Lyapunov accumulator (see :func:`lyapunov_sample`)
-FIT_COUNT, FIT_T, FIT_T2, FIT_L, FIT_TL, FIT_T_FIRST, FIT_L_FIRST, FIT_T_LAST, FIT_L_LAST, FIT_TOTAL = range(10)
-FIT_COLUMNS = 10
-#: status codes per trajectory
-RUNNING, DIVERGED, STUCK = 0, 1, 2
 #: LLVM's floating-point licences for the per-trajectory loop (its helpers are inlined into it)
 FASTMATH = {"contract", "reassoc", "arcp"}
 
@@ -88,21 +85,8 @@ def block_length(size, rows, grid_cap):
     return length + (-length) % 8
 
 
-@njit(cache=CACHE, inline="always")
-def lyapunov_sample(fit, j, t, log_growth, transient):
-    """Add L(t) of trajectory j to its streaming least-squares fit (from ``transient`` on)."""
-    if t < transient:
-        return
-    if fit[j, FIT_COUNT] == 0:
-        fit[j, FIT_T_FIRST] = t
-        fit[j, FIT_L_FIRST] = log_growth
-    fit[j, FIT_COUNT] += 1
-    fit[j, FIT_T] += t
-    fit[j, FIT_T2] += t * t
-    fit[j, FIT_L] += log_growth
-    fit[j, FIT_TL] += t * log_growth
-    fit[j, FIT_T_LAST] = t
-    fit[j, FIT_L_LAST] = log_growth
+#: L(t) of trajectory j into its streaming least-squares fit (the batch base's function, compiled)
+lyapunov_sample = njit(cache=CACHE, inline="always")(batch_base.lyapunov_sample)
 
 
 @njit(cache=CACHE, fastmath=FASTMATH)

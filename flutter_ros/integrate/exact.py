@@ -4,8 +4,8 @@ In each region x' = A x + b is linear and solved in closed form (:mod:`flutter_r
 A switch is the first τ at which the freeplay coordinate reaches a band edge, found to round-off on the
 analytic solution (:mod:`flutter_ros.integrate.switching`); steps without a switch go through one
 precomputed transition matrix (:mod:`flutter_ros.integrate.step_table`). The stepper lands on the edge,
-switches region and continues, any number of times per step. It follows the stepper contract of
-:mod:`flutter_ros.integrate.contract`.
+switches region and continues, any number of times per step. The tangent map of a step is the
+product of the region exponentials and of the saltation matrices at its switches.
 """
 
 from __future__ import annotations
@@ -15,12 +15,18 @@ from collections.abc import Callable
 
 import numpy as np
 
-from flutter_ros.integrate.contract import Conditions, PiecewiseDenseOutput, SingleTrajectoryState, StepperStatus
+from flutter_ros.integrate.base import (
+    PiecewiseDenseOutput,
+    StepConditions,
+    Stepper,
+    StepperError,
+    saltation_matrix,
+)
 from flutter_ros.integrate.propagator import RegionPropagator
 from flutter_ros.integrate.step_table import StepTable
 from flutter_ros.integrate.switching import first_exit
 from flutter_ros.model.config import FinConfig
-from flutter_ros.model.freeplay import Guard, PiecewiseLinearSpring, Region
+from flutter_ros.model.freeplay import Region
 from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = ["ExactStepper", "StepperError"]
@@ -28,12 +34,8 @@ __all__ = ["ExactStepper", "StepperError"]
 _MAX_SWITCHES_PER_STEP = 100_000
 
 
-class StepperError(RuntimeError):
-    """The stepper cannot continue (for example a sliding motion on a band edge with preload)."""
-
-
-class ExactStepper(SingleTrajectoryState):
-    """Stateful exact stepper (the contract of :class:`~flutter_ros.integrate.contract.Stepper`, after
+class ExactStepper(Stepper):
+    """The exact piecewise-linear stepper, on the :class:`~flutter_ros.integrate.base.Stepper` base (after
     :class:`scipy.integrate.OdeSolver`): ``step(dt)`` takes any number of switches.
 
     Parameters
@@ -53,10 +55,6 @@ class ExactStepper(SingleTrajectoryState):
 
     def __init__(self, config: FinConfig, speed_nd: float = 0.0, *, divergence_bound: float = math.radians(20.0),
                  system: AeroelasticSystem | None = None) -> None:
-        self.system = system if system is not None else AeroelasticSystem(config)
-        self.divergence_bound = divergence_bound
-        self._freeplay_enabled = config.freeplay.enabled
-        self._conditions = Conditions(float(speed_nd), config.freeplay.offset, config.freeplay.half_width)
         self._cache: dict[Region, RegionPropagator] = {}
         #: propagators at the current speed, whose A is reused when only the band moves (A does not depend on
         #: the offset or the half width)
@@ -64,96 +62,36 @@ class ExactStepper(SingleTrajectoryState):
         self._steps_at_offset = 2  # steps since the offset last moved (< 2: moving, e.g. an actuator; no tables)
         self._step_tables: dict[Region, list[StepTable]] = {}
         self._last_dt: float | None = None
+        #: the last step's pieces (start t̂, region propagator, start state) and their durations (t̂)
+        self._pieces: list[tuple[float, RegionPropagator, np.ndarray]] = []
+        self._durations: list[float] = []
         #: the fast path for steps without a switch (see :class:`StepTable`); off only in tests
         self.fast_path = True
-        self._invalidate()
-        self.reset()
-
-    # ---- state ----
-    def reset(self) -> None:
-        """Back to the configuration's initial conditions at t = 0 (the live conditions stay)."""
-        self._x = self.system.initial_state()
-        self.t = 0.0
-        self.t_old = 0.0
-        self._pieces: list[tuple[float, RegionPropagator, np.ndarray]] = []
-        self.switch_count = 0
-        self._status = StepperStatus.RUNNING
-        self._diverged_speed = math.inf
-        self.region = self._classify(self._x)
+        super().__init__(config, speed_nd, divergence_bound=divergence_bound, system=system)
 
     def _forget_last_step(self) -> None:
         self._pieces = []
 
-    @property
-    def status(self) -> StepperStatus:
-        """RUNNING, or DIVERGED while the last state inside the divergence bound is held."""
-        return self._status
-
-    def set_status(self, status: StepperStatus) -> None:
-        """Impose a status from outside (a batch stepper that delegates a trajectory to this one holds
-        the divergence itself): DIVERGED holds the current state, RUNNING releases it."""
-        self._status = StepperStatus(status)
-        if self._status is StepperStatus.RUNNING:
-            self._diverged_speed = math.inf
-
-    @property
-    def diverged(self) -> bool:
-        """``status is StepperStatus.DIVERGED``."""
-        return self._status is StepperStatus.DIVERGED
-
-    @property
-    def conditions(self) -> Conditions:
-        """The live speed, offset and half width (the only copy: change them with :meth:`set_conditions`)."""
-        return self._conditions
-
-    def set_conditions(self, *, speed_nd: float | None = None, offset: float | None = None,
-                       half_width: float | None = None) -> Conditions:
-        """New conditions from the next step (None keeps one); returns them. Invalid values raise
-        ValueError and change nothing. A speed below the one that diverged clears the divergence.
-
-        Parameters
-        ----------
-        speed_nd : float, optional
-            Non-dimensional speed V = U∞/(ω0 L), ≥ 0.
-        offset : float, optional
-            Actuator offset, the centre of the band [rad].
-        half_width : float, optional
-            Freeplay half width δ [rad], ≥ 0.
-        """
-        new = self._conditions.updated(speed_nd=speed_nd, offset=offset, half_width=half_width)
-        old, self._conditions = self._conditions, new
-        if new == old:
-            return new
+    def _conditions_changed(self, old: StepConditions, new: StepConditions) -> None:
         if new.speed_nd != old.speed_nd:
             self._by_speed.clear()
         if new.offset != old.offset:
             self._steps_at_offset = 0
-        self._invalidate()
-        if new.speed_nd != old.speed_nd and self.diverged and new.speed_nd < self._diverged_speed:
-            self._status = StepperStatus.RUNNING
-        if (new.offset, new.half_width) != (old.offset, old.half_width):
-            self.region = self._classify(self._x)
-        return new
-
-    @property
-    def spring(self) -> PiecewiseLinearSpring:
-        """The freeplay spring at the live offset and half width."""
-        return self._spring
-
-    def _invalidate(self) -> None:
-        """Speed, offset or band changed: rebuild the spring, its guards and the region propagators."""
         self._cache.clear()
         self._step_tables.clear()
-        self._spring = self.system.spring(self._conditions.offset, self._conditions.half_width)
-        self._guards: dict[Region, tuple[Guard, ...]] = {
-            r: self._spring.guards(r) for r in self.system.regions() if r != Region.LINEAR}
 
     # ---- region logic ----
     def propagator(self, region: Region) -> RegionPropagator:
-        """The closed form of ``region`` at the live conditions (cached)."""
+        """The closed form of ``region`` at the live conditions (cached).
+
+        Parameters
+        ----------
+        region : Region
+            The freeplay region (LINEAR for the system without freeplay).
+        """
         prop = self._cache.get(region)
         if prop is None:
-            a, b = self.system.state_space(self._conditions.speed_nd, region, self.spring)
+            a, b = self.system.state_space(self._conditions.speed_nd, region, self._spring)
             known = self._by_speed.get(region)
             if known is not None and np.array_equal(known.a, a):
                 prop = known.with_b(b)
@@ -162,33 +100,24 @@ class ExactStepper(SingleTrajectoryState):
             self._cache[region] = prop
         return prop
 
-    def _classify(self, x: np.ndarray) -> Region:
-        """Region of x; exactly on an edge: where the velocity, else the acceleration, points (inside on a tie)."""
-        if not self._freeplay_enabled:
-            return Region.LINEAR
-        index, n_dof = self._spring.dof, self.system.n_dof
-        return self._spring.start_region(x[index], x[n_dof + index],
-                                         lambda region: self._acceleration(x, region)[index])
+    def matrices(self, region: Region) -> tuple[np.ndarray, np.ndarray]:
+        """(A_r, b_r) of x' = A_r x + b_r in ``region`` (the propagator's own).
 
-    def _acceleration(self, x: np.ndarray, region: Region) -> np.ndarray:
+        Parameters
+        ----------
+        region : Region
+            The freeplay region (LINEAR for the system without freeplay).
+        """
         prop = self.propagator(region)
-        return (prop.a @ x + prop.b)[self.system.n_dof:]
+        return prop.a, prop.b
 
     # ---- stepping ----
-    def step(self, dt: float) -> int:
-        """Advance by dt (non-dimensional, ≥ 0) exactly; returns the number of switches in this step."""
-        if not (dt >= 0 and math.isfinite(dt)):
-            raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
-        t_start = self.t
-        t_end = t_start + dt
-        self.t_old = t_start
+    def _step_impl(self, dt: float) -> tuple[np.ndarray, int]:
+        t_end = self.t + dt
         self._steps_at_offset += 1
-        if self.diverged or dt == 0:
-            self.t = t_end
-            self._pieces = []
-            return 0
         x = self._x
-        pieces = [(t_start, self.propagator(self.region), x)]
+        pieces = [(self.t, self.propagator(self.region), x)]
+        durations: list[float] = []
         remaining = dt
         switches = 0
         index = self.system.nonlinear_dof
@@ -210,6 +139,7 @@ class ExactStepper(SingleTrajectoryState):
             x = seg.state(crossing.tau)
             x[index] = crossing.guard.edge
             remaining -= crossing.tau
+            durations.append(crossing.tau)
             # the region after landing: the guard's target, unless the flow points straight back
             self.region = self._classify(x)
             pieces.append((t_end - remaining, self.propagator(self.region), x))
@@ -217,33 +147,24 @@ class ExactStepper(SingleTrajectoryState):
             if switches > _MAX_SWITCHES_PER_STEP:
                 raise StepperError(f"more than {_MAX_SWITCHES_PER_STEP} switches in one step at t = {self.t}: "
                                    "sliding on a band edge (preload?)")
-        if self._out_of_bounds(x):
-            # hold the last state inside the bound (the one this step started from), never inf/NaN
-            self._status = StepperStatus.DIVERGED
-            self._diverged_speed = self._conditions.speed_nd
-            self.region = self._classify(self._x)
-            self._pieces = []
-        else:
-            self._x = x
-            self._pieces = pieces
-        self.t = t_end
-        self.switch_count += switches
-        return switches
+        durations.append(remaining if durations else dt)
+        self._pieces = pieces
+        self._durations = durations
+        return x, switches
 
-    def dense_output(self) -> PiecewiseDenseOutput:
-        """The state within the last step [``t_old``, ``t``] from the closed form of each region it
-        crossed (exact to round-off); a held or zero step gives the constant current state."""
-        if not self._pieces:
-            held = self._x.copy()
-            return PiecewiseDenseOutput([self.t_old, self.t], [lambda t: held.copy()])
+    def _dense_impl(self) -> PiecewiseDenseOutput:
+        """The state within the last step from the closed form of each region it crossed (exact to round-off)."""
         breaks = [start for start, _, _ in self._pieces] + [self.t]
         return PiecewiseDenseOutput(breaks, [_closed_form_piece(prop, x0, t0) for t0, prop, x0 in self._pieces])
 
-    def _out_of_bounds(self, x: np.ndarray) -> bool:
-        """A non-finite state, or |ξ| beyond the divergence bound (scalar code: this runs every step)."""
-        values = x.tolist()
-        n_dof, bound = self.system.n_dof, self.divergence_bound
-        return (not all(abs(v) <= bound for v in values[:n_dof])) or not all(math.isfinite(v) for v in values[n_dof:])
+    def _step_transition(self) -> np.ndarray:
+        """e^{A_r τ} of each piece and the saltation matrix at each landing, multiplied in order."""
+        index = self.system.nonlinear_dof
+        phi = self._pieces[0][1].transition(self._durations[0])
+        for (_, before, _), (_, after, x), tau in zip(self._pieces, self._pieces[1:], self._durations[1:]):
+            jump = saltation_matrix(before.a @ x + before.b, after.a @ x + after.b, index)
+            phi = after.transition(tau) @ (jump @ phi)
+        return phi
 
     def _step_table(self, region: Region, dt: float) -> StepTable | None:
         """A table of the region that covers dt (within one piece of its own dt, so a real-time node's
@@ -265,32 +186,6 @@ class ExactStepper(SingleTrajectoryState):
         tables.insert(0, table)
         del tables[3:]
         return table
-
-    # ---- outputs (non-dimensional, units m0 L^3 omega0^2) ----
-    def support_moment(self, name: str) -> float:
-        """Structural moment of DOF ``name``'s own support: the piecewise-linear spring (in the current
-        region) on the freeplay DOF, the linear K̂_ii ξ_i on the others."""
-        index = self.system.mode_names.index(name)
-        if self._freeplay_enabled and index == self.system.nonlinear_dof:
-            return float(self.spring.moment(self._x[index], self.region))
-        return float(self.system.support[index, index] * self._x[index])
-
-    def hinge_moment(self) -> float:
-        """Structural moment through the actuator: the fin root spring's moment on β."""
-        return self.support_moment("beta")
-
-    def pitch_moment(self) -> float:
-        """Structural pitch-support moment (K̂_α α, or the band's spring if the freeplay is on α)."""
-        return self.support_moment("alpha")
-
-    def acceleration(self) -> np.ndarray:
-        """ξ'' of the current state in the current region."""
-        return self._acceleration(self._x, self.region)
-
-    def aero_hinge_moment(self) -> float:
-        """Aerodynamic generalized force on the freeplay DOF, Q/(m0 L³ ω0²)."""
-        q = self.system.aero_generalized_force(self._conditions.speed_nd, self._x, self.acceleration())
-        return float(q[self.system.nonlinear_dof])
 
 
 def _closed_form_piece(prop: RegionPropagator, x0: np.ndarray, t0: float) -> Callable[[float], np.ndarray]:

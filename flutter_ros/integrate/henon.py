@@ -4,7 +4,8 @@ Hénon (1982, Physica D 5:412) and Conner, Tang, Dowell & Virgin (1997, J. Fluid
 an RK4 step in t changes the sign of the edge distance, go back to x(t_n), take the freeplay
 coordinate β as the independent variable (dx/dβ = f/f_β, dt/dβ = 1/f_β) and make one RK4 step of
 Δβ = edge − β(t_n); that lands on β = edge and gives the switching time. Then switch region and finish
-the step in t. An independent check of :class:`flutter_ros.integrate.exact.ExactStepper`, accurate to O(h⁴).
+the step in t. An independent check of :class:`flutter_ros.integrate.exact.ExactStepper`, accurate to O(h⁴);
+its tangent map is the RK4 maps' Jacobians with the saltation matrix at each switch, as accurate.
 """
 
 from __future__ import annotations
@@ -14,9 +15,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from flutter_ros.integrate.contract import Conditions, PiecewiseDenseOutput, SingleTrajectoryState, StepperStatus
+from flutter_ros.integrate.base import PiecewiseDenseOutput, Stepper, saltation_matrix
 from flutter_ros.model.config import FinConfig
-from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, PiecewiseLinearSpring, Region
+from flutter_ros.model.freeplay import ABOVE, BELOW, INSIDE, Region
 from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = ["HenonRK4Stepper", "HenonError"]
@@ -29,9 +30,9 @@ class HenonError(RuntimeError):
     """The switching point cannot be resolved (a grazing contact below the smallest substep)."""
 
 
-class HenonRK4Stepper(SingleTrajectoryState):
-    """Fixed-step RK4 with Hénon's switching-point step, on the stepper contract of
-    :class:`~flutter_ros.integrate.contract.Stepper` (no divergence hold: ``status`` stays RUNNING).
+class HenonRK4Stepper(Stepper):
+    """Fixed-step RK4 with Hénon's switching-point step, on the :class:`~flutter_ros.integrate.base.Stepper`
+    base (its divergence hold included).
 
     Parameters
     ----------
@@ -42,97 +43,27 @@ class HenonRK4Stepper(SingleTrajectoryState):
         Non-dimensional flight speed V = U∞/(ω0 L).
     step_size : float
         RK4 substep h in units of ω0 t; ``step(dt)`` takes ceil(dt/h) equal substeps.
+    divergence_bound : float
+        |ξ| [rad] beyond which the response is declared divergent (the base's hold).
     system : AeroelasticSystem, optional
         Prebuilt matrices (to share between steppers).
     """
 
     def __init__(self, config: FinConfig, speed_nd: float = 0.0, *, step_size: float = 1e-3,
-                 system: AeroelasticSystem | None = None) -> None:
+                 divergence_bound: float = math.radians(20.0), system: AeroelasticSystem | None = None) -> None:
         if not (step_size > 0 and math.isfinite(step_size)):
             raise ValueError(f"step_size must be finite and > 0, got {step_size!r}")
-        self.system = system if system is not None else AeroelasticSystem(config)
-        self._freeplay_enabled = config.freeplay.enabled
         self.step_size = float(step_size)
-        self._conditions = Conditions(float(speed_nd), config.freeplay.offset, config.freeplay.half_width)
-        self._spring = self.system.spring(self._conditions.offset, self._conditions.half_width)
-        self._matrices: dict[Region, tuple[np.ndarray, np.ndarray]] = {}
-        self.reset()
-
-    # ---- state ----
-    def reset(self) -> None:
-        """Back to the configuration's initial conditions at t = 0 (the live conditions stay)."""
-        self._x = self.system.initial_state()
-        self.t = 0.0
-        self.t_old = 0.0
         self._clock = 0.0
-        #: the last step's substeps (t0, t1, x0, x1, region) for the dense output
+        #: the last step's substeps (t0, duration, x0, x1, region) for the dense output and the tangent map
         self._substeps: list[tuple[float, float, np.ndarray, np.ndarray, Region]] = []
-        self.switch_count = 0
         self._switches_this_step = 0
-        self.region = self._classify(self._x)
+        super().__init__(config, speed_nd, divergence_bound=divergence_bound, system=system)
 
     def _forget_last_step(self) -> None:
         self._substeps = []
 
-    @property
-    def status(self) -> StepperStatus:
-        """Always RUNNING: this reference integrator has no divergence hold."""
-        return StepperStatus.RUNNING
-
-    @property
-    def conditions(self) -> Conditions:
-        """The live speed, offset and half width (the only copy: change them with :meth:`set_conditions`)."""
-        return self._conditions
-
-    def set_conditions(self, *, speed_nd: float | None = None, offset: float | None = None,
-                       half_width: float | None = None) -> Conditions:
-        """New conditions from the next step (None keeps one); returns them. Invalid values raise
-        ValueError and change nothing.
-
-        Parameters
-        ----------
-        speed_nd : float, optional
-            Non-dimensional speed V = U∞/(ω0 L), ≥ 0.
-        offset : float, optional
-            Actuator offset, the centre of the band [rad].
-        half_width : float, optional
-            Freeplay half width δ [rad], ≥ 0.
-        """
-        new = self._conditions.updated(speed_nd=speed_nd, offset=offset, half_width=half_width)
-        old, self._conditions = self._conditions, new
-        if new != old:
-            self._matrices.clear()
-            self._spring = self.system.spring(new.offset, new.half_width)
-            if (new.offset, new.half_width) != (old.offset, old.half_width):
-                self.region = self._classify(self._x)
-        return new
-
-    @property
-    def spring(self) -> PiecewiseLinearSpring:
-        """The freeplay spring at the live offset and half width."""
-        return self._spring
-
     # ---- regions ----
-    def matrices(self, region: Region) -> tuple[np.ndarray, np.ndarray]:
-        """(A_r, b_r) of x' = A_r x + b_r in ``region``."""
-        matrices = self._matrices.get(region)
-        if matrices is None:
-            matrices = self._matrices[region] = self.system.state_space(self._conditions.speed_nd, region, self.spring)
-        return matrices
-
-    def _rhs(self, region: Region, x: np.ndarray) -> np.ndarray:
-        a, b = self.matrices(region)
-        return a @ x + b
-
-    def _classify(self, x: np.ndarray) -> Region:
-        """Region of x. Exactly on an edge: where β' points; at β' = 0 where the outside region's
-        acceleration points; inside on a tie (the rule of ``ExactStepper``)."""
-        if not self._freeplay_enabled:
-            return Region.LINEAR
-        spring = self.spring
-        index, n_dof = spring.dof, self.system.n_dof
-        return spring.start_region(x[index], x[n_dof + index], lambda region: self._rhs(region, x)[n_dof + index])
-
     def _edges(self, region: Region) -> tuple[float, ...]:
         """Band edges that bound ``region``."""
         spring = self.spring
@@ -239,48 +170,58 @@ class HenonRK4Stepper(SingleTrajectoryState):
             self._record(x, x_hit, dt_hit, region)
             x = x_hit
             self.region = self._classify(x)
-            self.switch_count += 1
             self._switches_this_step += 1
             remaining = remaining - dt_hit
         return x
 
     def _record(self, x0: np.ndarray, x1: np.ndarray, duration: float, region: Region) -> None:
         """One completed substep, for the dense output."""
-        self._substeps.append((self._clock, self._clock + duration, x0, x1, region))
+        self._substeps.append((self._clock, duration, x0, x1, region))
         self._clock += duration
 
-    def step(self, dt: float) -> int:
-        """Advance by dt (non-dimensional, ≥ 0) in ceil(dt/h) equal RK4 substeps; returns the switches taken."""
-        if not (dt >= 0 and math.isfinite(dt)):
-            raise ValueError(f"dt must be finite and >= 0, got {dt!r}")
+    def _step_impl(self, dt: float) -> tuple[np.ndarray, int]:
+        """ceil(dt/h) equal RK4 substeps, each switching (possibly several times) on the way."""
         self._switches_this_step = 0
-        self.t_old = self.t
         self._substeps = []
         self._clock = self.t
-        if dt == 0:
-            return 0
         n_sub = max(1, math.ceil(dt / self.step_size * (1 - 1e-12)))
         h = dt / n_sub
         x = self._x
         for _ in range(n_sub):
             x = self._substep(x, h)
-        self._x = x
-        self.t += dt
-        return self._switches_this_step
+        return x, self._switches_this_step
 
-    def dense_output(self) -> PiecewiseDenseOutput:
-        """The state within the last step [``t_old``, ``t``]: on each RK4 substep (and each piece of one
-        cut at a switch) the cubic Hermite interpolant of its end states and their rates x' = A_r x + b_r
-        in the substep's region (third order, as RK4's own interpolant); a zero step gives the constant
-        current state."""
-        if not self._substeps:
-            held = self._x.copy()
-            return PiecewiseDenseOutput([self.t_old, self.t], [lambda t: held.copy()])
+    def _dense_impl(self) -> PiecewiseDenseOutput:
+        """On each RK4 substep (and each piece of one cut at a switch) the cubic Hermite interpolant of its
+        end states and their rates x' = A_r x + b_r in the substep's region (third order, as RK4's own
+        interpolant)."""
         # the substeps' own clock sums their lengths; the last one ends at t exactly
         breaks = [sub[0] for sub in self._substeps] + [self.t]
         pieces = [_hermite_piece(t0, t1, x0, x1, self._rhs(region, x0), self._rhs(region, x1))
                   for (t0, _, x0, x1, region), t1 in zip(self._substeps, breaks[1:])]
         return PiecewiseDenseOutput(breaks, pieces)
+
+    def _step_transition(self) -> np.ndarray:
+        """The RK4 map's Jacobian P(hA_r) = Σ_{k≤4} (hA_r)^k/k! of each substep (piece) and the saltation
+        matrix where the region changes: the exact tangent flow to the integrator's O(h⁴)."""
+        index = self.system.nonlinear_dof
+        phi = np.eye(self._x.size)
+        previous: Region | None = None
+        for _, duration, x0, _, region in self._substeps:
+            if previous is not None and region != previous:
+                phi = saltation_matrix(self._rhs(previous, x0), self._rhs(region, x0), index) @ phi
+            phi = _rk4_jacobian(self.matrices(region)[0], duration) @ phi
+            previous = region
+        return phi
+
+
+def _rk4_jacobian(a: np.ndarray, h: float) -> np.ndarray:
+    """∂x1/∂x0 of one classical RK4 step of length h on x' = A x + b: I + hA + (hA)²/2 + (hA)³/6 + (hA)⁴/24."""
+    ha = h * a
+    out = np.eye(a.shape[0]) + ha / 4.0
+    for k in (3.0, 2.0, 1.0):
+        out = np.eye(a.shape[0]) + (ha @ out) / k
+    return out
 
 
 def _hermite_piece(t0: float, t1: float, x0: np.ndarray, x1: np.ndarray, rate0: np.ndarray, rate1: np.ndarray,

@@ -31,9 +31,10 @@ import numba
 
 __all__ = ["CACHE", "CACHE_DIR", "KERNEL_SOURCES", "JitCacheWarning", "writable", "sources_digest"]
 
-#: the modules whose numba functions are cached (every file of this package that defines one)
+#: the modules whose numba functions are cached (every file of this package that defines one), and the module
+#: whose constants they compile in (the status codes and the Lyapunov accumulator's columns)
 KERNEL_SOURCES: tuple[str, ...] = ("compiled_kernels.py", "compiled_step.py", "compiled_segment.py",
-                                   "compiled_dense.py", "jit_cache.py")
+                                   "compiled_dense.py", "jit_cache.py", "batch_base.py")
 
 
 class JitCacheWarning(UserWarning):

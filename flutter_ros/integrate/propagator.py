@@ -68,6 +68,23 @@ class RegionPropagator:
         n_state = x0.size
         return (expm(self.augmented * tau) @ np.append(x0, 1.0))[:n_state]
 
+    def transition(self, tau: float) -> np.ndarray:
+        """The state-transition matrix e^{Aτ} over ``tau`` (t̂): W e^{Λτ} W⁻¹ in modal form, else the matrix
+        exponential. The tangent map of the region's flow (b drops out).
+
+        Parameters
+        ----------
+        tau : float
+            Time (t̂).
+
+        Returns
+        -------
+        ndarray, shape (2n, 2n)
+        """
+        if self.modal:
+            return (self.eigenvectors @ (np.exp(self.eigenvalues * tau)[:, None] * self.eigenvectors_inv)).real
+        return expm(self.a * tau)
+
     def component(self, x0: np.ndarray, index: int, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x_i(τ), x_i'(τ), x_i''(τ) of one component.
 

@@ -16,7 +16,7 @@ import numpy as np
 from flutter_ros.analysis import RegimeCriteria, RegimeResult
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.extras import require
-from flutter_ros.integrate.batch import BatchStepper
+from flutter_ros.integrate.methods import make_batch
 from flutter_ros.model.config import DEG_PER_RAD, FinConfig
 from flutter_ros.model.structure import in_vacuo_frequencies
 from flutter_ros.studies.sweep_table import SweepTable, hold_start
@@ -175,7 +175,7 @@ def bifurcation_figure(table: SweepTable, *, title: str | None = None, linthresh
 
 
 def simulate_response(config: FinConfig, speed_nd: float, *, duration: float = 400.0, dt: float = 0.01,
-                      divergence_bound_deg: float = 20.0) -> Trajectory:
+                      divergence_bound_deg: float = 20.0, method: str = "compiled") -> Trajectory:
     """Integrate exactly from the configuration's initial conditions (non-dimensional record).
 
     A divergent run is kept up to the sample from which the stepper held it (the last state inside
@@ -192,8 +192,10 @@ def simulate_response(config: FinConfig, speed_nd: float, *, duration: float = 4
         Length of the run and sample spacing (t̂ = ω0 t).
     divergence_bound_deg : float
         |α| or |β| past which the run is declared divergent [deg].
+    method : str
+        The stepper (:func:`~flutter_ros.integrate.methods.make_batch`): "compiled", "exact" or "henon".
     """
-    stepper = BatchStepper(config, [speed_nd], divergence_bound=math.radians(divergence_bound_deg))
+    stepper = make_batch(method, config, [speed_nd], divergence_bound=math.radians(divergence_bound_deg), threads=1)
     run = stepper.run(int(round(duration / dt)), dt)
     names = stepper.mode_names
     states = run.states[:, 0, :]

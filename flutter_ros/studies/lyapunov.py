@@ -1,14 +1,13 @@
 """Largest Lyapunov exponent of the piecewise-linear aeroelastic flow, exactly integrated.
 
-The tangent vector δx is carried by the batch steppers alongside the state (the compiled
-:class:`~flutter_ros.integrate.compiled.CompiledBatchStepper` here, or the numpy
-:class:`~flutter_ros.integrate.batch.BatchStepper`, which gives the same exponents): in
+The tangent vector δx is carried by any batch stepper (:class:`~flutter_ros.integrate.batch_base.BatchStepper`:
+the compiled batch by default, or a batch of exact or Hénon steppers, ``method``) alongside the state: in
 a region its map over τ is the region's transition matrix e^{Aτ}, and at a switch it is multiplied
 by the saltation matrix S = I + (f⁺ − f⁻) nᵀ/(nᵀ f⁻) (n the normal of the band edge, f∓ the vector
 fields before and after; for the paper's continuous freeplay moment f⁺ = f⁻ and S = I). Benettin's
-method renormalises δx at every event of the exact integration and fits the slope of the
-accumulated log growth after a transient. :func:`separation_lyapunov` is the two-trajectory
-estimate for cross-checks. Exponents are per unit of non-dimensional time ω0·t.
+method renormalises δx at every output sample and fits the slope of the accumulated log growth
+after a transient. :func:`separation_lyapunov` is the two-trajectory estimate for cross-checks.
+Exponents are per unit of non-dimensional time ω0·t.
 """
 
 from __future__ import annotations
@@ -19,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flutter_ros.integrate.batch import BatchRun, BatchStepper
-from flutter_ros.integrate.compiled import CompiledBatchStepper
+from flutter_ros.integrate.batch_base import BatchRun, BatchStepper
+from flutter_ros.integrate.methods import make_batch
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import Region
 from flutter_ros.model.system import AeroelasticSystem
@@ -58,18 +57,17 @@ class LyapunovResult:
     duration: float
 
 
-def run_with_lyapunov(stepper: BatchStepper | CompiledBatchStepper, n_steps: int, dt: float, *,
+def run_with_lyapunov(stepper: BatchStepper, n_steps: int, dt: float, *,
                       transient_time: float = 0.0, every: int = 1) -> tuple[BatchRun, LyapunovResult]:
     """Advance a tangent-tracking batch by ``n_steps`` steps of ``dt``, recording the states every
     ``every`` steps and estimating the largest Lyapunov exponents.
 
-    The tangent vector is renormalised (at every output sample by the compiled batch, at every event
-    by the numpy batch: the same product of maps) and its log growth fitted from ``transient_time``
-    [ω0·t after the start] on; see the steppers' ``run``.
+    The tangent vector is renormalised at every output sample and its log growth fitted from
+    ``transient_time`` [ω0·t after the start] on; see :meth:`~flutter_ros.integrate.batch_base.BatchStepper.run`.
 
     Parameters
     ----------
-    stepper : BatchStepper or CompiledBatchStepper
+    stepper : BatchStepper
         A batch built with ``tangent=True``, at its start (or wherever the caller left it).
     n_steps : int
         Steps to run, ≥ 1.
@@ -106,7 +104,7 @@ def run_with_lyapunov(stepper: BatchStepper | CompiledBatchStepper, n_steps: int
 
 def largest_lyapunov(config: FinConfig, speeds_nd: float | Sequence[float] | np.ndarray, *, duration: float = 400.0,
                      dt: float = 0.02, transient_time: float = 100.0, initial_states: np.ndarray | None = None,
-                     system: AeroelasticSystem | None = None) -> np.ndarray:
+                     system: AeroelasticSystem | None = None, method: str = "compiled") -> np.ndarray:
     """λ_max [per unit ω0·t] at each non-dimensional speed, from the configuration's initial conditions (B,).
 
     Parameters
@@ -125,6 +123,8 @@ def largest_lyapunov(config: FinConfig, speeds_nd: float | Sequence[float] | np.
         Initial [ξ, ξ'] (rad, rad per unit ω0·t); default the configuration's ``initial`` section.
     system : AeroelasticSystem, optional
         ``config``'s system if the caller has it (shared by all trajectories).
+    method : str
+        The stepper (:func:`~flutter_ros.integrate.methods.make_batch`): "compiled", "exact" or "henon".
 
     Returns
     -------
@@ -133,7 +133,7 @@ def largest_lyapunov(config: FinConfig, speeds_nd: float | Sequence[float] | np.
     """
     speeds_arr = np.atleast_1d(np.asarray(speeds_nd, dtype=float))
     systems = None if system is None else [system] * speeds_arr.size
-    stepper = CompiledBatchStepper(config, speeds_arr, initial_states=initial_states, systems=systems, tangent=True)
+    stepper = make_batch(method, config, speeds_arr, initial_states=initial_states, systems=systems, tangent=True)
     n_steps = int(round(duration / dt))
     _, result = run_with_lyapunov(stepper, n_steps, dt, transient_time=transient_time)
     return result.exponent
@@ -141,7 +141,7 @@ def largest_lyapunov(config: FinConfig, speeds_nd: float | Sequence[float] | np.
 
 def separation_lyapunov(config: FinConfig, speed_nd: float, *, duration: float = 400.0, dt: float = 0.02,
                         transient_time: float = 100.0, epsilon: float = 1e-9, renormalize_time: float = 0.5,
-                        initial_state: np.ndarray | None = None) -> float:
+                        initial_state: np.ndarray | None = None, method: str = "compiled") -> float:
     """λ_max from two nearby trajectories (Benettin with a finite separation), for cross-checking.
 
     A companion starts ``epsilon`` away (state norm); every ``renormalize_time`` [ω0·t] the
@@ -164,8 +164,10 @@ def separation_lyapunov(config: FinConfig, speed_nd: float, *, duration: float =
     initial_state : ndarray, shape (2n,), optional
         Initial [ξ, ξ'] of the reference trajectory (default the configuration's); the companion
         starts ε away along (1, ..., 1)/√(2n).
+    method : str
+        The stepper (:func:`~flutter_ros.integrate.methods.make_batch`): "compiled", "exact" or "henon".
     """
-    stepper = CompiledBatchStepper(config, [speed_nd, speed_nd], initial_states=initial_state, threads=1)
+    stepper = make_batch(method, config, [speed_nd, speed_nd], initial_states=initial_state, threads=1)
     x = stepper.states
     n2 = x.shape[1]
     stepper.set_states(x[0] + epsilon * np.ones(n2) / math.sqrt(n2), which=np.array([1]))

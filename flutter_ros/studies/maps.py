@@ -2,8 +2,8 @@
 
 Every grid point (speed V, value p of a dotted configuration name such as ``initial.alpha``,
 ``freeplay.half_width``, ``wing.x_leading`` or ``wing.hinge_fraction``) is integrated from the
-configuration's initial conditions by :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper`
-with the tangent vector, in chunks on a local process pool (forked after the kernels are loaded and
+configuration's initial conditions by a batch stepper of ``MapSettings.method`` (the compiled batch by
+default) with the tangent vector, in chunks on a local process pool (forked after the kernels are loaded and
 the system identified here) or on a Dask cluster (results do not depend on the executor). Chunks
 run speed-major: points that differ only in an initial condition share their region tables. Each
 point is classified by a map classifier built for thousands of points (a fraction of a millisecond
@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from flutter_ros.integrate.compiled import CompiledBatchStepper, load_kernels
+from flutter_ros.integrate.methods import METHODS, make_batch
 from flutter_ros.model.config import DEG_PER_RAD, FIELD_SPECS, ConfigError, FinConfig
 from flutter_ros.model.system import AeroelasticSystem, initial_state
 from flutter_ros.studies import executors
@@ -79,6 +79,9 @@ class MapSettings:
         The damped rule (see the module docstring).
     chunk_size : int
         Points integrated together (memory: about 32·duration/dt bytes per point).
+    method : str
+        The stepper (:func:`~flutter_ros.integrate.methods.make_batch`): "compiled" (numba, the default),
+        "exact" or "henon" (a batch of single steppers: the reference, slower).
     """
 
     duration: float = 400.0
@@ -89,8 +92,11 @@ class MapSettings:
     settled_deg: float = 1e-4
     decay_ratio: float = 0.9
     chunk_size: int = 128
+    method: str = "compiled"
 
     def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise MapError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if not (self.duration > 0 and self.dt > 0 and self.duration / self.dt >= 64):
             raise MapError(f"duration = {self.duration} and dt = {self.dt} must be > 0 with at least 64 steps")
         if self.lyapunov_transient is not None and not 0 <= self.lyapunov_transient < self.duration:
@@ -176,10 +182,14 @@ def _system_key(cfg: FinConfig) -> FinConfig:
     return replace(cfg, initial=type(cfg.initial)())
 
 
-def _warm_up(config: FinConfig) -> None:
-    """Identify the configuration's system and load the compiled kernels in this process (forked
-    workers inherit both)."""
-    load_kernels(config, AeroelasticSystem(config))
+def _warm_up(config: FinConfig, method: str) -> None:
+    """Identify the configuration's system and (for the compiled batch) load the kernels in this process
+    (forked workers inherit both)."""
+    system = AeroelasticSystem(config)
+    if method == "compiled":
+        from flutter_ros.integrate.compiled import load_kernels
+
+        load_kernels(config, system)
 
 
 def _map_chunk(chunk: _Chunk, settings: MapSettings, threads: int = 1) -> list[dict[str, Any]]:
@@ -193,12 +203,11 @@ def _map_chunk(chunk: _Chunk, settings: MapSettings, threads: int = 1) -> list[d
         per_point.append(systems[key])
     n = per_point[0].n_dof
     x0 = np.stack([initial_state(cfg, n) for cfg in chunk.configs])
-    stepper = CompiledBatchStepper(chunk.configs[0], chunk.speeds, systems=per_point, initial_states=x0,
-                                   divergence_bound=math.radians(settings.divergence_bound_deg), tangent=True,
-                                   threads=threads)
+    stepper = make_batch(settings.method, chunk.configs[0], chunk.speeds, systems=per_point, initial_states=x0,
+                         divergence_bound=math.radians(settings.divergence_bound_deg), tangent=True, threads=threads)
     run = stepper.run(settings.n_steps, settings.dt, lyapunov_transient=settings.transient)
     if run.lyapunov is None:
-        raise RuntimeError("the compiled batch returned no Lyapunov exponents although a transient was given")
+        raise RuntimeError("the batch returned no Lyapunov exponents although a transient was given")
     ib = per_point[0].mode_names.index("beta")
     stats = classify_map_points(run.t, run.states[:, :, ib] * DEG_PER_RAD, run.diverged, run.lyapunov, settings)
     rows = []
@@ -300,7 +309,7 @@ def response_map(config: FinConfig, speeds: Iterable[float] | np.ndarray, parame
         # a local pool is forked after the kernels are loaded and the systems identified here; measured
         # on a loaded machine, worker processes beat the threads of one process (no barrier per chunk)
         rows = executors.execute(tasks, settings, workers, scheduler, client, bar,
-                                 warm_up=lambda: _warm_up(configs[0]))
+                                 warm_up=lambda: _warm_up(configs[0], settings.method))
     finally:
         bar.close()
     shape = (n_v, n_s)

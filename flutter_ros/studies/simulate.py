@@ -1,4 +1,4 @@
-"""Time histories of the nonlinear model with the exact stepper, as a
+"""Time histories of the nonlinear model with one stepper (the exact one by default), as a
 :class:`~flutter_ros.analysis.trajectory.Trajectory`."""
 
 from __future__ import annotations
@@ -8,14 +8,14 @@ import math
 import numpy as np
 
 from flutter_ros.analysis.trajectory import Trajectory
-from flutter_ros.integrate.exact import ExactStepper
+from flutter_ros.integrate.methods import make_stepper
 from flutter_ros.model.config import FinConfig
 
 __all__ = ["simulate"]
 
 
 def simulate(config: FinConfig, speed_nd: float, duration: float, dt: float = 0.01, *,
-             divergence_bound: float = math.radians(20.0)) -> Trajectory:
+             divergence_bound: float = math.radians(20.0), method: str = "exact") -> Trajectory:
     """Integrate for ``duration`` (ω0 t) at non-dimensional speed V, sampled every ``dt`` (ω0 t).
 
     Parameters
@@ -30,13 +30,15 @@ def simulate(config: FinConfig, speed_nd: float, duration: float, dt: float = 0.
         Sample spacing in t̂.
     divergence_bound : float
         |ξ| [rad] past which the run is declared divergent and the last state inside the bound held.
+    method : str
+        The stepper (:func:`~flutter_ros.integrate.methods.make_stepper`): "exact", "henon" or "compiled".
 
     Returns
     -------
     Trajectory
         Non-dimensional record (``units="nondim"``): states, hinge moment, region, speed, switches.
     """
-    stepper = ExactStepper(config, speed_nd, divergence_bound=divergence_bound)
+    stepper = make_stepper(method, config, speed_nd, divergence_bound=divergence_bound)
     n = int(round(duration / dt))
     t = np.empty(n + 1)
     x = np.empty((n + 1, 2 * stepper.system.n_dof))

@@ -1,12 +1,13 @@
 """Response maps: regime, frequencies, amplitudes and Lyapunov exponent over speed or any parameter.
 
-Points are integrated in batches by :class:`~flutter_ros.integrate.compiled.CompiledBatchStepper` (tangent
-carried for the Lyapunov exponent) and classified by :func:`flutter_ros.analysis.classify_response` on β in
-degrees. Independent points (each from the configuration's initial conditions, as the paper's
-Fig. 4) run in interleaved chunks (every n-th speed: chunks alike in cost) on a local process pool
-forked after this process has loaded the kernels and identified the systems, or, given a scheduler
-address, on a Dask distributed cluster; continuation paths (up, down) carry the final state of one point into the
-next, so that hysteresis shows. Results come back in point order whatever the executor.
+Points are integrated in batches by a batch stepper of ``SweepSettings.method`` (the compiled batch by
+default; tangent carried for the Lyapunov exponent) and classified by
+:func:`flutter_ros.analysis.classify_response` on β in degrees. Independent points (each from the
+configuration's initial conditions, as the paper's Fig. 4) run in interleaved chunks (every n-th speed:
+chunks alike in cost) on a local process pool forked after this process has loaded the kernels and
+identified the systems, or, given a scheduler address, on a Dask distributed cluster; continuation paths
+(up, down) carry the final state of one point into the next, so that hysteresis shows. Results come back
+in point order whatever the executor.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from flutter_ros.analysis import RegimeCriteria, classify_response
-from flutter_ros.integrate.compiled import CompiledBatchStepper, load_kernels
+from flutter_ros.integrate.methods import METHODS, make_batch
 from flutter_ros.model.config import DEG_PER_RAD, FIELD_SPECS, ConfigError, FinConfig
 from flutter_ros.model.system import AeroelasticSystem, initial_state
 from flutter_ros.studies import executors
@@ -65,6 +66,9 @@ class SweepSettings:
     poincare_points : int
         At most this many Poincaré points (maxima of β, deg) kept per point for bifurcation
         diagrams (the last ones).
+    method : str
+        The stepper (:func:`~flutter_ros.integrate.methods.make_batch`): "compiled" (numba, the default),
+        "exact" or "henon" (a batch of single steppers, in the worker's thread: the reference, slower).
     """
 
     duration: float = 400.0
@@ -74,8 +78,11 @@ class SweepSettings:
     zero_one_n_c: int = 16
     poincare_points: int = 200
     zero_one_for_cycles: bool = False
+    method: str = "compiled"
 
     def __post_init__(self) -> None:
+        if self.method not in METHODS:
+            raise SweepError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if not (self.duration > 0 and self.dt > 0 and self.duration / self.dt >= 64):
             raise SweepError(f"duration = {self.duration} and dt = {self.dt} must be > 0 with at least 64 steps")
         if self.lyapunov_transient is not None and not 0 <= self.lyapunov_transient < self.duration:
@@ -194,7 +201,7 @@ def _systems_for(points: Sequence[SweepPoint]) -> list[AeroelasticSystem]:
 def integrate_points(points: Sequence[SweepPoint], settings: SweepSettings, initial_states: np.ndarray | None,
                      systems: list[AeroelasticSystem], threads: int = 1,
                      ) -> tuple[list[dict[str, Any]], np.ndarray, np.ndarray]:
-    """Integrate (compiled batch, ``threads`` threads) and classify a batch of points.
+    """Integrate (a batch of ``settings.method``, ``threads`` threads) and classify a batch of points.
 
     Parameters
     ----------
@@ -207,7 +214,7 @@ def integrate_points(points: Sequence[SweepPoint], settings: SweepSettings, init
     systems : list of AeroelasticSystem
         The identified system of each point (one per point, shared where configurations are equal).
     threads : int
-        Kernel threads (1 inside a worker process).
+        Kernel threads of the compiled batch (1 inside a worker process).
 
     Returns
     -------
@@ -218,10 +225,9 @@ def integrate_points(points: Sequence[SweepPoint], settings: SweepSettings, init
     diverged : ndarray of bool, shape (B,)
         Which points passed the divergence bound.
     """
-    stepper = CompiledBatchStepper(points[0].config, [p.speed for p in points], systems=systems,
-                                   initial_states=initial_states,
-                                   divergence_bound=math.radians(settings.divergence_bound_deg), tangent=True,
-                                   threads=threads)
+    stepper = make_batch(settings.method, points[0].config, [p.speed for p in points], systems=systems,
+                         initial_states=initial_states, divergence_bound=math.radians(settings.divergence_bound_deg),
+                         tangent=True, threads=threads)
     run, lyap = run_with_lyapunov(stepper, settings.n_steps, settings.dt, transient_time=settings.transient)
     n = stepper.n_dof
     names = systems[0].mode_names
@@ -293,11 +299,14 @@ def _task_points(task: Task) -> list[SweepPoint]:
     return list(arg) if fn is _run_chunk else [p for path in arg for p in path]
 
 
-def _warm_up(points: list[SweepPoint]) -> None:
-    """Identify the points' systems and load the compiled kernels in this process (the forked workers
-    inherit both)."""
+def _warm_up(points: list[SweepPoint], method: str) -> None:
+    """Identify the points' systems and (for the compiled batch) load the kernels in this process (the forked
+    workers inherit both)."""
     systems = _systems_for(points)
-    load_kernels(points[0].config, systems[0])
+    if method == "compiled":
+        from flutter_ros.integrate.compiled import load_kernels
+
+        load_kernels(points[0].config, systems[0])
 
 
 def _run_chunk(points: list[SweepPoint], settings: SweepSettings) -> list[dict[str, Any]]:
@@ -398,7 +407,7 @@ def sweep(config: FinConfig, speeds: Iterable[float] | np.ndarray, *, parameter:
     bar = Progress(sum(t[2] for t in tasks), progress, "sweep")
     try:
         rows = execute(tasks, settings, workers, scheduler, client, bar,
-                       warm_up=lambda: _warm_up([p for task in tasks for p in _task_points(task)]))
+                       warm_up=lambda: _warm_up([p for task in tasks for p in _task_points(task)], settings.method))
     finally:
         bar.close()
     rows.sort(key=lambda r: r["index"])

@@ -4,7 +4,7 @@ and the two-trajectory separation estimate."""
 import numpy as np
 import pytest
 
-from flutter_ros.integrate.batch import BatchStepper
+from flutter_ros.integrate import make_batch
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import ABOVE
 from flutter_ros.model.system import LINEAR, AeroelasticSystem
@@ -21,11 +21,12 @@ def test_linear_damped_system_gives_max_real_eigenvalue(speed):
     assert got == pytest.approx(exact, rel=1e-4)
 
 
-def test_switching_with_equal_stiffness_keeps_the_linear_exponent():
+@pytest.mark.parametrize("method", ["compiled", "exact"])
+def test_switching_with_equal_stiffness_keeps_the_linear_exponent(method):
     """Bilinear spring with inner = outer stiffness: the flow switches regions across the band but is
     linear, so the saltation-corrected tangent must give the linear system's max Re λ."""
     cfg = FinConfig().replace_dotted(**{"freeplay.inner_stiffness_ratio": 1.0, "initial.beta": 0.01})
-    batch = BatchStepper(cfg, [40.0], tangent=True)
+    batch = make_batch(method, cfg, [40.0], tangent=True)
     run, res = run_with_lyapunov(batch, 10000, 0.02, transient_time=20.0)
     assert run.switch_count[0] > 20
     exact = region_exponent(AeroelasticSystem(cfg), 40.0, ABOVE)

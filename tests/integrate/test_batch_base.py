@@ -1,6 +1,7 @@
-"""The batch steppers' side of the stepper contract (integrate/contract.py, integrate/batch_dense.py): the dense
-output within the last step, live changes of the freeplay band, the status and the refusals, each trajectory
-against an ExactStepper (the independent single-trajectory implementation) given the same steps and changes."""
+"""The batch stepper base (integrate/batch_base.py, integrate/batch_dense.py), on the compiled batch and on a
+batch of exact steppers: the dense output within the last step, live changes of the speed and of the freeplay
+band, the status and the refusals, per-trajectory bands and starts, the output grid, each trajectory against an
+ExactStepper (the independent single-trajectory implementation) given the same steps and changes."""
 
 from __future__ import annotations
 
@@ -9,26 +10,28 @@ import math
 import numpy as np
 import pytest
 
-from flutter_ros.integrate.batch import BatchStepper
-from flutter_ros.integrate.compiled import CompiledBatchStepper
-from flutter_ros.integrate.contract import BatchContract, StepperStatus
+from flutter_ros.integrate import make_batch
+from flutter_ros.integrate.base import StepperStatus
+from flutter_ros.integrate.batch_base import BatchStepper
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig
+from flutter_ros.model.system import LINEAR
 
-BATCHES = {"numpy": BatchStepper, "compiled": CompiledBatchStepper}
-NAMES = list(BATCHES)
+#: the compiled batch (numba) and a batch of exact steppers (the base's bookkeeping around single steppers)
+NAMES = ["compiled", "exact"]
+DT = 0.01
 DELTA = FinConfig().freeplay.half_width
 #: damped, the LCO of Fig. 8, V = 0 (no eigenbasis inside the band: delegated to an ExactStepper), above the
 #: linear flutter speed V_F = 115 (diverges within half a unit of t̂ from the configuration's initial state)
 SPEEDS = (5.0, 25.0, 0.0, 120.0)
 
 
-def _pair(name: str, speeds: tuple[float, ...]) -> tuple[BatchStepper | CompiledBatchStepper, list[ExactStepper]]:
-    batch = BATCHES[name](FinConfig(), list(speeds))
+def _pair(name: str, speeds: tuple[float, ...]) -> tuple[BatchStepper, list[ExactStepper]]:
+    batch = make_batch(name, FinConfig(), list(speeds))
     return batch, [ExactStepper(FinConfig(), v) for v in speeds]
 
 
-def _step_both(batch: BatchStepper | CompiledBatchStepper, exact: list[ExactStepper], dt: float) -> np.ndarray:
+def _step_both(batch: BatchStepper, exact: list[ExactStepper], dt: float) -> np.ndarray:
     switches = batch.step(dt)
     assert switches.tolist() == [st.step(dt) for st in exact]
     return switches
@@ -41,13 +44,14 @@ def test_dense_output_within_a_step_is_the_exact_steppers(name: str) -> None:
     at t the stored state it ended at; a held (divergent) trajectory is constant, a delegated one its
     ExactStepper's."""
     batch, exact = _pair(name, SPEEDS)
-    assert isinstance(batch, BatchContract)
+    assert isinstance(batch, BatchStepper)
     for _ in range(8):
         _step_both(batch, exact, 0.5)
     start = batch.states
     switches = _step_both(batch, exact, 3.0)
     assert switches[1] >= 2
-    assert np.isnan(batch.tangent[2]).all()  # V = 0: delegated
+    if name == "compiled":
+        assert np.isnan(batch.tangent[2]).all()  # V = 0: delegated
     assert [s for s in batch.status] == [st.status for st in exact]
     assert batch.status[3] is StepperStatus.DIVERGED
     dense = batch.dense_output()
@@ -208,3 +212,156 @@ def test_t_old_after_a_step_new_states_a_run_and_a_reset(name: str) -> None:
     np.testing.assert_array_equal(batch.dense_output()(batch.t), batch.states)
     batch.reset()
     assert (batch.t_old, batch.t) == (0.0, 0.0)
+
+
+# ---- side by side with the exact steppers over thousands of steps ----
+CONTRACT_SPEEDS = (5.0, 25.0, 150.0)  # damped, the LCO of Fig. 8, above the linear flutter speed V_F = 115
+
+
+def _stepped_together(name: str, speed_change_at: int | None) -> tuple[BatchStepper, list[ExactStepper]]:
+    """A batch and one exact stepper per trajectory, 3000 steps of 0.01 t̂ side by side (the switches of every
+    step compared); at step ``speed_change_at`` the LCO trajectory is slowed to the damped speed, live, on both."""
+    batch = make_batch(name, FinConfig(), list(CONTRACT_SPEEDS))
+    exact = [ExactStepper(FinConfig(), v) for v in CONTRACT_SPEEDS]
+    for k in range(3000):
+        if k == speed_change_at:
+            slowed = [CONTRACT_SPEEDS[0], CONTRACT_SPEEDS[0], CONTRACT_SPEEDS[2]]
+            assert batch.set_conditions(speed_nd=slowed).speed_nd.tolist() == slowed
+            exact[1].set_conditions(speed_nd=CONTRACT_SPEEDS[0])
+        assert batch.step(0.01).tolist() == [st.step(0.01) for st in exact]
+    return batch, exact
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_batch_steppers_follow_the_batch_contract(name: str) -> None:
+    """Each trajectory of a batch is the exact stepper at its conditions: the same switches step by step, the
+    same states (the bound of tests/integrate/test_compiled), the same status (divergence above flutter) and
+    conditions; ``t_old``/``t`` kept; ``reset`` back to t̂ = 0."""
+    batch, exact = _stepped_together(name, None)
+    assert batch.t_old == pytest.approx(29.99, abs=1e-9) and batch.t == pytest.approx(30.0, abs=1e-9)
+    for j, st in enumerate(exact):
+        np.testing.assert_allclose(batch.states[j], st.state, rtol=0, atol=1e-10, err_msg=f"V = {CONTRACT_SPEEDS[j]}")
+        assert batch.status[j] is st.status, j
+        assert batch.conditions.at(j) == st.conditions
+    assert batch.status[2] is StepperStatus.DIVERGED
+    assert batch.set_conditions(speed_nd=1.0).speed_nd.tolist() == [1.0] * 3
+    assert batch.status[2] is StepperStatus.RUNNING  # a speed below the one it diverged at clears it
+    batch.reset()
+    assert (batch.t_old, batch.t) == (0.0, 0.0) and all(s is StepperStatus.RUNNING for s in batch.status)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_batch_live_speed_change_is_the_exact_steppers(name: str) -> None:
+    """After a live speed change (the LCO at V = 25 slowed to V = 5 at t̂ = 15) each trajectory of the batch
+    is the exact stepper started there from the batch's own state at the new speed: same switches, states
+    within the bound of tests/integrate/test_compiled over the next 15 t̂.
+
+    The comparison starts from the batch's state because this transient amplifies any difference by about
+    1e5: two exact steppers 8e-15 apart at the change (the round-off the batch and the exact stepper gather
+    in 1500 steps of the limit cycle) end 6e-10 apart, which says nothing about the batch (asserted too).
+    """
+    batch = make_batch(name, FinConfig(), list(CONTRACT_SPEEDS))
+    through = ExactStepper(FinConfig(), CONTRACT_SPEEDS[1])  # the exact stepper that lives through the change
+    for _ in range(1500):
+        batch.step(0.01)
+        through.step(0.01)
+    gathered = np.abs(batch.states[1] - through.state).max()
+    assert gathered < 1e-12
+    batch.set_conditions(speed_nd=[CONTRACT_SPEEDS[0], CONTRACT_SPEEDS[0], CONTRACT_SPEEDS[2]])
+    through.set_conditions(speed_nd=CONTRACT_SPEEDS[0])
+    exact = ExactStepper(FinConfig(), CONTRACT_SPEEDS[0])
+    exact.set_state(batch.states[1])
+    for _ in range(1500):
+        assert batch.step(0.01)[1] == exact.step(0.01)
+        through.step(0.01)
+    np.testing.assert_allclose(batch.states[1], exact.state, rtol=0, atol=1e-10)
+    if name == "compiled":
+        # why from the batch's state: two exact steppers `gathered` apart at the change end far more apart
+        # (the batch of exact steppers gathers nothing: it is them)
+        assert np.abs(through.state - exact.state).max() > 1e3 * gathered
+
+
+# ---- per-trajectory bands and starts, the linear system, the output grid ----
+def _scalar_history(cfg, speed, n_steps, system, offset=None, state=None):
+    st = ExactStepper(cfg, speed, system=system)
+    if offset is not None:
+        st.set_conditions(offset=offset)
+    if state is not None:
+        st.set_state(state)
+    xs = [st.state]
+    for _ in range(n_steps):
+        st.step(DT)
+        xs.append(st.state)
+    return np.array(xs), st
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NAMES)
+def test_per_trajectory_offsets_and_initial_states(name: str) -> None:
+    cfg = FinConfig()
+    offsets = np.array([0.0, math.radians(0.05), math.radians(-0.3)])
+    x0 = np.array([[0.0, math.radians(0.1), 0.0, 0.0],
+                   [math.radians(0.2), 0.0, 0.0, 0.01],
+                   [0.0, math.radians(0.5), -0.002, 0.0]])
+    speeds = [30.0, 30.0, 50.0]
+    batch = make_batch(name, cfg, speeds, offsets=offsets, initial_states=x0)
+    run = batch.run(3000, DT)
+    for j in range(3):
+        xs, st = _scalar_history(cfg, speeds[j], 3000, batch.systems[0], offset=offsets[j], state=x0[j])
+        assert batch.switch_count[j] == st.switch_count > 50
+        np.testing.assert_allclose(run.states[:, j], xs, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_linear_trajectories_and_zero_band_equal_the_linear_system(name: str) -> None:
+    base = FinConfig()
+    linear = base.replace_dotted(**{"freeplay.enabled": False})
+    zero_band = base.replace_dotted(**{"freeplay.half_width": 0.0, "initial.beta": 0.002})
+    lin = make_batch(name, linear, [30.0], initial_states=np.array([0.0, 0.002, 0.0, 0.0]))
+    zb = make_batch(name, zero_band, [30.0])
+    a, b = lin.run(2000, DT), zb.run(2000, DT)
+    assert lin.regions[0] == LINEAR
+    assert zb.switch_count[0] > 10
+    np.testing.assert_allclose(a.states, b.states, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_start_on_the_edge_moving_outward_is_no_crossing(name: str) -> None:
+    """At V = 69.21 the Table 1 start (β on the edge, zero rates) is classified outward; the
+    round-off of the modal reconstruction there (~1e-19 rad) must not count as a dip below the edge."""
+    cfg = FinConfig()
+    batch = make_batch(name, cfg, [np.linspace(1, 120, 240)[137]])
+    assert batch.regions[0] == 1
+    assert batch.step(0.02)[0] == 0
+    batch.run(100, 0.02)
+    assert 0 < batch.switch_count[0] < 100
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_states_unchanged_by_tangent_tracking(name: str) -> None:
+    cfg = FinConfig()
+    ref = make_batch(name, cfg, [13.0, 60.0]).run(1500, DT)
+    run = make_batch(name, cfg, [13.0, 60.0], tangent=True).run(1500, DT, lyapunov_transient=5.0)
+    np.testing.assert_array_equal(run.states, ref.states)
+    assert run.lyapunov.shape == (2,) and ref.lyapunov is None
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_run_output_every_and_time_bookkeeping(name: str) -> None:
+    cfg = FinConfig()
+    a = make_batch(name, cfg, [30.0, 130.0])
+    full = a.run(1000, DT)
+    b = make_batch(name, cfg, [30.0, 130.0])
+    sparse = b.run(1000, DT, every=10)
+    np.testing.assert_allclose(sparse.states[:, 0], full.states[::10, 0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sparse.t, full.t[::10])
+    assert a.t == pytest.approx(10.0) and b.t == pytest.approx(10.0)
+    assert full.diverged.tolist() == sparse.diverged.tolist() == [False, True]
+    # a divergent trajectory is held at its last sample inside the bound: with every = 1 the state its
+    # step started from, exactly as ExactStepper holds it
+    xs, st = _scalar_history(cfg, 130.0, 1000, a.systems[0])
+    assert st.diverged
+    np.testing.assert_allclose(full.states[:, 1], xs, rtol=0, atol=1e-10)
+    for run in (full, sparse):
+        assert np.abs(run.states[:, 1, :2]).max() <= math.radians(20.0)
+        np.testing.assert_array_equal(run.states[-20:, 1], np.broadcast_to(run.states[-1, 1], (20, 4)))

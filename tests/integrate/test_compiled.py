@@ -1,6 +1,6 @@
-"""CompiledBatchStepper against the scalar ExactStepper (state by state, switch by switch) and against
-the numpy BatchStepper (Lyapunov exponents): the numpy batch is the independent implementation kept
-for this cross-check, ExactStepper the reference of both."""
+"""The compiled steppers (integrate/compiled.py) against the scalar ExactStepper, the independent
+implementation: state by state, switch by switch, and the Lyapunov exponents of its tangent flow (a batch of
+exact steppers, integrate/stepper_batch.py)."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 
-from flutter_ros.integrate.batch import BatchStepper
+from flutter_ros.integrate import make_batch
 from flutter_ros.integrate.compiled import CompiledBatchStepper
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig
@@ -170,19 +170,21 @@ def test_output_every_and_time_bookkeeping() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("overrides", [{}, PRELOAD_PITCH], ids=["paper", "pitch-bilinear-preload"])
-def test_lyapunov_exponents_equal_the_numpy_batch(overrides: dict) -> None:
-    """Same tangent flow (transition matrices, saltation at switches), same least-squares fit."""
+def test_lyapunov_exponents_equal_the_exact_steppers(overrides: dict) -> None:
+    """The kernels' tangent vector against the exact steppers' tangent flow (region exponentials, saltation
+    matrices at the switches: integrate/exact.py), the same renormalisation and least-squares fit."""
     cfg = FinConfig().replace_dotted(**overrides)
     speeds = [10.0, 25.0, 60.0]
     n_steps, dt, transient = 8000, 0.025, 50.0
     compiled = CompiledBatchStepper(cfg, speeds, tangent=True).run(n_steps, dt, lyapunov_transient=transient)
-    numpy_run = BatchStepper(cfg, speeds, tangent=True).run(n_steps, dt, lyapunov_transient=transient)
+    exact = make_batch("exact", cfg, speeds, tangent=True).run(n_steps, dt, lyapunov_transient=transient)
+    assert compiled.lyapunov is not None and exact.lyapunov is not None
     assert np.all(np.isfinite(compiled.lyapunov))
-    np.testing.assert_allclose(compiled.lyapunov, numpy_run.lyapunov, rtol=1e-6, atol=1e-9)
-    np.testing.assert_allclose(compiled.lyapunov_endpoint, numpy_run.lyapunov_endpoint, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(compiled.lyapunov, exact.lyapunov, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(compiled.lyapunov_endpoint, exact.lyapunov_endpoint, rtol=1e-6, atol=1e-9)
     # two independent implementations over 200 units of ω0·t: round-off grown along the limit cycle
-    np.testing.assert_allclose(compiled.states, numpy_run.states, rtol=0, atol=1e-9)
-    assert compiled.switch_count.tolist() == numpy_run.switch_count.tolist()
+    np.testing.assert_allclose(compiled.states, exact.states, rtol=0, atol=1e-9)
+    assert compiled.switch_count.tolist() == exact.switch_count.tolist()
 
 
 def test_a_trajectory_does_not_depend_on_the_threads_or_its_batch() -> None:

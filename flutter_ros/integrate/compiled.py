@@ -33,7 +33,7 @@ from flutter_ros.integrate.base import DenseOutput, StepConditions, Stepper, Ste
 from flutter_ros.integrate.batch_base import DIVERGED, FIT_COLUMNS, RUNNING, STUCK, BatchRun, BatchStepper
 from flutter_ros.integrate.batch_dense import Evaluator
 from flutter_ros.integrate.compiled_dense import ClosedFormReplay
-from flutter_ros.integrate.compiled_step import MAX_SWITCHES_PER_STEP, classify
+from flutter_ros.integrate.compiled_step import MAX_SWITCHES_PER_STEP, Band, Bands, classify
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.integrate.region_tables import (
     N_SLOTS,
@@ -141,11 +141,11 @@ class CompiledBatchStepper(BatchStepper):
 
     def _classify_all(self, traj: np.ndarray) -> None:
         tables = self.tables
-        for j in traj:
-            self._slot[j] = j * N_SLOTS + classify(
-                self._x[j], self.dof, bool(self.enabled[j]), float(self.offsets[j] + self.half_widths[j]),
-                float(self.offsets[j] - self.half_widths[j]), float(self.half_widths[j]), float(self.offsets[j]),
-                tables.a, tables.affine, int(j * N_SLOTS))
+        for j in np.asarray(traj).tolist():
+            band = Band(j * N_SLOTS, self.dof, bool(self.enabled[j]), float(self.offsets[j] + self.half_widths[j]),
+                        float(self.offsets[j] - self.half_widths[j]), float(self.half_widths[j]),
+                        float(self.offsets[j]))
+            self._slot[j] = j * N_SLOTS + classify(self._x[j], band, tables.a, tables.affine)
 
     def _sync_fallback(self) -> None:
         for j in np.flatnonzero(~self._modal_traj).tolist():
@@ -227,10 +227,9 @@ class CompiledBatchStepper(BatchStepper):
     def _advance(self, dts: np.ndarray, every: int, states: np.ndarray | None, transient: float | None,
                  sample_times: np.ndarray | None = None, parallel: bool = True) -> np.ndarray | None:
         record = states is not None
-        if not record:
-            states = np.zeros((1, 1, 2 * self.n_dof))
         for j, stepper in self._fallback.items():
-            self._advance_delegated(j, stepper, dts, every, states if record else None)
+            self._advance_delegated(j, stepper, dts, every, states)
+        recorded = states if states is not None else np.zeros((1, 1, 2 * self.n_dof))
         fit = np.zeros((self.size, FIT_COLUMNS))
         track = self.track_tangent and transient is not None
         if track and transient is not None:
@@ -240,13 +239,15 @@ class CompiledBatchStepper(BatchStepper):
         active = np.flatnonzero(self._modal_traj).astype(np.int64)
         if active.size and dts.size:
             steps = self._steps if self._steps is not None else self._build_step_tables(float(dts.max()))
-            tables = self.tables
-            args = (active, dts, float(steps.dt), int(every), record, states, self._x, self._slot,
-                    self.switch_count, self._status, self.enabled, self.offsets + self.half_widths,
-                    self.offsets - self.half_widths, self.half_widths, self.offsets, int(self.dof),
-                    self.divergence_bound, tuple(tables)[:11], steps.matrix, steps.offset, steps.pieces,
-                    self.track_tangent, self._v, fit, -math.inf if transient is None else float(transient),
-                    np.zeros(1) if sample_times is None else sample_times, *self._scratch(float(dts.max()), steps))
+            blocks, grid_cap = self._scratch(float(dts.max()), steps)
+            plan = kernels.RunPlan(dts, int(every), record, recorded, self.track_tangent,
+                                   -math.inf if transient is None else float(transient),
+                                   np.zeros(1) if sample_times is None else sample_times)
+            trajectories = kernels.Trajectories(self._x, self._slot, self.switch_count, self._status, self._v, fit,
+                                                blocks, grid_cap)
+            bands = Bands(self.enabled, self.offsets + self.half_widths, self.offsets - self.half_widths,
+                                  self.half_widths, self.offsets, int(self.dof), self.divergence_bound)
+            args = (plan, trajectories, bands, self.tables, steps)
             threads = min(self.threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS)
             if parallel and threads > 1 and active.size > 1:
                 previous = numba.get_num_threads()
@@ -257,11 +258,11 @@ class CompiledBatchStepper(BatchStepper):
                     # (alike in cost: switches) are spread evenly. Measured faster than numba's dynamic
                     # chunks, whose scheduling cost the threads' scaling.
                     order = np.concatenate([active[t::threads] for t in range(threads)])
-                    kernels.advance_parallel(order, *args[1:])
+                    kernels.advance_parallel(order, *args)
                 finally:
                     numba.set_num_threads(previous)
             else:
-                kernels.advance_serial(*args)
+                kernels.advance_serial(active, *args)
             stuck = np.flatnonzero(self._status == STUCK)
             if stuck.size:
                 self._status[stuck] = RUNNING

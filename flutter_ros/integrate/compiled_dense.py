@@ -16,40 +16,38 @@ import numpy as np
 from numba import njit
 
 from flutter_ros.integrate.base import StepperError
-from flutter_ros.integrate.compiled_step import exact_step
+from flutter_ros.integrate.compiled_step import Band, Bands, Workspace, exact_step
 from flutter_ros.integrate.jit_cache import CACHE
 
 __all__ = ["ClosedFormReplay", "replay"]
 
 
 @njit(cache=CACHE)
-def replay(which, tau, starts, slots, dof, enabled, upper, lower, half_width, offset, lam, w, winv, particular, a,
-           affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight, out):
+def replay(which, tau, starts, slots, bands, tables, out):
     """States ``out[m]`` of trajectories ``which[m]`` at ``tau`` after the step's start (``starts``, ``slots``)
     by :func:`~flutter_ros.integrate.compiled_step.exact_step`; returns the index m of a trajectory that
     slid on an edge (more switches than the kernels allow), or −1."""
     size = starts.shape[1]
+    max_piece = tables.max_piece
     cap = 2
     for k in range(max_piece.size):
         if math.isfinite(max_piece[k]) and max_piece[k] > 0:
             cap = max(cap, 2 + int(math.ceil(tau / max_piece[k])))
-    modes = np.zeros((8, size))
-    coef = np.zeros((size, size), dtype=np.complex128)
-    coef_v = np.zeros((size, size), dtype=np.complex128)
-    increments = np.zeros((4, size))
-    grid_q = np.zeros(cap)
-    grid_qd = np.zeros(cap)
-    v = np.zeros(size)
+    x = np.zeros(size)
+    work = Workspace(x, np.zeros(size), np.zeros(size), np.zeros(size), np.zeros(1), np.zeros(cap), np.zeros(cap),
+                     np.zeros((4, size)), np.zeros((8, size)), np.zeros((1, 1)),
+                     np.zeros((size, size), dtype=np.complex128), np.zeros((size, size), dtype=np.complex128))
     for m in range(which.size):
         j = which[m]
-        x = out[m]
         for r in range(size):
             x[r] = starts[j, r]
-        _, switches = exact_step(tau, x, slots[j], 3 * j, dof, enabled[j], upper[j], lower[j], half_width[j],
-                                 offset[j], lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge,
-                                 n_guards, mode_weight, False, v, modes, coef, coef_v, increments, grid_q, grid_qd)
+        band = Band(3 * j, bands.dof, bands.enabled[j], bands.upper[j], bands.lower[j], bands.half_width[j],
+                    bands.offset[j])
+        _, switches = exact_step(tau, slots[j], band, tables, False, work)
         if switches < 0:
             return m
+        for r in range(size):
+            out[m, r] = x[r]
     return -1
 
 
@@ -74,9 +72,10 @@ class ClosedFormReplay:
     def __init__(self, stepper: Any, starts: np.ndarray, slots: np.ndarray) -> None:
         self._starts = starts
         self._slots = slots
-        self._dof = int(stepper.dof)
-        self._band = (stepper.enabled, stepper.offsets, stepper.half_widths)
-        self._tables = tuple(stepper.tables)[:11]
+        offsets, half_widths = stepper.offsets, stepper.half_widths
+        self._bands = Bands(stepper.enabled, offsets + half_widths, offsets - half_widths, half_widths, offsets,
+                            int(stepper.dof), float(stepper.divergence_bound))
+        self._tables = stepper.tables
 
     def __call__(self, tau: float, which: np.ndarray) -> np.ndarray:
         """States (len(which), 2n) of trajectories ``which`` at ``tau`` after the step's start.
@@ -90,9 +89,7 @@ class ClosedFormReplay:
         """
         which = np.ascontiguousarray(which, dtype=np.int64)
         out = np.empty((which.size, self._starts.shape[1]))
-        enabled, offsets, half_widths = self._band
-        stuck = replay(which, float(tau), self._starts, self._slots, self._dof, enabled, offsets + half_widths,
-                       offsets - half_widths, half_widths, offsets, *self._tables, out)
+        stuck = replay(which, float(tau), self._starts, self._slots, self._bands, self._tables, out)
         if stuck >= 0:
             raise StepperError(f"trajectory {int(which[stuck])} slides on a band edge in the replayed step")
         return out

@@ -20,6 +20,14 @@ The tangent vector (Lyapunov exponents) is carried by the same maps: Φ in a reg
 saltation matrix S = I + (f⁺ − f⁻) e_iᵀ / f⁻_i at a switch; at each output sample it is
 renormalised and the log growth is accumulated into a streaming least-squares fit.
 
+The kernels take records (:class:`RunPlan`, :class:`Trajectories`,
+:class:`~flutter_ros.integrate.compiled_step.Bands`, the
+:class:`~flutter_ros.integrate.region_tables.RegionTables` and
+:class:`~flutter_ros.integrate.region_tables.TransitionTables`), and the per-trajectory loop is cut into its
+steps: :func:`block_views` (the trajectory's working arrays), :func:`take_step` (one step: the table, else the
+switch-by-switch path, and the divergence hold), :func:`record_sample` (an output sample, the tangent's
+renormalisation and the Lyapunov fit), around :func:`advance_trajectory`.
+
 Inside the per-trajectory loop every array is a borrowed view (:func:`borrowed`): the helpers are
 inlined, and numba's reference counting of the arrays bound to their arguments would otherwise be
 tens of atomic operations per step on the shared tables' counters, contended between the threads.
@@ -30,6 +38,7 @@ block of its own (a cache-line-aligned row kept by the stepper between calls), c
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
@@ -40,6 +49,8 @@ from flutter_ros.integrate import batch_base
 from flutter_ros.integrate.batch_base import DIVERGED, FIT_COLUMNS, FIT_TOTAL, RUNNING, STUCK
 from flutter_ros.integrate.compiled_segment import segment_modes
 from flutter_ros.integrate.compiled_step import (
+    Band,
+    Workspace,
     classify,
     exact_step,
     out_of_bounds,
@@ -47,9 +58,35 @@ from flutter_ros.integrate.compiled_step import (
     table_step,
 )
 from flutter_ros.integrate.jit_cache import CACHE
+from flutter_ros.integrate.region_tables import RegionTables, TransitionTables
 
 #: LLVM's floating-point licences for the per-trajectory loop (its helpers are inlined into it)
 FASTMATH = {"contract", "reassoc", "arcp"}
+
+
+class RunPlan(NamedTuple):
+    """What a run asks of every trajectory."""
+
+    dts: np.ndarray  #: (N,) step lengths [t̂]
+    every: int  #: record the states every this many steps
+    record: bool  #: record at all (False for a single step())
+    states: np.ndarray  #: (B, N_out + 1, 2n) the recorded states, trajectory-major ((1, 1, 2n) when not recording)
+    tangent: bool  #: carry the tangent vectors
+    transient: float  #: fit the Lyapunov exponent from this sample time on (−inf: from the start)
+    sample_times: np.ndarray  #: (N_out + 1,) the output samples' times [t̂ after the run's start]
+
+
+class Trajectories(NamedTuple):
+    """The per-trajectory state the kernels read and write, and each trajectory's working block."""
+
+    x: np.ndarray  #: (B, 2n) states
+    slot: np.ndarray  #: (B,) int64 region slots
+    switch_count: np.ndarray  #: (B,) int64 switches so far
+    status: np.ndarray  #: (B,) int64 RUNNING, DIVERGED, STUCK
+    v: np.ndarray  #: (B, 2n) tangent vectors
+    fit: np.ndarray  #: (B, FIT_COLUMNS) Lyapunov accumulators
+    blocks: np.ndarray  #: (B, L) working blocks (:func:`block_length`)
+    grid_cap: int  #: piece-grid points a block holds
 
 
 @intrinsic
@@ -89,28 +126,24 @@ def block_length(size, rows, grid_cap):
 lyapunov_sample = njit(cache=CACHE, inline="always")(batch_base.lyapunov_sample)
 
 
-@njit(cache=CACHE, fastmath=FASTMATH)
-def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
-                       enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
-                       step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, scratch_all,
-                       grid_cap):
-    """Trajectory j over the steps ``dts``: ExactStepper.step for each, recorded every ``every``."""
-    # every array of the loop as a borrowed view (see :func:`borrowed`): no atomic reference counting per step
-    lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight = tables
-    lam, w, winv, particular, a = borrowed(lam), borrowed(w), borrowed(winv), borrowed(particular), borrowed(a)
-    affine, max_piece, guard_sign, guard_edge = borrowed(affine), borrowed(max_piece), borrowed(guard_sign), \
-        borrowed(guard_edge)
-    n_guards, mode_weight = borrowed(n_guards), borrowed(mode_weight)
-    step_matrix, step_offset, step_pieces = borrowed(step_matrix), borrowed(step_offset), borrowed(step_pieces)
-    dts, fit, sample_times = borrowed(dts), borrowed(fit), borrowed(sample_times)
-    slot_all, switch_count, status = borrowed(slot_all), borrowed(switch_count), borrowed(status)
-    size = x_all.shape[1]
-    # the trajectory's working state in its own block (a row of ``scratch_all``, :func:`block_length`),
-    # copied in and out: x, v, the step start, the tangent scratch, the table output, the piece grid q/q',
-    # Re/Im(e^{λτ} − 1) at a segment's end and at a crossing, the modes, the Lyapunov fit row, then C and C_v (complex)
-    rows = step_matrix.shape[1]
+@njit(cache=CACHE, inline="always")
+def borrowed_tables(tables):
+    """The region tables as borrowed views (:func:`borrowed`)."""
+    return RegionTables(borrowed(tables.lam), borrowed(tables.w), borrowed(tables.winv), borrowed(tables.particular),
+                        borrowed(tables.a), borrowed(tables.affine), borrowed(tables.max_piece),
+                        borrowed(tables.guard_sign), borrowed(tables.guard_edge), borrowed(tables.n_guards),
+                        borrowed(tables.mode_weight), borrowed(tables.slot_modal))
+
+
+@njit(cache=CACHE, inline="always")
+def block_views(blocks, j, size, rows, grid_cap):
+    """Trajectory j's working arrays as borrowed views of its block (inlined: they live in the caller's frame).
+
+    The block holds x, v, the step start, the tangent scratch, the table output, the piece grid q/q',
+    Re/Im(e^{λτ} − 1) at a segment's end and at a crossing, the modes, the Lyapunov fit row, then C and
+    C_v (complex)."""
     n_real = real_length(size, rows, grid_cap)
-    scratch = borrowed(scratch_all[j])
+    scratch = borrowed(blocks[j])
     o = 0
     x = borrowed(scratch[o:o + size])
     o += size
@@ -118,7 +151,7 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     o += size
     x_start = borrowed(scratch[o:o + size])
     o += size
-    v_real = borrowed(scratch[o:o + size])
+    v_work = borrowed(scratch[o:o + size])
     o += size
     out = borrowed(scratch[o:o + rows])
     o += rows
@@ -127,8 +160,6 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     grid_qd = borrowed(scratch[o:o + grid_cap])
     o += grid_cap
     increments = borrowed(scratch[o:o + 4 * size].reshape((4, size)))
-    root_re = borrowed(increments[2])
-    root_im = borrowed(increments[3])
     o += 4 * size
     modes = borrowed(scratch[o:o + 8 * size].reshape((8, size)))
     o += 8 * size
@@ -136,91 +167,111 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
     cplx = scratch[n_real:].view(np.complex128)
     coef = borrowed(cplx[:size * size].reshape((size, size)))
     coef_v = borrowed(cplx[size * size:2 * size * size].reshape((size, size)))
-    x_home = borrowed(x_all[j])
-    v_home = borrowed(v_all[j])
+    return Workspace(x, v, x_start, v_work, out, grid_q, grid_qd, increments, modes, fit_row, coef, coef_v)
+
+
+@njit(cache=CACHE, inline="always")
+def take_step(step, table_dt, slot, band, tables, steps, tangent, work, bound):
+    """One step of ``step`` > 0 of a running trajectory, as ExactStepper.step: the transition table when the step
+    has its length and no guard can be crossed on its grid, else the table grid's first segment and the
+    switch-by-switch closed form; past the bound the step's start is held. Returns (slot, status, switches)."""
+    x, out = work.x, work.out
+    size = x.size
+    if step == table_dt:
+        if table_step(steps, tables.guard_sign, tables.guard_edge, tables.n_guards[slot], slot, band.dof, x, out,
+                      tangent, work.v, work.v_work):
+            if out_of_bounds(out, size, bound):
+                # held at the step's start (x is untouched)
+                return band.base + classify(x, band, tables.a, tables.affine), DIVERGED, 0
+            for r in range(size):
+                x[r] = out[r]
+            return slot, RUNNING, 0
+    x_start = work.x_start
+    for r in range(size):
+        x_start[r] = x[r]
+    remaining = step
+    switches = 0
+    finished = False
+    if step == table_dt and band.enabled:
+        # the table's grid flagged a possible crossing: its first segment is searched on that grid
+        count = segment_modes(tables.lam, tables.w, tables.winv, tables.particular, tables.mode_weight, slot, x,
+                              band.dof, work.modes, work.coef, tangent, work.v, work.coef_v)
+        slot, remaining, finished = table_first_segment(step, slot, band, tables, steps, tangent, count, work)
+        switches = 0 if finished else 1
+    if not finished:
+        slot, more = exact_step(remaining, slot, band, tables, tangent, work)
+        switches = -1 if more < 0 else switches + more
+    if switches < 0:
+        for r in range(size):
+            x[r] = x_start[r]
+        return slot, STUCK, 0
+    if out_of_bounds(x, size, bound):
+        for r in range(size):
+            x[r] = x_start[r]
+        return band.base + classify(x, band, tables.a, tables.affine), DIVERGED, switches
+    return slot, RUNNING, switches
+
+
+@njit(cache=CACHE, inline="always")
+def record_sample(states, k_out, work, renormalize, sample_time, transient):
+    """Output sample ``k_out``: the state into ``states``; with ``renormalize`` (a running trajectory carrying
+    its tangent) the tangent vector back to unit length and L(t) into the Lyapunov fit."""
+    x, v, fit_row = work.x, work.v, work.fit_row
+    size = x.size
+    for r in range(size):
+        states[k_out, r] = x[r]
+    if renormalize:
+        norm = 0.0
+        for r in range(size):
+            norm += v[r] * v[r]
+        norm = math.sqrt(norm)
+        if norm > 0:
+            for r in range(size):
+                v[r] /= norm
+            fit_row[0, FIT_TOTAL] += math.log(norm)
+        lyapunov_sample(fit_row, 0, sample_time, fit_row[0, FIT_TOTAL], transient)
+
+
+@njit(cache=CACHE, fastmath=FASTMATH)
+def advance_trajectory(j, plan, trajectories, bands, tables, steps):
+    """Trajectory j over the steps ``plan.dts``: ExactStepper.step for each, recorded every ``plan.every``."""
+    # every array of the loop as a borrowed view (see :func:`borrowed`): no atomic reference counting per step
+    tables = borrowed_tables(tables)
+    steps = TransitionTables(borrowed(steps.matrix), borrowed(steps.offset), borrowed(steps.pieces), steps.dt)
+    dts, sample_times = borrowed(plan.dts), borrowed(plan.sample_times)
+    slot_all, switch_count = borrowed(trajectories.slot), borrowed(trajectories.switch_count)
+    status, fit = borrowed(trajectories.status), borrowed(trajectories.fit)
+    x_home, v_home = borrowed(trajectories.x[j]), borrowed(trajectories.v[j])
+    size = x_home.size
+    work = block_views(trajectories.blocks, j, size, steps.matrix.shape[1], trajectories.grid_cap)
+    x, v, fit_row = work.x, work.v, work.fit_row
     for r in range(size):
         x[r] = x_home[r]
         v[r] = v_home[r]
     for c in range(FIT_COLUMNS):
         fit_row[0, c] = fit[j, c]
+    band = Band(3 * j, bands.dof, bands.enabled[j], bands.upper[j], bands.lower[j], bands.half_width[j],
+                bands.offset[j])
     slot = slot_all[j]
-    base = 3 * j
-    enabled = enabled_all[j]
-    upper, lower, half_width, offset = upper_all[j], lower_all[j], half_width_all[j], offset_all[j]
     total_switches = 0
     k_out = 0
     since_sample = 0
-    traj_out = borrowed(states_out[j if record else 0])
-    guards_here = n_guards[slot] if enabled else 0
+    traj_out = borrowed(plan.states[j if plan.record else 0])
     running = status[j] == RUNNING
     for k in range(dts.size):
         step = dts[k]
         if running and step > 0:
-            done = False
-            if step == table_dt:
-                done = table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, guards_here, slot,
-                                  dof, x, out, tangent, v, v_real)
-                if done:
-                    if out_of_bounds(out, size, bound):
-                        # held at the step's start (x is untouched)
-                        running = False
-                        status[j] = DIVERGED
-                        slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base)
-                        guards_here = n_guards[slot] if enabled else 0
-                    else:
-                        for r in range(size):
-                            x[r] = out[r]
-            if not done:
-                for r in range(size):
-                    x_start[r] = x[r]
-                remaining = step
-                switches = 0
-                finished = False
-                if step == table_dt and enabled:
-                    # the table's grid flagged a possible crossing: its first segment is searched on that grid
-                    count = segment_modes(lam, w, winv, particular, mode_weight, slot, x, dof, modes, coef, tangent,
-                                          v, coef_v)
-                    slot, remaining, finished = table_first_segment(
-                        step, x, slot, base, dof, upper, lower, half_width, offset, a, affine, guard_sign, guard_edge,
-                        n_guards, tangent, v, count, modes, coef, coef_v, grid_q, grid_qd, root_re, root_im, out,
-                        step_matrix, step_pieces, v_real)
-                    switches = 0 if finished else 1
-                if not finished:
-                    slot, more = exact_step(remaining, x, slot, base, dof, enabled, upper, lower, half_width, offset,
-                                            lam, w, winv, particular, a, affine, max_piece, guard_sign, guard_edge,
-                                            n_guards, mode_weight, tangent, v, modes, coef, coef_v, increments,
-                                            grid_q, grid_qd)
-                    switches = -1 if more < 0 else switches + more
-                if switches < 0:
-                    running = False
-                    status[j] = STUCK
-                    switches = 0
-                    for r in range(size):
-                        x[r] = x_start[r]
-                elif out_of_bounds(x, size, bound):
-                    running = False
-                    status[j] = DIVERGED
-                    for r in range(size):
-                        x[r] = x_start[r]
-                    slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base)
-                total_switches += switches
-                guards_here = n_guards[slot] if enabled else 0
+            slot, code, switches = take_step(step, steps.dt, slot, band, tables, steps, plan.tangent, work,
+                                             bands.bound)
+            if code != RUNNING:
+                running = False
+                status[j] = code
+            total_switches += switches
         since_sample += 1
-        if record and since_sample == every:
+        if plan.record and since_sample == plan.every:
             since_sample = 0
             k_out += 1
-            for r in range(size):
-                traj_out[k_out, r] = x[r]
-            if tangent and running:
-                norm = 0.0
-                for r in range(size):
-                    norm += v[r] * v[r]
-                norm = math.sqrt(norm)
-                if norm > 0:
-                    for r in range(size):
-                        v[r] /= norm
-                    fit_row[0, FIT_TOTAL] += math.log(norm)
-                lyapunov_sample(fit_row, 0, sample_times[k_out], fit_row[0, FIT_TOTAL], transient)
+            record_sample(traj_out, k_out, work, plan.tangent and running, sample_times[k_out], plan.transient)
     slot_all[j] = slot
     switch_count[j] += total_switches
     for r in range(size):
@@ -231,26 +282,14 @@ def advance_trajectory(j, dts, table_dt, every, record, states_out, x_all, slot_
 
 
 @njit(cache=CACHE, parallel=True)
-def advance_parallel(active, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
-                     enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
-                     step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, scratch_all,
-                     grid_cap):
+def advance_parallel(active, plan, trajectories, bands, tables, steps):
     """:func:`advance_trajectory` for every trajectory in ``active``, one per thread."""
     for m in prange(active.size):
-        advance_trajectory(active[m], dts, table_dt, every, record, states_out, x_all, slot_all, switch_count,
-                           status, enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound,
-                           tables, step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times,
-                           scratch_all, grid_cap)
+        advance_trajectory(active[m], plan, trajectories, bands, tables, steps)
 
 
 @njit(cache=CACHE)
-def advance_serial(active, dts, table_dt, every, record, states_out, x_all, slot_all, switch_count, status,
-                   enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound, tables,
-                   step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times, scratch_all,
-                   grid_cap):
+def advance_serial(active, plan, trajectories, bands, tables, steps):
     """:func:`advance_trajectory` for every trajectory in ``active``, in this thread."""
     for m in range(active.size):
-        advance_trajectory(active[m], dts, table_dt, every, record, states_out, x_all, slot_all, switch_count,
-                           status, enabled_all, upper_all, lower_all, half_width_all, offset_all, dof, bound,
-                           tables, step_matrix, step_offset, step_pieces, tangent, v_all, fit, transient, sample_times,
-                           scratch_all, grid_cap)
+        advance_trajectory(active[m], plan, trajectories, bands, tables, steps)

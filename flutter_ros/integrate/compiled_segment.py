@@ -16,6 +16,7 @@ import math
 
 from numba import njit
 
+from flutter_ros.integrate import hermite
 from flutter_ros.integrate.jit_cache import CACHE
 
 NEWTON_ITERATIONS = 100
@@ -110,18 +111,8 @@ def segment_component(modes, count, coord0, rate0, tau, inc_re, inc_im):
     return coord0 + value, rate0 + rate, curvature
 
 
-@njit(cache=CACHE, inline="always")
-def hermite_start(dist0, dist1, slope0, slope1):
-    """Root u in (0, 1) of the cubic Hermite interpolant with p(0) = h0 > 0 > p(1) = h1, slopes d0, d1."""
-    cubic = 2.0 * dist0 + slope0 - 2.0 * dist1 + slope1
-    quadratic = -3.0 * dist0 - 2.0 * slope0 + 3.0 * dist1 - slope1
-    u = dist0 / (dist0 - dist1)
-    for _ in range(4):
-        slope = (3.0 * cubic * u + 2.0 * quadratic) * u + slope0
-        if slope == 0.0:
-            break
-        u = min(1.0, max(0.0, u - (((cubic * u + quadratic) * u + slope0) * u + dist0) / slope))
-    return u if math.isfinite(u) else 1.0
+#: the root of the cubic Hermite interpolant on a bracket (the exact stepper's function, compiled)
+hermite_start = njit(cache=CACHE, inline="always")(hermite.hermite_root)
 
 
 @njit(cache=CACHE, inline="always")

@@ -4,12 +4,20 @@ the first segment of a flagged table step on the table's grid, the region rule o
 The per-trajectory loop that calls them over a run is :mod:`flutter_ros.integrate.compiled_kernels`; the
 closed form of one segment (modes, piece grid, first exit) is :mod:`flutter_ros.integrate.compiled_segment`.
 Slots: a trajectory's three region rows of the tables (below, inside, above the band).
+
+The kernels take records, not long argument lists: the trajectory's band (:class:`Band`, scalars), the
+region tables (:class:`~flutter_ros.integrate.region_tables.RegionTables`), the step's transition table
+(:class:`~flutter_ros.integrate.region_tables.TransitionTables`) and the trajectory's working arrays
+(:class:`Workspace`). Inside the per-trajectory loop their arrays are borrowed views (no reference counting;
+:func:`flutter_ros.integrate.compiled_kernels.borrowed`), and each helper unpacks what it uses once.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
+import numpy as np
 from numba import njit
 
 from flutter_ros.integrate.compiled_segment import (
@@ -25,12 +33,55 @@ BELOW_SLOT, INSIDE_SLOT, ABOVE_SLOT = 0, 1, 2
 MAX_SWITCHES_PER_STEP = 100_000
 
 
+class Band(NamedTuple):
+    """One trajectory's freeplay band and where its slots start."""
+
+    base: int  #: its first slot, 3·j
+    dof: int  #: index of the freeplay coordinate in ξ
+    enabled: bool  #: the freeplay is on
+    upper: float  #: upper edge offset + δ [rad]
+    lower: float  #: lower edge offset − δ [rad]
+    half_width: float  #: δ [rad]
+    offset: float  #: the band centre [rad]
+
+
+class Bands(NamedTuple):
+    """Every trajectory's freeplay band, the freeplay coordinate and the divergence bound."""
+
+    enabled: np.ndarray  #: (B,) bool, the freeplay is on
+    upper: np.ndarray  #: (B,) upper edges [rad]
+    lower: np.ndarray  #: (B,) lower edges [rad]
+    half_width: np.ndarray  #: (B,) δ [rad]
+    offset: np.ndarray  #: (B,) band centres [rad]
+    dof: int  #: index of the freeplay coordinate in ξ
+    bound: float  #: |ξ| [rad] past which a step is divergent
+
+
+class Workspace(NamedTuple):
+    """One trajectory's working arrays: views of its block
+    (:func:`~flutter_ros.integrate.compiled_kernels.block_views`)."""
+
+    x: np.ndarray  #: (2n,) the state
+    v: np.ndarray  #: (2n,) the tangent vector
+    x_start: np.ndarray  #: (2n,) the step's start
+    v_work: np.ndarray  #: (2n,) scratch of the tangent's table step
+    out: np.ndarray  #: (rows,) the table step's output: x(dt), then q, q' at the interior grid points
+    grid_q: np.ndarray  #: (grid_cap,) q on a segment's piece grid
+    grid_qd: np.ndarray  #: (grid_cap,) q' there
+    increments: np.ndarray  #: (4, 2n) Re/Im(e^{λτ} − 1) at a segment's end and at a crossing
+    modes: np.ndarray  #: (8, 2n) the freeplay row's modal coefficients (compiled_segment.segment_modes)
+    fit_row: np.ndarray  #: (1, FIT_COLUMNS) the Lyapunov accumulator's row
+    coef: np.ndarray  #: (2n, 2n) complex modal coefficients of x
+    coef_v: np.ndarray  #: (2n, 2n) complex modal coefficients of v
+
+
 @njit(cache=CACHE, inline="always")
-def classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base):
+def classify(x, band, a, affine):
     """Region slot of x (0 below, 1 inside, 2 above; 1 when the freeplay is disabled), with
     ExactStepper's rule on an edge: where the velocity points, else the outer region's acceleration."""
-    if not enabled:
+    if not band.enabled:
         return INSIDE_SLOT
+    dof, upper, lower, half_width = band.dof, band.upper, band.lower, band.half_width
     n = x.size // 2
     q = x[dof]
     coord_rate = x[n + dof]
@@ -47,11 +98,11 @@ def classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base)
             return BELOW_SLOT
         if half_width > 0:
             return INSIDE_SLOT
-        return ABOVE_SLOT if q >= offset else BELOW_SLOT
+        return ABOVE_SLOT if q >= band.offset else BELOW_SLOT
     inward = INSIDE_SLOT if half_width > 0 else 2 - edge
     if coord_rate != 0.0:
         return edge if outward * coord_rate > 0 else inward
-    slot = base + edge
+    slot = band.base + edge
     acc = affine[slot, n + dof]
     for col in range(x.size):
         acc += a[slot, n + dof, col] * x[col]
@@ -72,14 +123,15 @@ def out_of_bounds(x, size, bound):
 
 
 @njit(cache=CACHE, inline="always")
-def table_step(step_matrix, step_offset, step_pieces, guard_sign, guard_edge, n_guards, slot, dof, x, out, tangent,
-               v, v_work):
-    """A step through the slot's table, out = M x + m0 (x(dt), then q, q' at the interior grid points):
-    True (with ``tangent``, v advanced by Φ(dt); the caller copies ``out`` into x), or False if a guard may
-    be crossed (``out`` then holds the grid :func:`table_first_segment` searches; v untouched)."""
+def table_step(steps, guard_sign, guard_edge, n_guards, slot, dof, x, out, tangent, v, v_work):
+    """A step through the slot's transition table (``steps``), out = M x + m0 (x(dt), then q, q' at the
+    interior grid points): True (with ``tangent``, v advanced by Φ(dt); the caller copies ``out`` into x), or
+    False if a guard may be crossed (``out`` then holds the grid :func:`table_first_segment` searches; v
+    untouched)."""
+    step_matrix, step_offset = steps.matrix, steps.offset
     size = x.size
     n = size // 2
-    pieces = step_pieces[slot]
+    pieces = steps.pieces[slot]
     rows = size + 2 * (pieces - 1)
     # indexed in place (a view of the slot's rows per step would cost reference counting)
     for r in range(rows):
@@ -140,31 +192,32 @@ def saltation(a, affine, old, new, x, dof, v):
 
 
 @njit(cache=CACHE, inline="always")
-def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offset, lam, w, winv, particular, a,
-               affine, max_piece, guard_sign, guard_edge, n_guards, mode_weight, tangent, v, modes, coef, coef_v,
-               increments, grid_q, grid_qd):
-    """ExactStepper's switch-by-switch path over one step from x in ``slot``; returns (slot, switches)
+def exact_step(step, slot, band, tables, tangent, work):
+    """ExactStepper's switch-by-switch path over one step from ``work.x`` in ``slot``; returns (slot, switches)
     with x (and v) updated in place, switches = −1 past MAX_SWITCHES_PER_STEP (sliding).
 
     The piece grid of each segment is evaluated in closed form (as ExactStepper does: not the step
-    table's values, which differ in the last bits), its end point kept for the propagation.
-
-    The tables and the workspace come as separate arrays, not tuples: unpacking a tuple of arrays costs
-    reference counting at every call (a third of a switch-free call's time)."""
+    table's values, which differ in the last bits), its end point kept for the propagation."""
+    x, v, modes, coef, coef_v = work.x, work.v, work.modes, work.coef, work.coef_v
+    grid_q, grid_qd, increments = work.grid_q, work.grid_qd, work.increments
+    a, affine, guard_sign, guard_edge, n_guards = tables.a, tables.affine, tables.guard_sign, tables.guard_edge, \
+        tables.n_guards
+    dof, enabled = band.dof, band.enabled
     n = x.size // 2
     inc_re, inc_im, root_re, root_im = increments[0], increments[1], increments[2], increments[3]
     remaining = step
     switches = 0
     while remaining > 0:
-        count = segment_modes(lam, w, winv, particular, mode_weight, slot, x, dof, modes, coef, tangent, v, coef_v)
+        count = segment_modes(tables.lam, tables.w, tables.winv, tables.particular, tables.mode_weight, slot, x, dof,
+                              modes, coef, tangent, v, coef_v)
         found = False
         landed = False
         tau = 0.0
         guard = 0
         end_known = False
         if enabled:
-            pieces = segment_grid(modes, count, x[dof], x[n + dof], remaining, max_piece[slot], grid_q, grid_qd,
-                                  inc_re, inc_im)
+            pieces = segment_grid(modes, count, x[dof], x[n + dof], remaining, tables.max_piece[slot], grid_q,
+                                  grid_qd, inc_re, inc_im)
             end_known = True
             found, tau, guard, landed = first_exit(modes, count, x[dof], x[n + dof], guard_sign, guard_edge, slot,
                                                    n_guards[slot], remaining, pieces, grid_q, grid_qd, root_re,
@@ -181,7 +234,7 @@ def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offs
         apply_increments(coef, count, root_re, root_im, x)
         x[dof] = guard_edge[slot, guard]
         remaining -= tau
-        new_slot = base + classify(x, dof, enabled, upper, lower, half_width, offset, a, affine, base)
+        new_slot = band.base + classify(x, band, a, affine)
         if tangent:
             apply_increments(coef_v, count, root_re, root_im, v)
             saltation(a, affine, slot, new_slot, x, dof, v)
@@ -193,20 +246,23 @@ def exact_step(step, x, slot, base, dof, enabled, upper, lower, half_width, offs
 
 
 @njit(cache=CACHE, inline="always")
-def table_first_segment(step, x, slot, base, dof, upper, lower, half_width, offset, a, affine, guard_sign,
-                        guard_edge, n_guards, tangent, v, count, modes, coef, coef_v, grid_q, grid_qd, root_re,
-                        root_im, out, step_matrix, step_pieces, v_work):
+def table_first_segment(step, slot, band, tables, steps, tangent, count, work):
     """The first segment of a table step whose guards may be crossed (the freeplay enabled), searched on the
-    table's own grid, from the modal form of x (``count`` kept modes, :func:`segment_modes`).
+    table's own grid, from the modal form of x (``count`` kept modes in ``work``, :func:`segment_modes`).
 
-    ``out`` holds the table step from x (x(dt), then q, q' at the interior grid points): the same grid
+    ``work.out`` holds the table step from x (x(dt), then q, q' at the interior grid points): the same grid
     :func:`exact_step` would evaluate in closed form, to the last bits. Without a crossing on it (a dip
     proven clear) the table's step is the step: x ← x(dt), v ← Φ(dt) v; returns (slot, 0.0, True).
     Otherwise x (and v) are landed on the edge of the first crossing and the new slot is returned with the
     time left of the step: (slot, remaining, False), for :func:`exact_step` to finish."""
+    x, v, out, grid_q, grid_qd = work.x, work.v, work.out, work.grid_q, work.grid_qd
+    modes, coef, coef_v, increments = work.modes, work.coef, work.coef_v, work.increments
+    root_re, root_im = increments[2], increments[3]
+    a, affine, guard_sign, guard_edge = tables.a, tables.affine, tables.guard_sign, tables.guard_edge
+    dof = band.dof
     size = x.size
     n = size // 2
-    pieces = step_pieces[slot]
+    pieces = steps.pieces[slot]
     grid_q[0] = x[dof]
     grid_qd[0] = x[n + dof]
     for k in range(1, pieces):
@@ -215,18 +271,18 @@ def table_first_segment(step, x, slot, base, dof, upper, lower, half_width, offs
     grid_q[pieces] = out[dof]
     grid_qd[pieces] = out[n + dof]
     found, tau, guard, landed = first_exit(modes, count, x[dof], x[n + dof], guard_sign, guard_edge, slot,
-                                           n_guards[slot], step, pieces, grid_q, grid_qd, root_re, root_im)
+                                           tables.n_guards[slot], step, pieces, grid_q, grid_qd, root_re, root_im)
     if not found:
         for r in range(size):
             x[r] = out[r]
         if tangent:
-            table_tangent(step_matrix, slot, v, v_work)
+            table_tangent(steps.matrix, slot, v, work.v_work)
         return slot, 0.0, True
     if not landed:
         mode_increments(modes, count, tau, root_re, root_im)
     apply_increments(coef, count, root_re, root_im, x)
     x[dof] = guard_edge[slot, guard]
-    new_slot = base + classify(x, dof, True, upper, lower, half_width, offset, a, affine, base)
+    new_slot = band.base + classify(x, band, a, affine)
     if tangent:
         apply_increments(coef_v, count, root_re, root_im, v)
         saltation(a, affine, slot, new_slot, x, dof, v)

@@ -31,10 +31,12 @@ import numba
 
 __all__ = ["CACHE", "CACHE_DIR", "KERNEL_SOURCES", "JitCacheWarning", "writable", "sources_digest"]
 
-#: the modules whose numba functions are cached (every file of this package that defines one), and the module
-#: whose constants they compile in (the status codes and the Lyapunov accumulator's columns)
+#: the modules whose numba functions are cached (every file of this package that defines one), and the modules
+#: whose functions, constants and records they compile in (the Lyapunov fit's accumulator and status codes, the
+#: Hermite root, the table records)
 KERNEL_SOURCES: tuple[str, ...] = ("compiled_kernels.py", "compiled_step.py", "compiled_segment.py",
-                                   "compiled_dense.py", "jit_cache.py", "batch_base.py")
+                                   "compiled_dense.py", "jit_cache.py", "batch_base.py", "hermite.py",
+                                   "region_tables.py")
 
 
 class JitCacheWarning(UserWarning):

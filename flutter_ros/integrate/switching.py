@@ -12,10 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flutter_ros.integrate.hermite import hermite_root
 from flutter_ros.integrate.propagator import Segment
 from flutter_ros.model.freeplay import Guard
 
-__all__ = ["Crossing", "first_exit", "hermite_start"]
+__all__ = ["Crossing", "first_exit"]
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ def first_exit(seg: Segment, guards: tuple[Guard, ...], horizon: float) -> Cross
                 if dist[k] > 1e-9 * (abs(dist[k + 1]) + abs(dist_rate[k]) * (high - low)):
                     # off an edge: Newton from the root of the cubic Hermite interpolant (two to three
                     # iterations to round-off instead of four to six from the bracket end)
-                    start = low + (high - low) * hermite_start(dist[k], dist[k + 1], dist_rate[k] * (high - low),
+                    start = low + (high - low) * hermite_root(dist[k], dist[k + 1], dist_rate[k] * (high - low),
                                                                dist_rate[k + 1] * (high - low))
                 tau = _root(seg, guard, low, high, derivative=False, start=start)
             elif dist_rate[k] < 0 < dist_rate[k + 1]:
@@ -84,22 +85,6 @@ def first_exit(seg: Segment, guards: tuple[Guard, ...], horizon: float) -> Cross
                 best = Crossing(tau, guard)
             break
     return best
-
-
-def hermite_start(h0: float, h1: float, d0: float, d1: float) -> float:
-    """Root u in (0, 1) of the cubic Hermite interpolant with p(0) = h0 > 0 > p(1) = h1 and slopes
-    d0, d1 per unit u (Newton from the secant point, clipped to the bracket). The scalar twin of
-    the batch stepper's vectorised Hermite root for brackets off an edge (numpy calls on one element
-    would cost more than the Newton evaluations this saves)."""
-    cubic = 2.0 * h0 + d0 - 2.0 * h1 + d1
-    quadratic = -3.0 * h0 - 2.0 * d0 + 3.0 * h1 - d1
-    u = h0 / (h0 - h1)
-    for _ in range(4):
-        slope = (3.0 * cubic * u + 2.0 * quadratic) * u + d0
-        if slope == 0.0:
-            break
-        u = min(1.0, max(0.0, u - (((cubic * u + quadratic) * u + d0) * u + h0) / slope))
-    return u if math.isfinite(u) else 1.0
 
 
 def _root(seg: Segment, guard: Guard, low: float, high: float, derivative: bool, start: float | None = None) -> float:

@@ -1,8 +1,12 @@
 """flutter_ros: a nonlinear aeroelastic missile-fin model (slender wing/body, hinge freeplay) and its ROS 2 node.
 
-The physics core (``config``, ``geometry``, ``crossflow``, ``aero``, ``structure``, ``freeplay``,
-``system``, ``stepper``, ``henon``, ``batch``, ``flutter``, ``analysis``) imports numpy/scipy only;
-``flutter_ros.ros`` is the thin ROS 2 layer and ``flutter_ros.bag`` the MCAP recorder/reader.
+The core imports numpy/scipy (numba for the compiled kernels) and no ROS: ``model`` (configuration, geometry,
+aerodynamics, the freeplay regions' systems) → ``integrate`` (the steppers on one base, ``Stepper`` and
+``BatchStepper``: the exact piecewise-linear stepper, the paper's Hénon RK4 and the compiled batch, chosen by
+name, with the tangent flow for monodromy matrices and Lyapunov exponents) → ``analysis`` and ``studies``
+(flutter, simulation, sweeps, maps, figures) → ``fin`` (the fin in SI units for a live run). ``bag`` is the
+MCAP recorder and reader, ``ros`` the thin ROS 2 layer, ``controllers`` example controllers, ``testing`` the
+pytest kit, ``commands`` and ``cli`` the ``flutter-ros`` command line.
 """
 
 __version__ = "0.1.0"

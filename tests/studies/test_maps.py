@@ -83,3 +83,20 @@ def test_bad_settings_are_refused() -> None:
         MapSettings(duration=1.0, dt=0.1)
     with pytest.raises(MapError):
         MapSettings(chaos_exponent=0.0)
+
+
+def test_the_exact_method_gives_the_compiled_maps_cells() -> None:
+    """``MapSettings.method="exact"`` (a batch of exact steppers, the compiled kernels' reference): the same
+    regimes and switch counts on a small grid around the flutter speed; an unknown method is refused."""
+    v_flutter = flutter_point(AeroelasticSystem(FinConfig())).speed
+    speeds = np.array([0.3, 0.6, 1.1]) * v_flutter
+    values = np.array([0.0, 0.003])
+    settings = MapSettings(duration=20.0, dt=0.025, chunk_size=3)
+    maps = {method: response_map(FinConfig(), speeds, "initial.alpha", values, workers=1,
+                                 settings=MapSettings(duration=20.0, dt=0.025, chunk_size=3, method=method))
+            for method in ("compiled", "exact")}
+    np.testing.assert_array_equal(maps["exact"].regime, maps["compiled"].regime)
+    np.testing.assert_array_equal(maps["exact"].switch_count, maps["compiled"].switch_count)
+    assert settings.method == "compiled"
+    with pytest.raises(MapError, match="method"):
+        MapSettings(method="rk4")

@@ -425,6 +425,7 @@ class BatchStepper:
         """
         if n_steps < 0 or every < 1 or not (dt > 0 and math.isfinite(dt)):
             raise ValueError("n_steps must be >= 0, every >= 1 and dt finite and > 0")
+        self._before_run(float(dt))
         return self.run_steps(np.full(n_steps, float(dt)), every=every, lyapunov_transient=lyapunov_transient)
 
     def run_steps(self, step_lengths: np.ndarray, *, every: int = 1,
@@ -523,6 +524,9 @@ class BatchStepper:
         return np.ones(self.size, dtype=bool)
 
     # ---- hooks ----
+    def _before_run(self, dt: float) -> None:
+        """:meth:`run` is about to take steps of ``dt`` (the compiled batch builds that length's table)."""
+
     def _reset_impl(self) -> None:
         """After :meth:`reset` replaced the states, times, counters and tangent vectors."""
 

@@ -141,7 +141,7 @@ class BatchDenseOutput:
         Returns
         -------
         TrajectoryDenseOutput
-            A :class:`~flutter_ros.integrate.contract.DenseOutput` on [``t_min``, ``t_max``].
+            A :class:`~flutter_ros.integrate.base.DenseOutput` on [``t_min``, ``t_max``].
         """
         if not 0 <= j < self.size:
             raise ValueError(f"trajectory index must be in [0, {self.size}), got {j!r}")

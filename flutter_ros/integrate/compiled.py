@@ -30,7 +30,7 @@ import numpy as np
 
 from flutter_ros.integrate import compiled_kernels as kernels
 from flutter_ros.integrate.base import DenseOutput, StepConditions, Stepper, StepperError, StepperStatus
-from flutter_ros.integrate.batch_base import DIVERGED, FIT_COLUMNS, RUNNING, STUCK, BatchRun, BatchStepper
+from flutter_ros.integrate.batch_base import DIVERGED, FIT_COLUMNS, RUNNING, STUCK, BatchStepper
 from flutter_ros.integrate.batch_dense import Evaluator
 from flutter_ros.integrate.compiled_dense import ClosedFormReplay
 from flutter_ros.integrate.compiled_step import MAX_SWITCHES_PER_STEP, Band, Bands, classify
@@ -191,30 +191,9 @@ class CompiledBatchStepper(BatchStepper):
         delegated = {j: stepper.dense_output() for j, stepper in self._fallback.items()}
         return ClosedFormReplay(self, starts, slots), delegated
 
-    def run(self, n_steps: int, dt: float, *, every: int = 1, lyapunov_transient: float | None = None) -> BatchRun:
-        """Advance by ``n_steps`` steps of ``dt``; the states every ``every`` steps (start included).
-
-        Each trajectory is ExactStepper stepped ``n_steps`` times, through the table of ``dt``. With
-        ``tangent=True`` and ``lyapunov_transient`` given, the tangent vector is renormalised at each output
-        sample and the log growth L(t) from that time [ω0·t after the run's start] on is fitted by least
-        squares (:attr:`BatchRun.lyapunov`; :attr:`BatchRun.lyapunov_endpoint` the end-point average).
-
-        Parameters
-        ----------
-        n_steps : int
-            Steps, ≥ 0.
-        dt : float
-            Step length [ω0·t], finite and > 0.
-        every : int
-            Record the states every ``every`` steps (the start included), ≥ 1.
-        lyapunov_transient : float, optional
-            With ``tangent=True``: fit the Lyapunov exponents from this time [ω0·t after the run's start].
-        """
-        if n_steps < 0 or every < 1 or not (dt > 0 and math.isfinite(dt)):
-            raise ValueError("n_steps must be >= 0, every >= 1 and dt finite and > 0")
+    def _before_run(self, dt: float) -> None:
         if dt != self._table_dt:
-            self._build_step_tables(float(dt))
-        return super().run(n_steps, dt, every=every, lyapunov_transient=lyapunov_transient)
+            self._build_step_tables(dt)
 
     def _run_impl(self, dts: np.ndarray, every: int, transient: float | None, sample_times: np.ndarray,
                   ) -> tuple[np.ndarray, np.ndarray | None]:

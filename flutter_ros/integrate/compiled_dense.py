@@ -72,9 +72,10 @@ class ClosedFormReplay:
     def __init__(self, stepper: Any, starts: np.ndarray, slots: np.ndarray) -> None:
         self._starts = starts
         self._slots = slots
-        offsets, half_widths = stepper.offsets, stepper.half_widths
-        self._bands = Bands(stepper.enabled, offsets + half_widths, offsets - half_widths, half_widths, offsets,
-                            int(stepper.dof), float(stepper.divergence_bound))
+        # the arrays only: the edges are summed at the first call (a step records one of these, read or not)
+        self._band = (stepper.enabled, stepper.offsets, stepper.half_widths, int(stepper.dof),
+                      float(stepper.divergence_bound))
+        self._bands: Bands | None = None
         self._tables = stepper.tables
 
     def __call__(self, tau: float, which: np.ndarray) -> np.ndarray:
@@ -87,6 +88,9 @@ class ClosedFormReplay:
         which : ndarray of int, shape (m,)
             Trajectory indices (modal, not delegated).
         """
+        if self._bands is None:
+            enabled, offsets, half_widths, dof, bound = self._band
+            self._bands = Bands(enabled, offsets + half_widths, offsets - half_widths, half_widths, offsets, dof, bound)
         which = np.ascontiguousarray(which, dtype=np.int64)
         out = np.empty((which.size, self._starts.shape[1]))
         stuck = replay(which, float(tau), self._starts, self._slots, self._bands, self._tables, out)

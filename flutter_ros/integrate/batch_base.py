@@ -397,9 +397,9 @@ class BatchStepper:
         t_old, starts = self.t, self._x.copy()
         evaluate, delegated = self._step_impl(float(dt), starts)
         self.t += dt
-        newly = self.diverged & ~np.isfinite(self._diverged_speed)
-        self._diverged_speed[newly] = self.speeds[newly]
-        constant = self.diverged.copy() if self.t > t_old else np.ones(self.size, dtype=bool)
+        diverged = self._status == DIVERGED
+        self._note_divergence(diverged)
+        constant = diverged if self.t > t_old else np.ones(self.size, dtype=bool)
         self.t_old = t_old
         self._last_step = LastStep(t_old, self.t, starts, constant, delegated, evaluate)
         return self.switch_count - before
@@ -459,12 +459,17 @@ class BatchStepper:
         self.t += float(times[-1])
         if dts.size:
             self._forget_last_step()
-        newly = self.diverged & ~np.isfinite(self._diverged_speed)
-        self._diverged_speed[newly] = self.speeds[newly]
+        self._note_divergence(self.diverged)
         lam = lam_end = None
         if fit is not None:
             lam, lam_end = fit_result(fit, self.diverged | ~self._tangent_valid())
         return BatchRun(t, states, self.switch_count.copy(), self.diverged.copy(), lam, lam_end)
+
+    def _note_divergence(self, diverged: np.ndarray) -> None:
+        """Keep the speed each newly diverged trajectory diverged at (a lower one releases it)."""
+        newly = diverged & (self._diverged_speed == math.inf)
+        if newly.any():
+            self._diverged_speed[newly] = self.speeds[newly]
 
     def dense_output(self) -> BatchDenseOutput:
         """Every trajectory's solution within the last :meth:`step` [``t_old``, ``t``] (the constant held

@@ -108,6 +108,10 @@ class CompiledBatchStepper(BatchStepper):
                                            self.enabled, traj)
         self._modal_traj = modal_trajectories(self._tables, self.enabled)
         self._steps: TransitionTables | None = None
+        # the kernels' arguments that change only with the tables, the bands or the bound (see _advance), and
+        # the step length and table rows the working blocks were last sized for (_scratch)
+        self._kernel_args: tuple[float, tuple[object, ...], tuple[object, ...]] | None = None
+        self._block_key: tuple[float, int] | None = None
 
     @property
     def tables(self) -> RegionTables:
@@ -224,9 +228,8 @@ class CompiledBatchStepper(BatchStepper):
                                    np.zeros(1) if sample_times is None else sample_times)
             trajectories = kernels.Trajectories(self._x, self._slot, self.switch_count, self._status, self._v, fit,
                                                 blocks, grid_cap)
-            bands = Bands(self.enabled, self.offsets + self.half_widths, self.offsets - self.half_widths,
-                                  self.half_widths, self.offsets, int(self.dof), self.divergence_bound)
-            args = (plan, trajectories, bands, self.tables, steps)
+            # plain tuples for the dispatcher (the kernels rebuild the records: compiled_kernels.advance_serial)
+            args = (tuple(plan), tuple(trajectories), *self._static_kernel_args(), tuple(steps))
             threads = min(self.threads or numba.config.NUMBA_NUM_THREADS, numba.config.NUMBA_NUM_THREADS)
             if parallel and threads > 1 and active.size > 1:
                 previous = numba.get_num_threads()
@@ -249,20 +252,34 @@ class CompiledBatchStepper(BatchStepper):
                                    f"(trajectories {stuck.tolist()}): sliding on a band edge (preload?)")
         return fit if track else None
 
+    def _static_kernel_args(self) -> tuple[tuple[object, ...], tuple[object, ...]]:
+        """The bands and the region tables as the kernels take them, kept while the tables and the bound stay
+        (a step() per tick would otherwise rebuild them every call)."""
+        cached = self._kernel_args
+        if cached is None or cached[0] != self.divergence_bound:
+            bands = Bands(self.enabled, self.offsets + self.half_widths, self.offsets - self.half_widths,
+                          self.half_widths, self.offsets, int(self.dof), self.divergence_bound)
+            cached = self._kernel_args = (self.divergence_bound, tuple(bands), tuple(self.tables))
+        return cached[1], cached[2]
+
     def _scratch(self, longest_step: float, steps: TransitionTables) -> tuple[np.ndarray, int]:
         """The kernels' per-trajectory working blocks (B, L), kept between calls and on 64-byte boundaries,
         and the piece-grid capacity they hold (enough points for a step of ``longest_step``)."""
+        rows = steps.matrix.shape[1]
+        key = (longest_step, rows)
+        if self._block is not None and key == self._block_key:
+            return self._block, self._block_cap
         max_piece = self.tables.max_piece
         finite = max_piece[np.isfinite(max_piece)]
         cap = 2 + (int(math.ceil(longest_step / finite.min())) if finite.size else 1)
         block = self._block
-        rows = steps.matrix.shape[1]
         if block is None or self._block_cap < cap or self._block_rows != rows:
             length = int(kernels.block_length(2 * self.n_dof, rows, cap))
             buffer = np.empty(self.size * length + CACHE_LINE_FLOATS)
             start = (-buffer.ctypes.data % (8 * CACHE_LINE_FLOATS)) // 8
             block = buffer[start:start + self.size * length].reshape(self.size, length)
             self._block, self._block_cap, self._block_rows = block, cap, rows
+        self._block_key = key
         return block, self._block_cap
 
     def _advance_delegated(self, j: int, stepper: ExactStepper, dts: np.ndarray, every: int,

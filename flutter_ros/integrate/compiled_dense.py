@@ -18,6 +18,7 @@ from numba import njit
 from flutter_ros.integrate.base import StepperError
 from flutter_ros.integrate.compiled_step import Band, Bands, Workspace, exact_step
 from flutter_ros.integrate.jit_cache import CACHE
+from flutter_ros.integrate.region_tables import RegionTables
 
 __all__ = ["ClosedFormReplay", "replay"]
 
@@ -26,7 +27,9 @@ __all__ = ["ClosedFormReplay", "replay"]
 def replay(which, tau, starts, slots, bands, tables, out):
     """States ``out[m]`` of trajectories ``which[m]`` at ``tau`` after the step's start (``starts``, ``slots``)
     by :func:`~flutter_ros.integrate.compiled_step.exact_step`; returns the index m of a trajectory that
-    slid on an edge (more switches than the kernels allow), or −1."""
+    slid on an edge (more switches than the kernels allow), or −1. ``bands`` and ``tables`` come as plain
+    tuples of the records' fields (as to :func:`~flutter_ros.integrate.compiled_kernels.advance_serial`)."""
+    bands, tables = Bands(*bands), RegionTables(*tables)
     size = starts.shape[1]
     max_piece = tables.max_piece
     cap = 2
@@ -93,7 +96,7 @@ class ClosedFormReplay:
             self._bands = Bands(enabled, offsets + half_widths, offsets - half_widths, half_widths, offsets, dof, bound)
         which = np.ascontiguousarray(which, dtype=np.int64)
         out = np.empty((which.size, self._starts.shape[1]))
-        stuck = replay(which, float(tau), self._starts, self._slots, self._bands, self._tables, out)
+        stuck = replay(which, float(tau), self._starts, self._slots, tuple(self._bands), tuple(self._tables), out)
         if stuck >= 0:
             raise StepperError(f"trajectory {int(which[stuck])} slides on a band edge in the replayed step")
         return out

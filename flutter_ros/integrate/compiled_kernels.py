@@ -50,6 +50,7 @@ from flutter_ros.integrate.batch_base import DIVERGED, FIT_COLUMNS, FIT_TOTAL, R
 from flutter_ros.integrate.compiled_segment import segment_modes
 from flutter_ros.integrate.compiled_step import (
     Band,
+    Bands,
     Workspace,
     classify,
     exact_step,
@@ -283,13 +284,23 @@ def advance_trajectory(j, plan, trajectories, bands, tables, steps):
 
 @njit(cache=CACHE, parallel=True)
 def advance_parallel(active, plan, trajectories, bands, tables, steps):
-    """:func:`advance_trajectory` for every trajectory in ``active``, one per thread."""
+    """:func:`advance_trajectory` for every trajectory in ``active``, one per thread (the records come as plain
+    tuples of their fields: see :func:`advance_serial`)."""
+    plan, trajectories, bands = RunPlan(*plan), Trajectories(*trajectories), Bands(*bands)
+    tables, steps = RegionTables(*tables), TransitionTables(*steps)
     for m in prange(active.size):
         advance_trajectory(active[m], plan, trajectories, bands, tables, steps)
 
 
 @njit(cache=CACHE)
 def advance_serial(active, plan, trajectories, bands, tables, steps):
-    """:func:`advance_trajectory` for every trajectory in ``active``, in this thread."""
+    """:func:`advance_trajectory` for every trajectory in ``active``, in this thread.
+
+    The records (:class:`RunPlan`, :class:`Trajectories`, ``Bands``, ``RegionTables``, ``TransitionTables``)
+    come as plain tuples of their fields and are rebuilt here: numba's dispatcher types a plain tuple faster
+    than a named one (about 0.2 µs per array field, measured: 6 µs a call for these, which a step() per tick
+    pays)."""
+    plan, trajectories, bands = RunPlan(*plan), Trajectories(*trajectories), Bands(*bands)
+    tables, steps = RegionTables(*tables), TransitionTables(*steps)
     for m in range(active.size):
         advance_trajectory(active[m], plan, trajectories, bands, tables, steps)

@@ -389,7 +389,9 @@ def trace_branch(family: FinFamily, seed: Seed, settings: TraceSettings, sign: f
             pieces.append(Piece(stepper.problem.regions, [orbit], [s_total]))
             ds = settings.continuation.initial_step
             continue
-        first_step = seed.direction is not None and len(pieces) == 1 and len(pieces[-1].orbits) == 1
+        # the first step off a branch point or a grazing starts from a degenerate tangent (no component in
+        # the parameter): its test functions there are not those of the branch
+        first_step = len(pieces[-1].orbits) == 1 and (seed.direction is not None or len(pieces) > 1)
         revisited = False
         for event in ([] if first_step else _events_between(stepper, point, new, taken, tests, new_tests,
                                                              len(pieces) - 1, settings, depth=seed.depth)):

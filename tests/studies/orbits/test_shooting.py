@@ -74,6 +74,19 @@ def test_monodromy_is_the_derivative_of_the_exact_flow_over_a_period(speed: floa
     assert np.max(np.abs(derivative - orbit.monodromy)) <= 1e-4 * np.max(np.abs(orbit.monodromy))
 
 
+@pytest.mark.parametrize("speed", SPEEDS)
+def test_monodromy_is_the_exact_steppers_tangent_flow(speed: float) -> None:
+    """The same monodromy from the exact stepper's own tangent flow (its region exponentials and saltation
+    matrices over one period from the first crossing): the stepper's implementation, not this one."""
+    orbit = simulated_orbit(speed)
+    fam = family()
+    stepper = ExactStepper(fam.config, speed, system=fam.system)
+    stepper.set_state(orbit.crossings[0].copy(), 0.0)
+    stepper.start_tangent()
+    stepper.step(orbit.period)
+    assert np.allclose(stepper.jacobian(), orbit.monodromy, rtol=1e-8, atol=1e-9 * np.max(np.abs(orbit.monodromy)))
+
+
 def _returns(speed: float, x0: np.ndarray, orbit, count: int) -> np.ndarray:
     """Distances [band half widths] from the orbit's first crossing of the exact stepper's returns to it,
     from ``x0``: in each period the crossing of the same edge in the same direction nearest one period on."""

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.optimize import brentq
 
+from flutter_ros.integrate.base import PiecewiseDenseOutput
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.config import FinConfig
 from flutter_ros.model.freeplay import Region
@@ -493,9 +494,8 @@ def _on_orbits(family: FinFamily, speed: float, state: np.ndarray, orbits: list[
         if stepper.diverged:
             return False
         dense = stepper.dense_output()
-        pieces = getattr(dense, "pieces", [])
-        if len(pieces) > 1:
-            crossing = np.asarray(pieces[1](float(dense.breaks[1])), dtype=float)
+        if isinstance(dense, PiecewiseDenseOutput) and len(dense.pieces) > 1:
+            crossing = np.asarray(dense.pieces[1](float(dense.breaks[1])), dtype=float)
             break
     if crossing is None:
         return False

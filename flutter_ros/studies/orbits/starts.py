@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flutter_ros.integrate.base import PiecewiseDenseOutput
 from flutter_ros.integrate.compiled import CompiledBatchStepper
 from flutter_ros.integrate.exact import ExactStepper
 from flutter_ros.model.freeplay import Region
@@ -115,13 +116,11 @@ def crossings_of(stepper: ExactStepper, duration: float, max_crossings: int, dt:
         if stepper.diverged:
             break
         dense = stepper.dense_output()
-        breaks = getattr(dense, "breaks", None)
-        pieces = getattr(dense, "pieces", None)
-        if breaks is None or pieces is None:
+        if not isinstance(dense, PiecewiseDenseOutput):
             continue
-        for k in range(1, len(pieces)):
-            times.append(float(breaks[k]))
-            states.append(np.asarray(pieces[k](float(breaks[k])), dtype=float))
+        for k in range(1, len(dense.pieces)):
+            times.append(float(dense.breaks[k]))
+            states.append(np.asarray(dense.pieces[k](float(dense.breaks[k])), dtype=float))
         if len(times) >= max_crossings:
             break
     n = stepper.state.size

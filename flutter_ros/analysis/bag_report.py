@@ -10,7 +10,7 @@ the speed-ramp curve is :mod:`flutter_ros.analysis.speed_curve`.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -19,9 +19,11 @@ import numpy.typing as npt
 
 from flutter_ros.analysis._util import as_1d, readonly
 from flutter_ros.analysis.aliasing import assess_sampling
+from flutter_ros.analysis.portrait import PhasePortrait, exact_between_samples, phase_portrait
 from flutter_ros.analysis.regime import RegimeCriteria, classify_response
 from flutter_ros.analysis.report_records import AngleUnit, BagReport, ChannelReport
 from flutter_ros.analysis.resample import TransientRule, resample_uniform
+from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.speed_curve import FrequencySpeedCurve, frequency_vs_speed
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.fin.sampling import run_config
@@ -52,6 +54,69 @@ _CHANNELS: dict[str, tuple[str, bool, str | None]] = {
     "alpha": ("α", True, "alpha_dot"),
     "hinge_moment": ("M_h", False, None),
 }
+
+
+#: the phase diagram of β is drawn exact between the samples over at most this many of the last ones
+EXACT_PORTRAIT_SAMPLES = 2000
+
+
+@dataclass(frozen=True, eq=False)
+class _ExactPortraitAnalysis(ResponseAnalysis):
+    """A channel's analysis whose phase diagram is the exact one between the samples."""
+
+    exact: PhasePortrait | None = None
+
+    def phase_portrait(self) -> PhasePortrait:
+        """The exact phase portrait (the samples' one when there is none)."""
+        return self.exact if self.exact is not None else super().phase_portrait()
+
+
+def _with_exact_portrait(channels: list[ChannelReport], config: FinConfig | None, speed_mps: float | None,
+                         tt: np.ndarray, values: dict[str, np.ndarray], derivs: dict[str, np.ndarray], t0: float,
+                         scale: float, notes: list[str]) -> list[ChannelReport]:
+    """β's phase diagram from the model's closed form between the recorded states, when the model and a
+    constant speed are known and the states are one free trajectory (checked sample by sample)."""
+    from flutter_ros.integrate.exact import ExactStepper
+
+    beta = next((c for c in channels if c.name == "beta" and c.analysis is not None), None)
+    if beta is None or config is None or speed_mps is None or not all(
+            k in values and k in derivs for k in ("alpha", "beta")):
+        return channels
+    omega0 = config.reference.omega0
+    try:
+        stepper = ExactStepper(config, config.reference.speed_from_si(speed_mps))
+    except ValueError:
+        return channels
+    if tuple(stepper.system.mode_names) != ("alpha", "beta"):
+        return channels
+    steady = t0 + float(beta.regime.transient_time) if math.isfinite(beta.regime.transient_time) else t0
+    k0 = max(int(np.searchsorted(tt, steady)), tt.size - EXACT_PORTRAIT_SAMPLES)
+    if tt.size - k0 < 8:
+        return channels
+    states = np.column_stack([values["alpha"][k0:], values["beta"][k0:], derivs["alpha"][k0:] / omega0,
+                              derivs["beta"][k0:] / omega0])
+
+    def flow(x: np.ndarray, start: float, taus: np.ndarray) -> np.ndarray:
+        stepper.set_state(x, omega0 * start)
+        stepper.step(omega0 * float(taus[-1]))
+        dense = stepper.dense_output()
+        return np.array([dense(min(max(dense.t_min + omega0 * float(tau), dense.t_min), dense.t_max))
+                         for tau in taus])
+
+    exact = exact_between_samples(tt[k0:], states, flow)
+    if exact is None:
+        notes.append("beta: the recorded states are not one free trajectory of the model between samples (inputs "
+                     "acted, or another model): its phase diagram is drawn from the samples")
+        return channels
+    t_dense, x_dense = exact
+    portrait = phase_portrait(t_dense - t0, x_dense[:, 1] * scale, x_dense[:, 3] * omega0 * scale)
+    analysis = beta.analysis
+    assert analysis is not None
+    wrapped = _ExactPortraitAnalysis(**{f.name: getattr(analysis, f.name) for f in fields(analysis) if f.init},
+                                     exact=portrait)
+    notes.append(f"beta: phase diagram exact between the samples (the model's closed form from each of the last "
+                 f"{tt.size - k0} recorded states)")
+    return [replace(c, analysis=wrapped) if c is beta else c for c in channels]
 
 
 def _optional(name: str, values: npt.ArrayLike | None, n: int, notes: list[str]) -> np.ndarray | None:
@@ -262,6 +327,8 @@ def analyze_fin_arrays(
                          f"{alias_of:.4g} Hz mode folds to at {sampling.state_rate:.4g} Hz states: an alias, not a "
                          "frequency of the fin")
         channels.append(ChannelReport(name, label, u, result, result.characteristic, analysis, alias_of, aliased))
+
+    channels = _with_exact_portrait(channels, config, recorded_speed, tt, values, derivs, t0, scale, notes)
 
     curve: FrequencySpeedCurve | None = None
     speed_range: tuple[float, float] | None = None

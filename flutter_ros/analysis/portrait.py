@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -14,7 +15,7 @@ from flutter_ros.analysis._util import as_1d, derivative_label, get_axes, increa
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
-__all__ = ["PhasePortrait", "phase_portrait"]
+__all__ = ["PhasePortrait", "phase_portrait", "exact_between_samples"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,3 +115,54 @@ def phase_portrait(t: npt.ArrayLike, x: npt.ArrayLike, xdot: npt.ArrayLike | Non
         xd = CubicSpline(tt, xx, bc_type="not-a-knot").derivative()(tt)
     return PhasePortrait(t=readonly(tt), x=readonly(xx), xdot=readonly(xd), xdot_estimated=estimated)
 
+
+
+def exact_between_samples(
+    t: npt.ArrayLike,
+    states: npt.ArrayLike,
+    flow: Callable[[np.ndarray, float, np.ndarray], np.ndarray],
+    subdivisions: int = 12,
+    tolerance: float = 1e-6,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """A sampled trajectory of a known flow, exact between its samples: from each sample, the flow at
+    ``subdivisions`` points of the interval to the next one (for the fin, the exact stepper's closed form),
+    so that a mode sampled a few times a cycle draws as a curve, not as a polygon.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing sample times [time units].
+    states : array_like, shape (n, m)
+        The samples.
+    flow : callable
+        ``flow(x, t0, taus)``: the states (len(taus), m) at ``t0 + taus`` of the trajectory through ``x`` at
+        ``t0`` (taus in [0, the interval]).
+    subdivisions : int
+        Points per interval, >= 1.
+    tolerance : float
+        Largest difference between the flow from a sample and the next sample, relative to the largest
+        state: beyond it the samples are not one free trajectory of ``flow`` (inputs acted between them)
+        and None is returned.
+
+    Returns
+    -------
+    (t, states) or None
+        The dense times and states, the last sample included.
+    """
+    tt = increasing_t(t)
+    xs = np.asarray(states, dtype=float)
+    if xs.ndim != 2 or xs.shape[0] != tt.size or subdivisions < 1:
+        raise ValueError("states must be (n, m) with one row per time, subdivisions >= 1")
+    scale = float(np.max(np.abs(xs))) or 1.0
+    fractions = np.arange(subdivisions + 1) / subdivisions
+    times, rows = [], []
+    for k in range(tt.size - 1):
+        dt = float(tt[k + 1] - tt[k])
+        dense = np.asarray(flow(xs[k], float(tt[k]), fractions * dt), dtype=float)
+        if float(np.max(np.abs(dense[-1] - xs[k + 1]))) > tolerance * scale:
+            return None
+        times.append(tt[k] + fractions[:-1] * dt)
+        rows.append(dense[:-1])
+    times.append(tt[-1:])
+    rows.append(xs[-1:])
+    return np.concatenate(times), np.vstack(rows)

@@ -252,7 +252,8 @@ def render_lco(diagram: Diagram, checks: list[SweepCheck], meta: dict[str, Any],
     w("")
     w(f"**{len(diagram.branches)} branches** (split where the speed turns), **"
       f"{sum(1 for b in diagram.bifurcations if b.orbit is not None)} special points**, {len(diagram.rows)} rows "
-      f"at the requested speeds, computed in {meta['diagram_s']:.0f} s on 2 cores shared with other jobs. Over all rows the "
+      f"at the requested speeds, computed in {meta['diagram_s']:.0f} s on 2 cores shared with other jobs. "
+      "Over all rows the "
       f"orbit equations' residual is below {residual:.1e} (states in band half widths) and the trivial "
       f"multiplier is within {trivial:.1e} of 1. Linear flutter: V_F = {diagram.flutter_speed:.4f}.")
     w("")

@@ -244,7 +244,7 @@ def render_lco(diagram: Diagram, checks: list[SweepCheck], meta: dict[str, Any],
       + "), deduplicated against the branches already followed and their mirror images (β → −β), each "
       "followed both ways; the branches born at pitchforks and period doublings are followed in turn (one "
       "level of a period-doubling cascade; deeper doublings are listed, not followed; orbits of more than "
-      "16 segments are not followed). Then a check run at every requested speed from Table 1's start and "
+      "16 segments are not followed). Then a check run (300 units) at every requested speed from Table 1's start and "
       f"from α(0) = 0.3°: {len(checks_examined)} of the {2 * len(diagram.values)} runs ended on no stable orbit "
       "found so far and were examined ("
       + ", ".join(f"{v} {k.replace('_', ' ')}" for k, v in check_outcome.items())

@@ -55,8 +55,8 @@ class DiagramSettings:
         The parameter's unit in the arclength norm (default 1 for the speed, a twentieth of the
         interval otherwise).
     check_states : tuple of (α, β) pairs
-        Initial angles [rad] of the check runs at every requested speed (a speed continuation): a run that
-        ends on no stable orbit found starts a branch. Empty: no check.
+        Initial angles [rad] of the check runs (as long as the starts' transient) at every requested speed
+        (a speed continuation): a run that ends on no stable orbit found starts a branch. Empty: no check.
     """
 
     starts: StartSettings = field(default_factory=StartSettings)
@@ -391,6 +391,7 @@ class _Search:
         #: period doublings already joined by a doubled branch: (parameter, sequence) of the orbit doubled
         self.joined: list[tuple[float, tuple[Region, ...]]] = []
         self._rows: dict[tuple[int, int, int], list[tuple[float, Orbit]]] = {}
+        self._ranges: dict[int, list[tuple[int, int]]] = {}
         self.done = 0
 
     def known(self, orbit: Orbit) -> bool:
@@ -454,10 +455,16 @@ class _Search:
     def stable_at(self, value: float, values: np.ndarray) -> list[Orbit]:
         """The stable orbits of every curve at a requested value."""
         out = []
-        for c, curve in enumerate(self.curves):
-            for first, last in _split(curve.orbits):
+        for c in range(len(self.curves)):
+            for first, last in self.ranges(c):
                 out += [o for v, o in self.rows(c, first, last, values) if v == value and o.stable]
         return out
+
+    def ranges(self, c: int) -> list[tuple[int, int]]:
+        """The branches of curve ``c``: its point ranges along which the parameter is monotonic (cached)."""
+        if c not in self._ranges:
+            self._ranges[c] = _split(self.curves[c].orbits)
+        return self._ranges[c]
 
     def check(self, values: np.ndarray, threads: int | None) -> list[Start]:
         """Simulations at every requested speed from the check states: a final state on no stable orbit found
@@ -547,7 +554,7 @@ def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np
     rows: list[Row] = []
     for c, curve in enumerate(curves):
         spans = []
-        ranges = _split(curve.orbits)
+        ranges = search.ranges(c)
         for r, (first, last) in enumerate(ranges):
             pts = curve.orbits[first:last + 1]
             start = curve.start if r == 0 else "fold"

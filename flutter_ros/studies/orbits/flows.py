@@ -89,7 +89,14 @@ class RegionFlow:
             self.d_augmented[:n, :n] = da
         if db is not None:
             self.d_augmented[:n, n] = db
-        if self.modal:
+        #: the eigenbasis of the augmented matrix and W̃⁻¹ dÃ W̃, built at the first parameter derivative
+        self._modal_derivative: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def _derivative_data(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(μ, W̃, W̃⁻¹, W̃⁻¹ dÃ W̃) of the augmented matrix (its extra eigenvalue 0 has the eigenvector
+        [x_p, 1])."""
+        if self._modal_derivative is None:
+            n = self.n
             mu = np.append(self.eigenvalues, 0.0)
             wt = np.zeros((n + 1, n + 1), dtype=complex)
             wt[:n, :n] = self.w
@@ -99,11 +106,8 @@ class RegionFlow:
             wt_inv[:n, :n] = self.w_inv
             wt_inv[:n, n] = -self.w_inv @ self.equilibrium
             wt_inv[n, n] = 1.0
-            self._mu = mu
-            self._wt = wt
-            self._wt_inv = wt_inv
-            #: W̃⁻¹ dÃ W̃, the parameter derivative in the eigenbasis of the augmented matrix
-            self._d_modal = wt_inv @ self.d_augmented @ wt
+            self._modal_derivative = (mu, wt, wt_inv, wt_inv @ self.d_augmented @ wt)
+        return self._modal_derivative
 
     def field(self, x: np.ndarray) -> np.ndarray:
         """The vector field A x + b at ``x``."""
@@ -141,8 +145,9 @@ class RegionFlow:
         if not self.modal:
             _, frechet = expm_frechet(self.augmented * t, self.d_augmented * t)
             return (frechet @ z)[:n]
-        g = _divided_exponentials(self._mu, t)
-        return (self._wt @ ((g * self._d_modal) @ (self._wt_inv @ z))).real[:n]
+        mu, wt, wt_inv, d_modal = self._derivative_data()
+        g = _divided_exponentials(mu, t)
+        return (wt @ ((g * d_modal) @ (wt_inv @ z))).real[:n]
 
     def flows(self, x0s: np.ndarray, ts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`flow` for K segments at once: (ends (K, n), transition matrices (K, n, n)).
@@ -176,11 +181,12 @@ class RegionFlow:
         if not self.modal:
             return np.array([self.flow_derivative(x, float(t)) for x, t in zip(x0s, ts)]).reshape(-1, self.n)
         n = self.n
+        mu, wt, wt_inv, d_modal = self._derivative_data()
         z = np.hstack([x0s, np.ones((x0s.shape[0], 1))])
-        q = z @ self._wt_inv.T
-        g = _divided_exponentials(self._mu, ts)
-        inner = np.einsum("kij,kj->ki", g * self._d_modal[None], q)
-        return (inner @ self._wt.T).real[:, :n]
+        q = z @ wt_inv.T
+        g = _divided_exponentials(mu, ts)
+        inner = np.einsum("kij,kj->ki", g * d_modal[None], q)
+        return (inner @ wt.T).real[:, :n]
 
     def coordinate(self, x0: np.ndarray, index: int, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """x_i(τ) and x_i'(τ).

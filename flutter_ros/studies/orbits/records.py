@@ -67,7 +67,8 @@ class Orbit:
     crossing_rates : ndarray, shape (m,)
         β' at each crossing, signed so that > 0 is the crossing direction the sequence needs.
     amplitude_beta, amplitude_alpha : float
-        max |β| and max |α| over the orbit [rad] (β about 0, not about the band centre).
+        max |β| and max |α| over the orbit [rad] (β about 0, not about the band centre); max |α| is NaN on
+        the continuation's own points (it is computed for the orbits solved at the requested values).
     extrema_beta : ndarray, shape (k, 2)
         Interior extrema of β: (time from the first crossing [ω0·t], β [rad]).
     """

@@ -16,7 +16,7 @@ import numpy as np
 from flutter_ros.model.freeplay import Region
 from flutter_ros.studies.orbits.problem import FinFamily, OrbitError, RegionSet
 from flutter_ros.studies.orbits.records import Orbit, OrbitNotConverged
-from flutter_ros.studies.orbits.segments import interior_extrema
+from flutter_ros.studies.orbits.segments import orbit_extrema
 
 __all__ = ["ShootingProblem", "check_sequence"]
 
@@ -77,6 +77,8 @@ class ShootingProblem:
         self._arange = np.arange(self.m)
         self._groups = [(r, np.array([k for k in range(self.m) if self.regions[k] == r]))
                         for r in dict.fromkeys(self.regions)]
+        #: without a preload the hinge moment is continuous at the edges: every saltation matrix is I
+        self._continuous = family.config.freeplay.preload == 0.0
 
     @staticmethod
     def _direction(before: Region, after: Region) -> float:
@@ -255,12 +257,16 @@ class ShootingProblem:
         rs = self.family.at(value)
         x, t = self.unpack(y)
         i, half = self.index, self.n // 2
-        margins = np.empty(self.m)
-        for k in range(self.m):
-            lo, hi = self.bounds(rs, self.regions[k])
-            _, values = interior_extrema(rs.flows[self.regions[k]], x[k], i, float(t[k]))
-            margins[k] = float(np.min(np.minimum(values - lo, hi - values))) if values.size else math.inf
-        return margins, self.directions * x[:, half + i]
+        extrema = orbit_extrema([rs.flows[r] for r in self.regions], x, i, t)
+        return self._margins(rs, extrema), self.directions * x[:, half + i]
+
+    def _margins(self, rs: RegionSet, extrema: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        margins = np.full(self.m, math.inf)
+        for k, (_, values) in enumerate(extrema):
+            if values.size:
+                lo, hi = self.bounds(rs, self.regions[k])
+                margins[k] = float(np.min(np.minimum(values - lo, hi - values)))
+        return margins
 
     def orbit(self, y: np.ndarray, value: float, *, residual: float = math.nan, iterations: int = 0,
               alpha: bool = True) -> Orbit:
@@ -286,22 +292,19 @@ class ShootingProblem:
         alpha_index = 0 if i != 0 else 1
         amp_beta = float(np.max(np.abs(x[:, i])))
         amp_alpha = float(np.max(np.abs(x[:, alpha_index]))) if alpha else math.nan
+        flows = [rs.flows[r] for r in self.regions]
+        beta_extrema = orbit_extrema(flows, x, i, t)
+        margins = self._margins(rs, beta_extrema)
         extrema: list[tuple[float, float]] = []
-        margins = np.empty(self.m)
-        clock = 0.0
-        for k in range(self.m):
-            flow = rs.flows[self.regions[k]]
-            taus, values = interior_extrema(flow, x[k], i, float(t[k]))
-            lo, hi = self.bounds(rs, self.regions[k])
-            margins[k] = float(np.min(np.minimum(values - lo, hi - values))) if values.size else math.inf
+        starts = np.concatenate([[0.0], np.cumsum(t)[:-1]])
+        for k, (taus, values) in enumerate(beta_extrema):
             if values.size:
                 amp_beta = max(amp_beta, float(np.max(np.abs(values))))
-            extrema.extend(zip((clock + taus).tolist(), values.tolist()))
-            if alpha:
-                _, alpha_values = interior_extrema(flow, x[k], alpha_index, float(t[k]))
-                if alpha_values.size:
-                    amp_alpha = max(amp_alpha, float(np.max(np.abs(alpha_values))))
-            clock += float(t[k])
+                extrema.extend(zip((starts[k] + taus).tolist(), values.tolist()))
+        if alpha:
+            for _, values in orbit_extrema(flows, x, alpha_index, t):
+                if values.size:
+                    amp_alpha = max(amp_alpha, float(np.max(np.abs(values))))
         rates = self.directions * x[:, self.n // 2 + i]
         monodromy, multipliers, section = self.floquet(y, value)
         return Orbit(parameter=float(value), speed=rs.speed, regions=self.regions, crossings=x, times=t,
@@ -360,7 +363,9 @@ class ShootingProblem:
         out = np.eye(self.n)
         for j in range(m):
             k = (start + j) % m
-            out = self.saltation(rs, (k + 1) % m, x[(k + 1) % m]) @ phis[k] @ out
+            out = phis[k] @ out
+            if not self._continuous:
+                out = self.saltation(rs, (k + 1) % m, x[(k + 1) % m]) @ out
         return out
 
     def section_multipliers(self, rs: RegionSet, x: np.ndarray, phis: Sequence[np.ndarray]) -> np.ndarray:

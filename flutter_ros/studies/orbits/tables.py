@@ -102,7 +102,8 @@ def branches_csv(diagram: Diagram) -> str:
 
 
 def points_csv(diagram: Diagram) -> str:
-    """points.csv: the continuation's own points, in order along each branch (``point`` numbers them)."""
+    """points.csv: the continuation's own points, in order along each branch (``point`` numbers them;
+    ``amplitude_alpha_deg`` empty: computed for the rows only)."""
     index = diagram.index
     header = ["branch", "point", *_parameter_columns(diagram), *ORBIT_COLUMNS]
     extra = diagram.parameter != SPEED

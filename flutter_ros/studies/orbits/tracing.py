@@ -68,7 +68,7 @@ class TraceSettings:
     max_steps: int = 1500
     amplitude_limit: float = 200.0
     parameter_scale: float = 1.0
-    location_tolerance: float = 1e-10
+    location_tolerance: float = 1e-8
     max_segments: int = 64
     max_doublings: int = 1
     continuation: ContinuationSettings = field(default_factory=ContinuationSettings)
@@ -226,7 +226,8 @@ class _Stepper:
         """The orbit at a point and its test functions (one analysis)."""
         y, value = self.yv(point)
         with np.errstate(over="ignore", invalid="ignore"):
-            orbit = self.problem.orbit(y, value, residual=float(np.max(np.abs(self.problem.residual(y, value)))))
+            orbit = self.problem.orbit(y, value, residual=float(np.max(np.abs(self.problem.residual(y, value)))),
+                                       alpha=False)
         return orbit, self._tests(point, orbit.section_multipliers, orbit.margins, orbit.crossing_rates, orbit.times)
 
     def _tests(self, point: Point, mu: np.ndarray, margins: np.ndarray, rates: np.ndarray,

@@ -73,10 +73,10 @@ def test_validate_paper_smoke_writes_outside_docs(tmp_path: Path) -> None:
     stdout = _run("validate_paper.py", tmp_path)
     assert "validate_paper smoke: ok" in stdout
     text = (tmp_path / "validation.md").read_text()
-    assert "## 9. Response maps" in text and "## Appendix" in text
+    assert "## 9. Response maps" in text and "## 10. Periodic orbits" in text and "## Appendix" in text
     assert {p.name for p in (tmp_path / "figures").glob("*.png")} == {
         "fig4_frequency_speed.png", "fig4_forward_wing.png", "map_alpha0_rear_wing.png",
-        "map_alpha0_forward_wing.png"}
+        "map_alpha0_forward_wing.png", "lco_diagram.png", "lco_low_speed.png"}
     assert {p: p.stat().st_mtime_ns for p in before} == before
 
 

@@ -573,9 +573,12 @@ def _assemble(family: FinFamily, parameter: str, speed: float | None, values: np
                 branches[original] = replace(branches[original], mirror=image)
     for c, curve in enumerate(curves):
         for event, k in curve.events:
-            owner = [i for i, first, last in curve_branches[c] if first <= k <= last + 1]
+            owner = [i for i, first, last in curve_branches[c] if first <= k <= last] or \
+                [i for i, first, last in curve_branches[c] if first <= k <= last + 1]
             branch = owner[0] if owner else curve_branches[c][0][0]
-            other = owner[1] if len(owner) > 1 else -1
+            other = -1
+            if turns(event) or event.kind is BifurcationKind.GRAZING and len(owner) > 1:
+                other = owner[1] if len(owner) > 1 else -1
             if turns(event):
                 ends = [i for i, first, last in curve_branches[c] if last == k or first == k]
                 if len(ends) >= 2:

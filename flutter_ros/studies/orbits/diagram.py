@@ -232,7 +232,7 @@ def _curve_from(traces: Sequence[Trace], reverse_first: bool) -> tuple[list[Orbi
         if n_trace == 0 and reverse_first:
             size = len(flat)
             flat = flat[::-1]
-            placed = [(e, size - k) for e, k in placed]
+            placed = [(e, size - 1 - k) for e, k in placed]
             orbits = flat
             events = placed
         else:

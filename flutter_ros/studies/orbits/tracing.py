@@ -619,7 +619,7 @@ def _events_between(stepper: _Stepper, a: Point, b: Point, ds: float, ta: _Tests
             detail += f" at angle {math.degrees(abs(float(np.angle(mu[k])))):.2f} deg"
         seeds: tuple[Seed, ...] = ()
         if kind is BifurcationKind.PITCHFORK and detail != PITCHFORK_TURN:
-            if _self_mirror(orbit, stepper.width):
+            if _self_mirror(orbit, stepper.width, 1e-4):  # at a branch point the corrector drifts a little
                 detail = "a real multiplier through +1 on a symmetric orbit: symmetry-breaking pitchfork"
                 seeds = tuple(replace(s, depth=depth) for s in _branch_seeds(stepper, p, doubled=False)[:1])
             else:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -14,6 +15,7 @@ import yaml
 from geometry_msgs.msg import Vector3Stamped
 from sensor_msgs.msg import JointState
 
+from tests.ros.foxglove_helpers import FoxgloveClient, client_fixture
 from tests.ros.rosharness import BEST_EFFORT, RosHarness, harness_fixture, wait_until
 
 ros = harness_fixture()
@@ -70,3 +72,38 @@ def test_invalid_configuration_exits_2_with_the_reason(ros: RosHarness, tmp_path
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 2
     assert "wing.x_leading" in err and "x_trailing" in err
+
+
+fox = client_fixture()
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+@pytest.mark.slow
+def test_foxglove_client_drives_the_node_process(ros: RosHarness, tmp_path: Path, fox: FoxgloveClient) -> None:
+    """The node as ``ros2 run flutter_ros sim`` runs it (rclpy's events executor, which has no guard
+    conditions): a client's speed command and parameter set reach the node through its executor."""
+    port = _free_port()
+    flight = ros.collect(Vector3Stamped, "/fin/flight_condition", BEST_EFFORT)
+    proc = start(ros, tmp_path, "--params-file", str(SIM_YAML), "-p", "record.enabled:=false",
+                 "-p", "foxglove.enabled:=true", "-p", f"foxglove.port:={port}")
+    try:
+        wait_until(lambda: len(flight) > 5 or proc.poll() is not None, 20.0, "the flight condition")
+        assert proc.poll() is None, proc.communicate()[1]
+        url = f"ws://127.0.0.1:{port}"
+        result = fox(url, "publish", topic="/fin/speed_cmd", value=150.0, watch="/fin/flight_condition")
+        assert result["last"]["vector"]["x"] == 150.0
+        answer = fox(url, "param", name="flight.speed", value=200.0, type="float64", waitMs=300)
+        assert not answer["statuses"]
+        wait_until(lambda: flight[-1].vector.x == 200.0, 10.0, "the speed the client set")
+        refused = fox(url, "param", name="flight.speed", value=-10.0, type="float64", waitMs=300)
+        assert refused["statuses"], "a speed below the range must be refused with a status"
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err and "internal error" not in err

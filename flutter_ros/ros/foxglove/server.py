@@ -2,7 +2,7 @@
 client-published messages and parameter requests checked and handed to the node's executor, refusals logged.
 
 The SDK runs the sockets on threads of its own. What the node must decide (a command, a parameter set) goes to
-the node's executor through a guard condition (:class:`ExecutorHandoff`), so it runs where every ROS callback
+the node's executor as one of its tasks (:class:`ExecutorHandoff`), so it runs where every ROS callback
 runs. What the hot path does is :meth:`FoxgloveServer.log`: a deque append. A pump thread hands the queued bytes
 to the SDK every few milliseconds: the SDK's log call holds the GIL and wakes the SDK's sender thread, which on
 a busy machine can take the core from the caller for a millisecond, so the physics thread never makes it (a
@@ -75,7 +75,11 @@ class TokenBucket:
 
 
 class ExecutorHandoff:
-    """Runs functions on a node's executor thread: queued from any thread, run by a guard condition callback.
+    """Runs functions on a node's executor thread: queued from any thread, drained by a task of the executor.
+
+    The drain is scheduled with the executor's ``create_task`` (thread-safe in rclpy's Python executors and in
+    its C++ events executor, which has no guard conditions), once per empty-to-waiting transition of the
+    queue. Until the node is added to an executor the functions wait in the queue.
 
     Parameters
     ----------
@@ -86,10 +90,11 @@ class ExecutorHandoff:
     """
 
     def __init__(self, node: Any, limit: int = QUEUE_LIMIT) -> None:
+        self._node = node
         self._queue: deque[Callable[[], None]] = deque()
         self._limit = limit
         self._lock = threading.Lock()
-        self._guard = node.create_guard_condition(self._drain)
+        self._scheduled = False  # a drain task is on the executor and has not yet emptied the queue
 
     def submit(self, function: Callable[[], None]) -> bool:
         """Queue ``function`` for the executor; False (not queued) when :attr:`limit` are waiting."""
@@ -97,7 +102,12 @@ class ExecutorHandoff:
             if len(self._queue) >= self._limit:
                 return False
             self._queue.append(function)
-        self._guard.trigger()
+            schedule = not self._scheduled
+            executor = self._node.executor
+            if schedule and executor is not None:
+                self._scheduled = True
+        if schedule and executor is not None:
+            executor.create_task(self._drain)
         return True
 
     def call(self, function: Callable[[], Any], timeout_s: float = PARAMETER_TIMEOUT_S) -> Any:
@@ -124,9 +134,13 @@ class ExecutorHandoff:
         while True:
             with self._lock:
                 if not self._queue:
+                    self._scheduled = False
                     return
                 function = self._queue.popleft()
-            function()
+            try:
+                function()
+            except Exception:  # one failed delivery must not stall the queue; the functions log their own refusals
+                logging.getLogger(__name__).exception("foxglove: a handed-off call failed")
 
 
 def to_foxglove(name: str, value: Any) -> FoxgloveParameter:

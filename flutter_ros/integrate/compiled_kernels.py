@@ -24,9 +24,10 @@ The kernels take records (:class:`RunPlan`, :class:`Trajectories`,
 :class:`~flutter_ros.integrate.compiled_step.Bands`, the
 :class:`~flutter_ros.integrate.region_tables.RegionTables` and
 :class:`~flutter_ros.integrate.region_tables.TransitionTables`), and the per-trajectory loop is cut into its
-steps: :func:`block_views` (the trajectory's working arrays), :func:`take_step` (one step: the table, else the
-switch-by-switch path, and the divergence hold), :func:`record_sample` (an output sample, the tangent's
-renormalisation and the Lyapunov fit), around :func:`advance_trajectory`.
+steps: :func:`block_views` (the trajectory's working arrays), one step — :func:`table_taken` after a table step,
+else the switch-by-switch path and :func:`switching_done` (the sliding and divergence holds) —, and
+:func:`record_sample` (an output sample, the tangent's renormalisation and the Lyapunov fit), around
+:func:`advance_trajectory`.
 
 Inside the per-trajectory loop every array is a borrowed view (:func:`borrowed`): the helpers are
 inlined, and numba's reference counting of the arrays bound to their arguments would otherwise be
@@ -172,36 +173,24 @@ def block_views(blocks, j, size, rows, grid_cap):
 
 
 @njit(cache=CACHE, inline="always")
-def take_step(step, table_dt, slot, band, tables, steps, tangent, work, bound):
-    """One step of ``step`` > 0 of a running trajectory, as ExactStepper.step: the transition table when the step
-    has its length and no guard can be crossed on its grid, else the table grid's first segment and the
-    switch-by-switch closed form; past the bound the step's start is held. Returns (slot, status, switches)."""
+def table_taken(slot, band, tables, work, bound):
+    """After a table step that crossed no guard (``work.out`` holds x(dt)): x ← x(dt), or past the bound the
+    step's start is held (x untouched). Returns (slot, status)."""
     x, out = work.x, work.out
     size = x.size
-    if step == table_dt:
-        if table_step(steps, tables.guard_sign, tables.guard_edge, tables.n_guards[slot], slot, band.dof, x, out,
-                      tangent, work.v, work.v_work):
-            if out_of_bounds(out, size, bound):
-                # held at the step's start (x is untouched)
-                return band.base + classify(x, band, tables.a, tables.affine), DIVERGED, 0
-            for r in range(size):
-                x[r] = out[r]
-            return slot, RUNNING, 0
-    x_start = work.x_start
+    if out_of_bounds(out, size, bound):
+        return band.base + classify(x, band, tables.a, tables.affine), DIVERGED
     for r in range(size):
-        x_start[r] = x[r]
-    remaining = step
-    switches = 0
-    finished = False
-    if step == table_dt and band.enabled:
-        # the table's grid flagged a possible crossing: its first segment is searched on that grid
-        count = segment_modes(tables.lam, tables.w, tables.winv, tables.particular, tables.mode_weight, slot, x,
-                              band.dof, work.modes, work.coef, tangent, work.v, work.coef_v)
-        slot, remaining, finished = table_first_segment(step, slot, band, tables, steps, tangent, count, work)
-        switches = 0 if finished else 1
-    if not finished:
-        slot, more = exact_step(remaining, slot, band, tables, tangent, work)
-        switches = -1 if more < 0 else switches + more
+        x[r] = out[r]
+    return slot, RUNNING
+
+
+@njit(cache=CACHE, inline="always")
+def switching_done(slot, switches, band, tables, work, bound):
+    """After the switch-by-switch path (``switches`` −1: it slid on an edge): the step's start restored when it
+    slid (STUCK) or ended past the bound (DIVERGED, region re-classified). Returns (slot, status, switches)."""
+    x, x_start = work.x, work.x_start
+    size = x.size
     if switches < 0:
         for r in range(size):
             x[r] = x_start[r]
@@ -259,11 +248,34 @@ def advance_trajectory(j, plan, trajectories, bands, tables, steps):
     since_sample = 0
     traj_out = borrowed(plan.states[j if plan.record else 0])
     running = status[j] == RUNNING
+    # one step is ExactStepper.step: the transition table when the step has its length and no guard can be
+    # crossed on its grid; else the table grid's first segment and the switch-by-switch closed form; past the
+    # bound the step's start is held. The switching path is written here, not in a helper of its own: numba's
+    # inliner processes the inlined code again at every level of inlining (a helper around exact_step cost
+    # ~40 s more of cold compilation, measured)
     for k in range(dts.size):
         step = dts[k]
         if running and step > 0:
-            slot, code, switches = take_step(step, steps.dt, slot, band, tables, steps, plan.tangent, work,
-                                             bands.bound)
+            switches = 0
+            if step == steps.dt and table_step(steps, tables.guard_sign, tables.guard_edge, tables.n_guards[slot],
+                                                slot, band.dof, x, work.out, plan.tangent, v, work.v_work):
+                slot, code = table_taken(slot, band, tables, work, bands.bound)
+            else:
+                for r in range(size):
+                    work.x_start[r] = x[r]
+                remaining = step
+                finished = False
+                if step == steps.dt and band.enabled:
+                    # the table's grid flagged a possible crossing: its first segment is searched on that grid
+                    count = segment_modes(tables.lam, tables.w, tables.winv, tables.particular, tables.mode_weight,
+                                          slot, x, band.dof, work.modes, work.coef, plan.tangent, v, work.coef_v)
+                    slot, remaining, finished = table_first_segment(step, slot, band, tables, steps, plan.tangent,
+                                                                    count, work)
+                    switches = 0 if finished else 1
+                if not finished:
+                    slot, more = exact_step(remaining, slot, band, tables, plan.tangent, work)
+                    switches = -1 if more < 0 else switches + more
+                slot, code, switches = switching_done(slot, switches, band, tables, work, bands.bound)
             if code != RUNNING:
                 running = False
                 status[j] = code

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Literal, get_args
+from typing import Literal, cast, get_args
 
 import numpy as np
 
@@ -31,7 +31,7 @@ def check_method(method: str) -> Method:
     """
     if method not in METHODS:
         raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
-    return method  # type: ignore[return-value]
+    return cast(Method, method)
 
 
 def make_stepper(method: str, config: FinConfig, speed_nd: float = 0.0, *,

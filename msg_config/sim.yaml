@@ -47,7 +47,7 @@ flutter_sim:
       plunge: 0.0  # [L] h(0)/L (modes.plunge only)
       plunge_dot: 0.0  # [L per unit omega0 t] dh/d(omega0 t)/L at 0
     aero:
-      quadrature_order: 64  # [-] Gauss-Legendre points per smooth region
+      quadrature_order: 64  # [-] Gauss-Legendre points per smooth stretch of the geometry
     reference:
       length: 1.0  # [m] reference length L (body length)
       omega0: 10.0  # [rad/s] reference frequency omega0 (in-vacuo pitch scale)
@@ -63,6 +63,7 @@ flutter_sim:
       commands: /fin_controller/commands  # std_msgs/Float64MultiArray (subscribed): ros2_control, data = [offset rad]
       joint_commands: /fin/joint_commands  # sensor_msgs/JointState (subscribed): ros2_control joint_state_topic_hardware_interface, position of joint beta = offset [rad]
       disturbance: ~/disturbance  # std_msgs/Float64MultiArray (subscribed): [delta alpha_dot, delta beta_dot] rad/s, now
+      markers: /fin/markers  # visualization_msgs/MarkerArray: the body and the fin in frame world, rotated by alpha and beta
     qos:
       state:
         reliability: best_effort  # best_effort (sensor data) or reliable; state, hinge moment, flight condition, actuator state
@@ -77,6 +78,7 @@ flutter_sim:
       real_time_factor: 1.0  # sim_time: sim seconds per wall second; 0 = as fast as possible
       lockstep_period: 0.01  # [s] lockstep: sim time per offset command or ~/step call
       lockstep_wait_matching_subscriptions: 0  # lockstep: the t = 0 state goes out once the state topic has this many subscriptions
+      realtime_priority: 0  # [-] SCHED_FIFO priority (1-99) of the physics thread; 0 = the host's default scheduling (refused without CAP_SYS_NICE: logged, the run goes on)
       overrun_tolerance: 0.5  # [periods] a tick later than (1 + this) periods is an overrun
     actuator:
       preset: ideal  # ideal (the paper's: band centre = command) | electromechanical (150 rad/s, zeta 0.7, 300 deg/s, +-20 deg)
@@ -89,6 +91,15 @@ flutter_sim:
       max_offset: 0.1  # [rad] |offset| commands above this are refused
       max_disturbance: 10.0  # [rad/s] disturbances with a |rate jump| above this are refused
       divergence_bound: 0.35  # [rad] |alpha| or |beta| past this: diverged, state held, diagnostics ERROR
+    display:
+      rate: 30.0  # [Hz] the markers and the Foxglove time broadcast
+      markers: true  # publish the body and the fin on topics.markers (RViz, Foxglove's 3D panel)
+      angle_scale: 1.0  # the markers draw alpha and beta this many times larger (the band is +-0.1 deg; 50 shows it)
+      robot_description: true  # publish the URDF on /robot_description (transient local), as controller_manager reads it
+    foxglove:
+      enabled: false  # serve the Foxglove WebSocket protocol (ws://address:port, subprotocol foxglove.sdk.v1)
+      port: 8765  # 0: any free port (logged)
+      address: 127.0.0.1  # this machine only; 0.0.0.0 opens it (and the commands) to the network
     record:
       enabled: true  # record all published and received topics to bags/<run_name>/ (MCAP)
       folder: bags  # bag folder (relative to the working directory)

@@ -10,7 +10,7 @@ API (stable; the bag reader and the kit build records through it)
 -----------------------------------------------------------------
 ``Trajectory(t, states, mode_names=("alpha", "beta"), *, units="si", hinge_moment=None, offset=None,
 speed_nd=None, airspeed_mps=None, region=None, diverged=False, switch_count=0, signals={}, conditions=
-Conditions(), metadata={})``
+ConditionHistory(), metadata={})``
 
 ``Trajectory.from_fin_arrays(t, alpha, alpha_rate, beta, beta_rate, hinge_moment=None, *, speed_t=None,
 airspeed_mps=None, offset_t=None, offset=None, speed_nd=None, signals=None, conditions=None, metadata=None)``
@@ -31,18 +31,25 @@ from __future__ import annotations
 import csv
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, TextIO
 
 import numpy as np
 import numpy.typing as npt
 
+from flutter_ros.analysis._util import time_label
 from flutter_ros.analysis.amplitude import Amplitude
-from flutter_ros.analysis.conditions import Conditions
+from flutter_ros.analysis.conditions import ConditionHistory, StepFunction
 from flutter_ros.analysis.portrait import PhasePortrait
 from flutter_ros.analysis.regime import RegimeCriteria, RegimeResult
-from flutter_ros.analysis.resample import TransientRule
+from flutter_ros.analysis.resample import (
+    InterpolationMethod,
+    TransientRule,
+    distinct_samples,
+    interpolate,
+    uniform_grid,
+)
 from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.sections import PoincareSection
 from flutter_ros.analysis.spectral import PowerSpectrum
@@ -112,7 +119,7 @@ class Trajectory:
         Freeplay switches over the run.
     signals : mapping of str to (stamps, values)
         Further time series at their own stamps (commands, the recorded hinge moment, the actuator joint).
-    conditions : Conditions
+    conditions : ConditionHistory
         The run's conditions as step functions of time (flight speed, offset, live parameters).
     metadata : mapping
         Anything else about the run (recorded parameters, bag path, command counts).
@@ -130,7 +137,7 @@ class Trajectory:
     diverged: bool = False
     switch_count: int = 0
     signals: Mapping[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
-    conditions: Conditions = field(default_factory=Conditions)
+    conditions: ConditionHistory = field(default_factory=ConditionHistory)
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -170,7 +177,7 @@ class Trajectory:
         offset: npt.ArrayLike | None = None,
         speed_nd: npt.ArrayLike | None = None,
         signals: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
-        conditions: Conditions | None = None,
+        conditions: ConditionHistory | None = None,
         metadata: Mapping[str, Any] | None = None,
     ) -> Trajectory:
         """A record in SI units from the arrays of a recorded or closed-loop run (α, β first-mode order).
@@ -195,7 +202,7 @@ class Trajectory:
             Non-dimensional speed at ``t``.
         signals : mapping, optional
             Further series at their own stamps (e.g. ``{"speed_cmd": (stamps, values)}``).
-        conditions : Conditions, optional
+        conditions : ConditionHistory, optional
             The run's conditions as step functions of time [s].
         metadata : mapping, optional
             Recorded parameters and the like.
@@ -210,7 +217,7 @@ class Trajectory:
                    offset=None if offsets is None else np.asarray(offsets, dtype=float),
                    speed_nd=None if speed_nd is None else np.asarray(speed_nd, dtype=float),
                    airspeed_mps=None if airspeed is None else np.asarray(airspeed, dtype=float),
-                   signals=dict(signals or {}), conditions=conditions or Conditions(),
+                   signals=dict(signals or {}), conditions=conditions or ConditionHistory(),
                    metadata=dict(metadata or {}))
 
     # ---- named views ----
@@ -243,7 +250,8 @@ class Trajectory:
 
     @property
     def time_label(self) -> str:
-        return "t [s]" if self.units == "si" else "t \u03c90"
+        """Axis label of the time with unit: ``"t [s]"``, or ``"t ω0"`` for a non-dimensional record."""
+        return time_label(self.units)
 
     def coordinate(self, name: str) -> np.ndarray:
         """ξ of DOF ``name`` [rad, or m for a plunge]."""
@@ -271,16 +279,88 @@ class Trajectory:
     def beta_rate(self) -> np.ndarray:
         return self.rate("beta")
 
-    def window(self, start: float, end: float = math.inf) -> Trajectory:
-        """The part with ``start <= t <= end`` [time units] (signals and metadata kept whole)."""
-        keep = (self.t >= start) & (self.t <= end)
+    # ---- new records from this one ----
+    def _derived(self, **changes: Any) -> Trajectory:
+        """A :class:`Trajectory` (whatever subclass this is) with this record's fields but ``changes``."""
+        return Trajectory(**{f.name: getattr(self, f.name) for f in fields(Trajectory)} | changes)
+
+    def _select(self, keep: np.ndarray | slice) -> Trajectory:
+        """The samples ``keep`` (a mask or a slice of ``t``); signals, conditions and metadata kept whole."""
 
         def cut(values: np.ndarray | None) -> np.ndarray | None:
             return None if values is None else values[keep]
 
-        return replace(self, t=self.t[keep], states=self.states[keep], hinge_moment=cut(self.hinge_moment),
-                       offset=cut(self.offset), speed_nd=cut(self.speed_nd), airspeed_mps=cut(self.airspeed_mps),
-                       region=cut(self.region))
+        return self._derived(t=self.t[keep], states=self.states[keep], hinge_moment=cut(self.hinge_moment),
+                             offset=cut(self.offset), speed_nd=cut(self.speed_nd),
+                             airspeed_mps=cut(self.airspeed_mps), region=cut(self.region))
+
+    def window(self, start: float, end: float = math.inf) -> Trajectory:
+        """The part with ``start <= t <= end`` [time units] (signals and metadata kept whole)."""
+        return self._select((self.t >= start) & (self.t <= end))
+
+    def head(self, n: int) -> Trajectory:
+        """The first ``n`` samples (signals and metadata kept whole)."""
+        return self._select(slice(0, max(0, int(n))))
+
+    def tail(self, n: int) -> Trajectory:
+        """The last ``n`` samples (signals and metadata kept whole)."""
+        return self._select(slice(max(0, self.t.size - int(n)), None))
+
+    def relative_to(self, t0: float) -> Trajectory:
+        """This record with every time measured from ``t0`` [time units]: ``t``, the signals' stamps and the
+        conditions' change times all less ``t0``."""
+        signals = {name: (stamps - t0, values) for name, (stamps, values) in self.signals.items()}
+        conditions = ConditionHistory({name: StepFunction(function.times - t0, function.values)
+                                 for name, function in self.conditions.items()})
+        return self._derived(t=self.t - t0, signals=signals, conditions=conditions)
+
+    def resample(self, dt: float | None = None, *, method: InterpolationMethod = "cubic",
+                 t_start: float | None = None, t_stop: float | None = None) -> Trajectory:
+        """This record on a uniform time grid, as :func:`~flutter_ros.analysis.resample.resample_uniform`
+        makes it (samples in time order, the first of repeated stamps kept; no extrapolation).
+
+        The states and the hinge moment are interpolated with ``method`` where they are finite throughout,
+        and linearly where they are not (a rate not recorded stays NaN; a non-finite stretch stays where it
+        was). The conditions sampled per state (``offset``, ``speed_nd``, ``airspeed_mps``, ``region``) are
+        held from the last sample at or before each grid time. Signals, conditions, metadata, ``diverged``
+        and ``switch_count`` are kept.
+
+        Parameters
+        ----------
+        dt : float, optional
+            Grid step [time units]; default the median sample spacing.
+        method : {"cubic", "linear"}
+            Interpolation of the states and the hinge moment (see
+            :func:`~flutter_ros.analysis.resample.interpolate`).
+        t_start, t_stop : float, optional
+            Grid limits [time units], default the first and last sample times; clipped to them.
+
+        Returns
+        -------
+        Trajectory
+            A new record on the grid (a :class:`Trajectory` whatever subclass this record is).
+        """
+        order, spacing = distinct_samples(self.t)
+        t = self.t[order]
+        grid = uniform_grid(t, spacing, dt, t_start, t_stop)
+        smooth = self.states[order] if self.hinge_moment is None else \
+            np.column_stack([self.states[order], self.hinge_moment[order]])
+        values = np.empty((grid.size, smooth.shape[1]))
+        finite = np.all(np.isfinite(smooth), axis=0)
+        if finite.any():
+            values[:, finite] = interpolate(t, smooth[:, finite], grid, method).reshape(grid.size, -1)
+        for j in np.flatnonzero(~finite):
+            values[:, j] = np.interp(grid, t, smooth[:, j])
+        held_at = np.searchsorted(t, grid, side="right") - 1
+
+        def held(column: np.ndarray | None) -> np.ndarray | None:
+            return None if column is None else column[order][held_at]
+
+        n_states = self.states.shape[1]
+        return self._derived(t=grid, states=values[:, :n_states],
+                             hinge_moment=None if self.hinge_moment is None else values[:, n_states],
+                             offset=held(self.offset), speed_nd=held(self.speed_nd),
+                             airspeed_mps=held(self.airspeed_mps), region=held(self.region))
 
     def state_bytes(self) -> bytes:
         """(t, α, β, α̇, β̇, hinge moment) as little-endian float64 bytes, for determinism checks."""
@@ -327,9 +407,10 @@ class Trajectory:
         Returns
         -------
         ResponseAnalysis
-            Holds this record (``t`` uniform, n >= 64) and the signal's name, not a copy of the arrays.
+            Views of this record's arrays (``t`` uniform, n >= 64), not copies: a DOF's recorded rate is its ẋ.
         """
-        return ResponseAnalysis(self, signal, angle_unit, transient or TransientRule(), label)
+        x, xdot, default_label = self._analysed_signal(signal, angle_unit)
+        return ResponseAnalysis(self.t, x, xdot, label or default_label, self.time_label, transient or TransientRule())
 
     def psd(self, signal: str = "beta", **options: Any) -> PowerSpectrum:
         """Power spectral density of the steady part of ``signal``.

@@ -18,8 +18,8 @@ import numpy.typing as npt
 
 from flutter_ros.analysis.portrait import PhasePortrait, exact_between_samples, phase_portrait
 from flutter_ros.analysis.regime import RegimeCriteria, classify_response
-from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.resample import SampleSpacing, TransientRule, distinct_samples, interpolate, uniform_grid
+from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.speed_curve import FrequencySpeedCurve, frequency_vs_speed
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.fin.sampling import run_config

@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 
-from flutter_ros.runs.report import analyze_fin_arrays
 from flutter_ros.analysis.portrait import exact_between_samples
 from flutter_ros.fin.simulation import FinSimulation
 from flutter_ros.model.config import FinConfig
+from flutter_ros.runs.report import analyze_fin_arrays
 from flutter_ros.studies.figures import exact_portrait, simulate_response
 
 

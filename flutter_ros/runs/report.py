@@ -10,14 +10,16 @@ CSVs and JSON summary.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
+from flutter_ros.analysis.portrait import PhasePortrait, exact_between_samples, phase_portrait
 from flutter_ros.analysis.regime import RegimeCriteria, classify_response
 from flutter_ros.analysis.resample import SampleSpacing, TransientRule, distinct_samples, interpolate, uniform_grid
+from flutter_ros.analysis.response import ResponseAnalysis
 from flutter_ros.analysis.speed_curve import FrequencySpeedCurve, frequency_vs_speed
 from flutter_ros.analysis.trajectory import Trajectory
 from flutter_ros.fin.sampling import run_config
@@ -209,6 +211,83 @@ def _channel_report(record: Trajectory, finite: bool, name: str, settings: _Sett
     return ChannelReport(name, label, unit, result, result.characteristic, analysis, alias_of, aliased)
 
 
+#: the phase diagram of β is drawn exact between the samples over at most this many of the last ones
+EXACT_PORTRAIT_SAMPLES = 2000
+
+
+@dataclass(frozen=True, eq=False)
+class _ExactPortraitAnalysis(ResponseAnalysis):
+    """A channel's analysis whose phase diagram is the exact one between the samples."""
+
+    exact: PhasePortrait | None = None
+
+    def phase_portrait(self) -> PhasePortrait:
+        """The exact phase portrait (the samples' one when there is none)."""
+        return self.exact if self.exact is not None else super().phase_portrait()
+
+
+def _constant_speed(speed: tuple[np.ndarray, np.ndarray] | None) -> float | None:
+    """The recorded flight speed [m/s] when it held one value (within :data:`SPEED_RAMP_TOLERANCE`), else None."""
+    if speed is None:
+        return None
+    low, high = float(speed[1].min()), float(speed[1].max())
+    return None if high - low > SPEED_RAMP_TOLERANCE * max(abs(low), abs(high)) else float(np.median(speed[1]))
+
+
+def _with_exact_portrait(channels: list[ChannelReport], config: FinConfig | None, speed_mps: float | None,
+                         analysed: Trajectory, t0: float, settings: _Settings,
+                         notes: list[str]) -> list[ChannelReport]:
+    """β's phase diagram from the model's closed form between the recorded states, when the model and a
+    constant speed are known and the states are one free trajectory (checked sample by sample)."""
+    from flutter_ros.integrate.exact import ExactStepper
+
+    beta = next((c for c in channels if c.name == "beta" and c.analysis is not None), None)
+    if beta is None or config is None or speed_mps is None or not {"alpha", "beta"} <= set(analysed.mode_names):
+        return channels
+    rates = [analysed.rate(name) for name in ("alpha", "beta")]
+    if any(np.all(np.isnan(r)) for r in rates):
+        return channels
+    omega0 = config.reference.omega0
+    try:
+        stepper = ExactStepper(config, config.reference.speed_from_si(speed_mps))
+    except ValueError:
+        return channels
+    if tuple(stepper.system.mode_names) != ("alpha", "beta"):
+        return channels
+    tt = analysed.t
+    transient = float(beta.regime.transient_time)
+    steady = t0 + transient if math.isfinite(transient) else t0
+    k0 = max(int(np.searchsorted(tt, steady)), tt.size - EXACT_PORTRAIT_SAMPLES)
+    if tt.size - k0 < 8:
+        return channels
+    states = np.column_stack([analysed.coordinate("alpha")[k0:], analysed.coordinate("beta")[k0:],
+                              rates[0][k0:] / omega0, rates[1][k0:] / omega0])
+    if not np.all(np.isfinite(states)) or np.any(np.diff(tt[k0:]) <= 0.0):
+        return channels
+
+    def flow(x: np.ndarray, start: float, taus: np.ndarray) -> np.ndarray:
+        stepper.set_state(x, omega0 * start)
+        stepper.step(omega0 * float(taus[-1]))
+        dense = stepper.dense_output()
+        return np.array([dense(min(max(dense.t_min + omega0 * float(tau), dense.t_min), dense.t_max))
+                         for tau in taus])
+
+    exact = exact_between_samples(tt[k0:], states, flow)
+    if exact is None:
+        notes.append("beta: the recorded states are not one free trajectory of the model between samples (inputs "
+                     "acted, or another model): its phase diagram is drawn from the samples")
+        return channels
+    t_dense, x_dense = exact
+    portrait = phase_portrait(t_dense - t0, x_dense[:, 1] * settings.scale, x_dense[:, 3] * omega0 * settings.scale)
+    analysis = beta.analysis
+    assert analysis is not None
+    wrapped = _ExactPortraitAnalysis(**{f.name: getattr(analysis, f.name) for f in fields(analysis) if f.init},
+                                     exact=portrait)
+    notes.append(f"beta: phase diagram exact between the samples (the model's closed form from each of the last "
+                 f"{tt.size - k0} recorded states)")
+    return [replace(c, analysis=wrapped) if c is beta else c for c in channels]
+
+
 def _speed_curve(run: Trajectory, record: Trajectory, whole: bool, spacing: SampleSpacing,
                  speed: tuple[np.ndarray, np.ndarray], t0: float, settings: _Settings,
                  notes: list[str]) -> FrequencySpeedCurve | None:
@@ -259,6 +338,8 @@ def _analyze(run: Trajectory, notes: list[str], *, unit: AngleUnit = "deg", wind
     record = grid.relative_to(t0)  # figure time axes start at the first analysed state
     channels = [_channel_report(record, bool(np.all(np.isfinite(_values(analysed, name)))), name, settings,
                                 sampling, diverged_at, notes) for name in _channels(run)]
+    if diverged_at is None:
+        channels = _with_exact_portrait(channels, model, _constant_speed(speed), analysed, t0, settings, notes)
     curve = None
     if speed is not None:
         columns["speed [m/s]"] = np.interp(run.t, *speed, left=np.nan, right=np.nan)

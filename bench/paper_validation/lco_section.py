@@ -119,20 +119,20 @@ def check_paths(cfg: FinConfig, diagram: Diagram, paths: SweepTable) -> list[Swe
     """Every limit-cycle point of the up and down paths against the stable rows at its speed."""
     family = FinFamily(cfg)
     out = []
-    for row in paths.rows:
-        if row["regime"] != "limit_cycle":
+    for row in paths:
+        if row.regime != "limit_cycle":
             continue
-        speed = float(row["speed"])
-        amplitude = dense_amplitude(cfg, family, speed, np.array(row["final_state"]))
+        speed = float(row.speed)
+        amplitude = dense_amplitude(cfg, family, speed, np.array(row.final_state))
         stable = [r for r in diagram.rows if r.orbit.stable and abs(r.value - speed) < 1e-9]
         if stable:
             best = min(stable, key=lambda r: abs(r.orbit.amplitude_beta * DEG_PER_RAD - amplitude))
             ref = best.orbit.amplitude_beta * DEG_PER_RAD
-            out.append(SweepCheck(row["direction"], speed, amplitude, row.get("fundamental") or math.nan,
-                                  best.branch, ref, abs(amplitude - ref) / ref, row["label"]))
+            out.append(SweepCheck(row.direction, speed, amplitude, row.fundamental or math.nan,
+                                  best.branch, ref, abs(amplitude - ref) / ref, row.label))
         else:
-            out.append(SweepCheck(row["direction"], speed, amplitude, row.get("fundamental") or math.nan, -1,
-                                  math.nan, math.inf, row["label"]))
+            out.append(SweepCheck(row.direction, speed, amplitude, row.fundamental or math.nan, -1,
+                                  math.nan, math.inf, row.label))
     return out
 
 

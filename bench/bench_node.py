@@ -201,7 +201,7 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
     from std_msgs.msg import Float64
 
     from flutter_ros.interface import topics
-    from flutter_ros.runs import cdr as state_cdr
+    from flutter_ros.runs import cdr
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=domain_id)
@@ -216,7 +216,7 @@ def run_sim(seconds: float, extra: list[str], domain_id: int, *, monitor: bool =
         states.append((sec * 1_000_000_000 + nanosec, time.time_ns()))
 
     def on_flight(data: bytes) -> None:
-        stamp, vector = state_cdr.vector3_stamped(data)
+        stamp, vector = cdr.vector3_stamped(data)
         flight.append((vector[0], vector[2], time.time_ns(), stamp))
 
     def on_diag(m: DiagnosticArray) -> None:

@@ -30,7 +30,7 @@ from flutter_ros.analysis.window import ResponseSummary, ResponseWindow
 from flutter_ros.interface import topics
 from flutter_ros.ros.qos import DIAGNOSTICS_QOS
 from flutter_ros.ros.signals import spin_until_interrupted
-from flutter_ros.runs import cdr as state_cdr
+from flutter_ros.runs import cdr
 
 __all__ = ["RESPONSE_QOS", "ResponseMonitorNode", "main"]
 
@@ -77,8 +77,8 @@ class ResponseMonitorNode(Node):
         """Append (stamp, α, β, β̇) of one JointState's CDR bytes; a message without both joints or with short
         arrays is skipped (and one that is not little-endian CDR is decoded the general way)."""
         try:
-            stamp_ns, names, position, velocity, _ = state_cdr.joint_state(data)
-        except (state_cdr.NotLittleEndianCdr, struct.error):
+            stamp_ns, names, position, velocity, _ = cdr.joint_state(data)
+        except (cdr.NotLittleEndianCdr, struct.error):
             msg = deserialize_message(data, JointState)
             stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             names, position, velocity = tuple(msg.name), tuple(msg.position), tuple(msg.velocity)

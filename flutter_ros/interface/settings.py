@@ -1,8 +1,6 @@
-"""The sim node's own settings, typed: one frozen record per parameter section (``s.time.mode``,
-``s.record.enabled``, ``s.topics[JOINT_STATES]``), each field carrying its
-:class:`~flutter_ros.model.config_fields.FieldSpec` (meaning, units, range) and whether a ``ros2 param set``
-changes it while the node runs. The ROS parameters, their descriptors (flutter_ros.ros.parameters) and
-msg_config/sim.yaml are made from these records; ``topics.*`` from the interface's renamable topics.
+"""The sim node's own parameters, typed: one frozen record per section (``s.time.mode``, ``s.topics[JOINT_STATES]``),
+each field with its :class:`~flutter_ros.model.config_fields.FieldSpec` and whether a set changes it live; the ROS
+parameters and their descriptors (flutter_ros.ros.parameters) are made from them, ``topics.*`` from the topics.
 """
 
 from __future__ import annotations
@@ -322,11 +320,6 @@ class NodeParameter:
     spec: FieldSpec
     live: bool = False
     speed: bool = False
-
-    @property
-    def read_only(self) -> bool:
-        """Not live: a change needs a restart."""
-        return not self.live
 
 
 #: The node's own parameters by dotted name (the model's are FinConfig's), in declaration order.

@@ -37,7 +37,6 @@ __all__ = [
     "STATE_TOPICS",
     "TOPICS",
     "Topic",
-    "topic_named",
 ]
 
 #: The joints of the state's JointState, in this order: body pitch α, fin rotation β [rad].
@@ -229,10 +228,3 @@ INPUTS = tuple(t for t in TOPICS if t.direction == "in")
 #: The states the sim publishes together at each publication (one stamp).
 STATE_TOPICS = tuple(t for t in OUTPUTS if t.qos == "state")
 
-
-def topic_named(name: str) -> Topic:
-    """The topic whose default name is ``name`` (``KeyError`` if none)."""
-    for topic in TOPICS:
-        if topic.name == name:
-            return topic
-    raise KeyError(f"no topic of the interface is named {name!r}")

@@ -57,9 +57,9 @@ class ExactStepper(Stepper):
                  system: AeroelasticSystem | None = None) -> None:
         self._cache: dict[Region, RegionPropagator] = {}
         #: propagators at the current speed, whose A is reused when only the band moves (A does not depend on
-        #: the offset or the half width)
+        #: the offset, the half width or the preload: only b does)
         self._by_speed: dict[Region, RegionPropagator] = {}
-        self._steps_at_offset = 2  # steps since the offset last moved (< 2: moving, e.g. an actuator; no tables)
+        #: step tables at the current speed, re-bound to a moved band's b on their next use
         self._step_tables: dict[Region, list[StepTable]] = {}
         self._last_dt: float | None = None
         #: the last step's pieces (start t̂, region propagator, start state) and their durations (t̂)
@@ -75,10 +75,17 @@ class ExactStepper(Stepper):
     def _conditions_changed(self, old: StepConditions, new: StepConditions) -> None:
         if new.speed_nd != old.speed_nd:
             self._by_speed.clear()
-        if new.offset != old.offset:
-            self._steps_at_offset = 0
+            self._step_tables.clear()
         self._cache.clear()
-        self._step_tables.clear()
+
+    def _prepare_step(self) -> None:
+        """The current region's closed form and step table at the new conditions, built now: after a speed
+        change the eigendecomposition and the table's matrix exponentials, after a moved band b and Γ(τ) b
+        (the next step finds them and goes through the table as if nothing had changed)."""
+        if self.fast_path and self._last_dt is not None:
+            self._step_table(self.region, self._last_dt)
+        else:
+            self.propagator(self.region)
 
     # ---- region logic ----
     def propagator(self, region: Region) -> RegionPropagator:
@@ -91,11 +98,11 @@ class ExactStepper(Stepper):
         """
         prop = self._cache.get(region)
         if prop is None:
-            a, b = self.system.state_space(self._conditions.speed_nd, region, self._spring)
             known = self._by_speed.get(region)
-            if known is not None and np.array_equal(known.a, a):
-                prop = known.with_b(b)
+            if known is not None:  # the band moved: the same A, a new b
+                prop = known.with_b(self.system.forcing(region, self._spring))
             else:
+                a, b = self.system.state_space(self._conditions.speed_nd, region, self._spring)
                 prop = self._by_speed[region] = RegionPropagator(a, b)
             self._cache[region] = prop
         return prop
@@ -114,7 +121,6 @@ class ExactStepper(Stepper):
     # ---- stepping ----
     def _step_impl(self, dt: float) -> tuple[np.ndarray, int]:
         t_end = self.t + dt
-        self._steps_at_offset += 1
         x = self._x
         pieces = [(self.t, self.propagator(self.region), x)]
         durations: list[float] = []
@@ -169,20 +175,22 @@ class ExactStepper(Stepper):
     def _step_table(self, region: Region, dt: float) -> StepTable | None:
         """A table of the region that covers dt (within one piece of its own dt, so a real-time node's
         jittering ticks share one), or None for a one-off dt (an overrun tick): a new table is built
-        only for the region's first step or a dt that the previous step had too, so that a late tick
-        does not pay for a table it will not use again; none either for the first step after the offset moved
-        (a moving actuator would pay for one per step). At most three are kept per region."""
+        only for the region's first step at this speed or a dt that the previous step had too, so that a late
+        tick does not pay for a table it will not use again. A table made before the band moved is re-bound
+        to the new b (:meth:`StepTable.rebind`: one product, not the exponentials). At most three are kept
+        per region."""
         tables = self._step_tables.setdefault(region, [])
-        for table in tables:
-            if table.covers(dt):
-                return table
-        if self._steps_at_offset < 2:  # the offset moved before this step (an actuator in motion)
-            return None
-        last = self._last_dt
-        if tables and not (last is not None and abs(dt - last) <= min(self.propagator(region).max_piece, dt)):
-            return None
+        prop = self.propagator(region)
         guards = () if not self._freeplay_enabled else self._guards[region]
-        table = StepTable(self.propagator(region), guards, self.system.nonlinear_dof, dt)
+        for k, table in enumerate(tables):
+            if table.covers(dt):
+                if table.prop is not prop:
+                    table = tables[k] = table.rebind(prop, guards)
+                return table
+        last = self._last_dt
+        if tables and not (last is not None and abs(dt - last) <= min(prop.max_piece, dt)):
+            return None
+        table = StepTable(prop, guards, self.system.nonlinear_dof, dt)
         tables.insert(0, table)
         del tables[3:]
         return table

@@ -42,7 +42,7 @@ class RegionPropagator:
         self.augmented = np.zeros((n_state + 1, n_state + 1))
         self.augmented[:n_state, :n_state] = a
         self.augmented[:n_state, n_state] = b
-        if np.linalg.cond(eigenvectors) < 1e7 and np.linalg.cond(a) < 1e12:
+        if _condition_number(eigenvectors) < 1e7 and _condition_number(a) < 1e12:
             self.eigenvectors_inv = np.linalg.inv(eigenvectors)
             self.equilibrium = -np.linalg.solve(a, b)
             self.modal = True
@@ -85,6 +85,33 @@ class RegionPropagator:
             return (self.eigenvectors @ (np.exp(self.eigenvalues * tau)[:, None] * self.eigenvectors_inv)).real
         return expm(self.a * tau)
 
+    def transition_and_integral(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """e^{Aτ} and Γ(τ) = ∫₀^τ e^{As} ds over ``tau`` (t̂): x(τ) = e^{Aτ} x0 + Γ(τ) b for any forcing b.
+
+        Modal form W e^{Λτ} W⁻¹ and W diag((e^{λτ} − 1)/λ) W⁻¹ (no λ = 0 there: A is well conditioned),
+        else the matrix exponential of [[A, I], [0, 0]] τ.
+
+        Parameters
+        ----------
+        tau : float
+            Time (t̂).
+
+        Returns
+        -------
+        tuple of ndarray, each shape (2n, 2n)
+        """
+        if self.modal:
+            scaled = self.eigenvalues * tau
+            left = self.eigenvectors
+            return ((left @ (np.exp(scaled)[:, None] * self.eigenvectors_inv)).real,
+                    (left @ ((np.expm1(scaled) / self.eigenvalues)[:, None] * self.eigenvectors_inv)).real)
+        n_state = self.a.shape[0]
+        generator = np.zeros((2 * n_state, 2 * n_state))
+        generator[:n_state, :n_state] = self.a
+        generator[:n_state, n_state:] = np.eye(n_state)
+        both = expm(generator * tau)[:n_state]
+        return both[:, :n_state], both[:, n_state:]
+
     def component(self, x0: np.ndarray, index: int, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x_i(τ), x_i'(τ), x_i''(τ) of one component.
 
@@ -116,6 +143,12 @@ class RegionPropagator:
             rows = self._rows[index] = np.vstack([coef.real, coef.imag, coef_rate.real, coef_rate.imag,
                                                   coef_accel.real, coef_accel.imag])
         return rows
+
+
+def _condition_number(matrix: np.ndarray) -> float:
+    """The 2-norm condition number σ_max/σ_min (``numpy.linalg.cond``'s, without its checks: inf if singular)."""
+    singular = np.linalg.svd(matrix, compute_uv=False)
+    return float(singular[0] / singular[-1]) if singular[-1] > 0 else math.inf
 
 
 class Segment:

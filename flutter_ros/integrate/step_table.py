@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
 from flutter_ros.integrate.propagator import RegionPropagator
 from flutter_ros.model.freeplay import Guard
@@ -16,13 +15,16 @@ __all__ = ["StepTable"]
 class StepTable:
     """A step of about ``dt`` in one region, for the steps without a switch (most of them).
 
-    The real matrix E with [x(τ); 1] = E(τ) [x0; 1] (the augmented matrix exponential) on the grid of
+    The real matrix E with [x(τ); 1] = E(τ) [x0; 1] on the grid of
     :func:`~flutter_ros.integrate.switching.first_exit` for the table's own ``dt`` (pieces of at most an
     eighth of the fastest period): all of x(dt), and the freeplay coordinate and its rate at the interior
-    grid points. :meth:`advance` returns the state after a step of length ``step`` when no guard can be
-    crossed — no edge distance below zero at a grid point and no approach-then-recede of the edge
-    distance between two (the tests that make ``first_exit`` look for a root) — and None otherwise, when
-    the step is left to the exact switch-by-switch path.
+    grid points. E(τ) = [e^{Aτ}, Γ(τ) b] with Γ(τ) = ∫₀^τ e^{As} ds
+    (:meth:`~flutter_ros.integrate.propagator.RegionPropagator.transition_and_integral`); e^{Aτ} and Γ(τ)
+    do not depend on the forcing b, so a moved band (offset, half width: a new b, the same A) re-uses them
+    through :meth:`rebind`, which only forms Γ(τ) b. :meth:`advance` returns the state after a step of
+    length ``step`` when no guard can be crossed — no edge distance below zero at a grid point and no
+    approach-then-recede of the edge distance between two (the tests that make ``first_exit`` look for a
+    root) — and None otherwise, when the step is left to the exact switch-by-switch path.
 
     A step that differs from ``dt`` by at most one piece (a real-time tick's jitter) goes on from
     x(dt) by the closed form over step − dt: backwards if shorter (the grid then covers more than the
@@ -40,7 +42,8 @@ class StepTable:
         The table's step length (t̂).
     """
 
-    __slots__ = ("prop", "dt", "max_residual", "matrix", "augmented_state", "n_state", "index", "rows", "guards")
+    __slots__ = ("prop", "dt", "max_residual", "transition", "integral", "matrix", "augmented_state", "n_state",
+                 "index", "rows", "guards")
 
     def __init__(self, prop: RegionPropagator, guards: tuple[Guard, ...], index: int, dt: float) -> None:
         n_state = prop.a.shape[0]
@@ -48,19 +51,55 @@ class StepTable:
         pieces = max(1, math.ceil(dt / prop.max_piece))
         taus = np.arange(pieces + 1) * (dt / pieces)
         taus[-1] = dt
-        rows = [expm(prop.augmented * dt)[:n_state]]
-        rows += [expm(prop.augmented * float(t))[[index, n_dof + index]] for t in taus[1:-1]]
-        self.prop = prop
+        # e^{Aτ} and Γ(τ): all rows at dt, the freeplay coordinate's and its rate's at the interior points
+        picked = [index, n_dof + index]
+        grid = [prop.transition_and_integral(dt)]
+        for t in taus[1:-1]:
+            phi, gamma = prop.transition_and_integral(float(t))
+            grid.append((phi[picked], gamma[picked]))
         self.dt = dt
         self.max_residual = min(prop.max_piece, dt)
-        self.matrix = np.vstack(rows)
-        self.augmented_state = np.ones(n_state + 1)
+        #: e^{Aτ} and Γ(τ) rows, stacked as the output of :meth:`advance` (independent of b)
+        self.transition = np.vstack([phi for phi, _ in grid])
+        self.integral = np.vstack([gamma for _, gamma in grid])
         self.n_state = n_state
         self.index = index
         # (q, q') row pairs of each grid point k = 1..pieces in the output of matrix @ [x; 1]
         self.rows = ([(n_state + 2 * (k - 1), n_state + 2 * (k - 1) + 1) for k in range(1, pieces)]
                      + [(index, n_dof + index)])
+        self._bind(prop, guards)
+
+    def _bind(self, prop: RegionPropagator, guards: tuple[Guard, ...]) -> None:
+        self.prop = prop
+        self.matrix = np.empty((self.transition.shape[0], self.n_state + 1))
+        self.matrix[:, :self.n_state] = self.transition
+        self.matrix[:, self.n_state] = self.integral @ prop.b
+        self.augmented_state = np.ones(self.n_state + 1)
         self.guards = [(g.sign, g.edge) for g in guards]
+
+    def rebind(self, prop: RegionPropagator, guards: tuple[Guard, ...]) -> StepTable:
+        """The same table for the region with another forcing b (a moved band): ``prop`` must have this
+        table's A (checked); only Γ(τ) b is formed.
+
+        Parameters
+        ----------
+        prop : RegionPropagator
+            The region's closed form with the new b.
+        guards : tuple of Guard
+            The region's band edges at the new band.
+
+        Raises
+        ------
+        ValueError
+            If ``prop`` has another state matrix A.
+        """
+        if prop.a is not self.prop.a and not np.array_equal(prop.a, self.prop.a):
+            raise ValueError("a step table is re-bound only to the same state matrix A")
+        other = object.__new__(StepTable)
+        for name in ("dt", "max_residual", "transition", "integral", "n_state", "index", "rows"):
+            setattr(other, name, getattr(self, name))
+        other._bind(prop, guards)
+        return other
 
     def covers(self, step: float) -> bool:
         """Whether a step of this length can go through this table (|step − dt| at most one piece)."""

@@ -127,8 +127,28 @@ class AeroelasticSystem:
             The freeplay spring (default :meth:`spring`).
         """
         m = self.second_order(speed_nd, region, spring)
-        b = np.concatenate([np.zeros(self.n_dof), np.linalg.solve(m.mass, m.force)])
-        return state_matrix_of(m.mass, m.damping, m.stiffness), b
+        return state_matrix_of(m.mass, m.damping, m.stiffness), self._forcing_of(m.mass, m.force)
+
+    def forcing(self, region: Region, spring: PiecewiseLinearSpring | None = None) -> np.ndarray:
+        """b of x' = A x + b for the region: [0; M⁻¹ f] with f the band's constant moment (the offset, half
+        width and preload enter here only; A depends on the speed and the region's stiffness alone).
+
+        The same b as :meth:`state_space`'s, bit for bit, without forming A.
+
+        Parameters
+        ----------
+        region : Region
+            A :class:`~flutter_ros.model.freeplay.Region` (BELOW, INSIDE, ABOVE or LINEAR).
+        spring : PiecewiseLinearSpring, optional
+            The freeplay spring (default :meth:`spring`).
+        """
+        f = np.zeros(self.n_dof)
+        if region != LINEAR:
+            f[self.nonlinear_dof] = -(spring or self.spring()).affine(region)[1]
+        return self._forcing_of(self.mass_eff, f)
+
+    def _forcing_of(self, mass: np.ndarray, force: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.zeros(self.n_dof), np.linalg.solve(mass, force)])
 
     def initial_state(self) -> np.ndarray:
         """[ξ..., ξ'...] of the configuration's ``initial`` section (see :func:`initial_state`)."""

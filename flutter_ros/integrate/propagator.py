@@ -88,8 +88,9 @@ class RegionPropagator:
     def transition_and_integral(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
         """e^{Aτ} and Γ(τ) = ∫₀^τ e^{As} ds over ``tau`` (t̂): x(τ) = e^{Aτ} x0 + Γ(τ) b for any forcing b.
 
-        Modal form W e^{Λτ} W⁻¹ and W diag((e^{λτ} − 1)/λ) W⁻¹ (no λ = 0 there: A is well conditioned),
-        else the matrix exponential of [[A, I], [0, 0]] τ.
+        Both from one matrix exponential of [[A, I], [0, 0]] τ (more accurate than the modal form, whose
+        round-off grows with the condition number of the eigenvectors: a table used for thousands of steps
+        takes the exponential's).
 
         Parameters
         ----------
@@ -100,11 +101,6 @@ class RegionPropagator:
         -------
         tuple of ndarray, each shape (2n, 2n)
         """
-        if self.modal:
-            scaled = self.eigenvalues * tau
-            left = self.eigenvectors
-            return ((left @ (np.exp(scaled)[:, None] * self.eigenvectors_inv)).real,
-                    (left @ ((np.expm1(scaled) / self.eigenvalues)[:, None] * self.eigenvectors_inv)).real)
         n_state = self.a.shape[0]
         generator = np.zeros((2 * n_state, 2 * n_state))
         generator[:n_state, :n_state] = self.a

@@ -21,6 +21,7 @@ BENCH = REPO / "bench"
 #: bench script -> (extra arguments, result file under bench/results or {tmp}, text its summary prints)
 SMOKE = {
     "bench_stepper.py": ([], "bench_stepper.json", "best compiled batch"),
+    "bench_commands.py": ([], "bench_commands.json", "closed-loop tick / tick"),
     "bench_sweep.py": ([], "bench_sweep.json", "Fig. 4 sweep"),
     "bench_map.py": ([], "bench_map.json", "response map"),
     "bench_recorder.py": ([], None, "on/off"),

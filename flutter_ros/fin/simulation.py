@@ -147,13 +147,19 @@ class FinSimulation:
                                   f"{self.envelope.describe_speed()}]")
 
     def set_airspeed(self, airspeed_mps: float) -> None:
-        """Flight speed U∞ [m/s] from the next step; a speed below the one that diverged resumes.
+        """Flight speed U∞ [m/s] from the next step; a speed below the one that diverged resumes. The new speed's
+        closed forms are built by the caller's thread before the model's lock is taken (the node's executor: a tick
+        meanwhile steps at the old speed; the first tick after the swap finds them ready).
 
         Raises :class:`OutsideEnvelope` beyond the envelope's speed ceiling (nothing changes).
         """
         self._check_speed(airspeed_mps)
+        speed_nd = self.scales.speed_from_si(airspeed_mps)
+        # the new speed's closed forms built here, off the lock: the stepping thread goes on meanwhile, and the
+        # swap under the lock costs it nothing
+        prepared = self._stepper.prepare_conditions(speed_nd=speed_nd)
         with self._lock:
-            self._stepper.set_conditions(speed_nd=self.scales.speed_from_si(airspeed_mps))
+            self._stepper.set_conditions(speed_nd=speed_nd, prepared=prepared)
 
     def set_offset(self, offset: float) -> None:
         """Actuator offset command [rad] from the next step (the actuator moves the band centre there)."""

@@ -85,12 +85,13 @@ class RegionPropagator:
             return (self.eigenvectors @ (np.exp(self.eigenvalues * tau)[:, None] * self.eigenvectors_inv)).real
         return expm(self.a * tau)
 
-    def transition_and_integral(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        """e^{Aτ} and Γ(τ) = ∫₀^τ e^{As} ds over ``tau`` (t̂): x(τ) = e^{Aτ} x0 + Γ(τ) b for any forcing b.
+    def affine_flow(self, tau: float) -> np.ndarray:
+        """[[e^{Aτ}, Γ(τ)], [0, I]], Γ(τ) = ∫₀^τ e^{As} ds, over ``tau`` (t̂): x(τ) = e^{Aτ} x0 + Γ(τ) b for any
+        forcing b, and flow(τ1 + τ2) = flow(τ1) flow(τ2).
 
-        Both from one matrix exponential of [[A, I], [0, 0]] τ (more accurate than the modal form, whose
-        round-off grows with the condition number of the eigenvectors: a table used for thousands of steps
-        takes the exponential's).
+        The matrix exponential of [[A, I], [0, 0]] τ (more accurate than the modal form, whose round-off grows
+        with the condition number of the eigenvectors: a step table used for thousands of steps takes the
+        exponential's).
 
         Parameters
         ----------
@@ -99,14 +100,13 @@ class RegionPropagator:
 
         Returns
         -------
-        tuple of ndarray, each shape (2n, 2n)
+        ndarray, shape (4n, 4n)
         """
         n_state = self.a.shape[0]
         generator = np.zeros((2 * n_state, 2 * n_state))
         generator[:n_state, :n_state] = self.a
         generator[:n_state, n_state:] = np.eye(n_state)
-        both = expm(generator * tau)[:n_state]
-        return both[:, :n_state], both[:, n_state:]
+        return expm(generator * tau)
 
     def component(self, x0: np.ndarray, index: int, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x_i(τ), x_i'(τ), x_i''(τ) of one component.

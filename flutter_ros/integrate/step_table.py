@@ -19,7 +19,7 @@ class StepTable:
     :func:`~flutter_ros.integrate.switching.first_exit` for the table's own ``dt`` (pieces of at most an
     eighth of the fastest period): all of x(dt), and the freeplay coordinate and its rate at the interior
     grid points. E(τ) = [e^{Aτ}, Γ(τ) b] with Γ(τ) = ∫₀^τ e^{As} ds
-    (:meth:`~flutter_ros.integrate.propagator.RegionPropagator.transition_and_integral`); e^{Aτ} and Γ(τ)
+    (:meth:`~flutter_ros.integrate.propagator.RegionPropagator.affine_flow`); e^{Aτ} and Γ(τ)
     do not depend on the forcing b, so a moved band (offset, half width: a new b, the same A) re-uses them
     through :meth:`rebind`, which only forms Γ(τ) b. :meth:`advance` returns the state after a step of
     length ``step`` when no guard can be crossed — no edge distance below zero at a grid point and no
@@ -49,19 +49,20 @@ class StepTable:
         n_state = prop.a.shape[0]
         n_dof = n_state // 2
         pieces = max(1, math.ceil(dt / prop.max_piece))
-        taus = np.arange(pieces + 1) * (dt / pieces)
-        taus[-1] = dt
-        # e^{Aτ} and Γ(τ): all rows at dt, the freeplay coordinate's and its rate's at the interior points
-        picked = [index, n_dof + index]
-        grid = [prop.transition_and_integral(dt)]
-        for t in taus[1:-1]:
-            phi, gamma = prop.transition_and_integral(float(t))
-            grid.append((phi[picked], gamma[picked]))
+        # [[e^{Aτ}, Γ(τ)], [0, I]] at the grid points τ_k = k dt/pieces: one exponential and its powers; all
+        # rows at dt, the freeplay coordinate's and its rate's at the interior points
+        piece = prop.affine_flow(dt / pieces) if pieces > 1 else prop.affine_flow(dt)
+        flow = piece
+        interior = []
+        for _ in range(pieces - 1):
+            interior.append(flow[[index, n_dof + index], :2 * n_state])
+            flow = piece @ flow
+        stacked = np.vstack([flow[:n_state], *interior])
         self.dt = dt
         self.max_residual = min(prop.max_piece, dt)
         #: e^{Aτ} and Γ(τ) rows, stacked as the output of :meth:`advance` (independent of b)
-        self.transition = np.vstack([phi for phi, _ in grid])
-        self.integral = np.vstack([gamma for _, gamma in grid])
+        self.transition = np.ascontiguousarray(stacked[:, :n_state])
+        self.integral = np.ascontiguousarray(stacked[:, n_state:])
         self.n_state = n_state
         self.index = index
         # (q, q') row pairs of each grid point k = 1..pieces in the output of matrix @ [x; 1]

@@ -136,3 +136,50 @@ def test_a_table_is_rebound_only_to_its_own_state_matrix() -> None:
     st.set_conditions(speed_nd=30.0)
     with pytest.raises(ValueError, match="same state matrix"):
         table.rebind(st.propagator(INSIDE), ())
+
+
+def test_a_speed_prepared_on_another_thread_is_taken_and_changes_nothing(builds: list[str]) -> None:
+    """``prepare_conditions`` builds a new speed's closed form and table without touching the stepper (the node's
+    executor does it while the physics thread steps); ``set_conditions(prepared=...)`` then builds nothing, and
+    the trajectory is bit for bit the one of a stepper given the same changes without preparation."""
+    prepared_st = _settled_inside(25.0)
+    plain = ExactStepper(FinConfig(), speed_nd=25.0, system=prepared_st.system)
+    plain.set_state(prepared_st.state, prepared_st.t)
+    for st in (prepared_st, plain):
+        st.step(DT)
+    switches_before = prepared_st.switch_count
+    for k, speed in enumerate((25.5, 24.0, 30.0, 25.0)):
+        x_before, conditions_before = prepared_st.state, prepared_st.conditions
+        builds.clear()
+        ready = prepared_st.prepare_conditions(speed_nd=speed)
+        assert builds == ["propagator", "table"]
+        np.testing.assert_array_equal(prepared_st.state, x_before)
+        assert prepared_st.conditions == conditions_before
+        builds.clear()
+        prepared_st.set_conditions(speed_nd=speed, prepared=ready)
+        assert builds == []  # taken as it was: the swap costs the stepping thread nothing
+        plain.set_conditions(speed_nd=speed)
+        for _ in range(300 + 50 * k):  # across switches into the other regions (built there, as without)
+            assert prepared_st.step(DT) == plain.step(DT)
+            np.testing.assert_array_equal(prepared_st.state, plain.state)
+    assert prepared_st.switch_count - switches_before == plain.switch_count > 20
+
+
+def test_a_stale_preparation_is_left_and_the_step_is_still_exact(builds: list[str]) -> None:
+    """The band moved between ``prepare_conditions`` and ``set_conditions`` (an actuator's sub-step on the
+    stepping thread): the preparation is for the old band, so the change builds its own; the step is the
+    fresh stepper's at the new conditions."""
+    st = _settled_inside(25.0)
+    st.step(DT)
+    ready = st.prepare_conditions(speed_nd=26.0)
+    st.set_conditions(offset=0.01 * RAD_PER_DEG)
+    builds.clear()
+    st.set_conditions(speed_nd=26.0, prepared=ready)
+    assert builds == ["propagator", "table"]
+    fresh = ExactStepper(FinConfig(), speed_nd=26.0, system=st.system)
+    fresh.set_conditions(offset=0.01 * RAD_PER_DEG)
+    fresh.set_state(st.state, st.t)
+    x0 = st.state
+    st.step(DT)
+    fresh.step(DT)
+    assert _norm(st.state - fresh.state) < 1e-13 * _norm(x0)

@@ -292,28 +292,11 @@ class Stepper:
         """The live speed, offset and half width (the only copy: change them with :meth:`set_conditions`)."""
         return self._conditions
 
-    def prepare_conditions(self, *, speed_nd: float | None = None, offset: float | None = None,
-                           half_width: float | None = None) -> object | None:
-        """Build what the next step needs at these conditions without changing the stepper, for
-        :meth:`set_conditions` (``prepared=``) to take: a thread can build while another steps, and the
-        change then costs the stepping thread nothing. None when there is nothing to build. Invalid
-        values raise ValueError.
-
-        Parameters
-        ----------
-        speed_nd, offset, half_width : float, optional
-            As :meth:`set_conditions`'s.
-        """
-        self._conditions.updated(speed_nd=speed_nd, offset=offset, half_width=half_width)
-        return None
-
     def set_conditions(self, *, speed_nd: float | None = None, offset: float | None = None,
-                       half_width: float | None = None, prepared: object | None = None) -> StepConditions:
+                       half_width: float | None = None) -> StepConditions:
         """New conditions from the next step (None keeps one); returns them. Invalid values raise
         ValueError and change nothing. A speed below the one that diverged clears the divergence; a
         moved band re-classifies the region (on an edge: where the velocity, else the acceleration, points).
-        ``prepared``, from :meth:`prepare_conditions` with the same values, is taken if the stepper is still
-        as it was then (otherwise what is missing is built here); the result is the same either way.
 
         Parameters
         ----------
@@ -323,8 +306,6 @@ class Stepper:
             Actuator offset, the centre of the band [rad].
         half_width : float, optional
             Freeplay half width δ [rad], ≥ 0.
-        prepared : object, optional
-            What :meth:`prepare_conditions` built for these values.
         """
         new = self._conditions.updated(speed_nd=speed_nd, offset=offset, half_width=half_width)
         old = self._conditions
@@ -336,8 +317,6 @@ class Stepper:
         if band_moved:
             self._set_spring()
         self._conditions_changed(old, new)
-        if prepared is not None:
-            self._adopt(prepared)
         if new.speed_nd != old.speed_nd and self.diverged and new.speed_nd < self._diverged_speed:
             self._status = StepperStatus.RUNNING
         if band_moved:
@@ -576,10 +555,6 @@ class Stepper:
 
     def _conditions_changed(self, old: StepConditions, new: StepConditions) -> None:
         """The live conditions changed from ``old`` to ``new`` (the base's matrices and spring are updated)."""
-
-    def _adopt(self, prepared: object) -> None:
-        """Take what :meth:`prepare_conditions` built, if it still fits the stepper (called after
-        :meth:`_conditions_changed`)."""
 
     def _prepare_step(self) -> None:
         """Build what the next step needs at the conditions just set (and the region classified in them), so

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -27,7 +26,7 @@ from flutter_ros.integrate.propagator import RegionPropagator
 from flutter_ros.integrate.step_table import StepTable
 from flutter_ros.integrate.switching import first_exit
 from flutter_ros.model.config import FinConfig
-from flutter_ros.model.freeplay import PiecewiseLinearSpring, Region
+from flutter_ros.model.freeplay import Region
 from flutter_ros.model.system import AeroelasticSystem
 
 __all__ = ["ExactStepper", "StepperError"]
@@ -78,43 +77,6 @@ class ExactStepper(Stepper):
             self._by_speed.clear()
             self._step_tables.clear()
         self._cache.clear()
-
-    def prepare_conditions(self, *, speed_nd: float | None = None, offset: float | None = None,
-                           half_width: float | None = None) -> _Prepared | None:
-        """A new speed's closed form and step table of the current region (what the first step at that speed
-        builds: an eigendecomposition and matrix exponentials), built without changing the stepper: safe while
-        another thread steps it (it reads the region, the last step's dt and the band, and writes nothing).
-        None for a moved band alone (re-binding is one product, done by :meth:`set_conditions`).
-
-        Parameters
-        ----------
-        speed_nd, offset, half_width : float, optional
-            As :meth:`set_conditions`'s.
-        """
-        spring = self._spring
-        old = self._conditions
-        new = old.updated(speed_nd=speed_nd, offset=offset, half_width=half_width)
-        if new.speed_nd == old.speed_nd:
-            return None
-        if (new.offset, new.half_width) != (old.offset, old.half_width):
-            spring = self.system.spring(new.offset, new.half_width)
-        region, dt = self.region, self._last_dt
-        a, b = self.system.state_space(new.speed_nd, region, spring)
-        prop = RegionPropagator(a, b)
-        table = None
-        if self.fast_path and dt is not None:
-            guards = spring.guards(region) if self._freeplay_enabled else ()
-            table = StepTable(prop, guards, self.system.nonlinear_dof, dt)
-        return _Prepared(new, spring, region, prop, table)
-
-    def _adopt(self, prepared: object) -> None:
-        # built from the conditions and band the stepper has now (another thread may have moved them since)
-        if not isinstance(prepared, _Prepared) or prepared.conditions != self._conditions \
-                or prepared.spring != self._spring:
-            return
-        self._by_speed[prepared.region] = self._cache[prepared.region] = prepared.prop
-        if prepared.table is not None:
-            self._step_tables[prepared.region] = [prepared.table]
 
     def _prepare_step(self) -> None:
         """The current region's closed form and step table at the new conditions, built now: after a speed
@@ -232,17 +194,6 @@ class ExactStepper(Stepper):
         tables.insert(0, table)
         del tables[3:]
         return table
-
-
-@dataclass(frozen=True)
-class _Prepared:
-    """A new speed's closed form and step table of one region (:meth:`ExactStepper.prepare_conditions`)."""
-
-    conditions: StepConditions
-    spring: PiecewiseLinearSpring
-    region: Region
-    prop: RegionPropagator
-    table: StepTable | None
 
 
 def _closed_form_piece(prop: RegionPropagator, x0: np.ndarray, t0: float) -> Callable[[float], np.ndarray]:

@@ -14,7 +14,7 @@ import numpy as np
 
 from flutter_ros.fin.actuator import IDEAL, Actuator, ActuatorModel
 from flutter_ros.fin.envelope import Envelope, envelope
-from flutter_ros.integrate.base import StepConditions, Stepper
+from flutter_ros.integrate.base import Stepper
 from flutter_ros.integrate.methods import make_stepper
 from flutter_ros.model.config import FinConfig, ReferenceScales
 from flutter_ros.model.system import AeroelasticSystem
@@ -138,10 +138,6 @@ class FinSimulation:
         self._lock = threading.Lock()
         self.sim_ns = 0  #: sim time advanced since start [ns], never reset (stamps stay monotonic)
         self.steps = 0  #: stepper calls since start
-        #: speed, offset and half-width changes applied since start; ``changes_stepped``: their number when the last
-        #: step was taken (a stepping thread tells from the two whether its step was the first with a change)
-        self.changes = 0
-        self.changes_stepped = 0
         self._model_time_before_reset = 0.0
 
     # ---- commands (validated by the caller against its limits; the envelope is checked here) ----
@@ -151,38 +147,25 @@ class FinSimulation:
                                   f"{self.envelope.describe_speed()}]")
 
     def set_airspeed(self, airspeed_mps: float) -> None:
-        """Flight speed U∞ [m/s] from the next step; a speed below the one that diverged resumes. The new speed's
-        closed forms are built here, under the model's lock, by the caller's thread (the node's executor): a step
-        due meanwhile waits for them and is the first at the new speed.
+        """Flight speed U∞ [m/s] from the next step; a speed below the one that diverged resumes.
 
         Raises :class:`OutsideEnvelope` beyond the envelope's speed ceiling (nothing changes).
         """
         self._check_speed(airspeed_mps)
         with self._lock:
-            before = self._stepper.conditions
             self._stepper.set_conditions(speed_nd=self.scales.speed_from_si(airspeed_mps))
-            self._count_change(before)
 
     def set_offset(self, offset: float) -> None:
         """Actuator offset command [rad] from the next step (the actuator moves the band centre there)."""
         with self._lock:
-            before = self.actuator.state.command
             self.actuator.command(offset)
             if self.actuator.model.ideal:
                 self._stepper.set_conditions(offset=offset)
-            if self.actuator.state.command != before:
-                self.changes += 1
-
-    def _count_change(self, before: StepConditions) -> None:
-        if self._stepper.conditions != before:
-            self.changes += 1
 
     def set_half_width(self, half_width: float) -> None:
         """Freeplay half width δ [rad] from the next step."""
         with self._lock:
-            before = self._stepper.conditions
             self._stepper.set_conditions(half_width=half_width)
-            self._count_change(before)
 
     def set_divergence_bound(self, bound: float) -> None:
         """Divergence bound on |α|, |β| [rad] from the next step."""
@@ -234,7 +217,6 @@ class FinSimulation:
             advance_fin(st, self.actuator, dt_ns * 1e-9, self._omega0)
             self.sim_ns += dt_ns
             self.steps += 1
-            self.changes_stepped = self.changes
             return st.diverged and not was_diverged
 
     # ---- outputs ----

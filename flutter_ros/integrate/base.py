@@ -16,8 +16,7 @@ A stepper is a small stateful object a timer can drive:
 
 A subclass integrates: :meth:`Stepper._step_impl` (one step from the current state, in the current
 region), :meth:`Stepper._step_transition` (the tangent map of that step), :meth:`Stepper._dense_impl`
-(its dense output), and may react to :meth:`Stepper._conditions_changed` (then :meth:`Stepper._prepare_step`) and
-:meth:`Stepper._forget_last_step`.
+(its dense output), and may react to :meth:`Stepper._conditions_changed` and :meth:`Stepper._forget_last_step`.
 """
 
 from __future__ import annotations
@@ -321,7 +320,6 @@ class Stepper:
             self._status = StepperStatus.RUNNING
         if band_moved:
             self.region = self._classify(self._x)
-        self._prepare_step()
         return new
 
     @property
@@ -555,7 +553,3 @@ class Stepper:
 
     def _conditions_changed(self, old: StepConditions, new: StepConditions) -> None:
         """The live conditions changed from ``old`` to ``new`` (the base's matrices and spring are updated)."""
-
-    def _prepare_step(self) -> None:
-        """Build what the next step needs at the conditions just set (and the region classified in them), so
-        that a change costs its caller (e.g. the thread that takes a command) rather than the next step."""

@@ -78,15 +78,6 @@ class ExactStepper(Stepper):
             self._step_tables.clear()
         self._cache.clear()
 
-    def _prepare_step(self) -> None:
-        """The current region's closed form and step table at the new conditions, built now: after a speed
-        change the eigendecomposition and the table's matrix exponentials, after a moved band b and Γ(τ) b
-        (the next step finds them and goes through the table as if nothing had changed)."""
-        if self.fast_path and self._last_dt is not None:
-            self._step_table(self.region, self._last_dt)
-        else:
-            self.propagator(self.region)
-
     # ---- region logic ----
     def propagator(self, region: Region) -> RegionPropagator:
         """The closed form of ``region`` at the live conditions (cached).

@@ -68,8 +68,6 @@ class SimRunner:
         self._lockstep_ns = round(settings["time.lockstep_period"] * 1e9)
         self._publish_every = settings.publish_every if self.mode != "lockstep" else 1
         self._ticks_to_publish = 1  # the state goes out when this reaches 0; a command sets it to 1
-        self._changes_shown = 0  # sim.changes_stepped at the last state published
-        self._changes_told = 0  # sim.changes at the last publish_next / command_applied
         self._paused = False
         self._unpublished_change = False  # lockstep: the state changed while paused; published on resume
         self.publishes = 0  #: state publications since start
@@ -167,25 +165,14 @@ class SimRunner:
 
         In lockstep that is the next offset command's step: a change of conditions does not advance the sim.
         """
-        if not self._shown_before_told():
-            self._ticks_to_publish = 1
+        self._ticks_to_publish = 1
 
     def command_applied(self) -> None:
         """A controller's (offset) command was applied: it shows at the next step; in lockstep that step is now."""
-        if self._shown_before_told():
-            self._command_delays_ns.append(0)  # the tick that waited for it published it, stamped before it
-        else:
-            self._ticks_to_publish = 1
-            self._commands_pending.append(self.clock_ns())
+        self._ticks_to_publish = 1
+        self._commands_pending.append(self.clock_ns())
         if self.mode == "lockstep":
             self.lockstep_step()
-
-    def _shown_before_told(self) -> bool:
-        """The latest change of the model's conditions went out already, in the state of a tick that waited for it
-        (in real time the step can take the model's lock between the change and the executor's call here)."""
-        changes = self.sim.changes
-        told, self._changes_told = self._changes_told, changes
-        return changes != told and changes == self._changes_shown
 
     def state_changed(self) -> None:
         """The state changed without a step (reset, disturbance): in lockstep it is published at once, at the
@@ -255,9 +242,7 @@ class SimRunner:
         if self.mode != "real_time":
             self._emit("clock", self._encoder.clock(stamp), stamp)
         self._ticks_to_publish -= 1
-        # a step that waited for a command being applied (FinSimulation's lock) is the first to show it: out now,
-        # not at the next tick after the executor's publish_next / command_applied
-        if self._ticks_to_publish <= 0 or self.sim.changes_stepped != self._changes_shown:
+        if self._ticks_to_publish <= 0:
             self._publish_state(stamp)
 
     def take_command_delays(self) -> list[int]:
@@ -268,7 +253,6 @@ class SimRunner:
     def _publish_state(self, stamp: int) -> None:
         """The state topics, one stamp; the decimation restarts here."""
         self._ticks_to_publish = self._publish_every
-        self._changes_shown = self.sim.changes_stepped
         if self._commands_pending:
             self._command_delays_ns += [stamp - t for t in self._commands_pending]
             self._commands_pending = []

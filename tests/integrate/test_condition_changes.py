@@ -1,7 +1,7 @@
 """A speed or band change between steps: the next step equals a stepper freshly built at the new conditions and the
-region's closed form x(τ) = e^{Aτ} x0 + Γ(τ) b (the augmented matrix exponential of the model's own A and b), and
-the change's cost is paid when the conditions are set: the step after it builds nothing (a moved band re-binds the
-step table: e^{A dt} and Γ(dt) kept, only Γ(dt) b formed)."""
+region's closed form x(τ) = e^{Aτ} x0 + Γ(τ) b (the augmented matrix exponential of the model's own A and b); a
+moved band builds nothing (the step table keeps e^{A dt} and Γ(dt) and forms Γ(dt) b), a new speed the region's
+closed form and table once."""
 
 from __future__ import annotations
 
@@ -94,10 +94,10 @@ def test_step_after_a_change_is_the_fresh_steppers_and_the_closed_forms(change: 
     # round-off of a 4×4 exponential (observed ≤ 3e-15 of the state's size)
     assert _norm(st.state - fresh.state) < 1e-13 * _norm(x0)
     assert _norm(st.state - expected) < 1e-13 * _norm(x0)
-    # the step after the change built nothing: the change itself built the region's closed form and table
-    # (a new speed), or only re-bound them to the new b (a moved band: no eigendecomposition, no exponential)
-    assert builds_in_step == []
-    assert made_at_change == (["propagator", "table"] if "speed_nd" in change else [])
+    # a moved band re-binds the region's closed form and table to the new b (no eigendecomposition, no
+    # exponential); a new speed builds the region's closed form and table once, in the step
+    assert made_at_change == []
+    assert builds_in_step == (["propagator", "table"] if "speed_nd" in change else [])
 
 
 def test_closed_loop_offset_at_every_other_step(builds: list[str], monkeypatch: pytest.MonkeyPatch) -> None:

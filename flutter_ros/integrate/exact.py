@@ -61,6 +61,7 @@ class ExactStepper(Stepper):
         self._by_speed: dict[Region, RegionPropagator] = {}
         #: step tables at the current speed, re-bound to a moved band's b on their next use
         self._step_tables: dict[Region, list[StepTable]] = {}
+        self._speed_just_changed = False  # no table is built in the first step at a new speed
         self._last_dt: float | None = None
         #: the last step's pieces (start t̂, region propagator, start state) and their durations (t̂)
         self._pieces: list[tuple[float, RegionPropagator, np.ndarray]] = []
@@ -76,6 +77,7 @@ class ExactStepper(Stepper):
         if new.speed_nd != old.speed_nd:
             self._by_speed.clear()
             self._step_tables.clear()
+            self._speed_just_changed = True
         self._cache.clear()
 
     # ---- region logic ----
@@ -126,6 +128,7 @@ class ExactStepper(Stepper):
                 x = x_fast
                 remaining = 0.0
             self._last_dt = dt
+            self._speed_just_changed = False
         while remaining > 0:
             prop = self.propagator(self.region)
             seg = prop.segment(x, index)
@@ -167,7 +170,9 @@ class ExactStepper(Stepper):
         """A table of the region that covers dt (within one piece of its own dt, so a real-time node's
         jittering ticks share one), or None for a one-off dt (an overrun tick): a new table is built
         only for the region's first step at this speed or a dt that the previous step had too, so that a late
-        tick does not pay for a table it will not use again. A table made before the band moved is re-bound
+        tick does not pay for a table it will not use again; none in the first step after a speed change (the
+        tick that shows a speed command takes the switch-by-switch path, 0.03-0.04 ms, rather than build one,
+        about 0.1 ms, and the next step builds it). A table made before the band moved is re-bound
         to the new b (:meth:`StepTable.rebind`: one product, not the exponentials). At most three are kept
         per region."""
         tables = self._step_tables.setdefault(region, [])
@@ -180,6 +185,8 @@ class ExactStepper(Stepper):
                 return table
         last = self._last_dt
         if tables and not (last is not None and abs(dt - last) <= min(prop.max_piece, dt)):
+            return None
+        if self._speed_just_changed:  # the step that shows a speed command: the exact path, the table next step
             return None
         table = StepTable(prop, guards, self.system.nonlinear_dof, dt)
         tables.insert(0, table)

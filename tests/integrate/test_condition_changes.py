@@ -1,7 +1,7 @@
 """A speed or band change between steps: the next step equals a stepper freshly built at the new conditions and the
 region's closed form x(τ) = e^{Aτ} x0 + Γ(τ) b (the augmented matrix exponential of the model's own A and b); a
 moved band builds nothing (the step table keeps e^{A dt} and Γ(dt) and forms Γ(dt) b), a new speed the region's
-closed form and table once."""
+closed form (in the first step) and table (in the second) once."""
 
 from __future__ import annotations
 
@@ -95,9 +95,12 @@ def test_step_after_a_change_is_the_fresh_steppers_and_the_closed_forms(change: 
     assert _norm(st.state - fresh.state) < 1e-13 * _norm(x0)
     assert _norm(st.state - expected) < 1e-13 * _norm(x0)
     # a moved band re-binds the region's closed form and table to the new b (no eigendecomposition, no
-    # exponential); a new speed builds the region's closed form and table once, in the step
+    # exponential); a new speed builds the region's closed form in the step, its table in the next one
     assert made_at_change == []
-    assert builds_in_step == (["propagator", "table"] if "speed_nd" in change else [])
+    assert builds_in_step == (["propagator"] if "speed_nd" in change else [])
+    builds.clear()
+    st.step(DT)
+    assert builds == (["table"] if "speed_nd" in change else [])
 
 
 def test_closed_loop_offset_at_every_other_step(builds: list[str], monkeypatch: pytest.MonkeyPatch) -> None:

@@ -42,7 +42,7 @@ class RegionPropagator:
         self.augmented = np.zeros((n_state + 1, n_state + 1))
         self.augmented[:n_state, :n_state] = a
         self.augmented[:n_state, n_state] = b
-        if np.linalg.cond(eigenvectors) < 1e7 and np.linalg.cond(a) < 1e12:
+        if _condition_number(eigenvectors) < 1e7 and _condition_number(a) < 1e12:
             self.eigenvectors_inv = np.linalg.inv(eigenvectors)
             self.equilibrium = -np.linalg.solve(a, b)
             self.modal = True
@@ -85,6 +85,29 @@ class RegionPropagator:
             return (self.eigenvectors @ (np.exp(self.eigenvalues * tau)[:, None] * self.eigenvectors_inv)).real
         return expm(self.a * tau)
 
+    def affine_flow(self, tau: float) -> np.ndarray:
+        """[[e^{Aτ}, Γ(τ)], [0, I]], Γ(τ) = ∫₀^τ e^{As} ds, over ``tau`` (t̂): x(τ) = e^{Aτ} x0 + Γ(τ) b for any
+        forcing b, and flow(τ1 + τ2) = flow(τ1) flow(τ2).
+
+        The matrix exponential of [[A, I], [0, 0]] τ (more accurate than the modal form, whose round-off grows
+        with the condition number of the eigenvectors: a step table used for thousands of steps takes the
+        exponential's).
+
+        Parameters
+        ----------
+        tau : float
+            Time (t̂).
+
+        Returns
+        -------
+        ndarray, shape (4n, 4n)
+        """
+        n_state = self.a.shape[0]
+        generator = np.zeros((2 * n_state, 2 * n_state))
+        generator[:n_state, :n_state] = self.a
+        generator[:n_state, n_state:] = np.eye(n_state)
+        return expm(generator * tau)
+
     def component(self, x0: np.ndarray, index: int, taus: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """x_i(τ), x_i'(τ), x_i''(τ) of one component.
 
@@ -116,6 +139,12 @@ class RegionPropagator:
             rows = self._rows[index] = np.vstack([coef.real, coef.imag, coef_rate.real, coef_rate.imag,
                                                   coef_accel.real, coef_accel.imag])
         return rows
+
+
+def _condition_number(matrix: np.ndarray) -> float:
+    """The 2-norm condition number σ_max/σ_min (``numpy.linalg.cond``'s, without its checks: inf if singular)."""
+    singular = np.linalg.svd(matrix, compute_uv=False)
+    return float(singular[0] / singular[-1]) if singular[-1] > 0 else math.inf
 
 
 class Segment:

@@ -34,8 +34,10 @@ SMOKE = {
     "bench_analysis.py": (["--out", "{tmp}"], "{tmp}/bench_analysis.json", "bench_analysis smoke: ok"),
     "bench_monitor.py": (["--out", "{tmp}"], "{tmp}/bench_monitor.json", "classification of a 10 s window"),
     "bench_foxglove.py": ([], "bench_foxglove.json", "sim display outputs"),
+    "bench_controller_realtime.py": ([], None, "| 25 (250) |"),
 }
-NEEDS_ROS = {"bench_node.py", "bench_kill.py", "soak_node.py", "bench_monitor.py", "bench_foxglove.py"}
+NEEDS_ROS = {"bench_node.py", "bench_kill.py", "soak_node.py", "bench_monitor.py", "bench_foxglove.py",
+             "bench_controller_realtime.py"}
 #: benches with their own smoke test below (more to check than the summary line)
 OWN_TEST = {"validate_paper.py"}
 
@@ -109,7 +111,7 @@ def test_node_bench_smoke(tmp_path: Path) -> None:
 
 @pytest.mark.ros
 @pytest.mark.slow
-@pytest.mark.parametrize("script", ["bench_kill.py", "soak_node.py"])
+@pytest.mark.parametrize("script", ["bench_kill.py", "soak_node.py", "bench_controller_realtime.py"])
 def test_node_fault_bench_smoke(script: str, tmp_path: Path) -> None:
     assert SMOKE[script][2] in _run(script, tmp_path)
 

@@ -325,151 +325,223 @@ def trace_branch(family: FinFamily, seed: Seed, settings: TraceSettings, sign: f
     log : callable, optional
         Called with one line per step.
     """
-    stepper = _Stepper(family, seed.regions, settings)
-    if seed.direction is not None:
-        # off a branch point: along the new direction itself (the kernel there is two-dimensional)
-        scaled = np.append(seed.direction[:-1] / stepper.cont.scales, seed.direction[-1] / stepper.cont.parameter_scale)
-        point = Point(stepper.cont.to_z(seed.y, seed.value), sign * scaled / np.linalg.norm(scaled), 0)
-    else:
-        point = stepper.point(seed.y, seed.value, None)
-        if sign < 0:
-            point = Point(point.z, -point.tangent, 0)
-    orbit, tests = stepper.analyse(point)
-    pieces = [Piece(stepper.problem.regions, [orbit], [0.0])]
-    events: list[Event] = []
-    ds = settings.continuation.initial_step
-    s_total = 0.0
-    end = "steps"
-    origin = (stepper.problem.regions, point.z * stepper.cont.scale_vector)
-    pending: tuple[int, float, float] | None = None
-    turning: list[Orbit] = []
-    # a doubled orbit from a period doubling: the sign of its half-period difference along the first one
-    doubled: np.ndarray | None = np.empty(0) if seed.origin == "period doubling" else None
+    trace = _Tracing(family, seed, settings, sign)
     for _ in range(settings.max_steps):
-        try:
-            new, taken = stepper.cont.step(point, ds)
-            new_orbit, new_tests = stepper.analyse(new)
-            while not _finite(new_orbit, new_tests):
-                ds = 0.5 * taken
-                if abs(ds) < settings.continuation.min_step:
-                    raise CorrectorFailed("non-finite multipliers")
-                new, taken = stepper.cont.step(point, ds)
-                new_orbit, new_tests = stepper.analyse(new)
-        except CorrectorFailed as exc:
-            end = f"failed: {exc}"
+        if not trace.advance(log):
             break
-        if np.any(new_tests.valid <= 0):
-            located = _first_invalid(stepper, point, new, taken, tests.valid, new_tests.valid, settings)
-            if located is None:
-                end = "failed: the grazing could not be located"
-                break
-            gpoint, gstep, component = located
-            graze_orbit, graze_tests = stepper.analyse(gpoint)
-            for event in _events_between(stepper, point, gpoint, gstep, tests, graze_tests, len(pieces) - 1,
-                                         settings, depth=seed.depth):
-                events.append(_placed(event, len(pieces[-1].orbits)))
-                if turns(event) and event.orbit is not None:
-                    pieces[-1].orbits.append(event.orbit)
-                    pieces[-1].arclength.append(s_total + 0.5 * abs(gstep))
-            s_total += abs(gstep)
-            pieces[-1].orbits.append(graze_orbit)
-            pieces[-1].arclength.append(s_total)
-            switched = _switch_sequence(stepper, gpoint, component, settings)
-            if switched is None:
-                events.append(Event(BifurcationKind.SHRINK, graze_orbit, graze_orbit.parameter,
-                                    "the orbit shrinks onto the band edge: no sequence continues it",
-                                    len(pieces) - 1, position=len(pieces[-1].orbits)))
-                end = "shrink"
-                break
-            stepper, point, detail = switched
-            orbit, tests = stepper.analyse(point)
-            events.append(Event(BifurcationKind.GRAZING, graze_orbit, graze_orbit.parameter, detail, len(pieces) - 1,
-                                position=len(pieces[-1].orbits)))
-            before = pieces[-1].orbits[-2].parameter if len(pieces[-1].orbits) > 1 else graze_orbit.parameter
-            pending = (len(events) - 1, graze_orbit.parameter, graze_orbit.parameter - before)
-            pieces.append(Piece(stepper.problem.regions, [orbit], [s_total]))
-            ds = settings.continuation.initial_step
-            continue
+    return Trace(trace.pieces, trace.events, trace.end)
+
+
+@dataclass(frozen=True, eq=False)
+class _Step:
+    """A corrected continuation step: the new point, the step taken, its orbit and test functions."""
+
+    point: Point
+    taken: float
+    orbit: Orbit
+    tests: _Tests
+
+
+class _Tracing:
+    """One trace as it goes: the points so far (one :class:`Piece` per region sequence), the events, the
+    step size and the arclength; :meth:`advance` takes one step and says whether the trace goes on."""
+
+    def __init__(self, family: FinFamily, seed: Seed, settings: TraceSettings, sign: float) -> None:
+        self.seed, self.settings = seed, settings
+        self.stepper = _Stepper(family, seed.regions, settings)
+        cont = self.stepper.cont
+        if seed.direction is not None:
+            # off a branch point: along the new direction itself (the kernel there is two-dimensional)
+            scaled = np.append(seed.direction[:-1] / cont.scales, seed.direction[-1] / cont.parameter_scale)
+            self.point = Point(cont.to_z(seed.y, seed.value), sign * scaled / np.linalg.norm(scaled), 0)
+        else:
+            self.point = self.stepper.point(seed.y, seed.value, None)
+            if sign < 0:
+                self.point = Point(self.point.z, -self.point.tangent, 0)
+        orbit, self.tests = self.stepper.analyse(self.point)
+        self.pieces = [Piece(self.stepper.problem.regions, [orbit], [0.0])]
+        self.events: list[Event] = []
+        self.ds = settings.continuation.initial_step
+        self.s_total = 0.0
+        self.end = "steps"
+        self.origin = (self.stepper.problem.regions, self.point.z * cont.scale_vector)
+        #: the grazing just crossed: (its event's index, its parameter, the parameter's change up to it)
+        self.pending: tuple[int, float, float] | None = None
+        self.turning: list[Orbit] = []
+        # a doubled orbit from a period doubling: the sign of its half-period difference along the first one
+        self.doubled: np.ndarray | None = np.empty(0) if seed.origin == "period doubling" else None
+
+    def advance(self, log: Callable[[str], None] | None) -> bool:
+        """One continuation step with what it meets; False when the trace has ended (:attr:`end` says how)."""
+        step = self._corrected()
+        if step is None:
+            return False
+        if np.any(step.tests.valid <= 0):
+            return self._cross_grazing(step)
+        if self._closed_at_a_turn(step):
+            self.end = "closed"
+            return False
+        if self._doubled_orbit_closed(step.orbit):
+            self.end = "period_doubling"
+            return False
+        if self._closes_on_its_start(step):
+            self.end = "closed"
+            return False
+        self.s_total += abs(step.taken)
+        if not self.settings.low <= step.orbit.parameter <= self.settings.high:
+            self._end_at_the_interval(step)
+            self.end = "range"
+            return False
+        self._accept(step)
+        if step.orbit.amplitude_beta / self.stepper.width > self.settings.amplitude_limit:
+            self.end = "flutter"
+            self.events.append(Event(BifurcationKind.FLUTTER, step.orbit, step.orbit.parameter,
+                                     "the amplitude grows without bound", len(self.pieces) - 1,
+                                     position=len(self.pieces[-1].orbits)))
+            return False
+        if step.orbit.amplitude_beta > 8.0 * self.stepper.state_scale:
+            self.stepper, self.point = self.stepper.rescaled(self.point, step.orbit.amplitude_beta)
+        self.ds = self.stepper.cont.next_step(step.taken, step.point.iterations)
+        if log is not None:
+            log(f"  {step.orbit.sequence} p={step.orbit.parameter:.5f} "
+                f"A={step.orbit.amplitude_beta / self.stepper.width:.4f} "
+                f"|mu|={abs(step.orbit.largest_multiplier()):.4g} ds={step.taken:.3g}")
+        return True
+
+    def _corrected(self) -> _Step | None:
+        """The next point, the step halved until its multipliers are finite (None: the corrector failed)."""
+        stepper = self.stepper
+        try:
+            new, taken = stepper.cont.step(self.point, self.ds)
+            orbit, tests = stepper.analyse(new)
+            while not _finite(orbit, tests):
+                self.ds = 0.5 * taken
+                if abs(self.ds) < self.settings.continuation.min_step:
+                    raise CorrectorFailed("non-finite multipliers")
+                new, taken = stepper.cont.step(self.point, self.ds)
+                orbit, tests = stepper.analyse(new)
+        except CorrectorFailed as exc:
+            self.end = f"failed: {exc}"
+            return None
+        return _Step(new, taken, orbit, tests)
+
+    def _add(self, orbit: Orbit, arclength: float) -> None:
+        self.pieces[-1].orbits.append(orbit)
+        self.pieces[-1].arclength.append(arclength)
+
+    def _cross_grazing(self, step: _Step) -> bool:
+        """A step that left the sequence's validity: the grazing located, its events, and the trace on in the
+        sequence that continues it (False: it ends there, shrunk onto the edge or not located)."""
+        stepper, settings = self.stepper, self.settings
+        located = _first_invalid(stepper, self.point, step.point, step.taken, self.tests.valid, step.tests.valid,
+                                 settings)
+        if located is None:
+            self.end = "failed: the grazing could not be located"
+            return False
+        gpoint, gstep, component = located
+        graze_orbit, graze_tests = stepper.analyse(gpoint)
+        for event in _events_between(stepper, self.point, gpoint, gstep, self.tests, graze_tests,
+                                     len(self.pieces) - 1, settings, depth=self.seed.depth):
+            self.events.append(_placed(event, len(self.pieces[-1].orbits)))
+            if turns(event) and event.orbit is not None:
+                self._add(event.orbit, self.s_total + 0.5 * abs(gstep))
+        self.s_total += abs(gstep)
+        self._add(graze_orbit, self.s_total)
+        switched = _switch_sequence(stepper, gpoint, component, settings)
+        if switched is None:
+            self.events.append(Event(BifurcationKind.SHRINK, graze_orbit, graze_orbit.parameter,
+                                     "the orbit shrinks onto the band edge: no sequence continues it",
+                                     len(self.pieces) - 1, position=len(self.pieces[-1].orbits)))
+            self.end = "shrink"
+            return False
+        self.stepper, self.point, detail = switched
+        orbit, self.tests = self.stepper.analyse(self.point)
+        self.events.append(Event(BifurcationKind.GRAZING, graze_orbit, graze_orbit.parameter, detail,
+                                 len(self.pieces) - 1, position=len(self.pieces[-1].orbits)))
+        piece = self.pieces[-1].orbits
+        before = piece[-2].parameter if len(piece) > 1 else graze_orbit.parameter
+        self.pending = (len(self.events) - 1, graze_orbit.parameter, graze_orbit.parameter - before)
+        self.pieces.append(Piece(self.stepper.problem.regions, [orbit], [self.s_total]))
+        self.ds = settings.continuation.initial_step
+        return True
+
+    def _closed_at_a_turn(self, step: _Step) -> bool:
+        """The events of the step recorded (a turning point is a point of the branch: where it splits); True
+        when one is a turning point met before: the curve is closed."""
         # the first step off a branch point or a grazing starts from a degenerate tangent (no component in
         # the parameter): its test functions there are not those of the branch
-        first_step = len(pieces[-1].orbits) == 1 and (seed.direction is not None or len(pieces) > 1)
-        revisited = False
-        for event in ([] if first_step else _events_between(stepper, point, new, taken, tests, new_tests,
-                                                             len(pieces) - 1, settings, depth=seed.depth)):
+        first_step = len(self.pieces[-1].orbits) == 1 and (self.seed.direction is not None or len(self.pieces) > 1)
+        if first_step:
+            return False
+        for event in _events_between(self.stepper, self.point, step.point, step.taken, self.tests, step.tests,
+                                     len(self.pieces) - 1, self.settings, depth=self.seed.depth):
             if turns(event) and event.orbit is not None:
-                if any(_same_turn(event.orbit, earlier, stepper.width) for earlier in turning):
-                    revisited = True  # a turning point met before: the curve is closed
-                    break
-                turning.append(event.orbit)
-            events.append(_placed(event, len(pieces[-1].orbits)))
+                if any(_same_turn(event.orbit, earlier, self.stepper.width) for earlier in self.turning):
+                    return True
+                self.turning.append(event.orbit)
+            self.events.append(_placed(event, len(self.pieces[-1].orbits)))
             if turns(event) and event.orbit is not None:
-                # the turning point itself is a point of the branch: where it splits
-                pieces[-1].orbits.append(event.orbit)
-                pieces[-1].arclength.append(s_total + 0.5 * abs(taken))
-        if revisited:
-            end = "closed"
-            break
-        shift = _half_difference(new_orbit)
-        if shift is not None and doubled is not None:
-            if doubled.shape != shift.shape:
-                doubled = shift / max(float(np.linalg.norm(shift)), 1e-300)
-            elif float(shift.ravel() @ doubled.ravel()) <= 0:
-                # the doubled orbit has closed onto the orbit it doubles (another of its period doublings)
-                while events and events[-1].orbit is not None and events[-1].position >= len(pieces[-1].orbits) - 1:
-                    half = _half_difference(events[-1].orbit)
-                    if half is None or float(np.max(np.abs(half))) >= 1e-2 * stepper.width:
-                        break
-                    events.pop()
-                end = "period_doubling"
+                self._add(event.orbit, self.s_total + 0.5 * abs(step.taken))
+        return False
+
+    def _doubled_orbit_closed(self, orbit: Orbit) -> bool:
+        """On a doubled branch: whether the orbit has closed onto the orbit it doubles (another of its period
+        doublings; the events at that end, which are the doubling's own, dropped)."""
+        shift = _half_difference(orbit)
+        if shift is None or self.doubled is None:
+            return False
+        if self.doubled.shape != shift.shape:
+            self.doubled = shift / max(float(np.linalg.norm(shift)), 1e-300)
+            return False
+        if float(shift.ravel() @ self.doubled.ravel()) > 0:
+            return False
+        events = self.events
+        while events and events[-1].orbit is not None and events[-1].position >= len(self.pieces[-1].orbits) - 1:
+            half = _half_difference(events[-1].orbit)
+            if half is None or float(np.max(np.abs(half))) >= 1e-2 * self.stepper.width:
                 break
-        closing = [target for target in _same_orbit_on(stepper.problem.regions, origin[0], origin[1],
+            events.pop()
+        return True
+
+    def _closes_on_its_start(self, step: _Step) -> bool:
+        """Whether the step passes the trace's first point (in any layout of its sequence): the curve is
+        closed, its last point its first."""
+        stepper = self.stepper
+        closing = [target for target in _same_orbit_on(stepper.problem.regions, self.origin[0], self.origin[1],
                                                        stepper.problem.n)
-                   if s_total > 4 * abs(taken)
-                   and _passes(stepper.fixed(point.z), stepper.fixed(new.z), stepper.fixed(target, unscaled=True))]
-        if closing:
-            # the curve is closed: its last point is its first, in this piece's layout
-            y_first, p_first = closing[0][:-1], float(closing[0][-1])
-            first = stepper.problem.orbit(y_first, p_first, residual=pieces[0].orbits[0].residual)
-            pieces[-1].orbits.append(first)
-            pieces[-1].arclength.append(s_total + abs(taken))
-            end = "closed"
-            break
-        s_total += abs(taken)
-        if not settings.low <= new_orbit.parameter <= settings.high:
-            bound = settings.high if new_orbit.parameter > settings.high else settings.low
-            try:
-                edge, _, _ = _locate(stepper, point, new, taken, _distance_to(stepper, bound),
-                                     settings.location_tolerance)
-                new_orbit, _ = stepper.analyse(edge)
-            except CorrectorFailed:
-                pass
-            pieces[-1].orbits.append(new_orbit)
-            pieces[-1].arclength.append(s_total)
-            end = "range"
-            break
-        pieces[-1].orbits.append(new_orbit)
-        pieces[-1].arclength.append(s_total)
-        point, tests = new, new_tests
-        if pending is not None:
-            k, p_graze, came = pending
-            if (new_orbit.parameter - p_graze) * came < 0:
-                e = events[k]
-                events[k] = Event(e.kind, e.orbit, e.value, e.detail + "; the branch turns back in the parameter",
-                                  e.piece, e.seeds, e.position)
-            pending = None
-        if new_orbit.amplitude_beta / stepper.width > settings.amplitude_limit:
-            end = "flutter"
-            events.append(Event(BifurcationKind.FLUTTER, new_orbit, new_orbit.parameter,
-                                "the amplitude grows without bound", len(pieces) - 1,
-                                position=len(pieces[-1].orbits)))
-            break
-        if new_orbit.amplitude_beta > 8.0 * stepper.state_scale:
-            stepper, point = stepper.rescaled(point, new_orbit.amplitude_beta)
-        ds = stepper.cont.next_step(taken, new.iterations)
-        if log is not None:
-            log(f"  {new_orbit.sequence} p={new_orbit.parameter:.5f} A={new_orbit.amplitude_beta / stepper.width:.4f} "
-                f"|mu|={abs(new_orbit.largest_multiplier()):.4g} ds={taken:.3g}")
-    return Trace(pieces, events, end)
+                   if self.s_total > 4 * abs(step.taken)
+                   and _passes(stepper.fixed(self.point.z), stepper.fixed(step.point.z),
+                               stepper.fixed(target, unscaled=True))]
+        if not closing:
+            return False
+        y_first, p_first = closing[0][:-1], float(closing[0][-1])
+        first = stepper.problem.orbit(y_first, p_first, residual=self.pieces[0].orbits[0].residual)
+        self._add(first, self.s_total + abs(step.taken))
+        return True
+
+    def _end_at_the_interval(self, step: _Step) -> None:
+        """The last point: the step's end located on the interval's bound (the step's own if that fails)."""
+        orbit = step.orbit
+        bound = self.settings.high if orbit.parameter > self.settings.high else self.settings.low
+        try:
+            edge, _, _ = _locate(self.stepper, self.point, step.point, step.taken,
+                                 _distance_to(self.stepper, bound), self.settings.location_tolerance)
+            orbit, _ = self.stepper.analyse(edge)
+        except CorrectorFailed:
+            pass
+        self._add(orbit, self.s_total)
+
+    def _accept(self, step: _Step) -> None:
+        """The step's point onto the branch; a grazing just crossed says whether the branch turned back there."""
+        self._add(step.orbit, self.s_total)
+        self.point, self.tests = step.point, step.tests
+        if self.pending is not None:
+            k, p_graze, came = self.pending
+            if (step.orbit.parameter - p_graze) * came < 0:
+                e = self.events[k]
+                self.events[k] = Event(e.kind, e.orbit, e.value, e.detail + "; the branch turns back in the parameter",
+                                       e.piece, e.seeds, e.position)
+            self.pending = None
 
 
 def _mirror_distance(orbit: Orbit) -> float:

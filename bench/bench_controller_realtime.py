@@ -1,5 +1,9 @@
 """The example ``freeplay_preload`` against the real-time node, as docs/controller-testing.md tabulates it.
 
+With ``--modes``: the same law (``FreeplayPreload``) against the open loop (``ZeroOffset``) at V = 20 in each
+time mode of the kit (lockstep over DDS at a 1 and a 2 ms period, sim time at factors 1 and 0.25; the
+electromechanical actuator), with the wall time each 12 s of sim took: the docs' table of the modes.
+
 Per speed: one open-loop run and ``repeat_real_time(3, ...)`` of the law as its own process (the ``sim``
 executable in its default real-time mode, default rates, DDS on a leased domain), amplitude of β over
 t >= 9.5 s of each 12 s run, each closed run's amplitude over the open loop's (the baseline of the same
@@ -66,6 +70,46 @@ def speed_row(v: float, runs: int, duration: float, preset: str, folder: Path) -
             f"{min(load_before, load_after):.1f}-{max(load_before, load_after):.1f} |")
 
 
+def _amplitude(t: np.ndarray, beta: np.ndarray, after: float) -> float:
+    x = beta[t >= t[0] + after]
+    return float(0.5 * (x.max() - x.min())) if x.size else float("nan")
+
+
+def modes_rows(v: float, duration: float) -> list[str]:
+    """The docs' rows of the time-mode table at speed ``v`` (non-dimensional)."""
+    from flutter_ros.controllers.laws import ZeroOffset
+    from flutter_ros.controllers.preload import FreeplayPreload
+    from flutter_ros.testing.domains import lease_domain
+    from flutter_ros.testing.harness import FinSim
+    from flutter_ros.testing.options import SimOptions
+
+    cfg = FinConfig()
+    delta = cfg.freeplay.half_width
+    speed = cfg.reference.speed_to_si(v)
+    preset = {"actuator.preset": "electromechanical"}
+    cases = [("lockstep over DDS, 1 kHz (1 ms period)", SimOptions(mode="lockstep", period=0.001, parameters=preset)),
+             ("lockstep over DDS, 2 ms period", SimOptions(mode="lockstep", period=0.002, parameters=preset)),
+             ("sim time, 1 kHz physics, factor 1",
+              SimOptions(mode="sim_time", real_time_factor=1.0, parameters=preset)),
+             ("sim time, 1 kHz physics, factor 0.25",
+              SimOptions(mode="sim_time", real_time_factor=0.25, parameters=preset))]
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="bench_controller_modes_") as tmp, lease_domain() as lease:
+        sim = FinSim(lease.domain_id, Path(tmp), timeout=120.0)
+        for name, options in cases:
+            walls, amplitudes = [], []
+            for law in (ZeroOffset(), FreeplayPreload()):
+                started = time.perf_counter()
+                r = sim.run(law, speed=speed, duration=duration, options=options)
+                walls.append(time.perf_counter() - started)
+                amplitudes.append(_amplitude(np.asarray(r.t), np.asarray(r.beta), min(AFTER, 0.8 * duration)))
+            rows.append(f"| {name} | {walls[0]:.0f} s open, {walls[1]:.0f} s closed "
+                        f"({duration / max(walls):.2f}-{duration / min(walls):.2f}x real time; load "
+                        f"{os.getloadavg()[0]:.1f}) | {amplitudes[0] / delta:.4g} | {amplitudes[1] / delta:.2g} |")
+            print(rows[-1], flush=True)
+    return rows
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--speeds", type=float, nargs="+", default=[20.0, 25.0, 45.0],
@@ -73,8 +117,17 @@ def main() -> int:
     parser.add_argument("--preset", default="ideal", help="the sim's actuator.preset (default ideal)")
     parser.add_argument("--runs", type=int, default=3, help="closed-loop runs per speed (default 3)")
     parser.add_argument("--duration", type=float, default=12.0, help="seconds of each run (default 12)")
+    parser.add_argument("--modes", action="store_true", help="the time-mode table at the first speed instead")
     parser.add_argument("--smoke", action="store_true", help="one speed, one closed run of 3 s")
     args = parser.parse_args()
+    if args.modes:
+        duration = 0.5 if args.smoke else args.duration
+        print(f"FreeplayPreload against ZeroOffset at V = {args.speeds[0]:g} in each time mode, {duration:g} s of "
+              f"sim; {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}")
+        print("| mode | wall time | open loop [δ] | FreeplayPreload [δ] |")
+        print("|---|---|---|---|")
+        modes_rows(args.speeds[0], duration)
+        return 0
     if args.smoke:
         args.speeds, args.runs, args.duration = [25.0], 1, 3.0
     print(f"freeplay_preload in real time, actuator {args.preset}, {args.runs} closed runs of {args.duration:g} s "

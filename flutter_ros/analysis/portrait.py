@@ -123,6 +123,7 @@ def exact_between_samples(
     flow: Callable[[np.ndarray, float, np.ndarray], np.ndarray],
     subdivisions: int = 12,
     tolerance: float = 1e-6,
+    time_resolution: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray] | None:
     """A sampled trajectory of a known flow, exact between its samples: from each sample, the flow at
     ``subdivisions`` points of the interval to the next one (for the fin, the exact stepper's closed form),
@@ -143,6 +144,10 @@ def exact_between_samples(
         Largest difference between the flow from a sample and the next sample, relative to the largest
         state: beyond it the samples are not one free trajectory of ``flow`` (inputs acted between them)
         and None is returned.
+    time_resolution : float
+        How far each sample time may be from the true one [time units] (stamps of a wall clock held as
+        float seconds since the epoch are 2.4e-7 s apart): twice it times the flow's largest rate over the
+        interval is allowed on top of ``tolerance``.
 
     Returns
     -------
@@ -159,7 +164,9 @@ def exact_between_samples(
     for k in range(tt.size - 1):
         dt = float(tt[k + 1] - tt[k])
         dense = np.asarray(flow(xs[k], float(tt[k]), fractions * dt), dtype=float)
-        if float(np.max(np.abs(dense[-1] - xs[k + 1]))) > tolerance * scale:
+        # the fastest the flow moves over the interval (a time error there moves the next sample that much)
+        rate = np.max(np.abs(np.diff(dense, axis=0)), axis=0) * subdivisions / dt if dt > 0 else 0.0
+        if np.any(np.abs(dense[-1] - xs[k + 1]) > tolerance * scale + 2.0 * time_resolution * rate):
             return None
         times.append(tt[k] + fractions[:-1] * dt)
         rows.append(dense[:-1])

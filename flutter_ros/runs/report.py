@@ -272,13 +272,18 @@ def _with_exact_portrait(channels: list[ChannelReport], config: FinConfig | None
         return np.array([dense(min(max(dense.t_min + omega0 * float(tau), dense.t_min), dense.t_max))
                          for tau in taus])
 
-    exact = exact_between_samples(tt[k0:], states, flow)
+    # times from the first sample (stamps since the epoch would cost the closed form its digits), each stamp
+    # known to its float's spacing
+    first = float(tt[k0])
+    resolution = float(np.spacing(max(abs(float(tt[k0])), abs(float(tt[-1])))))
+    exact = exact_between_samples(tt[k0:] - first, states, flow, time_resolution=resolution)
     if exact is None:
         notes.append("beta: the recorded states are not one free trajectory of the model between samples (inputs "
                      "acted, or another model): its phase diagram is drawn from the samples")
         return channels
     t_dense, x_dense = exact
-    portrait = phase_portrait(t_dense - t0, x_dense[:, 1] * settings.scale, x_dense[:, 3] * omega0 * settings.scale)
+    portrait = phase_portrait(t_dense + (first - t0), x_dense[:, 1] * settings.scale,
+                              x_dense[:, 3] * omega0 * settings.scale)
     analysis = beta.analysis
     assert analysis is not None
     wrapped = _ExactPortraitAnalysis(**{f.name: getattr(analysis, f.name) for f in fields(analysis) if f.init},

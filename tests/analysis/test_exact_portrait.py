@@ -67,3 +67,24 @@ def test_figure_portrait_is_the_exact_trajectory() -> None:
     at_samples = portrait.x[::8]
     assert np.allclose(at_samples, np.degrees(record.states[k0:, 1]), rtol=1e-9, atol=1e-12)
     assert float(np.max(np.abs(portrait.xdot))) > float(np.max(np.abs(np.degrees(record.states[k0:, 3]))))
+
+
+def test_bag_report_exact_diagram_from_wall_clock_stamps() -> None:
+    """A real-time bag's stamps are nanoseconds since the epoch, read as float seconds: each is only known to
+    2.4e-7 s (the float's spacing at 1.8e9 s), which moves a 132 Hz mode's state by more than the check's 1e-6.
+    The same states at such stamps still give the exact diagram, and the stamps' spacing is all it allows: a
+    state moved by a hundred times that spacing's effect is refused."""
+    cfg = FinConfig()
+    t, alpha, beta, alpha_rate, beta_rate = _node_states(cfg, 25.0, duration=12.0)
+    epoch_ns = 1_798_181_001_000_000_000
+    stamps = (epoch_ns + np.round(t * 1e9).astype(np.int64)) / 1e9  # as the run reader makes them
+    assert float(np.spacing(stamps[-1])) > 2e-7
+    speed = cfg.reference.speed_to_si(25.0)
+    common = dict(alpha=alpha, alpha_dot=alpha_rate, speed_t=stamps[::50], speed=np.full(stamps[::50].size, speed),
+                  config=cfg, unit="rad")
+    report = analyze_fin_arrays(stamps, beta=beta, beta_dot=beta_rate, **common)
+    assert any("exact between the samples" in n for n in report.notes), report.notes
+    kicked = beta_rate.copy()
+    kicked[-1000] += 100 * float(np.spacing(stamps[-1])) * float(np.max(np.abs(np.diff(beta_rate) / np.diff(t))))
+    refused = analyze_fin_arrays(stamps, beta=beta, beta_dot=kicked, **common)
+    assert any("not one free trajectory" in n for n in refused.notes), refused.notes
